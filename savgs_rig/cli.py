@@ -1,0 +1,233 @@
+"""The ``savgs-rig`` command line.
+
+Exit status: 0 success, 1 a run failed (or a compare verdict failed), 2 bad
+input (one line on stderr naming the file and the field; nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .scenario import ScenarioError, load_scenario
+
+
+class UsageError(ValueError):
+    """Bad command-line input: exit status 2."""
+
+
+def _add_run_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", help="output directory (default runs/<scenario name>)")
+    p.add_argument("--no-record", action="store_true", help="do not write a Rerun recording")
+    p.add_argument("--view", action="store_true", help="open the Rerun viewer afterwards")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a scenario field (dotted path)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="savgs-rig", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("run", help="run a scenario: summary.json (+ recording.rrd)")
+    _add_run_args(p)
+
+    p = sub.add_parser("compare", help="run passive and active on the same road")
+    _add_run_args(p)
+    p.add_argument("--min-improvement", type=float, default=0.0, metavar="PCT",
+                   help="required body-acceleration rms improvement over passive [%%]")
+
+    p = sub.add_parser("kinematics", help="kinematic and linear-model quantities")
+    p.add_argument("--config", default="C1", help="C1 or C2")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    p.add_argument("--plot", metavar="DIR", help="write the thesis's maps as PNG and CSV")
+
+    p = sub.add_parser("inspect", help="summarise a .rrd recording")
+    p.add_argument("file")
+    p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("bench", help="speed benchmarks (ratios measured in one run)")
+    p.add_argument("what", nargs="*", default=["linear"],
+                   help="linear, multibody, active, recording (default linear)")
+    p.add_argument("--json", action="store_true")
+
+    sub.add_parser("generate", help="regenerate models/ and meshes/ from the tables")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command](args)
+    except (ScenarioError, UsageError) as exc:
+        print(f"savgs-rig: error: {exc}", file=sys.stderr)
+        return 2
+    except _run_errors() as exc:
+        print(f"savgs-rig: run failed: {exc}", file=sys.stderr)
+        return 1
+
+
+def _run_errors() -> tuple[type[BaseException], ...]:
+    from .runner import RunError
+
+    errs: list[type[BaseException]] = [RunError]
+    try:
+        from .multibody import SimulationDiverged
+        errs.append(SimulationDiverged)
+    except ImportError:
+        pass
+    try:
+        from .synthesis import SynthesisError
+        errs.append(SynthesisError)
+    except ImportError:
+        pass
+    return tuple(errs)
+
+
+def _out_dir(args, name: str) -> Path:
+    return Path(args.out) if args.out else Path("runs") / name
+
+
+def _record(path: Path, traces: dict, text: str, summaries: dict) -> None:
+    from . import recording
+
+    if len(traces) == 1:
+        (key,) = traces
+        recording.write_recording(path, traces[key], scenario_text=text,
+                                  summary=summaries[key])
+    else:
+        recording.write_comparison_recording(path, traces, scenario_text=text,
+                                             summaries=summaries)
+
+
+def cmd_run(args) -> int:
+    from . import runner
+
+    t0 = time.perf_counter()
+    scn, text, _ = load_scenario(args.scenario, args.overrides)
+    setup, trace, _ = runner.execute(scn)
+    out = _out_dir(args, scn.name)
+    summary = runner.summarise(setup, trace, scenario_path=args.scenario,
+                               total_wall_s=time.perf_counter() - t0)
+    if not args.no_record:
+        rec = out / "recording.rrd"
+        summary["recording"] = str(rec)
+        out.mkdir(parents=True, exist_ok=True)
+        _record(rec, {"run": trace}, text, {"run": summary})
+    summary["diagnostics"]["total_wall_s"] = time.perf_counter() - t0
+    runner.write_json_atomic(out / "summary.json", summary)
+    print(format_summary(summary))
+    print(f"wrote {out / 'summary.json'}" + ("" if args.no_record else
+                                             f" and {out / 'recording.rrd'}"))
+    if args.view and not args.no_record:
+        _view(out / "recording.rrd")
+    return 0
+
+
+def _view(path: Path) -> None:
+    import subprocess
+
+    subprocess.Popen([sys.executable, "-m", "rerun", str(path)])
+
+
+def cmd_compare(args) -> int:
+    from . import compare
+
+    t0 = time.perf_counter()
+    scn, text, _ = load_scenario(args.scenario, args.overrides)
+    if scn.controller.type == "passive":
+        raise UsageError(f"{args.scenario}: controller.type: compare needs an active "
+                         "controller (lqr or lqr_filter_aware), found passive")
+    result, traces = compare.run_comparison(scn, scenario_path=args.scenario,
+                                            min_improvement=args.min_improvement)
+    out = _out_dir(args, scn.name)
+    if not args.no_record:
+        out.mkdir(parents=True, exist_ok=True)
+        rec = out / "recording.rrd"
+        _record(rec, traces, text, {"passive": result["passive"], "active": result["active"]})
+        result["recording"] = str(rec)
+    result["total_wall_s"] = time.perf_counter() - t0
+    from .runner import write_json_atomic
+
+    write_json_atomic(out / "compare.json", result)
+    print(compare.format_comparison(result))
+    print(f"wrote {out / 'compare.json'}")
+    return 0 if result["passed"] else 1
+
+
+def cmd_kinematics(args) -> int:
+    from . import report
+
+    try:
+        from .configuration import get_configuration
+        cfg = get_configuration(args.config)
+    except ValueError as exc:
+        raise UsageError(f"--config: {exc}") from None
+    data = report.kinematics_report(cfg)
+    if args.plot:
+        files = report.write_maps(cfg, Path(args.plot))
+        data["plots"] = [str(f) for f in files]
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        print(report.format_kinematics(data))
+    return 0
+
+
+def cmd_inspect(args) -> int:
+    from .recording_reader import RecordingError, format_inspection, inspect_recording
+
+    try:
+        info = inspect_recording(args.file)
+    except RecordingError as exc:
+        raise UsageError(str(exc)) from None
+    print(json.dumps(info, indent=2) if args.json else format_inspection(info))
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from . import bench
+
+    results = bench.run(args.what)
+    print(json.dumps(results, indent=2) if args.json else bench.format_results(results))
+    return 0
+
+
+def cmd_generate(args) -> int:
+    from .generate import main as generate_main
+
+    generate_main()
+    return 0
+
+
+_COMMANDS = {"run": cmd_run, "compare": cmd_compare, "kinematics": cmd_kinematics,
+             "inspect": cmd_inspect, "bench": cmd_bench, "generate": cmd_generate}
+
+
+def format_summary(s: dict) -> str:
+    """A short human-readable table of one summary."""
+    lines = [f"{s['scenario']['name']}: {s['model']} model, {s['configuration']}, "
+             f"{s['controller']}, road {s['road']['type']}, {s['duration_s']:g} s"]
+    units = {"body_acc": ("m/s^2", 1.0), "susp_defl": ("mm", 1e3), "strut_defl": ("mm", 1e3),
+             "tyre_defl": ("mm", 1e3), "control_u": ("mm/s", 1e3)}
+    lines.append(f"  {'rms':<12}{'value':>12}  unit")
+    for k, (u, f) in units.items():
+        v = s["rms"].get(k)
+        if v is not None:
+            lines.append(f"  {k:<12}{v * f:>12.5g}  {u}")
+    link = s.get("link")
+    if link:
+        lines.append(f"  link: speed peak {link['speed_peak_rad_s']:.3g} rad/s, torque peak "
+                     f"{link['torque_peak_Nm']:.3g} N m, power peak {link['power_peak_W']:.3g} W, "
+                     f"within limits: {link['within_limits']}")
+    c = s["constraints"]
+    lines.append(f"  constraints (rms <= y_max/3): susp {c['susp_defl_ok']}, "
+                 f"tyre {c['tyre_defl_ok']}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,174 @@
+"""Run a validated scenario on a model and assemble its summary.
+
+The runner is model-agnostic: a model is a function ``(setup) -> Trace``
+registered in :data:`MODELS`; the linear model lives in ``linear_sim``, the
+multibody rig in ``multibody``. Everything after the Trace (metrics, summary,
+recording) is shared.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import metrics, roads
+from .configuration import Configuration, get_configuration
+from .scenario import Scenario
+from .trace import Trace
+
+SUMMARY_SCHEMA = "savgs-rig.summary/1"
+COMPARE_SCHEMA = "savgs-rig.compare/1"
+
+
+class RunError(RuntimeError):
+    """A run failed (diverged, controller fault, ...): exit status 1."""
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Everything a model needs, derived once from the scenario."""
+
+    scenario: Scenario
+    cfg: Configuration
+    road: object
+
+    @property
+    def passive(self) -> bool:
+        return self.scenario.controller.type == "passive"
+
+
+def configuration_for(scn: Scenario) -> Configuration:
+    """The scenario's configuration with its vehicle overrides applied."""
+    cfg = get_configuration(scn.configuration)
+    v = scn.vehicle
+    changes = {k: val for k, val in {
+        "m_s": v.m_s_kg, "m_u": v.m_u_kg, "k_sus": v.k_sus_N_per_m, "c_sus": v.c_sus_Ns_per_m,
+        "k_t": v.k_t_N_per_m, "c_t": v.c_t_Ns_per_m}.items() if val is not None}
+    return cfg.with_changes(**changes) if changes else cfg
+
+
+def road_for(scn: Scenario):
+    """The road object of the scenario (SI units)."""
+    r = scn.road
+    if r.type == "bump":
+        return roads.CamBump(h_cam=r.h_cam_m, h_e=r.h_e_m, f_r=r.f_r_hz,
+                             theta_amp=r.theta_amp_rad, start_periods=r.start_periods)
+    if r.type == "highway":
+        return roads.WhiteNoiseHighway(eps_f=r.eps_f_m, speed=r.speed_m_s, dt=scn.timestep_s,
+                                       duration=scn.duration_s, seed=scn.seed)
+    return roads.SineRoad(amplitude=r.amplitude_m, frequency=r.frequency_hz)
+
+
+def _simulate_linear(setup: Setup) -> Trace:
+    from .linear_sim import simulate_linear
+
+    return simulate_linear(setup)
+
+
+def _simulate_multibody(setup: Setup) -> Trace:
+    from .multibody_run import simulate_multibody_scenario
+
+    return simulate_multibody_scenario(setup)
+
+
+MODELS = {"linear": _simulate_linear, "multibody": _simulate_multibody}
+
+
+def road_block(scn: Scenario, road) -> dict:
+    d = scn.road.model_dump()
+    if isinstance(road, roads.WhiteNoiseHighway):
+        d["intensity_m2_per_s"] = road.intensity
+    if isinstance(road, roads.CamBump):
+        d["bump_height_m"] = road.bump_height
+    return d
+
+
+def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: float) -> dict:
+    """summary.json content for one run."""
+    scn, cfg = setup.scenario, setup.cfg
+    r = metrics.rms_block(trace)
+    intensity = setup.road.intensity if isinstance(setup.road, roads.WhiteNoiseHighway) \
+        else None
+    diag = dict(trace.diagnostics)
+    diag["total_wall_s"] = total_wall_s
+    return {
+        "schema": SUMMARY_SCHEMA,
+        "scenario": {"name": scn.name, "path": scenario_path},
+        "model": scn.model,
+        "configuration": scn.configuration,
+        "controller": scn.controller.type,
+        "controller_settings": None if setup.passive else scn.controller.model_dump(),
+        "road": road_block(scn, setup.road),
+        "duration_s": scn.duration_s,
+        "timestep_s": scn.timestep_s,
+        "seed": scn.seed,
+        "rms": r,
+        "normalised_rms": metrics.normalised(r, intensity),
+        "peak": {"body_acc": _peak(trace.body_acc), "susp_defl": _peak(trace.susp_defl),
+                 "tyre_defl": _peak(trace.tyre_defl)},
+        "link": trace.diagnostics.get("link") if not setup.passive else None,
+        "constraints": metrics.constraints(trace, cfg),
+        "diagnostics": {k: v for k, v in diag.items() if k != "link"},
+    }
+
+
+def _peak(x) -> float:
+    import numpy as np
+
+    return float(np.max(np.abs(x)))
+
+
+def execute(scn: Scenario) -> tuple[Setup, Trace, float]:
+    """Build the setup and simulate; returns (setup, trace, wall time of it all)."""
+    t0 = time.perf_counter()
+    setup = Setup(scenario=scn, cfg=configuration_for(scn), road=road_for(scn))
+    trace = MODELS[scn.model](setup)
+    _check_finite(trace)
+    return setup, trace, time.perf_counter() - t0
+
+
+def _check_finite(trace: Trace) -> None:
+    import numpy as np
+
+    for name, x in trace.signals().items():
+        if not np.all(np.isfinite(x)):
+            k = int(np.argmax(~np.isfinite(x)))
+            raise RunError(f"signal {name} became non-finite at t = {trace.t[k]:.6f} s")
+
+
+def write_json_atomic(path: Path, data: dict) -> None:
+    """Write JSON to a temporary file in the same directory, then rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(_jsonable(data), f, indent=2, sort_keys=False, allow_nan=False)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _jsonable(x):
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
