@@ -1,0 +1,125 @@
+"""Kinematics against the thesis's values (SPEC section 2, thesis eq. 3.6-3.29)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from savgs_rig import kinematics as kin
+from savgs_rig.configuration import C1, C2
+
+CFGS = {"C1": C1, "C2": C2}
+
+# SPEC section 2, "Values these definitions reproduce" (thesis Figs. 3.10, 3.13, 3.14
+# and section 3.1.1), lower arm at the thesis's "static" angle, link at nominal.
+EXPECTED = {
+    "C1": {"gamma_mm": 6.926, "r": 0.7195, "c_eq": 21.88, "k_eq": 405.3, "k_full": 409.2},
+    "C2": {"gamma_mm": 7.562, "r": 0.6589, "c_eq": 18.35, "k_eq": 339.93, "k_full": 343.8},
+}
+
+
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_gamma_r_keq_ceq_match_thesis(name):
+    cfg, e = CFGS[name], EXPECTED[name]
+    a, d = cfg.alpha_la_static, cfg.nominal_link
+    # Gamma to 0.1 % (issue 2); |R| to the 4 digits SPEC prints.
+    assert kin.gamma(cfg, a, d) * 1e3 == pytest.approx(e["gamma_mm"], rel=1e-3)
+    assert abs(kin.installation_ratio(cfg, a, d)) == pytest.approx(e["r"], abs=1e-4)
+    assert kin.installation_ratio(cfg, a, d) < 0  # wheel up shortens the strut
+    # c_eq and k_eq = k R^2 to 0.5 % (issue 2); full eq. 3.29 to SPEC's 4 digits (0.1 %).
+    assert kin.c_eq(cfg, a, d) == pytest.approx(e["c_eq"], rel=5e-3)
+    assert kin.k_eq_simple(cfg, a, d) == pytest.approx(e["k_eq"], rel=5e-3)
+    assert kin.k_eq_full(cfg, a, d) == pytest.approx(e["k_full"], rel=1e-3)
+
+
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_equilibrium_angle_moves_values_by_under_005_percent(name):
+    # SPEC section 2: at the nominal-state equilibrium angle the values move < 0.05 %.
+    cfg, e = CFGS[name], EXPECTED[name]
+    a, d = cfg.alpha_la_eq, cfg.nominal_link
+    assert kin.gamma(cfg, a, d) * 1e3 == pytest.approx(e["gamma_mm"], rel=5e-4)
+    assert kin.k_eq_simple(cfg, a, d) == pytest.approx(e["k_eq"], rel=5e-4)
+
+
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_loop_closes_over_wheel_travel(name):
+    # SPEC section 2: |B - C| = BC; issue 2 asks 1e-9 m over the whole travel.
+    cfg = CFGS[name]
+    for a in np.linspace(cfg.alpha_la_static + 0.02, cfg.alpha_la_max_defl - 0.02, 41):
+        assert kin.loop_residual(cfg, a) < 1e-9
+
+
+@pytest.mark.parametrize("name,zeros", [("C1", (1.26, 181.26)), ("C2", (1.24, 181.24))])
+def test_gamma_zeros_and_value_at_minimal_state(name, zeros):
+    # SPEC section 2: zeros at 1.26/181.26 deg (C1), 1.24/181.24 (C2); Gamma(0)
+    # -0.147 (C1) / -0.159 (C2) mm/rad, at the "static" lower-arm angle.
+    from scipy.optimize import brentq
+
+    cfg = CFGS[name]
+    a = cfg.alpha_la_static
+
+    def g(x):
+        return kin.gamma(cfg, a, x)
+
+    for z in zeros:
+        root = math.degrees(brentq(g, math.radians(z - 1), math.radians(z + 1)))
+        assert root == pytest.approx(z, abs=0.01)
+    g0 = {"C1": -0.147, "C2": -0.159}[name]
+    assert g(0.0) * 1e3 == pytest.approx(g0, abs=1e-3)
+
+
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_gamma_fit_reproduces_thesis_polynomial(name):
+    # Issue 2: the least-squares quartic stays within 0.1 mm/rad of eq. 3.27/3.28
+    # on [pi/8, 7 pi/8] (SPEC measured 0.01 mm/rad).
+    cfg = CFGS[name]
+    ours = kin.fit_gamma_polynomial(cfg)
+    d = np.linspace(math.pi / 8, 7 * math.pi / 8, 200)
+    diff = np.polyval(ours, d) - np.polyval(kin.THESIS_GAMMA_POLYNOMIAL[name], d)
+    assert np.max(np.abs(diff)) < 0.1
+
+
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_free_length_puts_equilibrium_at_table_angle(name):
+    # Eq. 3.7 read backwards: with the free length chosen for the nominal state,
+    # the static equilibrium lower-arm angle is the table's (SPEC section 2).
+    cfg = CFGS[name]
+    a = kin.equilibrium_arm_angle(cfg, cfg.nominal_link)
+    assert math.degrees(a) == pytest.approx(math.degrees(cfg.alpha_la_eq), abs=1e-6)
+    # Turning the link to its minimal state lengthens the spring's room by ~4.7 mm
+    # (SPEC section 2), so the body sags: the arm swings up (more negative angle).
+    a_min = kin.equilibrium_arm_angle(cfg, 0.0)
+    assert a_min < a - math.radians(2)
+    dl = kin.strut_length(cfg, a, cfg.nominal_link) - kin.strut_length(cfg, a, 0.0)
+    assert dl == pytest.approx(-4.7e-3, abs=0.2e-3)
+
+
+def test_gamma_is_body_to_wheel_change_per_link_radian():
+    # SPEC section 2: at constant strut force (constant length, to first order
+    # with a stiff-enough spring) Gamma = -dI_z/dd at fixed l_Sus, i.e. the change
+    # of body-to-wheel distance per radian. Check by holding l_Sus fixed.
+    from scipy.optimize import brentq
+
+    cfg = C1
+    a0, d0 = cfg.alpha_la_eq, cfg.nominal_link
+    l0 = kin.strut_length(cfg, a0, d0)
+    h = 1e-4
+
+    def a_at(d):
+        return brentq(lambda a: kin.strut_length(cfg, a, d) - l0, a0 - 0.05, a0 + 0.05,
+                      xtol=1e-14)
+
+    diz = (kin.wheel_z(cfg, a_at(d0 + h)) - kin.wheel_z(cfg, a_at(d0 - h))) / (2 * h)
+    assert -diz == pytest.approx(kin.gamma(cfg, a0, d0), rel=1e-5)
+
+
+def test_geometry_error_when_upper_arm_too_short():
+    bad = C1.with_changes(bc=0.02)
+    with pytest.raises(kin.GeometryError, match="upper arm BC = 20.0000 mm"):
+        kin.points(bad, bad.alpha_la_eq, bad.nominal_link)
+
+
+def test_gamma_table_matches_exact():
+    tab = kin.GammaTable(C2)
+    for d in (0.0, 0.02, 1.0, math.pi / 2, 3.0):
+        assert tab(d) == pytest.approx(kin.gamma(C2, C2.alpha_la_eq, d), abs=1e-9)
