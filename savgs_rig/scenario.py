@@ -223,8 +223,10 @@ def apply_overrides(data: dict, overrides: list[str], source: str) -> dict:
             raise ScenarioError(f"--set {item!r}: empty field name (file {source})")
         try:
             value = yaml.safe_load(text) if text.strip() else ""
-        except yaml.YAMLError:
-            value = text
+        except yaml.YAMLError as exc:
+            problem = getattr(exc, "problem", None) or "not a YAML value"
+            raise ScenarioError(f"--set {item!r}: value is not plain YAML data ({problem}) "
+                                f"(file {source})") from None
         _check_path(parts, item, source)
         node = data
         for p in parts[:-1]:
