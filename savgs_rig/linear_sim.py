@@ -1,0 +1,123 @@
+"""Time-domain simulation of the energy-equivalent linear model with the controller
+in the loop: the thesis's linear virtual experiment (its Simulink model).
+
+Plant: eq. 3.45-3.46, extended by the absolute displacements z_s and z_u, and
+discretised exactly for inputs held over a step (zero-order hold). Each control
+step: u* = -K x (or the filter-aware law), the SAVGS block (Gamma(alpha), range,
+low pass, end stops), the link actuator, then u = Gamma(alpha) * dalpha is
+applied over the next step. The road velocity over a step is the exact mean
+(z_r(t_k+1) - z_r(t_k))/dt, so the tyre deflection stays consistent with z_r.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.linalg import expm
+
+from . import kinematics as kin
+from . import linear_model as lmod
+from . import synthesis
+from .configuration import G_ACC
+from .trace import Trace
+
+
+def extended_plant(lm: lmod.LinearModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous A6, B_u6, B_w6 over s = [x1, x2, dz_s, dz_u, z_s, z_u]."""
+    A = np.zeros((6, 6))
+    A[:4, :4] = lm.A
+    A[4, 2] = 1.0
+    A[5, 3] = 1.0
+    return A, np.concatenate([lm.B_u, [0, 0]]), np.concatenate([lm.B_w, [0, 0]])
+
+
+def discretise_extended(lm: lmod.LinearModel, dt: float):
+    """Exact ZOH discretisation of :func:`extended_plant` [dt in s]."""
+    A, Bu, Bw = extended_plant(lm)
+    M = np.zeros((8, 8))
+    M[:6, :6] = A
+    M[:6, 6] = Bu
+    M[:6, 7] = Bw
+    E = expm(M * dt)
+    return E[:6, :6], E[:6, 6], E[:6, 7]
+
+
+def design_for(setup, lm: lmod.LinearModel):
+    """The controller design of the scenario, or None when passive."""
+    c = setup.scenario.controller
+    w = (c.weights.r1, c.weights.r2, c.weights.r3)
+    if c.type == "lqr":
+        return synthesis.design_lqr(lm, w, regularisation=c.regularisation)
+    if c.type == "lqr_filter_aware":
+        return synthesis.filter_aware_lqr(lm, w, c.cutoff_hz)
+    return None
+
+
+def linear_model_for(setup) -> lmod.LinearModel:
+    return lmod.build_linear_model(setup.cfg, k_eq_form=setup.scenario.k_eq_form)
+
+
+def simulate_linear(setup) -> Trace:
+    """Simulate the scenario on the linear equivalent model; returns a Trace."""
+    from .link_drive import LinkDrive
+
+    scn, cfg = setup.scenario, setup.cfg
+    dt = scn.timestep_s
+    n = int(round(scn.duration_s / dt))
+    t = np.arange(n + 1) * dt
+    z_r = np.asarray(setup.road.height(t), dtype=float)
+    w = np.diff(z_r) / dt  # exact mean road velocity over each step
+    lm = linear_model_for(setup)
+    Ad, Bud, Bwd = discretise_extended(lm, dt)
+    design = design_for(setup, lm)
+
+    s = np.zeros(6)
+    S = np.empty((n + 1, 6))
+    U = np.zeros(n + 1)
+    t0 = time.perf_counter()
+    if design is None:
+        for k in range(n):
+            S[k] = s
+            s = Ad @ s + Bwd * w[k]
+        S[n] = s
+        drive = None
+    else:
+        drive = LinkDrive(setup, design, lm, dt)
+        for k in range(n):
+            S[k] = s
+            u = drive.step(s[:4], k)
+            U[k] = u
+            s = Ad @ s + Bud * u + Bwd * w[k]
+        S[n] = s
+        U[n] = drive.step(s[:4], n)
+    wall = time.perf_counter() - t0
+
+    x1, x2, dz_s, dz_u, z_s, z_u = S.T
+    acc = S[:, :4] @ lm.A[2] + lm.B_u[2] * U
+    f_static = (cfg.m_s + cfg.m_u) * G_ACC
+    dz_r = np.concatenate([w, w[-1:]])
+    tyre_force = f_static - cfg.k_t * x2 - cfg.c_t * (dz_u - dz_r)
+    trace = Trace(t=t, z_r=z_r, dz_r=dz_r, z_s=z_s, z_u=z_u, dz_s=dz_s, dz_u=dz_u,
+                  body_acc=acc, susp_defl=z_s - z_u, strut_defl=x1, tyre_defl=x2,
+                  tyre_force=tyre_force)
+    diag = {"steps": n, "wall_s": wall, "model": "linear", "k_eq_form": lm.k_eq_form,
+            "k_eq_N_per_m": lm.k_eq, "c_eq_Ns_per_m": lm.c_eq,
+            "gamma_nominal_m_per_rad": kin.gamma(cfg, cfg.alpha_la_eq, cfg.nominal_link),
+            "tyre_liftoff_s": float(np.sum(tyre_force[:-1] <= 0.0) * dt)}
+    if drive is not None:
+        drive.fill(trace, U)
+        diag.update(drive.diagnostics())
+    trace.diagnostics = diag
+    return trace
+
+
+def strut_force_linear(cfg, lm: lmod.LinearModel, x1, dx1) -> np.ndarray:
+    """Compressive strut force [N] from the equivalent model's spring-damper state.
+
+    The equivalent force on the body is F* = m_s g - k_eq x1 - c_eq dx1 (eq. 3.30,
+    static load included) and F* = |R| F_Sus (eq. 3.24).
+    """
+    r = abs(kin.installation_ratio(cfg, cfg.alpha_la_eq, cfg.nominal_link))
+    return (cfg.m_s * G_ACC - lm.k_eq * np.asarray(x1) - lm.c_eq * np.asarray(dx1)) / r
+

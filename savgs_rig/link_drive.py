@@ -1,0 +1,157 @@
+"""The controller, the SAVGS block and the link actuator, as one per-step chain.
+
+Shared by the linear and the multibody simulations: each control step takes the
+measured state x = [z_a - z_u, z_u - z_r, dz_s, dz_u] and the link's load
+torque, and returns the link's angle and speed as the actuator achieves them.
+
+    u* = -K x                   (plant LQR; or v = -K z, filter-aware)
+    SAVGS block: u*/Gamma -> integrate -> clamp -> low pass -> (alpha_f, dalpha_f)
+    actuator follows (alpha_f, dalpha_f) under the load torque -> (alpha, dalpha)
+    u = Gamma(alpha) * dalpha   (the equivalent actuator speed actually applied)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import kinematics as kin
+from .savgs_block import SavgsBlock
+
+
+class ControllerFault(RuntimeError):
+    """The controller produced a command that must not be applied (NaN, inf)."""
+
+
+class IdealLink:
+    """An actuator that follows the filtered command exactly (the thesis's linear runs)."""
+
+    name = "ideal"
+    limits = None
+
+    def step(self, angle_cmd: float, speed_cmd: float, load_torque: float, dt: float):
+        return angle_cmd, speed_cmd
+
+    def reset(self, angle: float) -> None:
+        pass
+
+
+def make_actuator(kind: str, start: float):
+    """Link actuator by scenario name: ideal, servo (MG996R), dc_thesis, dc_datasheet."""
+    if kind == "ideal":
+        return IdealLink()
+    from . import actuators
+
+    return actuators.make_link_actuator(kind, start=start)
+
+
+class LinkDrive:
+    """Controller + SAVGS block + actuator for one run.
+
+    Parameters
+    ----------
+    setup : runner.Setup
+    design : synthesis.LqrDesign
+    lm : linear_model.LinearModel
+    dt : float
+        Control period [s].
+    load_torque : callable (x, angle, speed) -> torque [N m], optional
+        The link's load; the linear model derives it from the equivalent strut
+        force, the multibody rig passes its own reaction.
+    """
+
+    def __init__(self, setup, design, lm, dt: float, load_torque=None, n_max: int | None = None):
+        c = setup.scenario.controller
+        cfg = setup.cfg
+        self.cfg = cfg
+        self.dt = dt
+        self.kind = design.kind
+        self.K = np.asarray(design.K, dtype=float)
+        self.start = cfg.nominal_link
+        self.gamma = kin.GammaTable(cfg)
+        self.actuator = make_actuator(c.actuator, self.start)
+        limits = getattr(self.actuator, "limits", None)
+        speed_limit = None if limits is None else limits.max_speed
+        lo, hi = (math.radians(v) for v in c.link_range_deg)
+        self.block = SavgsBlock(self.gamma, (lo, hi), c.cutoff_hz, dt, speed_limit=speed_limit,
+                                start=self.start)
+        self.link_range = (lo, hi)
+        self.gamma = self.block.gamma  # the block's fast float spline of the same table
+        self.load_torque = load_torque or self._linear_torque(lm)
+        self.lm = lm
+        self._angle = self.start
+        self._speed = 0.0
+        self._rows: list[tuple] = []
+
+    def _linear_torque(self, lm):
+        cfg = self.cfg
+        r = abs(kin.installation_ratio(cfg, cfg.alpha_la_eq, cfg.nominal_link))
+        from .configuration import G_ACC
+
+        f0 = cfg.m_s * G_ACC
+        grid = np.linspace(0.0, math.pi, 1801)
+        dl = np.array([kin.dl_dd(cfg, cfg.alpha_la_eq, d) for d in grid])
+
+        def torque(x, angle, speed, u):
+            # Compressive strut force from the equivalent spring-damper (eq. 3.24,
+            # 3.30): F* = m_s g - k_eq x1 - c_eq dx1, dx1 = dz_s - u - dz_u.
+            dx1 = x[2] - u - x[3]
+            f = (f0 - lm.k_eq * x[0] - lm.c_eq * dx1) / r
+            return f * float(np.interp(angle, grid, dl))
+
+        return torque
+
+    def command(self, x) -> float:
+        """The controller's u* [m/s] for measured state x."""
+        if self.kind == "filter_aware":
+            a_star, a, da = self.block.state
+            z = np.array([x[0], x[1], x[2], x[3], a_star - self.start, a - self.start, da])
+            v = -float(self.K @ z)
+            return v * max(self.gamma(a_star), self.block.gamma_floor)
+        return -float(self.K @ np.asarray(x[:4]))
+
+    def step(self, x, k: int) -> float:
+        """One control step; returns u = Gamma(alpha) dalpha to apply [m/s]."""
+        u_star = self.command(x)
+        if not math.isfinite(u_star):
+            raise ControllerFault(f"controller returned u* = {u_star} at step {k} "
+                                  f"(t = {k * self.dt:.6f} s); refusing to apply it")
+        out = self.block.step(u_star)
+        u_prev = self.gamma(self._angle) * self._speed
+        torque = self.load_torque(x, self._angle, self._speed, u_prev)
+        angle, speed = self.actuator.step(out.alpha, out.alpha_dot, torque, self.dt)
+        lo, hi = self.link_range
+        angle = min(max(angle, lo), hi)
+        self._angle, self._speed = angle, speed
+        u = self.gamma(angle) * speed
+        self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop))
+        return u
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        a = np.array(self._rows, dtype=float)
+        return {"u_star": a[:, 0], "link_angle_cmd": a[:, 1], "link_angle": a[:, 2],
+                "link_speed": a[:, 3], "link_torque": a[:, 4], "at_stop": a[:, 5]}
+
+    def fill(self, trace, u) -> None:
+        a = self.arrays()
+        trace.u_star = a["u_star"]
+        trace.u = np.asarray(u, dtype=float)
+        trace.link_angle_cmd = a["link_angle_cmd"]
+        trace.link_angle = a["link_angle"]
+        trace.link_speed = a["link_speed"]
+        trace.link_torque = a["link_torque"]
+        trace.link_power = a["link_torque"] * a["link_speed"]
+        self._at_stop = a["at_stop"]
+
+    def diagnostics(self) -> dict:
+        from .link_load import link_stats
+
+        a = self.arrays()
+        limits = getattr(self.actuator, "limits", None)
+        stats = link_stats(a["link_angle"], a["link_speed"], a["link_torque"], limits)
+        stats["range_rad"] = list(self.link_range)
+        stats["time_at_link_stop_s"] = float(np.sum(a["at_stop"]) * self.dt)
+        stats["actuator"] = getattr(self.actuator, "name", "ideal")
+        return {"link": stats, "controller_gain": self.K.tolist(),
+                "controller_kind": self.kind}
