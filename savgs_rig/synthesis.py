@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 
 import control
 import numpy as np
+import scipy.linalg as sla
 
 from .linear_model import DEFAULT_ZETA, LinearModel, filtered_plant
 
@@ -170,15 +171,55 @@ def _solve(A, B, Q, R, N, what: str):
     Ps = np.asarray(Ps, dtype=float)
     if not (np.all(np.isfinite(K)) and np.all(np.isfinite(Ps))):
         raise SynthesisError(f"{what}: the Riccati solver returned non-finite values")
+    residual = riccati_residual(A, B, Qs, Rs, Ns, Ps)
+    refined = 0
+    if residual > _RESIDUAL_TOL and np.max(np.linalg.eigvals(A - B @ K).real) < 0:
+        K, Ps, residual, refined = _newton_refine(A, B, Qs, Rs, Ns, K, Ps, residual)
     P = Ps / scale
     poles = np.linalg.eigvals(A - B @ K)
     poles = poles[np.argsort(poles.real, kind="stable")]
-    residual = riccati_residual(A, B, Qs, Rs, Ns, Ps)
     if residual > _RESIDUAL_TOL:
-        raise SynthesisError(f"{what}: Riccati residual {residual:.2e} exceeds "
-                             f"{_RESIDUAL_TOL:.0e}: the weights' spread is beyond double "
-                             f"precision")
-    return K, P, poles, residual, scale
+        raise SynthesisError(f"{what}: no accurate Riccati solution (relative residual "
+                             f"{residual:.2e}, expected <= {_RESIDUAL_TOL:.0e}, also after "
+                             f"Newton refinement): the cost's terms span more orders of "
+                             f"magnitude than double precision resolves; bring the weights' "
+                             f"ratios closer")
+    return K, P, poles, residual, scale, refined
+
+
+def _newton_refine(A, B, Q, R, N, K, P, residual, max_iter: int = 8):
+    """Newton-Kleinman steps from a stabilising gain (each one Lyapunov solve).
+
+    For wide weight spreads the Schur-based solver returns a stabilising but
+    inaccurate P (relative residual ~1e-5); Newton's method converges
+    quadratically from any stabilising gain. Returns the best (K, P, residual,
+    steps) found; a step that loses stability or does not improve ends it.
+    """
+    Rinv_NT = np.linalg.solve(R, N.T)
+    At = A - B @ Rinv_NT
+    Qt = Q - N @ Rinv_NT
+    best = (K, P, residual, 0)
+    Kv = K - Rinv_NT
+    for it in range(1, max_iter + 1):
+        Ai = At - B @ Kv
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                Pn = sla.solve_continuous_lyapunov(Ai.T, -(Qt + Kv.T @ R @ Kv))
+        except (ValueError, np.linalg.LinAlgError):
+            break
+        Pn = 0.5 * (Pn + Pn.T)
+        Kv = np.linalg.solve(R, B.T @ Pn)
+        Kn = Kv + Rinv_NT
+        if not (np.all(np.isfinite(Kn)) and np.max(np.linalg.eigvals(A - B @ Kn).real) < 0):
+            break
+        res = riccati_residual(A, B, Q, R, N, Pn)
+        if res >= best[2]:
+            break
+        best = (Kn, Pn, res, it)
+        if res < 1e-13:
+            break
+    return best
 
 
 def design_lqr(lm: LinearModel, weights, regularisation: float = DEFAULT_REGULARISATION,
@@ -215,13 +256,13 @@ def design_lqr(lm: LinearModel, weights, regularisation: float = DEFAULT_REGULAR
     Q = Q.copy()
     Q[2, 2] += regularisation * float(np.trace(Q))
     what = f"{lm.config} LQR with weights {w}, regularisation {regularisation:g}"
-    K, P, poles, residual, scale = _solve(lm.A, lm.B_u[:, None], Q, R, N, what)
+    K, P, poles, residual, scale, refined = _solve(lm.A, lm.B_u[:, None], Q, R, N, what)
     if require_stable and not np.max(poles.real) < 0:
         raise SynthesisError(f"{what}: closed loop not asymptotically stable, slowest pole "
                              f"{poles[-1]:.3e} 1/s")
     return LqrDesign(K=K.ravel(), poles=poles, riccati_residual=residual, weights=w,
                      regularisation=float(regularisation), P=P, Q=Q, R=R, N=N, kind="plant",
-                     info={"scale": scale})
+                     info={"scale": scale, "newton_steps": refined})
 
 
 def filter_aware_weights(lm: LinearModel, weights, cutoff_hz: float, gamma: float | None = None,
@@ -296,14 +337,15 @@ def filter_aware_lqr(lm: LinearModel, weights, cutoff_hz: float, gamma: float | 
     Q[2, 2] += regularisation * float(np.trace(Q))
     what = (f"{lm.config} filter-aware LQR with weights {w}, f_c {cutoff_hz:g} Hz, "
             f"q_alpha {qa:.3g}, r_v {rv:.3g}")
-    K, P, poles, residual, scale = _solve(A, B_v[:, None], Q, R, N, what)
+    K, P, poles, residual, scale, refined = _solve(A, B_v[:, None], Q, R, N, what)
     if not np.max(poles.real) < 0:
         raise SynthesisError(f"{what}: closed loop not asymptotically stable, slowest pole "
                              f"{poles[-1]:.3e} 1/s")
     return LqrDesign(K=K.ravel(), poles=poles, riccati_residual=residual, weights=w,
                      regularisation=float(regularisation), P=P, Q=Q, R=R, N=N,
                      kind="filter_aware",
-                     info={"scale": scale, "link_stroke_weight": qa, "command_weight": rv,
+                     info={"scale": scale, "newton_steps": refined, "link_stroke_weight": qa,
+                           "command_weight": rv,
                            "cutoff_hz": float(cutoff_hz),
                            "gamma": lm.gamma if gamma is None else float(gamma),
                            "zeta": float(zeta)})
