@@ -1,4 +1,5 @@
-"""Link actuators: DC motor speed loop (thesis section 3.2.3, SPEC section 4) and servo."""
+"""Link actuators (DC motor speed loop, thesis section 3.2.3, SPEC section 4; reduced
+servo) and the link load they carry (torque eq. 3.3, power, statistics)."""
 
 import math
 from dataclasses import replace
@@ -6,15 +7,27 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from savgs_rig import kinematics as kin
 from savgs_rig.actuators import (
     DATASHEET_DC_MOTOR,
     DATASHEET_SPEED_LOOP,
     THESIS_DC_MOTOR,
     THESIS_SPEED_LOOP,
+    ActuatorLimits,
     DcMotorServo,
     ServoMG996R,
     speed_loop,
     speed_loop_metrics,
+)
+from savgs_rig.configuration import C1, C2, G_ACC
+from savgs_rig.link_load import (
+    equivalent_strut_force,
+    link_stats,
+    link_torque,
+    link_torque_linear,
+    static_link_torque,
+    strut_force_linear,
+    strut_length_rate,
 )
 
 
@@ -213,3 +226,93 @@ def test_servo_end_stops_and_bad_input():
     assert a == math.pi and v == 0.0 and s.at_stop
     with pytest.raises(ValueError, match="finite"):
         s.step(1.0, math.inf, 0.0, 1e-3)
+
+
+# --------------------------------------------------------------- link torque and power
+
+
+
+@pytest.mark.parametrize("cfg, gamma_mm", [(C1, 6.926), (C2, 7.562)])
+def test_static_preload_is_ms_g_gamma(cfg, gamma_mm):
+    # SPEC section 4: the link's static preload is m_s g Gamma, about 0.031 N m at
+    # nominal (C1). Closed form with the SPEC's Gamma (6.926 / 7.562 mm/rad, four
+    # digits, at the "static" arm angle: within 0.05 % of the equilibrium value)
+    # against -F dl/dd with F = m_s g/|R| from the kinematics: 0.2 %.
+    expected = cfg.m_s * G_ACC * gamma_mm * 1e-3
+    t = static_link_torque(cfg)
+    assert t == pytest.approx(expected, rel=2e-3)
+    assert t > 0.0          # the actuator pushes towards larger d, shortening the strut
+    if cfg is C1:
+        assert t == pytest.approx(0.031, abs=5e-4)
+
+
+@pytest.mark.parametrize("cfg", [C1, C2])
+def test_strut_length_rate_matches_finite_difference(cfg):
+    # eq. 3.13 in closed form against the kinematics' central difference (its
+    # truncation and rounding errors are ~1e-11 m/rad): 1e-9 m/rad.
+    for a in (cfg.alpha_la_eq, math.radians(-5.0), math.radians(-10.0)):
+        for d in np.linspace(0.0, math.pi, 13):
+            assert strut_length_rate(cfg, a, d) == pytest.approx(
+                kin.dl_dd(cfg, a, float(d)), abs=1e-9)
+
+
+@pytest.mark.parametrize("cfg", [C1, C2])
+def test_linear_model_link_torque_and_power(cfg):
+    gamma = kin.GammaTable(cfg)
+    # at equilibrium (x = 0, u = 0) F* Gamma is the static preload from -F dl/dd
+    t0 = link_torque_linear(cfg, np.zeros(4), 0.0, cfg.nominal_link, gamma)
+    assert float(t0) == pytest.approx(static_link_torque(cfg), rel=1e-6)
+    # the strut force from the equivalent state: m_s g/|R| at rest (eq. 3.7), and a
+    # strut extension x1 unloads the strut by k |R| x1 (k_eq = k R^2 through F = F*/|R|)
+    r = abs(kin.installation_ratio(cfg, cfg.alpha_la_eq, cfg.nominal_link))
+    assert float(strut_force_linear(cfg, np.zeros(4), 0.0)) == pytest.approx(
+        kin.static_strut_force(cfg, cfg.alpha_la_eq, cfg.nominal_link), rel=1e-12)
+    x = np.array([1e-3, 0.0, 0.0, 0.0])
+    df = strut_force_linear(cfg, x, 0.0) - strut_force_linear(cfg, np.zeros(4), 0.0)
+    assert float(df) == pytest.approx(-cfg.k_sus * r * 1e-3, rel=1e-9)
+    # eq. 3.2: actuator power T_SL dalpha/dt equals F* u when u = Gamma dalpha/dt
+    rng = np.random.default_rng(1)
+    xs = rng.normal(0.0, [2e-3, 1e-3, 0.05, 0.1], size=(50, 4))
+    angles = rng.uniform(0.5, 2.5, 50)
+    rates = rng.normal(0.0, 1.0, 50)
+    u = gamma(angles) * rates
+    power = link_torque_linear(cfg, xs, u, angles, gamma) * rates
+    np.testing.assert_allclose(power, equivalent_strut_force(cfg, xs, u) * u, rtol=1e-12)
+    # and through the physical route -F dl/dd with F = F*/|R| (R at the link's angle;
+    # both routes differentiate numerically or tabulate: 1e-6)
+    np.testing.assert_allclose(
+        link_torque(cfg, cfg.alpha_la_eq, angles,
+                    strut_force_linear(cfg, xs, u, link_angle=angles)),
+        link_torque_linear(cfg, xs, u, angles,
+                           lambda d: np.array([kin.gamma(cfg, cfg.alpha_la_eq, v)
+                                               for v in d])), rtol=1e-6)
+
+
+def test_link_stats_values_and_verdicts():
+    # A sine of amplitude A has rms A/sqrt(2) (sampled over whole periods: exact).
+    t = np.arange(1000) / 1000.0
+    angle = math.pi / 2 + 0.2 * np.sin(2 * math.pi * 5 * t)
+    speed = 0.2 * 2 * math.pi * 5 * np.cos(2 * math.pi * 5 * t)
+    torque = 0.031 + 0.1 * np.sin(2 * math.pi * 5 * t)
+    lim = ActuatorLimits("test", max_speed=6.3, max_torque=0.92)
+    s = link_stats(angle, speed, torque, lim, link_range=(math.radians(20), math.radians(160)))
+    assert s["speed_rms_rad_per_s"] == pytest.approx(2 * math.pi / math.sqrt(2), rel=1e-9)
+    assert s["speed_peak_rad_per_s"] == pytest.approx(2 * math.pi, rel=1e-9)
+    assert s["torque_rms_N_m"] == pytest.approx(math.sqrt(0.031**2 + 0.1**2 / 2), rel=1e-9)
+    assert s["torque_mean_N_m"] == pytest.approx(0.031, rel=1e-9)
+    assert s["power_rms_W"] == pytest.approx(
+        float(np.sqrt(np.mean((torque * speed) ** 2))), rel=1e-12)
+    assert s["within_limits"] and s["limits_broken"] == []
+    assert link_stats(angle, speed, torque, ActuatorLimits("slow", 6.0, 0.92))[
+        "limits_broken"] == ["speed"]
+    assert link_stats(angle, speed, torque, ActuatorLimits("weak", 7.0, 0.1))[
+        "limits_broken"] == ["torque"]
+    assert link_stats(angle, speed, torque, lim, link_range=(0.0, 1.7))[
+        "limits_broken"] == ["range"]
+    bad = speed.copy()
+    bad[3] = math.nan
+    assert not link_stats(angle, bad, torque, lim)["within_limits"]
+    # a servo running exactly at its limit is inside it
+    servo = ServoMG996R()
+    flat = np.full(10, servo.limits.max_speed)
+    assert link_stats(np.full(10, 1.0), flat, np.zeros(10), servo.limits)["within_limits"]
