@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -220,9 +221,12 @@ def format_summary(s: dict) -> str:
             lines.append(f"  {k:<12}{v * f:>12.5g}  {u}")
     link = s.get("link")
     if link:
-        lines.append(f"  link: speed peak {link['speed_peak_rad_s']:.3g} rad/s, torque peak "
-                     f"{link['torque_peak_Nm']:.3g} N m, power peak {link['power_peak_W']:.3g} W, "
-                     f"within limits: {link['within_limits']}")
+        lines.append(f"  link [{link['actuator']}]: angle {math.degrees(link['angle_min_rad']):.1f}"
+                     f"..{math.degrees(link['angle_max_rad']):.1f} deg, speed peak "
+                     f"{link['speed_peak_rad_per_s']:.3g} rad/s, torque peak "
+                     f"{link['torque_peak_N_m']:.3g} N m, power peak {link['power_peak_W']:.3g} W")
+        broken = ", ".join(link["limits_broken"]) or "none"
+        lines.append(f"  link within limits: {link['within_limits']} (broken: {broken})")
     c = s["constraints"]
     lines.append(f"  constraints (rms <= y_max/3): susp {c['susp_defl_ok']}, "
                  f"tyre {c['tyre_defl_ok']}")

@@ -37,13 +37,23 @@ class IdealLink:
         pass
 
 
-def make_actuator(kind: str, start: float):
-    """Link actuator by scenario name: ideal, servo (MG996R), dc_thesis, dc_datasheet."""
+def make_actuator(kind: str, start: float, link_range: tuple[float, float]):
+    """Link actuator by scenario name.
+
+    ``ideal`` (the filtered command, exactly), ``servo`` (reduced MG996R at 4.8 V,
+    the default), ``dc_thesis`` / ``dc_datasheet`` (the DC motor of Table 3.2 with
+    its speed loop, thesis or datasheet parameter set, driving the link directly).
+    """
     if kind == "ideal":
         return IdealLink()
     from . import actuators
 
-    return actuators.make_link_actuator(kind, start=start)
+    if kind == "servo":
+        return actuators.ServoMG996R(angle_range=link_range, start=start)
+    if kind in ("dc_thesis", "dc_datasheet"):
+        params = actuators.DC_MOTORS[kind.removeprefix("dc_")]
+        return actuators.DcMotorServo(params, angle_range=link_range, start=start)
+    raise ValueError(f"unknown actuator {kind!r}; valid: ideal, servo, dc_thesis, dc_datasheet")
 
 
 class LinkDrive:
@@ -70,10 +80,10 @@ class LinkDrive:
         self.K = np.asarray(design.K, dtype=float)
         self.start = cfg.nominal_link
         self.gamma = kin.GammaTable(cfg)
-        self.actuator = make_actuator(c.actuator, self.start)
+        lo, hi = (math.radians(v) for v in c.link_range_deg)
+        self.actuator = make_actuator(c.actuator, self.start, (lo, hi))
         limits = getattr(self.actuator, "limits", None)
         speed_limit = None if limits is None else limits.max_speed
-        lo, hi = (math.radians(v) for v in c.link_range_deg)
         self.block = SavgsBlock(self.gamma, (lo, hi), c.cutoff_hz, dt, speed_limit=speed_limit,
                                 start=self.start)
         self.link_range = (lo, hi)
@@ -149,8 +159,8 @@ class LinkDrive:
 
         a = self.arrays()
         limits = getattr(self.actuator, "limits", None)
-        stats = link_stats(a["link_angle"], a["link_speed"], a["link_torque"], limits)
-        stats["range_rad"] = list(self.link_range)
+        stats = link_stats(a["link_angle"], a["link_speed"], a["link_torque"], limits,
+                           link_range=self.link_range)
         stats["time_at_link_stop_s"] = float(np.sum(a["at_stop"]) * self.dt)
         stats["actuator"] = getattr(self.actuator, "name", "ideal")
         return {"link": stats, "controller_gain": self.K.tolist(),
