@@ -1,0 +1,218 @@
+"""LQR synthesis and weight grids: Riccati residuals, poles, the zero pole, errors."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from savgs_rig import carpet
+from savgs_rig import linear_model as L
+from savgs_rig import synthesis as S
+from savgs_rig.configuration import C1, C2
+
+LM = {c.name: L.build_linear_model(c) for c in (C1, C2)}
+
+# SPEC section 7 weight ranges: multibody carpet r2 = 1, r1 1e-10..1e-3, r3 10..1e6;
+# linear carpet r1 = 1 with r2, r3 over decades.
+MB_GRID = [(r1, 1.0, r3) for r1 in np.logspace(-10, -3, 8) for r3 in np.logspace(1, 6, 6)]
+LIN_GRID = [(1.0, r2, r3) for r2 in np.logspace(-2, 8, 6) for r3 in np.logspace(-2, 8, 6)]
+
+
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_gain_against_scipy_care(name):
+    # The gain from python-control's lqr (scaled) against scipy's CARE with the
+    # cross term solved directly: K = R^-1 (B^T P + N^T); 1e-8 relative.
+    lm = LM[name]
+    d = S.design_lqr(lm, (1e-4, 1.0, 1e4))
+    B = lm.B_u[:, None]
+    P = sla.solve_continuous_are(lm.A, B, d.Q, d.R, s=d.N)
+    K = np.linalg.solve(d.R, B.T @ P + d.N.T).ravel()
+    np.testing.assert_allclose(d.K, K, rtol=1e-8)
+    # Riccati residual of the returned P, recomputed here (relative, machine level).
+    assert S.riccati_residual(lm.A, B, d.Q, d.R, d.N, d.P) < 1e-9
+    assert d.riccati_residual < 1e-9
+
+
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_regularised_poles_strictly_stable_over_thesis_ranges(name):
+    # SPEC section 4: with the body-velocity weight (1e-6 trace Q) every design
+    # in the thesis's ranges stabilises, the former zero pole at about -1 to -6
+    # 1/s (we allow -0.5..-10: the r1 = 1 carpet sits near -0.9).
+    lm = LM[name]
+    for w in MB_GRID + LIN_GRID:
+        d = S.design_lqr(lm, w)
+        assert np.all(np.isfinite(d.K)), w
+        assert d.riccati_residual < 1e-6, w
+        np.testing.assert_allclose(np.sort_complex(d.poles),
+                                   np.sort_complex(np.linalg.eigvals(lm.A - np.outer(lm.B_u, d.K))),
+                                   rtol=1e-9, atol=1e-9)
+        assert -10.0 < d.poles[-1].real < -0.5, (w, d.poles[-1])
+
+
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_invariant_zero_at_origin(name):
+    # SPEC section 4: (A, B_u, C, D) has a transmission zero at s = 0, the
+    # Rosenbrock matrix [[A, B], [C, D]] has rank 4 of 5.
+    lm = LM[name]
+    M = np.block([[lm.A, lm.B_u[:, None]], [lm.C, lm.D[:, None]]])
+    assert np.linalg.matrix_rank(M) == 4
+
+
+@pytest.mark.parametrize("w", [(1.0, 1.0, 1.0), (1.0, 1e4, 1e6), (1e-6, 1.0, 1e3),
+                               (1e-4, 1.0, 10.0)])
+def test_unregularised_thesis_design_has_zero_pole(w):
+    # SPEC section 4: the thesis's cost leaves a closed-loop pole at s = 0 (about
+    # 1e-7 1/s in floating point): |s| < 1e-4, where the solver succeeds at all.
+    for lm in LM.values():
+        try:
+            d = S.design_lqr(lm, w, regularisation=0.0, require_stable=False)
+        except S.SynthesisError as exc:
+            assert "Riccati" in str(exc)  # the other documented outcome
+            continue
+        assert abs(d.poles[-1]) < 1e-4, (lm.config, w, d.poles[-1])
+        # The same weights regularised: the pole leaves the origin.
+        assert S.design_lqr(lm, w).poles[-1].real < -0.5
+
+
+def test_extreme_weights_give_gain_or_clear_error():
+    # Weights 1e-30 .. 1e28 (the thesis's 1e24-1e28 included): a stabilising,
+    # finite gain with a small residual, or SynthesisError; never NaN or a crash.
+    values = [0.0, 1e-30, 1e-10, 1.0, 1e6, 1e24, 1e28]
+    lm = LM["C1"]
+    outcomes = {"gain": 0, "error": 0}
+    for w in itertools.product(values, repeat=3):
+        try:
+            d = S.design_lqr(lm, w)
+        except S.SynthesisError as exc:
+            assert str(exc)
+            outcomes["error"] += 1
+            continue
+        assert np.all(np.isfinite(d.K)) and np.all(np.isfinite(d.poles))
+        assert d.poles[-1].real < 0 and d.riccati_residual < 1e-6
+        outcomes["gain"] += 1
+    # Both outcomes occur: a uniform scale of any size is solvable, spreads of
+    # ~1e30 are not.
+    assert outcomes["gain"] > 0 and outcomes["error"] > 0
+    # (K[1] is ~1e-6 of the others here: compare against max |K|.)
+    ref = S.design_lqr(lm, (1, 1, 1)).K
+    for scale in (1e-30, 1e28):
+        d = S.design_lqr(lm, (scale, scale, scale))
+        assert np.max(np.abs(d.K - ref)) < 1e-6 * np.max(np.abs(ref))
+
+
+def test_common_weight_scale_leaves_gain_unchanged():
+    # J -> c J does not change the minimiser (1e-8 relative).
+    lm = LM["C2"]
+    base = S.design_lqr(lm, (1e-4, 1.0, 1e4)).K
+    np.testing.assert_allclose(S.design_lqr(lm, (1e2, 1e6, 1e10)).K, base, rtol=1e-8)
+
+
+@pytest.mark.parametrize("weights, match", [
+    ((0.0, 0.0, 0.0), "all zero"),
+    ((-1.0, 1.0, 1.0), ">= 0"),
+    ((1.0, -1e-3, 1.0), ">= 0"),
+    ((1.0, math.nan, 1.0), "finite"),
+    ((0.0, 1.0, 1.0), "r1 must be > 0"),
+    ((1.0, 1.0), "three numbers"),
+])
+def test_infeasible_weights_raise(weights, match):
+    with pytest.raises(S.SynthesisError, match=match):
+        S.design_lqr(LM["C1"], weights)
+    assert issubclass(S.SynthesisError, ValueError)
+
+
+def test_cross_term_psd_check():
+    # Q - N R^-1 N^T >= 0 holds by construction (C^T (W - W D D^T W / D^T W D) C);
+    # a deliberately indefinite one is refused (python-control issue #252).
+    lm = LM["C1"]
+    Q, R, N = S.output_weights(lm, (1.0, 1e4, 1e6))
+    Qt = Q - N @ np.linalg.solve(R, N.T)
+    assert np.min(np.linalg.eigvalsh(Qt)) > -1e-12 * np.linalg.norm(Q)
+    with pytest.raises(S.SynthesisError, match="positive semidefinite"):
+        S._solve(lm.A, lm.B_u[:, None], Q, R, 10 * N, "test")
+
+
+@pytest.mark.parametrize("cutoff_hz", [0.7, 2.5])
+def test_filter_aware_design(cutoff_hz):
+    # Filter-aware LQR over [x, alpha*, alpha, dalpha]: small Riccati residual,
+    # the whole 7-state loop asymptotically stable (the link-angle weight removes
+    # the zero pole and the drift), poles equal to eig(A_aug - B_v K).
+    lm = LM["C1"]
+    d = S.filter_aware_lqr(lm, (1.0, 1e4, 1e6), cutoff_hz)
+    assert d.K.shape == (7,) and d.kind == "filter_aware"
+    assert d.riccati_residual < 1e-8
+    loop = L.filter_aware_loop(lm, d.K, cutoff_hz)
+    np.testing.assert_allclose(np.sort_complex(L.loop_poles(loop)), np.sort_complex(d.poles),
+                               rtol=1e-8, atol=1e-8)
+    assert d.poles[-1].real < 0
+    with pytest.raises(S.SynthesisError, match="link_stroke_weight"):
+        S.filter_aware_lqr(lm, (1.0, 1e4, 1e6), cutoff_hz, link_stroke_weight=0.0)
+
+
+def test_batch_lqr_equals_design_lqr():
+    # The grid's batched Hamiltonian solver must give the gains design_lqr gives
+    # (1e-7 of |K|), including points it hands back to design_lqr.
+    lm = LM["C1"]
+    W = np.array(MB_GRID[::5] + LIN_GRID[::5] + [(1e-30, 1.0, 1e28)])
+    K, solved, _ = carpet.batch_lqr(lm, W)
+    for g, w in enumerate(W):
+        try:
+            ref = S.design_lqr(lm, w).K
+        except S.SynthesisError:
+            assert not solved[g] and np.all(np.isnan(K[g]))
+            continue
+        assert solved[g]
+        assert np.max(np.abs(K[g] - ref)) < 1e-7 * np.max(np.abs(ref)), w
+
+
+def test_weight_grid_matches_exact_rms():
+    # Every grid value equals exact_rms of the augmented loop built one at a time
+    # (1e-8 relative); stability flags equal is_stable.
+    lm = LM["C2"]
+    r2, r3 = np.logspace(-2, 8, 4), np.logspace(0, 8, 3)
+    V = 7.7e-4
+    g = carpet.weight_grid(lm, 1.0, r2, r3, 2.5, V=V)
+    for i, j in itertools.product(range(4), range(3)):
+        loop = L.augmented_loop(lm, S.design_lqr(lm, (1.0, r2[i], r3[j])).K, 2.5)
+        assert g.stable[i, j] == L.is_stable(loop)
+        if not g.stable[i, j]:
+            assert np.isnan(g.rms["body_acc"][i, j])
+            continue
+        ex = L.exact_rms(loop, V)
+        for k in carpet.GRID_OUTPUTS:
+            assert g.rms[k][i, j] == pytest.approx(ex[k], rel=1e-8), (i, j, k)
+        assert g.link_drift_gain[i, j] == pytest.approx(L.link_drift_gain(loop), rel=1e-8)
+    assert g.passive["tyre_defl"] == pytest.approx(
+        L.normalised_rms(L.passive_loop(lm))["tyre_defl"], rel=1e-12)
+
+
+def test_bump_grid_matches_single_simulation():
+    # The batched bump simulation against simulate_lti of one loop (FOH, same dt):
+    # rms and peaks to 1e-9 relative; the selection honours its constraints.
+    from savgs_rig.roads import CamBump
+
+    lm = LM["C1"]
+    # (r1, r3) = (1e-8, 1e5) is unstable through the 0.7 Hz filter: flagged, NaN.
+    r1v, r3v = np.array([1e-8, 1e-5]), np.array([1e2, 1e5])
+    g = carpet.bump_grid(lm, r1v, r3v, cutoff_hz=0.7)
+    road = CamBump()
+    t = np.arange(8001) * 1e-3
+    assert not g.stable[0, 1] and np.isnan(g.rms["body_acc"][0, 1])
+    for i, j in itertools.product(range(2), range(2)):
+        loop = L.augmented_loop(lm, S.design_lqr(lm, (r1v[i], 1.0, r3v[j])).K, 0.7)
+        assert g.stable[i, j] == L.is_stable(loop)
+        if not g.stable[i, j]:
+            continue
+        run = L.simulate_lti(loop, road.velocity(t), 1e-3, hold="foh")
+        for k in ("body_acc", "susp_defl", "tyre_defl", "link_speed"):
+            ref = np.sqrt(np.mean(run.outputs[k] ** 2))
+            assert g.rms[k][i, j] == pytest.approx(ref, rel=1e-9), k
+        assert g.peak_link_speed[i, j] == pytest.approx(
+            np.max(np.abs(run.outputs["link_speed"])), rel=1e-9)
+    choice = carpet.best_bump_weights(g, max_link_speed=1e3,
+                                      link_range=(0.0, math.pi))
+    if choice is not None:
+        assert choice.rms["tyre_defl"] <= g.passive["tyre_defl"]
+        assert choice.rms["susp_defl"] <= g.passive["susp_defl"]
