@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from . import kinematics as kin
+from .configuration import G_ACC
 from .savgs_block import SavgsBlock
 
 
@@ -96,19 +97,15 @@ class LinkDrive:
 
     def _linear_torque(self, lm):
         cfg = self.cfg
-        r = abs(kin.installation_ratio(cfg, cfg.alpha_la_eq, cfg.nominal_link))
-        from .configuration import G_ACC
-
         f0 = cfg.m_s * G_ACC
-        grid = np.linspace(0.0, math.pi, 1801)
-        dl = np.array([kin.dl_dd(cfg, cfg.alpha_la_eq, d) for d in grid])
+        gamma = self.gamma
 
         def torque(x, angle, speed, u):
-            # Compressive strut force from the equivalent spring-damper (eq. 3.24,
-            # 3.30): F* = m_s g - k_eq x1 - c_eq dx1, dx1 = dz_s - u - dz_u.
+            # T_SL = F* Gamma(alpha) (link_load module, eq. 3.2-3.3, 3.24) with the
+            # equivalent strut force F* = m_s g - k_eq x1 - c_eq dx1 (eq. 3.30),
+            # dx1 = dz_s - u - dz_u; positive along increasing link rotation.
             dx1 = x[2] - u - x[3]
-            f = (f0 - lm.k_eq * x[0] - lm.c_eq * dx1) / r
-            return f * float(np.interp(angle, grid, dl))
+            return (f0 - lm.k_eq * x[0] - lm.c_eq * dx1) * gamma(angle)
 
         return torque
 
