@@ -408,9 +408,11 @@ class DcMotorServo:
         return m
 
     @staticmethod
-    def _advance(x, phi, gam, u0, u1):
-        return [phi[k][0] * x[0] + phi[k][1] * x[1] + phi[k][2] * x[2]
-                + gam[k][0] * u0 + gam[k][1] * u1 for k in range(3)]
+    def _affine(phi, gam, u0, u1):
+        """Flattened x' = Phi x + c for held inputs (the angle column of Phi is [0,0,1])."""
+        c = [gam[k][0] * u0 + gam[k][1] * u1 for k in range(3)]
+        return (phi[0][0], phi[0][1], phi[1][0], phi[1][1], phi[2][0], phi[2][1],
+                c[0], c[1], c[2])
 
     def step(self, angle_cmd: float, speed_cmd: float, load_torque: float,
              dt: float) -> tuple[float, float]:
@@ -442,41 +444,45 @@ class DcMotorServo:
         n = self.gear_ratio
         w_ref = n * ((1.0 - e) * (angle_cmd - self.angle) / dt + e * speed_cmd)
         t_m = load_torque / n
-        x = [self.current, self.motor_speed, self.angle]
+        i, w, th = self.current, self.motor_speed, self.angle
         k1, k2 = self.gain.K
         nb = self.gain.n_bar
         v_max = self.params.v_max
         saturated = False
-        if v_max is None:
-            x = self._advance(x, full[0], full[1], w_ref, t_m)
+        fast = v_max is None
+        if not fast and self._modal is not None:
+            # closed-loop equilibrium for these inputs, and the bound on V(t)
+            f0 = self._bw[0] * w_ref
+            f1 = self._bt[1] * t_m
+            ai = self._a_cl_inv
+            xe0 = -(ai[0][0] * f0 + ai[0][1] * f1)
+            xe1 = -(ai[1][0] * f0 + ai[1][1] * f1)
+            v_eq = nb * w_ref - k1 * xe0 - k2 * xe1
+            d0, d1 = i - xe0, w - xe1
+            m = self._modal
+            bound = abs(m[0] * d0 + m[1] * d1) + abs(m[2] * d0 + m[3] * d1)
+            fast = abs(v_eq) + bound <= v_max
+        if fast:
+            a00, a01, a10, a11, a20, a21, c0, c1, c2 = self._affine(
+                full[0], full[1], w_ref, t_m)
+            i, w, th = (a00 * i + a01 * w + c0, a10 * i + a11 * w + c1,
+                        th + a20 * i + a21 * w + c2)
         else:
-            fast = False
-            if self._modal is not None:
-                # closed-loop equilibrium for these inputs, and the voltage bound
-                f0 = self._bw[0] * w_ref
-                f1 = self._bt[1] * t_m
-                ai = self._a_cl_inv
-                xe0 = -(ai[0][0] * f0 + ai[0][1] * f1)
-                xe1 = -(ai[1][0] * f0 + ai[1][1] * f1)
-                v_eq = nb * w_ref - k1 * xe0 - k2 * xe1
-                d0, d1 = x[0] - xe0, x[1] - xe1
-                w = self._modal
-                bound = abs(w[0] * d0 + w[1] * d1) + abs(w[2] * d0 + w[3] * d1)
-                fast = abs(v_eq) + bound <= v_max
-            if fast:
-                x = self._advance(x, full[0], full[1], w_ref, t_m)
-            else:
-                for _ in range(n_sub):
-                    v = nb * w_ref - k1 * x[0] - k2 * x[1]
-                    if v > v_max:
-                        x = self._advance(x, sub_ol[0], sub_ol[1], v_max, t_m)
-                        saturated = True
-                    elif v < -v_max:
-                        x = self._advance(x, sub_ol[0], sub_ol[1], -v_max, t_m)
-                        saturated = True
-                    else:
-                        x = self._advance(x, sub_cl[0], sub_cl[1], w_ref, t_m)
-        i, w, th = x
+            cl = self._affine(sub_cl[0], sub_cl[1], w_ref, t_m)
+            op = self._affine(sub_ol[0], sub_ol[1], v_max, t_m)
+            on = self._affine(sub_ol[0], sub_ol[1], -v_max, t_m)
+            for _ in range(n_sub):
+                v = nb * w_ref - k1 * i - k2 * w
+                if v > v_max:
+                    a00, a01, a10, a11, a20, a21, c0, c1, c2 = op
+                    saturated = True
+                elif v < -v_max:
+                    a00, a01, a10, a11, a20, a21, c0, c1, c2 = on
+                    saturated = True
+                else:
+                    a00, a01, a10, a11, a20, a21, c0, c1, c2 = cl
+                i, w, th = (a00 * i + a01 * w + c0, a10 * i + a11 * w + c1,
+                            th + a20 * i + a21 * w + c2)
         at_stop = False
         if self.angle_range is not None:
             lo, hi = self.angle_range
@@ -632,12 +638,13 @@ class ServoMG996R:
         return th, end
 
 
-def benchmark_steps(n: int = 20_000, seed: int = 0) -> dict:
-    """Mean wall time of one actuator step [us], 1 kHz, smooth random commands.
+def benchmark_steps(n: int = 10_000, repeat: int = 5, seed: int = 0) -> dict:
+    """Wall time of one actuator step [us], 1 kHz, smooth random commands.
 
-    Returns ``{"servo": ..., "dc_thesis": ..., "dc_datasheet": ...,
-    "dc_datasheet_saturating": ...}``; the last drives the datasheet motor with
-    reference jumps that saturate its 12 V supply every step (the sub-step path).
+    The best of ``repeat`` runs of ``n`` steps each. Returns ``{"servo": ...,
+    "dc_thesis": ..., "dc_datasheet": ..., "dc_datasheet_saturating": ...}``; the
+    last drives the datasheet motor with reference jumps that saturate its 12 V
+    supply every step (the sub-step path).
     """
     import time
 
@@ -647,17 +654,21 @@ def benchmark_steps(n: int = 20_000, seed: int = 0) -> dict:
     ang = (math.pi / 2 + 0.3 * np.sin(2 * math.pi * 1.3 * t)).tolist()
     spd = (0.3 * 2 * math.pi * 1.3 * np.cos(2 * math.pi * 1.3 * t)).tolist()
     torque = (0.031 + 0.01 * rng.standard_normal(n)).tolist()
-    out = {}
+    square = (math.pi / 2 + 0.5 * np.sign(np.sin(2 * math.pi * 250 * t))).tolist()
     cases = {"servo": (ServoMG996R(), ang, spd),
              "dc_thesis": (DcMotorServo(THESIS_DC_MOTOR), ang, spd),
              "dc_datasheet": (DcMotorServo(DATASHEET_DC_MOTOR), ang, spd),
-             "dc_datasheet_saturating": (DcMotorServo(DATASHEET_DC_MOTOR),
-                                         (math.pi / 2 + 0.5 * np.sign(np.sin(
-                                             2 * math.pi * 250 * t))).tolist(), [0.0] * n)}
+             "dc_datasheet_saturating": (DcMotorServo(DATASHEET_DC_MOTOR), square,
+                                         [0.0] * n)}
+    out = {}
     for key, (act, a, s) in cases.items():
         step = act.step
-        t0 = time.perf_counter()
-        for k in range(n):
-            step(a[k], s[k], torque[k], dt)
-        out[key] = (time.perf_counter() - t0) / n * 1e6
+        best = math.inf
+        for _ in range(repeat):
+            act.reset()
+            t0 = time.perf_counter()
+            for k in range(n):
+                step(a[k], s[k], torque[k], dt)
+            best = min(best, (time.perf_counter() - t0) / n * 1e6)
+        out[key] = best
     return out

@@ -316,11 +316,12 @@ class SavgsBlock:
                            at_stop, floored)
 
 
-def benchmark_step(n: int = 100_000, seed: int = 0) -> float:
-    """Mean wall time of one ``SavgsBlock.step`` [us] (C1 Gamma, case 2, 1 kHz).
+def benchmark_step(n: int = 50_000, repeat: int = 5, seed: int = 0) -> float:
+    """Wall time of one ``SavgsBlock.step`` [us] (C1 Gamma, case 2, 1 kHz).
 
-    A benchmark, not a test: commands are random in +-5 cm/s so the limits and
-    stops are exercised now and then, as in a run.
+    A benchmark, not a test: the best of ``repeat`` runs of ``n`` steps (the
+    least disturbed by other load), with commands random in +-5 cm/s so the
+    limits and stops are exercised now and then, as in a run.
     """
     import time
 
@@ -330,7 +331,11 @@ def benchmark_step(n: int = 100_000, seed: int = 0) -> float:
     block = SavgsBlock(GammaTable(C1), C1.link_range_case2, 2.9, 1e-3, speed_limit=6.0)
     cmds = np.random.default_rng(seed).uniform(-0.05, 0.05, n).tolist()
     step = block.step
-    t0 = time.perf_counter()
-    for c in cmds:
-        step(c)
-    return (time.perf_counter() - t0) / n * 1e6
+    best = math.inf
+    for _ in range(repeat):
+        block.reset()
+        t0 = time.perf_counter()
+        for c in cmds:
+            step(c)
+        best = min(best, (time.perf_counter() - t0) / n * 1e6)
+    return best
