@@ -783,18 +783,16 @@ def simulate_lti(system: LoopSystem, w_samples, dt: float, hold: str = "zoh",
         np.asarray(z0, dtype=float).reshape(n, 1), r, axis=1)
     Z[0] = z
     if hold == "zoh":
-        Ad, Bd = discretise(system, dt, "zoh")
-        BW = Bd[:, None] * W_[None, :-1, :]  # (n, m-1, r)
-        for k in range(m - 1):
-            z = Ad @ z + BW[:, k, :]
-            Z[k + 1] = z
+        Ad, B0 = discretise(system, dt, "zoh")
+        B1 = None
     else:
         Ad, B0, B1 = discretise(system, dt, "foh")
-        dW = np.diff(W_, axis=0)
-        BW = B0[:, None, None] * W_[None, :-1, :] + B1[:, None, None] * dW[None]
-        for k in range(m - 1):
-            z = Ad @ z + BW[:, k, :]
-            Z[k + 1] = z
+    b0, b1 = B0[:, None], (None if B1 is None else B1[:, None])
+    for k in range(m - 1):
+        z = Ad @ z + b0 * W_[k]
+        if b1 is not None:
+            z += b1 * (W_[k + 1] - W_[k])
+        Z[k + 1] = z
     Cm = system.output_matrix()
     Y = np.einsum("oj,mjr->omr", Cm, Z)
     if single:
