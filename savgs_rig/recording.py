@@ -23,13 +23,19 @@ Entity layout (``<prefix>`` is empty for a single run, ``passive/`` and
     scenario/yaml                           the scenario file (static text)
 
 Signals are logged at every sample of the trace (the rms a reader recomputes must
-equal the run's). Poses are decimated to :data:`POSE_RATE_HZ` (200 Hz): smooth
-playback of a 2 Hz bump needs far less, and poses are most of a multibody
-recording's size. A trace without bodies (the linear model) gets a schematic
-quarter car (body box, wheel, road plate) driven by z_s, z_u and z_r.
+equal the run's). Poses are decimated to at most :data:`POSE_RATE_HZ` (200 Hz;
+the multibody run already samples them at 100 Hz): smooth playback of a 2 Hz
+bump needs far less, and poses would otherwise dominate the file. A trace
+without bodies (the linear model) gets a schematic quarter car (body box, wheel,
+road plate) driven by z_s, z_u and z_r.
 
 Files are written atomically: to ``path + ".part"``, closed so that the footer is
 written, then renamed; on any error the partial file is removed.
+
+Importing the Rerun SDK costs about 0.6 s, more than an 8 s multibody run
+itself. :class:`RecordingWriter` starts a helper process that pays it in
+parallel with the simulation; the run then hands its trace over and waits only
+for the write (tens of milliseconds).
 """
 
 from __future__ import annotations
@@ -37,6 +43,10 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import pickle
+import struct
+import subprocess
+import sys
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
@@ -220,6 +230,125 @@ def default_blueprint(prefixes, *, trace_has_link: bool = True):
     )
 
 
+# --------------------------------------------------------------------------- helper process
+
+class RecordingWriter:
+    """Writes recordings from a helper process that imports the Rerun SDK in advance.
+
+    Create it when a run starts (``savgs-rig run`` without ``--no-record``); the
+    helper imports the SDK while the run simulates. :meth:`write_recording` and
+    :meth:`write_comparison_recording` take the module functions' arguments,
+    send them to the helper (pickled, through a pipe) and return when the file is
+    complete, raising what the write raised. If the helper cannot be started or
+    dies, the write happens in this process instead, with the same result.
+    Use as a context manager, or call :meth:`close`.
+    """
+
+    def __init__(self):
+        self._proc = None
+        env = dict(os.environ)  # the helper imports this package from where we did
+        env["PYTHONPATH"] = os.pathsep.join(
+            [str(_REPO_ROOT)] + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", "from savgs_rig.recording import _serve; _serve()"],
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
+        except OSError:
+            self._proc = None
+
+    def write_recording(self, path, trace, **kwargs) -> None:
+        """As :func:`write_recording`, written by the helper process."""
+        self._call("write_recording", path, trace, kwargs)
+
+    def write_comparison_recording(self, path, traces, **kwargs) -> None:
+        """As :func:`write_comparison_recording`, written by the helper process."""
+        self._call("write_comparison_recording", path, traces, kwargs)
+
+    def _call(self, name, path, data, kwargs) -> None:
+        reply = None
+        if self._proc is not None and self._proc.poll() is None:
+            try:
+                _send(self._proc.stdin, (name, str(path), data, kwargs))
+                reply = _receive(self._proc.stdout)
+            except (OSError, EOFError, pickle.PickleError, struct.error):
+                reply = None
+        if reply is None:  # no helper: write here
+            self.close()
+            globals()[name](path, data, **kwargs)
+            return
+        status, value = reply
+        if status != "ok":
+            raise value
+
+    def close(self) -> None:
+        """Stop the helper process (it exits when its input closes)."""
+        proc, self._proc = self._proc, None
+        if proc is None:
+            return
+        try:
+            proc.stdin.close()
+            proc.wait(timeout=30)
+        except (OSError, subprocess.TimeoutExpired):
+            proc.kill()
+            proc.wait()
+        finally:
+            proc.stdout.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):
+        if getattr(self, "_proc", None) is not None:
+            self.close()
+
+
+def _send(stream, obj) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(struct.pack("<Q", len(data)))
+    stream.write(data)
+    stream.flush()
+
+
+def _receive(stream):
+    head = stream.read(8)
+    if len(head) < 8:
+        raise EOFError("helper process closed its output")
+    (size,) = struct.unpack("<Q", head)
+    data = stream.read(size)
+    if len(data) < size:
+        raise EOFError("helper process closed its output mid-reply")
+    return pickle.loads(data)
+
+
+def _serve() -> None:
+    """Helper process: import the SDK, then write each recording it is sent."""
+    import rerun  # noqa: F401  (the point: paid before the first request)
+    import rerun.blueprint  # noqa: F401
+
+    stdin, stdout = sys.stdin.buffer, sys.stdout.buffer
+    sys.stdout = sys.stderr  # nothing may write into the reply stream
+    while True:
+        try:
+            name, path, data, kwargs = _receive(stdin)
+        except EOFError:
+            return
+        try:
+            {"write_recording": write_recording,
+             "write_comparison_recording": write_comparison_recording}[name](
+                path, data, **kwargs)
+            reply = ("ok", None)
+        except Exception as exc:  # sent back and raised in the caller
+            try:
+                pickle.dumps(exc)
+                reply = ("error", exc)
+            except Exception:
+                reply = ("error", RuntimeError(f"{type(exc).__name__}: {exc}"))
+        _send(stdout, reply)
+
+
 # --------------------------------------------------------------------------- writing
 
 def _write(path, runs, *, scenario_text, application_id, pose_rate_hz, blueprint) -> None:
@@ -293,21 +422,29 @@ def _log_rig(rec, prefix, trace, pose_rate_hz, digests) -> None:
     rig = _join(prefix, "rig")
     rec.log(rig, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     bodies = trace.bodies or _schematic_bodies(rec, rig, trace)
-    idx = _decimation(trace.t, pose_rate_hz)
-    t_ns = _ns(trace.t[idx])
-    times = [rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))]
+    missing = []
     for i, (name, poses) in enumerate(bodies.items()):
         entity = f"{rig}/{name}"
         mesh = _resolve_mesh(poses.mesh)
+        if mesh is None and poses.mesh:
+            missing.append(str(poses.mesh))
         if mesh is not None:
             color = _BODY_COLORS[i % len(_BODY_COLORS)]
             rec.log(entity, rr.Asset3D(path=mesh, albedo_factor=[*color, 255]), static=True)
+        t_pose = pose_times(trace, poses)
+        idx = _decimation(t_pose, pose_rate_hz)
+        t_ns = _ns(t_pose[idx])
+        times = [rr.TimeColumn(TIMELINE, duration=t_ns.astype("timedelta64[ns]"))]
         pos = np.ascontiguousarray(np.asarray(poses.pos, dtype=np.float64)[idx], dtype=np.float32)
         quat_wxyz = np.asarray(poses.quat, dtype=np.float64)[idx]
         xyzw = np.ascontiguousarray(quat_wxyz[:, [1, 2, 3, 0]], dtype=np.float32)
         rec.send_columns(entity, indexes=times,
                          columns=rr.Transform3D.columns(translation=pos, quaternion=xyzw))
         digests["/" + entity] = sample_digest(t_ns, [xyzw, pos])
+    if missing:
+        warnings.warn(f"{len(missing)} mesh file(s) not found, relative to the repository root "
+                      f"or the working directory: {', '.join(missing)}; those bodies are "
+                      "recorded without a mesh", stacklevel=4)
 
 
 class _SchematicPoses:
@@ -346,6 +483,34 @@ def _schematic_bodies(rec, rig, trace) -> dict:
     return bodies
 
 
+def pose_times(trace: Trace, poses) -> np.ndarray:
+    """Sample times of a body's poses [s].
+
+    The poses' own ``t`` if they carry one; the trace's ``t`` if they have one row
+    per sample; otherwise every k-th sample of the trace (the multibody run
+    records poses every ``pose_dt``, a multiple of its sample period), with k
+    the one stride that gives as many times as there are poses.
+
+    Raises
+    ------
+    RecordingError
+        If no stride matches the number of poses.
+    """
+    t = np.asarray(trace.t, dtype=np.float64)
+    own = getattr(poses, "t", None)
+    if own is not None:
+        return np.asarray(own, dtype=np.float64)
+    m = len(poses.pos)
+    if m == len(t):
+        return t
+    if 1 < m < len(t):
+        k = (len(t) - 1) // (m - 1)
+        if len(t[::k]) == m:
+            return t[::k]
+    raise RecordingError(f"poses: expected one pose per sample ({len(t)}) or every k-th "
+                         f"sample, found {m} poses")
+
+
 def _decimation(t, rate_hz) -> np.ndarray:
     """Indices of the samples kept for poses: a stride of ~1/(rate dt), plus the last."""
     n = len(t)
@@ -367,8 +532,6 @@ def _resolve_mesh(mesh) -> Path | None:
     for cand in ([p] if p.is_absolute() else [_REPO_ROOT / p, Path.cwd() / p]):
         if cand.is_file():
             return cand
-    warnings.warn(f"mesh {mesh} not found (looked relative to {_REPO_ROOT.name}/ and the "
-                  "working directory); the body is recorded without it", stacklevel=3)
     return None
 
 
@@ -399,9 +562,17 @@ def _check_trace(path, prefix, trace) -> None:
             raise RecordingError(f"{where}: signal {name} has shape {np.shape(x)}, "
                                  f"expected {t.shape} like t")
     for name, b in trace.bodies.items():
-        if np.shape(b.pos) != (len(t), 3) or np.shape(b.quat) != (len(t), 4):
+        m = len(b.pos)
+        if np.shape(b.pos) != (m, 3) or np.shape(b.quat) != (m, 4):
             raise RecordingError(f"{where}: body {name} poses have shapes {np.shape(b.pos)} and "
-                                 f"{np.shape(b.quat)}, expected ({len(t)}, 3) and ({len(t)}, 4)")
+                                 f"{np.shape(b.quat)}, expected (m, 3) and (m, 4)")
+        try:
+            t_pose = pose_times(trace, b)
+        except RecordingError as exc:
+            raise RecordingError(f"{where}: body {name} {exc}") from None
+        if len(t_pose) != m:
+            raise RecordingError(f"{where}: body {name} has {m} poses but {len(t_pose)} "
+                                 "pose times")
 
 
 def _has_link(trace) -> bool:

@@ -153,7 +153,7 @@ def test_passive_trace_records_only_present_signals(tmp_path):
 def test_poses_round_trip_with_meshes(tmp_path):
     trace = _with_bodies(_trace(n=1001), tmp_path)
     out = tmp_path / "mb.rrd"
-    with pytest.warns(UserWarning, match="no_such_mesh"):
+    with pytest.warns(UserWarning, match="no_such_mesh.stl"):
         write_recording(out, trace, scenario_text=SCENARIO, summary=_summary(trace))
     info = inspect_recording(out)
     bodies = info["runs"][""]["bodies"]
@@ -301,3 +301,32 @@ def test_malformed_trace_is_rejected_before_writing(tmp_path):
     with pytest.raises(RecordingError, match="body_acc has shape"):
         write_recording(out, trace, scenario_text=SCENARIO, summary={})
     assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- helper process
+
+def test_recording_writer_helper_process_matches_in_process_write(tmp_path):
+    trace = _trace(n=400)
+    direct, helped = tmp_path / "direct.rrd", tmp_path / "helped.rrd"
+    write_recording(direct, trace, scenario_text=SCENARIO, summary=_summary(trace))
+    with recording.RecordingWriter() as writer:
+        writer.write_recording(helped, trace, scenario_text=SCENARIO, summary=_summary(trace))
+        bad = _trace(n=400)
+        bad.tyre_defl = bad.tyre_defl[:10]
+        with pytest.raises(RecordingError, match="tyre_defl"):  # raised in the helper
+            writer.write_recording(tmp_path / "bad.rrd", bad, scenario_text=SCENARIO,
+                                   summary={})
+    a, b = inspect_recording(direct), inspect_recording(helped)
+    assert a["rms"] == b["rms"] and a["samples"] == b["samples"]
+    assert not (tmp_path / "bad.rrd").exists()
+
+
+def test_recording_writer_falls_back_when_the_helper_is_gone(tmp_path):
+    trace = _trace(n=100)
+    writer = recording.RecordingWriter()
+    writer._proc.kill()
+    writer._proc.wait()
+    out = tmp_path / "fallback.rrd"
+    writer.write_recording(out, trace, scenario_text=SCENARIO, summary=_summary(trace))
+    writer.close()
+    assert inspect_recording(out)["samples"]["body_acc"] == 100
