@@ -435,18 +435,91 @@ def filter_aware_loop(lm: LinearModel, K_aug, cutoff_hz: float, gamma: float | N
                       config=lm.config)
 
 
+# --- exact stationary statistics ----------------------------------------------------
+#
+# A loop with structural neutral modes V0 (A V0 = 0) is split with the quotient
+# ("core") coordinates z_c = T z, T the orthonormal complement of V0 (T V0 = 0):
+# since A V0 = 0, T A = A_c T with A_c = T A T^T, so z_c obeys its own equation
+# dz_c/dt = A_c z_c + T B_w w. An output c blind to the neutral modes (c V0 = 0)
+# is c = (c T^T) T. The neutral coordinates a = V0^+ z obey
+# da/dt = V0^+ A T^T z_c + V0^+ B_w w, so under white w they random-walk at the
+# DC rate rho = V0^+ B_w - V0^+ A T^T A_c^-1 T B_w per unit w (the residue of the
+# pole at s = 0); an output with c V0 != 0 drifts at (c V0) rho.
+
+_COMPLEMENTS: dict[bytes, np.ndarray] = {}
+
+
+def _complement(V0: np.ndarray) -> np.ndarray:
+    """Orthonormal rows T with T V0 = 0 (memoised: each loop kind has one V0)."""
+    key = V0.tobytes() + bytes(str(V0.shape), "ascii")
+    T = _COMPLEMENTS.get(key)
+    if T is None:
+        q, _ = np.linalg.qr(V0, mode="complete")
+        T = _COMPLEMENTS[key] = q[:, V0.shape[1]:].T.copy()
+    return T
+
+
+def _outputs(system: LoopSystem) -> tuple[tuple[str, ...], np.ndarray]:
+    c = system._cache
+    if "outputs" not in c:
+        names = tuple(system.outputs)
+        c["outputs"] = (names, system.output_matrix(names))
+    return c["outputs"]
+
+
+def _core(system: LoopSystem):
+    """Quotient coordinates. Returns (T, A_c, B_c, V0, blind)."""
+    c = system._cache
+    if "core" in c:
+        return c["core"]
+    names, Cm = _outputs(system)
+    if system.neutral is None:
+        res = (np.eye(system.n), system.A, system.B_w, None, np.ones(len(names), dtype=bool))
+    else:
+        V0 = system.neutral
+        T = _complement(V0)
+        cv = Cm @ V0  # exactly zero for blind outputs (the neutral entries are 0/1)
+        res = (T, T @ system.A @ T.T, T @ system.B_w, V0, ~np.any(cv != 0.0, axis=1))
+    c["core"] = res
+    return res
+
+
+def _drift_rates(system: LoopSystem) -> dict[str, float]:
+    """Per output, the DC rate of change per unit road velocity (0 if stationary)."""
+    c = system._cache
+    if "drift" in c:
+        return c["drift"]
+    T, A_c, B_c, V0, blind = _core(system)
+    names, Cm = _outputs(system)
+    if V0 is None or np.all(blind):
+        out = dict.fromkeys(names, 0.0)
+    else:
+        Vp = np.linalg.solve(V0.T @ V0, V0.T)  # pseudo-inverse of V0
+        try:
+            rho = Vp @ system.B_w - Vp @ system.A @ (T.T @ np.linalg.solve(A_c, B_c))
+        except np.linalg.LinAlgError:
+            rho = np.full(V0.shape[1], np.inf)
+        cv = Cm @ V0
+        r = cv @ rho
+        # rho vanishes (to rounding) for a loop whose DC gain to the neutral mode is zero.
+        tol = 1e-12 * np.sqrt(np.sum(cv * cv, axis=1)) * math.sqrt(
+            float(np.sum(Vp * Vp)) * float(system.B_w @ system.B_w))
+        out = {k: (0.0 if (b or abs(v) <= t) else float(v))
+               for k, v, t, b in zip(names, r.tolist(), tol.tolist(), blind.tolist(),
+                                     strict=True)}
+    c["drift"] = out
+    return out
+
+
 def loop_poles(system: LoopSystem, include_neutral: bool = False) -> np.ndarray:
-    """Poles of the loop, sorted by real part (largest last).
+    """Poles of the loop, sorted by real part (largest last) [1/s].
 
     The structural eigenvalues at s = 0 (``system.neutral``) are left out unless
-    ``include_neutral``: they are the absolute link angle, which the plant does
-    not see, not a property of the design.
+    ``include_neutral``: they are the absolute link angle (or actuator stroke),
+    which the plant does not see, not a property of the design.
     """
-    if include_neutral or system.neutral is None:
-        p = np.linalg.eigvals(system.A)
-    else:
-        W, A_r, _ = _reduced(system)
-        p = np.linalg.eigvals(A_r)
+    A = system.A if include_neutral else _core(system)[1]
+    p = np.linalg.eigvals(A)
     return p[np.argsort(p.real, kind="stable")]
 
 
@@ -455,98 +528,80 @@ def is_stable(system: LoopSystem) -> bool:
     return bool(np.max(loop_poles(system).real) < 0.0)
 
 
-# --- exact stationary statistics ----------------------------------------------------
+def _lyapunov(A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """S with A S + S A^T + b b^T = 0, or None when A is not Hurwitz.
 
-def _reduced(system: LoopSystem):
-    """Split off the structural neutral modes.
-
-    Returns (W, A_r, L0): W (n, n-k) an orthonormal basis of the invariant
-    subspace complementary to the neutral modes, A_r = W^T A W, and L0 (k, n)
-    the left eigenvectors of the neutral modes with L0 V0 = I.
+    Bartels-Stewart (what ``scipy.linalg.solve_continuous_lyapunov`` does) with
+    the LAPACK calls made directly, to save Python overhead on these small
+    matrices: one real Schur form (``gees``, which also returns the eigenvalues
+    for the stability test), one triangular Sylvester solve (``trsyl``).
     """
-    c = system._cache
-    if "reduced" in c:
-        return c["reduced"]
-    V0 = system.neutral
-    A = system.A
-    k = V0.shape[1]
-    # Left null space of A (L0 A = 0): the right singular vectors of A^T with the
-    # k zero singular values.
-    _, _, vth = np.linalg.svd(A.T)
-    L0 = vth[-k:]
-    L0 = np.linalg.solve(L0 @ V0, L0)  # normalise: L0 V0 = I
-    # range(I - V0 L0) = null(L0): orthonormal basis from the SVD of L0.
-    _, _, vt = np.linalg.svd(L0)
-    W = vt[k:].T
-    A_r = W.T @ A @ W
-    c["reduced"] = (W, A_r, L0)
-    return c["reduced"]
+    A = np.asarray(A, dtype=float)
+    Ts, _, wr, _, U, _, info = _GEES(_no_select, A, compute_v=1, sort_t=0)
+    if info != 0:
+        raise LinearModelError(f"Schur decomposition failed (LAPACK gees info {info})")
+    if np.max(wr) >= 0.0:
+        return None
+    bu = U.T @ b
+    Y, scale, info = _TRSYL(Ts, Ts, -np.outer(bu, bu), tranb="T")
+    if info < 0:
+        raise LinearModelError(f"Lyapunov solve failed (LAPACK trsyl info {info})")
+    S = U @ (Y / scale) @ U.T
+    return 0.5 * (S + S.T)
+
+
+def _no_select(wr, wi):  # gees's eigenvalue-ordering callback (ordering unused)
+    return False
+
+
+_GEES, _TRSYL = sla.get_lapack_funcs(("gees", "trsyl"), (np.zeros((1, 1)),))
 
 
 def _stationary(system: LoopSystem):
-    """Unit-intensity stationary covariance pieces.
-
-    Returns (W, S_r, drift) with the covariance of the stationary part
-    W S_r W^T and, per output, the random-walk rate ``drift[name]`` = c V0 L0 B_w
-    (zero for stationary outputs).
-    """
+    """Unit-intensity stationary covariance of the core coordinates (or None)."""
     c = system._cache
-    if "stationary" in c:
-        return c["stationary"]
-    if system.neutral is None:
-        W = np.eye(system.n)
-        A_r = system.A
-        drift = dict.fromkeys(system.outputs, 0.0)
-        B_r = system.B_w
-    else:
-        W, A_r, L0 = _reduced(system)
-        P0 = system.neutral @ L0
-        B_r = W.T @ (system.B_w - P0 @ system.B_w)
-        scale = float(np.linalg.norm(P0) * np.linalg.norm(system.B_w))
-        drift = {}
-        for k, row in system.outputs.items():
-            r = float(row @ P0 @ system.B_w)
-            # Exactly zero in exact arithmetic (c V0 = 0 for outputs blind to the
-            # neutral mode); rounding leaves ~1e-16 relative.
-            drift[k] = 0.0 if abs(r) <= 1e-9 * float(np.linalg.norm(row)) * scale else r
-    if np.max(np.linalg.eigvals(A_r).real) >= 0.0:
-        S_r = None
-    else:
-        S_r = sla.solve_continuous_lyapunov(A_r, -np.outer(B_r, B_r))
-        S_r = 0.5 * (S_r + S_r.T)
-    c["stationary"] = (W, S_r, drift)
-    return c["stationary"]
+    if "S_c" not in c:
+        T, A_c, B_c, _, _ = _core(system)
+        c["S_c"] = _lyapunov(A_c, B_c)
+    return c["S_c"]
 
 
 def stationary_covariance(system: LoopSystem, V: float) -> np.ndarray:
     """Steady-state covariance of z for white w of intensity V [m^2/s].
 
-    Solves A S + S A^T + B_w V B_w^T = 0 on the stable part of the loop (see the
-    module docstring for the neutral modes).
+    Solves A S + S A^T + B_w V B_w^T = 0. For a loop with structural neutral
+    modes this is the covariance of the core coordinates T z (see
+    :func:`core_map`); the neutral coordinates themselves are not stationary.
 
     Raises
     ------
     LinearModelError
         If the loop is unstable.
     """
-    W, S_r, _ = _stationary(system)
-    if S_r is None:
+    S = _stationary(system)
+    if S is None:
         raise LinearModelError(f"{system.kind} loop is unstable: poles "
                                f"{loop_poles(system)[-2:]} [1/s]; no stationary covariance")
-    return V * (W @ S_r @ W.T)
+    return V * S
+
+
+def core_map(system: LoopSystem) -> np.ndarray:
+    """T with z_c = T z the loop's core coordinates (identity without neutral modes)."""
+    return _core(system)[0]
 
 
 def exact_variances(system: LoopSystem, V: float) -> dict[str, float]:
     """Stationary variance of every output [unit^2]; ``math.inf`` when not stationary."""
-    W, S_r, drift = _stationary(system)
-    out = {}
-    for k, row in system.outputs.items():
-        if S_r is None or drift[k] != 0.0:
-            out[k] = math.inf
-        else:
-            cw = row @ W
-            out[k] = max(float(V * (cw @ S_r @ cw)), 0.0)
-    return out
+    names, Cm = _outputs(system)
+    S = _stationary(system)
+    if S is None:
+        return dict.fromkeys(names, math.inf)
+    T = _core(system)[0]
+    drift = _drift_rates(system)
+    CT = Cm @ T.T
+    var = V * np.einsum("ij,jk,ik->i", CT, S, CT)
+    return {k: (math.inf if drift[k] != 0.0 else max(float(v), 0.0))
+            for k, v in zip(names, var, strict=True)}
 
 
 def exact_rms(system: LoopSystem, V: float) -> dict[str, float | None]:
@@ -588,7 +643,7 @@ def drift_gain(system: LoopSystem, output: str) -> float:
     if output not in system.outputs:
         raise LinearModelError(f"{system.kind} loop has no output {output!r}; "
                                f"valid: {', '.join(system.outputs)}")
-    return float(_stationary(system)[2][output])
+    return float(_drift_rates(system)[output])
 
 
 def link_drift_gain(system: LoopSystem) -> float:
@@ -672,27 +727,37 @@ def expected_mean_square_finite(system: LoopSystem, V: float, dt: float,
     return {k: float(v) for k, v in zip(system.outputs, ms, strict=True)}
 
 
+def _discrete_core(system: LoopSystem, V: float, dt: float):
+    """(T, Ad_c, X): core of the ZOH loop and its stationary sample covariance.
+
+    Ad V0 = V0 for the neutral modes, so T Ad = (T Ad T^T) T as in continuous time.
+    X solves X = Ad_c X Ad_c^T + (V/dt) Bd_c Bd_c^T; None if the loop is unstable.
+    """
+    T = _core(system)[0]
+    Ad, Bd = discretise(system, dt)
+    Ad_c = T @ Ad @ T.T
+    Bd_c = T @ Bd
+    if _stationary(system) is None:
+        return T, Ad_c, None
+    X = sla.solve_discrete_lyapunov(Ad_c, (V / dt) * np.outer(Bd_c, Bd_c))
+    return T, Ad_c, 0.5 * (X + X.T)
+
+
 def discrete_stationary_variances(system: LoopSystem, V: float, dt: float) -> dict[str, float]:
     """Stationary variance at the samples for held noise (ZOH), per output [unit^2].
 
-    The discrete Lyapunov equation X = Ad X Ad^T + (V/dt) Bd Bd^T, on the stable
-    part of the loop; ``math.inf`` for outputs that are not stationary.
+    The discrete Lyapunov equation X = Ad X Ad^T + (V/dt) Bd Bd^T on the loop's
+    core; ``math.inf`` for outputs that are not stationary.
     """
-    W, S_r, drift = _stationary(system)
-    Ad, Bd = discretise(system, dt)
-    if system.neutral is not None:
-        _, _, L0 = _reduced(system)
-        Bd = Bd - system.neutral @ (L0 @ Bd)
-    Ad_r = W.T @ Ad @ W
-    Bd_r = W.T @ Bd
-    out = {}
-    if S_r is None:
-        return dict.fromkeys(system.outputs, math.inf)
-    X = sla.solve_discrete_lyapunov(Ad_r, (V / dt) * np.outer(Bd_r, Bd_r))
-    for k, row in system.outputs.items():
-        cw = row @ W
-        out[k] = math.inf if drift[k] != 0.0 else float(cw @ X @ cw)
-    return out
+    names = tuple(system.outputs)
+    T, _, X = _discrete_core(system, V, dt)
+    if X is None:
+        return dict.fromkeys(names, math.inf)
+    drift = _drift_rates(system)
+    CT = system.output_matrix(names) @ T.T
+    var = np.einsum("ij,jk,ik->i", CT, X, CT)
+    return {k: (math.inf if drift[k] != 0.0 else float(v))
+            for k, v in zip(names, var, strict=True)}
 
 
 def mean_square_sampling_std(system: LoopSystem, V: float, dt: float,
@@ -704,31 +769,23 @@ def mean_square_sampling_std(system: LoopSystem, V: float, dt: float,
     tau (Isserlis). Uses the discrete stationary covariance (start-at-rest
     ignored); ``math.inf`` for non-stationary outputs.
     """
-    N = _n_steps(dt, duration)
-    M = N + 1
-    var = discrete_stationary_variances(system, V, dt)
-    W, S_r, drift = _stationary(system)
-    if S_r is None:
-        return dict.fromkeys(system.outputs, math.inf)
-    Ad, Bd = discretise(system, dt)
-    if system.neutral is not None:
-        _, _, L0 = _reduced(system)
-        Bd = Bd - system.neutral @ (L0 @ Bd)
-    Ad_r = W.T @ Ad @ W
-    X = sla.solve_discrete_lyapunov(Ad_r, (V / dt) * np.outer(W.T @ Bd, W.T @ Bd))
-    names = [k for k in system.outputs if math.isfinite(var[k])]
-    Cw = system.output_matrix(names) @ W
-    G = X @ Cw.T  # column j: Ad^tau X c_j^T
-    acc = np.zeros(len(names))
-    r0 = np.einsum("ij,ji->i", Cw, G)
-    acc += r0 ** 2
+    M = _n_steps(dt, duration) + 1
+    out = dict.fromkeys(system.outputs, math.inf)
+    T, Ad_c, X = _discrete_core(system, V, dt)
+    if X is None:
+        return out
+    drift = _drift_rates(system)
+    names = [k for k in system.outputs if drift[k] == 0.0]
+    CT = system.output_matrix(names) @ T.T
+    G = X @ CT.T  # column j: Ad_c^tau X c_j^T
+    r0 = np.einsum("ij,ji->i", CT, G)
+    acc = r0 ** 2
     for tau in range(1, M):
-        G = Ad_r @ G
-        r = np.einsum("ij,ji->i", Cw, G)
-        acc += 2.0 * (1.0 - tau / M) * r ** 2
+        G = Ad_c @ G
+        r = np.einsum("ij,ji->i", CT, G)
+        acc = acc + 2.0 * (1.0 - tau / M) * r ** 2
         if np.all(np.abs(r) <= 1e-9 * np.abs(r0)):
             break
-    out = dict.fromkeys(system.outputs, math.inf)
     for k, a in zip(names, acc, strict=True):
         out[k] = float(math.sqrt(2.0 * a / M))
     return out

@@ -102,3 +102,14 @@ def test_stated_biases():
     fl = L.expected_mean_square_finite(loop, V, DT, DURATION)
     exl = L.exact_variances(loop, V)
     assert 100 * (fl["link_speed"] / exl["link_speed"] - 1) == pytest.approx(-6.1, abs=0.05)
+
+
+def test_benchmark_single_run_agrees():
+    # bench_linear's one 6 s run (seed 0) must sit inside the family-wise 95 %
+    # band of its own sampling error around the exact finite-run expectation
+    # (timings are reported, not asserted).
+    from savgs_rig.bench_linear import run_benchmark
+
+    r = run_benchmark(grid_size=5, repeat=1)
+    assert r["agrees"], r["z_scores"]
+    assert r["grid_points"] == 25 and r["exact_s"] > 0 and r["simulation_s"] > 0
