@@ -137,9 +137,11 @@ def write_recording(path, trace: Trace, *, scenario_text: str, summary: dict,
         shape); nothing is left at ``path`` then.
     """
     prefix = _norm_prefix(prefix)
+    _check_trace(path, prefix, trace)
     _write(path, [(prefix, trace, summary)], scenario_text=scenario_text,
            application_id=application_id, pose_rate_hz=pose_rate_hz,
-           blueprint=default_blueprint([prefix], trace_has_link=_has_link(trace)))
+           blueprint=default_blueprint([prefix], trace_has_link=_has_link(trace),
+                                       eye=_eye_for(trace)))
 
 
 def write_comparison_recording(path, traces: Mapping[str, Trace], *, scenario_text: str,
@@ -171,13 +173,16 @@ def write_comparison_recording(path, traces: Mapping[str, Trace], *, scenario_te
     runs = [(_norm_prefix(k), traces[k], summaries[k]) for k in traces]
     if any(p == "" for p, _, _ in runs):
         raise RecordingError(f"{path}: every run of a comparison needs a non-empty prefix")
+    for prefix, trace, _ in runs:
+        _check_trace(path, prefix, trace)
     has_link = any(_has_link(tr) for tr in traces.values())
     _write(path, runs, scenario_text=scenario_text, application_id=application_id,
            pose_rate_hz=pose_rate_hz,
-           blueprint=default_blueprint([p for p, _, _ in runs], trace_has_link=has_link))
+           blueprint=default_blueprint([p for p, _, _ in runs], trace_has_link=has_link,
+                                       eye=_eye_for(runs[0][1])))
 
 
-def default_blueprint(prefixes, *, trace_has_link: bool = True):
+def default_blueprint(prefixes, *, trace_has_link: bool = True, eye=None):
     """The viewer layout: 3D rig on the left, comfort/travel/road/actuator plots right.
 
     Parameters
@@ -186,6 +191,8 @@ def default_blueprint(prefixes, *, trace_has_link: bool = True):
         Run prefixes (``[""]`` for a single run, ``["passive", "active"]``).
     trace_has_link : bool
         Whether to include the link/actuator plots.
+    eye : tuple of (position, look_target), optional
+        Initial 3D camera [m], in the rig's frame; the viewer's default otherwise.
 
     Returns
     -------
@@ -218,8 +225,11 @@ def default_blueprint(prefixes, *, trace_has_link: bool = True):
         ))
     else:
         plots.append(plot("tyre force [N]", "signals/tyre/**"))
+    eye_controls = (rrb.EyeControls3D(position=eye[0], look_target=eye[1], eye_up=[0, 0, 1])
+                    if eye is not None else None)
     views_3d = [rrb.Spatial3DView(origin=f"/{_join(p, 'rig')}",
-                                  name=f"{p.rstrip('/') or 'rig'} 3D (z up)")
+                                  name=f"{p.rstrip('/') or 'rig'} 3D (z up)",
+                                  eye_controls=eye_controls)
                 for p in prefixes]
     left = views_3d[0] if len(views_3d) == 1 else rrb.Vertical(*views_3d)
     return rrb.Blueprint(
@@ -351,12 +361,26 @@ def _serve() -> None:
 
 # --------------------------------------------------------------------------- writing
 
+def _eye_for(trace: Trace, direction=(-1.6, 0.9, 0.6)):
+    """A camera looking at the rig's first pose from the front, outboard and above [m].
+
+    The corner is planar in y-z (y outboard), so a view from -x shows the
+    linkage as the thesis draws it, turned enough to show depth.
+    """
+    if trace.bodies:
+        pts = np.array([np.asarray(b.pos)[0] for b in trace.bodies.values()])
+    else:  # the schematic quarter car's layout heights
+        pts = np.array([[0.0, -0.06, 0.0], [0.0, 0.06, 0.14]])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = (lo + hi) / 2
+    size = max(float(np.max(hi - lo)), 0.05)
+    return (centre + size * np.asarray(direction)).tolist(), centre.tolist()
+
+
 def _write(path, runs, *, scenario_text, application_id, pose_rate_hz, blueprint) -> None:
     import rerun as rr
 
     path = Path(path)
-    for prefix, trace, _ in runs:
-        _check_trace(path, prefix, trace)
     path.parent.mkdir(parents=True, exist_ok=True)
     part = path.with_name(path.name + ".part")
     try:

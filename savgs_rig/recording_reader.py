@@ -23,6 +23,7 @@ import os
 import re
 import sys
 import tempfile
+import textwrap
 import time
 import warnings
 from pathlib import Path
@@ -95,8 +96,9 @@ def inspect_recording(path) -> dict:
     dict
         ``schema``, ``file``, ``size_bytes``, ``application_id``, ``recording_id``,
         ``timeline``, ``time_range`` {``start_ns``, ``end_ns``, ``start_s``,
-        ``end_s``}, ``entities`` (list of {``path``, ``static``, ``rows``,
-        ``components``, ``start_ns``, ``end_ns``}), ``runs`` keyed by prefix
+        ``end_s``}, ``entities`` (list of {``path``, ``samples`` (rows on the
+        timeline), ``static`` (has static data), ``components``, ``start_ns``,
+        ``end_ns``}), ``runs`` keyed by prefix
         (``""`` for a single run, ``"passive"``/``"active"`` in a comparison), each
         {``rms`` [SI units of the signal], ``samples``, ``time_range``,
         ``bodies`` {name: {``poses``, ``mesh``}}, ``summary`` (the logged summary or
@@ -167,14 +169,14 @@ def inspect_recording(path) -> dict:
         "timeline": TIMELINE,
         "time_range": _merge_range(None, np.concatenate(all_t)) if all_t else None,
         "entities": [
-            {"path": e.path, "static": e.t_ns is None, "rows": e.rows,
-             "components": sorted(e.components),
+            {"path": e.path, "samples": 0 if e.t_ns is None else int(len(e.t_ns)),
+             "static": bool(e.static), "components": sorted(e.components),
              "start_ns": int(e.t_ns.min()) if e.t_ns is not None and len(e.t_ns) else None,
              "end_ns": int(e.t_ns.max()) if e.t_ns is not None and len(e.t_ns) else None}
             for e in sorted(entities.values(), key=lambda e: e.path)
             if e.path != "/__properties"
         ],
-        "runs": {k: runs[k] for k in sorted(runs)},
+        "runs": {k: _ordered(runs[k]) for k in sorted(runs)},
         "scenario_yaml": scen.static[_TEXT][-1] if scen and _TEXT in scen.static else None,
     }
     if list(runs) == [""]:
@@ -254,16 +256,17 @@ def format_inspection(info: dict) -> str:
             lines.append(f"  {k:<16}{r['samples'][k]:>9}  {v:>14.6e}  {_UNITS.get(k, ''):<6} "
                          f"{diff_s:>16}")
         if r["bodies"]:
-            bodies = ", ".join(f"{n} ({b['poses']} poses{', mesh' if b['mesh'] else ''})"
+            bodies = ", ".join(f"{n} {b['poses']}{'' if b['mesh'] else ' (no mesh)'}"
                                for n, b in r["bodies"].items())
-            lines.append(f"  bodies: {bodies}")
+            lines.extend(textwrap.wrap(f"bodies (poses): {bodies}", width=96,
+                                       initial_indent="  ", subsequent_indent="    "))
     lines.append("")
-    lines.append(f"{'entity':<44}{'rows':>8}  {'time [s]':<20} components")
+    lines.append(f"{'entity':<44}{'samples':>8}  {'time [s]':<16} components")
     for e in info["entities"]:
-        when = ("static" if e["static"] else
+        when = ("static" if not e["samples"] else
                 f"{e['start_ns'] / 1e9:.3f} .. {e['end_ns'] / 1e9:.3f}")
-        comps = ", ".join(c.split(":")[0] + ":" + c.split(":")[-1] for c in e["components"])
-        lines.append(f"{e['path']:<44}{e['rows']:>8}  {when:<20} {comps}")
+        archetypes = sorted({c.split(":")[0] for c in e["components"]})
+        lines.append(f"{e['path']:<44}{e['samples']:>8}  {when:<16} {', '.join(archetypes)}")
     return "\n".join(lines)
 
 
@@ -455,6 +458,14 @@ def _rowids(col) -> np.ndarray:
 def _row_order(rowids: np.ndarray) -> np.ndarray:
     """Indices that put rows in logging order (row ids increase as rows are logged)."""
     return np.lexsort((rowids[:, 1], rowids[:, 0]))
+
+
+def _ordered(run: dict) -> dict:
+    """Signals in the recording module's order (comfort, travel, link, ...)."""
+    order = {key: i for i, key in enumerate(METRIC_KEYS.values())}
+    for field in ("rms", "samples"):
+        run[field] = dict(sorted(run[field].items(), key=lambda kv: order.get(kv[0], 99)))
+    return run
 
 
 def _metric_key(entity_path: str) -> tuple[str, str] | None:
