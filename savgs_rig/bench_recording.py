@@ -35,6 +35,8 @@ REFERENCE_RUN_WALL_S = 8.0 / 20.0
 
 WHEEL_RADIUS = 0.03  # [m] stand-in rig's wheel; only drawn
 
+_REPO_ROOT = Path(__file__).resolve().parent.parent
+
 
 def linear_bump_trace(cfg: Configuration = C1, duration: float = 8.0,
                       dt: float = 1e-3) -> Trace:
@@ -218,13 +220,27 @@ def stand_in_run(mesh_dir, cfg: Configuration = C1, dt: float = 1e-3) -> Trace:
     return trace
 
 
-def _multibody_run():
-    """A real 8 s passive C1 bump run and its wall time, if the multibody model exists."""
+def _multibody_setup():
+    """The passive 8 s C1 multibody bump scenario, or None without the multibody model."""
     try:
-        from savgs_rig.multibody import simulate_multibody  # noqa: F401
+        from savgs_rig import multibody  # noqa: F401
+        from savgs_rig.scenario import load_scenario
     except ImportError:
         return None
-    return None  # wired once the multibody interface is settled (see the report)
+    path = _REPO_ROOT / "scenarios" / "bump-c1.yaml"
+    scn, text, _ = load_scenario(path, ["model=multibody", "controller.type=passive"])
+    return scn, text
+
+
+def _run(scn):
+    """One run as ``savgs-rig run`` does it: (trace, summary, wall time of the run [s])."""
+    from savgs_rig import runner
+
+    t0 = time.perf_counter()
+    setup, trace, _ = runner.execute(scn)
+    summary = runner.summarise(setup, trace, scenario_path="scenarios/bump-c1.yaml",
+                               total_wall_s=time.perf_counter() - t0)
+    return trace, summary, time.perf_counter() - t0
 
 
 def _import_cost_s(repeats: int = 3) -> float:
@@ -236,22 +252,98 @@ def _import_cost_s(repeats: int = 3) -> float:
     return statistics.median(out)
 
 
+_COLD_RUN = """
+import sys, tempfile, time
+t0 = time.perf_counter()
+mode = sys.argv[1]
+from savgs_rig import recording, runner
+from savgs_rig.scenario import load_scenario
+writer = recording.RecordingWriter() if mode == "writer" else None
+scn, text, _ = load_scenario(sys.argv[2], ["model=multibody", "controller.type=passive"])
+setup, trace, _ = runner.execute(scn)
+summary = runner.summarise(setup, trace, scenario_path=sys.argv[2], total_wall_s=0.0)
+with tempfile.TemporaryDirectory() as tmp:
+    out = tmp + "/recording.rrd"
+    if mode == "writer":
+        writer.write_recording(out, trace, scenario_text=text, summary=summary)
+        writer.close()
+    elif mode == "inprocess":
+        recording.write_recording(out, trace, scenario_text=text, summary=summary)
+    print(time.perf_counter() - t0)
+"""
+
+
+def cold_runs(repeats: int = 3) -> dict[str, float]:
+    """Wall time of a whole run in a fresh interpreter, as ``savgs-rig run`` does it [s].
+
+    Median over ``repeats`` of each mode, interleaved: ``no_record``,
+    ``inprocess`` (the SDK imported and the file written in the run's process)
+    and ``writer`` (a :class:`~savgs_rig.recording.RecordingWriter` started with
+    the run). Timed from the first import of the package to the finished file;
+    interpreter start-up is left out, as the CLI's ``total_wall_s`` does.
+    """
+    scenario = str(_REPO_ROOT / "scenarios" / "bump-c1.yaml")
+    times: dict[str, list[float]] = {"no_record": [], "inprocess": [], "writer": []}
+    for _ in range(repeats):
+        for mode in times:
+            out = subprocess.run([sys.executable, "-c", _COLD_RUN, mode, scenario],
+                                 capture_output=True, text=True, check=True).stdout
+            times[mode].append(float(out.split()[-1]))
+    return {mode: statistics.median(v) for mode, v in times.items()}
+
+
+def size_breakdown(trace: Trace, scenario_text: str, summary: dict, tmp: Path) -> dict:
+    """Bytes each part adds to a recording [B], by writing the parts one at a time.
+
+    ``base`` is an empty recording with the blueprint; the others are what
+    signals (every sample), rig (meshes and poses), and the static texts
+    (scenario, summary, digests) add to it.
+    """
+    import rerun as rr
+
+    from savgs_rig import recording as rec_mod
+
+    def size(parts) -> int:
+        out = tmp / "part.rrd"
+        rec = rr.RecordingStream("savgs_rig")
+        rec.save(out, default_blueprint=rec_mod.default_blueprint([""]))
+        with rec:
+            digests: dict = {}
+            if "signals" in parts:
+                rec_mod._log_signals(rec, "", trace, digests, tinted=False)
+            if "rig" in parts:
+                rec_mod._log_rig(rec, "", trace, rec_mod.POSE_RATE_HZ, digests)
+            if "text" in parts:
+                rec_mod._log_text(rec, rec_mod.SCENARIO_ENTITY, scenario_text)
+                rec_mod._log_text(rec, rec_mod.SUMMARY_ENTITY, rec_mod.summary_json(summary))
+        rec.disconnect()
+        return out.stat().st_size
+
+    base = size(())
+    return {"base": base, "signals": size(("signals",)) - base, "rig": size(("rig",)) - base,
+            "text": size(("text",)) - base}
+
+
 def run_benchmark(repeats: int = 5, verbose: bool = True) -> dict:
     """Measure recording size and overhead for an 8 s bump run.
 
     Parameters
     ----------
     repeats : int
-        Writes timed (the median is reported).
+        Repeats of each timed step (medians are reported).
     verbose : bool
         Print a short report.
 
     Returns
     -------
     dict
-        ``source``, ``run_wall_s``, ``write_s`` (median), ``import_s``, ``inspect_s``,
-        ``size_bytes``, ``samples``, ``pose_samples``, ``bodies``, ``overhead_pct``
-        (write / run) and ``overhead_with_import_pct``.
+        ``source``; ``run_wall_s`` (the run as ``savgs-rig run`` times it: build,
+        equilibrium, simulation, summary); ``write_s`` (in-process write, SDK
+        already imported); ``import_s`` (importing the SDK, once per process);
+        ``cold`` (whole runs in fresh interpreters, see :func:`cold_runs`);
+        ``inspect_s``; ``size_bytes`` and
+        ``size_parts``; the sample counts; and the overheads in percent of
+        ``run_wall_s``.
     """
     import rerun  # noqa: F401  (imported once, outside the timed writes)
 
@@ -260,47 +352,87 @@ def run_benchmark(repeats: int = 5, verbose: bool = True) -> dict:
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        real = _multibody_run()
-        if real is not None:
-            trace, run_wall, source = *real, "multibody 8 s C1 passive bump"
+        mb = _multibody_setup()
+        if mb is not None:
+            scn, text = mb
+            runs = [_run(scn) for _ in range(repeats)]
+            trace, summary, _ = runs[-1]
+            run_wall = statistics.median(r[2] for r in runs)
+            source = "multibody 8 s C1 passive bump (scenarios/bump-c1.yaml)"
+            _point_meshes(trace, tmp / "meshes")
         else:
-            t0 = time.perf_counter()
+            text, summary = "name: bench\n", {"rms": {}}
             trace = stand_in_run(tmp / "meshes")
-            source = ("stand-in: linear 8 s C1 bump + kinematically posed bodies "
-                      f"(built in {time.perf_counter() - t0:.2f} s); run cost = issue-3 target")
             run_wall = REFERENCE_RUN_WALL_S
+            source = ("stand-in: linear 8 s C1 bump + kinematically posed bodies; run cost = "
+                      "issue-3 target (20x real time)")
         out = tmp / "recording.rrd"
         times = []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            write_recording(out, trace, scenario_text="name: bench\n", summary={"rms": {}})
+            write_recording(out, trace, scenario_text=text, summary=summary)
             times.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         info = inspect_recording(out)
         inspect_s = time.perf_counter() - t0
         size = out.stat().st_size
+        parts = size_breakdown(trace, text, summary, tmp)
     write_s = statistics.median(times)
     import_s = _import_cost_s()
+    body = next(iter(info["runs"][""]["bodies"].values()))
     res = {
         "source": source, "run_wall_s": run_wall, "write_s": write_s, "import_s": import_s,
-        "inspect_s": inspect_s, "size_bytes": size, "samples": len(trace.t),
-        "signals": len(info["rms"]),
-        "pose_samples": next(iter(info["runs"][""]["bodies"].values()))["poses"],
-        "bodies": len(info["runs"][""]["bodies"]),
+        "inspect_s": inspect_s, "size_bytes": size, "size_parts": parts,
+        "samples": len(trace.t), "signals": len(info["rms"]),
+        "bodies": len(info["runs"][""]["bodies"]), "pose_samples": body["poses"],
         "overhead_pct": 100.0 * write_s / run_wall,
         "overhead_with_import_pct": 100.0 * (write_s + import_s) / run_wall,
+        "cold": cold_runs(max(1, min(repeats, 3))) if mb is not None else None,
     }
     if verbose:
-        print(f"source            {res['source']}")
-        print(f"samples           {res['samples']} x {res['signals']} signals, "
-              f"{res['bodies']} bodies x {res['pose_samples']} poses")
-        print(f"file size         {size / 1e6:.2f} MB")
-        print(f"write (median)    {write_s * 1e3:.1f} ms  ({res['overhead_pct']:.1f} % of a "
-              f"{run_wall:.2f} s run)")
-        print(f"import rerun      {import_s * 1e3:.0f} ms once per process  (write + import: "
-              f"{res['overhead_with_import_pct']:.0f} % of the run)")
-        print(f"inspect           {inspect_s * 1e3:.1f} ms")
+        print(format_benchmark(res))
     return res
+
+
+def _point_meshes(trace: Trace, mesh_dir: Path) -> None:
+    """Use meshes/ if it has the rig's meshes, else generate them into ``mesh_dir``."""
+    from savgs_rig import meshes
+    from savgs_rig.configuration import get_configuration
+
+    missing = [b for b in trace.bodies.values() if b.mesh and not (_REPO_ROOT / b.mesh).is_file()
+               and not Path(b.mesh).is_file()]
+    if missing:
+        if not mesh_dir.is_dir():
+            meshes.write_meshes(get_configuration("C1"), mesh_dir)
+        for b in missing:
+            b.mesh = str(mesh_dir / Path(b.mesh).name)
+
+
+def format_benchmark(res: dict) -> str:
+    """Text report of :func:`run_benchmark`'s result."""
+    p = res["size_parts"]
+    lines = [
+        f"source              {res['source']}",
+        f"content             {res['samples']} samples x {res['signals']} signals, "
+        f"{res['bodies']} bodies x {res['pose_samples']} poses",
+        f"file size           {res['size_bytes'] / 1e6:.2f} MB  (signals "
+        f"{p['signals'] / 1e6:.2f}, rig meshes+poses {p['rig'] / 1e6:.2f}, texts "
+        f"{p['text'] / 1e6:.2f}, empty file+blueprint {p['base'] / 1e6:.3f} MB)",
+        f"run                 {res['run_wall_s'] * 1e3:.0f} ms (median)",
+        f"write, in process   {res['write_s'] * 1e3:.1f} ms  = {res['overhead_pct']:.1f} % of "
+        f"the run (SDK already imported)",
+        f"import rerun        {res['import_s'] * 1e3:.0f} ms once per process; write + import "
+        f"= {res['overhead_with_import_pct']:.0f} % of the run",
+    ]
+    cold = res.get("cold")
+    if cold:
+        base = cold["no_record"]
+        inproc, helper = cold["inprocess"], cold["writer"]
+        lines.append(f"fresh process       no record {base * 1e3:.0f} ms; in-process recording "
+                     f"{inproc * 1e3:.0f} ms (+{100 * (inproc / base - 1):.0f} %); "
+                     f"RecordingWriter {helper * 1e3:.0f} ms (+{100 * (helper / base - 1):.0f} %)")
+    lines.append(f"inspect             {res['inspect_s'] * 1e3:.0f} ms")
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -390,8 +390,7 @@ def _write(path, runs, *, scenario_text, application_id, pose_rate_hz, blueprint
             _log_text(rec, SCENARIO_ENTITY, scenario_text)
             for prefix, trace, summary in runs:
                 digests: dict[str, str] = {}
-                _log_text(rec, _join(prefix, SUMMARY_ENTITY),
-                          json.dumps(summary, indent=2, default=_json_default))
+                _log_text(rec, _join(prefix, SUMMARY_ENTITY), summary_json(summary))
                 _log_signals(rec, prefix, trace, digests, tinted=(prefix == "active/"))
                 _log_rig(rec, prefix, trace, pose_rate_hz, digests)
                 _log_text(rec, _join(prefix, DIGEST_ENTITY), json.dumps(digests, indent=1))
@@ -611,6 +610,32 @@ def _norm_prefix(prefix: str) -> str:
 
 def _join(prefix: str, path: str) -> str:
     return f"{prefix}{path}"
+
+
+SUMMARY_ARRAY_LIMIT = 64
+"""Arrays longer than this in a summary are not copied into the recording's text."""
+
+
+def summary_json(summary: dict) -> str:
+    """The summary as logged: JSON, with long arrays replaced by a short note.
+
+    A summary is numbers a reader scans; time series (a run's ``diagnostics``
+    may carry some) are already in the recording as signals, and as JSON text
+    they would cost more time and space than all the signals together.
+    """
+    return json.dumps(_shorten(summary), indent=2, default=_json_default)
+
+
+def _shorten(obj):
+    if isinstance(obj, dict):
+        return {k: _shorten(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        if len(obj) > SUMMARY_ARRAY_LIMIT:
+            return f"<{len(obj)} values, not copied into the recording>"
+        return [_shorten(v) for v in obj]
+    if isinstance(obj, np.ndarray) and obj.size > SUMMARY_ARRAY_LIMIT:
+        return f"<array {obj.shape} {obj.dtype}, not copied into the recording>"
+    return obj
 
 
 def _json_default(obj):

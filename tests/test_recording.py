@@ -330,3 +330,15 @@ def test_recording_writer_falls_back_when_the_helper_is_gone(tmp_path):
     writer.write_recording(out, trace, scenario_text=SCENARIO, summary=_summary(trace))
     writer.close()
     assert inspect_recording(out)["samples"]["body_acc"] == 100
+
+
+def test_long_arrays_in_the_summary_are_not_copied(tmp_path):
+    trace = _trace(n=300)
+    summary = _summary(trace)
+    summary["diagnostics"] = {"series": {"loop_residual": np.ones(300)}, "steps": 300}
+    out = tmp_path / "r.rrd"
+    write_recording(out, trace, scenario_text=SCENARIO, summary=summary)
+    logged = inspect_recording(out)["runs"][""]["summary"]
+    assert logged["diagnostics"]["steps"] == 300
+    assert "not copied" in logged["diagnostics"]["series"]["loop_residual"]
+    assert logged["rms"] == summary["rms"]
