@@ -370,6 +370,7 @@ def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: Ri
     contact = knuckle.add_body(name="tyre_contact", pos=[0.0, *(p.I - p.A)])
     contact.explicitinertial = True
     contact.mass = masses.contact
+    contact.ipos = [0.0, 0.0, 0.0]
     j = 0.4 * masses.contact * TYRE_RADIUS**2  # solid sphere
     contact.fullinertia = [j, j, j, 0.0, 0.0, 0.0]
     contact.add_joint(name="tyre_slide", type=slide, axis=[0.0, 0.0, 1.0],
@@ -473,8 +474,8 @@ _EXCITER_SENSORS = {
 }
 
 
-def _add_sensors(spec: mujoco.MjSpec, exciter: str | None) -> None:
-    rows = list(_CAR_SENSORS) + (_EXCITER_SENSORS[exciter] if exciter else [])
+def _add_sensors(spec: mujoco.MjSpec, exciter: str | None, car: bool = True) -> None:
+    rows = (list(_CAR_SENSORS) if car else []) + (_EXCITER_SENSORS[exciter] if exciter else [])
     for name, typ, objtype, objname in rows:
         spec.add_sensor(name=name, type=typ, objtype=objtype, objname=objname)
 
@@ -535,8 +536,7 @@ def build_spec(cfg: Configuration, exciter: str | None = "post", *,
         _add_car(spec, cfg, lay, masses, parts, mesh_mode, l0, tyre_springref)
     if exciter is not None:
         _add_exciter(spec, lay, exciter, mesh_mode, parts)
-    if car:
-        _add_sensors(spec, exciter)
+    _add_sensors(spec, exciter, car)
     return spec
 
 

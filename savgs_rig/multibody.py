@@ -38,6 +38,11 @@ _POSE_BODIES = {"chassis": "chassis", "lower_arm": "lower_arm", "upper_arm": "up
 # reads exactly 0 without contact; 1 mN is far below the 6.4 N static load).
 LIFTOFF_FORCE = 1e-3
 
+# A loop residual above this [m] means the step no longer resolves the constraints
+# (measured: 0.4 um at the default step, 40-240 um where a too-coarse step turns
+# the run into numerical garbage without a MuJoCo warning).
+LOOP_BROKEN = 1e-5
+
 # Settling time from the build pose [s]: the pose is the statics' equilibrium
 # apart from the contact's micrometre penetration; the slowest mode (the body's,
 # zeta ~0.8 at 4.7 Hz) decays by e^-23 per second.
@@ -160,6 +165,13 @@ def settle(rig: mb.Rig, link_d: float | None = None, duration: float | None = No
         d.time = 0.0
         mujoco.mj_forward(m, d)
         _check_finite(d, 0.0, "settling")
+        sd = d.sensordata
+        gap = float(np.linalg.norm(sd[rig.sensors["loop_knuckle"]] - sd[rig.sensors["loop_upper"]]))
+        if gap > LOOP_BROKEN or resid > 1e-3:
+            raise SimulationDiverged(
+                f"the rig did not settle to a static equilibrium in {duration} s at step "
+                f"{m.opt.timestep} s (loop residual {gap * 1e6:.1f} um, largest speed left "
+                f"{resid:.3g}): use a finer timestep")
         ldof = rig.dof["link_hinge"]
         torque = float(d.qfrc_bias[ldof] - d.qfrc_passive[ldof])
         arm = cfg.alpha_la_eq + float(d.qpos[rig.qadr["lower_arm_hinge"]])
@@ -284,6 +296,23 @@ def _check_finite(d: mujoco.MjData, t: float, where: str) -> None:
         raise SimulationDiverged(
             f"the multibody simulation diverged during {where} at t = {t:.4f} s "
             f"(MuJoCo warnings: {', '.join(bad) or 'none'}; non-finite state)")
+
+
+def _check_run(d: mujoco.MjData, recorded: np.ndarray, t: float, sample_dt: float) -> None:
+    """Raise SimulationDiverged, with the time of the first bad sample, if the run blew up."""
+    finite = np.all(np.isfinite(recorded), axis=1)
+    if np.all(finite):
+        try:
+            _check_finite(d, t, "the run")
+        except SimulationDiverged:
+            pass
+        else:
+            return
+    t_bad = float(np.argmax(~finite)) * sample_dt if not np.all(finite) else t
+    _check_finite(d, t_bad, "the run")
+    raise SimulationDiverged(
+        f"the multibody simulation diverged during the run at t = {t_bad:.4f} s "
+        f"(non-finite sensor values)")
 
 
 def _warning_counts(d: mujoco.MjData) -> dict[str, int]:
@@ -480,7 +509,7 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
         if rest:
             mujoco.mj_step(m, d, rest)
         if k % check_every == check_every - 1:
-            _check_finite(d, (k + 1) * dt_chunk, "the run")
+            _check_run(d, sens[:sample], (k + 1) * dt_chunk, sample_dt)
     # The last sample, at t = duration.
     qpos[ex_q] = target[n_chunks]
     if controller is not None:
@@ -493,12 +522,15 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
         i = sample // n_pose
         pos_buf[i], quat_buf[i], ef_buf[i] = xpos[pose_ids], xquat[pose_ids], site_xpos[site_ef]
     wall = time.perf_counter() - t_start
-    _check_finite(d, duration, "the run")
-    if not np.all(np.isfinite(sens)):
-        bad = int(np.argmax(~np.all(np.isfinite(sens), axis=1)))
+    _check_run(d, sens, duration, sample_dt)
+    loop = np.linalg.norm(sens[:, S["loop_knuckle"]] - sens[:, S["loop_upper"]], axis=1)
+    if np.max(loop) > LOOP_BROKEN:
+        bad = int(np.argmax(loop > LOOP_BROKEN))
         raise SimulationDiverged(
-            f"the multibody simulation diverged at t = {bad * sample_dt:.4f} s "
-            f"(non-finite sensor values)")
+            f"the multibody simulation diverged at t = {bad * sample_dt:.4f} s: the wishbone "
+            f"loop opened by {np.max(loop) * 1e6:.1f} um (expected < 1 um; above "
+            f"{LOOP_BROKEN * 1e6:.0f} um the step {timestep} s does not resolve the "
+            f"constraints: use a finer timestep)")
 
     trace = _to_trace(rig, eq, road, sens, sample_dt, exciter)
     steps = n_chunks * n_chunk
