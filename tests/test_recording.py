@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -342,3 +343,93 @@ def test_long_arrays_in_the_summary_are_not_copied(tmp_path):
     assert logged["diagnostics"]["steps"] == 300
     assert "not copied" in logged["diagnostics"]["series"]["loop_residual"]
     assert logged["rms"] == summary["rms"]
+
+
+# --------------------------------------------------------------------------- through the CLI
+
+ROOT = Path(__file__).resolve().parent.parent
+BUMP = str(ROOT / "scenarios" / "bump-c1.yaml")
+
+
+def _cli_run(tmp_path, *overrides):
+    from savgs_rig.cli import main
+
+    out = tmp_path / "run"
+    args = ["run", BUMP, "--out", str(out)]
+    for o in overrides:
+        args += ["--set", o]
+    assert main(args) == 0
+    return json.loads((out / "summary.json").read_text()), out / "recording.rrd"
+
+
+def _assert_rms_round_trip(summary_rms: dict, recorded_rms: dict):
+    checked = 0
+    for key, value in summary_rms.items():
+        if value is None:
+            assert key not in recorded_rms
+            continue
+        assert recorded_rms[key] == pytest.approx(value, rel=REL), key
+        checked += 1
+    assert checked >= 4  # body_acc, susp_defl, strut_defl, tyre_defl at least
+
+
+def test_cli_linear_active_run_round_trip(tmp_path, capsys):
+    from savgs_rig.cli import main
+
+    summary, rrd = _cli_run(tmp_path, "model=linear")
+    info = inspect_recording(rrd)
+    _assert_rms_round_trip(summary["rms"], info["rms"])
+    assert "control_u" in info["rms"] and "link_speed" in info["rms"]
+    t_ns, _ = read_signals(rrd)["body_acc"]
+    # 1 ms samples: k * 1e6 ns exactly, no float truncation.
+    np.testing.assert_array_equal(t_ns, np.arange(len(t_ns), dtype=np.int64) * 1_000_000)
+    assert info["time_range"]["end_ns"] == 8_000_000_000
+
+    capsys.readouterr()
+    assert main(["inspect", str(rrd), "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    assert printed["rms"]["body_acc"] == info["rms"]["body_acc"]
+
+    bad = tmp_path / "truncated.rrd"
+    bad.write_bytes(rrd.read_bytes()[:-100])
+    assert main(["inspect", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and str(bad) in err
+
+
+def test_cli_multibody_run_round_trip_with_poses(tmp_path):
+    from savgs_rig import runner
+    from savgs_rig.scenario import load_scenario
+
+    # 0.5 ms: the rig's settling check is met at any step up to this one (issue 3).
+    overrides = ["model=multibody", "controller.type=passive", "timestep_s=0.0005"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # meshes/ may not be generated yet
+        summary, rrd = _cli_run(tmp_path, *overrides)
+    info = inspect_recording(rrd)
+    _assert_rms_round_trip(summary["rms"], info["rms"])
+
+    # The same scenario again: MuJoCo is deterministic, so its poses are the run's.
+    scn, _, _ = load_scenario(BUMP, overrides)
+    _, trace, _ = runner.execute(scn)
+    poses = read_poses(rrd)
+    assert set(poses) == set(trace.bodies)
+    for name, (t_ns, pos, quat) in poses.items():
+        body = trace.bodies[name]
+        t_pose = recording.pose_times(trace, body)
+        idx = np.searchsorted(np.round(t_pose * 1e9).astype(np.int64), t_ns)
+        np.testing.assert_array_equal(np.round(t_pose[idx] * 1e9).astype(np.int64), t_ns)
+        np.testing.assert_allclose(pos, body.pos[idx], rtol=0, atol=1e-8)  # float32 of ~0.1 m
+        np.testing.assert_allclose(quat, body.quat[idx], rtol=0, atol=1e-7)
+
+
+def test_cli_compare_records_both_runs(tmp_path):
+    from savgs_rig.cli import main
+
+    out = tmp_path / "cmp"
+    assert main(["compare", BUMP, "--out", str(out), "--set", "model=linear"]) in (0, 1)
+    result = json.loads((out / "compare.json").read_text())
+    info = inspect_recording(out / "recording.rrd")
+    assert set(info["runs"]) == {"passive", "active"}
+    for name in ("passive", "active"):
+        _assert_rms_round_trip(result[name]["rms"], info["runs"][name]["rms"])
