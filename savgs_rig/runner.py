@@ -113,8 +113,24 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
                  "tyre_defl": _peak(trace.tyre_defl)},
         "link": trace.diagnostics.get("link") if not setup.passive else None,
         "constraints": metrics.constraints(trace, cfg),
-        "diagnostics": {k: v for k, v in diag.items() if k != "link"},
+        "diagnostics": _scalar_diagnostics(diag),
     }
+
+
+def _scalar_diagnostics(diag: dict) -> dict:
+    """Diagnostics fit for summary.json: time series stay in the Trace/recording."""
+    import numpy as np
+
+    out = {}
+    for k, v in diag.items():
+        if k in ("link", "series"):
+            continue
+        if isinstance(v, np.ndarray) and v.size > 16:
+            continue
+        if isinstance(v, (list, tuple)) and len(v) > 16:
+            continue
+        out[k] = _scalar_diagnostics(v) if isinstance(v, dict) else v
+    return out
 
 
 def _peak(x) -> float:
