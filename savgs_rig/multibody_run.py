@@ -15,6 +15,9 @@ def simulate_multibody_scenario(setup) -> Trace:
         from .rig_control import RigController
 
         controller = RigController(setup)
-    return multibody.simulate_multibody(
+    trace = multibody.simulate_multibody(
         setup.cfg, setup.road, duration=scn.duration_s, timestep=scn.timestep_s,
         exciter=scn.road.exciter, controller=controller)
+    if controller is not None:
+        controller.finish(trace)
+    return trace
