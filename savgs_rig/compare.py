@@ -61,7 +61,8 @@ def run_comparison(scn: Scenario, *, scenario_path: str, min_improvement: float 
     if not tyre_ok:
         reasons.append("tyre_defl rms worse than passive")
     if not within:
-        reasons.append("link left its limits: " + ", ".join(link.get("limits_broken", ["no link data"])))
+        broken = link.get("limits_broken", ["no link data"])
+        reasons.append("link left its limits: " + ", ".join(broken))
     result = {
         "schema": runner.COMPARE_SCHEMA,
         "scenario": {"name": scn.name, "path": scenario_path},

@@ -22,9 +22,9 @@ import math
 import numpy as np
 
 from . import kinematics as kin
+from .linear_sim import design_for, linear_model_for
 from .link_drive import LinkDrive
 from .link_load import link_stats, link_torque
-from .linear_sim import design_for, linear_model_for
 
 DEFAULT_CONTROL_DT = 1e-3  # [s] 1 kHz: 100x the fastest closed-loop pole of the designs
 
