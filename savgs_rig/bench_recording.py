@@ -228,8 +228,15 @@ def _multibody_setup():
     except ImportError:
         return None
     path = _REPO_ROOT / "scenarios" / "bump-c1.yaml"
-    scn, text, _ = load_scenario(path, ["model=multibody", "controller.type=passive"])
-    return scn, text
+    for extra in ([], ["timestep_s=0.0005"]):  # the scenario's step, else a finer one
+        scn, text, _ = load_scenario(path, ["model=multibody", "controller.type=passive",
+                                            *extra])
+        try:
+            _run(scn)
+        except Exception:  # the rig's own checks (settling, divergence): try the finer step
+            continue
+        return scn, text
+    return None
 
 
 def _run(scn):
@@ -259,7 +266,8 @@ mode = sys.argv[1]
 from savgs_rig import recording, runner
 from savgs_rig.scenario import load_scenario
 writer = recording.RecordingWriter() if mode == "writer" else None
-scn, text, _ = load_scenario(sys.argv[2], ["model=multibody", "controller.type=passive"])
+scn, text, _ = load_scenario(sys.argv[2], ["model=multibody", "controller.type=passive",
+                                           "timestep_s=" + sys.argv[3]])
 setup, trace, _ = runner.execute(scn)
 summary = runner.summarise(setup, trace, scenario_path=sys.argv[2], total_wall_s=0.0)
 with tempfile.TemporaryDirectory() as tmp:
@@ -273,7 +281,7 @@ with tempfile.TemporaryDirectory() as tmp:
 """
 
 
-def cold_runs(repeats: int = 3) -> dict[str, float]:
+def cold_runs(timestep: float, repeats: int = 3) -> dict[str, float]:
     """Wall time of a whole run in a fresh interpreter, as ``savgs-rig run`` does it [s].
 
     Median over ``repeats`` of each mode, interleaved: ``no_record``,
@@ -286,7 +294,8 @@ def cold_runs(repeats: int = 3) -> dict[str, float]:
     times: dict[str, list[float]] = {"no_record": [], "inprocess": [], "writer": []}
     for _ in range(repeats):
         for mode in times:
-            out = subprocess.run([sys.executable, "-c", _COLD_RUN, mode, scenario],
+            out = subprocess.run([sys.executable, "-c", _COLD_RUN, mode, scenario,
+                                  repr(timestep)],
                                  capture_output=True, text=True, check=True).stdout
             times[mode].append(float(out.split()[-1]))
     return {mode: statistics.median(v) for mode, v in times.items()}
@@ -358,7 +367,8 @@ def run_benchmark(repeats: int = 5, verbose: bool = True) -> dict:
             runs = [_run(scn) for _ in range(repeats)]
             trace, summary, _ = runs[-1]
             run_wall = statistics.median(r[2] for r in runs)
-            source = "multibody 8 s C1 passive bump (scenarios/bump-c1.yaml)"
+            source = ("multibody 8 s C1 passive bump (scenarios/bump-c1.yaml, timestep "
+                      f"{scn.timestep_s * 1e3:g} ms)")
             _point_meshes(trace, tmp / "meshes")
         else:
             text, summary = "name: bench\n", {"rms": {}}
@@ -387,7 +397,8 @@ def run_benchmark(repeats: int = 5, verbose: bool = True) -> dict:
         "bodies": len(info["runs"][""]["bodies"]), "pose_samples": body["poses"],
         "overhead_pct": 100.0 * write_s / run_wall,
         "overhead_with_import_pct": 100.0 * (write_s + import_s) / run_wall,
-        "cold": cold_runs(max(1, min(repeats, 3))) if mb is not None else None,
+        "cold": (cold_runs(mb[0].timestep_s, max(1, min(repeats, 3))) if mb is not None
+                 else None),
     }
     if verbose:
         print(format_benchmark(res))
