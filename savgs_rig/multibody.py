@@ -298,8 +298,13 @@ def _check_finite(d: mujoco.MjData, t: float, where: str) -> None:
             f"(MuJoCo warnings: {', '.join(bad) or 'none'}; non-finite state)")
 
 
-def _check_run(d: mujoco.MjData, recorded: np.ndarray, t: float, sample_dt: float) -> None:
-    """Raise SimulationDiverged, with the time of the first bad sample, if the run blew up."""
+def _check_run(d: mujoco.MjData, recorded: np.ndarray, first: int, t: float,
+               sample_dt: float) -> None:
+    """Raise SimulationDiverged, with the time of the first bad sample, if the run blew up.
+
+    ``recorded`` holds the samples since the last check, the first being number
+    ``first``.
+    """
     finite = np.all(np.isfinite(recorded), axis=1)
     if np.all(finite):
         try:
@@ -308,7 +313,7 @@ def _check_run(d: mujoco.MjData, recorded: np.ndarray, t: float, sample_dt: floa
             pass
         else:
             return
-    t_bad = float(np.argmax(~finite)) * sample_dt if not np.all(finite) else t
+    t_bad = (first + float(np.argmax(~finite))) * sample_dt if not np.all(finite) else t
     _check_finite(d, t_bad, "the run")
     raise SimulationDiverged(
         f"the multibody simulation diverged during the run at t = {t_bad:.4f} s "
@@ -431,14 +436,19 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
     mujoco.mj_forward(m, d)
     S = rig.sensors
 
-    # Exciter targets on the chunk grid, and the mean velocity to the next instant.
+    # Call c (c = 1..n_chunks) steps n_chunk times from tau_c = (c - 1) dt_chunk + dt,
+    # so that its last step starts at t_c = c dt_chunk and the sensors it leaves
+    # (computed at the start of that step) are the sample at t_c; call 0 is the
+    # single step from t = 0 that samples t_0. The exciter's qpos and qvel are set
+    # at each tau: the road is linear between the taus (one mj_step call, two
+    # writes and one copy per chunk).
     dt_chunk = n_chunk * timestep
-    t_grid = np.arange(n_chunks + 1) * dt_chunk
+    tau = np.concatenate(([0.0], np.arange(n_chunks + 1) * dt_chunk + timestep))
     if exciter == "post":
-        target = np.asarray(road.height(t_grid), float)
+        target = np.asarray(road.height(tau), float)
     else:
-        target = np.asarray(road.cam_angle(t_grid), float)
-    speed = np.diff(target) / dt_chunk
+        target = np.asarray(road.cam_angle(tau), float)
+    speed = np.diff(target) / np.diff(tau)
     ex_q = rig.qadr["post_z" if exciter == "post" else "cam_hinge"]
     ex_v = rig.dof["post_z" if exciter == "post" else "cam_hinge"]
 
@@ -449,13 +459,11 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
         d.eq_active[lock] = 0
     link_cmd = np.full(n_samples + 1, np.nan) if controller else None
     torque = np.zeros(n_samples + 1) if controller else None
-    link_next = 0.0  # link joint value (relative to nominal) at the next control instant
     clipped = 0
 
     sens = np.empty((n_samples + 1, m.nsensordata))
     pose_ids = [rig.id(mujoco.mjtObj.mjOBJ_BODY, b) for b in _POSE_BODIES]
-    ex_body = rig.id(mujoco.mjtObj.mjOBJ_BODY, exciter)
-    pose_ids.append(ex_body)
+    pose_ids.append(rig.id(mujoco.mjtObj.mjOBJ_BODY, exciter))
     site_ef = [rig.id(mujoco.mjtObj.mjOBJ_SITE, s) for s in ("strut_bottom", "strut_top")]
     n_poses = n_samples // n_pose + 1 if record_poses else 0
     pos_buf = np.empty((n_poses, len(pose_ids), 3))
@@ -466,63 +474,75 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
     xpos, xquat, site_xpos = d.xpos, d.xquat, d.site_xpos
     per_sample = n_sample // n_chunk
     per_ctrl = n_ctrl // n_chunk if controller else 0
-    rest = n_chunk - 1
     check_every = max(1, int(round(0.1 / dt_chunk)))
-    sample = 0
     ctx = _MeasContext(rig, eq, exciter) if controller else None
+    step = mujoco.mj_step
+    tgt, spd = target.tolist(), speed.tolist()
+    checked = 0
+
+    def control(c: int, sample: int) -> None:
+        nonlocal clipped
+        t_c = c * dt_chunk
+        cmd = float(controller.update(t_c, ctx.measure(sdata)))
+        if not math.isfinite(cmd):
+            raise ControllerError(
+                f"the controller returned link angle {cmd} at t = {t_c:.4f} s; "
+                f"expected a finite angle [rad] from the link's minimal state")
+        rel = cmd - cfg.nominal_link
+        if rel < link_lo or rel > link_hi:
+            clipped += 1
+            rel = min(max(rel, link_lo), link_hi)
+        # Constant speed to the command over one control period (from now, one
+        # physics step after t_c).
+        qvel[link_v] = (rel - qpos[link_q]) / controller.dt
+        link_cmd[sample] = rel + cfg.nominal_link
 
     t_start = time.perf_counter()
-    for k in range(n_chunks):
-        qpos[ex_q] = target[k]
-        qvel[ex_v] = speed[k]
-        if controller is not None and k % per_ctrl == 0:
-            # The link reaches the previous command now; move on toward the next.
-            qpos[link_q] = link_next
-        mujoco.mj_step(m, d, 1)
-        if k % per_sample == 0:
-            sens[sample] = sdata
-            if record_poses and sample % n_pose == 0:
-                i = sample // n_pose
+    qpos[ex_q], qvel[ex_v] = tgt[0], spd[0]
+    step(m, d, 1)
+    sens[0] = sdata
+    if record_poses:
+        pos_buf[0], quat_buf[0], ef_buf[0] = xpos[pose_ids], xquat[pose_ids], site_xpos[site_ef]
+    if controller is not None:
+        torque[0] = d.qfrc_bias[link_v] - d.qfrc_passive[link_v]
+        control(0, 0)
+    if controller is None:
+        # Passive: one chunk per sample; the fewest Python operations per chunk.
+        for c in range(1, n_chunks + 1):
+            qpos[ex_q] = tgt[c]
+            qvel[ex_v] = spd[c]
+            step(m, d, n_chunk)
+            sens[c] = sdata
+            if record_poses and c % n_pose == 0:
+                i = c // n_pose
                 pos_buf[i] = xpos[pose_ids]
                 quat_buf[i] = xquat[pose_ids]
                 ef_buf[i] = site_xpos[site_ef]
-            if controller is not None:
-                torque[sample] = d.qfrc_bias[link_v] - d.qfrc_passive[link_v]
-            sample += 1
-        if controller is not None and k % per_ctrl == 0:
-            t_k = k * dt_chunk
-            cmd = controller.update(t_k, ctx.measure(sdata, target[k], speed[k]))
-            cmd = float(cmd)
-            if not math.isfinite(cmd):
-                raise ControllerError(
-                    f"the controller returned link angle {cmd} at t = {t_k:.4f} s; "
-                    f"expected a finite angle [rad] from the link's minimal state")
-            rel = cmd - cfg.nominal_link
-            if rel < link_lo or rel > link_hi:
-                clipped += 1
-                rel = min(max(rel, link_lo), link_hi)
-            # Constant speed to the command over one control period.
-            qvel[link_v] = (rel - qpos[link_q]) / controller.dt
-            link_next = rel
-            if link_cmd is not None:
-                link_cmd[min(sample - 1, n_samples)] = rel + cfg.nominal_link
-        if rest:
-            mujoco.mj_step(m, d, rest)
-        if k % check_every == check_every - 1:
-            _check_run(d, sens[:sample], (k + 1) * dt_chunk, sample_dt)
-    # The last sample, at t = duration.
-    qpos[ex_q] = target[n_chunks]
-    if controller is not None:
-        qpos[link_q] = link_next
-    mujoco.mj_forward(m, d)
-    sens[sample] = sdata
-    if controller is not None:
-        torque[sample] = d.qfrc_bias[link_v] - d.qfrc_passive[link_v]
-    if record_poses and sample % n_pose == 0:
-        i = sample // n_pose
-        pos_buf[i], quat_buf[i], ef_buf[i] = xpos[pose_ids], xquat[pose_ids], site_xpos[site_ef]
+            if c % check_every == 0:
+                _check_run(d, sens[checked:c + 1], checked, c * dt_chunk, sample_dt)
+                checked = c + 1
+    else:
+        for c in range(1, n_chunks + 1):
+            qpos[ex_q] = tgt[c]
+            qvel[ex_v] = spd[c]
+            step(m, d, n_chunk)
+            if c % per_sample == 0:
+                k = c // per_sample
+                sens[k] = sdata
+                torque[k] = d.qfrc_bias[link_v] - d.qfrc_passive[link_v]
+                if record_poses and k % n_pose == 0:
+                    i = k // n_pose
+                    pos_buf[i] = xpos[pose_ids]
+                    quat_buf[i] = xquat[pose_ids]
+                    ef_buf[i] = site_xpos[site_ef]
+            if c % per_ctrl == 0:
+                control(c, min(c // per_sample, n_samples))
+            if c % check_every == 0:
+                k = c // per_sample
+                _check_run(d, sens[checked:k + 1], checked, c * dt_chunk, sample_dt)
+                checked = k + 1
     wall = time.perf_counter() - t_start
-    _check_run(d, sens, duration, sample_dt)
+    _check_run(d, sens[checked:], checked, duration, sample_dt)
     loop = np.linalg.norm(sens[:, S["loop_knuckle"]] - sens[:, S["loop_upper"]], axis=1)
     if np.max(loop) > LOOP_BROKEN:
         bad = int(np.argmax(loop > LOOP_BROKEN))
@@ -533,7 +553,7 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
             f"constraints: use a finer timestep)")
 
     trace = _to_trace(rig, eq, road, sens, sample_dt, exciter)
-    steps = n_chunks * n_chunk
+    steps = n_chunks * n_chunk + 1
     if controller is not None:
         trace.link_angle = sens[:, S["link_angle"]][:, 0] + cfg.nominal_link
         trace.link_speed = sens[:, S["link_speed"]][:, 0]
@@ -588,8 +608,9 @@ class _MeasContext:
         self.nom = rig.cfg.nominal_link
         self.exciter = exciter
 
-    def measure(self, sd: np.ndarray, ex_pos: float, ex_vel: float) -> dict[str, float]:
+    def measure(self, sd: np.ndarray) -> dict[str, float]:
         i, e = self.i, self.e
+        ex_pos, ex_vel = sd[i["exciter_pos"]], sd[i["exciter_vel"]]
         z_s = sd[i["chassis_z"]] - e[i["chassis_z"]]
         z_u = sd[i["wheel_pos"] + 2] - e[i["wheel_pos"] + 2]
         if self.exciter == "post":

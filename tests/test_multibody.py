@@ -72,9 +72,10 @@ def test_bump_run_is_clean(post_runs, name):
     assert dg["max_loop_residual_m"] < 1e-6
     assert all(v == 0 for v in dg["mujoco_warnings"].values()), dg["mujoco_warnings"]
     assert dg["tyre_liftoff_s"] == 0.0 and dg["end_stop_s"] == 0.0
-    # Post follows eq. 3.69 at the samples (its qpos is overwritten there).
-    np.testing.assert_allclose(tr.z_r, CamBump().height(tr.t), atol=1e-12)
-    assert dg["steps"] == round(DURATION / mb.DEFAULT_TIMESTEP)
+    # The post follows eq. 3.69, linear between its update instants (curvature
+    # 0.54 m/s^2 * dt * 1 ms / 2 = 1.4e-7 m off at the samples).
+    np.testing.assert_allclose(tr.z_r, CamBump().height(tr.t), atol=2e-7)
+    assert dg["steps"] == round(DURATION / mb.DEFAULT_TIMESTEP) + 1
     # Deflections are zeroed at the equilibrium the run starts from.
     assert abs(tr.z_s[0]) < 1e-9 and abs(tr.z_u[0]) < 1e-9 and abs(tr.body_acc[0]) < 1e-4
 
@@ -169,7 +170,8 @@ def test_linearisation_gives_k_eq_and_c_eq(name):
 
 def test_held_link_controller_equals_locked_link():
     # The controller hook: a controller that keeps the link at nominal gives the
-    # locked rig's run (to numerical noise, 1e-6 of the rms).
+    # locked rig's run (to 1e-5 of the rms: the lock is a stiff soft constraint, the
+    # held link a kinematic drive; both hold the link to ~1e-9 rad).
     class Hold:
         dt = 1e-3
 
@@ -180,7 +182,7 @@ def test_held_link_controller_equals_locked_link():
     locked = mbody.simulate_multibody(C1, road, duration=4.0, record_poses=False)
     held = mbody.simulate_multibody(C1, road, duration=4.0, record_poses=False,
                                     controller=Hold())
-    assert np.max(np.abs(held.body_acc - locked.body_acc)) < 1e-6 * rms(locked.body_acc) + 1e-9
+    assert np.max(np.abs(held.body_acc - locked.body_acc)) < 1e-5 * rms(locked.body_acc)
     assert held.link_angle is not None and held.link_torque is not None
 
 
