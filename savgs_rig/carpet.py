@@ -315,6 +315,10 @@ class BumpGrid:
     peak_link_speed : ndarray  [rad/s]
     link_angle_min, link_angle_max : ndarray
         Extremes of the absolute link angle, start ``link_start`` [rad].
+    link_cmd_min, link_cmd_max : ndarray
+        Extremes of the commanded link angle alpha* [rad]: the 2nd-order filter
+        lags, so alpha* can swing far beyond alpha; outside the link's range the
+        real block clamps it and the linear loop no longer describes the run.
     passive : dict of str to float
         Passive rms over the same run.
     stable, solved : ndarray of bool
@@ -332,6 +336,8 @@ class BumpGrid:
     peak_link_speed: np.ndarray
     link_angle_min: np.ndarray
     link_angle_max: np.ndarray
+    link_cmd_min: np.ndarray
+    link_cmd_max: np.ndarray
     passive: dict[str, float]
     stable: np.ndarray
     solved: np.ndarray
@@ -343,7 +349,7 @@ class BumpGrid:
 
 
 BUMP_OUTPUTS = ("body_acc", "susp_defl", "strut_defl", "tyre_defl", "control_u", "link_speed",
-                "link_angle_dev")
+                "link_angle_dev", "link_angle_cmd_dev")
 
 
 def _simulate_batch(Acl: np.ndarray, Bw: np.ndarray, rows: np.ndarray, w: np.ndarray,
@@ -439,10 +445,12 @@ def bump_grid(lm: LinearModel, r1_values, r3_values, r2: float = 1.0, cutoff_hz:
     return BumpGrid(r1_values=r1v, r2=float(r2), r3_values=r3v, cutoff_hz=float(cutoff_hz),
                     gamma=gamma, duration=float(duration), dt=float(dt),
                     link_start=float(link_start),
-                    rms={k: res[k].reshape(shape) for k in BUMP_OUTPUTS if k != "link_angle_dev"},
+                    rms={k: res[k].reshape(shape) for k in BUMP_OUTPUTS[:6]},
                     peak_link_speed=peak_speed.reshape(shape),
                     link_angle_min=(link_start + ymin["link_angle_dev"]).reshape(shape),
                     link_angle_max=(link_start + ymax["link_angle_dev"]).reshape(shape),
+                    link_cmd_min=(link_start + ymin["link_angle_cmd_dev"]).reshape(shape),
+                    link_cmd_max=(link_start + ymax["link_angle_cmd_dev"]).reshape(shape),
                     passive=passive, stable=stable.reshape(shape),
                     solved=solved.reshape(shape), K=K.reshape(n1, n3, 4))
 
@@ -457,25 +465,42 @@ class BumpChoice:
     rms: dict[str, float]
     peak_link_speed: float
     link_angle_range: tuple[float, float]
+    link_cmd_range: tuple[float, float]
     feasible_points: int
 
 
 def best_bump_weights(grid: BumpGrid, max_link_speed: float = 6.0,
-                      link_range: tuple[float, float] = (math.radians(20), math.radians(160))
-                      ) -> BumpChoice | None:
+                      link_range: tuple[float, float] = (math.radians(20), math.radians(160)),
+                      travel: str = "susp_defl",
+                      command_range: tuple[float, float] | None = None) -> BumpChoice | None:
     """Most comfortable feasible design of a bump grid, or None.
 
-    Feasible: loop stable; susp_defl and tyre_defl rms not worse than passive;
+    Feasible: loop stable; ``travel`` and tyre_defl rms not worse than passive;
     peak link speed <= ``max_link_speed`` [rad/s] (MG996R: about 6); link angle
-    inside ``link_range`` [rad] (case 1: 20-160 deg).
+    inside ``link_range`` [rad] (case 1: 20-160 deg); the commanded angle alpha*
+    inside ``command_range`` [rad] (default ``link_range``: beyond it the block's
+    clamp acts and the linear prediction does not hold; (-inf, inf) disables it).
+    For a linear prediction that holds quantitatively, keep both angles where
+    Gamma is within 10 % of its nominal value, about 68-120 deg for C1 and C2:
+    the real block integrates u*/Gamma(alpha*).
+
+    Parameters
+    ----------
+    travel : {"susp_defl", "strut_defl"}
+        The travel constraint: the body-to-wheel travel z_s - z_u the hardware
+        sees (default), or the equivalent spring's x1 (the thesis's y2).
     """
+    if travel not in ("susp_defl", "strut_defl"):
+        raise ValueError(f"travel must be 'susp_defl' or 'strut_defl', found {travel!r}")
     with np.errstate(invalid="ignore"):
         ok = (grid.stable
-              & (grid.rms["susp_defl"] <= grid.passive["susp_defl"])
+              & (grid.rms[travel] <= grid.passive[travel])
               & (grid.rms["tyre_defl"] <= grid.passive["tyre_defl"])
               & (grid.peak_link_speed <= max_link_speed)
               & (grid.link_angle_min >= link_range[0])
               & (grid.link_angle_max <= link_range[1]))
+        cr = link_range if command_range is None else command_range
+        ok &= (grid.link_cmd_min >= cr[0]) & (grid.link_cmd_max <= cr[1])
     if not np.any(ok):
         return None
     score = np.where(ok, grid.improvement_pct("body_acc"), -np.inf)
@@ -488,4 +513,5 @@ def best_bump_weights(grid: BumpGrid, max_link_speed: float = 6.0,
         rms={k: float(v[i, j]) for k, v in grid.rms.items()},
         peak_link_speed=float(grid.peak_link_speed[i, j]),
         link_angle_range=(float(grid.link_angle_min[i, j]), float(grid.link_angle_max[i, j])),
+        link_cmd_range=(float(grid.link_cmd_min[i, j]), float(grid.link_cmd_max[i, j])),
         feasible_points=int(np.sum(ok)))
