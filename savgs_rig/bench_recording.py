@@ -319,7 +319,7 @@ def size_breakdown(trace: Trace, scenario_text: str, summary: dict, tmp: Path) -
         with rec:
             digests: dict = {}
             if "signals" in parts:
-                rec_mod._log_signals(rec, "", trace, digests, tinted=False)
+                rec_mod._log_signals(rec, "", trace, digests)
             if "rig" in parts:
                 rec_mod._log_rig(rec, "", trace, rec_mod.POSE_RATE_HZ, digests)
             if "text" in parts:

@@ -96,8 +96,9 @@ _SERIES_COLORS = {
     "u_star": (188, 189, 220), "u": (117, 107, 177), "tyre_force": (49, 163, 84),
     "z_r": (99, 99, 99), "dz_r": (150, 150, 150),
 }
-# A second palette for the active run of a comparison, so the two overlay legibly.
-_ACTIVE_TINT = (0.55, 1.0)
+# In a comparison the passive run is drawn faded towards grey, the active run in
+# full colour, so that the two overlay legibly.
+_PASSIVE_GREY, _PASSIVE_FADE = (150, 150, 150), 0.6
 
 _BODY_COLORS = [(180, 180, 190), (70, 130, 180), (205, 133, 63), (60, 179, 113),
                 (220, 20, 60), (255, 215, 0), (147, 112, 219), (64, 64, 64),
@@ -391,7 +392,8 @@ def _write(path, runs, *, scenario_text, application_id, pose_rate_hz, blueprint
             for prefix, trace, summary in runs:
                 digests: dict[str, str] = {}
                 _log_text(rec, _join(prefix, SUMMARY_ENTITY), summary_json(summary))
-                _log_signals(rec, prefix, trace, digests, tinted=(prefix == "active/"))
+                _log_signals(rec, prefix, trace, digests,
+                             faded=(len(runs) > 1 and prefix == "passive/"))
                 _log_rig(rec, prefix, trace, pose_rate_hz, digests)
                 _log_text(rec, _join(prefix, DIGEST_ENTITY), json.dumps(digests, indent=1))
         rec.disconnect()
@@ -418,7 +420,7 @@ def _ns(t) -> np.ndarray:
     return np.round(np.asarray(t, dtype=np.float64) * 1e9).astype(np.int64)
 
 
-def _log_signals(rec, prefix, trace, digests, *, tinted) -> None:
+def _log_signals(rec, prefix, trace, digests, *, faded=False) -> None:
     import rerun as rr
 
     t_ns = _ns(trace.t)
@@ -430,8 +432,9 @@ def _log_signals(rec, prefix, trace, digests, *, tinted) -> None:
         entity, _, label, unit = SIGNALS[attr]
         entity = _join(prefix, entity)
         color = _SERIES_COLORS[attr]
-        if tinted:
-            color = tuple(int(c * _ACTIVE_TINT[0]) for c in color)
+        if faded:
+            color = tuple(int(round(c + _PASSIVE_FADE * (g - c)))
+                          for c, g in zip(color, _PASSIVE_GREY, strict=True))
         name = f"{run} {label} [{unit}]" if run else f"{label} [{unit}]"
         rec.log(entity, rr.SeriesLines(names=name, colors=[color], widths=1.5), static=True)
         x = np.ascontiguousarray(values, dtype=np.float64)
