@@ -50,7 +50,9 @@ def design_for(setup, lm: lmod.LinearModel):
     if c.type == "lqr":
         return synthesis.design_lqr(lm, w, regularisation=c.regularisation)
     if c.type == "lqr_filter_aware":
-        return synthesis.filter_aware_lqr(lm, w, c.cutoff_hz)
+        return synthesis.filter_aware_lqr(lm, w, c.cutoff_hz,
+                                          link_stroke_weight=c.link_stroke_weight,
+                                          command_weight=c.command_weight)
     return None
 
 

@@ -79,6 +79,11 @@ class ControllerSpec(_Strict):
     # Extra weight on the body velocity, as a fraction of trace(Q): moves the
     # cost's invariant zero at s = 0 into the left half plane (SPEC section 4).
     regularisation: float = Field(1e-6, ge=0)
+    # Filter-aware design only (synthesis.filter_aware_lqr): weight on the link
+    # angle deviation q_a [1/rad^2] and on the link speed command r_v [s^2/rad^2];
+    # None takes the design's defaults (r2 Gamma^2 and r1 (c_eq Gamma/m_s)^2).
+    link_stroke_weight: float | None = Field(None, gt=0)
+    command_weight: float | None = Field(None, gt=0)
     cutoff_hz: float = Field(0.7, gt=0)
     link_range_deg: tuple[float, float] = (20.0, 160.0)
     actuator: Literal["ideal", "servo", "dc_thesis", "dc_datasheet"] = "servo"
