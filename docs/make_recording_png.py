@@ -4,8 +4,8 @@
                                       [--set KEY=VALUE ...] [--time S]
 
 1. ``savgs-rig run scenarios/bump-c1.yaml --set model=multibody
-   --set controller.type=passive --set timestep_s=0.0005 --out DIR`` (the
-   overrides are the defaults of ``--set``), which writes ``DIR/recording.rrd``.
+   --set controller.type=passive --out DIR`` (the overrides are the defaults
+   of ``--set``), which writes ``DIR/recording.rrd``.
 2. Opens it in a headless Rerun viewer (``rerun.experimental.ViewerClient``; it
    needs a Vulkan adapter: on Debian ``mesa-vulkan-drivers`` gives a software
    one, no X display needed), puts the time cursor on the bump (t = 3.27 s, the
@@ -25,7 +25,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 BUMP_PEAK_S = 3.27  # the cam bump's peak: 6.5 periods of 1/1.984 Hz
-DEFAULT_SET = ["model=multibody", "controller.type=passive", "timestep_s=0.0005"]
+DEFAULT_SET = ["model=multibody", "controller.type=passive"]
 
 
 def screenshot(rrd: Path, png: Path, at_s: float = BUMP_PEAK_S, port: int = 9877) -> None:

@@ -401,7 +401,8 @@ def test_cli_multibody_run_round_trip_with_poses(tmp_path):
     from savgs_rig import runner
     from savgs_rig.scenario import load_scenario
 
-    # 0.5 ms: the rig's settling check is met at any step up to this one (issue 3).
+    # 0.5 ms, finer than the scenario's 1 ms: this test is about the recording, and the
+    # rig's settling check has refused 1 ms while the rig was being tuned.
     overrides = ["model=multibody", "controller.type=passive", "timestep_s=0.0005"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # meshes/ may not be generated yet
