@@ -26,10 +26,18 @@ class ControllerFault(RuntimeError):
 
 
 class IdealLink:
-    """An actuator that follows the filtered command exactly (the thesis's linear runs)."""
+    """An actuator that follows the filtered command exactly (the thesis's linear runs).
 
-    name = "ideal"
-    limits = None
+    It has no limits of its own; its ``limits`` are the prototype's MG996R servo's,
+    so that an ideal run still says whether a real link actuator could follow it.
+    """
+
+    name = "ideal (checked against MG996R limits)"
+
+    def __init__(self):
+        from .actuators import ServoMG996R
+
+        self.limits = ServoMG996R().limits
 
     def step(self, angle_cmd: float, speed_cmd: float, load_torque: float, dt: float):
         return angle_cmd, speed_cmd
@@ -84,7 +92,10 @@ class LinkDrive:
         lo, hi = (math.radians(v) for v in c.link_range_deg)
         self.actuator = make_actuator(c.actuator, self.start, (lo, hi))
         limits = getattr(self.actuator, "limits", None)
-        speed_limit = None if limits is None else limits.max_speed
+        # A real actuator's no-load speed caps the link speed command; the ideal one
+        # follows any command (its limits are only checked, not enforced).
+        ideal = isinstance(self.actuator, IdealLink)
+        speed_limit = None if (limits is None or ideal) else limits.max_speed
         self.block = SavgsBlock(self.gamma, (lo, hi), c.cutoff_hz, dt, speed_limit=speed_limit,
                                 start=self.start)
         self.link_range = (lo, hi)
