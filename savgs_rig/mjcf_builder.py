@@ -605,9 +605,9 @@ def feasible_motion(m: mujoco.MjModel, d: mujoco.MjData,
     mujoco.mj_forward(m, d)
     eq_rows = np.flatnonzero(np.asarray(d.efc_type) == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
     rows = [_dense_rows(m, d, eq_rows)]
-    for jname in ("wheel_spin", "post_z", "cam_hinge"):
+    for jname in ("wheel_spin", "tyre_roll", "post_z", "cam_hinge"):
         jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, jname)
-        if jid >= 0 and (exciter_fixed or jname == "wheel_spin"):
+        if jid >= 0 and (exciter_fixed or jname in ("wheel_spin", "tyre_roll")):
             r = np.zeros((1, m.nv))
             r[0, m.jnt_dofadr[jid]] = 1.0
             rows.append(r)

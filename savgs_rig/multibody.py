@@ -161,17 +161,22 @@ def settle(rig: mb.Rig, link_d: float | None = None, duration: float | None = No
             d.qpos[rig.qadr[j]] = 0.0
             d.qvel[rig.dof[j]] = 0.0
         resid = float(np.max(np.abs(d.qvel)))
+        # Body and wheel at rest (the light upper arm keeps a sub-micrometre chatter
+        # of the loop constraint, ~1e-3 rad/s at a 1 ms step, that says nothing
+        # about the equilibrium).
+        moving = max(abs(float(d.qvel[rig.dof["chassis_z"]])),
+                     abs(float(d.sensordata[rig.sensors["wheel_vel"]][2])))
         d.qvel[:] = 0.0
         d.time = 0.0
         mujoco.mj_forward(m, d)
         _check_finite(d, 0.0, "settling")
         sd = d.sensordata
         gap = float(np.linalg.norm(sd[rig.sensors["loop_knuckle"]] - sd[rig.sensors["loop_upper"]]))
-        if gap > LOOP_BROKEN or resid > 1e-3:
+        if gap > LOOP_BROKEN or moving > 1e-5:
             raise SimulationDiverged(
                 f"the rig did not settle to a static equilibrium in {duration} s at step "
-                f"{m.opt.timestep} s (loop residual {gap * 1e6:.1f} um, largest speed left "
-                f"{resid:.3g}): use a finer timestep")
+                f"{m.opt.timestep} s (loop residual {gap * 1e6:.1f} um, body or wheel "
+                f"speed left {moving:.3g} m/s): use a finer timestep")
         ldof = rig.dof["link_hinge"]
         torque = float(d.qfrc_bias[ldof] - d.qfrc_passive[ldof])
         arm = cfg.alpha_la_eq + float(d.qpos[rig.qadr["lower_arm_hinge"]])
@@ -743,12 +748,16 @@ def _cam_check(rig: mb.Rig, road, trace: Trace) -> dict:
     omega = np.abs(rate)
     avail = mb.MG996R_STALL_TORQUE * np.clip(1.0 - omega / mb.MG996R_NO_LOAD_SPEED, 0.0, None)
     z_formula = np.asarray(road.height(t), float)
-    peak = float(road.bump_height) if hasattr(road, "bump_height") else float(np.max(z_formula))
+    peak_f = float(np.max(z_formula))
+    peak = float(road.bump_height) if hasattr(road, "bump_height") else peak_f
+    rms_diff = float(np.sqrt(np.mean((trace.z_r - z_formula)**2)))
     return {
         "cam_road_peak_m": float(np.max(trace.z_r)),
-        "formula_road_peak_m": float(np.max(z_formula)),
-        "cam_road_peak_error_rel": float(np.max(trace.z_r) / np.max(z_formula) - 1.0),
-        "cam_road_rms_diff_rel_peak": float(np.sqrt(np.mean((trace.z_r - z_formula)**2)) / peak),
+        "formula_road_peak_m": peak_f,
+        # NaN when the run ends before the bump (no peak to compare).
+        "cam_road_peak_error_rel": (float(np.max(trace.z_r)) / peak_f - 1.0 if peak_f > 0
+                                    else float("nan")),
+        "cam_road_rms_diff_rel_peak": rms_diff / peak if peak > 0 else float("nan"),
         "cam_road_max_diff_m": float(np.max(np.abs(trace.z_r - z_formula))),
         "cam_peak_speed_rad_s": float(np.max(omega)),
         "cam_peak_torque_nm": float(np.max(np.abs(torque))),
