@@ -92,19 +92,38 @@ def _out_dir(args, name: str) -> Path:
     return Path(args.out) if args.out else Path("runs") / name
 
 
-def _record(path: Path, traces: dict, text: str, summaries: dict) -> None:
-    from . import recording
+def _writer(args):
+    """A recording writer whose helper process imports the Rerun SDK while we simulate."""
+    if args.no_record:
+        return None
+    from .recording import RecordingWriter
 
+    return RecordingWriter()
+
+
+def _record(writer, path: Path, traces: dict, text: str, summaries: dict) -> None:
     if len(traces) == 1:
         (key,) = traces
-        recording.write_recording(path, traces[key], scenario_text=text,
-                                  summary=summaries[key])
+        writer.write_recording(path, traces[key], scenario_text=text, summary=summaries[key])
     else:
-        recording.write_comparison_recording(path, traces, scenario_text=text,
-                                             summaries=summaries)
+        writer.write_comparison_recording(path, traces, scenario_text=text,
+                                          summaries=summaries)
 
 
-def cmd_run(args) -> int:
+def _with_writer(fn):
+    def run(args) -> int:
+        writer = _writer(args)
+        try:
+            return fn(args, writer)
+        finally:
+            if writer is not None:
+                writer.close()
+
+    return run
+
+
+@_with_writer
+def cmd_run(args, writer) -> int:
     from . import runner
 
     t0 = time.perf_counter()
@@ -117,7 +136,7 @@ def cmd_run(args) -> int:
         rec = out / "recording.rrd"
         summary["recording"] = str(rec)
         out.mkdir(parents=True, exist_ok=True)
-        _record(rec, {"run": trace}, text, {"run": summary})
+        _record(writer, rec, {"run": trace}, text, {"run": summary})
     summary["diagnostics"]["total_wall_s"] = time.perf_counter() - t0
     runner.write_json_atomic(out / "summary.json", summary)
     print(format_summary(summary))
@@ -134,7 +153,8 @@ def _view(path: Path) -> None:
     subprocess.Popen([sys.executable, "-m", "rerun", str(path)])
 
 
-def cmd_compare(args) -> int:
+@_with_writer
+def cmd_compare(args, writer) -> int:
     from . import compare
 
     t0 = time.perf_counter()
@@ -148,7 +168,8 @@ def cmd_compare(args) -> int:
     if not args.no_record:
         out.mkdir(parents=True, exist_ok=True)
         rec = out / "recording.rrd"
-        _record(rec, traces, text, {"passive": result["passive"], "active": result["active"]})
+        _record(writer, rec, traces, text,
+                {"passive": result["passive"], "active": result["active"]})
         result["recording"] = str(rec)
     result["total_wall_s"] = time.perf_counter() - t0
     from .runner import write_json_atomic

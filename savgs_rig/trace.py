@@ -23,11 +23,14 @@ class BodyPoses:
         Orientation, MuJoCo order (w, x, y, z).
     mesh : str or None
         Mesh file in ``meshes/`` (repository-relative) to draw the body with.
+    t : ndarray or None
+        Sample times of the poses [s] when they are decimated from the trace's.
     """
 
     pos: np.ndarray
     quat: np.ndarray
     mesh: str | None = None
+    t: np.ndarray | None = None
 
 
 @dataclass
