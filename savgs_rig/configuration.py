@@ -96,9 +96,44 @@ class Configuration:
     y2_max: float
     y3_max: float
 
-    def with_changes(self, **changes) -> "Configuration":
+    def with_changes(self, **changes) -> Configuration:
         """Return a copy with some fields replaced (SI units)."""
         return replace(self, **changes)
+
+
+# --- Strut measurements (thesis Tables 2.1 and 2.2), as printed --------------------
+#: Table 2.1: (load mass [g], final spring length [mm], deflection [mm], stiffness
+#: [N/m]); original length 59.3 mm. The average of the stiffness column is the
+#: thesis's k = 782.94 N/m. Note: the column is not m g / deflection of the same
+#: rows (that gives 753, 629, 576 N/m); the thesis does not say how it was formed,
+#: so the published average is used.
+STRUT_STIFFNESS_TEST = (
+    (445.0, 53.5, 5.8, 823.15),
+    (885.0, 45.5, 13.8, 766.06),
+    (1015.0, 42.0, 17.3, 759.61),
+)
+#: Table 2.2: load mass [g] -> travel times [s] over 22.4 mm; c = m g / (d / mean t)
+#: per level (eq. 2.13-2.14), averaged: 42.265 N s/m (Table 3.1 rounds to 42.26).
+STRUT_DAMPING_TRAVEL_MM = 22.4
+STRUT_DAMPING_TEST = {
+    95.0: (0.98, 1.18, 1.37, 1.11, 1.2, 1.4, 1.25, 1.18),
+    165.0: (0.53, 0.53, 0.53, 0.6, 0.65, 0.53, 0.59, 0.59),
+    220.0: (0.39, 0.33, 0.39, 0.39, 0.39, 0.39, 0.33, 0.33),
+}
+
+
+def strut_stiffness_from_test() -> float:
+    """Mean of Table 2.1's stiffness column [N/m]."""
+    return sum(row[3] for row in STRUT_STIFFNESS_TEST) / len(STRUT_STIFFNESS_TEST)
+
+
+def strut_damping_from_test(g: float = G_ACC) -> tuple[float, dict[float, float]]:
+    """Table 2.2's damping: per-level c = m g t_mean / d and their mean [N s/m]."""
+    levels = {}
+    for mass_g, times in STRUT_DAMPING_TEST.items():
+        v = STRUT_DAMPING_TRAVEL_MM * MM / (sum(times) / len(times))
+        levels[mass_g] = mass_g * 1e-3 * g / v
+    return sum(levels.values()) / len(levels), levels
 
 
 # --- Thesis tables, in thesis units ------------------------------------------------

@@ -123,3 +123,21 @@ def test_gamma_table_matches_exact():
     tab = kin.GammaTable(C2)
     for d in (0.0, 0.02, 1.0, math.pi / 2, 3.0):
         assert tab(d) == pytest.approx(kin.gamma(C2, C2.alpha_la_eq, d), abs=1e-9)
+
+
+def test_strut_coefficients_from_thesis_tables():
+    # Thesis Table 2.1 average 782.94 N/m; Table 2.2 per-level 50.290, 41.099,
+    # 35.408 and average 42.265 N s/m (eq. 2.13-2.14, g = 9.81): to the printed digits.
+    from savgs_rig.configuration import (
+        C1,
+        strut_damping_from_test,
+        strut_stiffness_from_test,
+    )
+
+    assert strut_stiffness_from_test() == pytest.approx(782.94, abs=0.005)
+    mean, levels = strut_damping_from_test()
+    assert [round(v, 2) for v in levels.values()] == pytest.approx([50.29, 41.10, 35.41],
+                                                                   abs=0.01)
+    assert mean == pytest.approx(42.265, abs=0.002)
+    assert C1.k_sus == pytest.approx(strut_stiffness_from_test(), abs=0.005)
+    assert C1.c_sus == pytest.approx(mean, abs=0.01)  # Table 3.1 rounds to 42.26
