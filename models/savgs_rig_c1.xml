@@ -71,7 +71,7 @@
           <!-- Beyond the tyre slide only this 10 g contact body: the whole unsprung mass stays above the tyre spring, as in the linear model. -->
           <body name="tyre_contact" pos="0 0.0198978 -0.0151353">
             <inertial pos="0 0 0" mass="0.01" diaginertia="1.6e-06 1.6e-06 1.6e-06" />
-            <!-- Tyre compliance (thesis section 3.4: a prismatic spring-damper): k_t = 2912.5 N/m, c_t = 5.1 N s/m; springref = -(m_s + m_u) g / k_t = -2.189 mm puts the static tyre load 6.3765 N at the build pose. -->
+            <!-- Tyre compliance (thesis section 3.4: a prismatic spring-damper): k_t = 2912.5 N/m, c_t = 5.1 N s/m; springref = -(m_s + m_u) g / k_t = -2.1894 mm puts the static tyre load 6.3765 N at the build pose. -->
             <joint name="tyre_slide" type="slide" stiffness="2912.5" springref="-0.00218936" damping="5.1" />
             <!-- Tyre contact sphere, radius 20 mm; with the cam's 36 mm it makes the cam's road follow eq. 3.69 (the thesis's h_e = 0.15 mm is the cam's geometric term e^2 sin^2(theta) / 2 (R + r)). The priority makes this geom's solref/solimp the contact's. -->
             <geom name="tyre" class="collision" size="0.02" priority="1" rgba="0.2 0.2 0.2 0.3" />
@@ -88,7 +88,7 @@
     </body>
   </worldbody>
   <tendon>
-    <!-- Strut: k = 782.94 N/m, c = 42.26 N s/m (Tables 2.1-2.2). Free length 92.72 mm = eq. 3.7's length plus (m_s g/|R| = 6.2707 N + -0.251 mN of the arms' and knuckle's weight share, from the model's statics) / k, so the equilibrium sits at the table's -0.5442 deg. Range: compression stop at the length at maximum deflection (71.75 mm), extension stop l_SD0 = 18.09 mm above it. -->
+    <!-- Strut: k = 782.94 N/m, c = 42.26 N s/m (Tables 2.1-2.2). Free length 92.717 mm = eq. 3.7's length plus (m_s g/|R| = 6.2707 N + -0.251 mN of the arms' and knuckle's weight share, from the model's statics) / k, so the equilibrium sits at the table's -0.5442 deg. Range: compression stop at the length at maximum deflection (71.752 mm), extension stop l_SD0 = 18.095 mm above it. -->
     <spatial name="strut" class="stop" range="0.0717516 0.0898466" width="0.004" stiffness="782.94" damping="42.26" rgba="0.9 0.75 0.1 1" springlength="0.0927172">
       <site site="strut_bottom" />
       <site site="strut_top" />

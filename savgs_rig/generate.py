@@ -44,7 +44,7 @@ def scene_filename(cfg: Configuration, exciter: str) -> str:
 
 
 def _mm(x: float) -> str:
-    return f"{x * 1e3:.4g} mm"
+    return f"{x * 1e3:.5g} mm"
 
 
 def _comments(cfg: Configuration, rig: mb.Rig) -> dict[tuple[str, str | None], str]:
