@@ -329,8 +329,12 @@ def generate(root: Path = REPO_ROOT, cfgs: list[Configuration] | None = None) ->
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command line: ``python -m savgs_rig.generate [ROOT]``."""
-    argv = sys.argv[1:] if argv is None else argv
+    """Regenerate under ``argv[0]`` (default: the repository); print the files written.
+
+    ``python -m savgs_rig.generate [ROOT]`` passes its arguments; a caller such as
+    the ``savgs-rig generate`` command calls ``main()`` for the repository.
+    """
+    argv = [] if argv is None else argv
     root = Path(argv[0]) if argv else REPO_ROOT
     for path in generate(root):
         print(path.relative_to(root))
@@ -338,4 +342,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(main(sys.argv[1:]))
