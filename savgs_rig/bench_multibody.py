@@ -32,7 +32,7 @@ def _bare_step_cost(rig: mb.Rig, eq: mbody.Equilibrium, steps: int) -> float:
 
 
 def run_benchmark(cfg: Configuration = C1, exciter: str = "post", duration: float = 8.0,
-                  timestep: float = mb.DEFAULT_TIMESTEP, repeats: int = 5) -> dict:
+                  timestep: float = mb.DEFAULT_TIMESTEP, repeats: int = 9) -> dict:
     """Time the passive bump on the rig.
 
     Parameters

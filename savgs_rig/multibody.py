@@ -441,19 +441,18 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
     mujoco.mj_forward(m, d)
     S = rig.sensors
 
-    # Call c (c = 1..n_chunks) steps n_chunk times from tau_c = (c - 1) dt_chunk + dt,
-    # so that its last step starts at t_c = c dt_chunk and the sensors it leaves
-    # (computed at the start of that step) are the sample at t_c; call 0 is the
-    # single step from t = 0 that samples t_0. The exciter's qpos and qvel are set
-    # at each tau: the road is linear between the taus (one mj_step call, two
-    # writes and one copy per chunk).
+    # Chunk c covers [t_c, t_c+1), t_c = c dt_chunk. At t_c the exciter's qpos and
+    # qvel get the road's position and the chunk's mean speed (the road is linear
+    # within a chunk: exact for the held-velocity highway); the chunk's first step
+    # is a separate mj_step call because its forward pass computes the sensors at
+    # t_c (the sample), then mj_step(m, d, n - 1) does the rest.
     dt_chunk = n_chunk * timestep
-    tau = np.concatenate(([0.0], np.arange(n_chunks + 1) * dt_chunk + timestep))
+    tau = np.arange(n_chunks + 1) * dt_chunk
     if exciter == "post":
         target = np.asarray(road.height(tau), float)
     else:
         target = np.asarray(road.cam_angle(tau), float)
-    speed = np.diff(target) / np.diff(tau)
+    speed = np.diff(target) / dt_chunk
     ex_q = rig.qadr["post_z" if exciter == "post" else "cam_hinge"]
     ex_v = rig.dof["post_z" if exciter == "post" else "cam_hinge"]
 
@@ -471,9 +470,11 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
     pose_ids.append(rig.id(mujoco.mjtObj.mjOBJ_BODY, exciter))
     site_ef = [rig.id(mujoco.mjtObj.mjOBJ_SITE, s) for s in ("strut_bottom", "strut_top")]
     n_poses = n_samples // n_pose + 1 if record_poses else 0
-    pos_buf = np.empty((n_poses, len(pose_ids), 3))
-    quat_buf = np.empty((n_poses, len(pose_ids), 4))
-    ef_buf = np.empty((n_poses, 2, 3))
+    # Whole-array copies in the loop (a fancy-indexed copy costs ~10x more); the
+    # bodies and sites are picked out afterwards.
+    pos_buf = np.empty((n_poses, m.nbody, 3))
+    quat_buf = np.empty((n_poses, m.nbody, 4))
+    ef_buf = np.empty((n_poses, m.nsite, 3))
 
     qpos, qvel, sdata = d.qpos, d.qvel, d.sensordata
     xpos, xquat, site_xpos = d.xpos, d.xquat, d.site_xpos
@@ -498,54 +499,59 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
             clipped += 1
             rel = min(max(rel, link_lo), link_hi)
         # Constant speed to the command over one control period (from now, one
-        # physics step after t_c).
+        # physics step after t_c: the chunk's first step has been taken).
         qvel[link_v] = (rel - qpos[link_q]) / controller.dt
         link_cmd[sample] = rel + cfg.nominal_link
 
     t_start = time.perf_counter()
-    qpos[ex_q], qvel[ex_v] = tgt[0], spd[0]
-    step(m, d, 1)
-    sens[0] = sdata
-    if record_poses:
-        pos_buf[0], quat_buf[0], ef_buf[0] = xpos[pose_ids], xquat[pose_ids], site_xpos[site_ef]
-    if controller is not None:
-        torque[0] = d.qfrc_bias[link_v] - d.qfrc_passive[link_v]
-        control(0, 0)
+    rest = n_chunk - 1
     if controller is None:
         # Passive: one chunk per sample; the fewest Python operations per chunk.
-        for c in range(1, n_chunks + 1):
+        for c in range(n_chunks):
             qpos[ex_q] = tgt[c]
             qvel[ex_v] = spd[c]
-            step(m, d, n_chunk)
+            step(m, d, 1)
             sens[c] = sdata
             if record_poses and c % n_pose == 0:
                 i = c // n_pose
-                pos_buf[i] = xpos[pose_ids]
-                quat_buf[i] = xquat[pose_ids]
-                ef_buf[i] = site_xpos[site_ef]
-            if c % check_every == 0:
-                _check_run(d, sens[checked:c + 1], checked, c * dt_chunk, sample_dt)
+                pos_buf[i] = xpos
+                quat_buf[i] = xquat
+                ef_buf[i] = site_xpos
+            if rest:
+                step(m, d, rest)
+            if c % check_every == check_every - 1:
+                _check_run(d, sens[checked:c + 1], checked, (c + 1) * dt_chunk, sample_dt)
                 checked = c + 1
     else:
-        for c in range(1, n_chunks + 1):
+        for c in range(n_chunks):
             qpos[ex_q] = tgt[c]
             qvel[ex_v] = spd[c]
-            step(m, d, n_chunk)
+            step(m, d, 1)
+            k = c // per_sample
             if c % per_sample == 0:
-                k = c // per_sample
                 sens[k] = sdata
                 torque[k] = d.qfrc_bias[link_v] - d.qfrc_passive[link_v]
                 if record_poses and k % n_pose == 0:
                     i = k // n_pose
-                    pos_buf[i] = xpos[pose_ids]
-                    quat_buf[i] = xquat[pose_ids]
-                    ef_buf[i] = site_xpos[site_ef]
+                    pos_buf[i] = xpos
+                    quat_buf[i] = xquat
+                    ef_buf[i] = site_xpos
             if c % per_ctrl == 0:
-                control(c, min(c // per_sample, n_samples))
-            if c % check_every == 0:
-                k = c // per_sample
-                _check_run(d, sens[checked:k + 1], checked, c * dt_chunk, sample_dt)
+                control(c, k)
+            if rest:
+                step(m, d, rest)
+            if c % check_every == check_every - 1:
+                _check_run(d, sens[checked:k + 1], checked, (c + 1) * dt_chunk, sample_dt)
                 checked = k + 1
+    # The last sample, at t = duration: a forward pass with the exciter there.
+    qpos[ex_q] = tgt[n_chunks]
+    mujoco.mj_forward(m, d)
+    sens[n_samples] = sdata
+    if controller is not None:
+        torque[n_samples] = d.qfrc_bias[link_v] - d.qfrc_passive[link_v]
+    if record_poses and n_samples % n_pose == 0:
+        i = n_samples // n_pose
+        pos_buf[i], quat_buf[i], ef_buf[i] = xpos, xquat, site_xpos
     wall = time.perf_counter() - t_start
     _check_run(d, sens[checked:], checked, duration, sample_dt)
     loop = np.linalg.norm(sens[:, S["loop_knuckle"]] - sens[:, S["loop_upper"]], axis=1)
@@ -558,7 +564,7 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
             f"constraints: use a finer timestep)")
 
     trace = _to_trace(rig, eq, road, sens, sample_dt, exciter)
-    steps = n_chunks * n_chunk + 1
+    steps = n_chunks * n_chunk
     if controller is not None:
         trace.link_angle = sens[:, S["link_angle"]][:, 0] + cfg.nominal_link
         trace.link_speed = sens[:, S["link_speed"]][:, 0]
@@ -567,7 +573,8 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
         trace.link_power = torque * trace.link_speed
         trace.strut_defl = trace.susp_defl - _actuator_stroke(cfg, eq, trace.link_angle)
     if record_poses:
-        trace.bodies = _poses(rig, pos_buf, quat_buf, ef_buf, list(_POSE_BODIES) + [exciter])
+        trace.bodies = _poses(rig, pos_buf[:, pose_ids], quat_buf[:, pose_ids],
+                              ef_buf[:, site_ef], list(_POSE_BODIES) + [exciter])
     diag = trace.diagnostics
     diag.update({
         "model": "multibody",

@@ -72,10 +72,9 @@ def test_bump_run_is_clean(post_runs, name):
     assert dg["max_loop_residual_m"] < 1e-6
     assert all(v == 0 for v in dg["mujoco_warnings"].values()), dg["mujoco_warnings"]
     assert dg["tyre_liftoff_s"] == 0.0 and dg["end_stop_s"] == 0.0
-    # The post follows eq. 3.69, linear between its update instants (curvature
-    # 0.54 m/s^2 * dt * 1 ms / 2 = 1.4e-7 m off at the samples).
-    np.testing.assert_allclose(tr.z_r, CamBump().height(tr.t), atol=2e-7)
-    assert dg["steps"] == round(DURATION / mb.DEFAULT_TIMESTEP) + 1
+    # The post is at eq. 3.69's height at every sample (set there, linear between).
+    np.testing.assert_allclose(tr.z_r, CamBump().height(tr.t), atol=1e-12)
+    assert dg["steps"] == round(DURATION / mb.DEFAULT_TIMESTEP)
     # Deflections are zeroed at the equilibrium the run starts from.
     assert abs(tr.z_s[0]) < 1e-9 and abs(tr.z_u[0]) < 1e-9 and abs(tr.body_acc[0]) < 1e-4
 
