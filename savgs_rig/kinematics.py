@@ -264,3 +264,17 @@ class GammaTable:
 
     def derivative(self, d):
         return self._dspline(d)
+
+
+def actuator_stroke(cfg: Configuration, d, a: float | None = None, n: int = 2001):
+    """Equivalent actuator stroke z_s - z_a for link rotation ``d`` [m].
+
+    u = dz_s - dz_a = Gamma(d) dd/dt (eq. 3.25), so z_s - z_a is the integral of
+    Gamma from the nominal link angle to ``d`` (quasi-static, SPEC section 2),
+    with Gamma tabulated at lower-arm angle ``a`` (default: the equilibrium).
+    Trapezoidal on ``n`` points over [-0.2, pi + 0.2] rad; vectorised over ``d``.
+    """
+    g = GammaTable(cfg, a, n=n)
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (g.values[1:] + g.values[:-1])
+                                           * np.diff(g.d))))
+    return np.interp(d, g.d, cum - np.interp(cfg.nominal_link, g.d, cum))

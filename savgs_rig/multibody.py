@@ -28,6 +28,7 @@ import numpy as np
 
 from . import mjcf_builder as mb
 from .configuration import CONFIGURATIONS, Configuration
+from .kinematics import actuator_stroke
 from .trace import BodyPoses, Trace
 
 # Bodies drawn in a recording, with the mesh part that draws each.
@@ -571,7 +572,8 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
         trace.link_angle_cmd = _hold(link_cmd)
         trace.link_torque = torque
         trace.link_power = torque * trace.link_speed
-        trace.strut_defl = trace.susp_defl - _actuator_stroke(cfg, eq, trace.link_angle)
+        stroke = actuator_stroke(cfg, trace.link_angle, eq.lower_arm_angle)
+        trace.strut_defl = trace.susp_defl - stroke
     if record_poses:
         trace.bodies = _poses(rig, pos_buf[:, pose_ids], quat_buf[:, pose_ids],
                               ef_buf[:, site_ef], list(_POSE_BODIES) + [exciter])
@@ -653,23 +655,6 @@ def _hold(x: np.ndarray) -> np.ndarray:
         else:
             last = v
     return out
-
-
-def _actuator_stroke(cfg: Configuration, eq: Equilibrium, link_angle: np.ndarray
-                     ) -> np.ndarray:
-    """z_s - z_a from the link's rotation: the integral of Gamma(d) dd [m].
-
-    Quasi-static (SPEC section 2): Gamma is the change of z_s - z_u per radian at
-    constant strut force, tabulated at the equilibrium arm angle.
-    """
-    from .kinematics import GammaTable
-
-    g = GammaTable(cfg, eq.lower_arm_angle)
-    grid = np.linspace(-0.2, math.pi + 0.2, 2001)
-    vals = g(grid)
-    cum = np.concatenate(([0.0], np.cumsum(0.5 * (vals[1:] + vals[:-1]) * np.diff(grid))))
-    ref = np.interp(cfg.nominal_link, grid, cum)
-    return np.interp(link_angle, grid, cum) - ref
 
 
 def _to_trace(rig: mb.Rig, eq: Equilibrium, road, sens: np.ndarray, sample_dt: float,
