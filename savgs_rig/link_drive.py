@@ -18,11 +18,16 @@ import numpy as np
 
 from . import kinematics as kin
 from .configuration import G_ACC
+from .runner import RunError
 from .savgs_block import SavgsBlock
 
 
-class ControllerFault(RuntimeError):
-    """The controller produced a command that must not be applied (NaN, inf)."""
+class ControllerFault(RunError):
+    """The controller produced a command that must not be applied (NaN, inf).
+
+    A :class:`~savgs_rig.runner.RunError`, so the CLI reports it on one line and
+    exits with status 1.
+    """
 
 
 class IdealLink:
@@ -87,6 +92,7 @@ class LinkDrive:
         self.dt = dt
         self.kind = design.kind
         self.K = np.asarray(design.K, dtype=float)
+        self._k = tuple(self.K.tolist())  # plain floats: the per-step dot product
         self.start = cfg.nominal_link
         self.gamma = kin.GammaTable(cfg)
         lo, hi = (math.radians(v) for v in c.link_range_deg)
@@ -121,13 +127,21 @@ class LinkDrive:
         return torque
 
     def command(self, x) -> float:
-        """The controller's u* [m/s] for measured state x."""
+        """The controller's u* [m/s] for measured state x.
+
+        Filter-aware: v = -K z over z = [x, alpha* - alpha_0, alpha - alpha_0,
+        dalpha], passed to the block as u* = v Gamma(alpha*) (the block divides by
+        the same Gamma, so it integrates v itself).
+        """
+        k = self._k
+        x0, x1, x2, x3 = float(x[0]), float(x[1]), float(x[2]), float(x[3])
+        u = -(k[0] * x0 + k[1] * x1 + k[2] * x2 + k[3] * x3)
         if self.kind == "filter_aware":
             a_star, a, da = self.block.state
-            z = np.array([x[0], x[1], x[2], x[3], a_star - self.start, a - self.start, da])
-            v = -float(self.K @ z)
-            return v * max(self.gamma(a_star), self.block.gamma_floor)
-        return -float(self.K @ np.asarray(x[:4]))
+            s = self.start
+            u -= k[4] * (a_star - s) + k[5] * (a - s) + k[6] * da
+            return u * max(self.gamma(a_star), self.block.gamma_floor)
+        return u
 
     def step(self, x, k: int) -> float:
         """One control step; returns u = Gamma(alpha) dalpha to apply [m/s]."""

@@ -9,10 +9,21 @@ actuator stroke is z_s - z_a = int_{alpha_nom}^{alpha} Gamma(d) dd and
     x1 = z_a - z_u = (z_s - z_u) - int_{alpha_nom}^{alpha} Gamma(d) dd.
 
 With the link locked (passive) x1 is the body-to-wheel travel, as in the linear
-model. The chain after that (controller, SAVGS block, actuator model) is the
-same :class:`~savgs_rig.link_drive.LinkDrive` the linear runs use; the rig then
-moves the link hinge along the actuator's angle, and the actuator model sees the
-rig's own strut force as its load (T_SL = -F dl/d alpha, eq. 3.3).
+model. Gamma is tabulated at the equilibrium lower-arm angle (it changes by
+about 0.3 % per degree of arm, and the arm moves by about 1 degree under the
+bump), so x1 agrees with the strut's own deflection over the installation
+ratio, (l - l_0)/|R|, to second order (``tests/test_active.py``).
+
+The chain after that (controller, SAVGS block, actuator model) is the same
+:class:`~savgs_rig.link_drive.LinkDrive` the linear runs use; the rig then moves
+the link hinge along the actuator's angle (reaching it at the next control
+instant), and the actuator model sees the rig's measured strut force as its load
+(T_SL = -F dl/d alpha, eq. 3.3, with dl/d alpha tabulated at the equilibrium arm
+angle). The torque reported in the summary is the rig's own reaction on the
+link hinge.
+
+The per-step work is plain float arithmetic on uniform tables (no numpy calls):
+the control call has to cost less than a physics step (``bench_active``).
 """
 
 from __future__ import annotations
@@ -23,16 +34,68 @@ import numpy as np
 
 from . import kinematics as kin
 from .linear_sim import design_for, linear_model_for
-from .link_drive import LinkDrive
-from .link_load import link_stats, link_torque
+from .link_drive import ControllerFault, LinkDrive
+from .link_load import link_stats, strut_length_rate
 
 DEFAULT_CONTROL_DT = 1e-3  # [s] 1 kHz: 100x the fastest closed-loop pole of the designs
 
+# Link-angle tables span the widest range (case 2, 0-180 deg) with a margin for
+# the link's end stops [rad].
+_TABLE_LO, _TABLE_HI = -0.2, math.pi + 0.2
+_TABLE_POINTS = 8193  # spacing 0.41 mrad: linear interpolation errs < 1e-10 m
 
-def stroke_table(cfg, a: float | None = None, n: int = 2001):
-    """Grid and cumulative integral of Gamma(d) dd from the nominal link angle [m]."""
+
+class UniformTable:
+    """Linear interpolation of samples on a uniform grid, with plain floats.
+
+    Parameters
+    ----------
+    lo, hi : float
+        Grid ends [rad].
+    values : array_like
+        Samples at ``numpy.linspace(lo, hi, len(values))``.
+
+    Outside [lo, hi] the end segments are extrapolated linearly.
+    """
+
+    def __init__(self, lo: float, hi: float, values):
+        v = np.asarray(values, dtype=float)
+        if v.ndim != 1 or v.size < 2 or not np.all(np.isfinite(v)):
+            raise ValueError(f"table needs >= 2 finite samples; found shape {v.shape}")
+        self.lo = float(lo)
+        self.h = (float(hi) - self.lo) / (v.size - 1)
+        self.inv_h = 1.0 / self.h
+        self.last = v.size - 2
+        self.v = v.tolist()
+        self.dv = np.diff(v).tolist()
+
+    def __call__(self, x: float) -> float:
+        s = (x - self.lo) * self.inv_h
+        i = int(s) if s > 0.0 else 0
+        if i > self.last:
+            i = self.last
+        return self.v[i] + (s - i) * self.dv[i]
+
+
+def stroke_table(cfg, a: float | None = None, n: int = _TABLE_POINTS):
+    """Grid and cumulative integral of Gamma(d) dd from the nominal link angle [m].
+
+    Parameters
+    ----------
+    cfg : Configuration
+    a : float, optional
+        Lower-arm angle at which Gamma is tabulated [rad] (default: equilibrium).
+    n : int
+        Grid points on [-0.2, pi + 0.2] rad.
+
+    Returns
+    -------
+    grid : ndarray  [rad]
+    stroke : ndarray  [m]
+        z_s - z_a for the link at ``grid``: int_{nominal}^{d} Gamma.
+    """
     g = kin.GammaTable(cfg, a)
-    grid = np.linspace(-0.2, math.pi + 0.2, n)
+    grid = np.linspace(_TABLE_LO, _TABLE_HI, n)
     vals = g(grid)
     cum = np.concatenate(([0.0], np.cumsum(0.5 * (vals[1:] + vals[:-1]) * np.diff(grid))))
     return grid, cum - np.interp(cfg.nominal_link, grid, cum)
@@ -45,6 +108,14 @@ class RigController:
     ----------
     setup : runner.Setup
         The scenario (controller weights, cut-off, range, actuator, control_dt_s).
+
+    Attributes
+    ----------
+    dt : float
+        Control period [s] (``controller.control_dt_s``, default 1 ms or the
+        physics step if that is longer), a whole multiple of the physics step.
+    drive : LinkDrive
+        Controller, SAVGS block and actuator model.
     """
 
     def __init__(self, setup):
@@ -59,7 +130,11 @@ class RigController:
                            f"timestep_s ({scn.timestep_s})")
         self.lm = linear_model_for(setup)
         self.design = design_for(setup, self.lm)
-        self._grid, self._stroke = stroke_table(cfg)
+        grid, stroke = stroke_table(cfg)
+        self._stroke = UniformTable(grid[0], grid[-1], stroke)
+        # dl/d alpha at the equilibrium arm angle, for the actuator model's load.
+        self._dl = UniformTable(grid[0], grid[-1],
+                                strut_length_rate(cfg, cfg.alpha_la_eq, grid))
         self._strut_force = 0.0
         self.drive = LinkDrive(setup, self.design, self.lm, self.dt,
                                load_torque=self._load_torque)
@@ -68,25 +143,49 @@ class RigController:
         self.states: list[tuple] = []
 
     def _load_torque(self, x, angle, speed, u) -> float:
-        return link_torque(self.cfg, self.cfg.alpha_la_eq, angle, self._strut_force)
+        # T_SL = -F dl/d alpha (eq. 3.3), F the rig's measured compressive strut force.
+        return -self._strut_force * self._dl(angle)
 
-    def state(self, meas: dict) -> np.ndarray:
-        """x = [z_a - z_u, z_u - z_r, dz_s, dz_u] from the rig's measurements."""
-        stroke = float(np.interp(meas["link_angle"], self._grid, self._stroke))
-        return np.array([meas["z_s"] - meas["z_u"] - stroke, meas["z_u"] - meas["z_r"],
-                         meas["dz_s"], meas["dz_u"]])
+    def stroke(self, link_angle: float) -> float:
+        """Actuator stroke z_s - z_a = int Gamma from nominal to ``link_angle`` [m]."""
+        return self._stroke(link_angle)
+
+    def state(self, meas: dict) -> tuple[float, float, float, float]:
+        """x = [z_a - z_u, z_u - z_r, dz_s, dz_u] from the rig's measurements [m, m/s]."""
+        z_u = meas["z_u"]
+        return (meas["z_s"] - z_u - self._stroke(meas["link_angle"]), z_u - meas["z_r"],
+                meas["dz_s"], meas["dz_u"])
 
     def update(self, t: float, meas: dict) -> float:
+        """One control step: the link angle to reach at ``t + dt`` [rad].
+
+        Raises
+        ------
+        ControllerFault
+            A non-finite measured state, command or link angle (a RunError: the
+            CLI exits with status 1 and says when).
+        """
         x = self.state(meas)
+        if not all(math.isfinite(v) for v in x):
+            raise ControllerFault(f"the rig's measured state x = {x} is not finite at "
+                                  f"t = {t:.6f} s; refusing to control on it")
         self._strut_force = meas["strut_force"]
         self.drive.step(x, self._k)
         self._k += 1
         self.times.append(t)
-        self.states.append(tuple(x))
-        return self.drive._angle
+        self.states.append(x)
+        angle = self.drive._angle
+        if not math.isfinite(angle):
+            raise ControllerFault(f"the link drive returned angle {angle} at t = {t:.6f} s; "
+                                  f"refusing to apply it")
+        return angle
 
     def finish(self, trace) -> None:
-        """Put the controller's signals and the link statistics into ``trace``."""
+        """Put the controller's signals and the link statistics into ``trace``.
+
+        The controller's own series (u*, commanded angle, state estimate) are
+        sampled onto the trace's grid by holding the last control value.
+        """
         a = self.drive.arrays()
         tc = np.asarray(self.times)
         idx = np.clip(np.searchsorted(tc, trace.t + 1e-12, side="right") - 1, 0, len(tc) - 1)
@@ -104,3 +203,5 @@ class RigController:
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
         trace.diagnostics["controller_kind"] = self.drive.kind
         trace.diagnostics["control_dt_s"] = self.dt
+        trace.diagnostics["series"] = dict(trace.diagnostics.get("series", {}),
+                                           lqr_state=np.asarray(self.states)[idx])
