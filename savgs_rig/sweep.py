@@ -483,20 +483,28 @@ def _simulate_foh(Acl: np.ndarray, B_w: np.ndarray, rows: np.ndarray, w: np.ndar
     G, n, _ = Acl.shape
     M = np.zeros((G, n + 2, n + 2))
     M[:, :n, :n] = Acl * dt
-    M[:, :n, n] = B_w * dt
+    M[:, :n, n] = B_w * dt  # (n,) or (G, n)
     M[:, n, n + 1] = 1.0
     E = _expm_batch(M)
-    AdT = np.ascontiguousarray(np.transpose(E[:, :n, :n], (0, 2, 1)))
-    B0, B1 = E[:, :n, n].copy(), E[:, :n, n + 1].copy()
+    # Designs along the last axis: einsum over (i, j, g) runs ~3x faster than over
+    # (g, i, j) for these 7x7 blocks. y_k+1 comes from z_k in the same product:
+    # y_k+1 = (C Ad) z_k + (C B0) w_k + (C B1) (w_k+1 - w_k).
+    Ad, B0, B1 = E[:, :n, :n], E[:, :n, n], E[:, :n, n + 1]
+    Mz = np.concatenate([Ad, np.einsum("goi,gij->goj", rows, Ad)], axis=1)  # (G, n+O, n)
+    Bz0 = np.concatenate([B0, np.einsum("goi,gi->go", rows, B0)], axis=1)
+    Bz1 = np.concatenate([B1, np.einsum("goi,gi->go", rows, B1)], axis=1)
+    Mz = np.ascontiguousarray(np.transpose(Mz, (1, 2, 0)))  # (n+O, n, G)
+    Bz0, Bz1 = np.ascontiguousarray(Bz0.T), np.ascontiguousarray(Bz1.T)  # (n+O, G)
     O = rows.shape[1]
-    z = np.zeros((G, n))
-    ssq, ymax, ymin = np.zeros((G, O)), np.zeros((G, O)), np.zeros((G, O))
+    z = np.zeros((n, G))
+    ssq, ymax, ymin = np.zeros((O, G)), np.zeros((O, G)), np.zeros((O, G))
     for k in range(k0, w.size - 1):
-        z = np.einsum("gj,gji->gi", z, AdT) + B0 * w[k] + B1 * (w[k + 1] - w[k])
-        y = np.einsum("goj,gj->go", rows, z)
+        zy = np.einsum("ijg,jg->ig", Mz, z) + Bz0 * w[k] + Bz1 * (w[k + 1] - w[k])
+        z, y = zy[:n], zy[n:]
         ssq += y * y
         np.maximum(ymax, y, out=ymax)
         np.minimum(ymin, y, out=ymin)
+    ssq, ymax, ymin = ssq.T, ymax.T, ymin.T
     return ssq, ymax, ymin
 
 
@@ -509,64 +517,115 @@ def _bump_time(ctx: _Context) -> tuple[np.ndarray, np.ndarray, int]:
     return t, w, k0
 
 
-def _bump_stats(ctx: _Context, lm: lmod.LinearModel, Kz: np.ndarray, solved: np.ndarray,
-                cutoff_hz, gamma: float) -> dict[str, np.ndarray]:
-    """Each design's loop simulated under the cam bump (as :func:`carpet.bump_grid`)."""
+_BUMP_NAMES = ("body_acc", "strut_defl", "susp_defl", "tyre_defl", "control_u", "link_speed",
+               "link_angle_dev", "link_angle_cmd_dev", "torque_dyn")
+
+
+@dataclass
+class _BumpJob:
+    """Designs of one (configuration, gain set) waiting for the batched bump simulation."""
+
+    ctx: _Context
+    gamma: float
+    G: int
+    idx: np.ndarray          # designs simulated (stable ones)
+    Acl: np.ndarray          # their loops (len(idx), 7, 7)
+    B_w: np.ndarray          # (7,)
+    rows: np.ndarray         # (len(idx), O, 7)
+    stable: np.ndarray       # (G,)
+    slowest: np.ndarray      # (G,)
+
+
+def _bump_job(ctx: _Context, lm: lmod.LinearModel, Kz: np.ndarray, solved: np.ndarray,
+              cutoff_hz, gamma: float, passive: bool = False) -> _BumpJob:
+    """Build and check the loops of a set of designs (``passive``: Kz = 0, link locked)."""
     G = Kz.shape[0]
-    t, w, k0 = _bump_time(ctx)
-    names = ("body_acc", "strut_defl", "susp_defl", "tyre_defl", "control_u", "link_speed",
-             "link_angle_dev", "link_angle_cmd_dev", "torque_dyn")
-    res = {f"rms_{k}": np.full(G, np.nan) for k in names}
-    ymax = {k: np.full(G, np.nan) for k in names}
-    ymin = {k: np.full(G, np.nan) for k in names}
     stable = np.zeros(G, dtype=bool)
     slowest = np.full(G, np.nan)
     idx = np.flatnonzero(solved)
-    if idx.size:
-        Acl, B_w, rows, _ = _loops(lm, Kz[idx], np.broadcast_to(cutoff_hz, (G,))[idx],
-                                   gamma, ctx.zeta)
-        if ctx.design == "lqr":
-            A = _core(Acl, B_w, rows)[0]
-        else:
-            A = Acl
+    Acl, B_w, rows, _ = _loops(lm, Kz[idx], np.broadcast_to(cutoff_hz, (G,))[idx], gamma,
+                               ctx.zeta)
+    if passive:
+        # With no command the link stays at rest: the loop is the passive plant
+        # (its poles; the idle command integrator is not a mode of the run).
+        slow = np.full(idx.size, float(np.max(np.linalg.eigvals(lm.A).real)))
+    else:
+        A = _core(Acl, B_w, rows)[0] if ctx.design == "lqr" else Acl
         with np.errstate(all="ignore"):
-            slow = np.max(np.linalg.eigvals(A).real, axis=1)
-        slowest[idx] = slow
-        st = slow < 0
-        stable[idx] = st
-        sidx = idx[st]
-        if sidx.size:
-            ssq, mx, mn = _simulate_foh(Acl[st], B_w, rows[st], w, ctx.dt, k0)
-            for i, k in enumerate(names):
-                res[f"rms_{k}"][sidx] = np.sqrt(ssq[:, i] / t.size)
-                ymax[k][sidx] = mx[:, i]
-                ymin[k][sidx] = mn[:, i]
-    T0 = ctx.cfg.m_s * G_ACC * gamma
-    res["link_speed_peak"] = np.maximum(np.abs(ymax["link_speed"]), np.abs(ymin["link_speed"]))
-    res["link_torque_peak"] = np.maximum(np.abs(T0 + ymax["torque_dyn"]),
-                                         np.abs(T0 + ymin["torque_dyn"]))
-    start = ctx.cfg.nominal_link
-    res["link_angle_min"] = start + ymin["link_angle_dev"]
-    res["link_angle_max"] = start + ymax["link_angle_dev"]
-    res["link_cmd_min"] = start + ymin["link_angle_cmd_dev"]
-    res["link_cmd_max"] = start + ymax["link_angle_cmd_dev"]
-    del res["rms_torque_dyn"], res["rms_link_angle_dev"], res["rms_link_angle_cmd_dev"]
-    res["stable"] = stable
-    res["slowest_pole"] = slowest
-    return res
+            slow = np.max(np.linalg.eigvals(A).real, axis=1) if idx.size else np.zeros(0)
+    slowest[idx] = slow
+    st = slow < 0
+    stable[idx] = st
+    return _BumpJob(ctx=ctx, gamma=gamma, G=G, idx=idx[st], Acl=Acl[st], B_w=B_w,
+                    rows=rows[st], stable=stable, slowest=slowest)
+
+
+def _bump_run(jobs: list[_BumpJob]) -> list[dict[str, np.ndarray]]:
+    """Simulate the designs of all ``jobs`` under the cam bump at once.
+
+    All jobs must share the road, duration and timestep (one scenario).
+    """
+    ctx = jobs[0].ctx
+    t, w, k0 = _bump_time(ctx)
+    sizes = [j.idx.size for j in jobs]
+    if sum(sizes):
+        Acl = np.concatenate([j.Acl for j in jobs])
+        B_w = np.concatenate([np.broadcast_to(j.B_w, (j.idx.size, 7)) for j in jobs])
+        rows = np.concatenate([j.rows for j in jobs])
+        ssq, mx, mn = _simulate_foh(Acl, B_w, rows, w, ctx.dt, k0)
+    out = []
+    lo = 0
+    for j, n in zip(jobs, sizes, strict=True):
+        res = {f"rms_{k}": np.full(j.G, np.nan) for k in _BUMP_NAMES}
+        ymax = {k: np.full(j.G, np.nan) for k in _BUMP_NAMES}
+        ymin = {k: np.full(j.G, np.nan) for k in _BUMP_NAMES}
+        if n:
+            for i, k in enumerate(_BUMP_NAMES):
+                res[f"rms_{k}"][j.idx] = np.sqrt(ssq[lo:lo + n, i] / t.size)
+                ymax[k][j.idx] = mx[lo:lo + n, i]
+                ymin[k][j.idx] = mn[lo:lo + n, i]
+        lo += n
+        T0 = j.ctx.cfg.m_s * G_ACC * j.gamma
+        res["link_speed_peak"] = np.maximum(np.abs(ymax["link_speed"]),
+                                            np.abs(ymin["link_speed"]))
+        res["link_torque_peak"] = np.maximum(np.abs(T0 + ymax["torque_dyn"]),
+                                             np.abs(T0 + ymin["torque_dyn"]))
+        start = j.ctx.cfg.nominal_link
+        res["link_angle_min"] = start + ymin["link_angle_dev"]
+        res["link_angle_max"] = start + ymax["link_angle_dev"]
+        res["link_cmd_min"] = start + ymin["link_angle_cmd_dev"]
+        res["link_cmd_max"] = start + ymax["link_angle_cmd_dev"]
+        for k in ("torque_dyn", "link_angle_dev", "link_angle_cmd_dev"):
+            del res[f"rms_{k}"]
+        res["stable"] = j.stable
+        res["slowest_pole"] = j.slowest
+        out.append(res)
+    return out
+
+
+def _bump_stats(ctx: _Context, lm: lmod.LinearModel, Kz: np.ndarray, solved: np.ndarray,
+                cutoff_hz, gamma: float) -> dict[str, np.ndarray]:
+    """Each design's loop simulated under the cam bump (as :func:`carpet.bump_grid`)."""
+    return _bump_run([_bump_job(ctx, lm, Kz, solved, cutoff_hz, gamma)])[0]
+
+
+def _passive_job(ctx: _Context, lm: lmod.LinearModel) -> _BumpJob:
+    return _bump_job(ctx, lm, np.zeros((1, 7)), np.ones(1, dtype=bool), ctx.cutoff_hz,
+                     lm.gamma, passive=True)
+
+
+def _passive_from(st: dict[str, np.ndarray]) -> dict[str, float]:
+    return {f"rms_{k}": float(st[f"rms_{k}"][0]) for k in _PC_KEYS}
 
 
 def _passive(ctx: _Context, lm: lmod.LinearModel) -> dict[str, float]:
     """Passive statistics of ``lm`` on the scenario's road (rms_*, and nrms_* on the highway)."""
-    loop = lmod.passive_loop(lm)
     if ctx.road_type == "highway":
-        n = lmod.normalised_rms(loop)
+        n = lmod.normalised_rms(lmod.passive_loop(lm))
         out = {f"nrms_{k}": float(n[k]) for k in _PC_KEYS}
         out.update({f"rms_{k}": float(n[k]) * math.sqrt(ctx.V) for k in _PC_KEYS})
         return out
-    t, w, _ = _bump_time(ctx)
-    run = lmod.simulate_lti(loop, w, ctx.dt, hold="foh")
-    return {f"rms_{k}": float(np.sqrt(np.mean(run.outputs[k] ** 2))) for k in _PC_KEYS}
+    return _passive_from(_bump_run([_passive_job(ctx, lm)])[0])
 
 
 def _stats(ctx, lm, Kz, solved, cutoff_hz, gamma):
@@ -828,7 +887,9 @@ def sweep_weights(scn, *, x_axis: str | None = None, x_values=None, y_axis: str 
 
 
 def _scenario_point(ctx: _Context, lm, passive, other) -> dict | None:
-    """The scenario's own design at its weights (None when it cannot be designed)."""
+    """The scenario's own design at its weights (None when passive or not designable)."""
+    if ctx.scn.controller.type == "passive":
+        return None
     W = np.array([ctx.weights], dtype=float)
     Kz, ok = _designs(ctx, lm, W, ctx.cutoff_hz, lm.gamma)
     if not ok[0]:
@@ -955,8 +1016,8 @@ def sweep_geometry(scn, field: str, values, *, design: str | None = None,
     values : array_like or str
         Its values [m or rad]; a string as :func:`parse_values` (linear spacing).
     design : {"lqr", "lqr_filter_aware"}, optional
-        Default the scenario's controller type (``lqr`` if passive; the scenario
-        design is then evaluated at its weights too).
+        Default the scenario's controller type (``lqr`` for the carpet if passive;
+        a passive scenario has no design at its own weights).
     carpet_points : int
         Points per axis of the per-geometry carpet (0 disables it).
     """
@@ -983,12 +1044,17 @@ def sweep_geometry(scn, field: str, values, *, design: str | None = None,
         Wc[:, WEIGHT_NAMES.index(fx)] = fv
     other = _passive(ctx0, lmod.build_linear_model(_other_cfg(ctx0), k_eq_form=scn.k_eq_form))
     key = "nrms" if ctx0.road_type == "highway" else "rms"
-    points = []
     table_value = float(getattr(ctx0.cfg, field))
+    active = scn.controller.type != "passive"
+    W = np.array([ctx0.weights], dtype=float)
+    # Phase 1: kinematics and designs per value; phase 2: statistics (on the bump,
+    # every design of every value in one batched simulation).
+    points, work = [], []
     for v in vals:
         cfg = ctx0.cfg.with_changes(**{field: float(v)})
         ctx = replace(ctx0, cfg=cfg)
         p: dict = {"value": float(v), "closes": True, "error": None}
+        points.append(p)
         try:
             a, d = cfg.alpha_la_eq, cfg.nominal_link
             p.update({
@@ -1004,38 +1070,51 @@ def sweep_geometry(scn, field: str, values, *, design: str | None = None,
             lm = lmod.build_linear_model(cfg, k_eq_form=scn.k_eq_form)
         except km.GeometryError as exc:
             p.update({"closes": False, "error": str(exc)})
-            points.append(p)
             continue
         if not all(math.isfinite(p[k]) for k in ("gamma", "installation_ratio", "k_eq")) \
                 or p["gamma"] == 0.0:
             p["error"] = (f"degenerate geometry: Gamma {p['gamma']!r} m/rad, R "
                           f"{p['installation_ratio']!r}")
-            points.append(p)
             continue
-        passive = _passive(ctx, lm)
+        designs = {}
+        if active:
+            Kz, ok = _designs(ctx, lm, W, ctx.cutoff_hz, lm.gamma)
+            if ok[0]:
+                designs["scenario"] = (Kz, ok)
+            else:
+                p["error"] = (f"no {ctx.design} design for weights {ctx.weights} at this "
+                              f"geometry")
+        if Wc is not None:
+            designs["carpet"] = _designs(ctx, lm, Wc, ctx.cutoff_hz, lm.gamma)
+        work.append((p, ctx, lm, designs))
+    if ctx0.road_type == "bump" and work:
+        jobs = []
+        for _, ctx, lm, designs in work:
+            jobs.append(_passive_job(ctx, lm))
+            jobs += [_bump_job(ctx, lm, Kz, ok, ctx.cutoff_hz, lm.gamma)
+                     for Kz, ok in designs.values()]
+        done = iter(_bump_run(jobs))
+        results = [(_passive_from(next(done)), {n: next(done) for n in designs})
+                   for _, _, _, designs in work]
+    else:
+        results = [(_passive(ctx, lm), {n: _highway_stats(ctx, lm, Kz, ok, ctx.cutoff_hz,
+                                                          lm.gamma)
+                                        for n, (Kz, ok) in designs.items()})
+                   for _, ctx, lm, designs in work]
+    for (p, ctx, _, _), (passive, stats) in zip(work, results, strict=True):
         p.update({f"passive_{k}": v2 for k, v2 in passive.items() if k.startswith(key)})
-        W = np.array([ctx.weights], dtype=float)
-        Kz, ok = _designs(ctx, lm, W, ctx.cutoff_hz, lm.gamma)
-        if ok[0]:
-            st = _stats(ctx, lm, Kz, ok, ctx.cutoff_hz, lm.gamma)
+        if "scenario" in stats:
+            st = stats["scenario"]
             judged = _judge(ctx, st, passive, other)
             for k in (*(f"{key}_{q}" for q in _RMS_KEYS), "link_speed_peak",
                       "link_torque_peak", "stable", "slowest_pole", *judged):
                 p[k] = _clean({**st, **judged}[k][0])
-        else:
-            p["error"] = (f"no {ctx.design} design for weights {ctx.weights} at this "
-                          f"geometry")
-        if Wc is not None:
-            Kc, okc = _designs(ctx, lm, Wc, ctx.cutoff_hz, lm.gamma)
-            stc = _stats(ctx, lm, Kc, okc, ctx.cutoff_hz, lm.gamma)
+        if "carpet" in stats:
+            stc = stats["carpet"]
             jc = _judge(ctx, stc, passive, other)
-            cols = ["pc_body_acc", "pc_tyre_defl", "link_speed_peak"]
-            rows = _rows(cols, {"r1": Wc[:, 0], "r2": Wc[:, 1], "r3": Wc[:, 2]},
-                         {**stc, **jc, "feasible": jc["feasible"]}, Wc.shape[0])
-            for r, f in zip(rows, jc["feasible"], strict=True):
-                r["feasible"] = bool(f)
-            for r, s in zip(rows, stc["stable"], strict=True):
-                r["stable"] = bool(s)
+            rows = _rows(["pc_body_acc", "pc_tyre_defl", "link_speed_peak", "feasible",
+                          "stable"], {"r1": Wc[:, 0], "r2": Wc[:, 1], "r3": Wc[:, 2]},
+                         {**stc, **jc}, Wc.shape[0])
             bf, bs = _best(rows, "feasible"), _best(rows, "stable")
             p["carpet_feasible_points"] = int(np.sum(jc["feasible"]))
             p["best_feasible_pc_body_acc"] = None if bf is None else bf["pc_body_acc"]
@@ -1044,7 +1123,7 @@ def sweep_geometry(scn, field: str, values, *, design: str | None = None,
             p["best_feasible_weights"] = None if bf is None else [bf["r1"], bf["r2"], bf["r3"]]
             p["best_stable_pc_body_acc"] = None if bs is None else bs["pc_body_acc"]
             p["best_stable_link_speed_peak"] = None if bs is None else bs["link_speed_peak"]
-        points.append({k: _clean(v2) for k, v2 in p.items()})
+    points = [{k: _clean(v2) for k, v2 in p.items()} for p in points]
     cols = sorted({k for p in points for k in p} - {"value", "closes", "error"},
                   key=lambda k: _GEOMETRY_ORDER.get(k, 99))
     res = _header(ctx0, "geometry")
@@ -1166,8 +1245,8 @@ def _column(points: list[dict], key: str) -> np.ndarray:
 
 def _title(result: dict) -> str:
     s = result["scenario"]
-    return (f"{s['name']} ({s['configuration']}), {result['road']['type']}, "
-            f"{result['design']}, f_c {result['cutoff_hz']:g} Hz")
+    fc = "" if result["kind"] == "bandwidth" else f", f_c {result['cutoff_hz']:g} Hz"
+    return f"{s['name']} ({s['configuration']}), {result['road']['type']}, {result['design']}{fc}"
 
 
 def _robust_limit(z: np.ndarray) -> float:
@@ -1216,12 +1295,14 @@ def _plot_weights(result: dict, out: Path, plt) -> None:
         if best is not None:
             ax.plot(best[g["x_axis"]], best[g["y_axis"]], "*", ms=14, mfc="gold", mec="k",
                     label="best feasible")
-        if scen is not None:
-            sx = scen[g["x_axis"]] * g["fixed_value"] / scen[g["fixed"]] \
-                if scen[g["fixed"]] else None
-            sy = scen[g["y_axis"]] * g["fixed_value"] / scen[g["fixed"]] \
-                if scen[g["fixed"]] else None
-            if sx is not None and x.min() <= sx <= x.max() and y.min() <= sy <= y.max():
+        # The designs depend on the weights' ratios only (one common factor leaves K
+        # unchanged), so the scenario's design sits on this plane scaled to the fixed
+        # weight -- unless explicit link-stroke or command weights break the scaling.
+        invariant = result["link_stroke_weight"] is None and result["command_weight"] is None
+        if scen is not None and scen[g["fixed"]] and (invariant or result["design"] == "lqr"):
+            sx = scen[g["x_axis"]] * g["fixed_value"] / scen[g["fixed"]]
+            sy = scen[g["y_axis"]] * g["fixed_value"] / scen[g["fixed"]]
+            if x.min() <= sx <= x.max() and y.min() <= sy <= y.max():
                 ax.plot(sx, sy, "X", ms=10, mfc="w", mec="k", label="scenario (scaled)")
         ax.set_xscale("log")
         ax.set_yscale("log")
@@ -1377,3 +1458,198 @@ def _plot_geometry(result: dict, out: Path, plt) -> None:
         a.set_xlabel(f"{result['field']} [{label}] (dotted: table value; red: error)")
     fig.suptitle(f"geometry sweep of {result['field']}: {_title(result)}", fontsize=9)
     fig.savefig(out / "geometry.png", dpi=90)
+
+
+# --- command line -------------------------------------------------------------------
+
+def add_arguments(p) -> None:
+    """Arguments of ``savgs-rig sweep`` on an argparse (sub)parser ``p``."""
+    p.add_argument("scenario", help="scenario YAML file (configuration, road, controller)")
+    p.add_argument("kind", choices=KINDS, help="what to sweep")
+    p.add_argument("--out", help="output directory (default runs/<scenario name>/sweep-<kind>)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a scenario field (dotted path)")
+    p.add_argument("--design", choices=DESIGNS,
+                   help="LQR design (default the scenario's controller type)")
+    p.add_argument("--x", dest="x_axis", choices=WEIGHT_NAMES,
+                   help="weights: first swept weight (default r2 highway, r1 bump)")
+    p.add_argument("--x-values", metavar="SPEC",
+                   help="weights: its values, 'a,b,c' or 'lo:hi:n' (log-spaced)")
+    p.add_argument("--y", dest="y_axis", choices=WEIGHT_NAMES,
+                   help="weights: second swept weight (default r3)")
+    p.add_argument("--y-values", metavar="SPEC", help="weights: its values")
+    p.add_argument("--fixed", dest="fixed_value", type=float, metavar="VALUE",
+                   help="weights: value of the third weight (default 1)")
+    p.add_argument("--cutoffs", dest="cutoffs_hz", metavar="SPEC",
+                   help="bandwidth: f_c values [Hz] (default 0.1:5:25)")
+    p.add_argument("--field", choices=tuple(GEOMETRY_FIELDS),
+                   help="geometry: the configuration field to vary")
+    p.add_argument("--values", metavar="SPEC",
+                   help="geometry: its values in SI units (m, rad); 'lo:hi:n' is linear")
+    p.add_argument("--carpet-points", type=int, default=12, metavar="N",
+                   help="geometry: N x N weight carpet per point for the best feasible "
+                        "comfort (0: off; default 12)")
+    p.add_argument("--no-plots", action="store_true", help="write JSON and CSV only")
+    p.add_argument("--json", action="store_true", help="print sweep.json instead of a table")
+
+
+_KIND_OPTIONS = {"weights": ("x_axis", "x_values", "y_axis", "y_values", "fixed_value"),
+                 "bandwidth": ("cutoffs_hz",), "geometry": ("field", "values", "carpet_points")}
+
+
+def options_from_args(args) -> dict:
+    """The options of ``run_sweep`` from parsed arguments; SweepError on misuse."""
+    opts = {"design": args.design}
+    for kind, names in _KIND_OPTIONS.items():
+        for n in names:
+            v = getattr(args, n, None)
+            if kind == args.kind:
+                if v is not None:
+                    opts[n] = v
+            elif v is not None and not (n == "carpet_points" and v == 12):
+                flag = "--" + {"x_axis": "x", "y_axis": "y", "fixed_value": "fixed",
+                               "cutoffs_hz": "cutoffs"}.get(n, n).replace("_", "-")
+                raise SweepError(f"{flag}: belongs to the {kind} sweep, not {args.kind}")
+    if args.kind == "geometry":
+        if "field" not in opts or "values" not in opts:
+            raise SweepError("--field/--values: the geometry sweep needs both")
+    opts["plots"] = not args.no_plots
+    return opts
+
+
+def command(args) -> int:
+    """``savgs-rig sweep``: run, write the files, print a table (or the JSON)."""
+    import json
+
+    from .cli import UsageError
+    from .scenario import load_scenario
+
+    scn, _, _ = load_scenario(args.scenario, args.overrides)
+    out = Path(args.out) if args.out else Path("runs") / scn.name / f"sweep-{args.kind}"
+    try:
+        res = run_sweep(args.kind, scn, out_dir=out, **options_from_args(args))
+    except SweepError as exc:
+        raise UsageError(str(exc)) from None
+    res["scenario"]["path"] = str(args.scenario)
+    if args.json:
+        from .runner import _jsonable
+
+        print(json.dumps(_jsonable(res), indent=2))
+    else:
+        print(format_result(res))
+        print(f"wrote {', '.join(str(out / f) for f in res['files'])}")
+    return 0
+
+
+def _pct(v) -> str:
+    return "    -" if v is None else f"{v:+6.1f}"
+
+
+def _num(v, fmt=".3g") -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def format_result(res: dict) -> str:
+    """A short human-readable account of a sweep."""
+    s = res["scenario"]
+    lim = res["limits"]["max_link_speed_rad_per_s"]
+    lines = [f"{res['kind']} sweep of {s['name']} ({s['configuration']}), road "
+             f"{res['road']['type']}, design {res['design']}, linear model; link limit "
+             f"{lim:.2f} rad/s (MG996R); {res['wall_s']:.2f} s"]
+    if res["kind"] == "weights":
+        g, c = res["grid"], res["counts"]
+        lines.append(f"  {g['x_axis']} x {g['y_axis']} = {len(g['x_values'])} x "
+                     f"{len(g['y_values'])} at {g['fixed']} = {g['fixed_value']:g}: "
+                     f"{c['stable']} stable, {c['over_speed']} over speed, "
+                     f"{c['feasible']} feasible")
+        for label, p in (("best feasible", res["best_feasible"]),
+                         ("best stable", res["best_stable"]),
+                         ("scenario design", res["scenario_design"])):
+            if p is None:
+                lines.append(f"  {label:<16} none")
+                continue
+            lines.append(f"  {label:<16} r = ({p['r1']:.3g}, {p['r2']:.3g}, {p['r3']:.3g}): "
+                         f"PC body {_pct(p['pc_body_acc'])} %, tyre "
+                         f"{_pct(p['pc_tyre_defl'])} %, travel {_pct(p['pc_susp_defl'])} %, "
+                         f"link peak {_num(p['link_speed_peak'])} rad/s")
+    elif res["kind"] == "bandwidth":
+        lines.append(f"  {'f_c [Hz]':>9} {'PC body':>8} {'PC tyre':>8} {'PC trav':>8} "
+                     f"{'link pk':>8} {'slowest':>9}  stable feasible")
+        for p in res["points"]:
+            lines.append(f"  {p['cutoff_hz']:>9.3g} {_pct(p.get('pc_body_acc')):>8} "
+                         f"{_pct(p.get('pc_tyre_defl')):>8} {_pct(p.get('pc_susp_defl')):>8} "
+                         f"{_num(p.get('link_speed_peak')):>8} "
+                         f"{_num(p.get('slowest_pole')):>9}  {str(p['stable']):<6} "
+                         f"{p['feasible']}")
+        if res.get("ideal"):
+            lines.append(f"  no filter (ideal loop): PC body {_pct(res['ideal']['pc_body_acc'])}"
+                         f" %, tyre {_pct(res['ideal']['pc_tyre_defl'])} %")
+    else:
+        unit = res["field_unit"]
+        sc, u = (1e3, "mm") if unit == "m" else (180 / math.pi, "deg")
+        lines.append(f"  {res['field']} [{u}] (table {res['table_value'] * sc:.4g}); scenario "
+                     f"weights {tuple(res['weights'])}; best feasible of a carpet")
+        lines.append(f"  {'value':>8} {'Gamma':>7} {'|R|':>6} {'k_eq':>6} {'PC body':>8} "
+                     f"{'PC tyre':>8} {'link pk':>8} | {'best ok':>7} {'its link':>8}")
+        for p in res["points"]:
+            if p.get("error"):
+                lines.append(f"  {p['value'] * sc:>8.4g}  {p['error']}")
+                continue
+            lines.append(
+                f"  {p['value'] * sc:>8.4g} {p['gamma'] * 1e3:>7.3f} "
+                f"{abs(p['installation_ratio']):>6.4f} {p['k_eq']:>6.1f} "
+                f"{_pct(p.get('pc_body_acc')):>8} {_pct(p.get('pc_tyre_defl')):>8} "
+                f"{_num(p.get('link_speed_peak')):>8} | "
+                f"{_pct(p.get('best_feasible_pc_body_acc')):>7} "
+                f"{_num(p.get('best_feasible_link_speed_peak')):>8}")
+        lines.append("  (Gamma in mm/rad, k_eq in N/m, link speed peaks in rad/s; PC in % vs "
+                     "the passive rig of the same geometry)")
+    return "\n".join(lines)
+
+
+# --- benchmark ------------------------------------------------------------------------
+
+def run_benchmark(repeat: int = 3) -> dict:
+    """Wall times of the sweeps (no files written), best of ``repeat``.
+
+    A 50 x 50 highway carpet for both designs, a 50 x 50 bump carpet (8 s at
+    1 ms), a 25-point bandwidth sweep and a 20-point geometry sweep with its
+    12 x 12 carpets, on the committed scenarios' settings.
+    """
+    from .scenario import validate_scenario
+
+    def scn(road, ctype):
+        return validate_scenario({
+            "name": "bench", "configuration": "C1", "duration_s": 8.0 if road == "bump"
+            else 6.0, "timestep_s": 1e-3, "road": {"type": road},
+            "controller": {"type": ctype, "weights": {"r1": 1e-4, "r2": 1e7, "r3": 1e8}
+                           if road == "highway" else {"r1": 1e-4, "r2": 1.0, "r3": 100.0},
+                           "cutoff_hz": 2.5 if road == "highway" else 0.7}}, "bench")
+
+    def best(fn):
+        t = math.inf
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            fn()
+            t = min(t, time.perf_counter() - t0)
+        return t
+
+    hw_fa, hw_lqr, bump = scn("highway", "lqr_filter_aware"), scn("highway", "lqr"), \
+        scn("bump", "lqr")
+    axis = "1e-2:1e14:50"
+    return {
+        "weights_highway_filter_aware_50x50_s": best(lambda: sweep_weights(
+            hw_fa, x_values=axis, y_values=axis)),
+        "weights_highway_lqr_50x50_s": best(lambda: sweep_weights(
+            hw_lqr, x_values=axis, y_values=axis)),
+        "weights_bump_lqr_50x50_s": best(lambda: sweep_weights(
+            bump, x_values="1e-10:1e-3:50", y_values="10:1e6:50")),
+        "bandwidth_highway_25_s": best(lambda: sweep_bandwidth(hw_fa)),
+        "bandwidth_bump_25_s": best(lambda: sweep_bandwidth(bump)),
+        "geometry_highway_20_s": best(lambda: sweep_geometry(
+            hw_fa, "l_sl", np.linspace(2e-3, 12e-3, 20))),
+        "geometry_bump_20_s": best(lambda: sweep_geometry(
+            bump, "l_sl", np.linspace(2e-3, 12e-3, 20))),
+        "geometry_highway_20_no_carpet_s": best(lambda: sweep_geometry(
+            hw_fa, "l_sl", np.linspace(2e-3, 12e-3, 20), carpet_points=0)),
+    }

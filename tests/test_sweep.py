@@ -120,6 +120,10 @@ def test_bump_carpet_equals_bump_grid():
     assert (res["grid"]["x_axis"], res["grid"]["y_axis"], res["grid"]["fixed"]) == \
         ("r1", "r3", "r2")  # SPEC section 7's multibody carpet
     g = carpet.bump_grid(L.build_linear_model(C1), r1v, r3v, r2=1.0, cutoff_hz=0.7)
+    # Passive: the filtered loop with no command (link locked) against simulate_lti
+    # of passive_loop inside bump_grid.
+    for k in ("body_acc", "susp_defl", "tyre_defl"):
+        assert res["passive"][f"rms_{k}"] == pytest.approx(g.passive[k], rel=1e-9), k
     for (i, r1), (j, r3) in itertools.product(enumerate(r1v), enumerate(r3v)):
         p = point(res, r1=r1, r3=r3)
         assert p["stable"] == bool(g.stable[i, j])
@@ -260,3 +264,42 @@ def test_outputs_written_whole_or_not_at_all(tmp_path, monkeypatch):
         sweep.sweep_weights(scn, x_values=[1e3], y_values=[1e4], out_dir=out2)
     assert not out2.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["carpet"]
+
+
+def test_command_line_helpers(tmp_path, capsys):
+    # add_arguments/command as `savgs-rig sweep` will call them: files written, a
+    # table printed, misuse turned into the CLI's UsageError (exit status 2).
+    import argparse
+
+    from savgs_rig.cli import UsageError
+
+    scn_file = tmp_path / "bump.yaml"
+    scn_file.write_text("name: b\nconfiguration: C1\nduration_s: 8.0\ntimestep_s: 0.001\n"
+                        "road: {type: bump}\ncontroller: {type: lqr, weights: {r1: 1.0e-4, "
+                        "r2: 1.0, r3: 100.0}, cutoff_hz: 0.7}\n")
+    ap = argparse.ArgumentParser()
+    sweep.add_arguments(ap)
+    out = tmp_path / "bw"
+    args = ap.parse_args([str(scn_file), "bandwidth", "--cutoffs", "0.5,0.7", "--out",
+                          str(out), "--no-plots"])
+    assert sweep.command(args) == 0
+    text = capsys.readouterr().out
+    assert "bandwidth sweep of b (C1)" in text and "0.7" in text
+    data = json.loads((out / "sweep.json").read_text())
+    assert data["cutoffs_hz"] == [0.5, 0.7] and sorted(data["files"]) == ["sweep.csv",
+                                                                           "sweep.json"]
+    for argv, match in (([str(scn_file), "bandwidth", "--field", "l_sl"], "--field"),
+                        ([str(scn_file), "geometry", "--field", "l_sl"], "--values"),
+                        ([str(scn_file), "weights", "--x-values", "1:2"], "x_values")):
+        with pytest.raises(UsageError, match=match):
+            sweep.command(ap.parse_args([*argv, "--out", str(tmp_path / "x")]))
+    assert not (tmp_path / "x").exists()
+
+
+def test_format_result_mentions_the_limits():
+    scn = scenario(ctype="lqr_filter_aware", weights=(1e-4, 1e7, 1e8))
+    res = sweep.sweep_geometry(scn, "l_sl", [0.05, C1.l_sl], carpet_points=0)
+    text = sweep.format_result(res)
+    assert "6.16 rad/s (MG996R)" in text and "cannot close" not in text  # l_sl always closes
+    res = sweep.sweep_geometry(scn, "bc", [0.05, C1.bc], carpet_points=0)
+    assert "cannot close" in sweep.format_result(res)
