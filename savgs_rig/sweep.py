@@ -17,14 +17,20 @@ block, each returning a JSON-ready dict and (with ``out_dir``) writing
     a small weight carpet finds within the link actuator's speed.
 
 Statistics. On the highway (white road velocity of intensity V, eq. 3.66) every
-number is exact: the stationary covariance of the closed loop from a Lyapunov
-equation, batched over all designs of a sweep (:mod:`savgs_rig.carpet`'s
-machinery); ``nrms_*`` are rms / sqrt(V) (the thesis's normalised rms),
-``rms_*`` the rms at the scenario's V. The link speed's "peak" on the highway is
-its 3-sigma value (the 99.7 % rule the thesis applies to its constraints). On the
-bump every design is simulated (exact first-order-hold discretisation at the
-scenario's timestep, all designs at once), rms over the whole run as the thesis's
-8 s bump runs, peaks as they occur.
+number is exact: the stationary covariance of each closed loop from a Lyapunov
+equation, batched over all designs of a sweep (:func:`carpet.batch_lqr` and
+carpet's Kronecker Lyapunov solve); ``nrms_*`` are rms / sqrt(V) (the thesis's
+normalised rms), ``rms_*`` the rms at the scenario's V. The link speed's "peak"
+on the highway is its 3-sigma value (the 99.7 % rule the thesis applies to its
+constraints). On the bump every design is simulated as :func:`carpet.bump_grid`
+does (exact first-order-hold discretisation at the scenario's timestep, rms over
+the whole run as the thesis's 8 s bump runs, peaks as they occur), all designs of
+a sweep in one batched loop; the passive rig is the same loop with no command.
+
+Speed (2-core machine under load): a 50 x 50 highway carpet 0.5 s (plant LQR) to
+0.7-1.2 s (filter-aware), a 50 x 50 bump carpet 2.4-2.7 s, a 20-point geometry
+sweep with its 12 x 12 carpets 1.6-2 s (highway) and 2-3 s (bump); the plots
+add 0.5-2 s. :func:`run_benchmark` measures them.
 
 Design. ``lqr`` is the thesis's plant LQR (:func:`savgs_rig.synthesis.design_lqr`,
 regularised as the scenario says) closed through the filter
@@ -36,9 +42,14 @@ closed-loop stability) is recomputed with the synthesis module's own function.
 
 Link limits (SPEC section 4): a design whose link speed peak exceeds the MG996R's
 no-load speed (:class:`savgs_rig.actuators.ServoMG996R`, 6.16 rad/s at 4.8 V) is
-marked ``over_speed``; ``feasible`` also needs a stable loop, tyre deflection and
-travel not worse than passive and the link inside its range. The trade-off
-between comfort, road holding and link speed is the result.
+marked ``over_speed``; ``feasible`` also needs a stable loop, tyre deflection
+rms not worse than passive (SPEC section 5: the passive rig itself breaks y3_max
+on the highway), the body-to-wheel travel inside the rattle space (rms <=
+y2_max / 3; "not worse than passive" would rule SAVGS out, its stroke adds to the
+travel), the link torque under the stall torque and the link (on the bump also
+its commanded angle, which the filter lets swing far wider) inside the link
+range (:data:`FEASIBLE_MEANS`). The trade-off between comfort, road holding and
+link speed is the result.
 
 The link torque is T_SL = F* Gamma (eq. 3.3 with eq. 3.24; :mod:`savgs_rig.link_load`)
 with F* = m_s g - k_eq x1 - c_eq dx1 at constant Gamma (the linearisation):
@@ -343,15 +354,15 @@ def _loops(lm: lmod.LinearModel, Kz: np.ndarray, cutoff_hz, gamma: float, zeta: 
     rows = np.empty((G, len(names), 7))
     e = np.eye(7)
     torque = -gamma * (lm.k_eq * e[0] + lm.c_eq * (e[2] - e[3] - gamma * e[6]))
-    cache = {}
-    for g in range(G):
-        fc = float(fcs[g])
-        if fc not in cache:
-            A, B_v, B_w, r = lmod.filtered_plant(lm, fc, gamma, zeta)
-            cache[fc] = (A, B_v, B_w, np.vstack([r[k] for k in names[:-1]] + [torque]))
-        A, B_v, B_w, R = cache[fc]
-        Acl[g] = A - np.outer(B_v, np.nan_to_num(Kz[g]))
-        rows[g] = R
+    Kn = np.nan_to_num(Kz)
+    B_w = None
+    for fc in np.unique(fcs):
+        sel = fcs == fc
+        A, B_v, B_w, r = lmod.filtered_plant(lm, float(fc), gamma, zeta)
+        Acl[sel] = A[None] - B_v[None, :, None] * Kn[sel][:, None, :]
+        rows[sel] = np.vstack([r[k] for k in names[:-1]] + [torque])
+    if B_w is None:  # no designs: B_w does not depend on the cut-off
+        B_w = lmod.filtered_plant(lm, 1.0, gamma, zeta)[2]
     return Acl, B_w, rows, names
 
 
