@@ -14,6 +14,7 @@ BENCHMARKS = {
     "multibody": "savgs_rig.bench_multibody",
     "active": "savgs_rig.bench_active",
     "recording": "savgs_rig.bench_recording",
+    "sweep": "savgs_rig.sweep",
 }
 
 

@@ -56,6 +56,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
 
     sub.add_parser("generate", help="regenerate models/ and meshes/ from the tables")
+
+    from .sweep import add_arguments as add_sweep_arguments
+
+    add_sweep_arguments(sub.add_parser(
+        "sweep", help="sweep weights, bandwidth or geometry (linear model, exact statistics)"))
     return ap
 
 
@@ -218,6 +223,12 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import command
+
+    return command(args)
+
+
 def cmd_generate(args) -> int:
     from .generate import main as generate_main
 
@@ -226,7 +237,8 @@ def cmd_generate(args) -> int:
 
 
 _COMMANDS = {"run": cmd_run, "compare": cmd_compare, "kinematics": cmd_kinematics,
-             "inspect": cmd_inspect, "bench": cmd_bench, "generate": cmd_generate}
+             "inspect": cmd_inspect, "bench": cmd_bench, "generate": cmd_generate,
+             "sweep": cmd_sweep}
 
 
 def format_summary(s: dict) -> str:

@@ -95,3 +95,18 @@ def test_kinematics_plots(tmp_path):
     assert main(["kinematics", "--config", "C2", "--plot", str(tmp_path)]) == 0
     names = {p.name for p in tmp_path.iterdir()}
     assert {"gamma_c2.png", "k_eq_c2.png", "c_eq_c2.png", "maps_c2.csv"} <= names
+
+
+def test_sweep_bandwidth_via_cli(tmp_path):
+    out = tmp_path / "sw"
+    assert main(["sweep", "scenarios/highway-c1.yaml", "bandwidth", "--out", str(out),
+                 "--cutoffs", "0.5,1,2", "--no-plots"]) == 0
+    d = json.loads((out / "sweep.json").read_text())
+    assert d["schema"] == "savgs-rig.sweep/1"
+
+
+def test_sweep_bad_range_is_exit_2(tmp_path, capsys):
+    assert main(["sweep", "scenarios/highway-c1.yaml", "bandwidth", "--out",
+                 str(tmp_path / "x"), "--cutoffs", "0:2:3"]) == 2
+    assert "cutoffs" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
