@@ -1,3 +1,4 @@
+# Bump, configuration 1, link case 1: the thesis's multibody study (chapter 4), provisional.
 name: bump-c1
 configuration: C1
 model: linear
@@ -6,8 +7,10 @@ timestep_s: 0.001
 seed: 0
 road: {type: bump}
 controller:
-  type: lqr
-  weights: {r1: 1.0e-4, r2: 1.0, r3: 100.0}
+  type: lqr_filter_aware
+  weights: {r1: 1.0e-6, r2: 1.0, r3: 0.0316}
+  link_stroke_weight: 1.78e-10
+  command_weight: 1.78e-14
   cutoff_hz: 0.7
   link_range_deg: [20, 160]
-  actuator: ideal
+  actuator: servo
