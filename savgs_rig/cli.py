@@ -81,8 +81,8 @@ def _run_errors() -> tuple[type[BaseException], ...]:
 
     errs: list[type[BaseException]] = [RunError]
     try:
-        from .multibody import SimulationDiverged
-        errs.append(SimulationDiverged)
+        from .multibody import ControllerError, SimulationDiverged
+        errs += [SimulationDiverged, ControllerError]
     except ImportError:
         pass
     try:

@@ -25,7 +25,8 @@ def test_run_summary_contract(tmp_path):
     assert s["schema"] == "savgs-rig.summary/1"
     assert s["scenario"]["name"] == "bump-c1"
     assert RMS_KEYS <= set(s["rms"])
-    assert s["controller"] == "lqr" and s["link"]["within_limits"] in (True, False)
+    assert s["controller"] in ("lqr", "lqr_filter_aware")
+    assert s["link"]["within_limits"] in (True, False)
     assert {"steps", "wall_s", "total_wall_s"} <= set(s["diagnostics"])
     assert s["diagnostics"]["steps"] == 8000
     assert s["normalised_rms"] is None  # not a white-noise road
@@ -56,7 +57,8 @@ def test_compare_writes_json_with_improvements(tmp_path):
                  "--set", "model=linear"])
     r = json.loads((out / "compare.json").read_text())
     assert r["schema"] == "savgs-rig.compare/1"
-    assert r["passive"]["controller"] == "passive" and r["active"]["controller"] == "lqr"
+    assert r["passive"]["controller"] == "passive"
+    assert r["active"]["controller"] in ("lqr", "lqr_filter_aware")
     imp = r["improvement_pct"]
     pa, ac = r["passive"]["rms"]["body_acc"], r["active"]["rms"]["body_acc"]
     assert imp["body_acc"] == pytest.approx((1 - ac / pa) * 100)  # eq. 3.67
