@@ -447,9 +447,11 @@ HIGHWAY_GRID = {
     "command_factor": tuple(10.0 ** k for k in range(0, 6)),
 }
 
-#: A commanded link angle whose 3-sigma swing stays inside the range is "mostly in
-#: range" (it reaches the clamp 0.3 % of the time if Gaussian).
-HIGHWAY_SIGMAS = 3.0
+#: A commanded link angle whose 2-sigma swing stays inside the range is "mostly in
+#: range" (it reaches the clamp 4.6 % of the time if Gaussian); the time-domain run
+#: must then show the clamp active for under ``HIGHWAY_MAX_CLAMPED`` of the run.
+HIGHWAY_SIGMAS = 2.0
+HIGHWAY_MAX_CLAMPED = 0.05
 #: Largest difference between the time-domain and the exact body-acceleration
 #: improvement for a design to count as honest in the time domain [points].
 HIGHWAY_AGREEMENT_PCT = 3.0
@@ -515,13 +517,13 @@ def tune_highway(scenario_path: str | Path, *, overrides: list[str] | None = Non
 
     Stage 1, exact statistics (Lyapunov) over ``grid``: feasible when the loop is
     stable, the tyre deflection's rms is not worse than passive's, and the
-    3-sigma swings of the commanded and the actual link angle stay inside the
-    link range (measured from nominal). Stage 2, the ``verify_top`` most
+    ``HIGHWAY_SIGMAS``-sigma swings of the commanded and the actual link angle
+    stay inside the link range (measured from nominal). Stage 2, the ``verify_top`` most
     comfortable feasible designs run in the time domain (the scenario itself: its
     seed, duration, timestep and actuator); the choice is the most comfortable
     one whose time-domain body-acceleration improvement is within
     ``HIGHWAY_AGREEMENT_PCT`` points of the exact one and whose commanded angle
-    sat on the range ends for under 1 % of the run.
+    sat on the range ends for under ``HIGHWAY_MAX_CLAMPED`` of the run.
     """
     t0 = time.perf_counter()
     say = progress or (lambda s: None)
@@ -565,7 +567,7 @@ def tune_highway(scenario_path: str | Path, *, overrides: list[str] | None = Non
         row = {"overrides": e["overrides"], "exact": e, "time_domain": _row(c),
                "agrees": bool(agree), "command_clamped_fraction": clamped}
         rows.append(row)
-        if choice is None and agree and clamped < 0.01:
+        if choice is None and agree and clamped < HIGHWAY_MAX_CLAMPED:
             choice, chosen = e["overrides"], row
     base = {"configuration": scn.configuration, "controller.type": "lqr_filter_aware",
             "controller.link_range_deg": [math.degrees(lo), math.degrees(hi)],
@@ -578,6 +580,7 @@ def tune_highway(scenario_path: str | Path, *, overrides: list[str] | None = Non
                         candidates=rows + [{"exact_only": e} for e in feas[verify_top:40]],
                         passive={"linear": _row_passive(passive)},
                         requirements={"sigmas": HIGHWAY_SIGMAS,
+                                      "max_clamped_fraction": HIGHWAY_MAX_CLAMPED,
                                       "agreement_pct": HIGHWAY_AGREEMENT_PCT,
                                       "tyre_not_worse": True},
                         wall_s=time.perf_counter() - t0, notes=notes)

@@ -232,3 +232,30 @@ def test_dc_motor_variants_drive_the_rig(actuator, ideal_link_run):
                                                           "controller.type=passive"])[0])[1]
     p = np.sqrt(np.mean(passive.body_acc ** 2))
     assert abs(s["rms"]["body_acc"] - ideal["rms"]["body_acc"]) < 0.01 * p
+
+
+def test_case_2_runs_cleanly_into_gammas_zeros_on_the_rig(monkeypatch):
+    # Link case 2 (0-180 deg) through the block, the servo and the rig: a command
+    # that drives the link into 180 deg, then into 0 deg (Gamma's zeros sit at
+    # 1.26 and 181.26 deg, SPEC section 2) ends at the range's ends, finite, without
+    # a MuJoCo warning or an opened loop, and the body-to-wheel travel there is the
+    # stroke table's int Gamma to 5 % (Gamma is tabulated at the equilibrium arm
+    # angle; over these 90 deg turns the arm moves ~4 deg and R by 2 %).
+    def command(self, x):
+        t = len(self._rows) * self.dt
+        return 0.03 if t < 3.0 else (-0.03 if t < 8.0 else 0.0)
+
+    monkeypatch.setattr(LinkDrive, "command", command)
+    scn, _, _ = load_scenario(SHIPPED["C1"], ["model=multibody", "road.exciter=post",
+                                             "controller.link_range_deg=[0,180]",
+                                             "duration_s=10"])
+    setup, tr, _ = runner.execute(scn)
+    rc = RigController(setup)
+    assert tr.link_angle[3000] == pytest.approx(math.pi, abs=1e-9)
+    assert tr.link_angle[-1] == pytest.approx(0.0, abs=1e-9)
+    assert np.min(tr.link_angle) >= 0.0 and np.max(tr.link_angle) <= math.pi
+    dg = tr.diagnostics
+    assert all(v == 0 for v in dg["mujoco_warnings"].values())
+    assert dg["max_loop_residual_m"] < 1e-5 and dg["link"]["within_limits"]
+    assert tr.susp_defl[3000] == pytest.approx(rc.stroke(math.pi), rel=0.05)
+    assert tr.susp_defl[-1] == pytest.approx(rc.stroke(0.0), rel=0.05)

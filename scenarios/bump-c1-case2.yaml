@@ -1,0 +1,61 @@
+# Bump, configuration 1, link case 2 (0-180 deg): the thesis's multibody study (chapter 4).
+#
+# Default model: linear (`savgs-rig run` is the linear study); the rig with --set
+# model=multibody (`savgs-rig compare scenarios/... --set model=multibody` is the CI
+# gate for case 1).
+#
+# Road: the eccentric-cam bump of eq. 3.69-3.71 (3.48 mm high, 6T-7T of an 8 s run, f_r
+# 1.984 Hz); on the rig the 5 mm cam drives the tyre (road.exciter: post drives a plate
+# along the same height instead; both run). rms over the whole 8 s.
+#
+# Controller: the filter-aware LQR (synthesis.filter_aware_lqr: the plant with the SAVGS
+# block's 0.7 Hz, zeta 0.707 filter inside the design, input the link speed command).
+# Weights r1 (body acceleration), r2 = 1 (the thesis's suspension deflection y2 = x1 =
+# z_a - z_u, eq. 3.1), r3 (tyre deflection), link_stroke_weight on the link angle (it
+# returns the link to nominal: no neutral mode, no drift; the augmented loop's slowest
+# poles -0.80 +- 0.80j 1/s) and command_weight on the link speed command. Actuator: the
+# reduced MG996R servo (4.8 V: 6.16 rad/s, 0.922 N m). The SAVGS block limits the link
+# speed command to the actuator's no-load speed, and this design uses that limit (the
+# command sits at it 11 % of the run, during the bump): with the ideal or the DC-motor
+# actuators (no such limit at these speeds) the same gains give only about 3 %.
+#
+# Weights: savgs_rig.tuning.tune_bump("scenarios/bump-c1.yaml",
+# overrides=["controller.actuator=servo", "controller.link_range_deg=[0,180]"]), a
+# time-domain grid (r1 1e-10..1e-6, r3 1e-2..1e4, link_stroke_weight 1e-11..1e-6,
+# command_weight 1e-16..1e-12, then quarter decades around the best) on the linear model
+# through the real block and servo; the six best re-run on the rig and the best that
+# passes there chosen. Feasible: strut_defl (y2) and tyre_defl rms not worse than
+# passive, link inside its range and the servo's speed and torque limits, link back
+# within 1 deg of nominal at 8 s, no limit cycle at the end. Rerun (about 3 minutes on 2
+# cores):
+#   python -m savgs_rig.tuning bump scenarios/bump-c1.yaml --set controller.link_range_deg=[0,180]
+#
+# Result (passive vs active, rms over 8 s; notes/active-results.md):
+#   body acceleration    linear +21.2 %, rig +21.8 % (the thesis's rig: +6.30 %)
+#   strut deflection y2  linear +25.2 %, rig +24.3 %
+#   tyre deflection      linear +15.8 %, rig +16.0 %
+#   body-to-wheel travel z_s - z_u (susp_defl): rig -785 % (rms 0.44 mm against 0.050
+#     mm), peak 1.62 mm against the strut's 18.095 mm stroke and the arm's end stops
+#     (-0.42 to -10.52 deg, about 18 mm of wheel travel): no end stop reached.
+#   link 82..104 deg (command 62..146 deg), speed peak 1.43 rad/s, torque peak 0.032 N m
+#     (static preload 0.031), inside the servo's limits.
+#
+# Link case 2 (0-180 deg): the search finds case 1's design, whose command stays inside
+# 20-160 deg anyway, so the results are case 1's; case 2 only adds room near Gamma's
+# zeros (1.26 / 181.26 deg), which this design never uses (tests/test_active.py drives
+# the rig into 0 and 180 deg through the block).
+name: bump-c1-case2
+configuration: C1
+model: linear
+duration_s: 8.0
+timestep_s: 0.001
+seed: 0
+road: {type: bump}
+controller:
+  type: lqr_filter_aware
+  weights: {r1: 1e-06, r2: 1.0, r3: 0.0316}
+  link_stroke_weight: 1.78e-10
+  command_weight: 1.78e-14
+  cutoff_hz: 0.7
+  link_range_deg: [0, 180]
+  actuator: servo
