@@ -19,6 +19,7 @@ machines are shared and noisy):
 
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -60,15 +61,16 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
     Parameters
     ----------
     verbose : bool
-        Print one line per measurement as it completes.
+        Print one line per measurement to stderr as it completes.
     repeats : int
         Interleaved repetitions; the best of each is kept.
 
     Returns
     -------
     dict
-        Per case (``servo_1ms``, ``servo_0.5ms``, ``dc_thesis_1ms``,
-        ``dc_datasheet_1ms``): ``bare_step_us``, ``loop_step_us``, ``ratio``
+        Per case (``servo_1ms``, ``servo_0.5ms``, ``servo_0.25ms`` (1 kHz control
+        on 1, 0.5, 0.25 ms physics, cam), ``servo_1ms_post`` (the post exciter),
+        ``dc_thesis_1ms``, ``dc_datasheet_1ms``): ``bare_step_us``, ``loop_step_us``, ``ratio``
         (loop / bare; target <= 1.5), ``control_call_us`` (the loop's extra time
         per control call), ``end_to_end_s``, ``realtime_factor`` (8 s / end to
         end); ``targets`` and ``targets_met`` for the servo at the shipped
@@ -83,31 +85,42 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
         "servo_1ms": ["controller.actuator=servo", "timestep_s=0.001"],
         "servo_0.5ms": ["controller.actuator=servo", "timestep_s=0.0005",
                         "controller.control_dt_s=0.001"],
+        "servo_0.25ms": ["controller.actuator=servo", "timestep_s=0.00025",
+                         "controller.control_dt_s=0.001"],
+        "servo_1ms_post": ["controller.actuator=servo", "timestep_s=0.001",
+                           "road.exciter=post"],
         "dc_thesis_1ms": ["controller.actuator=dc_thesis", "timestep_s=0.001"],
         "dc_datasheet_1ms": ["controller.actuator=dc_datasheet", "timestep_s=0.001"],
     }
-    steps = {k: int(round(scn.duration_s / (5e-4 if "0.5ms" in k else 1e-3))) for k in cases}
+
+    def timestep(key: str) -> float:
+        return {"0.5ms": 5e-4, "0.25ms": 2.5e-4}.get(key.split("_")[1], 1e-3)
+
     best = {k: {"bare": float("inf"), "loop": float("inf"), "e2e": float("inf")} for k in cases}
     # Warm up: imports, mesh and equilibrium caches, the CPU's clocks.
     _active(cases["servo_1ms"] + ["duration_s=1.0"])
     for _ in range(repeats):
         for key, ov in cases.items():
-            dt = 5e-4 if "0.5ms" in key else 1e-3
+            dt = timestep(key)
+            ex = "post" if key.endswith("_post") else exciter
             b = best[key]
-            b["bare"] = min(b["bare"], _bare_step_cost(cfg, exciter, dt, steps[key]))
+            steps = int(round(scn.duration_s / dt))
+            b["bare"] = min(b["bare"], _bare_step_cost(cfg, ex, dt, steps))
             loop, e2e, dg = _active(ov)
             b["loop"] = min(b["loop"], loop)
             b["e2e"] = min(b["e2e"], e2e)
             b["control_dt"] = dg["control_dt_s"]
             b["timestep"] = dg["timestep_s"]
+            b["exciter"] = ex
             if verbose:
                 print(f"{key}: bare {b['bare'] * 1e6:.1f} us, loop {loop * 1e6:.1f} us/step, "
-                      f"end to end {e2e:.2f} s")
+                      f"end to end {e2e:.2f} s", file=sys.stderr)
     out = {"scenario": scn.name, "configuration": cfg.name, "exciter": exciter,
            "duration_s": scn.duration_s}
     for key, b in best.items():
         per_ctrl = b["control_dt"] / b["timestep"]
         out[key] = {
+            "exciter": b["exciter"],
             "timestep_s": b["timestep"],
             "control_dt_s": b["control_dt"],
             "bare_step_us": b["bare"] * 1e6,
@@ -117,13 +130,12 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
             "end_to_end_s": b["e2e"],
             "realtime_factor": scn.duration_s / b["e2e"],
         }
-    best_ratio = min(out[k]["ratio"] for k in ("servo_1ms", "servo_0.5ms"))
+    best_ratio = min(out[k]["ratio"] for k in cases if k.startswith("servo"))
     rtf = out["servo_1ms"]["realtime_factor"]
     out["targets"] = {"ratio_max": 1.5, "realtime_factor_min": 10.0}
-    out["targets_met"] = {"ratio_servo_1ms": out["servo_1ms"]["ratio"] <= 1.5,
-                          "ratio_servo_0.5ms": out["servo_0.5ms"]["ratio"] <= 1.5,
-                          "best_ratio": best_ratio <= 1.5,
-                          "realtime_factor": rtf >= 10.0}
+    out["targets_met"] = {**{f"ratio_{k}": out[k]["ratio"] <= 1.5 for k in cases},
+                          "best_servo_ratio": best_ratio <= 1.5,
+                          "realtime_factor_servo_1ms": rtf >= 10.0}
     return out
 
 

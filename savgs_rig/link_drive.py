@@ -110,6 +110,9 @@ class LinkDrive:
         self.lm = lm
         self._angle = self.start
         self._speed = 0.0
+        self._u = 0.0  # u = Gamma(alpha) dalpha of the last step [m/s]
+        self._lo, self._hi = lo, hi
+        self._filter_aware = self.kind == "filter_aware"
         self._rows: list[tuple] = []
 
     def _linear_torque(self, lm):
@@ -134,29 +137,31 @@ class LinkDrive:
         the same Gamma, so it integrates v itself).
         """
         k = self._k
-        x0, x1, x2, x3 = float(x[0]), float(x[1]), float(x[2]), float(x[3])
-        u = -(k[0] * x0 + k[1] * x1 + k[2] * x2 + k[3] * x3)
-        if self.kind == "filter_aware":
-            a_star, a, da = self.block.state
+        u = -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3])
+        if self._filter_aware:
+            blk = self.block
+            a_star, a, da = blk._alpha_star, blk._z1, blk._z2
             s = self.start
             u -= k[4] * (a_star - s) + k[5] * (a - s) + k[6] * da
-            return u * max(self.gamma(a_star), self.block.gamma_floor)
+            g = self.gamma(a_star)
+            return u * (g if g > blk.gamma_floor else blk.gamma_floor)
         return u
 
     def step(self, x, k: int) -> float:
         """One control step; returns u = Gamma(alpha) dalpha to apply [m/s]."""
-        u_star = self.command(x)
+        u_star = float(self.command(x))
         if not math.isfinite(u_star):
             raise ControllerFault(f"controller returned u* = {u_star} at step {k} "
                                   f"(t = {k * self.dt:.6f} s); refusing to apply it")
         out = self.block.step(u_star)
-        u_prev = self.gamma(self._angle) * self._speed
-        torque = self.load_torque(x, self._angle, self._speed, u_prev)
+        torque = self.load_torque(x, self._angle, self._speed, self._u)
         angle, speed = self.actuator.step(out.alpha, out.alpha_dot, torque, self.dt)
-        lo, hi = self.link_range
-        angle = min(max(angle, lo), hi)
+        if angle < self._lo:
+            angle = self._lo
+        elif angle > self._hi:
+            angle = self._hi
         self._angle, self._speed = angle, speed
-        u = self.gamma(angle) * speed
+        self._u = u = self.gamma(angle) * speed
         self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop))
         return u
 

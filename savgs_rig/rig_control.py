@@ -165,16 +165,19 @@ class RigController:
             A non-finite measured state, command or link angle (a RunError: the
             CLI exits with status 1 and says when).
         """
-        x = self.state(meas)
-        if not all(math.isfinite(v) for v in x):
+        z_u = meas["z_u"]
+        x = (meas["z_s"] - z_u - self._stroke(meas["link_angle"]), z_u - meas["z_r"],
+             meas["dz_s"], meas["dz_u"])
+        if not math.isfinite(x[0] + x[1] + x[2] + x[3]):  # NaN or inf in any of them
             raise ControllerFault(f"the rig's measured state x = {x} is not finite at "
                                   f"t = {t:.6f} s; refusing to control on it")
         self._strut_force = meas["strut_force"]
-        self.drive.step(x, self._k)
+        drive = self.drive
+        drive.step(x, self._k)
         self._k += 1
         self.times.append(t)
         self.states.append(x)
-        angle = self.drive._angle
+        angle = drive._angle
         if not math.isfinite(angle):
             raise ControllerFault(f"the link drive returned angle {angle} at t = {t:.6f} s; "
                                   f"refusing to apply it")
