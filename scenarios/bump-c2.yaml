@@ -47,7 +47,7 @@ seed: 0
 road: {type: bump}
 controller:
   type: lqr_filter_aware
-  weights: {r1: 1e-06, r2: 1.0, r3: 3.16}
+  weights: {r1: 1.0e-6, r2: 1.0, r3: 3.16}
   link_stroke_weight: 3.16e-10
   command_weight: 1.78e-14
   cutoff_hz: 0.7
