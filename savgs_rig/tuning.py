@@ -502,6 +502,8 @@ def highway_exact(scn: Scenario, points: list[dict]) -> list[dict]:
         nrms = {k: math.sqrt(var[k]) for k in ("body_acc", "strut_defl", "susp_defl",
                                                  "tyre_defl", "link_speed", "link_angle_dev",
                                                  "link_angle_cmd_dev")}
+        # The link speed command v = d alpha*/dt (the loop's u* row is gamma v).
+        nrms["link_speed_cmd"] = math.sqrt(var["u_star"]) / abs(loop.gamma)
         imp = {k: metrics.improvement_pct(nrms[k], pas[k])
                for k in ("body_acc", "strut_defl", "susp_defl", "tyre_defl")}
         out.append({"overrides": ov, "nrms": nrms, "improvement_pct": imp,
@@ -518,7 +520,10 @@ def tune_highway(scenario_path: str | Path, *, overrides: list[str] | None = Non
     Stage 1, exact statistics (Lyapunov) over ``grid``: feasible when the loop is
     stable, the tyre deflection's rms is not worse than passive's, and the
     ``HIGHWAY_SIGMAS``-sigma swings of the commanded and the actual link angle
-    stay inside the link range (measured from nominal). Stage 2, the ``verify_top`` most
+    stay inside the link range (measured from nominal) and, for an actuator with
+    a speed limit, the link speed command's inside the block's limit on it (else
+    the limit acts most of the time and the exact statistics do not describe
+    the run). Stage 2, the ``verify_top`` most
     comfortable feasible designs run in the time domain (the scenario itself: its
     seed, duration, timestep and actuator); the choice is the most comfortable
     one whose time-domain body-acceleration improvement is within
@@ -539,6 +544,7 @@ def tune_highway(scenario_path: str | Path, *, overrides: list[str] | None = Non
     say(f"exact statistics: {len(pts)} designs")
     exact = highway_exact(scn, pts)
     V = runner.road_for(scn).intensity
+    cmd_limit = _command_speed_limit(scn.controller.actuator)
     feas = []
     for e in exact:
         if "error" in e or not e["stable"]:
@@ -547,7 +553,9 @@ def tune_highway(scenario_path: str | Path, *, overrides: list[str] | None = Non
         e["rms"] = r = {k: v * math.sqrt(V) for k, v in e["nrms"].items()}
         e["feasible"] = bool(e["improvement_pct"]["tyre_defl"] >= 0.0
                              and HIGHWAY_SIGMAS * r["link_angle_cmd_dev"] <= half
-                             and HIGHWAY_SIGMAS * r["link_angle_dev"] <= half)
+                             and HIGHWAY_SIGMAS * r["link_angle_dev"] <= half
+                             and (cmd_limit is None
+                                  or HIGHWAY_SIGMAS * r["link_speed_cmd"] <= cmd_limit))
         if e["feasible"]:
             feas.append(e)
     feas.sort(key=lambda e: -e["improvement_pct"]["body_acc"])
