@@ -259,3 +259,32 @@ def test_case_2_runs_cleanly_into_gammas_zeros_on_the_rig(monkeypatch):
     assert dg["max_loop_residual_m"] < 1e-5 and dg["link"]["within_limits"]
     assert tr.susp_defl[3000] == pytest.approx(rc.stroke(math.pi), rel=0.05)
     assert tr.susp_defl[-1] == pytest.approx(rc.stroke(0.0), rel=0.05)
+
+
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_shipped_bump_weights_meet_the_search_requirements(name):
+    # The weights in bump-c1/c2.yaml are tune_bump's choice: on the linear model in
+    # the time domain they pass the search's own requirements (travel y2 and tyre
+    # deflection not worse than passive, link within limits, back at nominal, no limit
+    # cycle) and give the >= 20 % comfort of issue 4's goal.
+    from savgs_rig import tuning
+
+    scn, _, _ = load_scenario(SHIPPED[name])
+    req = tuning.Requirements()
+    m = tuning.run_metrics(scn, req.tail_s)
+    ok, why, imp = tuning.judge(m, tuning.passive_reference(scn, req.tail_s), req)
+    assert ok, why
+    assert imp["body_acc"] >= 20.0
+
+
+def test_search_grid_and_refinement():
+    from savgs_rig import tuning
+
+    pts = tuning.grid_points({"a": (1.0, 2.0), "b": (3.0,)})
+    assert pts == [{"a": 1.0, "b": 3.0}, {"a": 2.0, "b": 3.0}]
+    ref = tuning.refine_points({"a": 1e-10, "b": 5.0}, axes=("a",))
+    # +-0.5 decade in quarter decades, three significant digits, other axes fixed.
+    assert [p["a"] for p in ref] == [3.16e-11, 5.62e-11, 1e-10, 1.78e-10, 3.16e-10]
+    assert all(p["b"] == 5.0 for p in ref)
+    with pytest.raises(tuning.TuningError):
+        tuning.grid_points({"a": ()})
