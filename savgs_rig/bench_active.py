@@ -74,7 +74,8 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
         (loop / bare; target <= 1.5), ``control_call_us`` (the loop's extra time
         per control call), ``end_to_end_s``, ``realtime_factor`` (8 s / end to
         end); ``targets`` and ``targets_met`` for the servo at the shipped
-        settings (``realtime_factor``) and for the best loop ratio.
+        settings (``realtime_factor``) and for the best loop ratio; flat
+        ``"<case>.<field>"`` copies of the headline numbers for printing.
     """
     scn, _, _ = load_scenario(SCENARIO, ["model=multibody"])
     from .runner import configuration_for
@@ -136,6 +137,10 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
     out["targets_met"] = {**{f"ratio_{k}": out[k]["ratio"] <= 1.5 for k in cases},
                           "best_servo_ratio": best_ratio <= 1.5,
                           "realtime_factor_servo_1ms": rtf >= 10.0}
+    # Flat copies of the headline numbers (one line each in `savgs-rig bench`).
+    for k in cases:
+        for f in ("bare_step_us", "loop_step_us", "ratio", "realtime_factor"):
+            out[f"{k}.{f}"] = out[k][f]
     return out
 
 
