@@ -288,3 +288,37 @@ def test_search_grid_and_refinement():
     assert all(p["b"] == 5.0 for p in ref)
     with pytest.raises(tuning.TuningError):
         tuning.grid_points({"a": ()})
+
+
+def test_control_rate_is_independent_of_the_physics_step():
+    # 1 kHz control on a 0.5 ms physics step (the rig's default step): the controller
+    # runs every second step and the comfort result stays within 1 point of the 1 ms
+    # run (measured 0.55 points: the finer step resolves the cam contact better).
+    res = {}
+    for ts in ("0.001", "0.0005"):
+        scn, _, _ = load_scenario(SHIPPED["C1"], ["model=multibody", f"timestep_s={ts}",
+                                                 "controller.control_dt_s=0.001"])
+        setup, tr, _ = runner.execute(scn)
+        res[ts] = (tr, runner.summarise(setup, tr, scenario_path="x", total_wall_s=0.0))
+    tr, s = res["0.0005"]
+    assert s["diagnostics"]["control_dt_s"] == 1e-3 and s["diagnostics"]["timestep_s"] == 5e-4
+    assert s["diagnostics"]["steps"] >= 16000
+    passive = runner.execute(load_scenario(SHIPPED["C1"], ["model=multibody",
+                                                          "controller.type=passive"])[0])[1]
+    p = np.sqrt(np.mean(passive.body_acc ** 2))
+    assert abs(s["rms"]["body_acc"] - res["0.001"][1]["rms"]["body_acc"]) < 0.01 * p
+    scn, _, _ = load_scenario(SHIPPED["C1"], ["model=multibody",
+                                             "controller.control_dt_s=0.0015"])
+    with pytest.raises(runner.RunError, match="whole multiple"):
+        runner.execute(scn)
+
+
+def test_random_road_on_the_post_reports_lift_off():
+    # highway-post-c1: the rig survives the thesis's road at the mini rig's speed and
+    # reports the time the tyre spent off the road (SPEC section 5).
+    scn, _, _ = load_scenario(ROOT / "scenarios" / "highway-post-c1.yaml", ["duration_s=1.5"])
+    setup, tr, _ = runner.execute(scn)
+    s = runner.summarise(setup, tr, scenario_path="x", total_wall_s=0.0)
+    dg = s["diagnostics"]
+    assert 0.0 <= dg["tyre_liftoff_s"] <= 1.5 and isinstance(dg["tyre_liftoff"], bool)
+    assert dg["max_loop_residual_m"] < 1e-5 and s["link"]["within_limits"]
