@@ -85,14 +85,20 @@ def simulate_linear(setup) -> Trace:
         S[n] = s
         drive = None
     else:
-        drive = LinkDrive(setup, design, lm, dt)
+        # Control every m physics steps (controller.control_dt_s; default every
+        # step), u held in between, as on the rig.
+        cdt = scn.controller.control_dt_s or dt
+        m = max(1, int(round(cdt / dt)))
+        drive = LinkDrive(setup, design, lm, m * dt)
+        u = 0.0
         for k in range(n):
             S[k] = s
-            u = drive.step(s[:4], k)
+            if k % m == 0:
+                u = drive.step(s[:4], k // m)
             U[k] = u
             s = Ad @ s + Bud * u + Bwd * w[k]
         S[n] = s
-        U[n] = drive.step(s[:4], n)
+        U[n] = drive.step(s[:4], n // m + 1) if n % m == 0 else u
     wall = time.perf_counter() - t0
 
     x1, x2, dz_s, dz_u, z_s, z_u = S.T
@@ -108,7 +114,8 @@ def simulate_linear(setup) -> Trace:
             "gamma_nominal_m_per_rad": kin.gamma(cfg, cfg.alpha_la_eq, cfg.nominal_link),
             "tyre_liftoff_s": float(np.sum(tyre_force[:-1] <= 0.0) * dt)}
     if drive is not None:
-        drive.fill(trace, U)
+        rows = len(drive.arrays()["u_star"])
+        drive.fill(trace, U, index=np.minimum(np.arange(n + 1) // m, rows - 1))
         diag.update(drive.diagnostics())
     trace.diagnostics = diag
     return trace

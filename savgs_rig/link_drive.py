@@ -170,8 +170,11 @@ class LinkDrive:
         return {"u_star": a[:, 0], "link_angle_cmd": a[:, 1], "link_angle": a[:, 2],
                 "link_speed": a[:, 3], "link_torque": a[:, 4], "at_stop": a[:, 5]}
 
-    def fill(self, trace, u) -> None:
+    def fill(self, trace, u, index=None) -> None:
+        """Put the drive's signals into ``trace``; ``index`` maps samples to control steps."""
         a = self.arrays()
+        if index is not None:
+            a = {k: v[index] for k, v in a.items()}
         trace.u_star = a["u_star"]
         trace.u = np.asarray(u, dtype=float)
         trace.link_angle_cmd = a["link_angle_cmd"]
@@ -179,7 +182,6 @@ class LinkDrive:
         trace.link_speed = a["link_speed"]
         trace.link_torque = a["link_torque"]
         trace.link_power = a["link_torque"] * a["link_speed"]
-        self._at_stop = a["at_stop"]
 
     def diagnostics(self) -> dict:
         from .link_load import link_stats

@@ -45,7 +45,9 @@ class _Probe:
 
 @pytest.fixture(scope="module")
 def passive_probe():
-    setup = _setup(SHIPPED["C1"], "model=multibody", "road.exciter=post")
+    # 1 ms physics = the 1 ms sampling, so a sample's speed is its backward difference.
+    setup = _setup(SHIPPED["C1"], "model=multibody", "road.exciter=post", "timestep_s=0.001",
+                   "controller.control_dt_s=0.001")
     probe = _Probe(RigController(setup))
     tr = mbody.simulate_multibody(setup.cfg, CamBump(), duration=8.0,
                                   timestep=setup.scenario.timestep_s, exciter="post",
@@ -170,12 +172,14 @@ def test_controller_nan_stops_the_run_with_a_clear_error(monkeypatch, tmp_path, 
         return math.nan if len(self._rows) >= 100 else real(self, x)
 
     monkeypatch.setattr(LinkDrive, "command", bad)
-    scn, _, _ = load_scenario(SHIPPED["C1"], ["model=multibody", "duration_s=0.5"])
+    pin = ["timestep_s=0.001", "controller.control_dt_s=0.001"]  # step 100 = 0.1 s
+    scn, _, _ = load_scenario(SHIPPED["C1"], ["model=multibody", "duration_s=0.5", *pin])
     with pytest.raises(ControllerFault, match=r"u\* = nan at step 100 \(t = 0\.100000 s\)"):
         runner.execute(scn)
     out = tmp_path / "nan"
     assert main(["run", str(SHIPPED["C1"]), "--set", "model=multibody", "--set",
-                 "duration_s=0.5", "--no-record", "--out", str(out)]) == 1
+                 "duration_s=0.5", "--set", pin[0], "--set", pin[1], "--no-record",
+                 "--out", str(out)]) == 1
     err = capsys.readouterr().err
     assert "run failed" in err and "u* = nan" in err and "Traceback" not in err
     assert not (out / "summary.json").exists()
@@ -308,7 +312,7 @@ def test_control_rate_is_independent_of_the_physics_step():
     p = np.sqrt(np.mean(passive.body_acc ** 2))
     assert abs(s["rms"]["body_acc"] - res["0.001"][1]["rms"]["body_acc"]) < 0.01 * p
     scn, _, _ = load_scenario(SHIPPED["C1"], ["model=multibody",
-                                             "controller.control_dt_s=0.0015"])
+                                             "controller.control_dt_s=0.00125"])
     with pytest.raises(runner.RunError, match="whole multiple"):
         runner.execute(scn)
 

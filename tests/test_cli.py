@@ -28,7 +28,7 @@ def test_run_summary_contract(tmp_path):
     assert s["controller"] in ("lqr", "lqr_filter_aware")
     assert s["link"]["within_limits"] in (True, False)
     assert {"steps", "wall_s", "total_wall_s"} <= set(s["diagnostics"])
-    assert s["diagnostics"]["steps"] == 8000
+    assert s["diagnostics"]["steps"] == round(s["duration_s"] / s["timestep_s"])
     assert s["normalised_rms"] is None  # not a white-noise road
     assert {"susp_defl_ok", "tyre_defl_ok", "susp_defl_ok_thesis",
             "tyre_defl_ok_thesis"} <= set(s["constraints"])

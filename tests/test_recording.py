@@ -376,7 +376,7 @@ def _assert_rms_round_trip(summary_rms: dict, recorded_rms: dict):
 def test_cli_linear_active_run_round_trip(tmp_path, capsys):
     from savgs_rig.cli import main
 
-    summary, rrd = _cli_run(tmp_path, "model=linear")
+    summary, rrd = _cli_run(tmp_path, "model=linear", "timestep_s=0.001")
     info = inspect_recording(rrd)
     _assert_rms_round_trip(summary["rms"], info["rms"])
     assert "control_u" in info["rms"] and "link_speed" in info["rms"]
