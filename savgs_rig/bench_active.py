@@ -83,6 +83,8 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
     cfg = configuration_for(scn)
     exciter = scn.road.exciter
     cases = {
+        # The shipped scenario as it is (0.5 ms physics, 2 ms control, servo).
+        "servo_shipped": [],
         "servo_1ms": ["controller.actuator=servo", "timestep_s=0.001"],
         "servo_0.5ms": ["controller.actuator=servo", "timestep_s=0.0005",
                         "controller.control_dt_s=0.001"],
@@ -95,6 +97,8 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
     }
 
     def timestep(key: str) -> float:
+        if key == "servo_shipped":
+            return scn.timestep_s
         return {"0.5ms": 5e-4, "0.25ms": 2.5e-4}.get(key.split("_")[1], 1e-3)
 
     best = {k: {"bare": float("inf"), "loop": float("inf"), "e2e": float("inf")} for k in cases}
@@ -132,11 +136,11 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
             "realtime_factor": scn.duration_s / b["e2e"],
         }
     best_ratio = min(out[k]["ratio"] for k in cases if k.startswith("servo"))
-    rtf = out["servo_1ms"]["realtime_factor"]
+    rtf = out["servo_shipped"]["realtime_factor"]
     out["targets"] = {"ratio_max": 1.5, "realtime_factor_min": 10.0}
     out["targets_met"] = {**{f"ratio_{k}": out[k]["ratio"] <= 1.5 for k in cases},
                           "best_servo_ratio": best_ratio <= 1.5,
-                          "realtime_factor_servo_1ms": rtf >= 10.0}
+                          "realtime_factor_servo_shipped": rtf >= 10.0}
     # Flat copies of the headline numbers (one line each in `savgs-rig bench`).
     for k in cases:
         for f in ("bare_step_us", "loop_step_us", "ratio", "realtime_factor"):

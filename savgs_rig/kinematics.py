@@ -241,6 +241,27 @@ THESIS_GAMMA_POLYNOMIAL = {
 }
 
 
+def gamma_on_grid(cfg: Configuration, a: float, d) -> np.ndarray:
+    """Gamma(a, d) for an array of link rotations ``d`` at one arm angle [m/rad].
+
+    Closed-form derivatives (eq. 3.13, 3.15) with dI_z/d alpha_LA numerically:
+    the same quantity as :func:`gamma`, vectorised over ``d`` for the tables.
+    """
+    d = np.asarray(d, dtype=float)
+    ang = cfg.alpha_sl_min - d
+    fy = cfg.dg_y + cfg.l_sl * np.cos(ang)
+    fz = cfg.dg_z + cfg.l_sl * np.sin(ang)
+    e = point_e(cfg, a)
+    ry, rz = fy - e[0], fz - e[1]
+    length = np.hypot(ry, rz)
+    # dF/dd = l_SL (sin ang, -cos ang); dE/da = (-DJ sin a - EJ cos a, -DJ cos a + EJ sin a)
+    dl_dd_v = cfg.l_sl * (ry * np.sin(ang) - rz * np.cos(ang)) / length
+    ca, sa = math.cos(a), math.sin(a)
+    de_y, de_z = -cfg.dj * sa - cfg.ej * ca, -cfg.dj * ca + cfg.ej * sa
+    dl_da_v = -(ry * de_y + rz * de_z) / length
+    return dl_dd_v * diz_da(cfg, a) / dl_da_v
+
+
 class GammaTable:
     """Gamma(d) at a fixed lower-arm angle, tabulated and interpolated for speed.
 
@@ -255,7 +276,7 @@ class GammaTable:
 
         self.a = cfg.alpha_la_eq if a is None else a
         self.d = np.linspace(d_range[0], d_range[1], n)
-        self.values = np.array([gamma(cfg, self.a, x) for x in self.d])
+        self.values = gamma_on_grid(cfg, self.a, self.d)
         self._spline = CubicSpline(self.d, self.values)
         self._dspline = self._spline.derivative()
 
