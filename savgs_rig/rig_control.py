@@ -187,8 +187,14 @@ class RigController:
         """Put the controller's signals and the link statistics into ``trace``.
 
         The controller's own series (u*, commanded angle, state estimate) are
-        sampled onto the trace's grid by holding the last control value.
+        sampled onto the trace's grid by holding the last control value. The rig
+        reports the link angle as hinge position + nominal; at an end stop that sum
+        can miss the stop by rounding (2e-16 rad): such values are put on the stop.
         """
+        lo, hi = self.drive.link_range
+        ang = trace.link_angle
+        snap = (np.abs(ang - lo) < 1e-12) | (np.abs(ang - hi) < 1e-12)
+        trace.link_angle = np.where(snap, np.clip(ang, lo, hi), ang)
         a = self.drive.arrays()
         tc = np.asarray(self.times)
         idx = np.clip(np.searchsorted(tc, trace.t + 1e-12, side="right") - 1, 0, len(tc) - 1)
