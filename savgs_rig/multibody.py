@@ -621,27 +621,36 @@ class _MeasContext:
         self.g = -float(rig.model.opt.gravity[2])
         self.nom = rig.cfg.nominal_link
         self.exciter = exciter
+        self._eq = (float(self.e[self.i["chassis_z"]]), float(self.e[self.i["wheel_pos"] + 2]))
+        self._s2 = (mb.CAM_RADIUS + mb.TYRE_RADIUS) ** 2
+        self._root0 = math.sqrt(self._s2 - mb.CAM_ECCENTRICITY ** 2)
 
     def measure(self, sd: np.ndarray) -> dict[str, float]:
-        i, e = self.i, self.e
-        ex_pos, ex_vel = sd[i["exciter_pos"]], sd[i["exciter_vel"]]
-        z_s = sd[i["chassis_z"]] - e[i["chassis_z"]]
-        z_u = sd[i["wheel_pos"] + 2] - e[i["wheel_pos"] + 2]
+        # Plain floats (one tolist per call): this runs at every control step.
+        i = self.i
+        row = sd.tolist()
+        e = self._eq
+        ex_pos, ex_vel = row[i["exciter_pos"]], row[i["exciter_vel"]]
+        z_s = row[i["chassis_z"]] - e[0]
+        z_u = row[i["wheel_pos"] + 2] - e[1]
         if self.exciter == "post":
             z_r, dz_r = ex_pos, ex_vel
         else:
-            z_r = float(cam_road_height(ex_pos))
-            dz_r = float(cam_road_velocity(ex_pos, ex_vel))
-        length, vel = sd[i["strut_length"]], sd[i["strut_vel"]]
+            ce, se = math.cos(ex_pos), math.sin(ex_pos)
+            ecc, s2 = mb.CAM_ECCENTRICITY, self._s2
+            root = math.sqrt(s2 - (ecc * ce) ** 2)
+            z_r = ecc * se + root - self._root0          # cam_road_height, scalar
+            dz_r = ex_vel * (ecc * ce + ecc * ecc * ce * se / root)  # cam_road_velocity
+        length, vel = row[i["strut_length"]], row[i["strut_vel"]]
         return {
-            "z_s": float(z_s), "z_u": float(z_u), "dz_s": float(sd[i["chassis_vz"]]),
-            "dz_u": float(sd[i["wheel_vel"] + 2]), "z_r": float(z_r), "dz_r": float(dz_r),
-            "body_acc": float(sd[i["chassis_acc"] + 2] - self.g),
-            "tyre_defl": float(z_u - z_r),
-            "link_angle": float(sd[i["link_angle"]] + self.nom),
-            "link_speed": float(sd[i["link_speed"]]),
-            "strut_length": float(length),
-            "strut_force": float(self.k * (self.l0 - length) - self.c * vel),
+            "z_s": z_s, "z_u": z_u, "dz_s": row[i["chassis_vz"]],
+            "dz_u": row[i["wheel_vel"] + 2], "z_r": z_r, "dz_r": dz_r,
+            "body_acc": row[i["chassis_acc"] + 2] - self.g,
+            "tyre_defl": z_u - z_r,
+            "link_angle": row[i["link_angle"]] + self.nom,
+            "link_speed": row[i["link_speed"]],
+            "strut_length": length,
+            "strut_force": self.k * (self.l0 - length) - self.c * vel,
         }
 
 
