@@ -30,20 +30,21 @@
 #   python -m savgs_rig.tuning bump scenarios/bump-c1.yaml
 #
 # Result (passive vs active, rms over 8 s; notes/active-results.md):
-#   body acceleration    linear +20.9 %, rig +21.2 % (the thesis's rig: +6.30 %)
-#   strut deflection y2  linear +25.1 %, rig +24.3 %
-#   tyre deflection      linear +15.8 %, rig +16.0 %
-#   body-to-wheel travel z_s - z_u (susp_defl): rig -760 % (rms 0.43 mm against 0.050
-#     mm), peak 1.60 mm against the strut's 18.095 mm stroke and the arm's end stops
+#   body acceleration    linear +20.6 %, rig +20.8 % (the thesis's rig: +6.30 %)
+#   strut deflection y2  linear +24.9 %, rig +24.0 %
+#   tyre deflection      linear +15.5 %, rig +15.7 %
+#   body-to-wheel travel z_s - z_u (susp_defl): rig -764 % (rms 0.43 mm against 0.050
+#     mm), peak 1.54 mm against the strut's 18.095 mm stroke and the arm's end stops
 #     (-0.42 to -10.52 deg, about 18 mm of wheel travel): no end stop reached.
-#   link 82..104 deg, speed peak 1.42 rad/s, torque peak 0.032 N m
+#   link 82..104 deg, speed peak 1.39 rad/s, torque peak 0.032 N m
 #     (static preload 0.031), inside the servo's limits.
 #
 # Steps: physics 0.5 ms (the rig's default, notes/validation-multibody.md: at 1 ms
-# the wishbone loop residual is 1.6 um, above the 1 um bar), control 2 ms (500 Hz:
-# 20.9 % at 500 Hz against 21.0 % at 2 kHz on the linear model, and it keeps the
-# Python control call's cost per physics step small). The results above were
-# measured at these settings; the weights were searched at 1 ms / 1 kHz.
+# the wishbone loop residual is 1.6 um, above the 1 um bar), control 4 ms (250 Hz,
+# 360 times the 0.7 Hz filter cut-off: on the rig C1 gives 21.2 % at 500 Hz and 20.8 %
+# at 250 Hz, and 250 Hz keeps the Python control call's share of a physics step
+# within the benchmark's 1.5x budget). The results above were measured at these
+# settings; the weights were searched at 1 ms / 1 kHz.
 name: bump-c1
 configuration: C1
 model: linear
@@ -59,4 +60,4 @@ controller:
   cutoff_hz: 0.7
   link_range_deg: [20, 160]
   actuator: servo
-  control_dt_s: 0.002
+  control_dt_s: 0.004
