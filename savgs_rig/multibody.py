@@ -656,14 +656,9 @@ class _MeasContext:
 
 def _hold(x: np.ndarray) -> np.ndarray:
     """Forward-fill NaNs (commands are set at control instants only)."""
-    out = x.copy()
-    last = np.nan
-    for i, v in enumerate(out):
-        if np.isnan(v):
-            out[i] = last
-        else:
-            last = v
-    return out
+    ok = ~np.isnan(x)
+    idx = np.maximum.accumulate(np.where(ok, np.arange(len(x)), 0))
+    return x[idx]  # leading NaNs map to x[0], itself NaN
 
 
 def _to_trace(rig: mb.Rig, eq: Equilibrium, road, sens: np.ndarray, sample_dt: float,
