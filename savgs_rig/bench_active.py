@@ -23,8 +23,6 @@ import sys
 import time
 from pathlib import Path
 
-import mujoco
-
 from . import mjcf_builder as mb
 from . import multibody as mbody
 from . import runner
@@ -34,16 +32,10 @@ SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "bump-c1.yaml"
 
 
 def _bare_step_cost(cfg, exciter: str, timestep: float, steps: int) -> float:
-    rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep)
-    eq = mbody.settle(rig)
-    m = rig.model
-    d = mujoco.MjData(m)
-    d.qpos[:] = eq.qpos
-    mujoco.mj_forward(m, d)
-    t0 = time.perf_counter()
-    mujoco.mj_step(m, d, steps)
-    return (time.perf_counter() - t0) / steps
+    from .bench_multibody import _bare_step_cost as bare
 
+    rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep)
+    return bare(rig, mbody.settle(rig), steps)
 
 def _active(overrides: list[str]) -> tuple[float, float, dict]:
     """(loop cost per physics step [s], end-to-end wall [s], diagnostics) of one run."""

@@ -12,21 +12,13 @@ from __future__ import annotations
 import time
 
 from . import metrics, runner
-from .scenario import Scenario
+from .scenario import Scenario, with_overrides
 
 OTHER = {"C1": "C2", "C2": "C1"}
 
 
 def _variant(scn: Scenario, **changes) -> Scenario:
-    data = scn.model_dump()
-    for key, value in changes.items():
-        node = data
-        parts = key.split(".")
-        for p in parts[:-1]:
-            node = node[p]
-        node[parts[-1]] = value
-    return Scenario.model_validate(data)
-
+    return with_overrides(scn, changes)
 
 def _one(scn: Scenario, path: str):
     t0 = time.perf_counter()

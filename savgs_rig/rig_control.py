@@ -94,11 +94,8 @@ def stroke_table(cfg, a: float | None = None, n: int = _TABLE_POINTS):
     stroke : ndarray  [m]
         z_s - z_a for the link at ``grid``: int_{nominal}^{d} Gamma.
     """
-    g = kin.GammaTable(cfg, a)
     grid = np.linspace(_TABLE_LO, _TABLE_HI, n)
-    vals = g(grid)
-    cum = np.concatenate(([0.0], np.cumsum(0.5 * (vals[1:] + vals[:-1]) * np.diff(grid))))
-    return grid, cum - np.interp(cfg.nominal_link, grid, cum)
+    return grid, kin.actuator_stroke(cfg, grid, a, n=n)
 
 
 class RigController:

@@ -305,3 +305,15 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None
         raise
 
 
+
+
+def with_overrides(scn: Scenario, overrides: dict) -> Scenario:
+    """A copy of ``scn`` with dotted-path fields replaced, validated again."""
+    data = scn.model_dump()
+    for key, value in overrides.items():
+        node = data
+        parts = key.split(".")
+        for p in parts[:-1]:
+            node = node[p]
+        node[parts[-1]] = value
+    return Scenario.model_validate(data)

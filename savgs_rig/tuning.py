@@ -56,7 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from . import metrics, runner
-from .scenario import Scenario, load_scenario
+from .scenario import Scenario, load_scenario, with_overrides
 
 #: Coarse grid of the bump search for the filter-aware design (r2 = 1 as in the
 #: thesis's multibody carpet; r1 inside the thesis's 1e-10..1e-3). Values are
@@ -108,18 +108,6 @@ class Requirements:
     tail_s: float = 2.0
     max_final_offset_rad: float = math.radians(1.0)
     max_tail_acc_ratio: float = 0.02
-
-
-def with_overrides(scn: Scenario, overrides: dict) -> Scenario:
-    """A copy of ``scn`` with dotted-path fields replaced (validated again)."""
-    data = scn.model_dump()
-    for key, value in overrides.items():
-        node = data
-        parts = key.split(".")
-        for p in parts[:-1]:
-            node = node[p]
-        node[parts[-1]] = value
-    return Scenario.model_validate(data)
 
 
 def run_metrics(scn: Scenario, tail_s: float = 2.0) -> dict:
