@@ -99,9 +99,12 @@ class LinkDrive:
         self.actuator = make_actuator(c.actuator, self.start, (lo, hi))
         limits = getattr(self.actuator, "limits", None)
         # A real actuator's no-load speed caps the link speed command; the ideal one
-        # follows any command (its limits are only checked, not enforced).
+        # follows any command (its limits are only checked, not enforced); the
+        # scenario may set the cap itself (controller.command_speed_limit_rad_s).
         ideal = isinstance(self.actuator, IdealLink)
         speed_limit = None if (limits is None or ideal) else limits.max_speed
+        if c.command_speed_limit_rad_s is not None:
+            speed_limit = c.command_speed_limit_rad_s
         self.block = SavgsBlock(self.gamma, (lo, hi), c.cutoff_hz, dt, speed_limit=speed_limit,
                                 start=self.start)
         self.link_range = (lo, hi)

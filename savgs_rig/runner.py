@@ -59,7 +59,8 @@ def road_for(scn: Scenario):
         return roads.CamBump(h_cam=r.h_cam_m, h_e=r.h_e_m, f_r=r.f_r_hz,
                              theta_amp=r.theta_amp_rad, start_periods=r.start_periods)
     if r.type == "highway":
-        return roads.WhiteNoiseHighway(eps_f=r.eps_f_m, speed=r.speed_m_s, dt=scn.timestep_s,
+        return roads.WhiteNoiseHighway(eps_f=r.eps_f_m, speed=r.speed_m_s,
+                                       dt=r.sample_dt_s or scn.timestep_s,
                                        duration=scn.duration_s, seed=scn.seed)
     return roads.SineRoad(amplitude=r.amplitude_m, frequency=r.frequency_hz)
 

@@ -50,6 +50,9 @@ class HighwayRoad(_Strict):
     type: Literal["highway"]
     eps_f_m: float = Field(4.9e-6, gt=0)
     speed_m_s: float = Field(25.0, gt=0)
+    # Hold time of the noise samples [s]; None: the physics timestep. Fixing it makes
+    # the road (and the rig's lift-off) independent of the step size.
+    sample_dt_s: float | None = Field(None, gt=0)
     exciter: Literal["post"] = "post"
 
 
@@ -88,6 +91,9 @@ class ControllerSpec(_Strict):
     link_range_deg: tuple[float, float] = (20.0, 160.0)
     actuator: Literal["ideal", "servo", "dc_thesis", "dc_datasheet"] = "servo"
     control_dt_s: float | None = Field(None, gt=0)
+    # Limit on the SAVGS block's link speed command [rad/s]; None: the actuator's
+    # no-load speed (no limit for the ideal actuator).
+    command_speed_limit_rad_s: float | None = Field(None, gt=0)
 
     @field_validator("link_range_deg")
     @classmethod

@@ -47,3 +47,30 @@ def test_static_tyre_force_is_total_weight():
     scn = _scenario()
     setup, trace, _ = runner.execute(scn)
     assert trace.tyre_force[0] == pytest.approx((0.46 + 0.19) * 9.81, rel=1e-12)
+
+
+def test_command_speed_limit_field_caps_the_link_speed_command():
+    # controller.command_speed_limit_rad_s overrides the actuator's no-load speed as
+    # the SAVGS block's cap: with the DC motor (thesis set, 90 rad/s no-load) the
+    # shipped bump design's link speed command then stays within 6.16 rad/s (the
+    # MG996R's), which the design relies on (notes/active-results.md).
+    from savgs_rig.scenario import load_scenario
+
+    def peak_cmd_rate(extra):
+        scn, _, _ = load_scenario("scenarios/bump-c1.yaml",
+                                  ["controller.actuator=dc_thesis", "duration_s=4.0", *extra])
+        _, tr, _ = runner.execute(scn)
+        return np.max(np.abs(np.diff(tr.link_angle_cmd))) / scn.controller.control_dt_s
+
+    assert peak_cmd_rate(["controller.command_speed_limit_rad_s=6.16"]) <= 6.16 * (1 + 1e-9)
+    assert peak_cmd_rate([]) > 6.16
+
+
+def test_highway_noise_sample_time_is_independent_of_the_step():
+    # road.sample_dt_s holds each white-noise sample N(0, V/dt_s) over dt_s, whatever
+    # the physics step: at a 1 ms step and 2 ms samples the velocity comes in pairs.
+    scn = _scenario(road={"type": "highway", "sample_dt_s": 2e-3}, duration_s=0.1)
+    road = runner.road_for(scn)
+    w = road.velocity(np.arange(100) * 1e-3)
+    np.testing.assert_array_equal(w[0::2], w[1::2])
+    assert road.dt == 2e-3
