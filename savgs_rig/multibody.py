@@ -479,6 +479,7 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
 
     qpos, qvel, sdata = d.qpos, d.qvel, d.sensordata
     xpos, xquat, site_xpos = d.xpos, d.xquat, d.site_xpos
+    qfrc_bias, qfrc_passive = d.qfrc_bias, d.qfrc_passive  # views, bound once
     per_sample = n_sample // n_chunk
     per_ctrl = n_ctrl // n_chunk if controller else 0
     check_every = max(1, int(round(0.1 / dt_chunk)))
@@ -531,7 +532,7 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
             k = c // per_sample
             if c % per_sample == 0:
                 sens[k] = sdata
-                torque[k] = d.qfrc_bias[link_v] - d.qfrc_passive[link_v]
+                torque[k] = qfrc_bias[link_v] - qfrc_passive[link_v]
                 if record_poses and k % n_pose == 0:
                     i = k // n_pose
                     pos_buf[i] = xpos
