@@ -85,10 +85,9 @@ def simulate_linear(setup) -> Trace:
         S[n] = s
         drive = None
     else:
-        # Control every m physics steps (controller.control_dt_s; default every
-        # step), u held in between, as on the rig.
-        cdt = scn.controller.control_dt_s or dt
-        m = max(1, int(round(cdt / dt)))
+        # Control every m physics steps (Scenario.control_dt, the rig's rule too),
+        # u held in between, as on the rig.
+        m = max(1, int(round(scn.control_dt / dt)))
         drive = LinkDrive(setup, design, lm, m * dt)
         u = 0.0
         for k in range(n):

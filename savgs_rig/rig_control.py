@@ -37,8 +37,6 @@ from .linear_sim import design_for, linear_model_for
 from .link_drive import ControllerFault, LinkDrive
 from .link_load import link_stats, strut_length_rate
 
-DEFAULT_CONTROL_DT = 1e-3  # [s] 1 kHz: 100x the fastest closed-loop pole of the designs
-
 # Link-angle tables span the widest range (case 2, 0-180 deg) with a margin for
 # the link's end stops [rad].
 _TABLE_LO, _TABLE_HI = -0.2, math.pi + 0.2
@@ -118,7 +116,7 @@ class RigController:
     def __init__(self, setup):
         scn, cfg = setup.scenario, setup.cfg
         self.cfg = cfg
-        self.dt = scn.controller.control_dt_s or max(DEFAULT_CONTROL_DT, scn.timestep_s)
+        self.dt = scn.control_dt
         ratio = self.dt / scn.timestep_s
         if abs(ratio - round(ratio)) > 1e-9:
             from .runner import RunError

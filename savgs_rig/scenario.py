@@ -22,6 +22,8 @@ MODELS = ("linear", "multibody")
 ROAD_TYPES = ("bump", "highway", "sine")
 CONTROLLER_TYPES = ("passive", "lqr", "lqr_filter_aware")
 ACTUATORS = ("ideal", "servo", "dc_thesis", "dc_datasheet")
+MAX_STEPS = 5e7  # physics steps in one run: about 0.4 GB of samples at most
+DEFAULT_CONTROL_DT_S = 1e-3  # 1 kHz unless the scenario says otherwise
 
 
 class ScenarioError(ValueError):
@@ -133,11 +135,25 @@ class Scenario(_Strict):
         if self.timestep_s > self.duration_s:
             raise ValueError(f"timestep_s: must not exceed duration_s ({self.timestep_s} > "
                              f"{self.duration_s})")
+        steps = self.duration_s / self.timestep_s
+        if steps > MAX_STEPS:
+            raise ValueError(f"timestep_s: {steps:.3g} steps for duration_s {self.duration_s} "
+                             f"exceed the {MAX_STEPS:.0e} a run may take")
         cdt = self.controller.control_dt_s
-        if cdt is not None and cdt < self.timestep_s * (1 - 1e-9):
-            raise ValueError(f"controller.control_dt_s: must be >= timestep_s ({cdt} < "
-                             f"{self.timestep_s})")
+        if cdt is not None:
+            ratio = cdt / self.timestep_s
+            if ratio < 1 - 1e-9 or abs(ratio - round(ratio)) > 1e-6 * ratio:
+                raise ValueError(f"controller.control_dt_s: must be a whole multiple of "
+                                 f"timestep_s ({cdt} / {self.timestep_s} = {ratio:.6g})")
         return self
+
+    @property
+    def control_dt(self) -> float:
+        """Control period [s]: controller.control_dt_s, else the whole multiple of the
+        step nearest 1 ms (every step if the step is longer)."""
+        if self.controller.control_dt_s is not None:
+            return self.controller.control_dt_s
+        return max(1, round(DEFAULT_CONTROL_DT_S / self.timestep_s)) * self.timestep_s
 
 
 _CHOICES = {

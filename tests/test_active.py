@@ -311,10 +311,12 @@ def test_control_rate_is_independent_of_the_physics_step():
                                                           "controller.type=passive"])[0])[1]
     p = np.sqrt(np.mean(passive.body_acc ** 2))
     assert abs(s["rms"]["body_acc"] - res["0.001"][1]["rms"]["body_acc"]) < 0.01 * p
-    scn, _, _ = load_scenario(SHIPPED["C1"], ["model=multibody",
-                                             "controller.control_dt_s=0.00125"])
-    with pytest.raises(runner.RunError, match="whole multiple"):
-        runner.execute(scn)
+    # A control period that is not a whole number of steps is bad input, refused at
+    # the scenario boundary for both models (exit 2 on the CLI).
+    from savgs_rig.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match="whole multiple"):
+        load_scenario(SHIPPED["C1"], ["model=multibody", "controller.control_dt_s=0.00125"])
 
 
 def test_random_road_on_the_post_reports_lift_off():
