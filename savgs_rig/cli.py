@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -94,7 +95,16 @@ def _run_errors() -> tuple[type[BaseException], ...]:
 
 
 def _out_dir(args, name: str) -> Path:
-    return Path(args.out) if args.out else Path("runs") / name
+    """The output directory, checked before anything runs (bad input: exit 2)."""
+    out = Path(args.out) if args.out else Path("runs") / name
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise UsageError(f"--out {out}: {probe} exists and is not a directory")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise UsageError(f"--out {out}: {probe} is not writable")
+    return out
 
 
 def _writer(args):
@@ -133,8 +143,8 @@ def cmd_run(args, writer) -> int:
 
     t0 = time.perf_counter()
     scn, text, _ = load_scenario(args.scenario, args.overrides)
-    setup, trace, _ = runner.execute(scn)
     out = _out_dir(args, scn.name)
+    setup, trace, _ = runner.execute(scn)
     summary = runner.summarise(setup, trace, scenario_path=args.scenario,
                                total_wall_s=time.perf_counter() - t0)
     if not args.no_record:
@@ -163,13 +173,16 @@ def cmd_compare(args, writer) -> int:
     from . import compare
 
     t0 = time.perf_counter()
+    if not math.isfinite(args.min_improvement):
+        raise UsageError(f"--min-improvement: must be a finite percentage, found "
+                         f"{args.min_improvement}")
     scn, text, _ = load_scenario(args.scenario, args.overrides)
+    out = _out_dir(args, scn.name)
     if scn.controller.type == "passive":
         raise UsageError(f"{args.scenario}: controller.type: compare needs an active "
                          "controller (lqr or lqr_filter_aware), found passive")
     result, traces = compare.run_comparison(scn, scenario_path=args.scenario,
                                             min_improvement=args.min_improvement)
-    out = _out_dir(args, scn.name)
     if not args.no_record:
         out.mkdir(parents=True, exist_ok=True)
         rec = out / "recording.rrd"

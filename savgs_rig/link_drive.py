@@ -165,13 +165,15 @@ class LinkDrive:
             angle = self._hi
         self._angle, self._speed = angle, speed
         self._u = u = self.gamma(angle) * speed
-        self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop))
+        self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop,
+                           out.speed_limited))
         return u
 
     def arrays(self) -> dict[str, np.ndarray]:
         a = np.array(self._rows, dtype=float)
         return {"u_star": a[:, 0], "link_angle_cmd": a[:, 1], "link_angle": a[:, 2],
-                "link_speed": a[:, 3], "link_torque": a[:, 4], "at_stop": a[:, 5]}
+                "link_speed": a[:, 3], "link_torque": a[:, 4], "at_stop": a[:, 5],
+                "speed_limited": a[:, 6]}
 
     def fill(self, trace, u, index=None) -> None:
         """Put the drive's signals into ``trace``; ``index`` maps samples to control steps."""
@@ -194,6 +196,7 @@ class LinkDrive:
         stats = link_stats(a["link_angle"], a["link_speed"], a["link_torque"], limits,
                            link_range=self.link_range)
         stats["time_at_link_stop_s"] = float(np.sum(a["at_stop"]) * self.dt)
+        stats["time_at_command_speed_limit_s"] = float(np.sum(a["speed_limited"]) * self.dt)
         stats["actuator"] = getattr(self.actuator, "name", "ideal")
         return {"link": stats, "controller_gain": self.K.tolist(),
                 "controller_kind": self.kind}

@@ -59,7 +59,12 @@ def constraints(trace: Trace, cfg: Configuration) -> dict:
     ``*_ok``: the 99.7 % rule rms <= y_max/3 that the thesis states;
     ``*_ok_thesis``: rms <= y_max, what its plotted limits use; ``*_peak_ok``:
     the peak stays within y_max. ``susp_defl`` is the body-to-wheel travel.
+    ``tyre_contact_ok``: the tyre force never reached zero (no lift-off). A linear
+    model's tyre keeps pulling on the road when it would lift: its rms values are not
+    physical while ``tyre_liftoff_s`` > 0.
     """
+    dt = float(trace.t[1] - trace.t[0]) if len(trace.t) > 1 else 0.0
+    liftoff_s = float(np.sum(np.asarray(trace.tyre_force)[:-1] <= 0.0) * dt)
     s_rms, t_rms = rms(trace.susp_defl), rms(trace.tyre_defl)
     s_peak = float(np.max(np.abs(trace.susp_defl)))
     t_peak = float(np.max(np.abs(trace.tyre_defl)))
@@ -74,6 +79,8 @@ def constraints(trace: Trace, cfg: Configuration) -> dict:
         "tyre_defl_peak_m": t_peak,
         "susp_defl_peak_ok": s_peak <= cfg.y2_max,
         "tyre_defl_peak_ok": t_peak <= cfg.y3_max,
+        "tyre_liftoff_s": liftoff_s,
+        "tyre_contact_ok": liftoff_s == 0.0,
     }
 
 

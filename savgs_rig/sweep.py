@@ -683,6 +683,11 @@ def _judge(ctx: _Context, st: dict[str, np.ndarray], passive: dict[str, float],
     return out
 
 
+MODEL_NOTE = ("linear loop through the SAVGS block linearised (constant Gamma, no link "
+              "speed-command cap, no range clamp): a design that relies on the block's "
+              "saturation, such as the shipped bump scenarios', is not represented; check "
+              "it with `savgs-rig compare`")
+
 FEASIBLE_MEANS = ("stable loop; tyre deflection rms not worse than passive (SPEC section 5); "
                   "travel rms (susp_defl, or strut_defl where the link drifts) <= y2_max/3; "
                   "link speed peak (highway: "
@@ -788,6 +793,7 @@ def _header(ctx: _Context, kind: str) -> dict:
                    "max_link_torque_N_m": ctx.max_torque,
                    "link_range_rad": list(ctx.link_range)},
         "feasible_means": FEASIBLE_MEANS,
+        "model_note": MODEL_NOTE,
     }
     if ctx.V is not None:
         d["road"]["intensity_m2_per_s"] = ctx.V
@@ -1566,7 +1572,8 @@ def format_result(res: dict) -> str:
     lim = res["limits"]["max_link_speed_rad_per_s"]
     lines = [f"{res['kind']} sweep of {s['name']} ({s['configuration']}), road "
              f"{res['road']['type']}, design {res['design']}, linear model; link limit "
-             f"{lim:.2f} rad/s (MG996R); {res['wall_s']:.2f} s"]
+             f"{lim:.2f} rad/s (MG996R); {res['wall_s']:.2f} s",
+             f"  note: {res.get('model_note', MODEL_NOTE)}"]
     if res["kind"] == "weights":
         g, c = res["grid"], res["counts"]
         lines.append(f"  {g['x_axis']} x {g['y_axis']} = {len(g['x_values'])} x "

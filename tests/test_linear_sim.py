@@ -74,3 +74,18 @@ def test_highway_noise_sample_time_is_independent_of_the_step():
     w = road.velocity(np.arange(100) * 1e-3)
     np.testing.assert_array_equal(w[0::2], w[1::2])
     assert road.dt == 2e-3
+
+
+def test_liftoff_is_a_constraint_flag():
+    # SPEC section 5: on the stated highway the mini rig's tyre lifts off (the linear
+    # tyre keeps pulling: tyre force < 0). The flag counts the time the force is <= 0.
+    from savgs_rig import metrics
+
+    scn = _scenario(road={"type": "highway"}, duration_s=6.0, seed=1)
+    setup, tr, _ = runner.execute(scn)
+    c = metrics.constraints(tr, setup.cfg)
+    expected = np.sum(tr.tyre_force[:-1] <= 0) * 1e-3
+    assert c["tyre_liftoff_s"] == pytest.approx(expected) and expected > 0
+    assert c["tyre_contact_ok"] is False
+    _, bump, _ = runner.execute(_scenario())
+    assert metrics.constraints(bump, setup.cfg)["tyre_contact_ok"] is True

@@ -109,3 +109,32 @@ def test_set_value_is_data_not_code(tmp_path, capsys):
 def test_yaml_python_tag_refused(tmp_path, capsys):
     text = GOOD.replace("name: t", "name: !!python/object/apply:os.system ['echo x']")
     _expect_error(tmp_path, capsys, text, match="malformed YAML")
+
+
+def test_out_that_is_a_file_is_exit_2_before_running(tmp_path, capsys):
+    f = tmp_path / "s.yaml"
+    f.write_text(GOOD)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["run", str(f), "--out", str(blocker / "sub"), "--no-record"]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and "not a directory" in err and len(err.strip().splitlines()) == 1
+
+
+def test_min_improvement_nan_is_exit_2(tmp_path, capsys):
+    f = tmp_path / "s.yaml"
+    f.write_text(GOOD)
+    out = tmp_path / "cmp"
+    assert main(["compare", str(f), "--out", str(out), "--no-record",
+                 "--min-improvement", "nan"]) == 2
+    assert "--min-improvement" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_too_many_steps_is_exit_2(tmp_path, capsys):
+    _expect_error(tmp_path, capsys, GOOD, "--set", "duration_s=1e9", match="steps")
+
+
+def test_control_period_not_a_multiple_of_the_step_is_exit_2(tmp_path, capsys):
+    _expect_error(tmp_path, capsys, GOOD, "--set", "controller.control_dt_s=0.0015",
+                  match=["controller.control_dt_s", "whole multiple"])
