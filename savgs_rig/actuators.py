@@ -295,6 +295,21 @@ def _discretise(a: np.ndarray, b: np.ndarray, h: float) -> tuple[list, list]:
     return e[:n, :n].tolist(), e[:n, n:].tolist()
 
 
+def _end_stop(angle: float, speed: float, angle_range) -> tuple[float, float, bool]:
+    """Inelastic link end stops: hold the angle at a stop and zero an outward speed.
+
+    ``speed`` may be the motor's (a positive factor of the link's): only its sign
+    matters here. Returns (angle, speed, at_stop).
+    """
+    if angle_range is not None:
+        lo, hi = angle_range
+        if angle >= hi:
+            return hi, min(speed, 0.0), True
+        if angle <= lo:
+            return lo, max(speed, 0.0), True
+    return angle, speed, False
+
+
 class DcMotorServo:
     """DC motor with a state-feedback speed loop driving the link, stepped per control step.
 
@@ -483,15 +498,7 @@ class DcMotorServo:
                     a00, a01, a10, a11, a20, a21, c0, c1, c2 = cl
                 i, w, th = (a00 * i + a01 * w + c0, a10 * i + a11 * w + c1,
                             th + a20 * i + a21 * w + c2)
-        at_stop = False
-        if self.angle_range is not None:
-            lo, hi = self.angle_range
-            if th >= hi:
-                th, at_stop = hi, True
-                w = min(w, 0.0)
-            elif th <= lo:
-                th, at_stop = lo, True
-                w = max(w, 0.0)
+        th, w, at_stop = _end_stop(th, w, self.angle_range)
         v = nb * w_ref - k1 * i - k2 * w
         if v_max is not None:
             v = min(max(v, -v_max), v_max)
@@ -624,15 +631,7 @@ class ServoMG996R:
         elif end < lo:
             end = lo
         th = self.angle + mean * dt
-        at_stop = False
-        if self.angle_range is not None:
-            a, b = self.angle_range
-            if th >= b:
-                th, at_stop = b, True
-                end = min(end, 0.0)
-            elif th <= a:
-                th, at_stop = a, True
-                end = max(end, 0.0)
+        th, end, at_stop = _end_stop(th, end, self.angle_range)
         self.angle, self.speed = th, end
         self.speed_limited, self.at_stop = limited, at_stop
         return th, end

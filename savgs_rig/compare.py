@@ -17,9 +17,6 @@ from .scenario import Scenario, with_overrides
 OTHER = {"C1": "C2", "C2": "C1"}
 
 
-def _variant(scn: Scenario, **changes) -> Scenario:
-    return with_overrides(scn, changes)
-
 def _one(scn: Scenario, path: str):
     t0 = time.perf_counter()
     setup, trace, _ = runner.execute(scn)
@@ -34,11 +31,11 @@ def run_comparison(scn: Scenario, *, scenario_path: str, min_improvement: float 
 
     Returns the compare.json content and the traces {"passive", "active"}.
     """
-    passive, p_trace = _one(_variant(scn, **{"controller.type": "passive"}), scenario_path)
+    passive, p_trace = _one(with_overrides(scn, {"controller.type": "passive"}), scenario_path)
     active, a_trace = _one(scn, scenario_path)
     other = None
     if other_configuration:
-        other, _ = _one(_variant(scn, **{"controller.type": "passive",
+        other, _ = _one(with_overrides(scn, {"controller.type": "passive",
                                          "configuration": OTHER[scn.configuration]}),
                         scenario_path)
     imp = metrics.compare_block(passive, active, other)

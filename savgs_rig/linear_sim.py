@@ -118,14 +118,3 @@ def simulate_linear(setup) -> Trace:
         diag.update(drive.diagnostics())
     trace.diagnostics = diag
     return trace
-
-
-def strut_force_linear(cfg, lm: lmod.LinearModel, x1, dx1) -> np.ndarray:
-    """Compressive strut force [N] from the equivalent model's spring-damper state.
-
-    The equivalent force on the body is F* = m_s g - k_eq x1 - c_eq dx1 (eq. 3.30,
-    static load included) and F* = |R| F_Sus (eq. 3.24).
-    """
-    r = abs(kin.installation_ratio(cfg, cfg.alpha_la_eq, cfg.nominal_link))
-    return (cfg.m_s * G_ACC - lm.k_eq * np.asarray(x1) - lm.c_eq * np.asarray(dx1)) / r
-

@@ -126,7 +126,9 @@ class LinkDrive:
         def torque(x, angle, speed, u):
             # T_SL = F* Gamma(alpha) (link_load module, eq. 3.2-3.3, 3.24) with the
             # equivalent strut force F* = m_s g - k_eq x1 - c_eq dx1 (eq. 3.30),
-            # dx1 = dz_s - u - dz_u; positive along increasing link rotation.
+            # dx1 = dz_s - u - dz_u; positive along increasing link rotation. The float
+            # form of link_load.link_torque_linear (that one is vectorised, for arrays),
+            # with this run's k_eq, c_eq (k R^2 or the full eq. 3.29).
             dx1 = x[2] - u - x[3]
             return (f0 - lm.k_eq * x[0] - lm.c_eq * dx1) * gamma(angle)
 

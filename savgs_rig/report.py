@@ -127,11 +127,7 @@ def write_maps(cfg: Configuration, out: Path) -> list[Path]:
         ax[1].set_xlabel("link rotation from minimal state [deg]")
         ax[1].set_ylabel("lower-arm angle [deg]")
         fig.suptitle(f"{cfg.name}: {label} (thesis Fig. {fig_no})")
-        fig.tight_layout()
-        png = out / f"{key}_{name}.png"
-        fig.savefig(png, dpi=110)
-        plt.close(fig)
-        files.append(png)
+        files.append(_save(plt, fig, out / f"{key}_{name}.png"))
     # Camber and wheel-centre travel over the arm's range.
     arm = np.linspace(cfg.alpha_la_static, cfg.alpha_la_max_defl, 60)
     wc = np.array([kin.wheel_centre(cfg, x) for x in arm])
@@ -146,9 +142,12 @@ def write_maps(cfg: Configuration, out: Path) -> list[Path]:
     for x in ax:
         x.grid(alpha=0.3)
     fig.suptitle(f"{cfg.name}: knuckle angle and wheel-centre path, static to max deflection")
+    files.append(_save(plt, fig, out / f"wheel_travel_{name}.png"))
+    return files
+
+
+def _save(plt, fig, png: Path) -> Path:
     fig.tight_layout()
-    png = out / f"wheel_travel_{name}.png"
     fig.savefig(png, dpi=110)
     plt.close(fig)
-    files.append(png)
-    return files
+    return png
