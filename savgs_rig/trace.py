@@ -47,10 +47,16 @@ class Trace:
     susp_defl : body-to-wheel travel z_s - z_u [m]
     strut_defl : equivalent spring deflection x1 = z_a - z_u [m]
     tyre_defl : tyre deflection z_u - z_r [m]
-    tyre_force : tyre force, compression positive, static load included [N]
+    tyre_force : vertical force between the tyre and the road, compression positive,
+        static load included [N]: on the rig the contact's normal force (zero when the
+        tyre has lifted off), on the linear model the tyre spring-damper force (which
+        goes negative where a real tyre would lift off). Lift-off is computed from this
+        signal only (``metrics.liftoff_s``).
     u_star, u : commanded and achieved equivalent actuator speed [m/s] (None if passive)
     link_angle, link_angle_cmd : link rotation from the minimal state [rad]
     link_speed [rad/s], link_torque [N m], link_power [W]
+    strut_stop, arm_stop : bool per sample: the strut at an end stop of its stroke, the
+        lower arm at an end stop of its travel (None where a model cannot tell)
     bodies : world poses of rig bodies (multibody runs), keyed by body name
     diagnostics : free-form numbers the model reports (steps, residuals, ...)
     """
@@ -74,6 +80,8 @@ class Trace:
     link_speed: np.ndarray | None = None
     link_torque: np.ndarray | None = None
     link_power: np.ndarray | None = None
+    strut_stop: np.ndarray | None = None
+    arm_stop: np.ndarray | None = None
     bodies: dict[str, BodyPoses] = field(default_factory=dict)
     diagnostics: dict = field(default_factory=dict)
 
