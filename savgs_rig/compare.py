@@ -1,18 +1,18 @@
 """Passive versus active on the same road and start (the thesis's PC tables).
 
-The verdict (SPEC section 5): passed when the active body-acceleration rms beats
-passive's by at least ``min_improvement`` percent, the active tyre-deflection
-rms is not worse than passive's (road holding judged against passive, not
-against a flag the passive rig already breaks), and the link stayed within its
-limits.
+The verdict (``verdict.checks``) sees every constraint: comfort, tyre deflection,
+lift-off, end stops, rattle space, and the link's range, speed and torque. A
+design that spends time at the SAVGS block's cap on the link speed command is
+flagged with that time: its gain comes from the saturation, not from the gains.
 """
 
 from __future__ import annotations
 
 import time
 
-from . import metrics, runner
+from . import metrics, runner, verdict
 from .scenario import Scenario, with_overrides
+from .summary import COMPARE_SCHEMA, to_dict
 
 OTHER = {"C1": "C2", "C2": "C1"}
 
@@ -38,22 +38,18 @@ def run_comparison(scn: Scenario, *, scenario_path: str, min_improvement: float 
         other, _ = _one(with_overrides(scn, {"controller.type": "passive",
                                          "configuration": OTHER[scn.configuration]}),
                         scenario_path)
+    return comparison_result(scn, scenario_path, passive, active, other, min_improvement), \
+        {"passive": p_trace, "active": a_trace}
+
+
+def comparison_result(scn: Scenario, scenario_path: str, passive: dict, active: dict,
+                      other: dict | None, min_improvement: float) -> dict:
+    """compare.json content from the runs' summaries."""
     imp = metrics.compare_block(passive, active, other)
+    results = verdict.checks(passive, active, imp, min_improvement)
     link = active.get("link") or {}
-    within = bool(link.get("within_limits", False))
-    tyre_ok = active["rms"]["tyre_defl"] <= passive["rms"]["tyre_defl"]
-    comfort_ok = imp["body_acc"] is not None and imp["body_acc"] >= min_improvement
-    reasons = []
-    if not comfort_ok:
-        reasons.append(f"body_acc improvement {imp['body_acc']:.2f} % < required "
-                       f"{min_improvement:.2f} %")
-    if not tyre_ok:
-        reasons.append("tyre_defl rms worse than passive")
-    if not within:
-        broken = link.get("limits_broken", ["no link data"])
-        reasons.append("link left its limits: " + ", ".join(broken))
-    result = {
-        "schema": runner.COMPARE_SCHEMA,
+    return {
+        "schema": COMPARE_SCHEMA,
         "scenario": {"name": scn.name, "path": scenario_path},
         "model": scn.model,
         "configuration": scn.configuration,
@@ -62,10 +58,11 @@ def run_comparison(scn: Scenario, *, scenario_path: str, min_improvement: float 
         "other_passive": other,
         "improvement_pct": imp,
         "min_improvement_pct": min_improvement,
-        "passed": comfort_ok and tyre_ok and within,
-        "reasons": reasons,
+        "checks": [to_dict(c) for c in results],
+        "command_speed_cap_s": link.get("time_at_command_speed_limit_s"),
+        "passed": all(c.passed for c in results),
+        "reasons": verdict.failure_reasons(results),
     }
-    return result, {"passive": p_trace, "active": a_trace}
 
 
 def format_comparison(r: dict) -> str:
@@ -83,6 +80,19 @@ def format_comparison(r: dict) -> str:
         if other:
             line += f"{other[k]:>13.2f}"
         lines.append(line + f"  [{unit}]")
-    verdict = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
-    lines.append(f"  verdict (min improvement {r['min_improvement_pct']:g} %): {verdict}")
+    lines.append(f"  {'check':<14}{'passive':>11}{'active':>11}{'limit':>11}  unit   verdict")
+    for c in r["checks"]:
+        lines.append(f"  {c['name']:<14}{_cell(c['passive'])}{_cell(c['active'])}"
+                     f"{_cell(c['limit'])}  {c['unit']:<6} {'ok' if c['passed'] else 'FAIL'}"
+                     f"  ({c['rule']})")
+    cap = r.get("command_speed_cap_s")
+    if cap:
+        lines.append(f"  note: the design spent {cap:.3g} s at the SAVGS block's cap on the "
+                     "link speed command (part of its gain comes from that saturation)")
+    verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
+    lines.append(f"  verdict (min improvement {r['min_improvement_pct']:g} %): {verdict_line}")
     return "\n".join(lines)
+
+
+def _cell(v) -> str:
+    return f"{'n/a':>11}" if v is None else f"{v:>11.4g}"

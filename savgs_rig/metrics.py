@@ -1,7 +1,9 @@
 """Performance metrics of a run: rms, normalised rms, PC, constraint flags.
 
 Sources: rms and normalised rms by sqrt(V), eq. 3.66; PC = (1 - N/N_ref) 100,
-eq. 3.67; constraints y2_max, y3_max and the two rules of SPEC section 5.
+eq. 3.67; constraints y2_max, y3_max and the two rules of SPEC section 5; lift-off
+and end-stop times (SPEC sections 2, 5). Each reported quantity is computed here
+once, from the Trace, for every model.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import math
 import numpy as np
 
 from .configuration import Configuration
+from .summary import Constraints, Peaks, Rms
 from .trace import Trace
 
 #: summary key -> Trace attribute, for the rms block of summary.json.
@@ -29,13 +32,13 @@ def rms(x) -> float:
     return float(np.sqrt(np.mean(x**2)))
 
 
-def rms_block(trace: Trace) -> dict[str, float | None]:
+def rms_block(trace: Trace) -> Rms:
     """The ``rms`` block of summary.json (None where a signal does not exist)."""
     out = {}
     for key, attr in RMS_SIGNALS.items():
         x = getattr(trace, attr)
         out[key] = None if x is None else rms(x)
-    return out
+    return Rms(**out)
 
 
 def normalised(rms_values: dict, intensity: float | None) -> dict | None:
@@ -53,35 +56,72 @@ def improvement_pct(value: float | None, reference: float | None) -> float | Non
     return (1.0 - value / reference) * 100.0
 
 
-def constraints(trace: Trace, cfg: Configuration) -> dict:
-    """Rattle-space and tyre constraint flags (SPEC section 5).
+#: Tyre-road force at or below which the tyre counts as lifted off [N]. The rig's
+#: touch sensor reads exactly 0 without contact; 1 mN is far below the 6.4 N static
+#: load, so the same threshold serves the linear model's tyre force.
+LIFTOFF_FORCE_N = 1e-3
 
-    ``*_ok``: the 99.7 % rule rms <= y_max/3 that the thesis states;
-    ``*_ok_thesis``: rms <= y_max, what its plotted limits use; ``*_peak_ok``:
-    the peak stays within y_max. ``susp_defl`` is the body-to-wheel travel.
-    ``tyre_contact_ok``: the tyre force never reached zero (no lift-off). A linear
-    model's tyre keeps pulling on the road when it would lift: its rms values are not
-    physical while ``tyre_liftoff_s`` > 0.
+
+def time_where(mask, t) -> float:
+    """Time [s] during which ``mask`` holds, each sample standing for the interval to
+    the next one (the last sample, at the end of the run, counts for nothing)."""
+    mask = np.asarray(mask, dtype=bool)
+    t = np.asarray(t, dtype=float)
+    if mask.size < 2:
+        return 0.0
+    return float(np.sum(np.diff(t)[mask[:-1]]))
+
+
+def liftoff_s(trace: Trace) -> float:
+    """Time with the tyre lifted off [s]: the tyre-road force (``Trace.tyre_force``,
+    the contact force on the rig) at or below :data:`LIFTOFF_FORCE_N`."""
+    return time_where(np.asarray(trace.tyre_force) <= LIFTOFF_FORCE_N, trace.t)
+
+
+def stop_time_s(trace: Trace, which: str) -> float | None:
+    """Time at an end stop [s]: ``which`` is "strut" (its stroke) or "arm" (the lower
+    arm's travel); None when the model does not report that stop."""
+    mask = getattr(trace, f"{which}_stop")
+    return None if mask is None else time_where(mask, trace.t)
+
+
+def peaks(trace: Trace) -> Peaks:
+    """Largest absolute values of the performance signals."""
+    return Peaks(**{k: float(np.max(np.abs(getattr(trace, k))))
+                    for k in ("body_acc", "susp_defl", "strut_defl", "tyre_defl")})
+
+
+def constraints(trace: Trace, cfg: Configuration) -> Constraints:
+    """Rattle-space, tyre and end-stop constraints of one run (SPEC sections 2 and 5).
+
+    ``susp_defl`` is the body-to-wheel travel z_s - z_u. See :class:`Constraints`.
     """
-    dt = float(trace.t[1] - trace.t[0]) if len(trace.t) > 1 else 0.0
-    liftoff_s = float(np.sum(np.asarray(trace.tyre_force)[:-1] <= 0.0) * dt)
     s_rms, t_rms = rms(trace.susp_defl), rms(trace.tyre_defl)
     s_peak = float(np.max(np.abs(trace.susp_defl)))
     t_peak = float(np.max(np.abs(trace.tyre_defl)))
-    return {
-        "susp_defl_max_m": cfg.y2_max,
-        "tyre_defl_max_m": cfg.y3_max,
-        "susp_defl_ok": s_rms <= cfg.y2_max / 3.0,
-        "tyre_defl_ok": t_rms <= cfg.y3_max / 3.0,
-        "susp_defl_ok_thesis": s_rms <= cfg.y2_max,
-        "tyre_defl_ok_thesis": t_rms <= cfg.y3_max,
-        "susp_defl_peak_m": s_peak,
-        "tyre_defl_peak_m": t_peak,
-        "susp_defl_peak_ok": s_peak <= cfg.y2_max,
-        "tyre_defl_peak_ok": t_peak <= cfg.y3_max,
-        "tyre_liftoff_s": liftoff_s,
-        "tyre_contact_ok": liftoff_s == 0.0,
-    }
+    lift = liftoff_s(trace)
+    strut, arm = stop_time_s(trace, "strut"), stop_time_s(trace, "arm")
+    stops_ok = None if strut is None or arm is None else (strut == 0.0 and arm == 0.0)
+    rule_997 = s_rms <= cfg.y2_max / 3.0
+    return Constraints(
+        susp_defl_max_m=cfg.y2_max,
+        tyre_defl_max_m=cfg.y3_max,
+        susp_defl_ok=rule_997,
+        tyre_defl_ok=t_rms <= cfg.y3_max / 3.0,
+        susp_defl_ok_thesis=s_rms <= cfg.y2_max,
+        tyre_defl_ok_thesis=t_rms <= cfg.y3_max,
+        susp_defl_peak_m=s_peak,
+        tyre_defl_peak_m=t_peak,
+        susp_defl_peak_ok=s_peak <= cfg.y2_max,
+        tyre_defl_peak_ok=t_peak <= cfg.y3_max,
+        rattle_space_ok=rule_997 and s_peak <= cfg.y2_max,
+        liftoff_force_n=LIFTOFF_FORCE_N,
+        tyre_liftoff_s=lift,
+        tyre_contact_ok=lift == 0.0,
+        strut_stop_s=strut,
+        arm_stop_s=arm,
+        end_stop_ok=stops_ok,
+    )
 
 
 def compare_block(passive: dict, active: dict, other_passive: dict | None = None) -> dict:

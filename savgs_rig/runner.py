@@ -19,10 +19,8 @@ from pathlib import Path
 from . import metrics, roads
 from .configuration import Configuration, get_configuration
 from .scenario import Scenario
+from .summary import SUMMARY_SCHEMA, to_dict
 from .trace import Trace
-
-SUMMARY_SCHEMA = "savgs-rig.summary/1"
-COMPARE_SCHEMA = "savgs-rig.compare/1"
 
 
 class RunError(RuntimeError):
@@ -90,9 +88,13 @@ def road_block(scn: Scenario, road) -> dict:
 
 
 def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: float) -> dict:
-    """summary.json content for one run."""
+    """summary.json content for one run (schema :data:`summary.SUMMARY_SCHEMA`).
+
+    The typed sections (``rms``, ``peak``, ``constraints``) come from ``metrics``,
+    the only place each reported quantity is computed.
+    """
     scn, cfg = setup.scenario, setup.cfg
-    r = metrics.rms_block(trace)
+    r = to_dict(metrics.rms_block(trace))
     intensity = setup.road.intensity if isinstance(setup.road, roads.WhiteNoiseHighway) \
         else None
     diag = dict(trace.diagnostics)
@@ -110,10 +112,9 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "seed": scn.seed,
         "rms": r,
         "normalised_rms": metrics.normalised(r, intensity),
-        "peak": {"body_acc": _peak(trace.body_acc), "susp_defl": _peak(trace.susp_defl),
-                 "tyre_defl": _peak(trace.tyre_defl)},
+        "peak": to_dict(metrics.peaks(trace)),
         "link": trace.diagnostics.get("link") if not setup.passive else None,
-        "constraints": metrics.constraints(trace, cfg),
+        "constraints": to_dict(metrics.constraints(trace, cfg)),
         "diagnostics": _scalar_diagnostics(diag),
     }
 
@@ -132,12 +133,6 @@ def _scalar_diagnostics(diag: dict) -> dict:
             continue
         out[k] = _scalar_diagnostics(v) if isinstance(v, dict) else v
     return out
-
-
-def _peak(x) -> float:
-    import numpy as np
-
-    return float(np.max(np.abs(x)))
 
 
 def execute(scn: Scenario) -> tuple[Setup, Trace, float]:

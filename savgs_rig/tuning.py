@@ -57,6 +57,7 @@ import numpy as np
 
 from . import metrics, runner
 from .scenario import Scenario, load_scenario, with_overrides
+from .summary import to_dict
 
 #: Coarse grid of the bump search for the filter-aware design (r2 = 1 as in the
 #: thesis's multibody carpet; r1 inside the thesis's 1e-10..1e-3). Values are
@@ -131,12 +132,12 @@ def run_metrics(scn: Scenario, tail_s: float = 2.0) -> dict:
     except (runner.RunError, ValueError, ArithmeticError) as exc:
         return {"error": f"{type(exc).__name__}: {exc}"}
     out = {
-        "rms": metrics.rms_block(trace),
+        "rms": to_dict(metrics.rms_block(trace)),
         "peak": {k: float(np.max(np.abs(getattr(trace, k))))
                  for k in ("body_acc", "susp_defl", "strut_defl", "tyre_defl")},
         "link": trace.diagnostics.get("link"),
-        "tyre_liftoff_s": trace.diagnostics.get("tyre_liftoff_s"),
-        "end_stop_s": trace.diagnostics.get("end_stop_s"),
+        "tyre_liftoff_s": metrics.liftoff_s(trace),
+        "end_stop_s": _end_stop_s(trace),
     }
     tail = trace.t >= trace.t[-1] - tail_s
     out["tail_body_acc_rms"] = metrics.rms(trace.body_acc[tail])
@@ -157,6 +158,14 @@ def run_metrics(scn: Scenario, tail_s: float = 2.0) -> dict:
         out["command_clamped_s"] = float(np.sum((cmd <= lo + 1e-9) | (cmd >= hi - 1e-9)) * dt)
     out["wall_s"] = time.perf_counter() - t0
     return out
+
+
+def _end_stop_s(trace) -> float | None:
+    """Time at either end stop [s] (strut or arm; None where the model cannot tell)."""
+    if trace.strut_stop is None or trace.arm_stop is None:
+        return None
+    return metrics.time_where(np.asarray(trace.strut_stop) | np.asarray(trace.arm_stop),
+                              trace.t)
 
 
 def _command_speed_limit(actuator: str) -> float | None:

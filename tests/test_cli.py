@@ -22,7 +22,7 @@ def _summary(tmp_path, *args):
 def test_run_summary_contract(tmp_path):
     s = _summary(tmp_path, "--set", "model=linear")
     assert SUMMARY_KEYS <= set(s)
-    assert s["schema"] == "savgs-rig.summary/1"
+    assert s["schema"] == "savgs-rig.summary/2"
     assert s["scenario"]["name"] == "bump-c1"
     assert RMS_KEYS <= set(s["rms"])
     assert s["controller"] in ("lqr", "lqr_filter_aware")
@@ -56,7 +56,7 @@ def test_compare_writes_json_with_improvements(tmp_path):
     code = main(["compare", "scenarios/bump-c1.yaml", "--out", str(out), "--no-record",
                  "--set", "model=linear"])
     r = json.loads((out / "compare.json").read_text())
-    assert r["schema"] == "savgs-rig.compare/1"
+    assert r["schema"] == "savgs-rig.compare/2"
     assert r["passive"]["controller"] == "passive"
     assert r["active"]["controller"] in ("lqr", "lqr_filter_aware")
     imp = r["improvement_pct"]

@@ -84,8 +84,8 @@ def test_liftoff_is_a_constraint_flag():
     scn = _scenario(road={"type": "highway"}, duration_s=6.0, seed=1)
     setup, tr, _ = runner.execute(scn)
     c = metrics.constraints(tr, setup.cfg)
-    expected = np.sum(tr.tyre_force[:-1] <= 0) * 1e-3
-    assert c["tyre_liftoff_s"] == pytest.approx(expected) and expected > 0
-    assert c["tyre_contact_ok"] is False
+    expected = np.sum(tr.tyre_force[:-1] <= metrics.LIFTOFF_FORCE_N) * 1e-3
+    assert c.tyre_liftoff_s == pytest.approx(expected) and expected > 0
+    assert c.tyre_contact_ok is False
     _, bump, _ = runner.execute(_scenario())
-    assert metrics.constraints(bump, setup.cfg)["tyre_contact_ok"] is True
+    assert metrics.constraints(bump, setup.cfg).tyre_contact_ok is True

@@ -1,0 +1,99 @@
+"""Typed sections of summary.json and compare.json: one key, one meaning.
+
+Every reported quantity is computed in one place (``metrics``) and lands in one
+field of one of these dataclasses; ``to_dict`` gives the JSON form. The schema
+names carry a version: version 2 added the end-stop times, the contact-based
+lift-off as the only lift-off figure, and compare.json's ``checks``.
+
+Schema 2, what changed from 1 (keys are added, none renamed):
+- ``constraints``: ``strut_stop_s``, ``arm_stop_s`` (time at an end stop of the strut
+  stroke / the lower-arm travel [s], null where a model cannot tell), ``end_stop_ok``,
+  ``rattle_space_ok`` (rms <= y2_max/3 and peak <= y2_max), ``liftoff_force_n`` (the
+  force at or below which the tyre counts as lifted off). ``tyre_liftoff_s`` is the
+  only lift-off figure: from the contact force on the rig, from the tyre force on the
+  linear model; ``diagnostics`` no longer carries lift-off or end-stop keys.
+- compare.json: ``checks`` (one entry per verdict check: ``name``, ``passive``,
+  ``active``, ``limit``, ``unit``, ``rule``, ``passed``), ``command_speed_cap_s``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+SUMMARY_SCHEMA = "savgs-rig.summary/2"
+COMPARE_SCHEMA = "savgs-rig.compare/2"
+
+
+@dataclass(frozen=True)
+class Rms:
+    """rms of each performance signal over the whole run [SI unit of the signal]."""
+
+    body_acc: float        # sprung-mass acceleration [m/s^2]
+    susp_defl: float       # body-to-wheel travel z_s - z_u (rattle space) [m]
+    strut_defl: float      # equivalent spring deflection x1 = z_a - z_u [m]
+    tyre_defl: float       # tyre deflection z_u - z_r [m]
+    control_u: float | None  # achieved equivalent actuator speed u [m/s]; None if passive
+
+
+@dataclass(frozen=True)
+class Peaks:
+    """Largest absolute value of each signal over the run [SI unit of the signal]."""
+
+    body_acc: float
+    susp_defl: float
+    strut_defl: float
+    tyre_defl: float
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """The hardware's constraints over one run (SPEC section 5 and 2).
+
+    ``*_ok``: the 99.7 % rule rms <= y_max/3 the thesis states; ``*_ok_thesis``:
+    rms <= y_max (its plotted limits); ``*_peak_ok``: the peak within y_max.
+    ``rattle_space_ok``: both the 99.7 % rule and the peak rule for ``susp_defl``.
+    ``tyre_liftoff_s``: time with the tyre-road force at or below ``liftoff_force_n``
+    (contact force on the rig; on the linear model the tyre force, whose rms values are
+    not physical while it is > 0). ``strut_stop_s``/``arm_stop_s``: time at an end stop
+    of the strut's stroke / the lower arm's travel, None where the model cannot tell.
+    """
+
+    susp_defl_max_m: float
+    tyre_defl_max_m: float
+    susp_defl_ok: bool
+    tyre_defl_ok: bool
+    susp_defl_ok_thesis: bool
+    tyre_defl_ok_thesis: bool
+    susp_defl_peak_m: float
+    tyre_defl_peak_m: float
+    susp_defl_peak_ok: bool
+    tyre_defl_peak_ok: bool
+    rattle_space_ok: bool
+    liftoff_force_n: float
+    tyre_liftoff_s: float
+    tyre_contact_ok: bool
+    strut_stop_s: float | None
+    arm_stop_s: float | None
+    end_stop_ok: bool | None
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check of a passive-vs-active verdict.
+
+    ``passive``/``active``: the value each run reached (None where it has none);
+    ``limit``: the bound the active value is held to; ``rule``: the rule in words.
+    """
+
+    name: str
+    passive: float | None
+    active: float | None
+    limit: float | None
+    unit: str
+    rule: str
+    passed: bool
+
+
+def to_dict(obj) -> dict:
+    """JSON form of one of the dataclasses above."""
+    return asdict(obj)
