@@ -1,19 +1,30 @@
 """The ``savgs-rig`` command line.
 
 Exit status: 0 success, 1 a run failed (or a compare verdict failed), 2 bad
-input (one line on stderr naming the file and the field; nothing written).
+input or an output that cannot be written (one line on stderr naming the file
+and the field, or the path; nothing written), 130 interrupted (Ctrl-C: nothing
+of the interrupted run is committed). How outputs are committed: ``outputs``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import contextlib
 import math
-import os
 import sys
 import time
 from pathlib import Path
 
+from .outputs import (
+    COMPARE,
+    RECORDING,
+    SUMMARY,
+    OutputError,
+    RunOutputs,
+    check_folder,
+    default_folder,
+    json_text,
+)
 from .scenario import ScenarioError, load_scenario
 
 
@@ -23,7 +34,8 @@ class UsageError(ValueError):
 
 def _add_run_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", help="scenario YAML file")
-    p.add_argument("--out", help="output directory (default runs/<scenario name>)")
+    p.add_argument("--out", help="output directory (default runs/<scenario name>, the name "
+                   "reduced to [A-Za-z0-9._-])")
     p.add_argument("--no-record", action="store_true", help="do not write a Rerun recording")
     p.add_argument("--view", action="store_true", help="open the Rerun viewer afterwards")
     p.add_argument("--set", dest="overrides", action="append", default=[],
@@ -67,14 +79,23 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from .recording import RecordingError
+
     try:
         return _COMMANDS[args.command](args)
-    except (ScenarioError, UsageError) as exc:
-        print(f"savgs-rig: error: {exc}", file=sys.stderr)
+    except KeyboardInterrupt:
+        print("savgs-rig: interrupted", file=sys.stderr)
+        return 130
+    except (ScenarioError, UsageError, OutputError, RecordingError) as exc:
+        print(f"savgs-rig: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except _run_errors() as exc:
         print(f"savgs-rig: run failed: {exc}", file=sys.stderr)
         return 1
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 def _run_errors() -> tuple[type[BaseException], ...]:
@@ -94,71 +115,64 @@ def _run_errors() -> tuple[type[BaseException], ...]:
     return tuple(errs)
 
 
+OUTPUT_NAMES = (SUMMARY, RECORDING, COMPARE)
+
+
 def _out_dir(args, name: str) -> Path:
-    """The output directory, checked before anything runs (bad input: exit 2)."""
-    out = Path(args.out) if args.out else Path("runs") / name
-    probe = out
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir():
-        raise UsageError(f"--out {out}: {probe} exists and is not a directory")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise UsageError(f"--out {out}: {probe} is not writable")
-    return out
+    """The output folder, checked before anything runs (bad: OutputError, exit 2).
+
+    ``--out`` is used as given; the default is ``runs/<safe_name(name)>``, proved
+    to resolve inside ``runs``.
+    """
+    if args.out:
+        return check_folder(args.out, OUTPUT_NAMES)
+    return check_folder(default_folder(name, "runs"), OUTPUT_NAMES, what="output folder")
 
 
 def _writer(args):
     """A recording writer whose helper process imports the Rerun SDK while we simulate."""
     if args.no_record:
-        return None
+        return contextlib.nullcontext(None)
     from .recording import RecordingWriter
 
     return RecordingWriter()
 
 
-def _record(writer, path: Path, traces: dict, text: str, summaries: dict) -> None:
+def _record(writer, outs: RunOutputs, traces: dict, text: str, summaries: dict) -> dict:
+    """Write the recording into a temporary file of ``outs``; the commit's file entry."""
+    tmp = outs.temp(RECORDING)
     if len(traces) == 1:
         (key,) = traces
-        writer.write_recording(path, traces[key], scenario_text=text, summary=summaries[key])
+        digest = writer.write_recording(tmp, traces[key], scenario_text=text,
+                                        summary=summaries[key])
     else:
-        writer.write_comparison_recording(path, traces, scenario_text=text,
-                                          summaries=summaries)
+        digest = writer.write_comparison_recording(tmp, traces, scenario_text=text,
+                                                   summaries=summaries)
+    return {RECORDING: (tmp, digest)}
 
 
-def _with_writer(fn):
-    def run(args) -> int:
-        writer = _writer(args)
-        try:
-            return fn(args, writer)
-        finally:
-            if writer is not None:
-                writer.close()
-
-    return run
-
-
-@_with_writer
-def cmd_run(args, writer) -> int:
+def cmd_run(args) -> int:
     from . import runner
 
     t0 = time.perf_counter()
     scn, text, _ = load_scenario(args.scenario, args.overrides)
     out = _out_dir(args, scn.name)
-    setup, trace, _ = runner.execute(scn)
-    summary = runner.summarise(setup, trace, scenario_path=args.scenario,
-                               total_wall_s=time.perf_counter() - t0)
-    if not args.no_record:
-        rec = out / "recording.rrd"
-        summary["recording"] = str(rec)
-        out.mkdir(parents=True, exist_ok=True)
-        _record(writer, rec, {"run": trace}, text, {"run": summary})
-    summary["diagnostics"]["total_wall_s"] = time.perf_counter() - t0
-    runner.write_json_atomic(out / "summary.json", summary)
+    # Writer inside the outputs: on an error or Ctrl-C the helper is killed and
+    # joined first, then the temporary files are removed and the lock released.
+    with RunOutputs(out) as outs, _writer(args) as writer:
+        setup, trace, _ = runner.execute(scn)
+        summary = runner.summarise(setup, trace, scenario_path=args.scenario,
+                                   total_wall_s=time.perf_counter() - t0)
+        files = {} if writer is None else _record(writer, outs, {"run": trace}, text,
+                                                  {"run": summary})
+        summary["diagnostics"]["total_wall_s"] = time.perf_counter() - t0
+        files[SUMMARY] = summary
+        written = outs.commit(files)
     print(format_summary(summary))
-    print(f"wrote {out / 'summary.json'}" + ("" if args.no_record else
-                                             f" and {out / 'recording.rrd'}"))
-    if args.view and not args.no_record:
-        _view(out / "recording.rrd")
+    print("wrote " + " and ".join(str(written[n]) for n in (SUMMARY, RECORDING)
+                                  if n in written))
+    if args.view and RECORDING in written:
+        _view(written[RECORDING])
     return 0
 
 
@@ -168,8 +182,7 @@ def _view(path: Path) -> None:
     subprocess.Popen([sys.executable, "-m", "rerun", str(path)])
 
 
-@_with_writer
-def cmd_compare(args, writer) -> int:
+def cmd_compare(args) -> int:
     from . import compare
 
     t0 = time.perf_counter()
@@ -181,20 +194,17 @@ def cmd_compare(args, writer) -> int:
     if scn.controller.type == "passive":
         raise UsageError(f"{args.scenario}: controller.type: compare needs an active "
                          "controller (lqr or lqr_filter_aware), found passive")
-    result, traces = compare.run_comparison(scn, scenario_path=args.scenario,
-                                            min_improvement=args.min_improvement)
-    if not args.no_record:
-        out.mkdir(parents=True, exist_ok=True)
-        rec = out / "recording.rrd"
-        _record(writer, rec, traces, text,
-                {"passive": result["passive"], "active": result["active"]})
-        result["recording"] = str(rec)
-    result["total_wall_s"] = time.perf_counter() - t0
-    from .runner import write_json_atomic
-
-    write_json_atomic(out / "compare.json", result)
+    with RunOutputs(out) as outs, _writer(args) as writer:
+        result, traces = compare.run_comparison(scn, scenario_path=args.scenario,
+                                                min_improvement=args.min_improvement)
+        files = {} if writer is None else _record(
+            writer, outs, traces, text, {"passive": result["passive"], "active": result["active"]})
+        result["total_wall_s"] = time.perf_counter() - t0
+        files[COMPARE] = result
+        written = outs.commit(files)
     print(compare.format_comparison(result))
-    print(f"wrote {out / 'compare.json'}")
+    print("wrote " + " and ".join(str(written[n]) for n in (COMPARE, RECORDING)
+                                  if n in written))
     return 0 if result["passed"] else 1
 
 
@@ -206,12 +216,17 @@ def cmd_kinematics(args) -> int:
         cfg = get_configuration(args.config)
     except ValueError as exc:
         raise UsageError(f"--config: {exc}") from None
+    plot = check_folder(args.plot, what="--plot") if args.plot else None
     data = report.kinematics_report(cfg)
-    if args.plot:
-        files = report.write_maps(cfg, Path(args.plot))
+    if plot is not None:
+        try:
+            files = report.write_maps(cfg, plot)
+        except OSError as exc:
+            raise OutputError(f"--plot {plot}: {exc.filename or plot}: "
+                              f"{exc.strerror or exc}") from None
         data["plots"] = [str(f) for f in files]
     if args.json:
-        print(json.dumps(data, indent=2))
+        print(json_text(data))
     else:
         print(report.format_kinematics(data))
     return 0
@@ -224,7 +239,7 @@ def cmd_inspect(args) -> int:
         info = inspect_recording(args.file)
     except RecordingError as exc:
         raise UsageError(str(exc)) from None
-    print(json.dumps(info, indent=2) if args.json else format_inspection(info))
+    print(json_text(info) if args.json else format_inspection(info))
     return 0
 
 
@@ -232,7 +247,7 @@ def cmd_bench(args) -> int:
     from . import bench
 
     results = bench.run(args.what)
-    print(json.dumps(results, indent=2) if args.json else bench.format_results(results))
+    print(json_text(results) if args.json else bench.format_results(results))
     return 0
 
 

@@ -29,8 +29,11 @@ bump needs far less, and poses would otherwise dominate the file. A trace
 without bodies (the linear model) gets a schematic quarter car (body box, wheel,
 road plate) driven by z_s, z_u and z_r.
 
-Files are written atomically: to ``path + ".part"``, closed so that the footer is
-written, then renamed; on any error the partial file is removed.
+A recording is encoded in memory (footer included), then written either into a
+temporary file the caller's :class:`~savgs_rig.outputs.RunOutputs` created and
+will commit (a :class:`~savgs_rig.outputs.TempFile`), or atomically to a final
+path (a unique, exclusively created temporary file beside it, renamed onto it).
+Both never follow a symlink; every write returns the file's SHA-256.
 
 Importing the Rerun SDK costs about 0.6 s, more than an 8 s multibody run
 itself. :class:`RecordingWriter` starts a helper process that pays it in
@@ -111,13 +114,15 @@ class RecordingError(ValueError):
 
 def write_recording(path, trace: Trace, *, scenario_text: str, summary: dict,
                     prefix: str = "", application_id: str = "savgs_rig",
-                    pose_rate_hz: float = POSE_RATE_HZ) -> None:
-    """Write one run to a Rerun recording, atomically.
+                    pose_rate_hz: float = POSE_RATE_HZ) -> str:
+    """Write one run to a Rerun recording, atomically; return its SHA-256 (hex).
 
     Parameters
     ----------
-    path : str or os.PathLike
-        Destination ``.rrd`` file; parent directories are created.
+    path : str, os.PathLike or savgs_rig.outputs.TempFile
+        Destination ``.rrd`` file (parent directories are created), or a
+        temporary file made by :meth:`savgs_rig.outputs.RunOutputs.temp` to write
+        into (the caller commits it).
     trace : Trace
         The run's signals (and body poses for a multibody run).
     scenario_text : str
@@ -139,7 +144,7 @@ def write_recording(path, trace: Trace, *, scenario_text: str, summary: dict,
     """
     prefix = _norm_prefix(prefix)
     _check_trace(path, prefix, trace)
-    _write(path, [(prefix, trace, summary)], scenario_text=scenario_text,
+    return _write(path, [(prefix, trace, summary)], scenario_text=scenario_text,
            application_id=application_id, pose_rate_hz=pose_rate_hz,
            blueprint=default_blueprint([prefix], trace_has_link=_has_link(trace),
                                        eye=_eye_for(trace)))
@@ -148,8 +153,8 @@ def write_recording(path, trace: Trace, *, scenario_text: str, summary: dict,
 def write_comparison_recording(path, traces: Mapping[str, Trace], *, scenario_text: str,
                                summaries: Mapping[str, dict],
                                application_id: str = "savgs_rig",
-                               pose_rate_hz: float = POSE_RATE_HZ) -> None:
-    """Write several runs (e.g. passive and active) into one recording, atomically.
+                               pose_rate_hz: float = POSE_RATE_HZ) -> str:
+    """Write several runs (e.g. passive and active) into one recording; return its SHA-256.
 
     Each run lives under its own prefix (the key of ``traces``: ``passive/...``,
     ``active/...``); the plots of the default blueprint overlay the runs and the
@@ -157,8 +162,8 @@ def write_comparison_recording(path, traces: Mapping[str, Trace], *, scenario_te
 
     Parameters
     ----------
-    path : str or os.PathLike
-        Destination ``.rrd`` file.
+    path : str, os.PathLike or savgs_rig.outputs.TempFile
+        As for :func:`write_recording`.
     traces : mapping of str to Trace
         Runs by prefix, e.g. ``{"passive": tp, "active": ta}``.
     scenario_text : str
@@ -177,7 +182,7 @@ def write_comparison_recording(path, traces: Mapping[str, Trace], *, scenario_te
     for prefix, trace, _ in runs:
         _check_trace(path, prefix, trace)
     has_link = any(_has_link(tr) for tr in traces.values())
-    _write(path, runs, scenario_text=scenario_text, application_id=application_id,
+    return _write(path, runs, scenario_text=scenario_text, application_id=application_id,
            pose_rate_hz=pose_rate_hz,
            blueprint=default_blueprint([p for p, _, _ in runs], trace_has_link=has_link,
                                        eye=_eye_for(runs[0][1])))
@@ -252,6 +257,9 @@ class RecordingWriter:
     send them to the helper (pickled, through a pipe) and return when the file is
     complete, raising what the write raised. If the helper cannot be started or
     dies, the write happens in this process instead, with the same result.
+    Both return the file's SHA-256. The helper runs in its own session, so a
+    Ctrl-C reaches only this process, which then kills and joins the helper
+    (leaving the context manager with an exception does the same).
     Use as a context manager, or call :meth:`close`.
     """
 
@@ -263,53 +271,64 @@ class RecordingWriter:
         try:
             self._proc = subprocess.Popen(
                 [sys.executable, "-c", "from savgs_rig.recording import _serve; _serve()"],
-                stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env)
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, env=env,
+                start_new_session=True)
         except OSError:
             self._proc = None
 
-    def write_recording(self, path, trace, **kwargs) -> None:
+    def write_recording(self, path, trace, **kwargs) -> str:
         """As :func:`write_recording`, written by the helper process."""
-        self._call("write_recording", path, trace, kwargs)
+        return self._call("write_recording", path, trace, kwargs)
 
-    def write_comparison_recording(self, path, traces, **kwargs) -> None:
+    def write_comparison_recording(self, path, traces, **kwargs) -> str:
         """As :func:`write_comparison_recording`, written by the helper process."""
-        self._call("write_comparison_recording", path, traces, kwargs)
+        return self._call("write_comparison_recording", path, traces, kwargs)
 
-    def _call(self, name, path, data, kwargs) -> None:
+    def _call(self, name, path, data, kwargs) -> str:
+        from savgs_rig.outputs import TempFile
+
+        target = path if isinstance(path, TempFile) else str(path)
         reply = None
         if self._proc is not None and self._proc.poll() is None:
             try:
-                _send(self._proc.stdin, (name, str(path), data, kwargs))
+                _send(self._proc.stdin, (name, target, data, kwargs))
                 reply = _receive(self._proc.stdout)
             except (OSError, EOFError, pickle.PickleError, struct.error):
                 reply = None
         if reply is None:  # no helper: write here
             self.close()
-            globals()[name](path, data, **kwargs)
-            return
+            return globals()[name](path, data, **kwargs)
         status, value = reply
         if status != "ok":
             raise value
+        return value
 
-    def close(self) -> None:
-        """Stop the helper process (it exits when its input closes)."""
+    def close(self, *, kill: bool = False) -> None:
+        """Stop the helper process: it exits when its input closes; ``kill``: at once."""
         proc, self._proc = self._proc, None
         if proc is None:
             return
         try:
-            proc.stdin.close()
+            if kill:
+                proc.kill()
+            else:
+                proc.stdin.close()
             proc.wait(timeout=30)
         except (OSError, subprocess.TimeoutExpired):
             proc.kill()
             proc.wait()
         finally:
-            proc.stdout.close()
+            for stream in (proc.stdin, proc.stdout):
+                try:
+                    stream.close()
+                except OSError:
+                    pass
 
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, exc_type, *exc) -> None:
+        self.close(kill=exc_type is not None)
 
     def __del__(self):
         if getattr(self, "_proc", None) is not None:
@@ -347,10 +366,10 @@ def _serve() -> None:
         except EOFError:
             return
         try:
-            {"write_recording": write_recording,
-             "write_comparison_recording": write_comparison_recording}[name](
+            digest = {"write_recording": write_recording,
+                      "write_comparison_recording": write_comparison_recording}[name](
                 path, data, **kwargs)
-            reply = ("ok", None)
+            reply = ("ok", digest)
         except Exception as exc:  # sent back and raised in the caller
             try:
                 pickle.dumps(exc)
@@ -378,29 +397,55 @@ def _eye_for(trace: Trace, direction=(-1.6, 0.9, 0.6)):
     return (centre + size * np.asarray(direction)).tolist(), centre.tolist()
 
 
-def _write(path, runs, *, scenario_text, application_id, pose_rate_hz, blueprint) -> None:
-    import rerun as rr
+def _write(path, runs, *, scenario_text, application_id, pose_rate_hz, blueprint) -> str:
+    """Encode the runs, then write them to ``path``; return the file's SHA-256 (hex).
 
+    ``path`` is either a :class:`~savgs_rig.outputs.TempFile` (created by the
+    caller's :class:`~savgs_rig.outputs.RunOutputs`, which commits it): the bytes
+    go into exactly that file, opened without following symlinks; or a final
+    path: the bytes go to a unique, exclusively created temporary file beside it,
+    renamed onto it. The recording is encoded in memory first, so a failure while
+    logging leaves no file at all.
+    """
+    from savgs_rig.outputs import TempFile, create_temp, open_temp, write_fd
+
+    data = _encode(runs, scenario_text=scenario_text, application_id=application_id,
+                   pose_rate_hz=pose_rate_hz, blueprint=blueprint)
+    if isinstance(path, TempFile):
+        return write_fd(open_temp(path), data, path=path.path)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    part = path.with_name(path.name + ".part")
+    fd, tmp = create_temp(path.parent, path.name)
     try:
-        rec = rr.RecordingStream(application_id)
-        rec.save(part, default_blueprint=blueprint)
-        with rec:
-            _log_text(rec, SCENARIO_ENTITY, scenario_text)
-            for prefix, trace, summary in runs:
-                digests: dict[str, str] = {}
-                _log_text(rec, _join(prefix, SUMMARY_ENTITY), summary_json(summary))
-                _log_signals(rec, prefix, trace, digests,
-                             faded=(len(runs) > 1 and prefix == "passive/"))
-                _log_rig(rec, prefix, trace, pose_rate_hz, digests)
-                _log_text(rec, _join(prefix, DIGEST_ENTITY), json.dumps(digests, indent=1))
-        rec.disconnect()
-        os.replace(part, path)
+        digest = write_fd(fd, data, path=tmp.path)
+        os.replace(tmp.path, path)
     except BaseException:
-        part.unlink(missing_ok=True)
+        Path(tmp.path).unlink(missing_ok=True)
         raise
+    return digest
+
+
+def _encode(runs, *, scenario_text, application_id, pose_rate_hz, blueprint) -> bytes:
+    """The complete ``.rrd`` (footer included) of the runs, as bytes."""
+    import rerun as rr
+
+    rec = rr.RecordingStream(application_id)
+    stream = rec.binary_stream()
+    rec.send_blueprint(blueprint, make_active=False, make_default=True)
+    with rec:
+        _log_text(rec, SCENARIO_ENTITY, scenario_text)
+        for prefix, trace, summary in runs:
+            digests: dict[str, str] = {}
+            _log_text(rec, _join(prefix, SUMMARY_ENTITY), summary_json(summary))
+            _log_signals(rec, prefix, trace, digests,
+                         faded=(len(runs) > 1 and prefix == "passive/"))
+            _log_rig(rec, prefix, trace, pose_rate_hz, digests)
+            _log_text(rec, _join(prefix, DIGEST_ENTITY), json.dumps(digests, indent=1))
+    rec.disconnect()
+    data = stream.read(flush=True)
+    if not data:
+        raise RecordingError(f"{application_id}: the Rerun SDK produced an empty recording")
+    return data
 
 
 def _log_text(rec, entity, text) -> None:

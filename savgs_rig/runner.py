@@ -8,16 +8,12 @@ recording) is shared.
 
 from __future__ import annotations
 
-import json
-import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 from . import metrics, roads
 from .configuration import Configuration, get_configuration
+from .outputs import _jsonable, write_json_atomic  # noqa: F401  (moved to outputs; re-exported)
 from .scenario import Scenario
 from .trace import Trace
 
@@ -156,36 +152,3 @@ def _check_finite(trace: Trace) -> None:
         if not np.all(np.isfinite(x)):
             k = int(np.argmax(~np.isfinite(x)))
             raise RunError(f"signal {name} became non-finite at t = {trace.t[k]:.6f} s")
-
-
-def write_json_atomic(path: Path, data: dict) -> None:
-    """Write JSON to a temporary file in the same directory, then rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".part", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(_jsonable(data), f, indent=2, sort_keys=False, allow_nan=False)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _jsonable(x):
-    import numpy as np
-
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x

@@ -1539,10 +1539,16 @@ def command(args) -> int:
     import json
 
     from .cli import UsageError
+    from .outputs import check_folder, default_folder
     from .scenario import load_scenario
 
     scn, _, _ = load_scenario(args.scenario, args.overrides)
-    out = Path(args.out) if args.out else Path("runs") / scn.name / f"sweep-{args.kind}"
+    names = ("sweep.json", "sweep.csv", *_PLOT_FILES.get(args.kind, []))
+    if args.out:  # as given; checked before anything runs (OutputError: exit 2)
+        out = check_folder(args.out, names)
+    else:
+        out = check_folder(default_folder(scn.name, "runs", f"sweep-{args.kind}"), names,
+                           what="output folder")
     try:
         res = run_sweep(args.kind, scn, out_dir=out, **options_from_args(args))
     except SweepError as exc:
