@@ -10,6 +10,7 @@ positions).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import warnings
@@ -93,7 +94,8 @@ def test_rms_times_and_text_round_trip(tmp_path):
     trace = _trace(irregular=True)
     out = tmp_path / "recording.rrd"
     summary = _summary(trace)
-    write_recording(out, trace, scenario_text=SCENARIO, summary=summary)
+    digest = write_recording(out, trace, scenario_text=SCENARIO, summary=summary)
+    assert digest == hashlib.sha256(out.read_bytes()).hexdigest()
     info = inspect_recording(out)
 
     for attr, (_, key, _, _) in recording.SIGNALS.items():
@@ -114,7 +116,7 @@ def test_rms_times_and_text_round_trip(tmp_path):
         assert t_ns.dtype == np.int64
         np.testing.assert_array_equal(t_ns, ns)  # exact nanoseconds
         np.testing.assert_array_equal(x, getattr(trace, attr))  # float64, bit for bit
-    assert not (tmp_path / "recording.rrd.part").exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["recording.rrd"]  # no temporary left
 
 
 def test_entity_layout_and_inspection_table(tmp_path):
@@ -292,7 +294,7 @@ def test_failed_write_leaves_no_file_and_keeps_the_old_one(tmp_path, monkeypatch
     fresh = tmp_path / "fresh.rrd"
     with pytest.raises(RuntimeError):
         write_recording(fresh, trace, scenario_text=SCENARIO, summary=_summary(trace))
-    assert not fresh.exists() and not (tmp_path / "fresh.rrd.part").exists()
+    assert not fresh.exists() and list(tmp_path.iterdir()) == [out]
 
 
 def test_malformed_trace_is_rejected_before_writing(tmp_path):
@@ -320,6 +322,28 @@ def test_recording_writer_helper_process_matches_in_process_write(tmp_path):
     a, b = inspect_recording(direct), inspect_recording(helped)
     assert a["rms"] == b["rms"] and a["samples"] == b["samples"]
     assert not (tmp_path / "bad.rrd").exists()
+
+
+def test_recording_writer_writes_into_the_temp_file_it_is_given(tmp_path):
+    from savgs_rig import outputs
+
+    trace = _trace(n=200)
+    victim = tmp_path / "victim"
+    victim.write_text("precious")
+    with recording.RecordingWriter() as writer:
+        fd, tmp = outputs.create_temp(tmp_path, "recording.rrd")
+        os.close(fd)
+        digest = writer.write_recording(tmp, trace, scenario_text=SCENARIO,
+                                        summary=_summary(trace))
+        assert writer._proc is not None  # written by the helper, not the fallback
+        assert digest == hashlib.sha256(Path(tmp.path).read_bytes()).hexdigest()
+        assert inspect_recording(tmp.path)["samples"]["body_acc"] == 200
+        # A symlink swapped in at the temporary name: the helper refuses to follow it.
+        os.rename(tmp.path, tmp_path / "kept")  # its inode stays in use
+        os.symlink(victim, tmp.path)
+        with pytest.raises(outputs.OutputError, match="cannot open the temporary file"):
+            writer.write_recording(tmp, trace, scenario_text=SCENARIO, summary={})
+    assert victim.read_text() == "precious"
 
 
 def test_recording_writer_falls_back_when_the_helper_is_gone(tmp_path):
@@ -428,8 +452,12 @@ def test_cli_compare_records_both_runs(tmp_path):
     from savgs_rig.cli import main
 
     out = tmp_path / "cmp"
-    assert main(["compare", BUMP, "--out", str(out), "--set", "model=linear"]) in (0, 1)
+    code = main(["compare", BUMP, "--out", str(out), "--set", "model=linear"])
     result = json.loads((out / "compare.json").read_text())
+    assert code == (0 if result["passed"] else 1)
+    assert result["recording"] == "recording.rrd"
+    assert result["recording_sha256"] == hashlib.sha256(
+        (out / "recording.rrd").read_bytes()).hexdigest()
     info = inspect_recording(out / "recording.rrd")
     assert set(info["runs"]) == {"passive", "active"}
     for name in ("passive", "active"):
