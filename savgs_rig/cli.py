@@ -89,6 +89,10 @@ def main(argv: list[str] | None = None) -> int:
     except (ScenarioError, UsageError, OutputError, RecordingError) as exc:
         print(f"savgs-rig: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except OSError as exc:  # an output path the checks above did not foresee
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"savgs-rig: error: {where}{exc.strerror or _one_line(exc)}", file=sys.stderr)
+        return 2
     except _run_errors() as exc:
         print(f"savgs-rig: run failed: {exc}", file=sys.stderr)
         return 1

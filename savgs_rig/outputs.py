@@ -394,10 +394,12 @@ class RunOutputs:
         self._dir_fd: int | None = None
         self._lock: FolderLock | None = None
         self._temps: list[TempFile] = []
+        self._created = False
         self.committed: dict[str, Path] = {}
 
     # context ---------------------------------------------------------------
     def __enter__(self) -> RunOutputs:
+        self._created = not os.path.lexists(self.folder)
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -420,12 +422,21 @@ class RunOutputs:
         self.close()
 
     def close(self) -> None:
-        """Remove leftover temporary files, release the lock."""
+        """Remove leftover temporary files, release the lock.
+
+        A folder this object created and never committed to is removed again
+        (lock file included, while the lock is still held), so a failed or
+        interrupted run into a new folder leaves nothing behind.
+        """
         with sigint_blocked():
             for t in self._temps:
                 with contextlib.suppress(OSError):
                     os.unlink(os.path.basename(t.path), dir_fd=self._dir_fd)
             self._temps = []
+            if self._created and not self.committed and self._dir_fd is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(LOCK_NAME, dir_fd=self._dir_fd)
+                    os.rmdir(self.folder)  # only if empty: someone else's files stay
             if self._lock is not None:
                 self._lock.release()
                 self._lock = None

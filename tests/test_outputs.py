@@ -351,7 +351,7 @@ def test_a_real_ctrl_c_exits_130_in_one_line(tmp_path):
     p.stderr.close()
     assert rc == 130
     assert err == "savgs-rig: interrupted\n"  # the helper got no SIGINT and printed nothing
-    assert sorted(os.listdir(out)) == [outputs.LOCK_NAME]
+    assert not out.exists()  # created for this run, removed again: nothing committed
 
 
 # --------------------------------------------------------------------------- 5. folders
@@ -484,6 +484,19 @@ def test_json_text_never_writes_nan():
 
 
 # --------------------------------------------------------------------------- RunOutputs itself
+
+def test_a_failed_run_into_a_new_folder_leaves_nothing(tmp_path, monkeypatch, capsys):
+    from savgs_rig.runner import RunError
+
+    def diverged(*a, **k):
+        raise RunError("signal body_acc became non-finite at t = 0.1 s")
+
+    monkeypatch.setattr(runner, "execute", diverged)
+    out = tmp_path / "new"
+    assert main(["run", BUMP, "--out", str(out), *QUICK]) == 1
+    _one_line_error(capsys, "non-finite")
+    assert not out.exists()
+
 
 def test_run_outputs_without_commit_leaves_the_folder_untouched(tmp_path):
     (tmp_path / "summary.json").write_text("{}")
