@@ -273,6 +273,10 @@ _COMMANDS = {"run": cmd_run, "compare": cmd_compare, "kinematics": cmd_kinematic
              "sweep": cmd_sweep}
 
 
+def _seconds(v) -> str:
+    return "not reported" if v is None else f"{v:.3g} s"
+
+
 def format_summary(s: dict) -> str:
     """A short human-readable table of one summary."""
     lines = [f"{s['scenario']['name']}: {s['model']} model, {s['configuration']}, "
@@ -294,7 +298,9 @@ def format_summary(s: dict) -> str:
         lines.append(f"  link within limits: {link['within_limits']} (broken: {broken})")
     c = s["constraints"]
     lines.append(f"  constraints (rms <= y_max/3): susp {c['susp_defl_ok']}, "
-                 f"tyre {c['tyre_defl_ok']}")
+                 f"tyre {c['tyre_defl_ok']}; tyre lift-off {c['tyre_liftoff_s']:.3g} s; "
+                 f"end stops: strut {_seconds(c['strut_stop_s'])}, "
+                 f"arm {_seconds(c['arm_stop_s'])}")
     return "\n".join(lines)
 
 

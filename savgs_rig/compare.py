@@ -76,9 +76,9 @@ def format_comparison(r: dict) -> str:
     lines = [f"{r['scenario']['name']}: {r['model']} {r['configuration']}, passive vs active",
              head]
     for k, unit, f in rows:
-        line = f"  {k:<11}{p[k] * f:>11.5g}{a[k] * f:>11.5g}{imp[k]:>9.2f}"
+        line = f"  {k:<11}{p[k] * f:>11.5g}{a[k] * f:>11.5g}{_pct(imp[k], 9)}"
         if other:
-            line += f"{other[k]:>13.2f}"
+            line += _pct(other[k], 13)
         lines.append(line + f"  [{unit}]")
     lines.append(f"  {'check':<14}{'passive':>11}{'active':>11}{'limit':>11}  unit   verdict")
     for c in r["checks"]:
@@ -92,6 +92,11 @@ def format_comparison(r: dict) -> str:
     verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
     lines.append(f"  verdict (min improvement {r['min_improvement_pct']:g} %): {verdict_line}")
     return "\n".join(lines)
+
+
+def _pct(v, width: int) -> str:
+    # None: the passive rms is zero (no motion yet), so no improvement is defined.
+    return f"{'n/a':>{width}}" if v is None else f"{v:>{width}.2f}"
 
 
 def _cell(v) -> str:

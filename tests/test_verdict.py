@@ -235,3 +235,16 @@ def test_compare_json_lists_every_check_and_the_speed_cap_time():
                               "configuration": "C1"})
     assert "0.97 s at the SAVGS block's cap" in text
     assert "tyre_defl" in text and "FAIL" in text
+
+
+def test_no_motion_yet_gives_no_improvement_and_no_crash():
+    # A run that ends before the bump: passive rms is zero, PC undefined (None).
+    scn = validate_scenario({"name": "x", "configuration": "C1", "duration_s": 2.0,
+                             "timestep_s": 1e-3, "road": {"type": "bump"},
+                             "controller": {"type": "lqr"}}, "x.yaml")
+    still = _trace(susp_amp=0.0, tyre_amp=0.0, acc_amp=0.0)
+    passive, active = _summary(still), _summary(still, link=_link())
+    r = comparison_result(scn, "x.yaml", passive, active, None, 0.0)
+    assert r["improvement_pct"]["body_acc"] is None
+    assert r["passed"] is False  # no comfort gain to judge: the comfort check fails
+    assert "n/a" in format_comparison(r)
