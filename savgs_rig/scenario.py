@@ -27,6 +27,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import re
 import stat
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -616,6 +617,36 @@ class _Loader(yaml.SafeLoader):
                                          f"line {first})")
                 seen[key] = line
         return super().construct_mapping(node, deep=deep)
+
+
+class _LongNumber:
+    """A YAML integer with more digits than any field takes (parsing it would be slow
+    or, past 4300 digits, refused by Python): kept as a token that fails validation
+    with the field's name."""
+
+    MAX_CHARS = 400  # a float's largest integer has 309 digits
+
+    def __init__(self, text: str):
+        self.chars = len(text)
+
+    def __repr__(self) -> str:
+        return f"<integer of {self.chars} characters>"
+
+
+def _construct_int(loader: _Loader, node):
+    text = loader.construct_scalar(node)
+    if len(text) > _LongNumber.MAX_CHARS:
+        return _LongNumber(text)
+    return yaml.SafeLoader.construct_yaml_int(loader, node)
+
+
+_Loader.add_constructor("tag:yaml.org,2002:int", _construct_int)
+# YAML 1.1 (PyYAML) reads 1e-3 and 1e9 as strings (a float needs a dot and an
+# exponent sign there); strict fields would refuse them. Read them as YAML 1.2 does.
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
 
 
 def _expanded_size(node, depth: int, memo: dict[int, int]) -> int:
