@@ -251,6 +251,10 @@ class VehicleOverrides(_Strict):
 
 def _whole_multiple(big: float, small: float) -> tuple[bool, float]:
     ratio = big / small
+    if not math.isfinite(ratio):
+        return False, ratio
+    if ratio > 2.0**52:  # no float tells a whole ratio here; the memory cap refuses it
+        return True, ratio
     return ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-6 * ratio, ratio
 
 
@@ -353,7 +357,10 @@ class Scenario(_Strict):
         step nearest 1 ms (every step if the step is longer)."""
         if self.controller.control_dt_s is not None:
             return self.controller.control_dt_s
-        return max(1, round(DEFAULT_CONTROL_DT_S / self.timestep_s)) * self.timestep_s
+        ratio = DEFAULT_CONTROL_DT_S / self.timestep_s
+        if not ratio < 2.0**52:  # a step of ~1e-19 s or less: 1 ms is the nearest multiple
+            return DEFAULT_CONTROL_DT_S
+        return max(1, round(ratio)) * self.timestep_s
 
 
 # Bytes of the per-step arrays of one run (memory_estimate_bytes). A float64 is 8 B;
@@ -458,9 +465,11 @@ def memory_estimate_bytes(scn: Scenario) -> float:
     """
     items = memory_breakdown(scn)
     road = sum(v for k, v in items.items() if k.startswith("road:"))
+    run = sum(v for k, v in items.items() if not k.startswith("road:"))
     # The road is drawn and evaluated before the trace's arrays exist and its
     # temporaries are freed by then: the peak is the larger of the two phases.
-    return float(max(sum(items.values()) - road, road))
+    est = float(max(run, road))
+    return est if math.isfinite(est) else math.inf
 
 
 _CHOICES = {

@@ -398,3 +398,16 @@ def test_exponent_without_dot_is_a_number(tmp_path):
                              .replace("duration_s: 1.0", "duration_s: 2E+0"))
     assert (scn.timestep_s, scn.duration_s) == (1e-3, 2.0)
     assert yaml.safe_load("a: 1e-3") == {"a": "1e-3"}
+
+
+@pytest.mark.parametrize("extra", [
+    {},  # the default control period of a 5e-324 s step
+    {"duration_s": 1e300, "controller": {"type": "lqr", "control_dt_s": 1e300}},
+    {"duration_s": 1e300, "road": {"type": "highway", "sample_dt_s": 1e300}},
+    {"duration_s": 1e300, "road": {"type": "highway"}},  # inf road and run estimates
+])
+def test_extreme_steps_are_refused_not_crashed(extra):
+    data = {"name": "t", "configuration": "C1", "duration_s": 1.0, "timestep_s": 5e-324,
+            "road": {"type": "bump"}, "controller": {"type": "lqr"}, **extra}
+    with pytest.raises(ScenarioError, match="timestep_s"):
+        validate_scenario(data, "s.yaml")
