@@ -455,7 +455,8 @@ def memory_estimate_bytes(scn: Scenario) -> float:
     :func:`memory_breakdown`; compared with :data:`MEMORY_CAP_BYTES`).
 
     Measured (tracemalloc peak of ``runner.execute`` + ``runner.summarise``, the
-    fixed costs subtracted; tests/test_scenario_properties.py keeps it honest):
+    fixed costs subtracted; tests/test_scenario_properties.py checks a linear run
+    stays within 0.9..1.4, measured 1.08 for 8 s at 0.2 ms):
     estimate / measured = 1.12 (linear, filter-aware LQR, 20 s at 0.2 ms: 22.5 MB
     against 20.1 MB), 1.13 (linear passive, same), 1.17 (linear highway, active,
     30 s at 0.2 ms: 41.3 / 35.4 MB), 0.97-0.99 (multibody passive bump, 8 and 40 s:

@@ -151,3 +151,29 @@ def test_alias_bombs_stay_small(tmp_path, levels):
     exc = _check_outcome(lambda: load_scenario(f))
     assert isinstance(exc, ScenarioError)
     assert ("expands to more than" in str(exc)) == (levels >= 3)
+
+
+def test_memory_estimate_matches_a_measured_run():
+    # tracemalloc's peak over one run (numpy's buffers are traced) against
+    # memory_estimate_bytes: linear model, filter-aware LQR, 40k steps.
+    import gc
+    import tracemalloc
+    from pathlib import Path
+
+    from savgs_rig import runner
+    from savgs_rig.scenario import memory_estimate_bytes
+
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "bump-c1.yaml"
+    scn = load_scenario(path, ["duration_s=8", "timestep_s=0.0002"])[0]
+    runner.execute(load_scenario(path, ["duration_s=0.1"])[0])  # imports, tables
+    gc.collect()
+    tracemalloc.start()
+    try:
+        base = tracemalloc.get_traced_memory()[0]
+        setup, trace, _ = runner.execute(scn)
+        runner.summarise(setup, trace, scenario_path=str(path), total_wall_s=0.0)
+        peak = tracemalloc.get_traced_memory()[1] - base
+    finally:
+        tracemalloc.stop()
+    ratio = memory_estimate_bytes(scn) / peak
+    assert 0.9 < ratio < 1.4, (memory_estimate_bytes(scn), peak)
