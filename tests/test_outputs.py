@@ -369,7 +369,8 @@ def test_safe_name_is_short():
     assert safe_name("x" * 300) == "x" * outputs.NAME_MAX
 
 
-@pytest.mark.parametrize("name", ["../../x", "/tmp/abs", "x" * 300, "..", "a/../../b"])
+# 120 characters: the longest name the scenario boundary accepts (longer: exit 2).
+@pytest.mark.parametrize("name", ["../../x", "/tmp/abs", "x" * 120, "..", "a/../../b"])
 def test_default_folder_stays_inside_runs(tmp_path, monkeypatch, name):
     work = tmp_path / "work"
     work.mkdir()
