@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from . import metrics, roads
 from .configuration import Configuration, get_configuration
 from .outputs import _jsonable, write_json_atomic  # noqa: F401  (moved to outputs; re-exported)
-from .scenario import Scenario
+from .scenario import IGNORED_BY_DESIGN, Scenario
 from .summary import SUMMARY_SCHEMA, to_dict
 from .trace import Trace
 
@@ -83,6 +83,13 @@ def road_block(scn: Scenario, road) -> dict:
     return d
 
 
+def applied_controller_settings(scn: Scenario) -> dict:
+    """The controller fields the run applied: those its design ignores are left out
+    (the scenario boundary refuses them when set), so none is recorded as applied."""
+    c = scn.controller
+    return c.model_dump(exclude=set(IGNORED_BY_DESIGN.get(c.type, ())))
+
+
 def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: float) -> dict:
     """summary.json content for one run (schema :data:`summary.SUMMARY_SCHEMA`).
 
@@ -101,7 +108,7 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "model": scn.model,
         "configuration": scn.configuration,
         "controller": scn.controller.type,
-        "controller_settings": None if setup.passive else scn.controller.model_dump(),
+        "controller_settings": None if setup.passive else applied_controller_settings(scn),
         "road": road_block(scn, setup.road),
         "duration_s": scn.duration_s,
         "timestep_s": scn.timestep_s,

@@ -336,7 +336,8 @@ class Scenario(_Strict):
                              f"nominal link angle {nominal:g} deg strictly inside (the link "
                              f"starts there and the design is made about it)")
         for fld in IGNORED_BY_DESIGN.get(c.type, ()):
-            if fld in c.model_fields_set:
+            # null is "not set" (the design's default), e.g. --set controller.command_weight=null
+            if fld in c.model_fields_set and getattr(c, fld) is not None:
                 raise ValueError(f"controller.{fld}: not used by controller type {c.type!r}; "
                                  f"remove it (it would be recorded but not applied)")
         if self.model == "multibody" and c.type == "passive" and \

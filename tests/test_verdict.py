@@ -248,3 +248,26 @@ def test_no_motion_yet_gives_no_improvement_and_no_crash():
     assert r["improvement_pct"]["body_acc"] is None
     assert r["passed"] is False  # no comfort gain to judge: the comfort check fails
     assert "n/a" in format_comparison(r)
+
+
+def test_summary_records_only_the_controller_settings_the_design_applied(tmp_path):
+    # The filter-aware design has no body-velocity regularisation (it weights the
+    # link stroke instead): the summary must not record one as if it were applied.
+    import json
+
+    from savgs_rig.cli import main
+    out = tmp_path / "o"
+    assert main(["run", "scenarios/bump-c1.yaml", "--no-record", "--out", str(out),
+                 "--set", "model=linear", "--set", "duration_s=1"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["controller"] == "lqr_filter_aware"
+    assert "regularisation" not in s["controller_settings"]
+    assert s["controller_settings"]["link_stroke_weight"] == pytest.approx(1.78e-10)
+    out2 = tmp_path / "o2"
+    assert main(["run", "scenarios/bump-c1.yaml", "--no-record", "--out", str(out2),
+                 "--set", "model=linear", "--set", "duration_s=1",
+                 "--set", "controller.type=lqr", "--set", "controller.link_stroke_weight=null",
+                 "--set", "controller.command_weight=null"]) == 0
+    s = json.loads((out2 / "summary.json").read_text())
+    assert s["controller_settings"]["regularisation"] == pytest.approx(1e-6)
+    assert "link_stroke_weight" not in s["controller_settings"]
