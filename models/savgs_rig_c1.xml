@@ -44,7 +44,7 @@
       <site name="chassis_imu" />
       <body name="link" pos="0 0.05469 0.07245">
         <inertial pos="0 0.000590014 0.000170857" quat="-0.0993268 0.700096 -0.0993268 0.700096" mass="0.004" diaginertia="3.40338e-08 2.86634e-08 2.64188e-08" />
-        <!-- Single link at G, rotation clockwise from the nominal state (axis -x); range = SPEC's case-2 range 0-180 deg from the minimal state. The 1e6 armature makes it follow a kinematically imposed angle and speed (active runs overwrite its qpos and qvel at each control instant); passive runs lock it (link_lock). -->
+        <!-- Single link at G, rotation clockwise from the nominal state (axis -x); range = SPEC's case-2 range 0-180 deg from the minimal state. Passive runs lock it (link_lock). Active runs drive it kinematically: at each control instant its qvel is set to the constant speed that reaches the commanded angle at the next one (its qpos is not touched), and the 1e6 armature keeps that speed in between; the torque the drive applies to the link is the armature's reaction, -armature * qacc (savgs_rig/multibody.py). There is no link actuator. -->
         <joint name="link_hinge" class="stop" range="-1.5708 1.5708" armature="1000000" axis="-1 0 0" />
         <geom name="link_visual" class="visual" quat="1 0 0 0" type="mesh" rgba="0.9 0.2 0.2 1" mesh="c1_link" />
         <site name="strut_top" pos="0 0.00480268 0.00139076" />
@@ -100,10 +100,6 @@
     <!-- Holds the link at nominal in passive runs. -->
     <joint name="link_lock" class="loop" joint1="link_hinge" />
   </equality>
-  <actuator>
-    <!-- Torque input for a torque-driven link actuator (a DC motor model sets the hinge's armature to its reflected inertia first); ctrlrange = MG996R stall torque. -->
-    <general name="link_motor" joint="link_hinge" ctrlrange="-0.9 0.9" />
-  </actuator>
   <!-- Everything the metrics and the controller read, so one copy of sensordata samples a step. -->
   <sensor>
     <clock name="clock" />

@@ -81,9 +81,12 @@ def _comments(cfg: Configuration, rig: mb.Rig) -> dict[tuple[str, str | None], s
             " mass at each end). D is the origin of the thesis's y-z frame. ",
         ("joint", "link_hinge"):
             " Single link at G, rotation clockwise from the nominal state (axis -x); range"
-            " = SPEC's case-2 range 0-180 deg from the minimal state. The 1e6 armature makes"
-            " it follow a kinematically imposed angle and speed (active runs overwrite its"
-            " qpos and qvel at each control instant); passive runs lock it (link_lock). ",
+            " = SPEC's case-2 range 0-180 deg from the minimal state. Passive runs lock it"
+            " (link_lock). Active runs drive it kinematically: at each control instant its"
+            " qvel is set to the constant speed that reaches the commanded angle at the next"
+            " one (its qpos is not touched), and the 1e6 armature keeps that speed in"
+            " between; the torque the drive applies to the link is the armature's reaction,"
+            " -armature * qacc (savgs_rig/multibody.py). There is no link actuator. ",
         ("joint", "lower_arm_hinge"):
             f" Lower-arm travel: compression stop at the thesis's maximum-deflection angle"
             f" {math.degrees(cfg.alpha_la_max_defl):.4f} deg"
@@ -118,10 +121,6 @@ def _comments(cfg: Configuration, rig: mb.Rig) -> dict[tuple[str, str | None], s
             " Closes the wishbone loop at B (knuckle to upper arm); a weld would remove"
             " the mechanism's freedom. ",
         ("joint", "link_lock"): " Holds the link at nominal in passive runs. ",
-        ("general", "link_motor"):
-            " Torque input for a torque-driven link actuator (a DC motor model sets the"
-            " hinge's armature to its reflected inertia first); ctrlrange = MG996R stall"
-            " torque. ",
         ("sensor", None):
             " Everything the metrics and the controller read, so one copy of sensordata"
             " samples a step. ",
@@ -293,12 +292,14 @@ def readme(cfgs: list[Configuration]) -> str:
         "| tyre sphere, cam radius | 20 mm, 36 mm | the cam lifts a sphere by e sin(theta) +"
         " sqrt(S^2 - e^2 cos^2 theta) - sqrt(S^2 - e^2), S = R + r; the last terms equal the"
         " thesis's h_e sin(theta) = 0.15 mm sin(theta) at the bump's peak for S = 56.3 mm |",
-        "| cam eccentricity | 5 mm | h_CAM, thesis section 3.3.2 |",
+        "| cam eccentricity | 5 mm | h_CAM, thesis section 3.3.2; a scenario's road.h_cam_m"
+        " builds a cam of that eccentricity (same radii) |",
         "| equality solref, solimp | (2 dt, 1), 0.9999 | stiffest allowed; loop residual under"
         " 1 um (NOTES-libraries.md, measured here) |",
         "| contact solref, solimp, condim | (2 dt, 1), 0.99, 1 | clean contact for a light"
         " contact body; frictionless so the track change slides freely |",
-        "| exciter and link armature | 1e6 | prescribed motion through qpos/qvel |",
+        "| exciter and link armature | 1e6 | prescribed motion: exciters through qpos/qvel,"
+        " the link through qvel at control instants |",
         "| timestep | 5e-4 s | timestep study, notes/validation-multibody.md |",
         "",
     ]

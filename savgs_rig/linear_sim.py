@@ -43,6 +43,60 @@ def discretise_extended(lm: lmod.LinearModel, dt: float):
     return E[:6, :6], E[:6, 6], E[:6, 7]
 
 
+def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
+    """Where the rig's end stops would be reached, from a linear run's deflection.
+
+    The linear model has no stops; this maps its body-to-wheel travel onto the
+    true geometry and checks the stop positions the rig is built with
+    (``mjcf_builder.rig_layout``: strut compression stop at the length at the
+    thesis's maximum-deflection arm angle, extension stop l_SD0 above it; lower-arm
+    travel from that angle to its mirror about equilibrium). The mapping:
+
+    - the wheel centre moves relative to the chassis by z_u - z_s = -susp_defl, so
+      the lower-arm angle a solves I_z(a) = I_z(alpha_la_eq) - susp_defl (eq. 3.17,
+      ``kinematics.wheel_z``, inverted on a table; I_z falls as a grows);
+    - the strut length is |F(d) - E(a)| (eq. 3.9-3.11) with d the link angle
+      (nominal when passive).
+
+    Parameters
+    ----------
+    cfg : Configuration
+    susp_defl : array
+        Body-to-wheel travel z_s - z_u from the static equilibrium [m].
+    link_angle : array or None
+        Link rotation from the minimal state [rad]; None: nominal.
+
+    Returns
+    -------
+    strut_stop, arm_stop : bool arrays
+        The strut at or beyond an end of its stroke; the lower arm at or beyond an
+        end of its travel.
+    """
+    from .mjcf_builder import rig_layout
+
+    lay = rig_layout(cfg)
+    lo, hi = lay.arm_range  # relative to alpha_la_eq
+    a_eq = cfg.alpha_la_eq
+    grid = a_eq + np.linspace(1.05 * lo, 1.05 * hi, 2001)
+    iz = np.array([kin.wheel_z(cfg, float(a)) for a in grid]) - kin.wheel_z(cfg, a_eq)
+    order = np.argsort(iz)
+    target = -np.asarray(susp_defl, dtype=float)
+    a = np.interp(target, iz[order], grid[order])  # clamped beyond 1.05x the travel
+    # Beyond the table the arm is past its stop whatever the clamp says.
+    outside = (target < iz.min()) | (target > iz.max())
+    arm_stop = outside | (a <= a_eq + lo) | (a >= a_eq + hi)
+    d = np.full_like(a, cfg.nominal_link) if link_angle is None else \
+        np.asarray(link_angle, dtype=float)
+    ang = cfg.alpha_sl_min - d
+    fy = cfg.dg_y + cfg.l_sl * np.cos(ang)
+    fz = cfg.dg_z + cfg.l_sl * np.sin(ang)
+    ey = cfg.dj * np.cos(a) - cfg.ej * np.sin(a)
+    ez = -cfg.dj * np.sin(a) - cfg.ej * np.cos(a)
+    length = np.hypot(fy - ey, fz - ez)
+    strut_stop = outside | (length <= lay.strut_min) | (length >= lay.strut_max)
+    return strut_stop, arm_stop
+
+
 def design_for(setup, lm: lmod.LinearModel):
     """The controller design of the scenario, or None when passive."""
     c = setup.scenario.controller
@@ -110,11 +164,11 @@ def simulate_linear(setup) -> Trace:
                   tyre_force=tyre_force)
     diag = {"steps": n, "wall_s": wall, "model": "linear", "k_eq_form": lm.k_eq_form,
             "k_eq_N_per_m": lm.k_eq, "c_eq_Ns_per_m": lm.c_eq,
-            "gamma_nominal_m_per_rad": kin.gamma(cfg, cfg.alpha_la_eq, cfg.nominal_link),
-            "tyre_liftoff_s": float(np.sum(tyre_force[:-1] <= 0.0) * dt)}
+            "gamma_nominal_m_per_rad": kin.gamma(cfg, cfg.alpha_la_eq, cfg.nominal_link)}
     if drive is not None:
         rows = len(drive.arrays()["u_star"])
         drive.fill(trace, U, index=np.minimum(np.arange(n + 1) // m, rows - 1))
         diag.update(drive.diagnostics())
+    trace.strut_stop, trace.arm_stop = end_stops(cfg, trace.susp_defl, trace.link_angle)
     trace.diagnostics = diag
     return trace

@@ -30,6 +30,7 @@ import numpy as np
 import trimesh
 
 from . import kinematics as kin
+from . import roads
 from .configuration import Configuration
 
 # Circle facets: 48 keeps the tyre's silhouette smooth at the viewer's scale
@@ -38,10 +39,10 @@ SECTIONS = 48
 
 # Shared sizes [m]. The tyre and cam radii are tuned numbers (see
 # ``mjcf_builder.TYRE_RADIUS``); the others are cosmetic.
-TYRE_RADIUS = 0.020
+TYRE_RADIUS = roads.TYRE_RADIUS
 TYRE_WIDTH = 0.012
-CAM_RADIUS = 0.036
-CAM_ECCENTRICITY = 0.005
+CAM_RADIUS = roads.CAM_RADIUS
+CAM_ECCENTRICITY = roads.CAM_ECCENTRICITY
 CAM_WIDTH = 0.020
 POST_PLATE = (0.080, 0.060, 0.006)  # x, y, thickness
 ARM_SECTION = (0.008, 0.004)  # bar width along x, thickness in the y-z plane
@@ -198,8 +199,7 @@ def common_parts() -> dict[str, Part]:
     """
     wheel = _join([_cylinder(TYRE_RADIUS, TYRE_WIDTH, "y"),
                    _cylinder(0.006, TYRE_WIDTH + 0.006, "y")])
-    cam = _join([_cylinder(CAM_RADIUS, CAM_WIDTH, "y", (CAM_ECCENTRICITY, 0.0, 0.0)),
-                 _cylinder(0.003, CAM_WIDTH + 0.020, "y")])
+    cam = cam_part(CAM_ECCENTRICITY).mesh
     px, py, pz = POST_PLATE
     plate = trimesh.creation.box(extents=(px, py, pz))
     plate.apply_translation((0.0, 0.0, -pz / 2))
@@ -216,6 +216,19 @@ def common_parts() -> dict[str, Part]:
     meshes = {"wheel": wheel, "cam": cam, "post": post, "rails": rails_mesh,
               "strut_body": strut_body, "strut_rod": strut_rod}
     return {k: Part(k, m, f"{k}.stl") for k, m in meshes.items()}
+
+
+@lru_cache(maxsize=8)
+def cam_part(eccentricity: float = CAM_ECCENTRICITY) -> Part:
+    """The eccentric cam disc and its shaft: rotation axis along y at the origin, the
+    disc's geometric centre at +x by ``eccentricity`` [m] (cached, read-only).
+
+    The default is the committed ``meshes/cam.stl``; another eccentricity gives the
+    mass and inertia of that cam (the rig uses them), drawn with the default file.
+    """
+    mesh = _join([_cylinder(CAM_RADIUS, CAM_WIDTH, "y", (eccentricity, 0.0, 0.0)),
+                  _cylinder(0.003, CAM_WIDTH + 0.020, "y")])
+    return Part("cam", mesh, "cam.stl")
 
 
 def all_parts(cfg: Configuration) -> dict[str, Part]:

@@ -22,7 +22,8 @@ body          joint (type, axis)          role
 chassis       chassis_z (slide, z)        sprung mass on the rails (0.46 kg with the
                                           link and half of each arm)
 link          link_hinge (hinge, -x)      single link FG at G; locked (equality) or
-                                          driven kinematically (huge armature)
+                                          driven kinematically (its speed set at each
+                                          control instant, a huge armature keeps it)
 lower_arm     lower_arm_hinge (hinge, -x) D-A with the strut mount E; end stops
 upper_arm     upper_arm_hinge (hinge, -x) C-B
 knuckle       knuckle_hinge (hinge, -x)   A-B-I, closed to the upper arm at B by an
@@ -31,7 +32,8 @@ wheel         wheel_spin (hinge, axle)    tyre and rim, spins freely
 tyre_contact  tyre_slide (slide, z)       the tyre's compliance k_t, c_t; a light
                                           sphere beyond it touches the exciter
 post          post_z (slide, z)           road post plate, driven along z_r(t)
-cam           cam_hinge (hinge, -y)       5 mm eccentric cam, driven along theta(t)
+cam           cam_hinge (hinge, -y)       eccentric cam (default 5 mm), driven along
+                                          theta(t)
 ============  ==========================  ========================================
 
 The strut is a spatial tendon from site E to site F with the measured k and c
@@ -52,6 +54,7 @@ from scipy.linalg import null_space
 
 from . import kinematics as kin
 from . import meshes
+from .actuators import MG996R_4V8
 from .configuration import G_ACC, Configuration
 
 EXCITERS = ("cam", "post")
@@ -67,12 +70,14 @@ DEFAULT_INTEGRATOR = "implicitfast"
 # that keeps the passive bump within 1 % of the linear model on every rms.
 DEFAULT_TIMESTEP = 5e-4
 
-# Tyre contact sphere and cam radii [m]. A sphere of radius r on a disc of radius
-# R with eccentricity e lifts by e sin(theta) + sqrt(S^2 - e^2 cos^2 theta) -
-# sqrt(S^2 - e^2), S = R + r; the second term is about e^2 sin^2(theta)/(2 S),
-# which equals the thesis's h_e sin(theta) (h_e = 0.15 mm) at the bump's peak for
-# S = e^2 sin(theta_pk)/(2 h_e) = 56.3 mm: r = 20 mm (a 40 mm mini tyre) and
-# R = 36 mm make the cam's road follow eq. 3.69 (peak within 0.03 %).
+# Tyre contact sphere and cam radii [m] (``roads``, where the cam's profile
+# lives). A sphere of radius r on a disc of radius R with eccentricity e lifts by
+# e sin(theta) + sqrt(S^2 - e^2 cos^2 theta) - sqrt(S^2 - e^2), S = R + r; the
+# second term is about e^2 sin^2(theta)/(2 S), which equals the thesis's
+# h_e sin(theta) (h_e = 0.15 mm) at the bump's peak for S = e^2 sin(theta_pk)/(2 h_e)
+# = 56.3 mm: r = 20 mm (a 40 mm mini tyre) and R = 36 mm make the 5 mm cam's road
+# follow eq. 3.69 (peak within 0.03 %). A cam of another eccentricity (the
+# scenario's road.h_cam_m) is built with the same radii.
 TYRE_RADIUS = meshes.TYRE_RADIUS
 CAM_RADIUS = meshes.CAM_RADIUS
 CAM_ECCENTRICITY = meshes.CAM_ECCENTRICITY  # h_CAM, thesis section 3.3.2
@@ -93,8 +98,9 @@ CONTACT_MASS = 0.010
 POST_MASS = 0.050
 CAM_DENSITY = 1240.0  # PLA [kg/m^3]
 
-# Prescribed motion: the exciters (and the driven link) are slides/hinges whose
-# qpos and qvel are overwritten at every sampling or control instant; this
+# Prescribed motion: the exciters are slides/hinges whose qpos and qvel are
+# overwritten at every sampling instant (the driven link: its qvel at every control
+# instant, the constant speed that reaches the command at the next one); this
 # armature makes them keep that velocity in between, whatever the contact pushes
 # (6 N of tyre load move a 1e6 kg slide by 3e-12 m per millisecond). NOTES: a
 # position servo lagged by 0.2-5 mm, a mocap body chattered.
@@ -116,10 +122,10 @@ STOP_SOLREF = (0.005, 1.0)
 # softness, not by early termination.
 SOLVER_TOLERANCE = 1e-10
 
-# MG996R, the link and cam servo (SPEC section 4): stall torque ~0.9-1.1 N m,
-# no-load speed ~6-7.5 rad/s at 4.8-6 V. The low ends are used for the checks.
-MG996R_STALL_TORQUE = 0.9
-MG996R_NO_LOAD_SPEED = 6.0
+# MG996R, the link and cam servo: the datasheet's 4.8 V values (SPEC section 10),
+# the same definition the link's servo model uses (``actuators.MG996R_4V8``).
+MG996R_STALL_TORQUE = MG996R_4V8["stall_torque"]    # 0.922 N m
+MG996R_NO_LOAD_SPEED = MG996R_4V8["no_load_speed"]  # 6.16 rad/s
 
 
 class RigBuildError(ValueError):
@@ -187,6 +193,8 @@ class RigLayout:
         Lower-arm hinge range, relative to the build pose [rad].
     cam_axis_z : float
         World height of the cam's rotation axis [m].
+    cam_eccentricity : float
+        Eccentricity of the cam [m].
     """
 
     points: kin.Points
@@ -195,14 +203,18 @@ class RigLayout:
     strut_max: float
     arm_range: tuple[float, float]
     cam_axis_z: float
+    cam_eccentricity: float = CAM_ECCENTRICITY
 
     def world(self, p: np.ndarray) -> np.ndarray:
         """World position of a planar point (y, z) relative to D [m]."""
         return np.array([0.0, p[0], p[1] + self.h_d])
 
 
-def rig_layout(cfg: Configuration) -> RigLayout:
+def rig_layout(cfg: Configuration, cam_eccentricity: float = CAM_ECCENTRICITY) -> RigLayout:
     """World layout of the rig at the static-equilibrium pose.
+
+    The end stops here (``strut_min``, ``strut_max``, ``arm_range``) are the ones the
+    rig is built with and the linear model checks against (``linear_sim``).
 
     Raises
     ------
@@ -222,9 +234,13 @@ def rig_layout(cfg: Configuration) -> RigLayout:
     kin.knuckle_angle(cfg, cfg.alpha_la_eq + travel)
     strut_min = kin.strut_length(cfg, cfg.alpha_la_max_defl, d)
     s = CAM_RADIUS + TYRE_RADIUS
+    if not 0.0 < cam_eccentricity < CAM_RADIUS:
+        raise ValueError(f"cam eccentricity {cam_eccentricity} m must be in (0, {CAM_RADIUS}) "
+                         f"m: the axis must lie inside the {CAM_RADIUS * 1e3:g} mm disc")
     return RigLayout(points=p, h_d=TYRE_RADIUS - float(p.I[1]), strut_min=strut_min,
                      strut_max=strut_min + cfg.l_sd0, arm_range=(-travel, travel),
-                     cam_axis_z=TYRE_RADIUS - math.sqrt(s**2 - CAM_ECCENTRICITY**2))
+                     cam_axis_z=TYRE_RADIUS - math.sqrt(s**2 - cam_eccentricity**2),
+                     cam_eccentricity=cam_eccentricity)
 
 
 def _quat_x(angle: float) -> list[float]:
@@ -387,7 +403,9 @@ def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: Ri
                       objtype=mujoco.mjtObj.mjOBJ_SITE, name1="knuckle_ball_joint",
                       name2="upper_ball_joint", default=spec.find_default("loop"))
     # Passive runs hold the link at nominal (joint value 0); an active run turns
-    # this off and drives the hinge kinematically.
+    # this off and drives the hinge kinematically (its qvel set at each control
+    # instant; the torque the drive applies is the armature's reaction,
+    # ``multibody``).
     spec.add_equality(name="link_lock", type=mujoco.mjtEq.mjEQ_JOINT,
                       objtype=mujoco.mjtObj.mjOBJ_JOINT, name1="link_hinge",
                       default=spec.find_default("loop"))
@@ -400,12 +418,6 @@ def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: Ri
     strut.wrap_site("strut_bottom")
     strut.wrap_site("strut_top")
 
-    # Torque input on the link for a torque-driven actuator model (a DC motor
-    # model sets the hinge's armature to its reflected inertia first).
-    act = spec.add_actuator(name="link_motor", target="link_hinge",
-                            trntype=mujoco.mjtTrn.mjTRN_JOINT)
-    act.set_to_motor()
-    act.ctrlrange = [-MG996R_STALL_TORQUE, MG996R_STALL_TORQUE]
 
 
 def _add_exciter(spec: mujoco.MjSpec, lay: RigLayout, exciter: str, mesh_mode: str,
@@ -423,9 +435,11 @@ def _add_exciter(spec: mujoco.MjSpec, lay: RigLayout, exciter: str, mesh_mode: s
                       pos=[0.0, 0.0, -pz / 2], rgba=[0.5, 0.7, 0.4, 0.3])
         _add_mesh_geom(spec, post, parts["post"], mesh_mode, _RGBA["exciter"])
     elif exciter == "cam":
+        ecc = lay.cam_eccentricity
+        cam_part = meshes.cam_part(ecc)
         cam = wb.add_body(name="cam", pos=[0.0, y, lay.cam_axis_z])
-        mass = CAM_DENSITY * float(parts["cam"].mesh.volume)
-        _set_inertial(cam, parts["cam"], mass)
+        mass = CAM_DENSITY * float(cam_part.mesh.volume)
+        _set_inertial(cam, cam_part, mass)
         # Axis -y: a positive cam angle raises the disc's centre, (e cos, e sin).
         cam.add_joint(name="cam_hinge", type=mujoco.mjtJoint.mjJNT_HINGE,
                       axis=[0.0, -1.0, 0.0], armature=DRIVE_ARMATURE)
@@ -434,9 +448,12 @@ def _add_exciter(spec: mujoco.MjSpec, lay: RigLayout, exciter: str, mesh_mode: s
         cam.add_geom(name="cam_disc", default=spec.find_default("collision"),
                      type=mujoco.mjtGeom.mjGEOM_CAPSULE,
                      size=[CAM_RADIUS, meshes.CAM_WIDTH / 2, 0.0],
-                     pos=[CAM_ECCENTRICITY, 0.0, 0.0], quat=_Z_TO_Y,
+                     pos=[ecc, 0.0, 0.0], quat=_Z_TO_Y,
                      rgba=[0.5, 0.7, 0.4, 0.3])
-        _add_mesh_geom(spec, cam, parts["cam"], mesh_mode, _RGBA["exciter"])
+        # The drawing: the committed cam.stl (the default 5 mm cam) in files mode,
+        # this cam's own mesh in memory.
+        _add_mesh_geom(spec, cam, parts["cam"] if mesh_mode == "files" else cam_part,
+                       mesh_mode, _RGBA["exciter"])
     else:
         raise ValueError(f"unknown exciter {exciter!r}; valid: {', '.join(EXCITERS)}")
 
@@ -483,7 +500,8 @@ def _add_sensors(spec: mujoco.MjSpec, exciter: str | None, car: bool = True) -> 
 def build_spec(cfg: Configuration, exciter: str | None = "post", *,
                timestep: float = DEFAULT_TIMESTEP, mesh_mode: str = "none",
                free_length: float | None = None, tyre_springref: float = 0.0,
-               car: bool = True, integrator: str = DEFAULT_INTEGRATOR) -> mujoco.MjSpec:
+               car: bool = True, integrator: str = DEFAULT_INTEGRATOR,
+               cam_eccentricity: float = CAM_ECCENTRICITY) -> mujoco.MjSpec:
     """Assemble the rig's MjSpec (not compiled).
 
     Parameters
@@ -506,6 +524,8 @@ def build_spec(cfg: Configuration, exciter: str | None = "post", *,
         build pose).
     car : bool
         Include the car (False builds the exciter alone, for the scene files).
+    cam_eccentricity : float
+        Eccentricity of the cam exciter [m] (its radius stays ``CAM_RADIUS``).
 
     Returns
     -------
@@ -524,7 +544,7 @@ def build_spec(cfg: Configuration, exciter: str | None = "post", *,
         raise ValueError(f"unknown mesh_mode {mesh_mode!r}; valid: none, files, memory")
     if not timestep > 0:
         raise ValueError(f"timestep must be > 0 s, got {timestep}")
-    lay = rig_layout(cfg)
+    lay = rig_layout(cfg, cam_eccentricity)
     masses = rig_masses(cfg)
     parts = meshes.all_parts(cfg)
     spec = mujoco.MjSpec()
@@ -713,7 +733,8 @@ def _compile(spec: mujoco.MjSpec, cfg: Configuration) -> mujoco.MjModel:
 
 def build_rig(cfg: Configuration, exciter: str | None = "post", *,
               timestep: float = DEFAULT_TIMESTEP, mesh_mode: str = "none",
-              integrator: str = DEFAULT_INTEGRATOR) -> Rig:
+              integrator: str = DEFAULT_INTEGRATOR,
+              cam_eccentricity: float = CAM_ECCENTRICITY) -> Rig:
     """Build and compile the rig with the strut free length from its own statics.
 
     Parameters
@@ -724,6 +745,8 @@ def build_rig(cfg: Configuration, exciter: str | None = "post", *,
         Physics step [s].
     mesh_mode : {"none", "files", "memory"}
         See :func:`build_spec`; ``"files"`` needs ``spec.meshdir`` to resolve.
+    cam_eccentricity : float
+        Eccentricity of the cam exciter [m].
 
     Returns
     -------
@@ -737,7 +760,7 @@ def build_rig(cfg: Configuration, exciter: str | None = "post", *,
         If MuJoCo rejects the model.
     """
     t0 = time.perf_counter()
-    lay = rig_layout(cfg)
+    lay = rig_layout(cfg, cam_eccentricity)
     l_pose = kin.strut_length(cfg, cfg.alpha_la_eq, cfg.nominal_link)
     # First pass with zero spring forces at the pose, to read off the statics.
     spec0 = build_spec(cfg, exciter=None, timestep=timestep, free_length=l_pose)
@@ -748,7 +771,7 @@ def build_rig(cfg: Configuration, exciter: str | None = "post", *,
     t3 = time.perf_counter()
     spec = build_spec(cfg, exciter=exciter, timestep=timestep, mesh_mode=mesh_mode,
                       free_length=st.free_length, tyre_springref=st.tyre_springref,
-                      integrator=integrator)
+                      integrator=integrator, cam_eccentricity=cam_eccentricity)
     t4 = time.perf_counter()
     m = _compile(spec, cfg)
     t5 = time.perf_counter()

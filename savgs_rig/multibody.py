@@ -18,7 +18,9 @@ starts at t_k, with the exciter already at its t_k position.
 from __future__ import annotations
 
 import math
+import sys
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Protocol
@@ -27,6 +29,7 @@ import mujoco
 import numpy as np
 
 from . import mjcf_builder as mb
+from . import roads
 from .configuration import CONFIGURATIONS, Configuration
 from .kinematics import actuator_stroke
 from .trace import BodyPoses, Trace
@@ -50,6 +53,34 @@ LOOP_BROKEN = 1e-5
 SETTLE_NOMINAL = 1.0
 # From nominal to the link's minimal state the equilibrium moves by ~4 deg of arm.
 SETTLE_MINIMAL = 3.0
+
+
+@contextmanager
+def collect_mujoco_warnings():
+    """Catch MuJoCo's warning messages instead of printing each (process-global).
+
+    Yields the list the messages are appended to; the previous handler is restored
+    on exit. :func:`warning_summary` turns them and the data's counters into one line.
+    """
+    got: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(got.append)
+    try:
+        yield got
+    finally:
+        mujoco.set_mju_user_warning(previous)
+
+
+def warning_summary(d: mujoco.MjData | None, messages: list[str]) -> str:
+    """One line: each MuJoCo warning type with its count (``d.warning[i].number``),
+    the number of messages MuJoCo emitted and the first of them; '' if none."""
+    counts = _warning_counts(d) if d is not None else {}
+    parts = [f"{k} x{v}" for k, v in counts.items() if v > 0]
+    if not parts and not messages:
+        return ""
+    first = f"; first: {messages[0].strip()!r}" if messages else ""
+    return (f"MuJoCo warnings: {', '.join(parts) or 'none counted in the run data'} "
+            f"({len(messages)} message{'s' if len(messages) != 1 else ''}{first})")
 
 
 class SimulationDiverged(RuntimeError):
@@ -301,7 +332,7 @@ def _check_finite(d: mujoco.MjData, t: float, where: str) -> None:
     if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
         raise SimulationDiverged(
             f"the multibody simulation diverged during {where} at t = {t:.4f} s "
-            f"(MuJoCo warnings: {', '.join(bad) or 'none'}; non-finite state)")
+            f"({warning_summary(d, []) or 'no MuJoCo warning'}; non-finite state)")
 
 
 def _check_run(d: mujoco.MjData, recorded: np.ndarray, first: int, t: float,
@@ -331,35 +362,10 @@ def _warning_counts(d: mujoco.MjData) -> dict[str, int]:
             for i in range(int(mujoco.mjtWarning.mjNWARNING))}
 
 
-def cam_road_height(theta, *, eccentricity: float = mb.CAM_ECCENTRICITY,
-                    radius_sum: float = mb.CAM_RADIUS + mb.TYRE_RADIUS):
-    """Height of a spherical tyre's centre on the eccentric cam, from rest [m].
-
-    z(theta) = e sin(theta) + sqrt(S^2 - e^2 cos^2 theta) - sqrt(S^2 - e^2), with e
-    the eccentricity and S the sum of the cam's and the tyre's radii: the cam's
-    geometric centre is at (e cos theta, e sin theta) from its axis, the tyre's
-    centre straight above the axis (the rig has no longitudinal motion). This is
-    the road the cam gives the tyre for a rigid contact.
-
-    Parameters
-    ----------
-    theta : float or ndarray
-        Cam angle [rad] (0: geometric centre level with the axis).
-    eccentricity, radius_sum : float
-        e and S [m].
-    """
-    theta = np.asarray(theta, float)
-    e, s = eccentricity, radius_sum
-    return e * np.sin(theta) + np.sqrt(s**2 - (e * np.cos(theta))**2) - math.sqrt(s**2 - e**2)
-
-
-def cam_road_velocity(theta, rate, *, eccentricity: float = mb.CAM_ECCENTRICITY,
-                      radius_sum: float = mb.CAM_RADIUS + mb.TYRE_RADIUS):
-    """Time derivative of :func:`cam_road_height` [m/s] for cam speed ``rate`` [rad/s]."""
-    theta, rate = np.asarray(theta, float), np.asarray(rate, float)
-    e, s = eccentricity, radius_sum
-    c, sn = np.cos(theta), np.sin(theta)
-    return rate * (e * c + e**2 * c * sn / np.sqrt(s**2 - (e * c)**2))
+# The cam's profile lives in ``roads`` (one implementation for the rig and the
+# linear model); re-exported here, where the rig's road is made.
+cam_road_height = roads.cam_road_height
+cam_road_velocity = roads.cam_road_velocity
 
 
 def _grid(duration: float, step: float, timestep: float, what: str) -> int:
@@ -376,6 +382,11 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
                        record_poses: bool = True, pose_dt: float = 0.01) -> Trace:
     """Run the multibody rig over a road and return its Trace.
 
+    MuJoCo's own warning messages are caught (:func:`collect_mujoco_warnings`) and
+    summarised in one line with their counts: in the SimulationDiverged message of a
+    run that goes bad, on stderr (and in ``diagnostics["mujoco_warning_summary"]``)
+    for a run that completes with warnings.
+
     Parameters
     ----------
     cfg : Configuration
@@ -387,8 +398,11 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
     timestep : float
         Physics step [s].
     exciter : {"post", "cam"}
-        ``"post"``: a plate driven along ``road.height(t)``; ``"cam"``: the 5 mm
-        eccentric cam driven along ``road.cam_angle(t)``.
+        ``"post"``: a plate driven along ``road.height(t)``; ``"cam"``: an eccentric
+        cam of eccentricity ``road.h_cam`` (5 mm by default; radii
+        ``roads.CAM_RADIUS`` and ``roads.TYRE_RADIUS``) driven along
+        ``road.cam_angle(t)``: the road is then the cam's exact profile
+        (:func:`roads.cam_road_height`), whatever ``road.profile`` says.
     sample_dt : float
         Sampling period of the Trace [s], a multiple of ``timestep``.
     controller : Controller, optional
@@ -418,6 +432,29 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
     ControllerError
         The controller returned a non-finite link angle.
     """
+    with collect_mujoco_warnings() as messages:
+        try:
+            trace = _simulate(cfg, road, duration=duration, timestep=timestep,
+                              exciter=exciter, sample_dt=sample_dt, controller=controller,
+                              record_poses=record_poses, pose_dt=pose_dt)
+        except SimulationDiverged as exc:
+            extra = (f" [{len(messages)} MuJoCo warning message"
+                     f"{'s' if len(messages) != 1 else ''}; first: {messages[0].strip()!r}]"
+                     if messages else "")
+            raise SimulationDiverged(f"{exc}{extra}") from None
+    summary = warning_summary(None, messages)
+    if messages:
+        counts = {k: v for k, v in trace.diagnostics["mujoco_warnings"].items() if v}
+        summary = (f"MuJoCo warnings: {', '.join(f'{k} x{v}' for k, v in counts.items())} "
+                   f"({len(messages)} messages; first: {messages[0].strip()!r})")
+        print(f"savgs-rig: {summary}", file=sys.stderr)
+    trace.diagnostics["mujoco_warning_summary"] = summary
+    return trace
+
+
+def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exciter: str,
+              sample_dt: float, controller: Controller | None, record_poses: bool,
+              pose_dt: float) -> Trace:
     if exciter not in mb.EXCITERS:
         raise ValueError(f"unknown exciter {exciter!r}; valid: {', '.join(mb.EXCITERS)}")
     if exciter == "cam" and not (hasattr(road, "cam_angle") and hasattr(road, "cam_rate")):
@@ -433,7 +470,8 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
     n_samples = int(round(duration / sample_dt))
     n_chunks = n_samples * (n_sample // n_chunk)
 
-    rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep)
+    ecc = float(road.h_cam) if exciter == "cam" else mb.CAM_ECCENTRICITY
+    rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep, cam_eccentricity=ecc)
     eq = settle(rig)
     eq_min = minimal_state_equilibrium(cfg)
     m = rig.model
@@ -479,7 +517,10 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
 
     qpos, qvel, sdata = d.qpos, d.qvel, d.sensordata
     xpos, xquat, site_xpos = d.xpos, d.xquat, d.site_xpos
-    qfrc_bias, qfrc_passive = d.qfrc_bias, d.qfrc_passive  # views, bound once
+    qacc = d.qacc  # view, bound once
+    # The torque the kinematic drive applies to the link, along +d: the armature's
+    # reaction -armature * qacc (see _link_drive_torque).
+    link_arm = float(m.dof_armature[link_v])
     per_sample = n_sample // n_chunk
     per_ctrl = n_ctrl // n_chunk if controller else 0
     check_every = max(1, int(round(0.1 / dt_chunk)))
@@ -532,7 +573,7 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
             k = c // per_sample
             if c % per_sample == 0:
                 sens[k] = sdata
-                torque[k] = qfrc_bias[link_v] - qfrc_passive[link_v]
+                torque[k] = -link_arm * qacc[link_v]
                 if record_poses and k % n_pose == 0:
                     i = k // n_pose
                     pos_buf[i] = xpos
@@ -550,7 +591,7 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
     mujoco.mj_forward(m, d)
     sens[n_samples] = sdata
     if controller is not None:
-        torque[n_samples] = d.qfrc_bias[link_v] - d.qfrc_passive[link_v]
+        torque[n_samples] = -link_arm * d.qacc[link_v]
     if record_poses and n_samples % n_pose == 0:
         i = n_samples // n_pose
         pos_buf[i], quat_buf[i], ef_buf[i] = xpos, xquat, site_xpos
@@ -572,6 +613,8 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
         trace.link_speed = sens[:, S["link_speed"]][:, 0]
         trace.link_angle_cmd = _hold(link_cmd)
         trace.link_torque = torque
+        # Power the drive delivers to the link (positive: the actuator drives the
+        # suspension; negative: the strut drives the actuator), link_load's convention.
         trace.link_power = torque * trace.link_speed
         stroke = actuator_stroke(cfg, trace.link_angle, eq.lower_arm_angle)
         trace.strut_defl = trace.susp_defl - stroke
@@ -602,12 +645,28 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
         "strut_extra_force_n": rig.statics.extra_strut_force,
         "link_static_torque_nm": eq.link_torque,
         "link_control": "kinematic" if controller else "locked",
+        "link_torque_source": ("drive reaction -armature * qacc at the link hinge (strut, "
+                               "gravity, inertia and constraint terms)") if controller else None,
         "link_clipped_samples": clipped,
         "meshes_match_configuration": CONFIGURATIONS.get(cfg.name) == cfg,
     })
     if exciter == "cam":
         diag.update(_cam_check(rig, road, trace))
     return trace
+
+
+
+# The link's drive torque. The link hinge carries the drive's armature J_a (1e6) on
+# top of the link's own inertia. For the physical link (inertia row M_p) the
+# equation of motion at its dof is (M_p qacc)_link = f_passive - f_bias +
+# f_constraint + T, T the drive's torque; the model solves (M_p qacc)_link + J_a
+# qacc_link = f_passive - f_bias + f_constraint. So T = -J_a qacc_link exactly, with
+# the strut's force, gravity, the link's inertia (its coupling to the chassis's
+# acceleration included) and any end-stop force in it: what ``mj_inverse`` gives on
+# the model without the armature (tests/test_rig_quantities.py checks both). Left
+# out are the impulses I_link * (change of speed) at the control instants, where the
+# drive resets the speed (I_link about 1e-7 kg m^2). Positive along increasing d,
+# the convention of ``link_load`` (the hinge turns about -x, so qpos grows with d).
 
 
 class _MeasContext:
@@ -624,7 +683,8 @@ class _MeasContext:
         self.exciter = exciter
         self._eq = (float(self.e[self.i["chassis_z"]]), float(self.e[self.i["wheel_pos"] + 2]))
         self._s2 = (mb.CAM_RADIUS + mb.TYRE_RADIUS) ** 2
-        self._root0 = math.sqrt(self._s2 - mb.CAM_ECCENTRICITY ** 2)
+        self._ecc = rig.layout.cam_eccentricity
+        self._root0 = math.sqrt(self._s2 - self._ecc ** 2)
 
     def measure(self, sd: np.ndarray) -> dict[str, float]:
         # Plain floats (one tolist per call): this runs at every control step.
@@ -638,7 +698,7 @@ class _MeasContext:
             z_r, dz_r = ex_pos, ex_vel
         else:
             ce, se = math.cos(ex_pos), math.sin(ex_pos)
-            ecc, s2 = mb.CAM_ECCENTRICITY, self._s2
+            ecc, s2 = self._ecc, self._s2
             root = math.sqrt(s2 - (ecc * ce) ** 2)
             z_r = ecc * se + root - self._root0          # cam_road_height, scalar
             dz_r = ex_vel * (ecc * ce + ecc * ecc * ce * se / root)  # cam_road_velocity
@@ -678,18 +738,25 @@ def _to_trace(rig: mb.Rig, eq: Equilibrium, road, sens: np.ndarray, sample_dt: f
     z_u = col("wheel_pos", 2) - col0("wheel_pos", 2)
     g = -float(rig.model.opt.gravity[2])
     body_acc = col("chassis_acc", 2) - g
+    touch = col("tyre_touch")
     if exciter == "post":
         z_r = col("exciter_pos")
         dz_r = col("exciter_vel")
+        normal_z = 1.0
     else:
-        z_r = cam_road_height(col("exciter_pos"))
-        dz_r = cam_road_velocity(col("exciter_pos"), col("exciter_vel"))
+        ecc = rig.layout.cam_eccentricity
+        theta = col("exciter_pos")
+        z_r = cam_road_height(theta, eccentricity=ecc)
+        dz_r = cam_road_velocity(theta, col("exciter_vel"), eccentricity=ecc)
+        normal_z = roads.cam_contact_normal_z(theta, eccentricity=ecc)
+    # The tyre-road force: the contact's normal force (touch sensor, exactly 0 when
+    # lifted off), its vertical part (the cam's normal leans by up to 5 deg). It
+    # carries the contact body's 10 g besides the static load (m_s + m_u) g.
+    tyre_force = touch * normal_z
     ref = rig.statics.tyre_springref
-    tyre_force = cfg.k_t * (col("tyre_slide") - ref) + cfg.c_t * col("tyre_slide_vel")
+    spring = cfg.k_t * (col("tyre_slide") - ref) + cfg.c_t * col("tyre_slide_vel")
     susp = z_s - z_u
     loop = np.linalg.norm(sens[:, S["loop_knuckle"]] - sens[:, S["loop_upper"]], axis=1)
-    touch = col("tyre_touch")
-    lift = touch < LIFTOFF_FORCE
     strut_stop = np.abs(col("strut_stop_force")) > 0.0
     arm_stop = np.abs(col("arm_stop_force")) > 0.0
     patch = col("patch_pos", 2) - col0("patch_pos", 2)
@@ -700,24 +767,31 @@ def _to_trace(rig: mb.Rig, eq: Equilibrium, road, sens: np.ndarray, sample_dt: f
     dhz_dIz = float(np.polyfit(diu, patch, 1)[0]) if np.ptp(diu) > 1e-6 else float("nan")
     tr = Trace(t=t, z_r=z_r, dz_r=dz_r, z_s=z_s, z_u=z_u, dz_s=col("chassis_vz"),
                dz_u=col("wheel_vel", 2), body_acc=body_acc, susp_defl=susp,
-               strut_defl=susp.copy(), tyre_defl=z_u - z_r, tyre_force=tyre_force)
+               strut_defl=susp.copy(), tyre_defl=z_u - z_r, tyre_force=tyre_force,
+               strut_stop=strut_stop, arm_stop=arm_stop)
     tr.diagnostics.update({
         "max_loop_residual_m": float(np.max(loop)),
-        "tyre_liftoff_s": float(np.count_nonzero(lift) * sample_dt),
-        "tyre_liftoff": bool(np.any(lift)),
-        "strut_stop_s": float(np.count_nonzero(strut_stop) * sample_dt),
-        "arm_stop_s": float(np.count_nonzero(arm_stop) * sample_dt),
-        "end_stop_s": float(np.count_nonzero(strut_stop | arm_stop) * sample_dt),
         "max_contact_penetration_change_m": float(np.max(np.abs(penetration))),
         "dHz_dIz": dhz_dIz,
         "track_change_m": float(np.ptp(col("wheel_pos", 1))),
-        "static_tyre_force_n": float(tyre_force[0]),
-        "series": {"z_r_formula": np.asarray(road.height(t), float),
-                   "dz_r_formula": np.asarray(road.velocity(t), float),
+        "static_tyre_spring_force_n": float(spring[0]),
+        "static_contact_force_n": float(tyre_force[0]),
+        "series": {"z_r_formula": np.asarray(_formula_height(road, t), float),
+                   "dz_r_formula": np.asarray(_formula_velocity(road, t), float),
                    "loop_residual": loop, "contact_force": touch,
+                   "tyre_spring_force": spring,
                    "strut_length": col("strut_length")},
     })
     return tr
+
+
+def _formula_height(road, t):
+    """Eq. 3.69 for a cam bump, else the road's own height [m]."""
+    return road.formula_height(t) if hasattr(road, "formula_height") else road.height(t)
+
+
+def _formula_velocity(road, t):
+    return road.formula_velocity(t) if hasattr(road, "formula_velocity") else road.velocity(t)
 
 
 def _cam_check(rig: mb.Rig, road, trace: Trace) -> dict:
@@ -729,11 +803,11 @@ def _cam_check(rig: mb.Rig, road, trace: Trace) -> dict:
     acc = np.gradient(rate, t)
     f = trace.diagnostics["series"]["contact_force"]
     cam = rig.id(mujoco.mjtObj.mjOBJ_BODY, "cam")
-    e = mb.CAM_ECCENTRICITY
+    e = rig.layout.cam_eccentricity
     s = mb.CAM_RADIUS + mb.TYRE_RADIUS
     # Contact normal from the disc's centre to the tyre's centre (x-z plane).
     cx, cz = e * np.cos(theta), e * np.sin(theta)
-    zc = cam_road_height(theta) + math.sqrt(s**2 - e**2)
+    zc = cam_road_height(theta, eccentricity=e) + math.sqrt(s**2 - e**2)
     nx, nz = -cx, zc - cz
     norm = np.hypot(nx, nz)
     nx, nz = nx / norm, nz / norm
@@ -744,11 +818,22 @@ def _cam_check(rig: mb.Rig, road, trace: Trace) -> dict:
               + float(m.body_mass[cam]) * g * com_x * np.cos(theta))
     omega = np.abs(rate)
     avail = mb.MG996R_STALL_TORQUE * np.clip(1.0 - omega / mb.MG996R_NO_LOAD_SPEED, 0.0, None)
-    z_formula = np.asarray(road.height(t), float)
+    z_formula = np.asarray(_formula_height(road, t), float)
     peak_f = float(np.max(z_formula))
     peak = float(road.bump_height) if hasattr(road, "bump_height") else peak_f
     rms_diff = float(np.sqrt(np.mean((trace.z_r - z_formula)**2)))
+    exact = cam_road_height(theta, eccentricity=e, radius_sum=s)
+    default = e == mb.CAM_ECCENTRICITY
     return {
+        "cam_eccentricity_m": e,
+        "cam_radius_m": mb.CAM_RADIUS,
+        "tyre_radius_m": mb.TYRE_RADIUS,
+        "cam_drawing": ("meshes/cam.stl, the cam simulated" if default else
+                        f"meshes/cam.stl draws the default {mb.CAM_ECCENTRICITY * 1e3:g} mm cam; "
+                        f"the simulated cam has {e * 1e3:g} mm eccentricity"),
+        # The road the rig applied against the cam's exact profile at the commanded
+        # angle: the cam's motion is prescribed, so this is the drive's tracking.
+        "cam_road_vs_profile_max_diff_m": float(np.max(np.abs(trace.z_r - exact))),
         "cam_road_peak_m": float(np.max(trace.z_r)),
         "formula_road_peak_m": peak_f,
         # NaN when the run ends before the bump (no peak to compare).
@@ -760,7 +845,8 @@ def _cam_check(rig: mb.Rig, road, trace: Trace) -> dict:
         "cam_peak_torque_nm": float(np.max(np.abs(torque))),
         "cam_servo_within_limits": bool(np.all(np.abs(torque) <= avail)),
         "cam_servo_limits": {"stall_torque_nm": mb.MG996R_STALL_TORQUE,
-                             "no_load_speed_rad_s": mb.MG996R_NO_LOAD_SPEED},
+                             "no_load_speed_rad_s": mb.MG996R_NO_LOAD_SPEED,
+                             "source": "actuators.MG996R_4V8 (datasheet, 4.8 V)"},
     }
 
 

@@ -1,7 +1,8 @@
 """Road inputs: each gives the road height z_r(t) [m] and its velocity [m/s].
 
-Sources: cam bump, thesis eq. 3.69-3.71; highway white noise, eq. 3.64-3.66 with
-the intensity convention of SPEC section 5; a sine for frequency checks.
+Sources: cam bump, thesis eq. 3.69-3.71, or the exact profile of the rig's cam;
+highway white noise, eq. 3.64-3.66 with the intensity convention of SPEC section 5;
+a sine for frequency checks.
 """
 
 from __future__ import annotations
@@ -11,21 +12,86 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# The rig's eccentric cam (SPEC section 6) [m]: the tyre contact sphere's radius (a
+# 40 mm mini tyre), the cam disc's radius and the default eccentricity h_CAM. With
+# S = R + r = 56 mm the 5 mm cam's geometric term e^2 sin^2(theta) / 2S equals the
+# thesis's h_e sin(theta) (h_e = 0.15 mm) at the bump's peak: that cam follows eq. 3.69
+# (peak +0.024 %). ``mjcf_builder`` and ``meshes`` build the cam from these numbers.
+TYRE_RADIUS = 0.020
+CAM_RADIUS = 0.036
+CAM_ECCENTRICITY = 0.005
+
+PROFILES = ("eq_3_69", "cam_geometry")
+
+
+def cam_road_height(theta, *, eccentricity: float = CAM_ECCENTRICITY,
+                    radius_sum: float = CAM_RADIUS + TYRE_RADIUS):
+    """Height of a spherical tyre's centre on the eccentric cam, from rest [m].
+
+    z(theta) = e sin(theta) + sqrt(S^2 - e^2 cos^2 theta) - sqrt(S^2 - e^2), with e
+    the eccentricity and S the sum of the cam's and the tyre's radii: the cam's
+    geometric centre is at (e cos theta, e sin theta) from its axis, the tyre's
+    centre straight above the axis (the rig has no longitudinal motion). This is
+    the road the cam gives the tyre for a rigid contact. The one implementation of
+    the cam's profile: the rig and the linear model both use it.
+
+    Parameters
+    ----------
+    theta : float or ndarray
+        Cam angle [rad] (0: geometric centre level with the axis).
+    eccentricity, radius_sum : float
+        e and S [m], e < S.
+    """
+    theta = np.asarray(theta, float)
+    e, s = eccentricity, radius_sum
+    return e * np.sin(theta) + np.sqrt(s**2 - (e * np.cos(theta))**2) - math.sqrt(s**2 - e**2)
+
+
+def cam_road_velocity(theta, rate, *, eccentricity: float = CAM_ECCENTRICITY,
+                      radius_sum: float = CAM_RADIUS + TYRE_RADIUS):
+    """Time derivative of :func:`cam_road_height` [m/s] for cam speed ``rate`` [rad/s]."""
+    theta, rate = np.asarray(theta, float), np.asarray(rate, float)
+    e, s = eccentricity, radius_sum
+    c, sn = np.cos(theta), np.sin(theta)
+    return rate * (e * c + e**2 * c * sn / np.sqrt(s**2 - (e * c)**2))
+
+
+def cam_contact_normal_z(theta, *, eccentricity: float = CAM_ECCENTRICITY,
+                         radius_sum: float = CAM_RADIUS + TYRE_RADIUS):
+    """Vertical component of the unit contact normal between the cam and the tyre [-].
+
+    The normal runs from the disc's centre (e cos theta, e sin theta) to the tyre's
+    centre (0, z): its horizontal part is -e cos(theta) over S, so
+    n_z = sqrt(1 - (e cos(theta) / S)^2) (0.996 at rest for the 5 mm cam).
+    """
+    theta = np.asarray(theta, float)
+    return np.sqrt(1.0 - (eccentricity * np.cos(theta) / radius_sum) ** 2)
+
 
 @dataclass(frozen=True)
 class CamBump:
-    """Smooth bump of the eccentric cam (eq. 3.69-3.71).
+    """Smooth bump of the eccentric cam (eq. 3.69-3.71, or the cam's exact geometry).
 
-    z_r = (h_cam + h_e) sin(theta_cam), theta_cam = theta_amp (1 - cos(2 pi f_r t))
-    for start_periods*T <= t <= (start_periods+1)*T, T = 1/f_r, else 0.
+    The cam's angle is theta_cam = theta_amp (1 - cos(2 pi f_r t)) for
+    start_periods*T <= t <= (start_periods+1)*T, T = 1/f_r, else 0 (eq. 3.70). The
+    road height under the tyre is, by ``profile``:
+
+    - ``"eq_3_69"``: z_r = (h_cam + h_e) sin(theta_cam), the thesis's two-parameter
+      description of its own cam (what a road post driven by the formula applies);
+    - ``"cam_geometry"``: :func:`cam_road_height` of a cam of eccentricity h_cam and
+      radius sum ``radius_sum`` (what a physical cam applies; h_e plays no part).
+      For h_cam = 5 mm it is eq. 3.69 to 0.024 % in peak; a cam of another
+      eccentricity does not follow eq. 3.69 (2.5 mm: about 4 % below it).
 
     Attributes
     ----------
     h_cam : float  Cam eccentricity [m] (5 mm).
-    h_e : float  The thesis's offset term [m] (0.15 mm).
+    h_e : float  The thesis's offset term [m] (0.15 mm), eq. 3.69 only.
     f_r : float  Cam motion frequency [Hz] (1.984).
     theta_amp : float  Half the cam's angle swing [rad] (0.3708).
     start_periods : float  Bump starts after this many periods T (6).
+    profile : str  ``"eq_3_69"`` or ``"cam_geometry"``.
+    radius_sum : float  Cam radius plus tyre radius [m] (cam geometry only).
     """
 
     h_cam: float = 5e-3
@@ -33,6 +99,16 @@ class CamBump:
     f_r: float = 1.984
     theta_amp: float = 0.3708
     start_periods: float = 6.0
+    profile: str = "eq_3_69"
+    radius_sum: float = CAM_RADIUS + TYRE_RADIUS
+
+    def __post_init__(self):
+        if self.profile not in PROFILES:
+            raise ValueError(f"unknown bump profile {self.profile!r}; valid: "
+                             f"{', '.join(PROFILES)}")
+        if self.profile == "cam_geometry" and not self.h_cam < self.radius_sum:
+            raise ValueError(f"cam eccentricity {self.h_cam} m must be below the cam and "
+                             f"tyre radii's sum {self.radius_sum} m")
 
     @property
     def period(self) -> float:
@@ -54,18 +130,54 @@ class CamBump:
         om = 2 * math.pi * self.f_r
         return np.where(w, self.theta_amp * om * np.sin(om * t), 0.0)
 
-    def height(self, t):
-        """Road height z_r (eq. 3.69) [m]."""
+    def height_at_angle(self, theta):
+        """Road height for cam angle ``theta`` [m], by ``profile``."""
+        if self.profile == "cam_geometry":
+            return cam_road_height(theta, eccentricity=self.h_cam, radius_sum=self.radius_sum)
+        return (self.h_cam + self.h_e) * np.sin(np.asarray(theta, float))
+
+    def velocity_at_angle(self, theta, rate):
+        """Road velocity for cam angle ``theta`` [rad] and speed ``rate`` [rad/s] [m/s]."""
+        if self.profile == "cam_geometry":
+            return cam_road_velocity(theta, rate, eccentricity=self.h_cam,
+                                     radius_sum=self.radius_sum)
+        return (self.h_cam + self.h_e) * np.asarray(rate, float) * np.cos(
+            np.asarray(theta, float))
+
+    def formula_height(self, t):
+        """Eq. 3.69's road height, whatever the profile [m]."""
         return (self.h_cam + self.h_e) * np.sin(self.cam_angle(t))
 
-    def velocity(self, t):
-        """Road velocity dz_r (eq. 3.71) [m/s]."""
+    def formula_velocity(self, t):
+        """Eq. 3.71's road velocity, whatever the profile [m/s]."""
         return (self.h_cam + self.h_e) * self.cam_rate(t) * np.cos(self.cam_angle(t))
+
+    def height(self, t):
+        """Road height z_r [m] (eq. 3.69 or the cam's geometry, by ``profile``)."""
+        return self.height_at_angle(self.cam_angle(t))
+
+    def velocity(self, t):
+        """Road velocity dz_r [m/s] (eq. 3.71 or the cam's geometry, by ``profile``)."""
+        return self.velocity_at_angle(self.cam_angle(t), self.cam_rate(t))
+
+    @property
+    def peak_angle(self) -> float:
+        """Cam angle of the highest road point [rad]: 2 theta_amp, or pi/2 beyond it.
+
+        Both profiles rise monotonically up to theta = pi/2 (dz/dtheta has the factor
+        cos theta) and fall after it.
+        """
+        return min(2.0 * self.theta_amp, 0.5 * math.pi)
 
     @property
     def bump_height(self) -> float:
-        """Peak road height [m] (3.479 mm for the thesis's values)."""
-        return (self.h_cam + self.h_e) * math.sin(2 * self.theta_amp)
+        """Peak road height of this profile [m] (3.479 mm for the thesis's values)."""
+        return float(self.height_at_angle(self.peak_angle))
+
+    @property
+    def peak_cam_speed(self) -> float:
+        """Peak cam speed theta_amp 2 pi f_r [rad/s] (4.622 rad/s for eq. 3.70)."""
+        return self.theta_amp * 2.0 * math.pi * self.f_r
 
 
 @dataclass(frozen=True)

@@ -56,8 +56,13 @@ def road_for(scn: Scenario):
     """The road object of the scenario (SI units)."""
     r = scn.road
     if r.type == "bump":
-        return roads.CamBump(h_cam=r.h_cam_m, h_e=r.h_e_m, f_r=r.f_r_hz,
-                             theta_amp=r.theta_amp_rad, start_periods=r.start_periods)
+        # The cam exciter: both models follow the exact profile of the cam the rig
+        # builds (eccentricity h_cam_m); the post: eq. 3.69.
+        cam = r.exciter == "cam"
+        h_e = roads.CamBump.h_e if r.h_e_m is None else r.h_e_m
+        return roads.CamBump(h_cam=r.h_cam_m, h_e=h_e, f_r=r.f_r_hz,
+                             theta_amp=r.theta_amp_rad, start_periods=r.start_periods,
+                             profile="cam_geometry" if cam else "eq_3_69")
     if r.type == "highway":
         return roads.WhiteNoiseHighway(eps_f=r.eps_f_m, speed=r.speed_m_s,
                                        dt=r.sample_dt_s or scn.timestep_s,
@@ -81,11 +86,40 @@ MODELS = {"linear": _simulate_linear, "multibody": _simulate_multibody}
 
 
 def road_block(scn: Scenario, road) -> dict:
+    """The summary's road: the scenario's fields as asked, then what was applied.
+
+    ``applied_peak_m``: the highest road point at the tyre over the run (for the
+    bump, the peak of the profile actually applied; for the others, the largest
+    |z_r| on the run's step grid). ``profile`` (bump): ``eq_3_69`` (post exciter) or
+    ``cam_geometry`` (cam exciter: both models follow the exact profile of the cam
+    built, ``roads.cam_road_height``), with the cam's geometry and what the
+    recording draws it with, and eq. 3.69's peak for comparison.
+    """
+    import numpy as np
+
     d = scn.road.model_dump()
+    grid = np.arange(int(round(scn.duration_s / scn.timestep_s)) + 1) * scn.timestep_s
     if isinstance(road, roads.WhiteNoiseHighway):
         d["intensity_m2_per_s"] = road.intensity
     if isinstance(road, roads.CamBump):
-        d["bump_height_m"] = road.bump_height
+        t0 = road.start_periods * road.period
+        t_peak = t0 + math.acos(1.0 - road.peak_angle / road.theta_amp) / (2 * math.pi * road.f_r)
+        d["applied_peak_m"] = (road.bump_height if t_peak <= scn.duration_s
+                               else float(np.max(road.height(grid))))
+        d["profile"] = road.profile
+        if road.profile == "cam_geometry":
+            default = road.h_cam == roads.CAM_ECCENTRICITY
+            d["cam"] = {
+                "eccentricity_m": road.h_cam, "radius_m": roads.CAM_RADIUS,
+                "tyre_radius_m": roads.TYRE_RADIUS,
+                "peak_speed_rad_s": road.peak_cam_speed,
+                "eq_3_69_peak_m": (road.h_cam + road.h_e) * math.sin(road.peak_angle),
+                "drawing": ("meshes/cam.stl (this cam)" if default else
+                            f"meshes/cam.stl: the recording draws the default "
+                            f"{roads.CAM_ECCENTRICITY * 1e3:g} mm cam, not this one"),
+            }
+    else:
+        d["applied_peak_m"] = float(np.max(np.abs(road.height(grid))))
     return d
 
 

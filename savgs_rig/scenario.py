@@ -35,15 +35,70 @@ class _Strict(BaseModel):
 
 
 class BumpRoad(_Strict):
-    """Eccentric-cam bump, thesis eq. 3.69-3.71."""
+    """Eccentric-cam bump, thesis eq. 3.69-3.71.
+
+    ``exciter: cam`` (the default) drives the rig's tyre with a physical cam of
+    eccentricity ``h_cam_m`` turned along eq. 3.70 by ``theta_amp_rad``, ``f_r_hz``
+    and ``start_periods``; both models then see that cam's exact profile
+    (``roads.cam_road_height``), so ``h_e_m`` (eq. 3.69's term, a geometric term of
+    the thesis's own cam) has no meaning there and is refused. ``exciter: post``
+    drives both models with eq. 3.69 itself (``h_e_m`` default 0.15 mm). A cam the
+    rig cannot have is refused: its eccentricity must stay inside the 36 mm disc,
+    and the cam servo (MG996R, 6.16 rad/s no-load at 4.8 V) must be able to turn it
+    at eq. 3.70's peak speed theta_amp_rad * 2 pi f_r_hz.
+    """
 
     type: Literal["bump"]
-    h_cam_m: float = Field(5e-3, gt=0)
-    h_e_m: float = Field(0.15e-3, ge=0)
-    f_r_hz: float = Field(1.984, gt=0)
-    theta_amp_rad: float = Field(0.3708, gt=0, le=math.pi / 2)
-    start_periods: float = Field(6.0, ge=0)
+    # Declared first so that the field checks below know the exciter.
     exciter: Literal["cam", "post"] = "cam"
+    h_cam_m: float = Field(5e-3, gt=0)
+    # None: 0.15 mm with the post exciter (eq. 3.69); must stay unset with the cam.
+    h_e_m: float | None = Field(None, ge=0)
+    f_r_hz: float = Field(1.984, gt=0)
+    theta_amp_rad: float = Field(0.3708, gt=0, le=math.pi / 2, validate_default=True)
+    start_periods: float = Field(6.0, ge=0)
+
+    @field_validator("h_cam_m")
+    @classmethod
+    def _cam_eccentricity(cls, v, info):
+        from .roads import CAM_RADIUS, TYRE_RADIUS
+
+        if info.data.get("exciter") == "cam" and not v < CAM_RADIUS:
+            raise ValueError(
+                f"the cam exciter cannot make this road: a cam of {v * 1e3:g} mm "
+                f"eccentricity does not fit the rig's {CAM_RADIUS * 1e3:g} mm cam disc (its "
+                f"axis must lie inside the disc; tyre sphere {TYRE_RADIUS * 1e3:g} mm); "
+                f"use h_cam_m < {CAM_RADIUS} m, or road.exciter=post for eq. 3.69 with any "
+                f"height")
+        return v
+
+    @field_validator("h_e_m")
+    @classmethod
+    def _no_offset_on_the_cam(cls, v, info):
+        if v is not None and info.data.get("exciter") == "cam":
+            raise ValueError(
+                "the cam exciter ignores it: a physical cam's road follows from its "
+                "eccentricity h_cam_m and radii (the thesis's h_e is a geometric term of its "
+                "own 5 mm cam, not a free offset); remove road.h_e_m, or set "
+                "road.exciter=post to drive eq. 3.69 with it")
+        return v
+
+    @field_validator("theta_amp_rad")
+    @classmethod
+    def _cam_servo_speed(cls, v, info):
+        from .actuators import MG996R_4V8
+
+        f_r = info.data.get("f_r_hz")
+        if info.data.get("exciter") == "cam" and f_r is not None:
+            peak = v * 2.0 * math.pi * f_r
+            limit = MG996R_4V8["no_load_speed"]
+            if peak > limit:
+                raise ValueError(
+                    f"the cam servo cannot turn the cam that fast: eq. 3.70 peaks at "
+                    f"theta_amp_rad * 2 pi f_r_hz = {peak:.3f} rad/s, above the MG996R's "
+                    f"no-load {limit:.2f} rad/s (4.8 V); lower road.theta_amp_rad or "
+                    f"road.f_r_hz, or use road.exciter=post")
+        return v
 
 
 class HighwayRoad(_Strict):

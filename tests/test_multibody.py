@@ -71,7 +71,9 @@ def test_bump_run_is_clean(post_runs, name):
     dg = tr.diagnostics
     assert dg["max_loop_residual_m"] < 1e-6
     assert all(v == 0 for v in dg["mujoco_warnings"].values()), dg["mujoco_warnings"]
-    assert dg["tyre_liftoff_s"] == 0.0 and dg["end_stop_s"] == 0.0
+    # Lift-off is the contact force at zero (metrics' 1 mN rule); stops come per sample.
+    assert np.min(tr.tyre_force) > 1.0
+    assert not np.any(tr.strut_stop) and not np.any(tr.arm_stop)
     # The post is at eq. 3.69's height at every sample (set there, linear between).
     np.testing.assert_allclose(tr.z_r, CamBump().height(tr.t), atol=1e-12)
     assert dg["steps"] == round(DURATION / mb.DEFAULT_TIMESTEP)
@@ -98,13 +100,16 @@ def test_equilibrium_is_the_table_angle(post_runs, name):
 
 @pytest.mark.parametrize("name", ["C1", "C2"])
 def test_static_tyre_deflection_is_load_over_kt(post_runs, name):
-    # Closed form: static tyre force (m_s + m_u) g (the contact body rides on the
-    # exciter), deflection = load / k_t = 2.19 mm (SPEC section 5's y3_max).
+    # Closed form: the tyre spring carries (m_s + m_u) g (the contact body rides on
+    # the exciter), deflection = load / k_t = 2.19 mm (SPEC section 5's y3_max); the
+    # road carries that plus the contact body's own weight (the Trace's tyre_force is
+    # the contact's normal force).
     cfg, tr = CFGS[name], post_runs[name]
     load = (cfg.m_s + cfg.m_u) * G_ACC
-    assert tr.tyre_force[0] == pytest.approx(load, rel=1e-5)
-    assert tr.diagnostics["static_tyre_force_n"] / cfg.k_t == pytest.approx(cfg.y3_max,
-                                                                            abs=0.01e-3)
+    spring = tr.diagnostics["static_tyre_spring_force_n"]
+    assert spring == pytest.approx(load, rel=1e-5)
+    assert spring / cfg.k_t == pytest.approx(cfg.y3_max, abs=0.01e-3)
+    assert tr.tyre_force[0] == pytest.approx(load + mb.CONTACT_MASS * G_ACC, rel=1e-5)
 
 
 @pytest.mark.parametrize("name", ["C1", "C2"])
@@ -126,7 +131,7 @@ def test_cam_road_matches_eq_3_69(cam_run):
     assert dg["cam_road_rms_diff_rel_peak"] < 0.02
     # The contact holds: the tyre's contact body follows the cam's surface to 1 um.
     assert dg["max_contact_penetration_change_m"] < 1e-6
-    assert dg["tyre_liftoff_s"] == 0.0
+    assert np.min(cam_run.tyre_force) > 1.0
 
 
 def test_cam_servo_speed_and_torque(cam_run):
