@@ -71,16 +71,19 @@ def collect_mujoco_warnings():
         mujoco.set_mju_user_warning(previous)
 
 
-def warning_summary(d: mujoco.MjData | None, messages: list[str]) -> str:
-    """One line: each MuJoCo warning type with its count (``d.warning[i].number``),
-    the number of messages MuJoCo emitted and the first of them; '' if none."""
+def warning_summary(d: mujoco.MjData | None, messages: list[str] | None = None) -> str:
+    """One line: each MuJoCo warning type with its count (``d.warning[i].number``)
+    and, if ``messages`` is given, how many messages MuJoCo emitted and the first of
+    them; '' if there is nothing to say."""
     counts = _warning_counts(d) if d is not None else {}
     parts = [f"{k} x{v}" for k, v in counts.items() if v > 0]
     if not parts and not messages:
         return ""
-    first = f"; first: {messages[0].strip()!r}" if messages else ""
-    return (f"MuJoCo warnings: {', '.join(parts) or 'none counted in the run data'} "
-            f"({len(messages)} message{'s' if len(messages) != 1 else ''}{first})")
+    line = f"MuJoCo warnings: {', '.join(parts) or 'none counted in the run data'}"
+    if messages:
+        n = len(messages)
+        line += f" ({n} message{'s' if n != 1 else ''}; first: {messages[0].strip()!r})"
+    return line
 
 
 class SimulationDiverged(RuntimeError):
@@ -332,7 +335,7 @@ def _check_finite(d: mujoco.MjData, t: float, where: str) -> None:
     if bad or not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
         raise SimulationDiverged(
             f"the multibody simulation diverged during {where} at t = {t:.4f} s "
-            f"({warning_summary(d, []) or 'no MuJoCo warning'}; non-finite state)")
+            f"({warning_summary(d) or 'no MuJoCo warning'}; non-finite state)")
 
 
 def _check_run(d: mujoco.MjData, recorded: np.ndarray, first: int, t: float,
@@ -442,11 +445,12 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
                      f"{'s' if len(messages) != 1 else ''}; first: {messages[0].strip()!r}]"
                      if messages else "")
             raise SimulationDiverged(f"{exc}{extra}") from None
-    summary = warning_summary(None, messages)
+    summary = ""
     if messages:
         counts = {k: v for k, v in trace.diagnostics["mujoco_warnings"].items() if v}
         summary = (f"MuJoCo warnings: {', '.join(f'{k} x{v}' for k, v in counts.items())} "
-                   f"({len(messages)} messages; first: {messages[0].strip()!r})")
+                   f"({len(messages)} message{'s' if len(messages) != 1 else ''}; first: "
+                   f"{messages[0].strip()!r})")
         print(f"savgs-rig: {summary}", file=sys.stderr)
     trace.diagnostics["mujoco_warning_summary"] = summary
     return trace

@@ -19,8 +19,10 @@ The chain after that (controller, SAVGS block, actuator model) is the same
 the link hinge along the actuator's angle (reaching it at the next control
 instant), and the actuator model sees the rig's measured strut force as its load
 (T_SL = -F dl/d alpha, eq. 3.3, with dl/d alpha tabulated at the equilibrium arm
-angle). The torque reported in the summary is the rig's own reaction on the
-link hinge.
+angle). The torque reported in the summary is the torque the rig's drive applies
+to the link hinge (``multibody``: the armature's reaction, inertia and constraint
+terms included), positive along increasing link rotation; the power is that
+torque times the link speed, positive when the actuator delivers power to the link.
 
 The per-step work is plain float arithmetic on uniform tables (no numpy calls):
 the control call has to cost less than a physics step (``bench_active``).
@@ -210,5 +212,9 @@ class RigController:
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
         trace.diagnostics["controller_kind"] = self.drive.kind
         trace.diagnostics["control_dt_s"] = self.dt
+        # The load the actuator model was given (T_SL = -F dl/d alpha from the measured
+        # strut force), held over each control period: the rig's own drive torque
+        # (trace.link_torque) is the check on it.
         trace.diagnostics["series"] = dict(trace.diagnostics.get("series", {}),
-                                           lqr_state=np.asarray(self.states)[idx])
+                                           lqr_state=np.asarray(self.states)[idx],
+                                           actuator_load_torque=a["link_torque"][idx])

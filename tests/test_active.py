@@ -321,10 +321,18 @@ def test_control_rate_is_independent_of_the_physics_step():
 
 def test_random_road_on_the_post_reports_lift_off():
     # highway-post-c1: the rig survives the thesis's road at the mini rig's speed and
-    # reports the time the tyre spent off the road (SPEC section 5).
-    scn, _, _ = load_scenario(ROOT / "scenarios" / "highway-post-c1.yaml", ["duration_s=1.5"])
+    # its tyre lifts off (SPEC section 5: "check wheel lift-off (tyre force reaching
+    # zero) in the multibody model"). The Trace's tyre_force is the contact's normal
+    # force, exactly 0 off the road: measured 0.542 s of the 6 s below metrics' 1 mN
+    # (the tyre spring's own force never reaches zero: it is the wrong signal).
+    # Pinned loosely, 0.3-0.8 s: the count moves with the step and the seed's details.
+    scn, _, _ = load_scenario(ROOT / "scenarios" / "highway-post-c1.yaml")
     setup, tr, _ = runner.execute(scn)
+    dt = float(tr.t[1] - tr.t[0])
+    off = float(np.sum(tr.tyre_force[:-1] <= 1e-3) * dt)
+    assert 0.3 <= off <= 0.8, off
+    assert np.all(tr.tyre_force >= 0.0)
+    spring = tr.diagnostics["series"]["tyre_spring_force"]
+    assert np.min(spring) > 0.0   # the difference the contact force makes
     s = runner.summarise(setup, tr, scenario_path="x", total_wall_s=0.0)
-    dg = s["diagnostics"]
-    assert 0.0 <= dg["tyre_liftoff_s"] <= 1.5 and isinstance(dg["tyre_liftoff"], bool)
-    assert dg["max_loop_residual_m"] < 1e-5 and s["link"]["within_limits"]
+    assert s["diagnostics"]["max_loop_residual_m"] < 1e-5 and s["link"]["within_limits"]

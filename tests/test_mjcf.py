@@ -160,3 +160,33 @@ def test_cam_radii_reproduce_the_thesis_offset_h_e():
     th = 2 * 0.3708
     extra = math.sqrt(s**2 - (e * math.cos(th))**2) - math.sqrt(s**2 - e**2)
     assert extra == pytest.approx(0.15e-3 * math.sin(th), rel=0.05)
+
+
+def test_one_mg996r_definition_and_no_unused_link_actuator():
+    # SPEC section 10: the MG996R at 4.8 V, 0.17 s/60 deg (6.16 rad/s) and 9.4 kgf cm
+    # (0.922 N m); the cam check and the link's servo model use the same numbers.
+    from savgs_rig.actuators import ServoMG996R
+
+    lim = ServoMG996R().limits
+    assert mb.MG996R_NO_LOAD_SPEED == pytest.approx((math.pi / 3) / 0.17, rel=1e-12)
+    assert mb.MG996R_STALL_TORQUE == pytest.approx(9.4 * 0.0980665, rel=1e-12)
+    assert (mb.MG996R_NO_LOAD_SPEED, mb.MG996R_STALL_TORQUE) == (lim.max_speed, lim.max_torque)
+    # The link is driven kinematically (qvel at control instants): no actuator in the
+    # model, and the committed file says so.
+    assert mb.build_rig(C1, exciter="cam").model.nu == 0
+    text = (ROOT / "models" / "savgs_rig_c1.xml").read_text()
+    assert "<motor" not in text and "<general" not in text and "its qvel is set" in text
+
+
+def test_cam_of_another_eccentricity_is_built_with_it():
+    # The cam's axis sits so that the tyre sphere rests on the disc at z = r:
+    # axis height r - sqrt(S^2 - e^2); the disc's centre is e from the axis.
+    e, s = 2.5e-3, mb.CAM_RADIUS + mb.TYRE_RADIUS
+    rig = mb.build_rig(C1, exciter="cam", cam_eccentricity=e)
+    m = rig.model
+    cam = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "cam")
+    disc = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "cam_disc")
+    assert m.body_pos[cam][2] == pytest.approx(mb.TYRE_RADIUS - math.sqrt(s**2 - e**2), abs=1e-12)
+    assert m.geom_pos[disc][0] == pytest.approx(e, abs=1e-12)
+    with pytest.raises(ValueError, match="eccentricity"):
+        mb.rig_layout(C1, cam_eccentricity=0.05)
