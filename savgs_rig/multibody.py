@@ -39,7 +39,8 @@ _POSE_BODIES = {"chassis": "chassis", "lower_arm": "lower_arm", "upper_arm": "up
                 "knuckle": "knuckle", "link": "link", "wheel": "wheel"}
 
 # Contact force below which the tyre counts as lifted off [N] (the touch sensor
-# reads exactly 0 without contact; 1 mN is far below the 6.4 N static load).
+# reads exactly 0 without contact; 1 mN is far below the 6.4 N static load). The
+# rig reports the force (Trace.tyre_force); metrics applies this rule to it.
 LIFTOFF_FORCE = 1e-3
 
 # A loop residual above this [m] means the step no longer resolves the constraints

@@ -90,7 +90,9 @@ class CamBump:
     f_r : float  Cam motion frequency [Hz] (1.984).
     theta_amp : float  Half the cam's angle swing [rad] (0.3708).
     start_periods : float  Bump starts after this many periods T (6).
-    profile : str  ``"eq_3_69"`` or ``"cam_geometry"``.
+    profile : str  ``"cam_geometry"`` (default: the rig's default exciter is the cam,
+        so ``CamBump()`` is the road a default bump scenario applies) or ``"eq_3_69"``
+        (what ``runner.road_for`` gives a bump on the post exciter).
     radius_sum : float  Cam radius plus tyre radius [m] (cam geometry only).
     """
 
@@ -99,7 +101,7 @@ class CamBump:
     f_r: float = 1.984
     theta_amp: float = 0.3708
     start_periods: float = 6.0
-    profile: str = "eq_3_69"
+    profile: str = "cam_geometry"
     radius_sum: float = CAM_RADIUS + TYRE_RADIUS
 
     def __post_init__(self):

@@ -30,8 +30,10 @@ def test_default_cam_follows_eq_3_69_and_a_half_cam_does_not():
     # about 4 % below eq. 3.69 with h_e = 0.15 mm (the brief's figure).
     full = roads.CamBump(profile="cam_geometry")
     assert full.bump_height == pytest.approx(cam_closed_form(5e-3, THETA_PK), rel=1e-12)
-    assert roads.CamBump().bump_height == pytest.approx(3.479e-3, abs=1e-6)
-    assert full.bump_height / roads.CamBump().bump_height - 1 == pytest.approx(2.4e-4, abs=2e-5)
+    formula5 = roads.CamBump(profile="eq_3_69")
+    assert formula5.bump_height == pytest.approx(3.479e-3, abs=1e-6)
+    assert full.bump_height / formula5.bump_height - 1 == pytest.approx(2.4e-4, abs=2e-5)
+    assert roads.CamBump() == full  # the default bump is the default cam's road
     half = roads.CamBump(h_cam=2.5e-3, profile="cam_geometry")
     formula = (2.5e-3 + 0.15e-3) * math.sin(THETA_PK)
     assert half.bump_height / formula - 1 == pytest.approx(-0.042, abs=0.005)

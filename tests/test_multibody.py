@@ -14,6 +14,7 @@ from savgs_rig.configuration import C1, C2, G_ACC
 from savgs_rig.roads import CamBump, SineRoad
 
 CFGS = {"C1": C1, "C2": C2}
+POST_BUMP = CamBump(profile="eq_3_69")  # the post drives eq. 3.69 itself
 DURATION = 8.0  # the thesis's bump runs, t = 0..8 s (SPEC section 5)
 
 
@@ -39,7 +40,7 @@ def rms(x):
 
 @pytest.fixture(scope="module")
 def post_runs():
-    return {n: mbody.simulate_multibody(c, CamBump(), duration=DURATION, exciter="post")
+    return {n: mbody.simulate_multibody(c, POST_BUMP, duration=DURATION, exciter="post")
             for n, c in CFGS.items()}
 
 
@@ -57,7 +58,7 @@ def test_passive_bump_post_agrees_with_linear_model(post_runs, name, form):
     cfg, tr = CFGS[name], post_runs[name]
     a, d = cfg.alpha_la_eq, cfg.nominal_link
     k = kin.k_eq_simple(cfg, a, d) if form == "k_R2" else kin.k_eq_full(cfg, a, d)
-    acc, x1, x2 = linear_reference(cfg, CamBump(), tr.t, k)
+    acc, x1, x2 = linear_reference(cfg, POST_BUMP, tr.t, k)
     assert rms(tr.body_acc) == pytest.approx(rms(acc), rel=0.01)
     assert rms(tr.susp_defl) == pytest.approx(rms(x1), rel=0.03)
     assert rms(tr.tyre_defl) == pytest.approx(rms(x2), rel=0.03)
@@ -75,7 +76,7 @@ def test_bump_run_is_clean(post_runs, name):
     assert np.min(tr.tyre_force) > 1.0
     assert not np.any(tr.strut_stop) and not np.any(tr.arm_stop)
     # The post is at eq. 3.69's height at every sample (set there, linear between).
-    np.testing.assert_allclose(tr.z_r, CamBump().height(tr.t), atol=1e-12)
+    np.testing.assert_allclose(tr.z_r, POST_BUMP.height(tr.t), atol=1e-12)
     assert dg["steps"] == round(DURATION / mb.DEFAULT_TIMESTEP)
     # Deflections are zeroed at the equilibrium the run starts from.
     assert abs(tr.z_s[0]) < 1e-9 and abs(tr.z_u[0]) < 1e-9 and abs(tr.body_acc[0]) < 1e-4
@@ -145,7 +146,8 @@ def test_cam_servo_speed_and_torque(cam_run):
 
 
 def test_cam_run_agrees_with_linear_model(cam_run):
-    # The cam's road is eq. 3.69 to 0.1 % rms, so the cam run meets the same bar.
+    # The linear model driven by the cam's own profile (CamBump's default, the road
+    # the rig's cam makes) meets the post's bar.
     cfg = C1
     k = kin.k_eq_full(cfg, cfg.alpha_la_eq, cfg.nominal_link)
     acc, x1, x2 = linear_reference(cfg, CamBump(), cam_run.t, k)
