@@ -8,6 +8,7 @@ recording) is shared.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 

@@ -14,6 +14,7 @@ import pytest
 from savgs_rig import metrics, roads, runner
 from savgs_rig.cli import main
 from savgs_rig.scenario import ScenarioError, load_scenario
+from savgs_rig.summary import to_dict
 
 S = 0.036 + 0.020  # cam radius + tyre sphere radius [m] (the rig's, SPEC section 6)
 THETA_PK = 2 * 0.3708  # eq. 3.70's peak angle
@@ -79,7 +80,7 @@ def half_cam_runs():
                     f"model={model}", "controller.type=passive", f"road.h_cam_m={h}"])
                 setup, tr, _ = runner.execute(scn)
                 out[name, h, model] = (runner.road_block(scn, setup.road),
-                                       metrics.rms_block(tr), tr)
+                                       to_dict(metrics.rms_block(tr)), tr)
     return out
 
 
