@@ -69,7 +69,10 @@ def time_where(mask, t) -> float:
     t = np.asarray(t, dtype=float)
     if mask.size < 2:
         return 0.0
-    return float(np.sum(np.diff(t)[mask[:-1]]))
+    steps = np.diff(t)
+    if np.ptp(steps) <= 1e-9 * steps[0]:  # a uniform grid (every model's): count x step
+        return float(np.count_nonzero(mask[:-1]) * ((t[-1] - t[0]) / (t.size - 1)))
+    return float(np.sum(steps[mask[:-1]]))
 
 
 def liftoff_s(trace: Trace) -> float:
