@@ -271,3 +271,285 @@ def test_summary_records_only_the_controller_settings_the_design_applied(tmp_pat
     s = json.loads((out2 / "summary.json").read_text())
     assert s["controller_settings"]["regularisation"] == pytest.approx(1e-6)
     assert "link_stroke_weight" not in s["controller_settings"]
+
+
+# --- boundaries and exact content (each kills a mutant that survived; see
+# notes/mutation-testing.md) --------------------------------------------------------
+
+def _flat(value: float, n: int = 2) -> Trace:
+    """A trace whose every signal is the constant ``value``: its rms is exactly
+    |value| (sqrt((v^2 + v^2) / 2) is exact in IEEE arithmetic), so a rule can be
+    tested exactly at its limit."""
+    t = np.arange(n) * DT
+    c = np.full(n, value)
+    z = np.zeros(n)
+    return Trace(t=t, z_r=z, dz_r=z, z_s=z, z_u=z, dz_s=z, dz_u=z, body_acc=c,
+                 susp_defl=c, strut_defl=c, tyre_defl=c, tyre_force=np.full(n, 6.4),
+                 strut_stop=np.zeros(n, bool), arm_stop=np.zeros(n, bool))
+
+
+def test_rules_hold_exactly_at_their_limits():
+    # "rms <= y_max/3": a run exactly at the limit is inside it (SPEC section 5).
+    c = metrics.constraints(_flat(CFG.y2_max / 3.0), CFG)
+    assert c.susp_defl_ok is True and c.rattle_space_ok is True
+    c = metrics.constraints(_flat(CFG.y3_max / 3.0), CFG)
+    assert c.tyre_defl_ok is True
+    c = metrics.constraints(_flat(CFG.y2_max), CFG)
+    assert c.susp_defl_ok_thesis is True and c.susp_defl_peak_ok is True
+    c = metrics.constraints(_flat(CFG.y3_max), CFG)
+    assert c.tyre_defl_ok_thesis is True and c.tyre_defl_peak_ok is True
+    assert c.tyre_defl_peak_m == CFG.y3_max and c.tyre_defl_max_m == CFG.y3_max
+    assert c.liftoff_force_n == metrics.LIFTOFF_FORCE_N
+    # Peak exactly at y2_max with the rms inside the 99.7 % rule: still inside.
+    tr = _trace(susp_amp=0.0)
+    tr.susp_defl = np.zeros(T.size)
+    tr.susp_defl[3] = CFG.y2_max
+    assert metrics.constraints(tr, CFG).rattle_space_ok is True
+
+
+def test_a_force_exactly_at_the_threshold_counts_as_lifted_off():
+    force = np.full(T.size, 6.4)
+    force[10] = metrics.LIFTOFF_FORCE_N
+    assert metrics.liftoff_s(_trace(force=force)) == pytest.approx(DT, abs=1e-15)
+
+
+def test_time_where_on_short_and_integer_inputs():
+    assert metrics.time_where([True], [0.0]) == 0.0
+    assert metrics.time_where([], []) == 0.0
+    assert metrics.time_where([True, False], [0.0, 0.5]) == 0.5
+    # A 0/1 integer mask is a truth mask, not an index array.
+    assert metrics.time_where([0, 1, 1, 0], [0.0, 1.0, 2.0, 3.0]) == 2.0
+    # A non-uniform grid: each true sample stands for its own interval.
+    assert metrics.time_where([True, False, True, False], [0.0, 0.1, 0.4, 1.0]) == \
+        pytest.approx(0.1 + 0.6)
+
+
+def test_one_stop_alone_breaks_end_stop_ok():
+    for which in ("strut_stop", "arm_stop"):
+        mask = np.zeros(T.size, bool)
+        mask[50] = True
+        c = metrics.constraints(_trace(**{which: mask}), CFG)
+        assert c.end_stop_ok is False
+
+
+def test_improvement_pc_is_eq_3_67_and_normalised_rms_divides_by_root_v():
+    assert metrics.improvement_pct(0.75, 1.0) == pytest.approx(25.0, abs=1e-12)
+    assert metrics.improvement_pct(1.5, 1.0) == pytest.approx(-50.0, abs=1e-12)
+    assert metrics.improvement_pct(None, 1.0) is None
+    assert metrics.improvement_pct(1.0, None) is None
+    assert metrics.improvement_pct(1.0, 0.0) is None
+    n = metrics.normalised({"a": 2.0, "b": None}, 4.0)
+    assert n == {"a": 1.0, "b": None}
+    assert metrics.normalised({"a": 2.0}, None) is None
+    r = metrics.rms_block(_trace())
+    assert r.control_u is None  # a signal the trace does not have
+
+
+def test_improvement_against_the_other_configuration():
+    p = {"rms": {"body_acc": 0.1, "susp_defl": 1e-3, "strut_defl": 1e-3, "tyre_defl": 2e-4}}
+    a = {"rms": {"body_acc": 0.05, "susp_defl": 2e-3, "strut_defl": 0.5e-3,
+                 "tyre_defl": 1e-4}}
+    o = {"configuration": "C2",
+         "rms": {"body_acc": 0.2, "susp_defl": 4e-3, "strut_defl": 1e-3, "tyre_defl": 4e-4}}
+    imp = metrics.compare_block(p, a, o)
+    assert imp["body_acc"] == pytest.approx(50.0) and imp["susp_defl"] == pytest.approx(-100.0)
+    assert imp["vs_other_configuration"] == {
+        "configuration": "C2", "body_acc": pytest.approx(75.0), "susp_defl": pytest.approx(50.0),
+        "strut_defl": pytest.approx(50.0), "tyre_defl": pytest.approx(75.0)}
+
+
+def test_equal_runs_are_not_worse_and_exactly_the_required_gain_passes():
+    passive = _summary(_trace())
+    same = _summary(_trace(), link=_link())
+    checks = _checks(passive, same)
+    assert checks["tyre_defl"].passed and checks["tyre_liftoff"].passed
+    assert checks["body_acc"].passed  # 0 % improvement against a 0 % requirement
+    # Exactly the required improvement: compute the requirement from the runs.
+    passive, active = _pair()
+    imp = metrics.compare_block(passive, active)["body_acc"]
+    assert _checks(passive, active, imp)["body_acc"].passed
+
+
+def test_passive_at_a_stop_active_there_longer_fails():
+    short = np.zeros(T.size, bool)
+    short[5] = True
+    longer = short.copy()
+    longer[6:9] = True
+    passive = _summary(_trace(strut_stop=short))
+    _, active = _pair(strut_stop=longer)
+    assert not _checks(passive, active)["strut_stop"].passed
+
+
+def test_one_model_reporting_stops_and_the_other_not_gets_no_pass():
+    passive, active = _pair()
+    passive["constraints"]["arm_stop_s"] = None  # active reports 0, passive cannot tell
+    c = _checks(passive, active)["arm_stop"]
+    assert not c.passed and c.rule.endswith("(the model does not report it)")
+
+
+def test_rattle_space_against_a_breaking_passive_needs_rms_and_peak_both():
+    amp = 1.2 * CFG.y2_max / 3.0 * math.sqrt(2)
+    passive = _summary(_trace(susp_amp=amp))
+    tr = _trace(susp_amp=amp * 0.99, acc_amp=0.05)     # smaller rms ...
+    tr.susp_defl = tr.susp_defl.copy()
+    tr.susp_defl[7] = amp * 1.5                        # ... but a larger peak
+    active = _summary(tr, link=_link())
+    assert not _checks(passive, active)["rattle_space"].passed
+
+
+def test_check_records_are_exact():
+    # The compare table and compare.json show these fields: pin each one for a known
+    # pair (values from the closed-form rms A/sqrt(2) of the synthetic traces).
+    passive, active = _pair()
+    checks = _checks(passive, active, 10.0)
+    root2 = math.sqrt(2)
+    y2 = CFG.y2_max
+    expected = {
+        "body_acc": (0.1 / root2, 0.05 / root2, 0.9 * 0.1 / root2, "m/s^2",
+                     "rms improvement over passive >= 10 %"),
+        "tyre_defl": (0.2e-3 / root2, 0.2e-3 / root2, 0.2e-3 / root2, "m",
+                      "rms not larger than passive's"),
+        "tyre_liftoff": (0.0, 0.0, 0.0, "s", "lifted off no longer than passive"),
+        "strut_stop": (0.0, 0.0, 0.0, "s",
+                       "no end stop of the strut stroke that passive did not touch"),
+        "arm_stop": (0.0, 0.0, 0.0, "s",
+                     "no end stop of the lower-arm travel that passive did not touch"),
+        "rattle_space": (1e-3 / root2, 1e-3 / root2, y2 / 3.0, "m",
+                         "susp_defl rms <= y2_max/3 and peak <= y2_max"),
+        "link_range": (None, 1.9, math.radians(160), "rad",
+                       "link angle inside the scenario's link range"),
+        "link_speed": (None, 1.0, 6.16, "rad/s",
+                       "link speed peak within the actuator's no-load speed"),
+        "link_torque": (None, 0.05, 0.922, "N m",
+                        "link torque peak within the actuator's stall torque"),
+    }
+    for name, (p, a, limit, unit, rule) in expected.items():
+        c = checks[name]
+        got = (c.passive, c.active, c.limit)
+        for g, e in zip(got, (p, a, limit), strict=True):
+            assert (g is None and e is None) or g == pytest.approx(e, rel=3e-4), (name, got)
+        assert (c.unit, c.rule, c.passed) == (unit, rule, True), name
+    # Passive breaking the rattle rule: the rule text says what active is held to.
+    amp = 1.2 * y2 / 3.0 * root2
+    c = _checks(_summary(_trace(susp_amp=amp)), _pair(susp_amp=amp)[1])["rattle_space"]
+    assert c.rule == ("susp_defl rms <= y2_max/3 and peak <= y2_max, or (passive breaks it) "
+                      "rms and peak not larger than passive's")
+    # Missing link data is named as such in the reasons.
+    passive, active = _pair(link={})
+    results = verdict.checks(passive, active, metrics.compare_block(passive, active), 0.0)
+    assert not any(c.passed for c in results if c.name.startswith("link_"))
+
+
+def test_failure_reasons_name_the_check_rule_and_values():
+    passive, active = _pair(tyre_amp=0.4e-3)
+    results = verdict.checks(passive, active, metrics.compare_block(passive, active), 0.0)
+    reasons = verdict.failure_reasons(results)
+    r2 = math.sqrt(2)
+    assert reasons == [f"tyre_defl: rms not larger than passive's (passive "
+                       f"{0.2e-3 / r2:.4g}, active {0.4e-3 / r2:.4g} m)"]
+    link = _pair(link=_link(broken=["speed"]))
+    res = verdict.checks(*link, metrics.compare_block(*link), 0.0)
+    assert verdict.failure_reasons(res) == [
+        "link_speed: link speed peak within the actuator's no-load speed "
+        "(passive n/a, active 1 rad/s)"]
+
+
+def _round_result(other=True):
+    scn = validate_scenario({"name": "demo", "configuration": "C1", "duration_s": 2.0,
+                             "timestep_s": 1e-3, "road": {"type": "bump"},
+                             "controller": {"type": "lqr"}}, "demo.yaml")
+    passive, active = _pair()
+    # Round numbers so the expected text below is written by hand.
+    passive["rms"].update(body_acc=0.1, susp_defl=1e-3, strut_defl=1e-3, tyre_defl=2e-4)
+    active["rms"].update(body_acc=0.05, susp_defl=2e-3, strut_defl=0.5e-3, tyre_defl=1e-4)
+    o = {"configuration": "C2", "rms": {"body_acc": 0.2, "susp_defl": 4e-3,
+                                        "strut_defl": 1e-3, "tyre_defl": 4e-4}}
+    return comparison_result(scn, "demo.yaml", passive, active, o if other else None, 10.0)
+
+
+def test_compare_json_fields_and_the_printed_table():
+    r = _round_result()
+    assert r["schema"] == "savgs-rig.compare/2"
+    assert r["scenario"] == {"name": "demo", "path": "demo.yaml"}
+    assert r["other_passive"]["configuration"] == "C2"
+    assert r["improvement_pct"]["vs_other_configuration"]["body_acc"] == pytest.approx(75.0)
+    assert r["model"] == "linear" and r["configuration"] == "C1"
+    assert r["min_improvement_pct"] == 10.0 and r["passed"] is True and r["reasons"] == []
+    lines = format_comparison(r).splitlines()
+    assert lines[0] == "demo: linear C1, passive vs active"
+    assert lines[1] == "  rms            passive     active     PC %   PC vs C2 %"
+    assert lines[2] == "  body_acc           0.1       0.05    50.00        75.00  [m/s^2]"
+    assert lines[3] == "  susp_defl            1          2  -100.00        50.00  [mm]"
+    assert lines[4] == "  strut_defl           1        0.5    50.00        50.00  [mm]"
+    assert lines[5] == "  tyre_defl          0.2        0.1    50.00        75.00  [mm]"
+    assert lines[6] == "  check             passive     active      limit  unit   verdict"
+    assert lines[7] == ("  body_acc              0.1       0.05       0.09  m/s^2  ok  (rms "
+                        "improvement over passive >= 10 %)")
+    assert lines[8] == ("  tyre_defl          0.0002     0.0001     0.0002  m      ok  (rms not "
+                        "larger than passive's)")
+    assert lines[13] == ("  link_range            n/a        1.9      2.793  rad    ok  (link "
+                         "angle inside the scenario's link range)")
+    assert lines[-1] == "  verdict (min improvement 10 %): PASSED"
+    assert not any("cap on the link speed" in ln for ln in lines)  # no time at the cap
+    capped = _round_result()
+    capped["command_speed_cap_s"] = 0.5
+    assert format_comparison(capped).splitlines()[-2] == (
+        "  note: the design spent 0.5 s at the SAVGS block's cap on the link speed command "
+        "(part of its gain comes from that saturation)")
+    plain = format_comparison(_round_result(other=False)).splitlines()
+    assert plain[1] == "  rms            passive     active     PC %"
+    assert plain[2] == "  body_acc           0.1       0.05    50.00  [m/s^2]"
+    failed = _round_result()
+    failed["passed"], failed["reasons"] = False, ["a", "b"]
+    assert format_comparison(failed).splitlines()[-1] == \
+        "  verdict (min improvement 10 %): FAILED: a; b"
+
+
+def test_time_where_grid_rules():
+    # A grid that does not start at 0 (count x step uses the span, not the end time).
+    assert metrics.time_where([True, True, False], [5.0, 5.5, 6.0]) == 1.0
+    # Non-uniform steps whose spread is below the first step: still summed per interval.
+    assert metrics.time_where([True, False, True, False], [0.0, 1.0, 1.5, 3.0]) == 2.5
+    # A stop of exactly 1 s on one side only breaks end_stop_ok.
+    mask = np.zeros(T.size, bool)
+    mask[:1000] = True
+    for which in ("strut_stop", "arm_stop"):
+        c = metrics.constraints(_trace(**{which: mask}), CFG)
+        assert getattr(c, which + "_s") == 1.0 and c.end_stop_ok is False
+
+
+def test_non_finite_link_data_fails_every_link_check_and_prints_fail():
+    passive, active = _pair(link=_link(broken=["non-finite"]))
+    checks = _checks(passive, active)
+    assert [n for n, c in checks.items() if not c.passed] == ["link_range", "link_speed",
+                                                               "link_torque"]
+    r = _round_result()
+    r["checks"][0]["passed"] = False
+    assert format_comparison(r).splitlines()[7].split()[5] == "FAIL"
+
+
+def test_undefined_improvement_prints_n_a_in_its_row():
+    r = _round_result()
+    r["improvement_pct"]["body_acc"] = None
+    r["improvement_pct"]["vs_other_configuration"]["tyre_defl"] = None
+    lines = format_comparison(r).splitlines()
+    assert lines[2] == "  body_acc           0.1       0.05      n/a        75.00  [m/s^2]"
+    assert lines[5] == "  tyre_defl          0.2        0.1    50.00          n/a  [mm]"
+
+
+def test_run_comparison_records_the_scenario_path_in_every_run():
+    from savgs_rig.compare import run_comparison
+
+    scn = validate_scenario({"name": "quick", "configuration": "C1", "duration_s": 1.0,
+                             "timestep_s": 1e-3, "road": {"type": "bump", "start_periods": 0},
+                             "controller": {"type": "lqr"}}, "quick.yaml")
+    r, traces = run_comparison(scn, scenario_path="quick.yaml", min_improvement=0.0)
+    assert set(traces) == {"passive", "active"}
+    assert traces["passive"].link_angle is None and traces["active"].link_angle is not None
+    for key in ("passive", "active", "other_passive"):
+        assert r[key]["scenario"]["path"] == "quick.yaml"
+        assert 0 < r[key]["diagnostics"]["total_wall_s"] < 120  # seconds of this run
+    assert r["scenario"]["path"] == "quick.yaml"
+    assert r["other_passive"]["configuration"] == "C2"
+    r, _ = run_comparison(scn, scenario_path="quick.yaml", other_configuration=False)
+    assert r["other_passive"] is None and r["min_improvement_pct"] == 0.0  # the default
