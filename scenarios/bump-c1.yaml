@@ -1,11 +1,12 @@
 # Bump, configuration 1, link case 1 (20-160 deg): the thesis's multibody study (chapter 4).
 #
-# Default model: linear (`savgs-rig run` is the linear study); the rig with --set
-# model=multibody (`savgs-rig compare scenarios/... --set model=multibody` is the CI
-# gate for case 1).
+# Default model: the MuJoCo rig (`savgs-rig run` runs the rig the product is named for);
+# the energy-equivalent linear model with --set model=linear. `savgs-rig compare` on
+# the case-1 files is the CI gate (.ci/gate).
 #
 # Road: the eccentric-cam bump of eq. 3.69-3.71 (3.48 mm high, 6T-7T of an 8 s run, f_r
-# 1.984 Hz); on the rig the 5 mm cam drives the tyre (road.exciter: post drives a plate
+# 1.984 Hz); on the rig the cam (eccentricity road.h_cam_m, 5 mm) drives the tyre, and the linear
+# model follows that cam's exact profile (road.exciter: post drives a plate
 # along the same height instead; both run). rms over the whole 8 s.
 #
 # Controller: the filter-aware LQR (synthesis.filter_aware_lqr: the plant with the SAVGS
@@ -47,7 +48,7 @@
 # settings; the weights were searched at 1 ms / 1 kHz.
 name: bump-c1
 configuration: C1
-model: linear
+model: multibody
 duration_s: 8.0
 timestep_s: 0.0005
 seed: 0

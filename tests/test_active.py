@@ -96,7 +96,7 @@ def test_state_estimate_is_the_linear_models_x_on_a_passive_run(passive_probe):
     # matches it to 1 % in rms body acceleration and 3 % in the deflections
     # (test_multibody); each state's rms agrees to 3 %.
     lin = runner.execute(load_scenario(SHIPPED["C1"], ["controller.type=passive",
-                                                      "k_eq_form=full"])[0])[1]
+                                                      "k_eq_form=full", "model=linear"])[0])[1]
     for k, ref in enumerate((lin.strut_defl, lin.tyre_defl, lin.dz_s, lin.dz_u)):
         rms_rig, rms_lin = np.sqrt(np.mean(x[:, k] ** 2)), np.sqrt(np.mean(ref ** 2))
         assert rms_rig == pytest.approx(rms_lin, rel=0.03), k
