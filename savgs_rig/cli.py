@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from .outputs import (
+from savgs_rig.results.outputs import (
     COMPARE,
     RECORDING,
     SUMMARY,
@@ -25,7 +25,7 @@ from .outputs import (
     default_folder,
     json_text,
 )
-from .scenario import ScenarioError, load_scenario
+from savgs_rig.scenario import ScenarioError, load_scenario
 
 
 class UsageError(ValueError):
@@ -70,7 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("generate", help="regenerate models/ and meshes/ from the tables")
 
-    from .sweep import add_arguments as add_sweep_arguments
+    from savgs_rig.studies.sweep import add_arguments as add_sweep_arguments
 
     add_sweep_arguments(sub.add_parser(
         "sweep", help="sweep weights, bandwidth or geometry (linear model, exact statistics)"))
@@ -79,7 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from .recording import RecordingError
+    from savgs_rig.results.recording import RecordingError
 
     try:
         return _COMMANDS[args.command](args)
@@ -103,16 +103,16 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _run_errors() -> tuple[type[BaseException], ...]:
-    from .runner import RunError
+    from savgs_rig.runner import RunError
 
     errs: list[type[BaseException]] = [RunError]
     try:
-        from .multibody import ControllerError, SimulationDiverged
+        from savgs_rig.sim.rig.loop import ControllerError, SimulationDiverged
         errs += [SimulationDiverged, ControllerError]
     except ImportError:
         pass
     try:
-        from .synthesis import SynthesisError
+        from savgs_rig.control.synthesis import SynthesisError
         errs.append(SynthesisError)
     except ImportError:
         pass
@@ -137,7 +137,7 @@ def _writer(args):
     """A recording writer whose helper process imports the Rerun SDK while we simulate."""
     if args.no_record:
         return contextlib.nullcontext(None)
-    from .recording import RecordingWriter
+    from savgs_rig.results.recording import RecordingWriter
 
     return RecordingWriter()
 
@@ -156,7 +156,7 @@ def _record(writer, outs: RunOutputs, traces: dict, text: str, summaries: dict) 
 
 
 def cmd_run(args) -> int:
-    from . import runner
+    from savgs_rig import runner
 
     t0 = time.perf_counter()
     scn, text, _ = load_scenario(args.scenario, args.overrides)
@@ -187,7 +187,7 @@ def _view(path: Path) -> None:
 
 
 def cmd_compare(args) -> int:
-    from . import compare
+    from savgs_rig.studies import compare
 
     t0 = time.perf_counter()
     if not math.isfinite(args.min_improvement):
@@ -213,10 +213,10 @@ def cmd_compare(args) -> int:
 
 
 def cmd_kinematics(args) -> int:
-    from . import report
+    from savgs_rig.results import report
 
     try:
-        from .configuration import get_configuration
+        from savgs_rig.vehicle.configuration import get_configuration
         cfg = get_configuration(args.config)
     except ValueError as exc:
         raise UsageError(f"--config: {exc}") from None
@@ -237,7 +237,11 @@ def cmd_kinematics(args) -> int:
 
 
 def cmd_inspect(args) -> int:
-    from .recording_reader import RecordingError, format_inspection, inspect_recording
+    from savgs_rig.results.recording_reader import (
+        RecordingError,
+        format_inspection,
+        inspect_recording,
+    )
 
     try:
         info = inspect_recording(args.file)
@@ -248,7 +252,7 @@ def cmd_inspect(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from . import bench
+    from savgs_rig import bench
 
     results = bench.run(args.what)
     print(json_text(results) if args.json else bench.format_results(results))
@@ -256,13 +260,13 @@ def cmd_bench(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import command
+    from savgs_rig.studies.sweep import command
 
     return command(args)
 
 
 def cmd_generate(args) -> int:
-    from .generate import main as generate_main
+    from savgs_rig.sim.rig.generate import main as generate_main
 
     generate_main()
     return 0

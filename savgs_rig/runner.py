@@ -12,12 +12,12 @@ import math
 import time
 from dataclasses import dataclass
 
-from . import metrics, roads
-from .configuration import Configuration, get_configuration
-from .outputs import _jsonable, write_json_atomic  # noqa: F401  (moved to outputs; re-exported)
-from .scenario import IGNORED_BY_DESIGN, Scenario
-from .summary import SUMMARY_SCHEMA, to_dict
-from .trace import Trace
+from savgs_rig.model import roads
+from savgs_rig.results import metrics
+from savgs_rig.results.summary import SUMMARY_SCHEMA, to_dict
+from savgs_rig.scenario import IGNORED_BY_DESIGN, Scenario
+from savgs_rig.sim.trace import Trace
+from savgs_rig.vehicle.configuration import Configuration, get_configuration
 
 
 class RunError(RuntimeError):
@@ -66,13 +66,13 @@ def road_for(scn: Scenario):
 
 
 def _simulate_linear(setup: Setup) -> Trace:
-    from .linear_sim import simulate_linear
+    from savgs_rig.sim.linear import simulate_linear
 
     return simulate_linear(setup)
 
 
 def _simulate_multibody(setup: Setup) -> Trace:
-    from .multibody_run import simulate_multibody_scenario
+    from savgs_rig.sim.rig.scenario import simulate_multibody_scenario
 
     return simulate_multibody_scenario(setup)
 

@@ -35,7 +35,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from .configuration import CONFIGURATIONS
+from savgs_rig.vehicle.configuration import CONFIGURATIONS
 
 MODELS = ("linear", "multibody")
 ROAD_TYPES = ("bump", "highway", "sine")
@@ -177,7 +177,7 @@ class BumpRoad(_Strict):
     @field_validator("h_cam_m")
     @classmethod
     def _cam_eccentricity(cls, v, info):
-        from .roads import CAM_RADIUS, TYRE_RADIUS
+        from savgs_rig.model.roads import CAM_RADIUS, TYRE_RADIUS
 
         if info.data.get("exciter") == "cam" and not v < CAM_RADIUS:
             raise ValueError(
@@ -202,7 +202,7 @@ class BumpRoad(_Strict):
     @field_validator("theta_amp_rad")
     @classmethod
     def _cam_servo_speed(cls, v, info):
-        from .actuators import MG996R_4V8
+        from savgs_rig.hardware.actuators import MG996R_4V8
 
         f_r = info.data.get("f_r_hz")
         if info.data.get("exciter") == "cam" and f_r is not None:

@@ -20,7 +20,7 @@
 # command sits at it 11 % of the run, during the bump): with the ideal or the DC-motor
 # actuators (no such limit at these speeds) the same gains give only about 3 %.
 #
-# Weights: savgs_rig.tuning.tune_bump("scenarios/bump-c1.yaml",
+# Weights: savgs_rig.studies.tuning.tune_bump("scenarios/bump-c1.yaml",
 # overrides=["controller.actuator=servo", "configuration=C2"]), a time-domain grid (r1
 # 1e-10..1e-6, r3 1e-2..1e4, link_stroke_weight 1e-11..1e-6, command_weight
 # 1e-16..1e-12, then quarter decades around the best) on the linear model through the
@@ -28,7 +28,7 @@
 # chosen. Feasible: strut_defl (y2) and tyre_defl rms not worse than passive, link
 # inside its range and the servo's speed and torque limits, link back within 1 deg of
 # nominal at 8 s, no limit cycle at the end. Rerun (about 3 minutes on 2 cores):
-#   python -m savgs_rig.tuning bump scenarios/bump-c1.yaml --set configuration=C2
+#   python -m savgs_rig.studies.tuning bump scenarios/bump-c1.yaml --set configuration=C2
 #
 # Result (passive vs active, rms over 8 s; notes/active-results.md):
 #   body acceleration    linear +22.9 %, rig +23.0 % (the thesis's rig: +7.01 %)

@@ -12,14 +12,14 @@
 # 2.5 Hz (the thesis: 2.3-2.9 Hz), link case 1 (20-160 deg), ideal actuator as in the
 # thesis's linear runs (the summary's within_limits checks it against the MG996R).
 #
-# Weights: savgs_rig.tuning.tune_highway("scenarios/highway-c2.yaml"): exact statistics
+# Weights: savgs_rig.studies.tuning.tune_highway("scenarios/highway-c2.yaml"): exact statistics
 # (Lyapunov) of 864 filter-aware designs (r1 1e-4, r2 1e4..1e9, r3 1e5..1e10,
 # link-stroke and command weights 0.1..100 and 1..1e5 times their defaults); feasible
 # when stable, tyre deflection not worse than passive and the commanded and actual link
 # angles' 2-sigma swings inside the range; the 12 most comfortable re-run in the time
 # domain, the choice the best whose time-domain gain is within 3 points of its exact one
 # with the command on the range ends under 5 % of the run. Rerun (seconds):
-#   python -m savgs_rig.tuning highway scenarios/highway-c2.yaml
+#   python -m savgs_rig.studies.tuning highway scenarios/highway-c2.yaml
 #
 # Result (passive vs active):
 #   exact:       body acceleration +2.0 %, strut deflection +1.9 %, tyre +0.7 %

@@ -17,11 +17,11 @@
 # (same road samples) to 0.5 %: the bouncing contact body barely loads the tyre spring.
 #
 # Controller: the filter-aware LQR at 2.5 Hz (the thesis's highway cut-off range), link
-# case 1, the MG996R servo. Weights: savgs_rig.tuning.tune_highway(
+# case 1, the MG996R servo. Weights: savgs_rig.studies.tuning.tune_highway(
 # "scenarios/highway-post-c1.yaml") (exact statistics on the linear model: stable, tyre
 # not worse, 2-sigma commanded and actual link angle inside the range and 2-sigma link
 # speed command inside the servo's 6.16 rad/s; then the time domain within 3 points).
-#   python -m savgs_rig.tuning highway scenarios/highway-post-c1.yaml
+#   python -m savgs_rig.studies.tuning highway scenarios/highway-post-c1.yaml
 # Result: linear model exact +3.0 % body acceleration, time domain +2.8 %; on the rig
 # +2.9 %, tyre deflection +1.7 %, strut deflection +1.5 %, body-to-wheel travel -108 %;
 # link 81..98 deg, speed peak 1.6 rad/s, torque peak 0.042 N m, inside the servo's

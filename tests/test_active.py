@@ -8,16 +8,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from savgs_rig import kinematics as kin
-from savgs_rig import linear_model as lmod
-from savgs_rig import multibody as mbody
 from savgs_rig import runner
 from savgs_rig.cli import main
-from savgs_rig.linear_sim import design_for, linear_model_for
-from savgs_rig.link_drive import ControllerFault, LinkDrive
-from savgs_rig.rig_control import RigController
-from savgs_rig.roads import CamBump, SineRoad
+from savgs_rig.control.link_drive import ControllerFault, LinkDrive
+from savgs_rig.model import linear_model as lmod
+from savgs_rig.model.roads import CamBump, SineRoad
 from savgs_rig.scenario import load_scenario
+from savgs_rig.sim.linear import design_for, linear_model_for
+from savgs_rig.sim.rig import loop as mbody
+from savgs_rig.sim.rig.control import RigController
+from savgs_rig.vehicle import kinematics as kin
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = {"C1": ROOT / "scenarios" / "bump-c1.yaml", "C2": ROOT / "scenarios" / "bump-c2.yaml"}
@@ -271,7 +271,7 @@ def test_shipped_bump_weights_meet_the_search_requirements(name):
     # the time domain they pass the search's own requirements (travel y2 and tyre
     # deflection not worse than passive, link within limits, back at nominal, no limit
     # cycle) and give the >= 20 % comfort of issue 4's goal.
-    from savgs_rig import tuning
+    from savgs_rig.studies import tuning
 
     scn, _, _ = load_scenario(SHIPPED[name])
     req = tuning.Requirements()
@@ -282,7 +282,7 @@ def test_shipped_bump_weights_meet_the_search_requirements(name):
 
 
 def test_search_grid_and_refinement():
-    from savgs_rig import tuning
+    from savgs_rig.studies import tuning
 
     pts = tuning.grid_points({"a": (1.0, 2.0), "b": (3.0,)})
     assert pts == [{"a": 1.0, "b": 3.0}, {"a": 2.0, "b": 3.0}]

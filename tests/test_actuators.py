@@ -7,8 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from savgs_rig import kinematics as kin
-from savgs_rig.actuators import (
+from savgs_rig.hardware.actuators import (
     DATASHEET_DC_MOTOR,
     DATASHEET_SPEED_LOOP,
     THESIS_DC_MOTOR,
@@ -19,8 +18,7 @@ from savgs_rig.actuators import (
     speed_loop,
     speed_loop_metrics,
 )
-from savgs_rig.configuration import C1, C2, G_ACC
-from savgs_rig.link_load import (
+from savgs_rig.hardware.link_load import (
     equivalent_strut_force,
     link_stats,
     link_torque,
@@ -29,6 +27,8 @@ from savgs_rig.link_load import (
     strut_force_linear,
     strut_length_rate,
 )
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import C1, C2, G_ACC
 
 
 def test_thesis_speed_loop_reproduces_eq_3_62_3_63():

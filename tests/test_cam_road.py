@@ -11,10 +11,12 @@ import math
 import numpy as np
 import pytest
 
-from savgs_rig import metrics, roads, runner
+from savgs_rig import runner
 from savgs_rig.cli import main
+from savgs_rig.model import roads
+from savgs_rig.results import metrics
+from savgs_rig.results.summary import to_dict
 from savgs_rig.scenario import ScenarioError, load_scenario
-from savgs_rig.summary import to_dict
 
 S = 0.036 + 0.020  # cam radius + tyre sphere radius [m] (the rig's, SPEC section 6)
 THETA_PK = 2 * 0.3708  # eq. 3.70's peak angle

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from savgs_rig import kinematics as kin
-from savgs_rig.configuration import C1, C2
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import C1, C2
 
 CFGS = {"C1": C1, "C2": C2}
 
@@ -128,7 +128,7 @@ def test_gamma_table_matches_exact():
 def test_strut_coefficients_from_thesis_tables():
     # Thesis Table 2.1 average 782.94 N/m; Table 2.2 per-level 50.290, 41.099,
     # 35.408 and average 42.265 N s/m (eq. 2.13-2.14, g = 9.81): to the printed digits.
-    from savgs_rig.configuration import (
+    from savgs_rig.vehicle.configuration import (
         C1,
         strut_damping_from_test,
         strut_stiffness_from_test,

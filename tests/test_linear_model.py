@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from savgs_rig import linear_model as L
-from savgs_rig import synthesis as S
-from savgs_rig.configuration import C1, C2
+from savgs_rig.control import synthesis as S
+from savgs_rig.model import linear_model as L
+from savgs_rig.vehicle.configuration import C1, C2
 
 LM = {c.name: L.build_linear_model(c) for c in (C1, C2)}
 

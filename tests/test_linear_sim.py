@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from savgs_rig import linear_model as lmod
 from savgs_rig import runner
+from savgs_rig.model import linear_model as lmod
 from savgs_rig.scenario import validate_scenario
 
 
@@ -79,7 +79,7 @@ def test_highway_noise_sample_time_is_independent_of_the_step():
 def test_liftoff_is_a_constraint_flag():
     # SPEC section 5: on the stated highway the mini rig's tyre lifts off (the linear
     # tyre keeps pulling: tyre force < 0). The flag counts the time the force is <= 0.
-    from savgs_rig import metrics
+    from savgs_rig.results import metrics
 
     scn = _scenario(road={"type": "highway"}, duration_s=6.0, seed=1)
     setup, tr, _ = runner.execute(scn)

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from savgs_rig import generate
-from savgs_rig import kinematics as kin
-from savgs_rig import mjcf_builder as mb
-from savgs_rig.configuration import C1, C2, G_ACC
+from savgs_rig.sim.rig import builder as mb
+from savgs_rig.sim.rig import generate
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import C1, C2, G_ACC
 
 ROOT = Path(__file__).resolve().parent.parent
 CFGS = {"C1": C1, "C2": C2}
@@ -25,13 +25,13 @@ def regenerated(tmp_path_factory):
 
 
 def test_committed_models_equal_generator_output(regenerated):
-    # Golden test: models/ must be exactly what `python -m savgs_rig.generate` writes.
+    # Golden test: models/ must be exactly what `python -m savgs_rig.sim.rig.generate` writes.
     for path in sorted((regenerated / "models").iterdir()):
         committed = ROOT / "models" / path.name
         assert committed.exists(), f"models/{path.name} is not committed"
         assert committed.read_text() == path.read_text(), (
             f"models/{path.name} differs from the generator's output; run "
-            f"python -m savgs_rig.generate")
+            f"python -m savgs_rig.sim.rig.generate")
 
 
 def test_committed_meshes_equal_generator_output(regenerated):
@@ -165,7 +165,7 @@ def test_cam_radii_reproduce_the_thesis_offset_h_e():
 def test_one_mg996r_definition_and_no_unused_link_actuator():
     # SPEC section 10: the MG996R at 4.8 V, 0.17 s/60 deg (6.16 rad/s) and 9.4 kgf cm
     # (0.922 N m); the cam check and the link's servo model use the same numbers.
-    from savgs_rig.actuators import ServoMG996R
+    from savgs_rig.hardware.actuators import ServoMG996R
 
     lim = ServoMG996R().limits
     assert mb.MG996R_NO_LOAD_SPEED == pytest.approx((math.pi / 3) / 0.17, rel=1e-12)

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import scipy.signal as sg
 
-from savgs_rig import kinematics as kin
-from savgs_rig import mjcf_builder as mb
-from savgs_rig import multibody as mbody
-from savgs_rig.configuration import C1, C2, G_ACC
-from savgs_rig.roads import CamBump, SineRoad
+from savgs_rig.model.roads import CamBump, SineRoad
+from savgs_rig.sim.rig import builder as mb
+from savgs_rig.sim.rig import loop as mbody
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import C1, C2, G_ACC
 
 CFGS = {"C1": C1, "C2": C2}
 POST_BUMP = CamBump(profile="eq_3_69")  # the post drives eq. 3.69 itself

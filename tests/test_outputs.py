@@ -1,4 +1,4 @@
-"""Outputs commit whole or not at all (savgs_rig.outputs and the CLI around it).
+"""Outputs commit whole or not at all (savgs_rig.results.outputs and the CLI around it).
 
 In-process through ``savgs_rig.cli.main`` where possible; real processes for the
 concurrency of two runs into one folder and for a real Ctrl-C.
@@ -17,9 +17,10 @@ from pathlib import Path
 
 import pytest
 
-from savgs_rig import outputs, runner
+from savgs_rig import runner
 from savgs_rig.cli import main
-from savgs_rig.outputs import FolderLock, OutputError, RunOutputs, safe_name
+from savgs_rig.results import outputs
+from savgs_rig.results.outputs import FolderLock, OutputError, RunOutputs, safe_name
 
 REPO = Path(__file__).resolve().parents[1]
 BUMP = str(REPO / "scenarios" / "bump-c1.yaml")
@@ -75,7 +76,7 @@ def no_run(monkeypatch):
         raise AssertionError("the run started")
 
     monkeypatch.setattr(runner, "execute", boom)
-    from savgs_rig import compare
+    from savgs_rig.studies import compare
     monkeypatch.setattr(compare, "run_comparison", boom)
 
 
@@ -204,7 +205,7 @@ def test_compare_overwriting_the_recording_removes_the_run_summary(old_pair):
 
 def test_failed_write_commits_nothing(old_pair, monkeypatch, capsys):
     out, before = old_pair
-    from savgs_rig import recording
+    from savgs_rig.results import recording
 
     def boom(self, path, trace, **kw):
         raise OutputError(f"{path}: write failed: No space left on device")
@@ -282,7 +283,7 @@ def test_ctrl_c_during_the_run_commits_nothing(old_pair, monkeypatch, capsys):
 
 def test_ctrl_c_while_the_recording_is_written_kills_the_helper(old_pair, monkeypatch, capsys):
     out, before = old_pair
-    from savgs_rig import recording
+    from savgs_rig.results import recording
 
     seen = {}
 
@@ -454,8 +455,8 @@ def test_sweep_out_a_file_is_exit_2(tmp_path, capsys):
 def test_inspect_json_is_strict_json_with_null_for_nan(tmp_path, capsys):
     import numpy as np
 
-    from savgs_rig.recording import write_recording
-    from savgs_rig.trace import Trace
+    from savgs_rig.results.recording import write_recording
+    from savgs_rig.sim.trace import Trace
 
     n = 50
     t = np.arange(n) * 1e-3

@@ -19,20 +19,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from savgs_rig import recording
-from savgs_rig.recording import (
+from savgs_rig.results import recording
+from savgs_rig.results.recording import (
     POSE_RATE_HZ,
     RecordingError,
     write_comparison_recording,
     write_recording,
 )
-from savgs_rig.recording_reader import (
+from savgs_rig.results.recording_reader import (
     format_inspection,
     inspect_recording,
     read_poses,
     read_signals,
 )
-from savgs_rig.trace import BodyPoses, Trace
+from savgs_rig.sim.trace import BodyPoses, Trace
 
 REL = 1e-9  # issue 5: the recomputed rms equals the run's to 1e-9 relative
 
@@ -242,7 +242,7 @@ def test_flipped_sample_bit_is_caught_by_the_digest(tmp_path, good_rrd, monkeypa
     # Rerun compresses chunks, so the samples cannot be found and flipped in the
     # file. Instead the digest check is fed a changed sample, which is what a flip
     # that the decoder survives amounts to.
-    from savgs_rig import recording_reader
+    from savgs_rig.results import recording_reader
 
     path = tmp_path / "ok.rrd"
     path.write_bytes(good_rrd)
@@ -266,7 +266,7 @@ def test_decoder_crash_becomes_a_recording_error(tmp_path, good_rrd, monkeypatch
     # worker thread): the read runs in a forked child so that this is survivable.
     if not hasattr(os, "fork"):
         pytest.skip("reads in-process without os.fork")
-    from savgs_rig import recording_reader
+    from savgs_rig.results import recording_reader
 
     path = tmp_path / "ok.rrd"
     path.write_bytes(good_rrd)
@@ -325,7 +325,7 @@ def test_recording_writer_helper_process_matches_in_process_write(tmp_path):
 
 
 def test_recording_writer_writes_into_the_temp_file_it_is_given(tmp_path):
-    from savgs_rig import outputs
+    from savgs_rig.results import outputs
 
     trace = _trace(n=200)
     victim = tmp_path / "victim"

@@ -15,14 +15,15 @@ import math
 import numpy as np
 import pytest
 
-from savgs_rig import kinematics as kin
-from savgs_rig import link_load, runner
-from savgs_rig import mjcf_builder as mb
-from savgs_rig import multibody as mbody
-from savgs_rig.configuration import C1, C2, G_ACC
-from savgs_rig.linear_sim import end_stops, linear_model_for
-from savgs_rig.roads import CamBump
+from savgs_rig import runner
+from savgs_rig.hardware import link_load
+from savgs_rig.model.roads import CamBump
 from savgs_rig.scenario import load_scenario
+from savgs_rig.sim.linear import end_stops, linear_model_for
+from savgs_rig.sim.rig import builder as mb
+from savgs_rig.sim.rig import loop as mbody
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import C1, C2, G_ACC
 
 RAMP = 0.4  # rad of link rotation from nominal, over 2 s
 FLAT = CamBump(start_periods=1000.0)  # a road at rest for the whole run

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from savgs_rig.configuration import C1, C2
-from savgs_rig.kinematics import GammaTable
-from savgs_rig.savgs_block import SavgsBlock, step_overshoot_pct
+from savgs_rig.control.savgs_block import SavgsBlock, step_overshoot_pct
+from savgs_rig.vehicle.configuration import C1, C2
+from savgs_rig.vehicle.kinematics import GammaTable
 
 DEG = math.pi / 180.0
 

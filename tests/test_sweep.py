@@ -1,4 +1,4 @@
-"""Sweeps of weights, bandwidth and geometry (savgs_rig.sweep).
+"""Sweeps of weights, bandwidth and geometry (savgs_rig.studies.sweep).
 
 Every sweep value is checked against a computation by another route: the
 synthesis module's own designs, the loops of linear_model and their exact
@@ -16,13 +16,14 @@ import math
 import numpy as np
 import pytest
 
-from savgs_rig import carpet, sweep
-from savgs_rig import kinematics as km
-from savgs_rig import linear_model as L
-from savgs_rig import synthesis as S
-from savgs_rig.actuators import ServoMG996R
-from savgs_rig.configuration import C1
+from savgs_rig.control import batched as carpet
+from savgs_rig.control import synthesis as S
+from savgs_rig.hardware.actuators import ServoMG996R
+from savgs_rig.model import linear_model as L
 from savgs_rig.scenario import validate_scenario
+from savgs_rig.studies import sweep
+from savgs_rig.vehicle import kinematics as km
+from savgs_rig.vehicle.configuration import C1
 
 HIGHWAY = {"type": "highway", "eps_f_m": 4.9e-6, "speed_m_s": 25.0}
 V_HIGHWAY = 2 * math.pi * 4.9e-6 * 25.0  # eq. 3.66

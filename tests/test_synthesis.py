@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from savgs_rig import carpet
-from savgs_rig import linear_model as L
-from savgs_rig import synthesis as S
-from savgs_rig.configuration import C1, C2
+from savgs_rig.control import batched as carpet
+from savgs_rig.control import synthesis as S
+from savgs_rig.model import linear_model as L
+from savgs_rig.vehicle.configuration import C1, C2
 
 LM = {c.name: L.build_linear_model(c) for c in (C1, C2)}
 
@@ -191,7 +191,7 @@ def test_weight_grid_matches_exact_rms():
 def test_bump_grid_matches_single_simulation():
     # The batched bump simulation against simulate_lti of one loop (FOH, same dt):
     # rms and peaks to 1e-9 relative; the selection honours its constraints.
-    from savgs_rig.roads import CamBump
+    from savgs_rig.model.roads import CamBump
 
     lm = LM["C1"]
     # (r1, r3) = (1e-8, 1e5) is unstable through the 0.7 Hz filter: flagged, NaN.

@@ -14,12 +14,12 @@ import math
 import numpy as np
 import pytest
 
-from savgs_rig import metrics, verdict
-from savgs_rig.compare import comparison_result, format_comparison
-from savgs_rig.configuration import get_configuration
+from savgs_rig.results import metrics, verdict
+from savgs_rig.results.summary import to_dict
 from savgs_rig.scenario import validate_scenario
-from savgs_rig.summary import to_dict
-from savgs_rig.trace import Trace
+from savgs_rig.sim.trace import Trace
+from savgs_rig.studies.compare import comparison_result, format_comparison
+from savgs_rig.vehicle.configuration import get_configuration
 
 CFG = get_configuration("C1")
 DT = 1e-3
@@ -538,7 +538,7 @@ def test_undefined_improvement_prints_n_a_in_its_row():
 
 
 def test_run_comparison_records_the_scenario_path_in_every_run():
-    from savgs_rig.compare import run_comparison
+    from savgs_rig.studies.compare import run_comparison
 
     scn = validate_scenario({"name": "quick", "configuration": "C1", "duration_s": 1.0,
                              "timestep_s": 1e-3, "road": {"type": "bump", "start_periods": 0},

@@ -26,10 +26,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from savgs_rig import linear_model as L
-from savgs_rig import synthesis as S
-from savgs_rig.configuration import C1, C2
-from savgs_rig.roads import WhiteNoiseHighway
+from savgs_rig.control import synthesis as S
+from savgs_rig.model import linear_model as L
+from savgs_rig.model.roads import WhiteNoiseHighway
+from savgs_rig.vehicle.configuration import C1, C2
 
 N_SEEDS = 100
 DT, DURATION = 1e-3, 6.0
@@ -108,7 +108,7 @@ def test_benchmark_single_run_agrees():
     # bench_linear's one 6 s run (seed 0) must sit inside the family-wise 95 %
     # band of its own sampling error around the exact finite-run expectation
     # (timings are reported, not asserted).
-    from savgs_rig.bench_linear import run_benchmark
+    from savgs_rig.bench.linear import run_benchmark
 
     r = run_benchmark(grid_size=5, repeat=1)
     assert r["agrees"], r["z_scores"]

@@ -1,0 +1,146 @@
+"""Benchmark of the active rig (issue 4's speed targets): `savgs-rig bench active`.
+
+Measured in one process, each number the best of ``repeats`` interleaved runs (the
+machines are shared and noisy):
+
+- the active loop's cost per physics step (``simulate_multibody``'s ``wall_s /
+  steps`` with the LQR, the SAVGS block and the servo model in the loop) against
+  bare ``mujoco.mj_step(m, d, n)`` on the same model from the same equilibrium
+  (target: at most 1.5x), at the shipped scenario's settings (1 ms physics,
+  1 kHz control: one control call per physics step) and at 1 kHz control on a
+  0.5 ms physics step (the rig's default step);
+- the active 8 s bump with the reduced servo end to end (scenario to Trace:
+  design, build, statics, equilibrium, loop) against real time (target: at least
+  10x faster);
+- the same loop with the DC motor (thesis and datasheet sets) in place of the
+  servo, and the control call's own cost (measurement dict, state, LQR, block,
+  actuator).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+from savgs_rig import runner
+from savgs_rig.paths import REPO_ROOT
+from savgs_rig.scenario import load_scenario
+from savgs_rig.sim.rig import builder as mb
+from savgs_rig.sim.rig import loop as mbody
+
+SCENARIO = REPO_ROOT / "scenarios" / "bump-c1.yaml"
+
+
+def _bare_step_cost(cfg, exciter: str, timestep: float, steps: int) -> float:
+    from savgs_rig.bench.multibody import _bare_step_cost as bare
+
+    rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep)
+    return bare(rig, mbody.settle(rig), steps)
+
+def _active(overrides: list[str]) -> tuple[float, float, dict]:
+    """(loop cost per physics step [s], end-to-end wall [s], diagnostics) of one run."""
+    scn, _, _ = load_scenario(SCENARIO, ["model=multibody", *overrides])
+    t0 = time.perf_counter()
+    _, trace, _ = runner.execute(scn)
+    e2e = time.perf_counter() - t0
+    dg = trace.diagnostics
+    return dg["wall_s"] / dg["steps"], e2e, dg
+
+
+def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
+    """Time the active bump on the rig.
+
+    Parameters
+    ----------
+    verbose : bool
+        Print one line per measurement to stderr as it completes.
+    repeats : int
+        Interleaved repetitions; the best of each is kept.
+
+    Returns
+    -------
+    dict
+        Per case (``servo_1ms``, ``servo_0.5ms``, ``servo_0.25ms`` (1 kHz control
+        on 1, 0.5, 0.25 ms physics, cam), ``servo_1ms_post`` (the post exciter),
+        ``dc_thesis_1ms``, ``dc_datasheet_1ms``): ``bare_step_us``, ``loop_step_us``, ``ratio``
+        (loop / bare; target <= 1.5), ``control_call_us`` (the loop's extra time
+        per control call), ``end_to_end_s``, ``realtime_factor`` (8 s / end to
+        end); ``targets`` and ``targets_met`` for the servo at the shipped
+        settings (``realtime_factor``) and for the best loop ratio; flat
+        ``"<case>.<field>"`` copies of the headline numbers for printing.
+    """
+    scn, _, _ = load_scenario(SCENARIO, ["model=multibody"])
+    from savgs_rig.runner import configuration_for
+
+    cfg = configuration_for(scn)
+    exciter = scn.road.exciter
+    cases = {
+        # The shipped scenario as it is (0.5 ms physics, 2 ms control, servo).
+        "servo_shipped": [],
+        "servo_1ms": ["controller.actuator=servo", "timestep_s=0.001"],
+        "servo_0.5ms": ["controller.actuator=servo", "timestep_s=0.0005",
+                        "controller.control_dt_s=0.001"],
+        "servo_0.25ms": ["controller.actuator=servo", "timestep_s=0.00025",
+                         "controller.control_dt_s=0.001"],
+        "servo_1ms_post": ["controller.actuator=servo", "timestep_s=0.001",
+                           "road.exciter=post"],
+        "dc_thesis_1ms": ["controller.actuator=dc_thesis", "timestep_s=0.001"],
+        "dc_datasheet_1ms": ["controller.actuator=dc_datasheet", "timestep_s=0.001"],
+    }
+
+    def timestep(key: str) -> float:
+        if key == "servo_shipped":
+            return scn.timestep_s
+        return {"0.5ms": 5e-4, "0.25ms": 2.5e-4}.get(key.split("_")[1], 1e-3)
+
+    best = {k: {"bare": float("inf"), "loop": float("inf"), "e2e": float("inf")} for k in cases}
+    # Warm up: imports, mesh and equilibrium caches, the CPU's clocks.
+    _active(cases["servo_1ms"] + ["duration_s=1.0"])
+    for _ in range(repeats):
+        for key, ov in cases.items():
+            dt = timestep(key)
+            ex = "post" if key.endswith("_post") else exciter
+            b = best[key]
+            steps = int(round(scn.duration_s / dt))
+            b["bare"] = min(b["bare"], _bare_step_cost(cfg, ex, dt, steps))
+            loop, e2e, dg = _active(ov)
+            b["loop"] = min(b["loop"], loop)
+            b["e2e"] = min(b["e2e"], e2e)
+            b["control_dt"] = dg["control_dt_s"]
+            b["timestep"] = dg["timestep_s"]
+            b["exciter"] = ex
+            if verbose:
+                print(f"{key}: bare {b['bare'] * 1e6:.1f} us, loop {loop * 1e6:.1f} us/step, "
+                      f"end to end {e2e:.2f} s", file=sys.stderr)
+    out = {"scenario": scn.name, "configuration": cfg.name, "exciter": exciter,
+           "duration_s": scn.duration_s}
+    for key, b in best.items():
+        per_ctrl = b["control_dt"] / b["timestep"]
+        out[key] = {
+            "exciter": b["exciter"],
+            "timestep_s": b["timestep"],
+            "control_dt_s": b["control_dt"],
+            "bare_step_us": b["bare"] * 1e6,
+            "loop_step_us": b["loop"] * 1e6,
+            "ratio": b["loop"] / b["bare"],
+            "control_call_us": (b["loop"] - b["bare"]) * per_ctrl * 1e6,
+            "end_to_end_s": b["e2e"],
+            "realtime_factor": scn.duration_s / b["e2e"],
+        }
+    best_ratio = min(out[k]["ratio"] for k in cases if k.startswith("servo"))
+    rtf = out["servo_shipped"]["realtime_factor"]
+    out["targets"] = {"ratio_max": 1.5, "realtime_factor_min": 10.0}
+    out["targets_met"] = {**{f"ratio_{k}": out[k]["ratio"] <= 1.5 for k in cases},
+                          "best_servo_ratio": best_ratio <= 1.5,
+                          "realtime_factor_servo_shipped": rtf >= 10.0}
+    # Flat copies of the headline numbers (one line each in `savgs-rig bench`).
+    for k in cases:
+        for f in ("bare_step_us", "loop_step_us", "ratio", "realtime_factor"):
+            out[f"{k}.{f}"] = out[k][f]
+    return out
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(run_benchmark(verbose=True), indent=2))

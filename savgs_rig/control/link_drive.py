@@ -1,0 +1,204 @@
+"""The controller, the SAVGS block and the link actuator, as one per-step chain.
+
+Shared by the linear and the multibody simulations: each control step takes the
+measured state x = [z_a - z_u, z_u - z_r, dz_s, dz_u] and the link's load
+torque, and returns the link's angle and speed as the actuator achieves them.
+
+    u* = -K x                   (plant LQR; or v = -K z, filter-aware)
+    SAVGS block: u*/Gamma -> integrate -> clamp -> low pass -> (alpha_f, dalpha_f)
+    actuator follows (alpha_f, dalpha_f) under the load torque -> (alpha, dalpha)
+    u = Gamma(alpha) * dalpha   (the equivalent actuator speed actually applied)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from savgs_rig.control.savgs_block import SavgsBlock
+from savgs_rig.runner import RunError
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import G_ACC
+
+
+class ControllerFault(RunError):
+    """The controller produced a command that must not be applied (NaN, inf).
+
+    A :class:`~savgs_rig.runner.RunError`, so the CLI reports it on one line and
+    exits with status 1.
+    """
+
+
+class IdealLink:
+    """An actuator that follows the filtered command exactly (the thesis's linear runs).
+
+    It has no limits of its own; its ``limits`` are the prototype's MG996R servo's,
+    so that an ideal run still says whether a real link actuator could follow it.
+    """
+
+    name = "ideal (checked against MG996R limits)"
+
+    def __init__(self):
+        from savgs_rig.hardware.actuators import ServoMG996R
+
+        self.limits = ServoMG996R().limits
+
+    def step(self, angle_cmd: float, speed_cmd: float, load_torque: float, dt: float):
+        return angle_cmd, speed_cmd
+
+    def reset(self, angle: float) -> None:
+        pass
+
+
+def make_actuator(kind: str, start: float, link_range: tuple[float, float]):
+    """Link actuator by scenario name.
+
+    ``ideal`` (the filtered command, exactly), ``servo`` (reduced MG996R at 4.8 V,
+    the default), ``dc_thesis`` / ``dc_datasheet`` (the DC motor of Table 3.2 with
+    its speed loop, thesis or datasheet parameter set, driving the link directly).
+    """
+    if kind == "ideal":
+        return IdealLink()
+    from savgs_rig.hardware import actuators
+
+    if kind == "servo":
+        return actuators.ServoMG996R(angle_range=link_range, start=start)
+    if kind in ("dc_thesis", "dc_datasheet"):
+        params = actuators.DC_MOTORS[kind.removeprefix("dc_")]
+        return actuators.DcMotorServo(params, angle_range=link_range, start=start)
+    raise ValueError(f"unknown actuator {kind!r}; valid: ideal, servo, dc_thesis, dc_datasheet")
+
+
+class LinkDrive:
+    """Controller + SAVGS block + actuator for one run.
+
+    Parameters
+    ----------
+    setup : runner.Setup
+    design : synthesis.LqrDesign
+    lm : linear_model.LinearModel
+    dt : float
+        Control period [s].
+    load_torque : callable (x, angle, speed) -> torque [N m], optional
+        The link's load; the linear model derives it from the equivalent strut
+        force, the multibody rig passes its own reaction.
+    """
+
+    def __init__(self, setup, design, lm, dt: float, load_torque=None, n_max: int | None = None):
+        c = setup.scenario.controller
+        cfg = setup.cfg
+        self.cfg = cfg
+        self.dt = dt
+        self.kind = design.kind
+        self.K = np.asarray(design.K, dtype=float)
+        self._k = tuple(self.K.tolist())  # plain floats: the per-step dot product
+        self.start = cfg.nominal_link
+        self.gamma = kin.GammaTable(cfg)
+        lo, hi = (math.radians(v) for v in c.link_range_deg)
+        self.actuator = make_actuator(c.actuator, self.start, (lo, hi))
+        limits = getattr(self.actuator, "limits", None)
+        # A real actuator's no-load speed caps the link speed command; the ideal one
+        # follows any command (its limits are only checked, not enforced); the
+        # scenario may set the cap itself (controller.command_speed_limit_rad_s).
+        ideal = isinstance(self.actuator, IdealLink)
+        speed_limit = None if (limits is None or ideal) else limits.max_speed
+        if c.command_speed_limit_rad_s is not None:
+            speed_limit = c.command_speed_limit_rad_s
+        self.block = SavgsBlock(self.gamma, (lo, hi), c.cutoff_hz, dt, speed_limit=speed_limit,
+                                start=self.start)
+        self.link_range = (lo, hi)
+        self.gamma = self.block.gamma  # the block's fast float spline of the same table
+        self.load_torque = load_torque or self._linear_torque(lm)
+        self.lm = lm
+        self._angle = self.start
+        self._speed = 0.0
+        self._u = 0.0  # u = Gamma(alpha) dalpha of the last step [m/s]
+        self._lo, self._hi = lo, hi
+        self._filter_aware = self.kind == "filter_aware"
+        self._rows: list[tuple] = []
+
+    def _linear_torque(self, lm):
+        cfg = self.cfg
+        f0 = cfg.m_s * G_ACC
+        gamma = self.gamma
+
+        def torque(x, angle, speed, u):
+            # T_SL = F* Gamma(alpha) (link_load module, eq. 3.2-3.3, 3.24) with the
+            # equivalent strut force F* = m_s g - k_eq x1 - c_eq dx1 (eq. 3.30),
+            # dx1 = dz_s - u - dz_u; positive along increasing link rotation. The float
+            # form of link_load.link_torque_linear (that one is vectorised, for arrays),
+            # with this run's k_eq, c_eq (k R^2 or the full eq. 3.29).
+            dx1 = x[2] - u - x[3]
+            return (f0 - lm.k_eq * x[0] - lm.c_eq * dx1) * gamma(angle)
+
+        return torque
+
+    def command(self, x) -> float:
+        """The controller's u* [m/s] for measured state x.
+
+        Filter-aware: v = -K z over z = [x, alpha* - alpha_0, alpha - alpha_0,
+        dalpha], passed to the block as u* = v Gamma(alpha*) (the block divides by
+        the same Gamma, so it integrates v itself).
+        """
+        k = self._k
+        u = -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3])
+        if self._filter_aware:
+            blk = self.block
+            a_star, a, da = blk._alpha_star, blk._z1, blk._z2
+            s = self.start
+            u -= k[4] * (a_star - s) + k[5] * (a - s) + k[6] * da
+            g = self.gamma(a_star)
+            return u * (g if g > blk.gamma_floor else blk.gamma_floor)
+        return u
+
+    def step(self, x, k: int) -> float:
+        """One control step; returns u = Gamma(alpha) dalpha to apply [m/s]."""
+        u_star = float(self.command(x))
+        if not math.isfinite(u_star):
+            raise ControllerFault(f"controller returned u* = {u_star} at step {k} "
+                                  f"(t = {k * self.dt:.6f} s); refusing to apply it")
+        out = self.block.step(u_star)
+        torque = self.load_torque(x, self._angle, self._speed, self._u)
+        angle, speed = self.actuator.step(out.alpha, out.alpha_dot, torque, self.dt)
+        if angle < self._lo:
+            angle = self._lo
+        elif angle > self._hi:
+            angle = self._hi
+        self._angle, self._speed = angle, speed
+        self._u = u = self.gamma(angle) * speed
+        self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop,
+                           out.speed_limited))
+        return u
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        a = np.array(self._rows, dtype=float)
+        return {"u_star": a[:, 0], "link_angle_cmd": a[:, 1], "link_angle": a[:, 2],
+                "link_speed": a[:, 3], "link_torque": a[:, 4], "at_stop": a[:, 5],
+                "speed_limited": a[:, 6]}
+
+    def fill(self, trace, u, index=None) -> None:
+        """Put the drive's signals into ``trace``; ``index`` maps samples to control steps."""
+        a = self.arrays()
+        if index is not None:
+            a = {k: v[index] for k, v in a.items()}
+        trace.u_star = a["u_star"]
+        trace.u = np.asarray(u, dtype=float)
+        trace.link_angle_cmd = a["link_angle_cmd"]
+        trace.link_angle = a["link_angle"]
+        trace.link_speed = a["link_speed"]
+        trace.link_torque = a["link_torque"]
+        trace.link_power = a["link_torque"] * a["link_speed"]
+
+    def diagnostics(self) -> dict:
+        from savgs_rig.hardware.link_load import link_stats
+
+        a = self.arrays()
+        limits = getattr(self.actuator, "limits", None)
+        stats = link_stats(a["link_angle"], a["link_speed"], a["link_torque"], limits,
+                           link_range=self.link_range)
+        stats["time_at_link_stop_s"] = float(np.sum(a["at_stop"]) * self.dt)
+        stats["time_at_command_speed_limit_s"] = float(np.sum(a["speed_limited"]) * self.dt)
+        stats["actuator"] = getattr(self.actuator, "name", "ideal")
+        return {"link": stats, "controller_gain": self.K.tolist(),
+                "controller_kind": self.kind}

@@ -1,0 +1,139 @@
+"""Performance metrics of a run: rms, normalised rms, PC, constraint flags.
+
+Sources: rms and normalised rms by sqrt(V), eq. 3.66; PC = (1 - N/N_ref) 100,
+eq. 3.67; constraints y2_max, y3_max and the two rules of SPEC section 5; lift-off
+and end-stop times (SPEC sections 2, 5). Each reported quantity is computed here
+once, from the Trace, for every model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from savgs_rig.results.summary import Constraints, Peaks, Rms
+from savgs_rig.sim.trace import Trace
+from savgs_rig.vehicle.configuration import Configuration
+
+#: summary key -> Trace attribute, for the rms block of summary.json.
+RMS_SIGNALS = {
+    "body_acc": "body_acc",
+    "susp_defl": "susp_defl",
+    "strut_defl": "strut_defl",
+    "tyre_defl": "tyre_defl",
+    "control_u": "u",
+}
+
+
+def rms(x) -> float:
+    """Root mean square over all samples, sqrt(mean(x^2)) [unit of x]."""
+    x = np.asarray(x, dtype=float)
+    return float(np.sqrt(np.mean(x**2)))
+
+
+def rms_block(trace: Trace) -> Rms:
+    """The ``rms`` block of summary.json (None where a signal does not exist)."""
+    out = {}
+    for key, attr in RMS_SIGNALS.items():
+        x = getattr(trace, attr)
+        out[key] = None if x is None else rms(x)
+    return Rms(**out)
+
+
+def normalised(rms_values: dict, intensity: float | None) -> dict | None:
+    """rms / sqrt(V) for a white-noise road of intensity V [m^2/s] (eq. 3.66)."""
+    if intensity is None:
+        return None
+    s = math.sqrt(intensity)
+    return {k: (None if v is None else v / s) for k, v in rms_values.items()}
+
+
+def improvement_pct(value: float | None, reference: float | None) -> float | None:
+    """PC = (1 - value / reference) * 100 (eq. 3.67) [%]."""
+    if value is None or reference is None or reference == 0:
+        return None
+    return (1.0 - value / reference) * 100.0
+
+
+#: Tyre-road force at or below which the tyre counts as lifted off [N]. The rig's
+#: touch sensor reads exactly 0 without contact; 1 mN is far below the 6.4 N static
+#: load, so the same threshold serves the linear model's tyre force.
+LIFTOFF_FORCE_N = 1e-3
+
+
+def time_where(mask, t) -> float:
+    """Time [s] during which ``mask`` holds, each sample standing for the interval to
+    the next one (the last sample, at the end of the run, counts for nothing)."""
+    mask = np.asarray(mask, dtype=bool)
+    t = np.asarray(t, dtype=float)
+    if mask.size < 2:
+        return 0.0
+    steps = np.diff(t)
+    if np.ptp(steps) <= 1e-9 * steps[0]:  # a uniform grid (every model's): count x step
+        return float(np.count_nonzero(mask[:-1]) * ((t[-1] - t[0]) / (t.size - 1)))
+    return float(np.sum(steps[mask[:-1]]))
+
+
+def liftoff_s(trace: Trace) -> float:
+    """Time with the tyre lifted off [s]: the tyre-road force (``Trace.tyre_force``,
+    the contact force on the rig) at or below :data:`LIFTOFF_FORCE_N`."""
+    return time_where(np.asarray(trace.tyre_force) <= LIFTOFF_FORCE_N, trace.t)
+
+
+def stop_time_s(trace: Trace, which: str) -> float | None:
+    """Time at an end stop [s]: ``which`` is "strut" (its stroke) or "arm" (the lower
+    arm's travel); None when the model does not report that stop."""
+    mask = getattr(trace, f"{which}_stop")
+    return None if mask is None else time_where(mask, trace.t)
+
+
+def peaks(trace: Trace) -> Peaks:
+    """Largest absolute values of the performance signals."""
+    return Peaks(**{k: float(np.max(np.abs(getattr(trace, k))))
+                    for k in ("body_acc", "susp_defl", "strut_defl", "tyre_defl")})
+
+
+def constraints(trace: Trace, cfg: Configuration) -> Constraints:
+    """Rattle-space, tyre and end-stop constraints of one run (SPEC sections 2 and 5).
+
+    ``susp_defl`` is the body-to-wheel travel z_s - z_u. See :class:`Constraints`.
+    """
+    s_rms, t_rms = rms(trace.susp_defl), rms(trace.tyre_defl)
+    s_peak = float(np.max(np.abs(trace.susp_defl)))
+    t_peak = float(np.max(np.abs(trace.tyre_defl)))
+    lift = liftoff_s(trace)
+    strut, arm = stop_time_s(trace, "strut"), stop_time_s(trace, "arm")
+    stops_ok = None if strut is None or arm is None else (strut == 0.0 and arm == 0.0)
+    rule_997 = s_rms <= cfg.y2_max / 3.0
+    return Constraints(
+        susp_defl_max_m=cfg.y2_max,
+        tyre_defl_max_m=cfg.y3_max,
+        susp_defl_ok=rule_997,
+        tyre_defl_ok=t_rms <= cfg.y3_max / 3.0,
+        susp_defl_ok_thesis=s_rms <= cfg.y2_max,
+        tyre_defl_ok_thesis=t_rms <= cfg.y3_max,
+        susp_defl_peak_m=s_peak,
+        tyre_defl_peak_m=t_peak,
+        susp_defl_peak_ok=s_peak <= cfg.y2_max,
+        tyre_defl_peak_ok=t_peak <= cfg.y3_max,
+        rattle_space_ok=rule_997 and s_peak <= cfg.y2_max,
+        liftoff_force_n=LIFTOFF_FORCE_N,
+        tyre_liftoff_s=lift,
+        tyre_contact_ok=lift == 0.0,
+        strut_stop_s=strut,
+        arm_stop_s=arm,
+        end_stop_ok=stops_ok,
+    )
+
+
+def compare_block(passive: dict, active: dict, other_passive: dict | None = None) -> dict:
+    """Improvement of ``active`` over ``passive`` summaries (and another passive)."""
+    keys = ("body_acc", "susp_defl", "strut_defl", "tyre_defl")
+    out = {k: improvement_pct(active["rms"][k], passive["rms"][k]) for k in keys}
+    if other_passive is not None:
+        out["vs_other_configuration"] = {
+            "configuration": other_passive["configuration"],
+            **{k: improvement_pct(active["rms"][k], other_passive["rms"][k]) for k in keys},
+        }
+    return out

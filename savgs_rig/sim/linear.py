@@ -1,0 +1,174 @@
+"""Time-domain simulation of the energy-equivalent linear model with the controller
+in the loop: the thesis's linear virtual experiment (its Simulink model).
+
+Plant: eq. 3.45-3.46, extended by the absolute displacements z_s and z_u, and
+discretised exactly for inputs held over a step (zero-order hold). Each control
+step: u* = -K x (or the filter-aware law), the SAVGS block (Gamma(alpha), range,
+low pass, end stops), the link actuator, then u = Gamma(alpha) * dalpha is
+applied over the next step. The road velocity over a step is the exact mean
+(z_r(t_k+1) - z_r(t_k))/dt, so the tyre deflection stays consistent with z_r.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.linalg import expm
+
+from savgs_rig.control import synthesis
+from savgs_rig.model import linear_model as lmod
+from savgs_rig.sim.trace import Trace
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import G_ACC
+
+
+def extended_plant(lm: lmod.LinearModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous A6, B_u6, B_w6 over s = [x1, x2, dz_s, dz_u, z_s, z_u]."""
+    A = np.zeros((6, 6))
+    A[:4, :4] = lm.A
+    A[4, 2] = 1.0
+    A[5, 3] = 1.0
+    return A, np.concatenate([lm.B_u, [0, 0]]), np.concatenate([lm.B_w, [0, 0]])
+
+
+def discretise_extended(lm: lmod.LinearModel, dt: float):
+    """Exact ZOH discretisation of :func:`extended_plant` [dt in s]."""
+    A, Bu, Bw = extended_plant(lm)
+    M = np.zeros((8, 8))
+    M[:6, :6] = A
+    M[:6, 6] = Bu
+    M[:6, 7] = Bw
+    E = expm(M * dt)
+    return E[:6, :6], E[:6, 6], E[:6, 7]
+
+
+def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
+    """Where the rig's end stops would be reached, from a linear run's deflection.
+
+    The linear model has no stops; this maps its body-to-wheel travel onto the
+    true geometry and checks the stop positions the rig is built with
+    (``mjcf_builder.rig_layout``: strut compression stop at the length at the
+    thesis's maximum-deflection arm angle, extension stop l_SD0 above it; lower-arm
+    travel from that angle to its mirror about equilibrium). The mapping:
+
+    - the wheel centre moves relative to the chassis by z_u - z_s = -susp_defl, so
+      the lower-arm angle a solves I_z(a) = I_z(alpha_la_eq) - susp_defl (eq. 3.17,
+      ``kinematics.wheel_z``, inverted on a table; I_z falls as a grows);
+    - the strut length is |F(d) - E(a)| (eq. 3.9-3.11) with d the link angle
+      (nominal when passive).
+
+    Parameters
+    ----------
+    cfg : Configuration
+    susp_defl : array
+        Body-to-wheel travel z_s - z_u from the static equilibrium [m].
+    link_angle : array or None
+        Link rotation from the minimal state [rad]; None: nominal.
+
+    Returns
+    -------
+    strut_stop, arm_stop : bool arrays
+        The strut at or beyond an end of its stroke; the lower arm at or beyond an
+        end of its travel.
+    """
+    from savgs_rig.sim.rig.builder import rig_layout
+
+    lay = rig_layout(cfg)
+    lo, hi = lay.arm_range  # relative to alpha_la_eq
+    a_eq = cfg.alpha_la_eq
+    grid = a_eq + np.linspace(1.05 * lo, 1.05 * hi, 2001)
+    iz = np.array([kin.wheel_z(cfg, float(a)) for a in grid]) - kin.wheel_z(cfg, a_eq)
+    order = np.argsort(iz)
+    target = -np.asarray(susp_defl, dtype=float)
+    a = np.interp(target, iz[order], grid[order])  # clamped beyond 1.05x the travel
+    # Beyond the table the arm is past its stop whatever the clamp says.
+    outside = (target < iz.min()) | (target > iz.max())
+    arm_stop = outside | (a <= a_eq + lo) | (a >= a_eq + hi)
+    d = np.full_like(a, cfg.nominal_link) if link_angle is None else \
+        np.asarray(link_angle, dtype=float)
+    ang = cfg.alpha_sl_min - d
+    fy = cfg.dg_y + cfg.l_sl * np.cos(ang)
+    fz = cfg.dg_z + cfg.l_sl * np.sin(ang)
+    ey = cfg.dj * np.cos(a) - cfg.ej * np.sin(a)
+    ez = -cfg.dj * np.sin(a) - cfg.ej * np.cos(a)
+    length = np.hypot(fy - ey, fz - ez)
+    strut_stop = outside | (length <= lay.strut_min) | (length >= lay.strut_max)
+    return strut_stop, arm_stop
+
+
+def design_for(setup, lm: lmod.LinearModel):
+    """The controller design of the scenario, or None when passive."""
+    c = setup.scenario.controller
+    w = (c.weights.r1, c.weights.r2, c.weights.r3)
+    if c.type == "lqr":
+        return synthesis.design_lqr(lm, w, regularisation=c.regularisation)
+    if c.type == "lqr_filter_aware":
+        return synthesis.filter_aware_lqr(lm, w, c.cutoff_hz,
+                                          link_stroke_weight=c.link_stroke_weight,
+                                          command_weight=c.command_weight)
+    return None
+
+
+def linear_model_for(setup) -> lmod.LinearModel:
+    return lmod.build_linear_model(setup.cfg, k_eq_form=setup.scenario.k_eq_form)
+
+
+def simulate_linear(setup) -> Trace:
+    """Simulate the scenario on the linear equivalent model; returns a Trace."""
+    from savgs_rig.control.link_drive import LinkDrive
+
+    scn, cfg = setup.scenario, setup.cfg
+    dt = scn.timestep_s
+    n = int(round(scn.duration_s / dt))
+    t = np.arange(n + 1) * dt
+    z_r = np.asarray(setup.road.height(t), dtype=float)
+    w = np.diff(z_r) / dt  # exact mean road velocity over each step
+    lm = linear_model_for(setup)
+    Ad, Bud, Bwd = discretise_extended(lm, dt)
+    design = design_for(setup, lm)
+
+    s = np.zeros(6)
+    S = np.empty((n + 1, 6))
+    U = np.zeros(n + 1)
+    t0 = time.perf_counter()
+    if design is None:
+        for k in range(n):
+            S[k] = s
+            s = Ad @ s + Bwd * w[k]
+        S[n] = s
+        drive = None
+    else:
+        # Control every m physics steps (Scenario.control_dt, the rig's rule too),
+        # u held in between, as on the rig.
+        m = max(1, int(round(scn.control_dt / dt)))
+        drive = LinkDrive(setup, design, lm, m * dt)
+        u = 0.0
+        for k in range(n):
+            S[k] = s
+            if k % m == 0:
+                u = drive.step(s[:4], k // m)
+            U[k] = u
+            s = Ad @ s + Bud * u + Bwd * w[k]
+        S[n] = s
+        U[n] = drive.step(s[:4], n // m + 1) if n % m == 0 else u
+    wall = time.perf_counter() - t0
+
+    x1, x2, dz_s, dz_u, z_s, z_u = S.T
+    acc = S[:, :4] @ lm.A[2] + lm.B_u[2] * U
+    f_static = (cfg.m_s + cfg.m_u) * G_ACC
+    dz_r = np.concatenate([w, w[-1:]])
+    tyre_force = f_static - cfg.k_t * x2 - cfg.c_t * (dz_u - dz_r)
+    trace = Trace(t=t, z_r=z_r, dz_r=dz_r, z_s=z_s, z_u=z_u, dz_s=dz_s, dz_u=dz_u,
+                  body_acc=acc, susp_defl=z_s - z_u, strut_defl=x1, tyre_defl=x2,
+                  tyre_force=tyre_force)
+    diag = {"steps": n, "wall_s": wall, "model": "linear", "k_eq_form": lm.k_eq_form,
+            "k_eq_N_per_m": lm.k_eq, "c_eq_Ns_per_m": lm.c_eq,
+            "gamma_nominal_m_per_rad": kin.gamma(cfg, cfg.alpha_la_eq, cfg.nominal_link)}
+    if drive is not None:
+        rows = len(drive.arrays()["u_star"])
+        drive.fill(trace, U, index=np.minimum(np.arange(n + 1) // m, rows - 1))
+        diag.update(drive.diagnostics())
+    trace.strut_stop, trace.arm_stop = end_stops(cfg, trace.susp_defl, trace.link_angle)
+    trace.diagnostics = diag
+    return trace

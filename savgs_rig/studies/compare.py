@@ -1,0 +1,104 @@
+"""Passive versus active on the same road and start (the thesis's PC tables).
+
+The verdict (``verdict.checks``) sees every constraint: comfort, tyre deflection,
+lift-off, end stops, rattle space, and the link's range, speed and torque. A
+design that spends time at the SAVGS block's cap on the link speed command is
+flagged with that time: its gain comes from the saturation, not from the gains.
+"""
+
+from __future__ import annotations
+
+import time
+
+from savgs_rig import runner
+from savgs_rig.results import metrics, verdict
+from savgs_rig.results.summary import COMPARE_SCHEMA, to_dict
+from savgs_rig.scenario import Scenario, with_overrides
+
+OTHER = {"C1": "C2", "C2": "C1"}
+
+
+def _one(scn: Scenario, path: str):
+    t0 = time.perf_counter()
+    setup, trace, _ = runner.execute(scn)
+    s = runner.summarise(setup, trace, scenario_path=path,
+                         total_wall_s=time.perf_counter() - t0)
+    return s, trace
+
+
+def run_comparison(scn: Scenario, *, scenario_path: str, min_improvement: float = 0.0,
+                   other_configuration: bool = True) -> tuple[dict, dict]:
+    """Run passive and active (and the other configuration's passive).
+
+    Returns the compare.json content and the traces {"passive", "active"}.
+    """
+    passive, p_trace = _one(with_overrides(scn, {"controller.type": "passive"}), scenario_path)
+    active, a_trace = _one(scn, scenario_path)
+    other = None
+    if other_configuration:
+        other, _ = _one(with_overrides(scn, {"controller.type": "passive",
+                                         "configuration": OTHER[scn.configuration]}),
+                        scenario_path)
+    return comparison_result(scn, scenario_path, passive, active, other, min_improvement), \
+        {"passive": p_trace, "active": a_trace}
+
+
+def comparison_result(scn: Scenario, scenario_path: str, passive: dict, active: dict,
+                      other: dict | None, min_improvement: float) -> dict:
+    """compare.json content from the runs' summaries."""
+    imp = metrics.compare_block(passive, active, other)
+    results = verdict.checks(passive, active, imp, min_improvement)
+    link = active.get("link") or {}
+    return {
+        "schema": COMPARE_SCHEMA,
+        "scenario": {"name": scn.name, "path": scenario_path},
+        "model": scn.model,
+        "configuration": scn.configuration,
+        "passive": passive,
+        "active": active,
+        "other_passive": other,
+        "improvement_pct": imp,
+        "min_improvement_pct": min_improvement,
+        "checks": [to_dict(c) for c in results],
+        "command_speed_cap_s": link.get("time_at_command_speed_limit_s"),
+        "passed": all(c.passed for c in results),
+        "reasons": verdict.failure_reasons(results),
+    }
+
+
+def format_comparison(r: dict) -> str:
+    p, a, imp = r["passive"]["rms"], r["active"]["rms"], r["improvement_pct"]
+    rows = [("body_acc", "m/s^2", 1.0), ("susp_defl", "mm", 1e3), ("strut_defl", "mm", 1e3),
+            ("tyre_defl", "mm", 1e3)]
+    other = imp.get("vs_other_configuration")
+    head = f"  {'rms':<11}{'passive':>11}{'active':>11}{'PC %':>9}"
+    if other:
+        head += f"{'PC vs ' + other['configuration'] + ' %':>13}"
+    lines = [f"{r['scenario']['name']}: {r['model']} {r['configuration']}, passive vs active",
+             head]
+    for k, unit, f in rows:
+        line = f"  {k:<11}{p[k] * f:>11.5g}{a[k] * f:>11.5g}{_pct(imp[k], 9)}"
+        if other:
+            line += _pct(other[k], 13)
+        lines.append(line + f"  [{unit}]")
+    lines.append(f"  {'check':<14}{'passive':>11}{'active':>11}{'limit':>11}  unit   verdict")
+    for c in r["checks"]:
+        lines.append(f"  {c['name']:<14}{_cell(c['passive'])}{_cell(c['active'])}"
+                     f"{_cell(c['limit'])}  {c['unit']:<6} {'ok' if c['passed'] else 'FAIL'}"
+                     f"  ({c['rule']})")
+    cap = r.get("command_speed_cap_s")
+    if cap:
+        lines.append(f"  note: the design spent {cap:.3g} s at the SAVGS block's cap on the "
+                     "link speed command (part of its gain comes from that saturation)")
+    verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
+    lines.append(f"  verdict (min improvement {r['min_improvement_pct']:g} %): {verdict_line}")
+    return "\n".join(lines)
+
+
+def _pct(v, width: int) -> str:
+    # None: the passive rms is zero (no motion yet), so no improvement is defined.
+    return f"{'n/a':>{width}}" if v is None else f"{v:>{width}.2f}"
+
+
+def _cell(v) -> str:
+    return f"{'n/a':>11}" if v is None else f"{v:>11.4g}"
