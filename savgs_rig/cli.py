@@ -15,6 +15,8 @@ import sys
 import time
 from pathlib import Path
 
+from savgs_rig import errors
+from savgs_rig.errors import UsageError
 from savgs_rig.results.outputs import (
     COMPARE,
     RECORDING,
@@ -25,11 +27,7 @@ from savgs_rig.results.outputs import (
     default_folder,
     json_text,
 )
-from savgs_rig.scenario import ScenarioError, load_scenario
-
-
-class UsageError(ValueError):
-    """Bad command-line input: exit status 2."""
+from savgs_rig.scenario import load_scenario
 
 
 def _add_run_args(p: argparse.ArgumentParser) -> None:
@@ -79,44 +77,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from savgs_rig.results.recording import RecordingError
-
     try:
         return _COMMANDS[args.command](args)
     except KeyboardInterrupt:
         print("savgs-rig: interrupted", file=sys.stderr)
         return 130
-    except (ScenarioError, UsageError, OutputError, RecordingError) as exc:
-        print(f"savgs-rig: error: {_one_line(exc)}", file=sys.stderr)
+    except errors.InputError as exc:
+        print(f"savgs-rig: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # an output path the checks above did not foresee
         where = f"{exc.filename}: " if exc.filename else ""
-        print(f"savgs-rig: error: {where}{exc.strerror or _one_line(exc)}", file=sys.stderr)
+        print(f"savgs-rig: error: {errors.one_line(where + (exc.strerror or str(exc)))}",
+              file=sys.stderr)
         return 2
-    except _run_errors() as exc:
-        print(f"savgs-rig: run failed: {exc}", file=sys.stderr)
+    except RUN_ERRORS as exc:
+        print(f"savgs-rig: run failed: {errors.one_line(str(exc))}", file=sys.stderr)
         return 1
 
 
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
-
-
-def _run_errors() -> tuple[type[BaseException], ...]:
-    from savgs_rig.runner import RunError
-
-    errs: list[type[BaseException]] = [RunError]
-    try:
-        from savgs_rig.sim.rig.loop import ControllerError, SimulationDiverged
-        errs += [SimulationDiverged, ControllerError]
-    except ImportError:
-        pass
-    try:
-        from savgs_rig.control.synthesis import SynthesisError
-        errs.append(SynthesisError)
-    except ImportError:
-        pass
-    return tuple(errs)
+#: Failures of a run (exit status 1): the run's own errors and the numerical ones.
+RUN_ERRORS = (errors.RunError, errors.SimulationDiverged, errors.ControllerError,
+              errors.SynthesisError)
 
 
 OUTPUT_NAMES = (SUMMARY, RECORDING, COMPARE)

@@ -12,16 +12,13 @@ import math
 import time
 from dataclasses import dataclass
 
+from savgs_rig.errors import RunError
 from savgs_rig.model import roads
 from savgs_rig.results import metrics
 from savgs_rig.results.summary import SUMMARY_SCHEMA, to_dict
 from savgs_rig.scenario import IGNORED_BY_DESIGN, Scenario
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration, get_configuration
-
-
-class RunError(RuntimeError):
-    """A run failed (diverged, controller fault, ...): exit status 1."""
 
 
 @dataclass(frozen=True)

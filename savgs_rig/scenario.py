@@ -35,6 +35,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from savgs_rig.errors import ScenarioError
 from savgs_rig.vehicle.configuration import CONFIGURATIONS
 
 MODELS = ("linear", "multibody")
@@ -43,7 +44,6 @@ CONTROLLER_TYPES = ("passive", "lqr", "lqr_filter_aware")
 ACTUATORS = ("ideal", "servo", "dc_thesis", "dc_datasheet")
 DEFAULT_CONTROL_DT_S = 1e-3  # 1 kHz unless the scenario says otherwise
 
-MAX_MESSAGE_CHARS = 300      # one ScenarioError message, file name included
 QUOTE_CHARS = 60             # a value quoted in a message (repr, cut with "...")
 MAX_SOURCE_CHARS = 120       # the file name in a message (its tail when longer)
 MAX_FILE_BYTES = 256 * 1024  # a scenario file (the shipped ones are < 6 KiB)
@@ -69,26 +69,6 @@ MULTIBODY_SAMPLE_DT_S = 1e-3  # simulate_multibody's sample_dt (multibody_run us
 LINEAR_MAX_TIMESTEP_S = 5e-3
 
 MEMORY_CAP_BYTES = 2 * 1024**3  # per-step arrays of one run (memory_estimate_bytes)
-
-
-class ScenarioError(ValueError):
-    """A scenario file or override is invalid.
-
-    The message is made one line of at most :data:`MAX_MESSAGE_CHARS` characters
-    here, in one place: control characters are escaped and a longer message is
-    cut with "..." (every message names the file and the field first).
-    """
-
-    def __init__(self, message: str):
-        super().__init__(_one_line(str(message)))
-
-
-def _one_line(msg: str) -> str:
-    if not msg.isprintable():
-        msg = "".join(c if c.isprintable() else repr(c)[1:-1] for c in msg)
-    if len(msg) > MAX_MESSAGE_CHARS:
-        msg = msg[: MAX_MESSAGE_CHARS - 3] + "..."
-    return msg
 
 
 def _q(value: Any) -> str:

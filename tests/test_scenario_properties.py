@@ -10,8 +10,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from savgs_rig.cli import main
+from savgs_rig.errors import MAX_MESSAGE_CHARS
 from savgs_rig.scenario import (
-    MAX_MESSAGE_CHARS,
     Scenario,
     ScenarioError,
     load_scenario,

@@ -272,7 +272,7 @@ def test_command_line_helpers(tmp_path, capsys):
     # table printed, misuse turned into the CLI's UsageError (exit status 2).
     import argparse
 
-    from savgs_rig.cli import UsageError
+    from savgs_rig.errors import UsageError
 
     scn_file = tmp_path / "bump.yaml"
     scn_file.write_text("name: b\nconfiguration: C1\nduration_s: 8.0\ntimestep_s: 0.001\n"

@@ -19,7 +19,7 @@ BENCHMARKS = {
 
 
 def run(names: list[str]) -> dict:
-    from savgs_rig.cli import UsageError
+    from savgs_rig.errors import UsageError
 
     if names == ["all"]:
         names = list(BENCHMARKS)

@@ -17,17 +17,9 @@ import math
 import numpy as np
 
 from savgs_rig.control.savgs_block import SavgsBlock
-from savgs_rig.runner import RunError
+from savgs_rig.errors import ControllerFault
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import G_ACC
-
-
-class ControllerFault(RunError):
-    """The controller produced a command that must not be applied (NaN, inf).
-
-    A :class:`~savgs_rig.runner.RunError`, so the CLI reports it on one line and
-    exits with status 1.
-    """
 
 
 class IdealLink:

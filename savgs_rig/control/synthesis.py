@@ -42,6 +42,7 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
+from savgs_rig.errors import SynthesisError
 from savgs_rig.model.linear_model import DEFAULT_ZETA, LinearModel, filtered_plant
 
 #: Default body-velocity regularisation, as a fraction of trace(Q) (SPEC section 4).
@@ -51,10 +52,6 @@ DEFAULT_REGULARISATION = 1e-6
 _RESIDUAL_TOL = 1e-6
 # Negative eigenvalues of Q - N R^-1 N^T down to this fraction of ||Q|| are rounding.
 _PSD_TOL = 1e-9
-
-
-class SynthesisError(ValueError):
-    """The requested LQR design cannot be computed or does not stabilise."""
 
 
 @dataclass(frozen=True)

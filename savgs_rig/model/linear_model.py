@@ -51,6 +51,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg as sla
 
+from savgs_rig.errors import LinearModelError
 from savgs_rig.vehicle import kinematics as km
 from savgs_rig.vehicle.configuration import Configuration
 
@@ -63,10 +64,6 @@ OUTPUT_NAMES = ("body_acc", "strut_defl", "susp_defl", "tyre_defl", "control_u",
 RMS_KEYS = ("body_acc", "strut_defl", "susp_defl", "tyre_defl", "control_u", "link_speed")
 
 DEFAULT_ZETA = 0.707  # SAVGS low-pass damping ratio zeta_f (eq. 3.51, SPEC section 4)
-
-
-class LinearModelError(ValueError):
-    """A linear-model request that cannot be met (bad shape, unstable loop, bad form)."""
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,8 @@ from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from savgs_rig.errors import OutputError
+
 __all__ = ["OutputError", "TempFile", "RunOutputs", "FolderLock", "safe_name",
            "default_folder", "check_folder", "create_temp", "open_temp", "write_json_atomic",
            "json_text", "jsonable", "sha256_file", "LOCK_NAME", "RECORDING", "SUMMARY",
@@ -70,10 +72,6 @@ _FILE_MODE = 0o666
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
 _CLOEXEC = getattr(os, "O_CLOEXEC", 0)
 _DIRECTORY = getattr(os, "O_DIRECTORY", 0)
-
-
-class OutputError(ValueError):
-    """An output could not be prepared or committed (one line naming the path)."""
 
 
 # --------------------------------------------------------------------------- names and folders
@@ -265,8 +263,6 @@ def jsonable(x):
     if isinstance(x, Path):
         return str(x)
     return x
-
-
 
 
 def json_text(data, *, indent: int | None = 2) -> str:

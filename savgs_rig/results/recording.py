@@ -56,6 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
+from savgs_rig.errors import RecordingError
 from savgs_rig.paths import REPO_ROOT as _REPO_ROOT
 from savgs_rig.sim.trace import Trace
 
@@ -106,10 +107,6 @@ _PASSIVE_GREY, _PASSIVE_FADE = (150, 150, 150), 0.6
 _BODY_COLORS = [(180, 180, 190), (70, 130, 180), (205, 133, 63), (60, 179, 113),
                 (220, 20, 60), (255, 215, 0), (147, 112, 219), (64, 64, 64),
                 (0, 191, 255), (244, 164, 96)]
-
-
-class RecordingError(ValueError):
-    """A recording could not be written or read (truncated, corrupt, not an ``.rrd``)."""
 
 
 def write_recording(path, trace: Trace, *, scenario_text: str, summary: dict,

@@ -75,6 +75,7 @@ import numpy as np
 
 from savgs_rig.control import batched as carpet
 from savgs_rig.control import synthesis
+from savgs_rig.errors import SweepError
 from savgs_rig.model import linear_model as lmod
 from savgs_rig.model.roads import WhiteNoiseHighway
 from savgs_rig.vehicle import kinematics as km
@@ -109,10 +110,6 @@ _PC_KEYS = ("body_acc", "strut_defl", "susp_defl", "tyre_defl")
 _RMS_KEYS = ("body_acc", "strut_defl", "susp_defl", "tyre_defl", "control_u", "link_speed")
 _UNITS = {"body_acc": "m/s^2", "strut_defl": "m", "susp_defl": "m", "tyre_defl": "m",
           "control_u": "m/s", "link_speed": "rad/s"}
-
-
-class SweepError(ValueError):
-    """A sweep request that cannot be met; the message is one line naming the argument."""
 
 
 # --- argument checking --------------------------------------------------------------
@@ -1539,7 +1536,7 @@ def command(args) -> int:
     """``savgs-rig sweep``: run, write the files, print a table (or the JSON)."""
     import json
 
-    from savgs_rig.cli import UsageError
+    from savgs_rig.errors import UsageError
     from savgs_rig.results.outputs import check_folder, default_folder
     from savgs_rig.scenario import load_scenario
 

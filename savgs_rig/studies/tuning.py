@@ -56,6 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from savgs_rig import runner
+from savgs_rig.errors import TuningError
 from savgs_rig.results import metrics
 from savgs_rig.results.outputs import jsonable, write_json_atomic
 from savgs_rig.results.summary import to_dict
@@ -84,10 +85,6 @@ REFINE_AXES_FILTER_AWARE = ("controller.weights.r3", "controller.link_stroke_wei
                             "controller.command_weight")
 REFINE_AXES_PLANT = ("controller.weights.r1", "controller.weights.r3")
 REFINE_SPAN, REFINE_STEP = 0.5, 0.25
-
-
-class TuningError(ValueError):
-    """A search that cannot run (bad grid, no passive reference) or found nothing."""
 
 
 @dataclass(frozen=True)

@@ -13,15 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from savgs_rig.errors import GeometryError
 from savgs_rig.vehicle.configuration import G_ACC, Configuration
 
 # Central-difference step [rad] for the derivatives: truncation error ~h^2 (1e-10
 # relative) and rounding ~eps/h (1e-11): far below every tolerance used.
 _H = 1e-5
-
-
-class GeometryError(ValueError):
-    """The linkage cannot be assembled (the four-bar does not close)."""
 
 
 @dataclass(frozen=True)

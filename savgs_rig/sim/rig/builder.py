@@ -52,6 +52,7 @@ import mujoco
 import numpy as np
 from scipy.linalg import null_space
 
+from savgs_rig.errors import RigBuildError
 from savgs_rig.hardware.actuators import MG996R_4V8
 from savgs_rig.sim.rig import meshes
 from savgs_rig.vehicle import kinematics as kin
@@ -126,10 +127,6 @@ SOLVER_TOLERANCE = 1e-10
 # the same definition the link's servo model uses (``actuators.MG996R_4V8``).
 MG996R_STALL_TORQUE = MG996R_4V8["stall_torque"]    # 0.922 N m
 MG996R_NO_LOAD_SPEED = MG996R_4V8["no_load_speed"]  # 6.16 rad/s
-
-
-class RigBuildError(ValueError):
-    """The rig's MJCF could not be built or compiled for this configuration."""
 
 
 @dataclass(frozen=True)
@@ -417,7 +414,6 @@ def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: Ri
                             rgba=_RGBA["strut"], default=spec.find_default("stop"))
     strut.wrap_site("strut_bottom")
     strut.wrap_site("strut_top")
-
 
 
 def _add_exciter(spec: mujoco.MjSpec, lay: RigLayout, exciter: str, mesh_mode: str,

@@ -28,6 +28,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from savgs_rig.errors import ControllerError, SimulationDiverged
 from savgs_rig.model import roads
 from savgs_rig.sim.rig import builder as mb
 from savgs_rig.sim.trace import BodyPoses, Trace
@@ -85,14 +86,6 @@ def warning_summary(d: mujoco.MjData | None, messages: list[str] | None = None) 
         n = len(messages)
         line += f" ({n} message{'s' if n != 1 else ''}; first: {messages[0].strip()!r})"
     return line
-
-
-class SimulationDiverged(RuntimeError):
-    """The simulation produced non-finite values or MuJoCo flagged instability."""
-
-
-class ControllerError(ValueError):
-    """A controller returned a value the rig cannot apply."""
 
 
 class Controller(Protocol):
@@ -658,7 +651,6 @@ def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exc
     if exciter == "cam":
         diag.update(_cam_check(rig, road, trace))
     return trace
-
 
 
 # The link's drive torque. The link hinge carries the drive's armature J_a (1e6) on
