@@ -26,7 +26,14 @@ def test_run_summary_contract(tmp_path):
     assert s["scenario"]["name"] == "bump-c1"
     assert RMS_KEYS <= set(s["rms"])
     assert s["controller"] in ("lqr", "lqr_filter_aware")
-    assert s["link"]["within_limits"] in (True, False)
+    # Measured on this scenario: link speed peak 1.39 rad/s and torque peak 0.032 N m,
+    # inside the MG996R's 6.16 rad/s and 0.922 N m (SPEC section 4); the mean link
+    # torque is the static preload m_s g Gamma, 0.031 N m (SPEC section 4).
+    link = s["link"]
+    assert link["actuator"] == "mg996r-4.8V"
+    assert link["within_limits"] is True and link["limits_broken"] == []
+    assert link["speed_peak_rad_per_s"] < 6.16 and link["torque_peak_N_m"] < 0.922
+    assert link["torque_mean_N_m"] == pytest.approx(0.031, abs=5e-4)
     assert {"steps", "wall_s", "total_wall_s"} <= set(s["diagnostics"])
     assert s["diagnostics"]["steps"] == round(s["duration_s"] / s["timestep_s"])
     assert s["normalised_rms"] is None  # not a white-noise road

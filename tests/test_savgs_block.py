@@ -129,6 +129,7 @@ def test_random_garbage_commands_never_leave_range(gammas):
     # zeros, long runs of one sign). Invariants: finite, alpha and alpha* in range,
     # |speed command| within its limit.
     rng = np.random.default_rng(20240611)
+    kinds = set()
     for trial in range(24):
         name = ("C1", "C2")[trial % 2]
         cfg = C1 if name == "C1" else C2
@@ -141,11 +142,14 @@ def test_random_garbage_commands_never_leave_range(gammas):
         n = 1500
         mag = 10 ** rng.uniform(-9, 9, n)
         sign = np.repeat(rng.choice([-1.0, 0.0, 1.0], n // 50), 50)
+        # without a limit the command is still capped at the range-crossing speed
+        cap = (hi - lo) / block.dt if limit is None else limit
+        kinds.add(limit is None)
         for v in mag * sign:
             out = block.step(v)
             _check(out, lo, hi)
-            if limit is not None:
-                assert abs(out.speed_cmd) <= limit * (1 + 1e-12)
+            assert abs(out.speed_cmd) <= cap * (1 + 1e-12)
+    assert kinds == {True, False}   # both branches ran
 
 
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])

@@ -211,8 +211,19 @@ def test_bump_grid_matches_single_simulation():
             assert g.rms[k][i, j] == pytest.approx(ref, rel=1e-9), k
         assert g.peak_link_speed[i, j] == pytest.approx(
             np.max(np.abs(run.outputs["link_speed"])), rel=1e-9)
-    choice = carpet.best_bump_weights(g, max_link_speed=1e3,
-                                      link_range=(0.0, math.pi))
-    if choice is not None:
-        assert choice.rms["tyre_defl"] <= g.passive["tyre_defl"]
-        assert choice.rms["susp_defl"] <= g.passive["susp_defl"]
+    # Every active design here moves the body-to-wheel travel 7-11 times more than
+    # passive (rms susp_defl 0.36-0.58 mm against 0.050 mm): none is feasible.
+    assert np.all(g.rms["susp_defl"][g.stable] > 5 * g.passive["susp_defl"])
+    assert carpet.best_bump_weights(g, max_link_speed=1e3,
+                                    link_range=(0.0, math.pi)) is None
+    # On the equivalent spring's travel x1 all three stable designs are feasible
+    # (strut_defl 0.030-0.049 mm <= 0.050 mm, tyre 9.4-12.3 um <= 12.6 um) and the
+    # most comfortable is (1e-5, 1, 1e5): body_acc 0.0407 m/s^2, 31 % below passive.
+    choice = carpet.best_bump_weights(g, max_link_speed=1e3, link_range=(0.0, math.pi),
+                                      travel="strut_defl")
+    assert choice.weights == (1e-5, 1.0, 1e5) and choice.feasible_points == 3
+    assert choice.rms["tyre_defl"] <= g.passive["tyre_defl"]
+    assert choice.rms["strut_defl"] <= g.passive["strut_defl"]
+    assert choice.rms["body_acc"] == pytest.approx(g.rms["body_acc"][1, 1], rel=1e-15)
+    assert choice.improvement_pct["body_acc"] == pytest.approx(
+        100 * (1 - g.rms["body_acc"][1, 1] / g.passive["body_acc"]), rel=1e-12)
