@@ -85,6 +85,7 @@ def test_dc_motor_steps_match_adaptive_ode(case):
     dt = 1e-3
     x = np.array([0.0, 0.0, math.pi / 2])
     saw_saturation = False
+    prev_angle = math.pi / 2
     for angle_cmd, speed_cmd in c["cmds"]:
         x = _ode_step(p, gain, c["n"], c["j_load"], x, angle_cmd, speed_cmd, c["load"],
                       dt, c["omega_p"])
@@ -102,8 +103,53 @@ def test_dc_motor_steps_match_adaptive_ode(case):
         assert motor.motor_speed == pytest.approx(x[1], rel=tol_w, abs=1e-9)
         assert motor.current == pytest.approx(x[0], abs=tol_i)
         assert motor.motor_torque == pytest.approx(p.k_t * x[0], abs=p.k_t * tol_i)
+        # V = n_bar w_ref - K x at the step's end, clipped to the supply
+        e = math.exp(-c["omega_p"] * dt)
+        w_ref = c["n"] * ((1 - e) * (angle_cmd - prev_angle) / dt + e * speed_cmd)
+        v_end = gain.n_bar * w_ref - gain.K[0] * x[0] - gain.K[1] * x[1]
+        v_end = min(max(v_end, -p.v_max), p.v_max)
+        assert motor.voltage == pytest.approx(v_end, abs=max(1e-6, 1e2 * tol_i))
         assert abs(motor.voltage) <= p.v_max
+        prev_angle = angle
     assert saw_saturation == (p is DATASHEET_DC_MOTOR)
+
+
+def test_dc_motor_supply_limit_decided_right_at_the_threshold():
+    # Datasheet set, pure speed following: speed steps whose initial voltage
+    # V0 = n_bar w_ref - K x0 lands just above or well below the 12 V supply. The
+    # step saturates exactly when |V0| > 12 V (V is largest at the step's start
+    # here), and the result matches the ODE with the clipped supply (1e-9).
+    p = DATASHEET_DC_MOTOR
+    g = design_speed_loop(p, 2.8172e4, 0.70618)
+    m = DcMotorServo(p, gain=g, position_bandwidth=0.0)
+    x = np.array([0.0, 0.0, math.pi / 2])
+    near = 0
+    for s in (1.0, 2.93, 2.93, 0.97, 0.97, 2.88, 2.88, 0.9):
+        v0 = g.n_bar * s - g.K[0] * x[0] - g.K[1] * x[1]
+        near += 0.0 < abs(v0) - p.v_max < 0.5
+        x = _ode_step(p, g, 1.0, 0.0, x, 0.0, s, 0.0, 1e-3, 0.0)
+        _, w = m.step(0.0, s, 0.0, 1e-3)
+        assert m.saturated == (abs(v0) > p.v_max)
+        assert w == pytest.approx(x[1], abs=1e-9)
+        assert m.current == pytest.approx(x[0], abs=1e-9)
+    assert near == 4
+
+
+def test_dc_motor_without_a_supply_limit_matches_the_unclipped_ode():
+    p = replace(THESIS_DC_MOTOR, v_max=None)
+    m = DcMotorServo(p, position_bandwidth=100.0)
+    x = np.array([0.0, 0.0, math.pi / 2])
+    for ac, sc in ((math.pi / 2 + 0.5, 0.0), (math.pi / 2 + 0.5, 2.0)):
+        x = _ode_step(p, THESIS_SPEED_LOOP, 1.0, 0.0, x, ac, sc, 0.02, 1e-3, 100.0)
+        a, w = m.step(ac, sc, 0.02, 1e-3)
+        assert a == pytest.approx(x[2], abs=1e-10)
+        assert w == pytest.approx(x[1], rel=1e-9)
+        assert m.saturated is False
+
+
+def test_dc_motor_default_position_bandwidth_is_100_rad_per_s():
+    # module notes: "the default omega_p = 100 rad/s"
+    assert DcMotorServo(THESIS_DC_MOTOR).position_bandwidth == 100.0
 
 
 def test_dc_motor_voltage_is_the_control_law_at_the_step_end():
@@ -254,11 +300,65 @@ def test_mg996r_datasheet_pairs():
         MG996R_4V8["no_load_speed"], MG996R_4V8["stall_torque"])
 
 
-@pytest.mark.parametrize("kwargs", [{"no_load_speed": 0.0}, {"stall_torque": -1.0},
-                                    {"position_bandwidth": -1.0}])
+@pytest.mark.parametrize("kwargs", [{"no_load_speed": 0.0}, {"stall_torque": 0.0},
+                                    {"stall_torque": -1.0}, {"position_bandwidth": -1.0}])
 def test_servo_parameter_errors(kwargs):
     with pytest.raises(ValueError, match="servo needs"):
         ServoMG996R(**kwargs)
+
+
+def test_servo_slow_weak_and_open_loop_settings_are_accepted():
+    # a slow servo (0.5 rad/s), a weak one (0.5 N m), pure speed following
+    # (omega_p = 0) and a slow position loop (0.5 rad/s) are all legal
+    s = ServoMG996R(no_load_speed=0.5, stall_torque=0.5, position_bandwidth=0.0)
+    a, w = s.step(math.pi / 2 + 0.2, 0.3, 0.0, 0.1)
+    assert (a, w) == pytest.approx((math.pi / 2 + 0.03, 0.3))   # speed followed only
+    s = ServoMG996R(position_bandwidth=0.5)
+    assert s.position_bandwidth == 0.5
+
+
+def test_servo_step_matches_the_continuous_first_order_loop():
+    # theta' = speed_cmd + omega_p (r(t) - theta) with the ramp r(t) ending at
+    # angle_cmd with slope speed_cmd (module notes), integrated by solve_ivp: the
+    # end angle and the end speed theta'(dt), within the speed line.
+    s = ServoMG996R(position_bandwidth=40.0)
+    th = s.angle
+    for ac, sc, dt in ((th + 0.03, 1.0, 0.01), (th + 0.02, -0.5, 0.02), (th - 0.01, 0.2, 0.005)):
+        start = s.angle
+
+        def f(t, y, ac=ac, sc=sc, dt=dt):
+            return [sc + 40.0 * (ac - sc * (dt - t) - y[0])]
+        sol = solve_ivp(f, (0.0, dt), [start], rtol=1e-12, atol=1e-14)
+        a, w = s.step(ac, sc, 0.0, dt)
+        assert a == pytest.approx(sol.y[0, -1], abs=1e-11)
+        assert w == pytest.approx(f(dt, [sol.y[0, -1]])[0], abs=1e-8)
+        assert s.speed_limited is False
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_servo_end_speed_is_clipped_to_the_line(sign):
+    # Lagging a fast ramp: the mean speed over the step fits under w0 = 6 rad/s but
+    # the loop's end speed speed_cmd + omega_p e err would exceed it: the end speed
+    # is the line's 6 rad/s and the angle advances by the (unclipped) mean.
+    s = ServoMG996R(no_load_speed=6.0, stall_torque=1.0, position_bandwidth=40.0, start=1.5)
+    dt, sc, err = 0.01, 6.6 * sign, -0.02 * sign
+    ac = 1.5 + sc * dt + err
+    e = math.exp(-40.0 * dt)
+    mean = sc + (1 - e) * err / dt
+    assert abs(mean) < 6.0 < abs(sc + 40.0 * e * err)
+    a, w = s.step(ac, sc, 0.0, dt)
+    assert w == 6.0 * sign
+    assert a == pytest.approx(1.5 + mean * dt, abs=1e-14)
+    assert s.speed_limited is False
+
+
+def test_servo_reset_clears_speed_and_flags():
+    s = ServoMG996R(angle_range=(1.0, 2.0))
+    for _ in range(100):
+        s.step(3.0, 0.0, 0.0, 1e-2)
+    assert s.speed_limited is True and s.at_stop is True
+    s.reset(1.5)
+    assert (s.angle, s.speed, s.speed_limited, s.at_stop) == (1.5, 0.0, False, False)
 
 
 def test_servo_torque_speed_line_in_both_directions():

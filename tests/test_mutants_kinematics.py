@@ -64,16 +64,21 @@ def test_wheel_centre_is_rigid_on_the_knuckle(cfg):
         assert np.linalg.norm(i - p.B) == pytest.approx(ib, rel=1e-9)
 
 
-def test_geometry_error_for_a_too_long_upper_arm():
-    # |AC| < BC - AB: the loop cannot close on the other side (cos e < -1)
-    bad = C1.with_changes(bc=0.2)
-    a = bad.alpha_la_eq
-    ac = float(np.linalg.norm(kin.point_a(bad, a) - kin.point_c(bad)))
+@pytest.mark.parametrize("cos_e", [-1.5, -1.0 - 1e-9, 1.0 + 1e-9, 1.5])
+def test_geometry_error_just_past_either_fold(cos_e):
+    # Law of cosines in triangle ABC: BC^2 = AB^2 + AC^2 - 2 AB AC cos e. An upper
+    # arm a little too long (cos e < -1) or too short (cos e > 1) for |AC| cannot
+    # close the loop: GeometryError naming |AC|, AB and BC in mm (AB 31.6227 mm,
+    # SPEC section 2), not a bare math domain error.
+    a = C1.alpha_la_eq
+    ac = float(np.linalg.norm(kin.point_a(C1, a) - kin.point_c(C1)))
+    bc = math.sqrt(C1.ab**2 + ac**2 - 2 * C1.ab * ac * cos_e)
+    bad = C1.with_changes(bc=bc)
     with pytest.raises(kin.GeometryError) as info:
         kin.knuckle_angle(bad, a)
     msg = str(info.value)
     assert f"|AC| = {ac * 1e3:.4f} mm" in msg
-    assert "knuckle AB = 31.6227 mm" in msg and "upper arm BC = 200.0000 mm" in msg
+    assert "knuckle AB = 31.6227 mm" in msg and f"upper arm BC = {bc * 1e3:.4f} mm" in msg
 
 
 @pytest.mark.parametrize("cfg", CFGS)

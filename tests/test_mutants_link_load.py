@@ -176,3 +176,20 @@ def test_range_verdict_tolerance_scales_with_the_range_width():
     assert broken([lo - 2.8e-9, 1.0])
     assert broken([1.0, 1.2 + 1.5e-9], rng=(0.7, 1.2))   # width 0.5: span 1e-9
     assert broken([0.7 - 1.5e-9, 1.0], rng=(0.7, 1.2))
+
+
+def test_limits_without_a_name_and_gaps_in_a_trace():
+    # limits need only max_speed and max_torque; a sample recorded as None (a gap)
+    # is a non-finite sample, not a crash.
+    from types import SimpleNamespace
+
+    lim = SimpleNamespace(max_speed=6.0, max_torque=1.0)
+    ok = [0.5, 0.6, 0.7]              # rad, rad/s, N m: inside the limits
+    s = link_stats(ok, ok, ok, lim)
+    assert s["limits"]["actuator"] is None and s["within_limits"] is True
+    gap = [1.0, None, 1.2]
+    for args in ((gap, ok, ok), (ok, gap, ok), (ok, ok, gap)):
+        r = link_stats(*args, lim)
+        assert r["limits_broken"][:1] == ["non-finite"] and r["within_limits"] is False
+    r = link_stats(ok, ok, ok, lim, power=gap)
+    assert r["limits_broken"] == ["non-finite"]

@@ -96,8 +96,9 @@ def test_gamma_table_on_a_range_not_starting_at_zero(gamma_c1):
     d = np.linspace(CASE1[0], CASE1[1], 3001)
     err = max(abs(block.gamma(float(x)) - float(gamma_c1(x))) for x in d)
     assert err < 1e-9
-    # a hair outside the range the table extrapolates its end cubic (smooth Gamma)
-    for x in (CASE1[0] - 1e-4, CASE1[1] + 1e-4):
+    # just outside the range (3 grid steps of 6e-4 rad) the table extrapolates its
+    # end cubic (smooth Gamma)
+    for x in (CASE1[0] - 2e-3, CASE1[1] + 2e-3):
         assert block.gamma(x) == pytest.approx(float(gamma_c1(x)), abs=1e-9)
 
 
@@ -257,6 +258,8 @@ def test_speed_command_is_the_ramp_followed(gamma_c1, u_star):
         out = b.step(u_star)
         assert out.alpha_star - a0 == pytest.approx(out.speed_cmd * dt, abs=1e-12)
         assert isinstance(out.speed_limited, bool) and isinstance(out.range_clamped, bool)
+        assert isinstance(out.at_stop, bool)
+        assert out.at_stop == (out.alpha in (lo, hi))
         if out.range_clamped:
             assert out.alpha_star in (lo + 0.01, hi - 0.01)
         seen_limited |= out.speed_limited
@@ -266,3 +269,27 @@ def test_speed_command_is_the_ramp_followed(gamma_c1, u_star):
     # command reaches an end within the 2 s.
     assert seen_clamped
     assert seen_limited == (abs(u_star) >= 0.3)
+
+
+def test_lower_stop_holds_the_link_and_keeps_a_speed_into_the_range():
+    # Case 2 starts at the minimal state d = 0. Resting there is resting on the stop;
+    # coarse control steps (dt up to 0.3 s against a 0.2-0.3 s filter period) make
+    # the filter land on the stop while already moving back into the range: the
+    # stop is inelastic only for outward speed, so that inward speed is kept, and
+    # u = Gamma alpha_dot throughout (Gamma 7 mm/rad here).
+    g = 0.007
+    b = SavgsBlock(_const(g), (0.0, math.pi), 2.9, 1e-3, start=0.0)
+    out = b.step(0.0)
+    assert out.alpha == 0.0 and out.at_stop is True
+    rng = np.random.default_rng(0)
+    inward = 0
+    for _ in range(40):
+        fc, dt = float(rng.uniform(0.5, 5)), float(10 ** rng.uniform(-3, -0.5))
+        b = SavgsBlock(_const(g), (0.0, math.pi), fc, dt, start=float(rng.uniform(0, 0.5)))
+        for _ in range(200):
+            out = b.step(float(rng.choice([-1, 1]) * 10 ** rng.uniform(-4, -1)))
+            assert out.u == pytest.approx(g * out.alpha_dot, rel=1e-12, abs=1e-18)
+            if out.at_stop and out.alpha == 0.0:
+                assert out.alpha_dot >= 0.0
+                inward += out.alpha_dot > 0.0
+    assert inward >= 2
