@@ -18,6 +18,7 @@ from scipy.integrate import solve_ivp
 
 from savgs_rig.actuators import (
     DATASHEET_DC_MOTOR,
+    DATASHEET_SPEED_LOOP,
     KGF_CM,
     MG996R_4V8,
     MG996R_6V,
@@ -133,6 +134,31 @@ def test_dc_motor_supply_limit_decided_right_at_the_threshold():
         assert w == pytest.approx(x[1], abs=1e-9)
         assert m.current == pytest.approx(x[0], abs=1e-9)
     assert near == 4
+
+
+@pytest.mark.parametrize("n,omega_p,i0,w0,speed_cmd,load", [
+    (1.0, 100.0, 0.2897, -0.5104, 2.3661, 0.0606),
+    (2.0, 0.0, -0.1224, -1.8525, 0.9199, 0.0113),
+    (2.0, 0.0, -0.3651, 7.3207, 2.4700, -0.0815),
+])
+def test_dc_motor_steps_from_a_moving_state_that_starts_beyond_the_supply(
+        n, omega_p, i0, w0, speed_cmd, load):
+    # Datasheet set mid-run (current and speed not at equilibrium, geared, loaded):
+    # V0 = n_bar w_ref - K x0 is beyond +-12 V at the step's start (13.8-23.5 V), so
+    # the step must saturate; the result matches the clipped ODE (measured 4e-7 rad,
+    # 4e-11 rad/s).
+    p, g = DATASHEET_DC_MOTOR, DATASHEET_SPEED_LOOP
+    m = DcMotorServo(p, gear_ratio=n, position_bandwidth=omega_p)
+    m.current, m.motor_speed = i0, w0
+    w_ref = n * math.exp(-omega_p * 1e-3) * speed_cmd      # angle_cmd = angle
+    v0 = g.n_bar * w_ref - g.K[0] * i0 - g.K[1] * w0
+    assert abs(v0) > p.v_max + 1.0
+    x = _ode_step(p, g, n, 0.0, np.array([i0, w0, math.pi / 2]), math.pi / 2, speed_cmd,
+                  load, 1e-3, omega_p)
+    a, w = m.step(math.pi / 2, speed_cmd, load, 1e-3)
+    assert m.saturated is True
+    assert a == pytest.approx(x[2], abs=2e-6)
+    assert w == pytest.approx(x[1] / n, abs=1e-9)
 
 
 def test_dc_motor_without_a_supply_limit_matches_the_unclipped_ode():
