@@ -140,11 +140,12 @@ def test_dc_motor_supply_limit_decided_right_at_the_threshold():
     (1.0, 100.0, 0.2897, -0.5104, 2.3661, 0.0606),
     (2.0, 0.0, -0.1224, -1.8525, 0.9199, 0.0113),
     (2.0, 0.0, -0.3651, 7.3207, 2.4700, -0.0815),
+    (1.0, 100.0, 0.1208, -8.0023, -6.0578, 0.0421),
 ])
 def test_dc_motor_steps_from_a_moving_state_that_starts_beyond_the_supply(
         n, omega_p, i0, w0, speed_cmd, load):
     # Datasheet set mid-run (current and speed not at equilibrium, geared, loaded):
-    # V0 = n_bar w_ref - K x0 is beyond +-12 V at the step's start (13.8-23.5 V), so
+    # V0 = n_bar w_ref - K x0 is beyond +-12 V at the step's start (13 V and more), so
     # the step must saturate; the result matches the clipped ODE (measured 4e-7 rad,
     # 4e-11 rad/s).
     p, g = DATASHEET_DC_MOTOR, DATASHEET_SPEED_LOOP
