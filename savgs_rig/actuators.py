@@ -363,8 +363,8 @@ class DcMotorServo:
         self._p = replace(params, J=j)
         self.limits = ActuatorLimits(
             name=self.name,
-            max_speed=(params.no_load_speed() / n) if params.v_max else math.inf,
-            max_torque=(params.stall_torque() * n) if params.v_max else math.inf)
+            max_speed=(params.no_load_speed() / n) if params.v_max is not None else math.inf,
+            max_torque=(params.stall_torque() * n) if params.v_max is not None else math.inf)
         k1, k2 = self.gain.K
         A, B, E = dc_motor_matrices(self._p)
         a_cl = A - np.outer(B, [k1, k2])

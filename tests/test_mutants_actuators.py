@@ -416,3 +416,14 @@ def test_servo_lower_end_stop_and_resting_on_a_stop():
     s.reset(1.5)
     a, w = s.step(1.5, 0.0, 0.0, 1e-2)
     assert a == 1.5 and s.at_stop is False and s.speed_limited is False
+
+
+def test_a_zero_volt_supply_reports_zero_limits_not_infinite_ones():
+    # v_max = 0 clips every voltage to 0 V: the motor can neither turn nor hold, and
+    # its reported limits must say so (no_load_speed = stall torque = 0), not inf.
+
+    from savgs_rig.actuators import DATASHEET_DC_MOTOR, DcMotorServo
+
+    motor = DcMotorServo(replace(DATASHEET_DC_MOTOR, v_max=0.0))
+    assert motor.limits.max_speed == 0.0 and motor.limits.max_torque == 0.0
+    assert math.isinf(DcMotorServo(replace(DATASHEET_DC_MOTOR, v_max=None)).limits.max_speed)
