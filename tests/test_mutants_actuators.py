@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from savgs_rig.actuators import (
+from savgs_rig.hardware.actuators import (
     DATASHEET_DC_MOTOR,
     DATASHEET_SPEED_LOOP,
     KGF_CM,
@@ -422,7 +422,7 @@ def test_a_zero_volt_supply_reports_zero_limits_not_infinite_ones():
     # v_max = 0 clips every voltage to 0 V: the motor can neither turn nor hold, and
     # its reported limits must say so (no_load_speed = stall torque = 0), not inf.
 
-    from savgs_rig.actuators import DATASHEET_DC_MOTOR, DcMotorServo
+    from savgs_rig.hardware.actuators import DATASHEET_DC_MOTOR, DcMotorServo
 
     motor = DcMotorServo(replace(DATASHEET_DC_MOTOR, v_max=0.0))
     assert motor.limits.max_speed == 0.0 and motor.limits.max_torque == 0.0

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from savgs_rig import kinematics as kin
-from savgs_rig.configuration import C1, C2, G_ACC
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import C1, C2, G_ACC
 
 CFGS = [C1, C2]
 

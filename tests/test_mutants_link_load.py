@@ -14,10 +14,8 @@ import math
 import numpy as np
 import pytest
 
-from savgs_rig import kinematics as kin
-from savgs_rig.actuators import ActuatorLimits
-from savgs_rig.configuration import C1, C2, G_ACC
-from savgs_rig.link_load import (
+from savgs_rig.hardware.actuators import ActuatorLimits
+from savgs_rig.hardware.link_load import (
     equivalent_strut_force,
     link_power,
     link_stats,
@@ -27,6 +25,8 @@ from savgs_rig.link_load import (
     strut_force_linear,
     strut_length_rate,
 )
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import C1, C2, G_ACC
 
 KEYS = {"angle_min_rad", "angle_max_rad", "speed_peak_rad_per_s", "speed_rms_rad_per_s",
         "torque_peak_N_m", "torque_rms_N_m", "torque_mean_N_m", "power_peak_W",

@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from savgs_rig.configuration import C1
-from savgs_rig.kinematics import GammaTable
-from savgs_rig.savgs_block import (
+from savgs_rig.control.savgs_block import (
     SavgsBlock,
     discrete_chain,
     filter_matrices,
     step_overshoot_pct,
 )
+from savgs_rig.vehicle.configuration import C1
+from savgs_rig.vehicle.kinematics import GammaTable
 
 CASE1 = C1.link_range_case1          # 20-160 deg: the range does not start at 0
 WIDTH1 = CASE1[1] - CASE1[0]
