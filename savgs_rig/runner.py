@@ -12,6 +12,7 @@ import math
 import time
 from dataclasses import dataclass
 
+from savgs_rig.control.design import DesignSpec
 from savgs_rig.errors import RunError
 from savgs_rig.model import roads
 from savgs_rig.results import metrics
@@ -32,6 +33,19 @@ class Setup:
     @property
     def passive(self) -> bool:
         return self.scenario.controller.type == "passive"
+
+    @property
+    def design_spec(self) -> DesignSpec:
+        """The controller design the scenario asks for, as the control layer sees it."""
+        return design_spec(self.scenario)
+
+
+def design_spec(scn: Scenario) -> DesignSpec:
+    """The scenario's controller as a :class:`~savgs_rig.control.design.DesignSpec`."""
+    c = scn.controller
+    return DesignSpec(kind=c.type, weights=(c.weights.r1, c.weights.r2, c.weights.r3),
+                      regularisation=c.regularisation, cutoff_hz=c.cutoff_hz,
+                      link_stroke_weight=c.link_stroke_weight, command_weight=c.command_weight)
 
 
 def configuration_for(scn: Scenario) -> Configuration:
@@ -69,9 +83,17 @@ def _simulate_linear(setup: Setup) -> Trace:
 
 
 def _simulate_multibody(setup: Setup) -> Trace:
-    from savgs_rig.sim.rig.scenario import simulate_multibody_scenario
+    from savgs_rig.sim.rig.control import RigController
+    from savgs_rig.sim.rig.loop import simulate_multibody
 
-    return simulate_multibody_scenario(setup)
+    scn = setup.scenario
+    controller = None if setup.passive else RigController(setup)
+    trace = simulate_multibody(setup.cfg, setup.road, duration=scn.duration_s,
+                               timestep=scn.timestep_s, exciter=scn.road.exciter,
+                               controller=controller)
+    if controller is not None:
+        controller.finish(trace)
+    return trace
 
 
 MODELS = {"linear": _simulate_linear, "multibody": _simulate_multibody}

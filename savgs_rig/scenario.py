@@ -60,7 +60,7 @@ MAX_SEED = 2**63 - 1         # numpy's PCG64 takes any int; 63 bits are plenty
 # run would take over a million MuJoCo steps). The rig samples every
 # MULTIBODY_SAMPLE_DT_S, so its step must divide that.
 MULTIBODY_TIMESTEP_S = (1e-4, 1e-3)
-MULTIBODY_SAMPLE_DT_S = 1e-3  # simulate_multibody's sample_dt (multibody_run uses it)
+MULTIBODY_SAMPLE_DT_S = 1e-3  # simulate_multibody's sample_dt, as runner runs the rig
 # Linear: the ZOH discretisation is exact for any step, but the step is also the
 # sample time of every signal, the control period's floor and (by default) the
 # highway's hold time. 5 ms is a tenth of the period of the fastest mode of the

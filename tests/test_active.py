@@ -10,11 +10,12 @@ import pytest
 
 from savgs_rig import runner
 from savgs_rig.cli import main
+from savgs_rig.control.design import design_for
 from savgs_rig.control.link_drive import ControllerFault, LinkDrive
 from savgs_rig.model import linear_model as lmod
+from savgs_rig.model.linear_model import build_linear_model
 from savgs_rig.model.roads import CamBump, SineRoad
 from savgs_rig.scenario import load_scenario
-from savgs_rig.sim.linear import design_for, linear_model_for
 from savgs_rig.sim.rig import loop as mbody
 from savgs_rig.sim.rig.control import RigController
 from savgs_rig.vehicle import kinematics as kin
@@ -145,8 +146,8 @@ def test_shipped_weights_give_a_stable_loop(name):
     # 30 s run: the link back at nominal, nothing left moving after the bump.
     setup = _setup(SHIPPED[name], "model=multibody", "duration_s=30")
     c = setup.scenario.controller
-    lm = linear_model_for(setup)
-    design = design_for(setup, lm)
+    lm = build_linear_model(setup.cfg, k_eq_form=setup.scenario.k_eq_form)
+    design = design_for(setup.design_spec, lm)
     loop = (lmod.filter_aware_loop(lm, design.K, c.cutoff_hz) if design.kind == "filter_aware"
             else lmod.augmented_loop(lm, design.K, c.cutoff_hz))
     poles = lmod.loop_poles(loop, include_neutral=True)

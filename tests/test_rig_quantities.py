@@ -17,9 +17,10 @@ import pytest
 
 from savgs_rig import runner
 from savgs_rig.hardware import link_load
+from savgs_rig.model.linear_model import build_linear_model
 from savgs_rig.model.roads import CamBump
 from savgs_rig.scenario import load_scenario
-from savgs_rig.sim.linear import end_stops, linear_model_for
+from savgs_rig.sim.linear import end_stops
 from savgs_rig.sim.rig import builder as mb
 from savgs_rig.sim.rig import loop as mbody
 from savgs_rig.vehicle import kinematics as kin
@@ -92,7 +93,7 @@ def test_rig_actuator_load_is_the_rigs_own_link_torque(bump_c1_active):
 def test_linear_link_torque_is_eq_3_3_and_matches_the_rig(bump_c1_active):
     setup, tr = bump_c1_active["linear"]
     cfg = setup.cfg
-    lm = linear_model_for(setup)
+    lm = build_linear_model(cfg, k_eq_form=setup.scenario.k_eq_form)
     x = np.column_stack([tr.strut_defl, tr.tyre_defl, tr.dz_s, tr.dz_u])
     expected = link_load.link_torque_linear(cfg, x, tr.u, tr.link_angle, kin.GammaTable(cfg),
                                             lm.k_eq, lm.c_eq)

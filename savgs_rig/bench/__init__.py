@@ -2,6 +2,8 @@
 
 These machines are shared and noisy, so nothing here is a pass/fail test: each
 benchmark returns its timings and the ratios the issues set targets for.
+
+Layer: above ``studies`` and ``runner``; imports nothing above it (the CLI imports it).
 """
 
 from __future__ import annotations

@@ -16,7 +16,7 @@ import time
 import numpy as np
 from scipy.linalg import expm
 
-from savgs_rig.control import synthesis
+from savgs_rig.control.design import design_for
 from savgs_rig.model import linear_model as lmod
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle import kinematics as kin
@@ -48,7 +48,7 @@ def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
 
     The linear model has no stops; this maps its body-to-wheel travel onto the
     true geometry and checks the stop positions the rig is built with
-    (``mjcf_builder.rig_layout``: strut compression stop at the length at the
+    (``vehicle.kinematics.end_stops``: strut compression stop at the length at the
     thesis's maximum-deflection arm angle, extension stop l_SD0 above it; lower-arm
     travel from that angle to its mirror about equilibrium). The mapping:
 
@@ -72,9 +72,7 @@ def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
         The strut at or beyond an end of its stroke; the lower arm at or beyond an
         end of its travel.
     """
-    from savgs_rig.sim.rig.builder import rig_layout
-
-    lay = rig_layout(cfg)
+    lay = kin.end_stops(cfg)
     lo, hi = lay.arm_range  # relative to alpha_la_eq
     a_eq = cfg.alpha_la_eq
     grid = a_eq + np.linspace(1.05 * lo, 1.05 * hi, 2001)
@@ -97,23 +95,6 @@ def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
     return strut_stop, arm_stop
 
 
-def design_for(setup, lm: lmod.LinearModel):
-    """The controller design of the scenario, or None when passive."""
-    c = setup.scenario.controller
-    w = (c.weights.r1, c.weights.r2, c.weights.r3)
-    if c.type == "lqr":
-        return synthesis.design_lqr(lm, w, regularisation=c.regularisation)
-    if c.type == "lqr_filter_aware":
-        return synthesis.filter_aware_lqr(lm, w, c.cutoff_hz,
-                                          link_stroke_weight=c.link_stroke_weight,
-                                          command_weight=c.command_weight)
-    return None
-
-
-def linear_model_for(setup) -> lmod.LinearModel:
-    return lmod.build_linear_model(setup.cfg, k_eq_form=setup.scenario.k_eq_form)
-
-
 def simulate_linear(setup) -> Trace:
     """Simulate the scenario on the linear equivalent model; returns a Trace."""
     from savgs_rig.control.link_drive import LinkDrive
@@ -124,9 +105,9 @@ def simulate_linear(setup) -> Trace:
     t = np.arange(n + 1) * dt
     z_r = np.asarray(setup.road.height(t), dtype=float)
     w = np.diff(z_r) / dt  # exact mean road velocity over each step
-    lm = linear_model_for(setup)
+    lm = lmod.build_linear_model(cfg, k_eq_form=scn.k_eq_form)
     Ad, Bud, Bwd = discretise_extended(lm, dt)
-    design = design_for(setup, lm)
+    design = design_for(setup.design_spec, lm)
 
     s = np.zeros(6)
     S = np.empty((n + 1, 6))

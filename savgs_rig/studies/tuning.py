@@ -473,11 +473,11 @@ def highway_exact(scn: Scenario, points: list[dict]) -> list[dict]:
     """
     from savgs_rig.control import synthesis as syn
     from savgs_rig.model import linear_model as lmod
-    from savgs_rig.sim.linear import linear_model_for
+    from savgs_rig.model.linear_model import build_linear_model
 
     setup = runner.Setup(scenario=scn, cfg=runner.configuration_for(scn),
                          road=runner.road_for(scn))
-    lm = linear_model_for(setup)
+    lm = build_linear_model(setup.cfg, k_eq_form=setup.scenario.k_eq_form)
     fc = scn.controller.cutoff_hz
     pas = lmod.exact_rms(lmod.passive_loop(lm), 1.0)
     out = []

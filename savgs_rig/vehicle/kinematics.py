@@ -296,3 +296,42 @@ def actuator_stroke(cfg: Configuration, d, a: float | None = None, n: int = 2001
     cum = np.concatenate(([0.0], np.cumsum(0.5 * (g.values[1:] + g.values[:-1])
                                            * np.diff(g.d))))
     return np.interp(d, g.d, cum - np.interp(cfg.nominal_link, g.d, cum))
+
+
+@dataclass(frozen=True)
+class EndStops:
+    """The corner's end stops (SPEC section 2).
+
+    Attributes
+    ----------
+    strut_min, strut_max : float
+        Strut length at its compression and extension stops [m].
+    arm_range : (float, float)
+        Lower-arm travel about the static-equilibrium angle alpha_la_eq [rad].
+    """
+
+    strut_min: float
+    strut_max: float
+    arm_range: tuple[float, float]
+
+
+def end_stops(cfg: Configuration) -> EndStops:
+    """The end stops the rig is built with and the linear model checks against.
+
+    The thesis: the lower arm travels from static to -10.52 deg (C1) / -9.87 deg (C2)
+    at maximum suspension deflection; the strut length there (71.75 mm for both) is
+    its compression stop, and Table 3.1's stroke l_SD0 = 18.095 mm puts the extension
+    stop above it. The arm's rebound stop is not in the thesis: it mirrors the
+    compression travel about equilibrium.
+
+    Raises
+    ------
+    GeometryError
+        If the wishbone loop cannot close at the ends of the lower arm's travel.
+    """
+    knuckle_angle(cfg, cfg.alpha_la_max_defl)
+    travel = cfg.alpha_la_eq - cfg.alpha_la_max_defl
+    knuckle_angle(cfg, cfg.alpha_la_eq + travel)
+    strut_min = strut_length(cfg, cfg.alpha_la_max_defl, cfg.nominal_link)
+    return EndStops(strut_min=strut_min, strut_max=strut_min + cfg.l_sd0,
+                    arm_range=(-travel, travel))

@@ -210,8 +210,8 @@ class RigLayout:
 def rig_layout(cfg: Configuration, cam_eccentricity: float = CAM_ECCENTRICITY) -> RigLayout:
     """World layout of the rig at the static-equilibrium pose.
 
-    The end stops here (``strut_min``, ``strut_max``, ``arm_range``) are the ones the
-    rig is built with and the linear model checks against (``linear_sim``).
+    The end stops (``strut_min``, ``strut_max``, ``arm_range``) are the corner's,
+    ``vehicle.kinematics.end_stops``, which the linear model checks against too.
 
     Raises
     ------
@@ -221,21 +221,13 @@ def rig_layout(cfg: Configuration, cam_eccentricity: float = CAM_ECCENTRICITY) -
     """
     a, d = cfg.alpha_la_eq, cfg.nominal_link
     p = kin.points(cfg, a, d)  # raises GeometryError naming the lengths
-    # Thesis: the lower arm travels from static to -10.52 deg (C1) / -9.87 deg (C2)
-    # at maximum suspension deflection; the strut length there (71.75 mm for both)
-    # is its compression stop, and Table 3.1's stroke l_SD0 = 18.095 mm puts the
-    # extension stop above it. The arm's rebound stop is not in the thesis: it
-    # mirrors the compression travel about equilibrium.
-    kin.knuckle_angle(cfg, cfg.alpha_la_max_defl)
-    travel = cfg.alpha_la_eq - cfg.alpha_la_max_defl
-    kin.knuckle_angle(cfg, cfg.alpha_la_eq + travel)
-    strut_min = kin.strut_length(cfg, cfg.alpha_la_max_defl, d)
+    stops = kin.end_stops(cfg)  # the corner's (vehicle.kinematics), raises GeometryError
     s = CAM_RADIUS + TYRE_RADIUS
     if not 0.0 < cam_eccentricity < CAM_RADIUS:
         raise ValueError(f"cam eccentricity {cam_eccentricity} m must be in (0, {CAM_RADIUS}) "
                          f"m: the axis must lie inside the {CAM_RADIUS * 1e3:g} mm disc")
-    return RigLayout(points=p, h_d=TYRE_RADIUS - float(p.I[1]), strut_min=strut_min,
-                     strut_max=strut_min + cfg.l_sd0, arm_range=(-travel, travel),
+    return RigLayout(points=p, h_d=TYRE_RADIUS - float(p.I[1]), strut_min=stops.strut_min,
+                     strut_max=stops.strut_max, arm_range=stops.arm_range,
                      cam_axis_z=TYRE_RADIUS - math.sqrt(s**2 - cam_eccentricity**2),
                      cam_eccentricity=cam_eccentricity)
 

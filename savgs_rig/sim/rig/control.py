@@ -34,9 +34,11 @@ import math
 
 import numpy as np
 
+from savgs_rig.control.design import design_for
 from savgs_rig.control.link_drive import ControllerFault, LinkDrive
+from savgs_rig.errors import RunError
 from savgs_rig.hardware.link_load import link_stats, strut_length_rate
-from savgs_rig.sim.linear import design_for, linear_model_for
+from savgs_rig.model.linear_model import build_linear_model
 from savgs_rig.vehicle import kinematics as kin
 
 # Link-angle tables span the widest range (case 2, 0-180 deg) with a margin for
@@ -121,12 +123,10 @@ class RigController:
         self.dt = scn.control_dt
         ratio = self.dt / scn.timestep_s
         if abs(ratio - round(ratio)) > 1e-9:
-            from savgs_rig.runner import RunError
-
             raise RunError(f"controller.control_dt_s ({self.dt}) must be a whole multiple of "
                            f"timestep_s ({scn.timestep_s})")
-        self.lm = linear_model_for(setup)
-        self.design = design_for(setup, self.lm)
+        self.lm = build_linear_model(setup.cfg, k_eq_form=setup.scenario.k_eq_form)
+        self.design = design_for(setup.design_spec, self.lm)
         grid, stroke = stroke_table(cfg)
         self._stroke = UniformTable(grid[0], grid[-1], stroke)
         # dl/d alpha at the equilibrium arm angle, for the actuator model's load.

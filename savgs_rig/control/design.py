@@ -1,0 +1,56 @@
+"""The controller design a run asks for, as typed data, and its synthesis.
+
+:class:`DesignSpec` is what the control layer needs to know of a scenario's
+controller (the runner builds it from the scenario: ``runner.design_spec``);
+:func:`design_for` turns it into a design on a linear model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from savgs_rig.control import synthesis
+from savgs_rig.model.linear_model import LinearModel
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """A controller design.
+
+    Attributes
+    ----------
+    kind : str
+        "passive", "lqr" (output-weighted LQR on the plant, SPEC section 4) or
+        "lqr_filter_aware" (the SAVGS filter and link angle inside the design).
+    weights : (float, float, float)
+        r1, r2, r3 of J = E[r1 y1^2 + r2 y2^2 + r3 y3^2] [1/(m/s^2)^2, 1/m^2, 1/m^2].
+    regularisation : float
+        Body-velocity weight as a fraction of trace(Q) ("lqr" only) [-].
+    cutoff_hz : float
+        SAVGS filter cut-off [Hz] ("lqr_filter_aware" uses it in the design).
+    link_stroke_weight, command_weight : float or None
+        Filter-aware weights on the link angle [1/rad^2] and the link speed command
+        [s^2/rad^2]; None: the design's defaults.
+    """
+
+    kind: str
+    weights: tuple[float, float, float]
+    regularisation: float
+    cutoff_hz: float
+    link_stroke_weight: float | None = None
+    command_weight: float | None = None
+
+    @property
+    def passive(self) -> bool:
+        return self.kind == "passive"
+
+
+def design_for(spec: DesignSpec, lm: LinearModel):
+    """The design ``spec`` asks for on ``lm`` (an ``LqrDesign``), or None when passive."""
+    if spec.kind == "lqr":
+        return synthesis.design_lqr(lm, spec.weights, regularisation=spec.regularisation)
+    if spec.kind == "lqr_filter_aware":
+        return synthesis.filter_aware_lqr(lm, spec.weights, spec.cutoff_hz,
+                                          link_stroke_weight=spec.link_stroke_weight,
+                                          command_weight=spec.command_weight)
+    return None
