@@ -22,6 +22,7 @@ from savgs_rig.hardware.actuators import ServoMG996R
 from savgs_rig.model import linear_model as L
 from savgs_rig.scenario import validate_scenario
 from savgs_rig.studies import sweep
+from savgs_rig.studies.sweep import outputs as sweep_outputs
 from savgs_rig.vehicle import kinematics as km
 from savgs_rig.vehicle.configuration import C1
 
@@ -259,7 +260,7 @@ def test_outputs_written_whole_or_not_at_all(tmp_path, monkeypatch):
         (where / "carpet.png").write_bytes(b"half")
         raise RuntimeError("plot failed")
 
-    monkeypatch.setattr(sweep, "_plot", boom)
+    monkeypatch.setattr(sweep_outputs, "write_plots", boom)
     out2 = tmp_path / "second"
     with pytest.raises(RuntimeError, match="plot failed"):
         sweep.sweep_weights(scn, x_values=[1e3], y_values=[1e4], out_dir=out2)

@@ -16,7 +16,7 @@ BENCHMARKS = {
     "multibody": "savgs_rig.bench.multibody",
     "active": "savgs_rig.bench.active",
     "recording": "savgs_rig.bench.recording",
-    "sweep": "savgs_rig.studies.sweep",
+    "sweep": "savgs_rig.bench.sweep",
 }
 
 
