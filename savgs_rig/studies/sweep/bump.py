@@ -28,6 +28,10 @@ def expm_batch(M: np.ndarray) -> np.ndarray:
     contend on a loaded machine, which made a few hundred designs take seconds.
     Each matrix is scaled by 2^-s to a 1-norm <= 1/2, where the Taylor series to
     order 18 is exact to rounding (0.5^19/19! ~ 2e-23), then squared s times.
+
+    The discretisation of the sweep's loops (its one caller: :func:`simulate_foh`);
+    to be replaced by the shared discretisation routine (one for the linear model,
+    ``control.batched`` and the sweep), kept until that exists.
     """
     norm = np.max(np.sum(np.abs(M), axis=1), axis=1)
     s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.5))).astype(int)
@@ -44,8 +48,13 @@ def expm_batch(M: np.ndarray) -> np.ndarray:
 
 
 def simulate_foh(Acl: np.ndarray, B_w: np.ndarray, rows: np.ndarray, w: np.ndarray,
-                  dt: float, k0: int):
+                 dt: float, k0: int):
     """First-order-hold simulation of G loops at once from rest (as batched.bump_grid).
+
+    The computation of ``batched._simulate_batch`` (not part of its stable API),
+    with the designs along the last axis (~3x faster) and :func:`expm_batch`; the
+    two agree to ~4e-11 relative (an 8 s bump), not bit for bit, so the sweep keeps
+    its own until the shared discretisation lands.
 
     Samples before ``k0`` have w = 0 and zero state. Returns the sum of squares,
     the maximum and the minimum of each output over all samples, each (G, O).
@@ -88,7 +97,7 @@ def bump_time(ctx: SweepContext) -> tuple[np.ndarray, np.ndarray, int]:
 
 
 BUMP_OUTPUTS = ("body_acc", "strut_defl", "susp_defl", "tyre_defl", "control_u", "link_speed",
-               "link_angle_dev", "link_angle_cmd_dev", "torque_dyn")
+                "link_angle_dev", "link_angle_cmd_dev", "torque_dyn")
 
 
 @dataclass
@@ -107,14 +116,14 @@ class BumpJob:
 
 
 def bump_job(ctx: SweepContext, lm: lmod.LinearModel, Kz: np.ndarray, solved: np.ndarray,
-              cutoff_hz, gamma: float, passive: bool = False) -> BumpJob:
+             cutoff_hz, gamma: float, passive: bool = False) -> BumpJob:
     """Build and check the loops of a set of designs (``passive``: Kz = 0, link locked)."""
     G = Kz.shape[0]
     stable = np.zeros(G, dtype=bool)
     slowest = np.full(G, np.nan)
     idx = np.flatnonzero(solved)
     Acl, B_w, rows, _ = closed_loops(lm, Kz[idx], np.broadcast_to(cutoff_hz, (G,))[idx], gamma,
-                               ctx.zeta)
+                                     ctx.zeta)
     if passive:
         # With no command the link stays at rest: the loop is the passive plant
         # (its poles; the idle command integrator is not a mode of the run).
@@ -127,7 +136,7 @@ def bump_job(ctx: SweepContext, lm: lmod.LinearModel, Kz: np.ndarray, solved: np
     st = slow < 0
     stable[idx] = st
     return BumpJob(ctx=ctx, gamma=gamma, G=G, idx=idx[st], Acl=Acl[st], B_w=B_w,
-                    rows=rows[st], stable=stable, slowest=slowest)
+                   rows=rows[st], stable=stable, slowest=slowest)
 
 
 def bump_run(jobs: list[BumpJob]) -> list[dict[str, np.ndarray]]:
@@ -174,14 +183,14 @@ def bump_run(jobs: list[BumpJob]) -> list[dict[str, np.ndarray]]:
 
 
 def bump_stats(ctx: SweepContext, lm: lmod.LinearModel, Kz: np.ndarray, solved: np.ndarray,
-                cutoff_hz, gamma: float) -> dict[str, np.ndarray]:
+               cutoff_hz, gamma: float) -> dict[str, np.ndarray]:
     """Each design's loop simulated under the cam bump (as :func:`batched.bump_grid`)."""
     return bump_run([bump_job(ctx, lm, Kz, solved, cutoff_hz, gamma)])[0]
 
 
 def passive_job(ctx: SweepContext, lm: lmod.LinearModel) -> BumpJob:
     return bump_job(ctx, lm, np.zeros((1, 7)), np.ones(1, dtype=bool), ctx.cutoff_hz,
-                     lm.gamma, passive=True)
+                    lm.gamma, passive=True)
 
 
 def passive_from_run(st: dict[str, np.ndarray]) -> dict[str, float]:

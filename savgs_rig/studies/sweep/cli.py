@@ -8,7 +8,6 @@ from savgs_rig.studies.sweep.kinds import run_sweep
 from savgs_rig.studies.sweep.plots import PLOT_FILES
 from savgs_rig.studies.sweep.settings import DESIGNS, GEOMETRY_FIELDS, KINDS, WEIGHT_NAMES
 
-# --- command line -------------------------------------------------------------------
 
 def add_arguments(p) -> None:
     """Arguments of ``savgs-rig sweep`` on an argparse (sub)parser ``p``."""

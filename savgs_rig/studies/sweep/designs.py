@@ -20,16 +20,18 @@ from savgs_rig.studies.sweep.settings import DESIGN_CHUNK, SweepContext
 _FAST_RESIDUAL_TOL = 1e-10  # fast-path solutions above this are recomputed
 
 
-# --- batched designs ------------------------------------------------------------------
-
 def batch_filter_aware_lqr(lm: lmod.LinearModel, W: np.ndarray, cutoff_hz: float, gamma: float,
-                        zeta: float, link_stroke_weight: float | None,
-                        command_weight: float | None) -> tuple[np.ndarray, np.ndarray]:
+                           zeta: float, link_stroke_weight: float | None,
+                           command_weight: float | None) -> tuple[np.ndarray, np.ndarray]:
     """:func:`synthesis.filter_aware_lqr` for many weights at once.
 
     Returns K (G, 7) (NaN rows where no design exists) and solved (G,). The
     defaults of the link-stroke and command weights are the design's own
     (r2 Gamma^2 and r1 (c_eq Gamma/m_s)^2).
+
+    Not a copy of ``control.batched``: it has no batched filter-aware design. The
+    Hamiltonian solve and its checks follow :func:`batched.batch_lqr` line by line
+    (7 states, no cross term); a generic batched Riccati solve there would serve both.
     """
     G = W.shape[0]
     A, B_v, _, rows = lmod.filtered_plant(lm, cutoff_hz, gamma, zeta)
@@ -93,7 +95,7 @@ def batch_filter_aware_lqr(lm: lmod.LinearModel, W: np.ndarray, cutoff_hz: float
 
 
 def design_gains(ctx: SweepContext, lm: lmod.LinearModel, W: np.ndarray, cutoff_hz: float,
-             gamma: float) -> tuple[np.ndarray, np.ndarray]:
+                 gamma: float) -> tuple[np.ndarray, np.ndarray]:
     """Gains for each row of W on the filtered plant, as v = -Kz z (G, 7), and solved.
 
     The plant LQR u* = -K x becomes Kz = [K/Gamma, 0, 0, 0] (the SAVGS block
@@ -109,7 +111,7 @@ def design_gains(ctx: SweepContext, lm: lmod.LinearModel, W: np.ndarray, cutoff_
             Kz[sl, 4:] = np.where(ok[:, None], 0.0, np.nan)
         else:
             K, ok = batch_filter_aware_lqr(lm, W[sl], cutoff_hz, gamma, ctx.zeta,
-                                        ctx.link_stroke_weight, ctx.command_weight)
+                                           ctx.link_stroke_weight, ctx.command_weight)
             Kz[sl] = K
         solved[sl] = ok
     return Kz, solved

@@ -19,7 +19,7 @@ from savgs_rig.vehicle.configuration import G_ACC
 
 
 def highway_stats(ctx: SweepContext, lm: lmod.LinearModel, Kz: np.ndarray, solved: np.ndarray,
-                   cutoff_hz, gamma: float) -> dict[str, np.ndarray]:
+                  cutoff_hz, gamma: float) -> dict[str, np.ndarray]:
     """Exact white-noise statistics of each design's loop (NaN where unstable).
 
     Returns arrays (G,): ``nrms_<out>`` at unit intensity, ``rms_<out>`` at the
@@ -40,7 +40,7 @@ def highway_stats(ctx: SweepContext, lm: lmod.LinearModel, Kz: np.ndarray, solve
     for lo in range(0, idx.size, DESIGN_CHUNK):
         gi = idx[lo:lo + DESIGN_CHUNK]
         Acl, B_w, rows, names = closed_loops(lm, Kz[gi], np.broadcast_to(cutoff_hz, (G,))[gi],
-                                       gamma, ctx.zeta)
+                                             gamma, ctx.zeta)
         if ctx.design == "lqr":
             A, b, R = neutral_core(Acl, B_w, rows)
         else:

@@ -29,7 +29,7 @@ def design_stats(ctx, lm, Kz, solved, cutoff_hz, gamma):
 
 
 def judge(ctx: SweepContext, st: dict[str, np.ndarray], passive: dict[str, float],
-           other_passive: dict[str, float] | None) -> dict[str, np.ndarray]:
+          other_passive: dict[str, float] | None) -> dict[str, np.ndarray]:
     """PC against passive, the speed mark and the feasibility verdict, per design."""
     key = "nrms" if ctx.road_type == "highway" else "rms"
     out = {}

@@ -6,7 +6,6 @@ import numpy as np
 
 from savgs_rig.model import linear_model as lmod
 
-# --- closed loops, batched ------------------------------------------------------------
 
 def closed_loops(lm: lmod.LinearModel, Kz: np.ndarray, cutoff_hz, gamma: float, zeta: float):
     """Closed filtered loops (G, 7, 7), B_w (7,), output rows (G, O, 7) and their names.

@@ -10,7 +10,6 @@ from pathlib import Path
 
 from savgs_rig.studies.sweep.plots import PLOT_FILES, write_plots
 
-# --- output files ---------------------------------------------------------------------
 
 def _csv_value(v) -> str:
     if v is None:

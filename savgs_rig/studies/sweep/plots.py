@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 PLOT_FILES = {"weights": ["carpet.png", "tradeoff.png"], "bandwidth": ["bandwidth.png"],
-               "geometry": ["geometry.png"]}
+              "geometry": ["geometry.png"]}
 
 
 def write_plots(result: dict, out: Path) -> None:
@@ -63,6 +63,12 @@ def _categories(points: list[dict]) -> np.ndarray:
 
 
 def _plot_weights(result: dict, out: Path, plt) -> None:
+    """carpet.png (PC maps, link speed, feasibility) and tradeoff.png."""
+    _plot_carpet(result, out, plt)
+    _plot_tradeoff(result, out, plt)
+
+
+def _plot_carpet(result: dict, out: Path, plt) -> None:
     from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm, TwoSlopeNorm
 
     g = result["grid"]
@@ -132,6 +138,12 @@ def _plot_weights(result: dict, out: Path, plt) -> None:
     fig.suptitle(f"weight carpet, {g['fixed']} = {g['fixed_value']:g}: {_title(result)}")
     fig.savefig(out / "carpet.png", dpi=90)
 
+
+def _plot_tradeoff(result: dict, out: Path, plt) -> None:
+    from matplotlib.colors import LogNorm
+
+    pts = result["points"]
+    vmax_speed = result["limits"]["max_link_speed_rad_per_s"]
     fig, ax = plt.subplots(figsize=(8, 6))
     fig.subplots_adjust(left=0.1, right=0.97, bottom=0.1, top=0.92)
     pb, pt = _column(pts, "pc_body_acc"), _column(pts, "pc_tyre_defl")

@@ -45,7 +45,7 @@ DESIGN_CHUNK = 2500  # designs per batched solve (memory: the Kronecker Lyapunov
 PC_KEYS = ("body_acc", "strut_defl", "susp_defl", "tyre_defl")
 RMS_KEYS = ("body_acc", "strut_defl", "susp_defl", "tyre_defl", "control_u", "link_speed")
 OUTPUT_UNITS = {"body_acc": "m/s^2", "strut_defl": "m", "susp_defl": "m", "tyre_defl": "m",
-          "control_u": "m/s", "link_speed": "rad/s"}
+                "control_u": "m/s", "link_speed": "rad/s"}
 
 
 # --- argument checking --------------------------------------------------------------
@@ -95,7 +95,7 @@ def parse_values(text: str, name: str, *, log: bool = True) -> np.ndarray:
 
 
 def checked_axis(values, name: str, *, positive: bool, limit: int = MAX_AXIS_POINTS,
-          minimum: float | None = None) -> np.ndarray:
+                 minimum: float | None = None) -> np.ndarray:
     if isinstance(values, str):
         values = parse_values(values, name)
     try:

@@ -21,8 +21,6 @@ FEASIBLE_MEANS = ("stable loop; tyre deflection rms not worse than passive (SPEC
                   "scenario's duration; bump: achieved and commanded) inside the link range")
 
 
-# --- tables ---------------------------------------------------------------------------
-
 def clean_value(v):
     """A JSON/CSV-ready scalar: None for NaN and inf, plain bool/float otherwise."""
     if isinstance(v, (bool, np.bool_)):
@@ -50,7 +48,7 @@ def table_columns(ctx: SweepContext, st: dict, judged: dict) -> list[str]:
 
 
 def table_rows(columns: list[str], prefix: dict[str, np.ndarray], data: dict[str, np.ndarray],
-          n: int) -> list[dict]:
+               n: int) -> list[dict]:
     out = []
     for g in range(n):
         row = {k: clean_value(v[g]) for k, v in prefix.items()}

@@ -28,7 +28,6 @@ from savgs_rig.studies.sweep.tables import (
     table_rows,
 )
 
-# --- the sweeps -----------------------------------------------------------------------
 
 def sweep_weights(scn, *, x_axis: str | None = None, x_values=None, y_axis: str | None = None,
                   y_values=None, fixed_value: float | None = None, design: str | None = None,
@@ -64,39 +63,9 @@ def sweep_weights(scn, *, x_axis: str | None = None, x_values=None, y_axis: str 
     """
     t0 = time.perf_counter()
     ctx = sweep_context(scn, design)
-    dflt = DEFAULT_CARPETS[ctx.road_type]
-    x_axis = dflt["x"][0] if x_axis is None else x_axis
-    y_axis = dflt["y"][0] if y_axis is None else y_axis
-    for name, v in (("x_axis", x_axis), ("y_axis", y_axis)):
-        if v not in WEIGHT_NAMES:
-            raise SweepError(f"{name}: unknown weight {v!r}; valid: {', '.join(WEIGHT_NAMES)}")
-    if x_axis == y_axis:
-        raise SweepError(f"y_axis: must differ from x_axis, both are {x_axis!r}")
-    fixed = next(w for w in WEIGHT_NAMES if w not in (x_axis, y_axis))
-
-    def axis_default(name):
-        for key in ("x", "y"):
-            if dflt[key][0] == name:
-                _, lo, hi, n = dflt[key]
-                return np.logspace(math.log10(lo), math.log10(hi), n)
-        return np.logspace(-2, 12, 29)
-
-    xv = axis_default(x_axis) if x_values is None else checked_axis(x_values, "x_values",
-                                                              positive=True)
-    yv = axis_default(y_axis) if y_values is None else checked_axis(y_values, "y_values",
-                                                              positive=True)
-    if fixed_value is None:
-        fixed_value = dflt["fixed"][1] if fixed == dflt["fixed"][0] else \
-            ctx.weights[WEIGHT_NAMES.index(fixed)]
-    fixed_value = float(fixed_value)
-    if not (math.isfinite(fixed_value) and fixed_value >= 0):
-        raise SweepError(f"fixed_value: {fixed} must be finite and >= 0, found {fixed_value}")
+    x_axis, xv, y_axis, yv, fixed, fixed_value, W = _grid(ctx, x_axis, x_values, y_axis,
+                                                          y_values, fixed_value)
     lm = lmod.build_linear_model(ctx.cfg, k_eq_form=ctx.scn.k_eq_form)
-    nx, ny = xv.size, yv.size
-    W = np.empty((nx * ny, 3))
-    W[:, WEIGHT_NAMES.index(x_axis)] = np.repeat(xv, ny)
-    W[:, WEIGHT_NAMES.index(y_axis)] = np.tile(yv, nx)
-    W[:, WEIGHT_NAMES.index(fixed)] = fixed_value
     Kz, solved = design_gains(ctx, lm, W, ctx.cutoff_hz, lm.gamma)
     st = design_stats(ctx, lm, Kz, solved, ctx.cutoff_hz, lm.gamma)
     passive = passive_stats(ctx, lm)
@@ -105,7 +74,7 @@ def sweep_weights(scn, *, x_axis: str | None = None, x_values=None, y_axis: str 
     cols = table_columns(ctx, st, judged)
     data = {**st, **judged}
     points = table_rows(cols, {"r1": W[:, 0], "r2": W[:, 1], "r3": W[:, 2], "solved": solved},
-                   data, W.shape[0])
+                        data, W.shape[0])
     res = result_header(ctx, "weights")
     res.update({
         "gamma_m_per_rad": lm.gamma,
@@ -129,6 +98,47 @@ def sweep_weights(scn, *, x_axis: str | None = None, x_values=None, y_axis: str 
     if out_dir is not None:
         write_outputs(res, out_dir, plots=plots)
     return res
+
+
+def _grid(ctx: SweepContext, x_axis: str | None, x_values, y_axis: str | None, y_values,
+          fixed_value: float | None):
+    """The carpet's axes, checked, and its weights W (nx * ny, 3), x-major.
+
+    Returns (x_axis, x values, y_axis, y values, the fixed weight's name, its value, W).
+    """
+    dflt = DEFAULT_CARPETS[ctx.road_type]
+    x_axis = dflt["x"][0] if x_axis is None else x_axis
+    y_axis = dflt["y"][0] if y_axis is None else y_axis
+    for name, v in (("x_axis", x_axis), ("y_axis", y_axis)):
+        if v not in WEIGHT_NAMES:
+            raise SweepError(f"{name}: unknown weight {v!r}; valid: {', '.join(WEIGHT_NAMES)}")
+    if x_axis == y_axis:
+        raise SweepError(f"y_axis: must differ from x_axis, both are {x_axis!r}")
+    fixed = next(w for w in WEIGHT_NAMES if w not in (x_axis, y_axis))
+
+    def axis_default(name):
+        for key in ("x", "y"):
+            if dflt[key][0] == name:
+                _, lo, hi, n = dflt[key]
+                return np.logspace(math.log10(lo), math.log10(hi), n)
+        return np.logspace(-2, 12, 29)
+
+    xv = axis_default(x_axis) if x_values is None else \
+        checked_axis(x_values, "x_values", positive=True)
+    yv = axis_default(y_axis) if y_values is None else \
+        checked_axis(y_values, "y_values", positive=True)
+    if fixed_value is None:
+        fixed_value = dflt["fixed"][1] if fixed == dflt["fixed"][0] else \
+            ctx.weights[WEIGHT_NAMES.index(fixed)]
+    fixed_value = float(fixed_value)
+    if not (math.isfinite(fixed_value) and fixed_value >= 0):
+        raise SweepError(f"fixed_value: {fixed} must be finite and >= 0, found {fixed_value}")
+    nx, ny = xv.size, yv.size
+    W = np.empty((nx * ny, 3))
+    W[:, WEIGHT_NAMES.index(x_axis)] = np.repeat(xv, ny)
+    W[:, WEIGHT_NAMES.index(y_axis)] = np.tile(yv, nx)
+    W[:, WEIGHT_NAMES.index(fixed)] = fixed_value
+    return x_axis, xv, y_axis, yv, fixed, fixed_value, W
 
 
 def _scenario_point(ctx: SweepContext, lm, passive, other) -> dict | None:
