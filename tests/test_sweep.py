@@ -305,3 +305,16 @@ def test_format_result_mentions_the_limits():
     assert "6.16 rad/s (MG996R)" in text and "cannot close" not in text  # l_sl always closes
     res = sweep.sweep_geometry(scn, "bc", [0.05, C1.bc], carpet_points=0)
     assert "cannot close" in sweep.format_result(res)
+
+
+def test_geometry_columns_do_not_depend_on_string_hashing():
+    # The columns were once a set's order (PYTHONHASHSEED decided the CSV's layout).
+    # Now: value, closes, error, the kinematics in a fixed order, then every other key
+    # as it first appears in the points.
+    scn = scenario(ctype="lqr_filter_aware", weights=(1e-4, 1e7, 1e8))
+    res = sweep.sweep_geometry(scn, "l_sl", [4e-3, 6e-3], carpet_points=2)
+    kinematic = ["gamma", "installation_ratio", "k_eq", "k_eq_full", "c_eq", "strut_length",
+                 "strut_free_length", "static_link_torque"]
+    rest = [k for k in res["points"][0] if k not in ("value", "closes", "error", *kinematic)]
+    assert len(rest) > 20
+    assert res["columns"] == ["value", "closes", "error", *kinematic, *rest]

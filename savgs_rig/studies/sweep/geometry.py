@@ -94,7 +94,10 @@ def sweep_geometry(scn, field: str, values, *, design: str | None = None,
     for (p, ctx, _, _), (passive, stats) in zip(work, _statistics(ctx0, work), strict=True):
         _fill_point(p, ctx, passive, stats, other, key, Wc)
     points = [{k: clean_value(v2) for k, v2 in p.items()} for p in points]
-    cols = sorted({k for p in points for k in p} - {"value", "closes", "error"},
+    # The kinematic columns first, the others as they first appear (a set here made
+    # the order depend on the interpreter's string hashing).
+    cols = sorted(dict.fromkeys(k for p in points for k in p
+                                if k not in ("value", "closes", "error")),
                   key=lambda k: _GEOMETRY_ORDER.get(k, 99))
     res = result_header(ctx0, "geometry")
     res.update({
