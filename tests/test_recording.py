@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from savgs_rig.results import recording
+from savgs_rig.results import recording, recording_writer
 from savgs_rig.results.recording import (
     POSE_RATE_HZ,
     RecordingError,
@@ -284,7 +284,7 @@ def test_failed_write_leaves_no_file_and_keeps_the_old_one(tmp_path, monkeypatch
     def boom(*args, **kwargs):
         raise RuntimeError("simulated failure while logging the rig")
 
-    monkeypatch.setattr(recording, "_log_rig", boom)  # after the signals were logged
+    monkeypatch.setattr(recording_writer, "_log_rig", boom)  # after the signals were logged
     trace = _trace(n=200)
     with pytest.raises(RuntimeError, match="simulated failure"):
         write_recording(out, trace, scenario_text=SCENARIO, summary=_summary(trace))
