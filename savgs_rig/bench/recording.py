@@ -263,7 +263,8 @@ _COLD_RUN = """
 import sys, tempfile, time
 t0 = time.perf_counter()
 mode = sys.argv[1]
-from savgs_rig import recording, runner
+from savgs_rig import runner
+from savgs_rig.results import recording
 from savgs_rig.scenario import load_scenario
 writer = recording.RecordingWriter() if mode == "writer" else None
 scn, text, _ = load_scenario(sys.argv[2], ["model=multibody", "controller.type=passive",
