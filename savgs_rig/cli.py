@@ -53,7 +53,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="required body-acceleration rms improvement over passive [%%]")
 
     p = sub.add_parser("kinematics", help="kinematic and linear-model quantities")
-    p.add_argument("--config", default="C1", help="C1 or C2")
+    p.add_argument("--config", default="C1",
+                   help="C1, C2 or a path to a vehicle file (savgs_rig/vehicle/data/c1.yaml "
+                        "is the model)")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     p.add_argument("--plot", metavar="DIR", help="write the thesis's maps as PNG and CSV")
 
@@ -197,8 +199,8 @@ def cmd_kinematics(args) -> int:
     from savgs_rig.results import report
 
     try:
-        from savgs_rig.vehicle.configuration import get_configuration
-        cfg = get_configuration(args.config)
+        from savgs_rig.vehicle.files import resolve_configuration
+        cfg = resolve_configuration(args.config)
     except ValueError as exc:
         raise UsageError(f"--config: {exc}") from None
     plot = check_folder(args.plot, what="--plot") if args.plot else None

@@ -38,6 +38,10 @@ class ScenarioError(InputError):
     field first)."""
 
 
+class VehicleFileError(InputError):
+    """A vehicle file is invalid (the message names the file and the field first)."""
+
+
 class UsageError(InputError):
     """Bad command-line input."""
 

@@ -19,7 +19,7 @@ from savgs_rig.results import metrics
 from savgs_rig.results.summary import SUMMARY_SCHEMA, to_dict
 from savgs_rig.scenario import IGNORED_BY_DESIGN, Scenario
 from savgs_rig.sim.trace import Trace
-from savgs_rig.vehicle.configuration import Configuration, get_configuration
+from savgs_rig.vehicle.configuration import Configuration
 
 
 @dataclass(frozen=True)
@@ -49,8 +49,9 @@ def design_spec(scn: Scenario) -> DesignSpec:
 
 
 def configuration_for(scn: Scenario) -> Configuration:
-    """The scenario's configuration with its vehicle overrides applied."""
-    cfg = get_configuration(scn.configuration)
+    """The scenario's configuration (``C1``, ``C2`` or its vehicle file's, as loaded
+    when the scenario was validated) with its vehicle overrides applied."""
+    cfg = scn.base_configuration
     v = scn.vehicle
     changes = {k: val for k, val in {
         "m_s": v.m_s_kg, "m_u": v.m_u_kg, "k_sus": v.k_sus_N_per_m, "c_sus": v.c_sus_Ns_per_m,
@@ -160,7 +161,8 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "schema": SUMMARY_SCHEMA,
         "scenario": {"name": scn.name, "path": scenario_path},
         "model": scn.model,
-        "configuration": scn.configuration,
+        "configuration": scn.base_configuration.name,
+        **_vehicle_file_record(scn),
         "controller": scn.controller.type,
         "controller_settings": None if setup.passive else applied_controller_settings(scn),
         "road": road_block(scn, setup.road),
@@ -174,6 +176,16 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "constraints": to_dict(metrics.constraints(trace, cfg)),
         "diagnostics": _scalar_diagnostics(diag),
     }
+
+
+def _vehicle_file_record(scn: Scenario) -> dict:
+    """``vehicle_file`` for a run of a vehicle file: its name, path (as the scenario
+    resolved it) and SHA-256; nothing for ``C1``/``C2`` (``configuration`` names them)."""
+    vf = scn.vehicle_file
+    if vf is None:
+        return {}
+    return {"vehicle_file": {"name": vf.configuration.name, "path": vf.path,
+                             "sha256": vf.sha256}}
 
 
 def _scalar_diagnostics(diag: dict) -> dict:

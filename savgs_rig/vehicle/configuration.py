@@ -1,18 +1,25 @@
-"""The two quarter-car configurations of the thesis, as documented data.
+"""The quarter-car configuration: its typed record and the two shipped ones.
 
-Every number is typed in once, in the thesis's units (mm, degrees, g), with the
-table it comes from, and converted to SI once in :func:`_si`. Code below this
-module only sees SI units (m, kg, s, rad).
+C1 and C2 are data files installed with the package (``vehicle/data/c1.yaml``,
+``c2.yaml``): every number typed in once, in the thesis's units (mm, degrees, kg),
+with the table it comes from in a comment, validated by ``vehicle.schema`` and
+converted to SI once in :func:`from_vehicle_data`. A user's corner is a file of the
+same form (``vehicle.files.load_vehicle_file``). Code below this module only sees SI
+units (m, kg, s, rad).
 
 Sources: thesis Tables 2.1, 2.2 (strut spring and damper), 3.1 (suspension
-parameters), 3.2 (DC motor); geometry from eq. 3.9-3.22 and section 3.1.1 as
-collected in SPEC section 2.
+parameters); geometry from eq. 3.9-3.22 and section 3.1.1 as collected in SPEC
+section 2.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from pathlib import Path
+
+from savgs_rig.errors import VehicleFileError
+from savgs_rig.vehicle.schema import VehicleData, read_vehicle_data
 
 G_ACC = 9.81  # gravitational acceleration [m/s^2], Table 3.1 / SPEC section 2
 
@@ -30,7 +37,7 @@ class Configuration:
     Attributes
     ----------
     name : str
-        ``"C1"`` or ``"C2"``.
+        ``"C1"``, ``"C2"`` or a vehicle file's ``name``.
     ad, bc, ab : float
         Lower arm D->A, upper arm C->B and knuckle A->B lengths [m].
     theta_f : float
@@ -136,73 +143,62 @@ def strut_damping_from_test(g: float = G_ACC) -> tuple[float, dict[float, float]
     return sum(levels.values()) / len(levels), levels
 
 
-# --- Thesis tables, in thesis units ------------------------------------------------
-# SPEC section 2 (geometry), eq. 3.11/3.17/3.22 lists; Table 3.1 (masses, stiffness).
-_COMMON_THESIS = {
-    "cd_y_mm": 10.0, "cd_z_mm": 30.0,          # eq. 3.20 list
-    "dg_y_mm": 54.69, "dg_z_mm": 72.45,        # eq. 3.11 list
-    "l_sl_mm": 5.0,                            # Table 3.1
-    "m_s_kg": 0.46, "m_u_kg": 0.19,            # Table 3.1
-    "k_sus": 782.94,                           # Table 2.1 average / Table 3.1
-    "c_sus": 42.26,                            # Table 2.2 (42.265) / Table 3.1
-    "k_t": 2912.5, "c_t": 5.1,                 # Table 3.1
-    "l_sd0_mm": 18.095,                        # Table 3.1
-    "nominal_link_deg": 90.0,                  # section 3.1.1, nominal state
-    "link_range_case1_deg": (20.0, 160.0),     # SPEC section 4
-    "link_range_case2_deg": (0.0, 180.0),      # SPEC section 4
-    "y3_max_mm": 2.19,                         # SPEC section 5, static tyre deflection
-}
-
-_THESIS = {
-    "C1": {
-        "ad_mm": 101.3373, "bc_mm": 81.5429, "ab_mm": 31.6227, "theta_f_deg": 71.565,
-        "dj_mm": 76.3637, "ej_mm": 9.8779, "ai_y_mm": 20.0, "ai_z_mm": 15.0,
-        "alpha_sl_min_deg": 106.15, "alpha_la_eq_deg": -0.5442,
-        "alpha_la_static_deg": -0.4205, "alpha_la_max_defl_deg": -10.5186,
-        "y2_max_mm": 18.1,
-    },
-    "C2": {
-        "ad_mm": 111.2620, "bc_mm": 91.4289, "ab_mm": 31.2795, "theta_f_deg": 70.58,
-        "dj_mm": 76.4725, "ej_mm": 8.9967, "ai_y_mm": 19.8, "ai_z_mm": 14.75,
-        "alpha_sl_min_deg": 106.33, "alpha_la_eq_deg": -0.4732,
-        "alpha_la_static_deg": -0.3398, "alpha_la_max_defl_deg": -9.8699,
-        "y2_max_mm": 18.67,
-    },
-}
+# --- The shipped configurations: data files installed with the package -----------
+#: Where the shipped vehicle files live (declared as package data in pyproject.toml).
+DATA_DIR = Path(__file__).resolve().parent / "data"
+SHIPPED = ("C1", "C2")
 
 
-def _si(name: str, t: dict) -> Configuration:
-    t = {**_COMMON_THESIS, **t}
+def from_vehicle_data(t: VehicleData) -> Configuration:
+    """The :class:`Configuration` of a validated vehicle file: its values in SI units.
+
+    The one conversion from the file's units (mm, deg) to SI.
+    """
     return Configuration(
-        name=name,
-        ad=t["ad_mm"] * MM, bc=t["bc_mm"] * MM, ab=t["ab_mm"] * MM,
-        theta_f=t["theta_f_deg"] * DEG,
-        dj=t["dj_mm"] * MM, ej=t["ej_mm"] * MM,
-        ai_y=t["ai_y_mm"] * MM, ai_z=t["ai_z_mm"] * MM,
-        alpha_sl_min=t["alpha_sl_min_deg"] * DEG,
-        alpha_la_eq=t["alpha_la_eq_deg"] * DEG,
-        alpha_la_static=t["alpha_la_static_deg"] * DEG,
-        alpha_la_max_defl=t["alpha_la_max_defl_deg"] * DEG,
-        cd_y=t["cd_y_mm"] * MM, cd_z=t["cd_z_mm"] * MM,
-        dg_y=t["dg_y_mm"] * MM, dg_z=t["dg_z_mm"] * MM,
-        l_sl=t["l_sl_mm"] * MM,
-        m_s=t["m_s_kg"], m_u=t["m_u_kg"],
-        k_sus=t["k_sus"], c_sus=t["c_sus"], k_t=t["k_t"], c_t=t["c_t"],
-        l_sd0=t["l_sd0_mm"] * MM,
-        nominal_link=t["nominal_link_deg"] * DEG,
-        link_range_case1=tuple(v * DEG for v in t["link_range_case1_deg"]),
-        link_range_case2=tuple(v * DEG for v in t["link_range_case2_deg"]),
-        y2_max=t["y2_max_mm"] * MM, y3_max=t["y3_max_mm"] * MM,
+        name=t.name,
+        ad=t.ad_mm * MM, bc=t.bc_mm * MM, ab=t.ab_mm * MM,
+        theta_f=t.theta_f_deg * DEG,
+        dj=t.dj_mm * MM, ej=t.ej_mm * MM,
+        ai_y=t.ai_y_mm * MM, ai_z=t.ai_z_mm * MM,
+        alpha_sl_min=t.alpha_sl_min_deg * DEG,
+        alpha_la_eq=t.alpha_la_eq_deg * DEG,
+        alpha_la_static=t.alpha_la_static_deg * DEG,
+        alpha_la_max_defl=t.alpha_la_max_defl_deg * DEG,
+        cd_y=t.cd_y_mm * MM, cd_z=t.cd_z_mm * MM,
+        dg_y=t.dg_y_mm * MM, dg_z=t.dg_z_mm * MM,
+        l_sl=t.l_sl_mm * MM,
+        m_s=float(t.m_s_kg), m_u=float(t.m_u_kg),
+        k_sus=float(t.k_sus_N_per_m), c_sus=float(t.c_sus_Ns_per_m),
+        k_t=float(t.k_t_N_per_m), c_t=float(t.c_t_Ns_per_m),
+        l_sd0=t.l_sd0_mm * MM,
+        nominal_link=t.nominal_link_deg * DEG,
+        link_range_case1=tuple(v * DEG for v in t.link_range_case1_deg),
+        link_range_case2=tuple(v * DEG for v in t.link_range_case2_deg),
+        y2_max=t.y2_max_mm * MM, y3_max=t.y3_max_mm * MM,
     )
 
 
-CONFIGURATIONS: dict[str, Configuration] = {k: _si(k, v) for k, v in _THESIS.items()}
+def shipped_file(name: str) -> Path:
+    """The data file of shipped configuration ``name`` (``"C1"`` or ``"C2"``)."""
+    return DATA_DIR / f"{name.lower()}.yaml"
+
+
+def _shipped(name: str) -> Configuration:
+    data, _ = read_vehicle_data(shipped_file(name))
+    if data.name != name:
+        raise VehicleFileError(f"{shipped_file(name).name}: name: {data.name!r}, expected "
+                               f"{name!r}")
+    return from_vehicle_data(data)
+
+
+CONFIGURATIONS: dict[str, Configuration] = {k: _shipped(k) for k in SHIPPED}
 C1 = CONFIGURATIONS["C1"]
 C2 = CONFIGURATIONS["C2"]
 
 
 def get_configuration(name: str) -> Configuration:
-    """Return configuration ``name`` (``"C1"`` or ``"C2"``)."""
+    """Return shipped configuration ``name`` (``"C1"`` or ``"C2"``; a vehicle file is
+    :func:`savgs_rig.vehicle.files.resolve_configuration`)."""
     try:
         return CONFIGURATIONS[name.upper()]
     except KeyError:

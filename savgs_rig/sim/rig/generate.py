@@ -331,15 +331,31 @@ def generate(root: Path = REPO_ROOT, cfgs: list[Configuration] | None = None) ->
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Regenerate under ``argv[0]`` (default: the repository); print the files written.
+    """Regenerate under ROOT (default: the repository); print the files written.
 
-    ``python -m savgs_rig.sim.rig.generate [ROOT]`` passes its arguments; a caller such as
-    the ``savgs-rig generate`` command calls ``main()`` for the repository.
+    ``python -m savgs_rig.sim.rig.generate [ROOT] [--vehicle PATH ...]`` passes its
+    arguments (``--vehicle``: build the models of these vehicle files instead of C1
+    and C2; a bad file: one line on stderr, status 2); a caller such as the
+    ``savgs-rig generate`` command calls ``main()`` for the repository.
     """
-    argv = [] if argv is None else argv
-    root = Path(argv[0]) if argv else REPO_ROOT
-    for path in generate(root):
-        print(path.relative_to(root))
+    import argparse
+
+    from savgs_rig.errors import InputError
+    from savgs_rig.vehicle.files import load_vehicle_file
+
+    parser = argparse.ArgumentParser(prog="python -m savgs_rig.sim.rig.generate")
+    parser.add_argument("root", nargs="?", type=Path, default=REPO_ROOT)
+    parser.add_argument("--vehicle", action="append", default=None, metavar="PATH",
+                        help="a vehicle file (repeatable); default: C1 and C2")
+    args = parser.parse_args([] if argv is None else argv)
+    try:
+        cfgs = None if args.vehicle is None else \
+            [load_vehicle_file(p).configuration for p in args.vehicle]
+    except InputError as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
+    for path in generate(args.root, cfgs):
+        print(path.relative_to(args.root))
     return 0
 
 

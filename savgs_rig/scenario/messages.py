@@ -1,0 +1,87 @@
+"""The scenario's messages: one line naming the file and the field.
+
+A pydantic error becomes ``FILE: FIELD: what is wrong (got VALUE)`` (values cut to
+:data:`~savgs_rig.yaml_input.QUOTE_CHARS`; closed sets list their valid choices);
+:func:`validate_scenario` raises it as a :class:`ScenarioError`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import ValidationError
+
+from savgs_rig.errors import ScenarioError
+from savgs_rig.scenario.models import CONFIGURATION_CHOICES, Scenario
+from savgs_rig.scenario.reading import (
+    ACTUATORS,
+    CONTROLLER_TYPES,
+    MODELS,
+    QUOTE_CHARS,
+    ROAD_TYPES,
+    quote,
+    source_name,
+)
+
+_CHOICES = {
+    ("configuration",): CONFIGURATION_CHOICES,
+    ("model",): MODELS,
+    ("road", "type"): ROAD_TYPES,
+    ("controller", "type"): CONTROLLER_TYPES,
+    ("controller", "actuator"): ACTUATORS,
+}
+
+
+def _part(p) -> str:
+    s = str(p) if not isinstance(p, str) else p
+    return s if len(s) <= QUOTE_CHARS else s[: QUOTE_CHARS - 3] + "..."
+
+
+def _loc_path(loc) -> str:
+    # Drop the discriminator tag pydantic inserts ("road.bump.h_cam_m" -> "road.h_cam_m").
+    parts = [_part(p) for i, p in enumerate(loc) if i == 0 or p not in ROAD_TYPES]
+    return ".".join(parts)
+
+
+def _format_error(err: dict) -> str:
+    loc = tuple(err["loc"])
+    path = _loc_path(loc)
+    typ = err["type"]
+    key = tuple(p for p in loc if p not in ROAD_TYPES)
+    if typ in ("literal_error", "union_tag_invalid", "union_tag_not_found") or key in _CHOICES:
+        if typ == "union_tag_not_found":
+            return f"{path}.type: missing; valid: {', '.join(ROAD_TYPES)}"
+        choices = _CHOICES.get(key) or _CHOICES.get(key + ("type",))
+        if choices is not None and typ != "missing":
+            got = err.get("input")
+            if typ == "union_tag_invalid":
+                got = err.get("ctx", {}).get("tag", got)
+                path = f"{path}.type"
+            return f"{path}: unknown value {quote(got)}; valid: {', '.join(choices)}"
+    if typ == "extra_forbidden":
+        return f"{path}: unknown field"
+    if typ == "missing":
+        return f"{path}: required field missing"
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if not path:  # model-level check: the message names its fields
+        return msg
+    if "input" in err and typ != "value_error":
+        return f"{path}: {msg} (got {quote(err['input'])})"
+    return f"{path}: {msg}"
+
+
+def validate_scenario(data: Any, source: str) -> Scenario:
+    """Validate raw data into a :class:`Scenario`; ScenarioError names ``source``."""
+    src = source_name(source)
+    if not isinstance(data, dict):
+        kind = "empty" if data is None else type(data).__name__
+        raise ScenarioError(f"{src}: expected a mapping of scenario fields, found {kind}")
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        errors = exc.errors()
+        more = len(errors) - 1
+        tail = f" (and {more} more error{'s' if more > 1 else ''})" if more else ""
+        raise ScenarioError(f"{src}: {_format_error(errors[0])}{tail}") from None

@@ -1,0 +1,269 @@
+"""The scenario's typed fields: pydantic models, strict, frozen, no unknown key.
+
+Strict types (no bool or string for a number; an int is fine for a float), every
+float finite, closed sets as literals. The rules across fields are ``rules``; a
+field's messages are made in ``messages``. ``configuration`` is ``C1``, ``C2`` or a
+path to a vehicle file (``savgs_rig.vehicle.files``), loaded and checked when the
+scenario is validated; the loaded vehicle stays with the scenario
+(:attr:`Scenario.base_configuration`, :attr:`Scenario.vehicle_file`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
+
+from savgs_rig.errors import VehicleFileError
+from savgs_rig.scenario.reading import DEFAULT_CONTROL_DT_S, MAX_NAME_CHARS, MAX_SEED
+from savgs_rig.scenario.rules import check_scenario
+from savgs_rig.vehicle.configuration import CONFIGURATIONS, SHIPPED, Configuration
+from savgs_rig.vehicle.files import (
+    VEHICLE_SUFFIXES,
+    VehicleFile,
+    is_vehicle_path,
+    load_vehicle_file,
+)
+
+#: What ``configuration`` takes, as the messages list it.
+CONFIGURATION_CHOICES = (*SHIPPED, f"a path to a vehicle file ({', '.join(VEHICLE_SUFFIXES)})")
+
+
+class _Strict(BaseModel):
+    # strict: no bool -> number, no string -> number (an int is fine for a float);
+    # allow_inf_nan=False: every float field finite.
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
+
+
+class BumpRoad(_Strict):
+    """Eccentric-cam bump, thesis eq. 3.69-3.71.
+
+    ``exciter: cam`` (the default) drives the rig's tyre with a physical cam of
+    eccentricity ``h_cam_m`` turned along eq. 3.70 by ``theta_amp_rad``, ``f_r_hz``
+    and ``start_periods``; both models then see that cam's exact profile
+    (``roads.cam_road_height``), so ``h_e_m`` (eq. 3.69's term, a geometric term of
+    the thesis's own cam) has no meaning there and is refused. ``exciter: post``
+    drives both models with eq. 3.69 itself (``h_e_m`` default 0.15 mm). A cam the
+    rig cannot have is refused: its eccentricity must stay inside the 36 mm disc,
+    and the cam servo (MG996R, 6.16 rad/s no-load at 4.8 V) must be able to turn it
+    at eq. 3.70's peak speed theta_amp_rad * 2 pi f_r_hz.
+    """
+
+    type: Literal["bump"]
+    # Declared first so that the field checks below know the exciter.
+    exciter: Literal["cam", "post"] = "cam"
+    h_cam_m: float = Field(5e-3, gt=0)
+    # None: 0.15 mm with the post exciter (eq. 3.69); must stay unset with the cam.
+    h_e_m: float | None = Field(None, ge=0)
+    f_r_hz: float = Field(1.984, gt=0)
+    theta_amp_rad: float = Field(0.3708, gt=0, le=math.pi / 2, validate_default=True)
+    start_periods: float = Field(6.0, ge=0)
+
+    @field_validator("h_cam_m")
+    @classmethod
+    def _cam_eccentricity(cls, v, info):
+        from savgs_rig.model.roads import CAM_RADIUS, TYRE_RADIUS
+
+        if info.data.get("exciter") == "cam" and not v < CAM_RADIUS:
+            raise ValueError(
+                f"the cam exciter cannot make this road: a cam of {v * 1e3:g} mm "
+                f"eccentricity does not fit the rig's {CAM_RADIUS * 1e3:g} mm cam disc (its "
+                f"axis must lie inside the disc; tyre sphere {TYRE_RADIUS * 1e3:g} mm); "
+                f"use h_cam_m < {CAM_RADIUS} m, or road.exciter=post for eq. 3.69 with any "
+                f"height")
+        return v
+
+    @field_validator("h_e_m")
+    @classmethod
+    def _no_offset_on_the_cam(cls, v, info):
+        if v is not None and info.data.get("exciter") == "cam":
+            raise ValueError(
+                "the cam exciter ignores it: a physical cam's road follows from its "
+                "eccentricity h_cam_m and radii (the thesis's h_e is a geometric term of its "
+                "own 5 mm cam, not a free offset); remove road.h_e_m, or set "
+                "road.exciter=post to drive eq. 3.69 with it")
+        return v
+
+    @field_validator("theta_amp_rad")
+    @classmethod
+    def _cam_servo_speed(cls, v, info):
+        from savgs_rig.hardware.actuators import MG996R_4V8
+
+        f_r = info.data.get("f_r_hz")
+        if info.data.get("exciter") == "cam" and f_r is not None:
+            peak = v * 2.0 * math.pi * f_r
+            limit = MG996R_4V8["no_load_speed"]
+            if peak > limit:
+                raise ValueError(
+                    f"the cam servo cannot turn the cam that fast: eq. 3.70 peaks at "
+                    f"theta_amp_rad * 2 pi f_r_hz = {peak:.3f} rad/s, above the MG996R's "
+                    f"no-load {limit:.2f} rad/s (4.8 V); lower road.theta_amp_rad or "
+                    f"road.f_r_hz, or use road.exciter=post")
+        return v
+
+
+class HighwayRoad(_Strict):
+    """White-noise road velocity of intensity V = 2 pi eps_f v (eq. 3.66)."""
+
+    type: Literal["highway"]
+    eps_f_m: float = Field(4.9e-6, gt=0)
+    speed_m_s: float = Field(25.0, gt=0)
+    # Hold time of the noise samples [s]; None: the physics timestep. Fixing it makes
+    # the road (and the rig's lift-off) independent of the step size. A whole
+    # multiple of the timestep (Scenario checks).
+    sample_dt_s: float | None = Field(None, gt=0)
+    exciter: Literal["post"] = "post"
+
+
+class SineRoad(_Strict):
+    """Sinusoidal road height."""
+
+    type: Literal["sine"]
+    amplitude_m: float = Field(1e-3, gt=0)
+    frequency_hz: float = Field(2.0, gt=0)
+    exciter: Literal["post"] = "post"
+
+
+RoadSpec = Annotated[BumpRoad | HighwayRoad | SineRoad, Field(discriminator="type")]
+
+
+class Weights(_Strict):
+    """LQR output weights of J = E[r1 y1^2 + r2 y2^2 + r3 y3^2] (eq. 3.48)."""
+
+    r1: float = Field(ge=0)
+    r2: float = Field(ge=0)
+    r3: float = Field(ge=0)
+
+
+class ControllerSpec(_Strict):
+    type: Literal["passive", "lqr", "lqr_filter_aware"] = "passive"
+    weights: Weights = Weights(r1=1.0, r2=1.0, r3=1.0)
+    # Plant LQR only (synthesis.design_lqr): extra weight on the body velocity, as a
+    # fraction of trace(Q): moves the cost's invariant zero at s = 0 into the left
+    # half plane (SPEC section 4).
+    regularisation: float = Field(1e-6, ge=0)
+    # Filter-aware design only (synthesis.filter_aware_lqr): weight on the link
+    # angle deviation q_a [1/rad^2] and on the link speed command r_v [s^2/rad^2];
+    # None takes the design's defaults (r2 Gamma^2 and r1 (c_eq Gamma/m_s)^2).
+    link_stroke_weight: float | None = Field(None, gt=0)
+    command_weight: float | None = Field(None, gt=0)
+    cutoff_hz: float = Field(0.7, gt=0)
+    # Link rotation from its minimal state [deg]; must contain the nominal angle.
+    link_range_deg: tuple[float, float] = (20.0, 160.0)
+    actuator: Literal["ideal", "servo", "dc_thesis", "dc_datasheet"] = "servo"
+    control_dt_s: float | None = Field(None, gt=0)
+    # Limit on the SAVGS block's link speed command [rad/s]; None: the actuator's
+    # no-load speed (no limit for the ideal actuator).
+    command_speed_limit_rad_s: float | None = Field(None, gt=0)
+
+    @field_validator("link_range_deg", mode="before")
+    @classmethod
+    def _pair(cls, v):
+        # YAML gives a list; strict mode takes only a tuple (the items stay strict).
+        return tuple(v) if isinstance(v, list) else v
+
+    @field_validator("link_range_deg")
+    @classmethod
+    def _range(cls, v):
+        lo, hi = v
+        if not (0.0 <= lo < hi <= 180.0):
+            raise ValueError(f"must satisfy 0 <= low < high <= 180 deg, got [{lo:g}, {hi:g}]")
+        return v
+
+
+
+class VehicleOverrides(_Strict):
+    """Optional overrides of Table 3.1 values (SI units)."""
+
+    m_s_kg: float | None = Field(None, gt=0)
+    m_u_kg: float | None = Field(None, gt=0)
+    k_sus_N_per_m: float | None = Field(None, gt=0)
+    c_sus_Ns_per_m: float | None = Field(None, ge=0)
+    k_t_N_per_m: float | None = Field(None, gt=0)
+    c_t_Ns_per_m: float | None = Field(None, ge=0)
+
+
+
+class Scenario(_Strict):
+    name: str = Field(min_length=1)
+    description: str = ""
+    # C1, C2 or a path to a vehicle file (load_scenario resolves one relative to the
+    # scenario file; here it is relative to the working directory).
+    configuration: str = Field(min_length=1)
+    model: Literal["linear", "multibody"] = "linear"
+    duration_s: float = Field(gt=0)
+    timestep_s: float = Field(gt=0)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
+    road: RoadSpec
+    controller: ControllerSpec = ControllerSpec()
+    vehicle: VehicleOverrides = VehicleOverrides()
+    # Equivalent stiffness of the linear model (the plant, and the design model of
+    # an active run on either model). The rig has the full stiffness physically,
+    # so a passive multibody run does not use it.
+    k_eq_form: Literal["simple", "full"] = "simple"
+    # The vehicle file loaded by the last validation (None for C1/C2).
+    _vehicle_file: VehicleFile | None = PrivateAttr(None)
+
+    @field_validator("name")
+    @classmethod
+    def _name(cls, v: str):
+        if len(v) > MAX_NAME_CHARS:
+            raise ValueError(f"{len(v)} characters, more than {MAX_NAME_CHARS}")
+        if not v.isprintable():
+            bad = next(c for c in v if not c.isprintable())
+            raise ValueError(f"control character {bad!r} not allowed")
+        return v
+
+    @field_validator("configuration")
+    @classmethod
+    def _configuration(cls, v: str):
+        if v in SHIPPED or is_vehicle_path(v):
+            return v
+        raise ValueError(f"unknown value; valid: {', '.join(CONFIGURATION_CHOICES)}")
+
+    @model_validator(mode="after")
+    def _checks(self):
+        cfg = self.base_configuration if self.configuration in SHIPPED \
+            else self._load_vehicle_file()
+        check_scenario(self, math.degrees(cfg.nominal_link))
+        return self
+
+    def _load_vehicle_file(self) -> Configuration:
+        try:
+            loaded = load_vehicle_file(self.configuration)
+        except VehicleFileError as exc:
+            raise ValueError(f"configuration: {exc}") from None
+        self._vehicle_file = loaded
+        return loaded.configuration
+
+    @property
+    def vehicle_file(self) -> VehicleFile | None:
+        """The vehicle file this scenario names, as loaded when it was validated
+        (None for ``C1``/``C2``)."""
+        if self.configuration in SHIPPED:
+            return None
+        loaded = self._vehicle_file
+        if loaded is None or loaded.path != self.configuration:
+            # A copy made without validation (model_copy) names another file.
+            loaded = load_vehicle_file(self.configuration)
+        return loaded
+
+    @property
+    def base_configuration(self) -> Configuration:
+        """The vehicle this scenario names, before its ``vehicle`` overrides (SI)."""
+        if self.configuration in SHIPPED:
+            return CONFIGURATIONS[self.configuration]
+        return self.vehicle_file.configuration
+
+    @property
+    def control_dt(self) -> float:
+        """Control period [s]: controller.control_dt_s, else the whole multiple of the
+        step nearest 1 ms (every step if the step is longer)."""
+        if self.controller.control_dt_s is not None:
+            return self.controller.control_dt_s
+        ratio = DEFAULT_CONTROL_DT_S / self.timestep_s
+        if not ratio < 2.0**52:  # a step of ~1e-19 s or less: 1 ms is the nearest multiple
+            return DEFAULT_CONTROL_DT_S
+        return max(1, round(ratio)) * self.timestep_s
+

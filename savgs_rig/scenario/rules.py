@@ -1,0 +1,119 @@
+"""The scenario's validation rules across fields, with their messages.
+
+Each rule raises ``ValueError`` whose message starts with the field it judges
+(``timestep_s: ...``); ``models.Scenario`` runs them after its fields are valid and
+``messages`` puts the file in front. Refused: physics steps outside the range a
+model is validated for, control periods and road sample times that do not fit the
+step or the run, link ranges without the vehicle's nominal link angle, settings
+the chosen design or model ignores, and runs whose per-step arrays would need more
+than :data:`~savgs_rig.scenario.reading.MEMORY_CAP_BYTES`
+(``memory.memory_estimate_bytes``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from savgs_rig.scenario.memory import memory_estimate_bytes
+from savgs_rig.scenario.reading import (
+    LINEAR_MAX_TIMESTEP_S,
+    MEMORY_CAP_BYTES,
+    MULTIBODY_SAMPLE_DT_S,
+    MULTIBODY_TIMESTEP_S,
+)
+
+# Controller fields a design does not use: set explicitly, they are refused.
+IGNORED_BY_DESIGN = {
+    "lqr": ("link_stroke_weight", "command_weight"),
+    "lqr_filter_aware": ("regularisation",),
+}
+
+
+def _whole_multiple(big: float, small: float) -> tuple[bool, float]:
+    ratio = big / small
+    if not math.isfinite(ratio):
+        return False, ratio
+    if ratio > 2.0**52:  # no float tells a whole ratio here; the memory cap refuses it
+        return True, ratio
+    return ratio >= 1 - 1e-9 and abs(ratio - round(ratio)) <= 1e-6 * ratio, ratio
+
+
+def check_scenario(scn: Any, nominal_link_deg: float) -> None:
+    """Every rule across the fields of a validated ``models.Scenario``; ValueError
+    naming the field. ``nominal_link_deg``: the vehicle's nominal link angle."""
+    _check_timing(scn)
+    _check_controller(scn, nominal_link_deg)
+
+
+def _check_timing(scn: Any) -> None:
+    """The physics step, road sample time and control period against the run."""
+    dt, dur, c = scn.timestep_s, scn.duration_s, scn.controller
+    if dt > dur:
+        raise ValueError(f"timestep_s: must not exceed duration_s ({dt:g} > {dur:g})")
+    if scn.model == "multibody":
+        lo, hi = MULTIBODY_TIMESTEP_S
+        if dt > hi * (1 + 1e-9):
+            raise ValueError(
+                f"timestep_s: {dt:g} s is coarser than the {hi:g} s the multibody rig is "
+                f"validated for (coarser, its wishbone loop residual passes 1 um)")
+        if dt < lo * (1 - 1e-9):
+            raise ValueError(
+                f"timestep_s: {dt:g} s is finer than the {lo:g} s the multibody rig's "
+                f"timestep study covered (not validated there)")
+        ok, ratio = _whole_multiple(MULTIBODY_SAMPLE_DT_S, dt)
+        if not ok:
+            raise ValueError(
+                f"timestep_s: the multibody rig samples every {MULTIBODY_SAMPLE_DT_S:g} s; "
+                f"the step must divide it ({MULTIBODY_SAMPLE_DT_S:g} / {dt:g} = {ratio:.6g})")
+    elif dt > LINEAR_MAX_TIMESTEP_S * (1 + 1e-9):
+        raise ValueError(
+            f"timestep_s: {dt:g} s is coarser than the {LINEAR_MAX_TIMESTEP_S:g} s the linear "
+            f"model allows (a tenth of the wheel-hop period: coarser, the trace "
+            f"cannot resolve it)")
+    if scn.road.type == "highway" and scn.road.sample_dt_s is not None:
+        ok, ratio = _whole_multiple(scn.road.sample_dt_s, dt)
+        if not ok:
+            raise ValueError(
+                f"road.sample_dt_s: must be a whole multiple of timestep_s "
+                f"({scn.road.sample_dt_s:g} / {dt:g} = {ratio:.6g})")
+        if scn.road.sample_dt_s > dur:
+            raise ValueError(f"road.sample_dt_s: must not exceed duration_s "
+                             f"({scn.road.sample_dt_s:g} > {dur:g})")
+    cdt = c.control_dt_s
+    if cdt is not None:
+        ok, ratio = _whole_multiple(cdt, dt)
+        if not ok:
+            raise ValueError(f"controller.control_dt_s: must be a whole multiple of "
+                             f"timestep_s ({cdt:g} / {dt:g} = {ratio:.6g})")
+    if (cdt is not None or c.type != "passive") and scn.control_dt > dur * (1 + 1e-9):
+        what = "controller.control_dt_s" if cdt is not None else \
+            "controller.control_dt_s (default: the step multiple nearest 1 ms)"
+        raise ValueError(f"{what}: the control period {scn.control_dt:g} s is longer "
+                         f"than duration_s {dur:g}: the controller would never act")
+
+
+def _check_controller(scn: Any, nominal_link_deg: float) -> None:
+    """The link range, the settings the design or model ignores, the memory cap."""
+    dt, dur, c = scn.timestep_s, scn.duration_s, scn.controller
+    nominal = nominal_link_deg
+    lo, hi = c.link_range_deg
+    if not lo < nominal < hi:
+        raise ValueError(f"controller.link_range_deg: [{lo:g}, {hi:g}] must contain the "
+                         f"nominal link angle {nominal:g} deg strictly inside (the link "
+                         f"starts there and the design is made about it)")
+    for fld in IGNORED_BY_DESIGN.get(c.type, ()):
+        # null is "not set" (the design's default), e.g. --set controller.command_weight=null
+        if fld in c.model_fields_set and getattr(c, fld) is not None:
+            raise ValueError(f"controller.{fld}: not used by controller type {c.type!r}; "
+                             f"remove it (it would be recorded but not applied)")
+    if scn.model == "multibody" and c.type == "passive" and \
+            "k_eq_form" in scn.model_fields_set:
+        raise ValueError("k_eq_form: not used by a passive multibody run (the rig has the "
+                         "full stiffness physically); remove it")
+    est = memory_estimate_bytes(scn)
+    if est > MEMORY_CAP_BYTES:
+        raise ValueError(
+            f"timestep_s: {scn.duration_s / dt:.3g} steps over duration_s {dur:g} need an "
+            f"estimated {est:.3g} bytes ({est / 2**30:.3g} GiB) of per-step arrays, more "
+            f"than the {MEMORY_CAP_BYTES / 2**30:g} GiB cap")
