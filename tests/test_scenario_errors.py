@@ -80,6 +80,9 @@ CASES = {
     "unknown_key": (GOOD + "colour: red\n", "colour: unknown field"),
     "wrong_type": (_replace("duration_s: 1.0", "duration_s: long"), "duration_s"),
     "unknown_configuration": (_replace("C1", "C9"), ["configuration", "C1, C2"]),
+    # A vehicle file is looked for beside the scenario file (savgs_rig.vehicle.files).
+    "missing_vehicle_file": (_replace("C1", "nothere.yaml"),
+                             ["configuration: ", "nothere.yaml: vehicle file not found"]),
     "unknown_model": (_replace("model: linear", "model: fem"),
                       ["model", "linear, multibody"]),
     "unknown_road": (_replace("{type: bump}", "{type: cobbles}"),

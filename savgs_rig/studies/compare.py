@@ -35,7 +35,7 @@ def run_comparison(scn: Scenario, *, scenario_path: str, min_improvement: float 
     passive, p_trace = _one(with_overrides(scn, {"controller.type": "passive"}), scenario_path)
     active, a_trace = _one(scn, scenario_path)
     other = None
-    if other_configuration:
+    if other_configuration and scn.configuration in OTHER:  # not for a vehicle file
         other, _ = _one(with_overrides(scn, {"controller.type": "passive",
                                          "configuration": OTHER[scn.configuration]}),
                         scenario_path)

@@ -61,8 +61,8 @@ def check_geometry(cfg: Configuration, source: str | Path) -> None:
             check()
         except GeometryError as exc:
             msg = str(exc).removeprefix(f"{cfg.name}: ")
-            raise VehicleFileError(f"{source_name(source)}: ad_mm, bc_mm, ab_mm, cd_y_mm, "
-                                   f"cd_z_mm ({field}): {msg}") from None
+            raise VehicleFileError(f"{source_name(source)}: ab_mm, bc_mm ({field}): {msg}") \
+                from None
 
 
 def load_vehicle_file(path: str | Path) -> VehicleFile:
