@@ -149,7 +149,9 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
     """summary.json content for one run (schema :data:`summary.SUMMARY_SCHEMA`).
 
     The typed sections (``rms``, ``peak``, ``constraints``) come from ``metrics``,
-    the only place each reported quantity is computed.
+    the only place each reported quantity is computed. ``configuration`` is the
+    vehicle's name; a run of a vehicle file adds ``vehicle_file`` (its name, path and
+    SHA-256).
     """
     scn, cfg = setup.scenario, setup.cfg
     r = to_dict(metrics.rms_block(trace))
