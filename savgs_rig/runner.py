@@ -154,7 +154,9 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
     r = to_dict(metrics.rms_block(trace))
     intensity = setup.road.intensity if isinstance(setup.road, roads.WhiteNoiseHighway) \
         else None
-    diag = dict(trace.diagnostics)
+    # The rig's typed report first, then what the controller or the linear model added.
+    diag = trace.rig_diagnostics.summary() if trace.rig_diagnostics is not None else {}
+    diag.update(trace.diagnostics)
     diag["total_wall_s"] = total_wall_s
     return {
         "schema": SUMMARY_SCHEMA,
@@ -177,12 +179,13 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
 
 
 def _scalar_diagnostics(diag: dict) -> dict:
-    """Diagnostics fit for summary.json: time series stay in the Trace/recording."""
+    """Diagnostics fit for summary.json: time series stay in the Trace (``Trace.series``)
+    and the recording; ``link`` has its own section."""
     import numpy as np
 
     out = {}
     for k, v in diag.items():
-        if k in ("link", "series"):
+        if k == "link":
             continue
         if isinstance(v, np.ndarray) and v.size > 16:
             continue

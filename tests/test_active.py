@@ -79,9 +79,9 @@ def test_state_estimate_is_the_linear_models_x_on_a_passive_run(passive_probe):
     dz = kin.wheel_z(cfg, a + ha) - kin.wheel_z(cfg, a - ha)
     dr = (kin.installation_ratio(cfg, a + ha, cfg.nominal_link)
           - kin.installation_ratio(cfg, a - ha, cfg.nominal_link)) / dz
-    l_eq = tr.diagnostics["series"]["strut_length"][0]
+    l_eq = tr.series["strut_length"][0]
     x1_strut = (length - l_eq) / abs(r)
-    tol = abs(dr / r) * np.max(x[:, 0] ** 2) / 2 + tr.diagnostics["max_loop_residual_m"]
+    tol = abs(dr / r) * np.max(x[:, 0] ** 2) / 2 + tr.rig_diagnostics.max_loop_residual_m
     assert np.max(np.abs(x[:, 0] - x1_strut)) <= tol
     assert np.ptp(x[:, 0]) > 100 * tol  # the check resolves the bump's travel
     # x3, x4 are the velocities of z_s and z_u. The rig integrates semi-implicitly,
@@ -134,7 +134,7 @@ def test_quasi_static_link_rotation_moves_body_by_gamma():
         rel=1e-6)
     moved = float(tr.susp_defl[-1])
     assert moved == pytest.approx(expected, rel=0.01)
-    length = tr.diagnostics["series"]["strut_length"]
+    length = tr.series["strut_length"]
     r_end = abs(kin.installation_ratio(cfg, cfg.alpha_la_eq, end))
     assert moved - (length[-1] - length[0]) / r_end == pytest.approx(expected, rel=1e-3)
 
@@ -259,9 +259,9 @@ def test_case_2_runs_cleanly_into_gammas_zeros_on_the_rig(monkeypatch):
     assert tr.link_angle[3000] == pytest.approx(math.pi, abs=1e-9)
     assert tr.link_angle[-1] == pytest.approx(0.0, abs=1e-9)
     assert np.min(tr.link_angle) >= 0.0 and np.max(tr.link_angle) <= math.pi
-    dg = tr.diagnostics
-    assert all(v == 0 for v in dg["mujoco_warnings"].values())
-    assert dg["max_loop_residual_m"] < 1e-5 and dg["link"]["within_limits"]
+    dg = tr.rig_diagnostics
+    assert all(v == 0 for v in dg.mujoco_warnings.values())
+    assert dg.max_loop_residual_m < 1e-5 and tr.diagnostics["link"]["within_limits"]
     assert tr.susp_defl[3000] == pytest.approx(rc.stroke(math.pi), rel=0.05)
     assert tr.susp_defl[-1] == pytest.approx(rc.stroke(0.0), rel=0.05)
 
@@ -333,7 +333,7 @@ def test_random_road_on_the_post_reports_lift_off():
     off = float(np.sum(tr.tyre_force[:-1] <= 1e-3) * dt)
     assert 0.3 <= off <= 0.8, off
     assert np.all(tr.tyre_force >= 0.0)
-    spring = tr.diagnostics["series"]["tyre_spring_force"]
+    spring = tr.series["tyre_spring_force"]
     assert np.min(spring) > 0.0   # the difference the contact force makes
     s = runner.summarise(setup, tr, scenario_path="x", total_wall_s=0.0)
     assert s["diagnostics"]["max_loop_residual_m"] < 1e-5 and s["link"]["within_limits"]

@@ -94,7 +94,7 @@ def test_half_cam_reports_its_peak_scales_and_both_models_agree(half_cam_runs, n
     assert rb["h_cam_m"] == 2.5e-3 and rb["profile"] == "cam_geometry"
     assert rb["applied_peak_m"] == pytest.approx(cam_closed_form(2.5e-3, THETA_PK), rel=1e-9)
     assert rb["cam"]["eccentricity_m"] == 2.5e-3 and "default 5 mm cam" in rb["cam"]["drawing"]
-    assert tr.diagnostics["cam_eccentricity_m"] == 2.5e-3
+    assert tr.rig_diagnostics.cam.cam_eccentricity_m == 2.5e-3
     # The rig applied that road (1 ms samples around a smooth peak: within 1e-5).
     assert np.max(tr.z_r) == pytest.approx(rb["applied_peak_m"], rel=1e-5)
     # Linear system: the rms scales with the applied peak. The half cam's profile

@@ -69,15 +69,15 @@ def test_bump_run_is_clean(post_runs, name):
     # Loop residual below 1 um (issue 3); no MuJoCo warning; the 3.5 mm bump neither
     # lifts the tyre nor reaches an end stop; the road is the post's position.
     tr = post_runs[name]
-    dg = tr.diagnostics
-    assert dg["max_loop_residual_m"] < 1e-6
-    assert all(v == 0 for v in dg["mujoco_warnings"].values()), dg["mujoco_warnings"]
+    dg = tr.rig_diagnostics
+    assert dg.max_loop_residual_m < 1e-6
+    assert all(v == 0 for v in dg.mujoco_warnings.values()), dg.mujoco_warnings
     # Lift-off is the contact force at zero (metrics' 1 mN rule); stops come per sample.
     assert np.min(tr.tyre_force) > 1.0
     assert not np.any(tr.strut_stop) and not np.any(tr.arm_stop)
     # The post is at eq. 3.69's height at every sample (set there, linear between).
     np.testing.assert_allclose(tr.z_r, POST_BUMP.height(tr.t), atol=1e-12)
-    assert dg["steps"] == round(DURATION / mb.DEFAULT_TIMESTEP)
+    assert dg.steps == round(DURATION / mb.DEFAULT_TIMESTEP)
     # Deflections are zeroed at the equilibrium the run starts from.
     assert abs(tr.z_s[0]) < 1e-9 and abs(tr.z_u[0]) < 1e-9 and abs(tr.body_acc[0]) < 1e-4
 
@@ -86,8 +86,8 @@ def test_bump_run_is_clean(post_runs, name):
 def test_equilibrium_is_the_table_angle(post_runs, name):
     # The free length was solved for the table's equilibrium angle with the link at
     # nominal (SPEC section 2: -0.5442 / -0.4732 deg); the settled rig sits there.
-    cfg, dg = CFGS[name], post_runs[name].diagnostics
-    assert dg["equilibrium_lower_arm_angle_deg"] == pytest.approx(
+    cfg, dg = CFGS[name], post_runs[name].rig_diagnostics
+    assert dg.equilibrium_lower_arm_angle_deg == pytest.approx(
         math.degrees(cfg.alpha_la_eq), abs=1e-3)
     # Link at its minimal state: eq. 3.7 read backwards with the rig's free length
     # and strut force (kinematics.equilibrium_arm_angle with the arms' share added to
@@ -95,7 +95,7 @@ def test_equilibrium_is_the_table_angle(post_runs, name):
     rig = mb.build_rig(cfg)
     l0 = rig.statics.free_length - rig.statics.extra_strut_force / cfg.k_sus
     expected = math.degrees(kin.equilibrium_arm_angle(cfg, 0.0, l0, bracket=(-0.3, 0.1)))
-    assert dg["equilibrium_lower_arm_angle_minimal_link_deg"] == pytest.approx(expected,
+    assert dg.equilibrium_lower_arm_angle_minimal_link_deg == pytest.approx(expected,
                                                                                 abs=0.01)
 
 
@@ -107,7 +107,7 @@ def test_static_tyre_deflection_is_load_over_kt(post_runs, name):
     # the contact's normal force).
     cfg, tr = CFGS[name], post_runs[name]
     load = (cfg.m_s + cfg.m_u) * G_ACC
-    spring = tr.diagnostics["static_tyre_spring_force_n"]
+    spring = tr.rig_diagnostics.static_tyre_spring_force_n
     assert spring == pytest.approx(load, rel=1e-5)
     assert spring / cfg.k_t == pytest.approx(cfg.y3_max, abs=0.01e-3)
     assert tr.tyre_force[0] == pytest.approx(load + mb.CONTACT_MASS * G_ACC, rel=1e-5)
@@ -120,18 +120,18 @@ def test_static_link_torque_is_eq_3_3(post_runs, name):
     cfg = CFGS[name]
     a, d = cfg.alpha_la_eq, cfg.nominal_link
     expected = abs(kin.static_strut_force(cfg, a, d) * kin.dl_dd(cfg, a, d))
-    assert abs(post_runs[name].diagnostics["link_static_torque_nm"]) == pytest.approx(
+    assert abs(post_runs[name].rig_diagnostics.link_static_torque_nm) == pytest.approx(
         expected, rel=5e-3)
 
 
 def test_cam_road_matches_eq_3_69(cam_run):
     # Issue 3: the cam's road under the tyre matches eq. 3.69: peak within 1 %, rms
     # difference under 2 % of the peak (NOTES: 36 mm cam + 20 mm sphere, 25 um).
-    dg = cam_run.diagnostics
-    assert abs(dg["cam_road_peak_error_rel"]) < 0.01
-    assert dg["cam_road_rms_diff_rel_peak"] < 0.02
+    dg = cam_run.rig_diagnostics
+    assert abs(dg.cam.cam_road_peak_error_rel) < 0.01
+    assert dg.cam.cam_road_rms_diff_rel_peak < 0.02
     # The contact holds: the tyre's contact body follows the cam's surface to 1 um.
-    assert dg["max_contact_penetration_change_m"] < 1e-6
+    assert dg.max_contact_penetration_change_m < 1e-6
     assert np.min(cam_run.tyre_force) > 1.0
 
 
@@ -139,10 +139,10 @@ def test_cam_servo_speed_and_torque(cam_run):
     # Eq. 3.70 peaks at 0.3708 * 2 pi f_r = 4.622 rad/s (SPEC section 6); the torque
     # (contact force times the 5 mm eccentricity, plus inertia) stays far inside an
     # MG996R's torque-speed line.
-    dg = cam_run.diagnostics
-    assert dg["cam_peak_speed_rad_s"] == pytest.approx(0.3708 * 2 * math.pi * 1.984, rel=1e-3)
-    assert dg["cam_peak_torque_nm"] < 0.1
-    assert dg["cam_servo_within_limits"]
+    dg = cam_run.rig_diagnostics
+    assert dg.cam.cam_peak_speed_rad_s == pytest.approx(0.3708 * 2 * math.pi * 1.984, rel=1e-3)
+    assert dg.cam.cam_peak_torque_nm < 0.1
+    assert dg.cam.cam_servo_within_limits
 
 
 def test_cam_run_agrees_with_linear_model(cam_run):

@@ -82,7 +82,7 @@ def test_rig_actuator_load_is_the_rigs_own_link_torque(bump_c1_active):
     # one. They agree to 1.3e-4 N m (control-period hold) of a 0.031 N m preload;
     # a sign slip in either is off by 0.062 N m.
     _, tr = bump_c1_active["multibody"]
-    load = tr.diagnostics["series"]["actuator_load_torque"]
+    load = tr.series["actuator_load_torque"]
     assert np.max(np.abs(load - tr.link_torque)) < 1e-3
     assert np.mean(tr.link_torque) == pytest.approx(0.0312, rel=0.02)  # SPEC: ~0.031 N m
     assert np.corrcoef(load, tr.link_torque)[0, 1] > 0.99

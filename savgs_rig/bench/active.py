@@ -27,6 +27,7 @@ from savgs_rig.paths import REPO_ROOT
 from savgs_rig.scenario import load_scenario
 from savgs_rig.sim.rig import builder as mb
 from savgs_rig.sim.rig import loop as mbody
+from savgs_rig.sim.trace import Trace
 
 SCENARIO = REPO_ROOT / "scenarios" / "bump-c1.yaml"
 
@@ -37,14 +38,14 @@ def _bare_step_cost(cfg, exciter: str, timestep: float, steps: int) -> float:
     rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep)
     return bare(rig, mbody.settle(rig), steps)
 
-def _active(overrides: list[str]) -> tuple[float, float, dict]:
-    """(loop cost per physics step [s], end-to-end wall [s], diagnostics) of one run."""
+def _active(overrides: list[str]) -> tuple[float, float, Trace]:
+    """(loop cost per physics step [s], end-to-end wall [s], Trace) of one run."""
     scn, _, _ = load_scenario(SCENARIO, ["model=multibody", *overrides])
     t0 = time.perf_counter()
     _, trace, _ = runner.execute(scn)
     e2e = time.perf_counter() - t0
-    dg = trace.diagnostics
-    return dg["wall_s"] / dg["steps"], e2e, dg
+    dg = trace.rig_diagnostics
+    return dg.wall_s / dg.steps, e2e, trace
 
 
 def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
@@ -103,11 +104,11 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
             b = best[key]
             steps = int(round(scn.duration_s / dt))
             b["bare"] = min(b["bare"], _bare_step_cost(cfg, ex, dt, steps))
-            loop, e2e, dg = _active(ov)
+            loop, e2e, trace = _active(ov)
             b["loop"] = min(b["loop"], loop)
             b["e2e"] = min(b["e2e"], e2e)
-            b["control_dt"] = dg["control_dt_s"]
-            b["timestep"] = dg["timestep_s"]
+            b["control_dt"] = trace.diagnostics["control_dt_s"]
+            b["timestep"] = trace.rig_diagnostics.timestep_s
             b["exciter"] = ex
             if verbose:
                 print(f"{key}: bare {b['bare'] * 1e6:.1f} us, loop {loop * 1e6:.1f} us/step, "

@@ -69,8 +69,8 @@ def run_benchmark(cfg: Configuration = C1, exciter: str = "post", duration: floa
         tr = mbody.simulate_multibody(cfg, road, duration=duration, timestep=timestep,
                                       exciter=exciter)
         e2e = time.perf_counter() - t0
-        dg = tr.diagnostics
-        best["loop"] = min(best["loop"], dg["wall_s"] / dg["steps"])
+        dg = tr.rig_diagnostics
+        best["loop"] = min(best["loop"], dg.wall_s / dg.steps)
         if e2e < best["e2e"]:
             best["e2e"] = e2e
             last = dg
@@ -80,17 +80,17 @@ def run_benchmark(cfg: Configuration = C1, exciter: str = "post", duration: floa
         "configuration": cfg.name,
         "exciter": exciter,
         "timestep_s": timestep,
-        "steps": last["steps"],
+        "steps": last.steps,
         "bare_step_us": best["bare"] * 1e6,
         "loop_step_us": best["loop"] * 1e6,
         "loop_overhead": overhead,
-        "loop_s": last["wall_s"],
+        "loop_s": last.wall_s,
         "end_to_end_s": best["e2e"],
         "realtime_factor": rtf,
-        "build_s": last["build_s"],
-        "compile_s": last["compile_s"],
-        "statics_s": last["statics_s"],
-        "equilibrium_s": last["equilibrium_s"],
+        "build_s": last.build_s,
+        "compile_s": last.compile_s,
+        "statics_s": last.statics_s,
+        "equilibrium_s": last.equilibrium_s,
         "targets": {"loop_overhead_max": 0.30, "realtime_factor_min": 20.0},
         "targets_met": bool(overhead <= 0.30 and rtf >= 20.0),
     }

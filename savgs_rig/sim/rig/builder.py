@@ -232,6 +232,21 @@ def rig_layout(cfg: Configuration, cam_eccentricity: float = CAM_ECCENTRICITY) -
                      cam_eccentricity=cam_eccentricity)
 
 
+def link_qpos(cfg: Configuration, angle):
+    """The link hinge's qpos for a link angle (rotation from the minimal state) [rad].
+
+    The hinge is built at the nominal state, so its qpos is the rotation from
+    nominal. This and :func:`link_angle` are the only conversions between the two.
+    """
+    return angle - cfg.nominal_link
+
+
+def link_angle(cfg: Configuration, qpos):
+    """The link angle (rotation from the minimal state) [rad] of a link hinge qpos
+    [rad]; the inverse of :func:`link_qpos`. Floats or arrays."""
+    return qpos + cfg.nominal_link
+
+
 def _quat_x(angle: float) -> list[float]:
     """Quaternion (w, x, y, z) of a rotation by ``angle`` [rad] about x."""
     return [math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0]
@@ -335,7 +350,7 @@ def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: Ri
     _set_inertial(link, parts["link"], masses.link)
     lo, hi = cfg.link_range_case2
     link.add_joint(name="link_hinge", type=hinge, axis=X_NEG, armature=DRIVE_ARMATURE,
-                   range=[lo - cfg.nominal_link, hi - cfg.nominal_link],
+                   range=[link_qpos(cfg, lo), link_qpos(cfg, hi)],
                    default=spec.find_default("stop"))
     _add_mesh_geom(spec, link, parts["link"], mesh_mode, _RGBA["link"])
     link.add_site(name="strut_top", pos=[0.0, *(p.F - p.G)])

@@ -215,6 +215,5 @@ class RigController:
         # The load the actuator model was given (T_SL = -F dl/d alpha from the measured
         # strut force), held over each control period: the rig's own drive torque
         # (trace.link_torque) is the check on it.
-        trace.diagnostics["series"] = dict(trace.diagnostics.get("series", {}),
-                                           lqr_state=np.asarray(self.states)[idx],
-                                           actuator_load_torque=a["link_torque"][idx])
+        trace.series.update(lqr_state=np.asarray(self.states)[idx],
+                            actuator_load_torque=a["link_torque"][idx])

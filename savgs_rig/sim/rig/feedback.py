@@ -1,0 +1,146 @@
+"""The controller's seat in the rig's loop: what it measures, how its command acts.
+
+:class:`Measurement` turns a ``sensordata`` row into the controller's dict;
+:class:`LinkCommand` calls the controller, checks and clips its angle and sets the
+link hinge's speed to reach it one control period later.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from savgs_rig.errors import ControllerError
+from savgs_rig.sim.rig import builder as mb
+
+
+class Controller(Protocol):
+    """What the rig calls to drive the link (issue 4 plugs the LQR in here).
+
+    Attributes
+    ----------
+    dt : float
+        Control period [s], a multiple of the physics timestep.
+
+    Methods
+    -------
+    update(t, meas) -> float
+        Given the time [s] and the measurements at it (dict, see
+        :func:`loop.simulate_multibody`), return the link angle [rad] (rotation from
+        the minimal state) to reach at ``t + dt``; the link moves at constant speed
+        in between (one control period of computational delay).
+    """
+
+    dt: float
+
+    def update(self, t: float, meas: dict[str, float]) -> float: ...
+
+
+class Measurement:
+    """Turns a sensordata row into the controller's measurement dict.
+
+    Parameters
+    ----------
+    rig : Rig
+    equilibrium_sensors : ndarray
+        ``sensordata`` at the static equilibrium (the displacements' zero).
+    exciter : {"post", "cam"}
+    """
+
+    def __init__(self, rig: mb.Rig, equilibrium_sensors: np.ndarray, exciter: str):
+        s = rig.sensors
+        self.i = {k: s[k].start for k in s}
+        e = equilibrium_sensors
+        self.cfg = rig.cfg
+        self.k, self.c = rig.cfg.k_sus, rig.cfg.c_sus
+        self.l0 = rig.statics.free_length
+        self.g = -float(rig.model.opt.gravity[2])
+        self.exciter = exciter
+        self._eq = (float(e[self.i["chassis_z"]]), float(e[self.i["wheel_pos"] + 2]))
+        self._s2 = (mb.CAM_RADIUS + mb.TYRE_RADIUS) ** 2
+        self._ecc = rig.layout.cam_eccentricity
+        self._root0 = math.sqrt(self._s2 - self._ecc ** 2)
+
+    def measure(self, sd: np.ndarray) -> dict[str, float]:
+        """The measurements of one sensordata row ``sd`` (keys and units: see
+        :func:`loop.simulate_multibody`)."""
+        # Plain floats (one tolist per call): this runs at every control step.
+        i = self.i
+        row = sd.tolist()
+        e = self._eq
+        ex_pos, ex_vel = row[i["exciter_pos"]], row[i["exciter_vel"]]
+        z_s = row[i["chassis_z"]] - e[0]
+        z_u = row[i["wheel_pos"] + 2] - e[1]
+        if self.exciter == "post":
+            z_r, dz_r = ex_pos, ex_vel
+        else:
+            ce, se = math.cos(ex_pos), math.sin(ex_pos)
+            ecc, s2 = self._ecc, self._s2
+            root = math.sqrt(s2 - (ecc * ce) ** 2)
+            z_r = ecc * se + root - self._root0          # cam_road_height, scalar
+            dz_r = ex_vel * (ecc * ce + ecc * ecc * ce * se / root)  # cam_road_velocity
+        length, vel = row[i["strut_length"]], row[i["strut_vel"]]
+        return {
+            "z_s": z_s, "z_u": z_u, "dz_s": row[i["chassis_vz"]],
+            "dz_u": row[i["wheel_vel"] + 2], "z_r": z_r, "dz_r": dz_r,
+            "body_acc": row[i["chassis_acc"] + 2] - self.g,
+            "tyre_defl": z_u - z_r,
+            "link_angle": mb.link_angle(self.cfg, row[i["link_angle"]]),
+            "link_speed": row[i["link_speed"]],
+            "strut_length": length,
+            "strut_force": self.k * (self.l0 - length) - self.c * vel,
+        }
+
+
+class LinkCommand:
+    """The control call: measure, ask the controller, move the link toward its answer.
+
+    Unlocks the link (its equality lock) in ``d``. ``commands`` holds the commanded
+    link angle [rad from the minimal state] at the samples where a control call
+    happened (NaN elsewhere); ``clipped`` counts the commands put back into the
+    hinge's range.
+
+    Parameters
+    ----------
+    rig : Rig
+    d : MjData
+        The run's data (its qpos, qvel and sensordata are read and written).
+    controller : Controller
+    measurement : Measurement
+    n_samples : int
+        Number of sample intervals of the run (``commands`` has ``n_samples + 1``).
+    """
+
+    def __init__(self, rig: mb.Rig, d: mujoco.MjData, controller: Controller,
+                 measurement: Measurement, n_samples: int):
+        m = rig.model
+        self.cfg = rig.cfg
+        self.controller = controller
+        self.dt = controller.dt
+        self.measurement = measurement
+        self._qpos, self._qvel, self._sensors = d.qpos, d.qvel, d.sensordata
+        self._q, self._v = rig.qadr["link_hinge"], rig.dof["link_hinge"]
+        self._lo, self._hi = (float(x) for x in
+                              m.jnt_range[rig.id(mujoco.mjtObj.mjOBJ_JOINT, "link_hinge")])
+        d.eq_active[rig.id(mujoco.mjtObj.mjOBJ_EQUALITY, "link_lock")] = 0
+        self.commands = np.full(n_samples + 1, np.nan)
+        self.clipped = 0
+
+    def __call__(self, t: float, sample: int) -> None:
+        """Control at time ``t`` [s], recording the command at sample ``sample``."""
+        cmd = float(self.controller.update(t, self.measurement.measure(self._sensors)))
+        if not math.isfinite(cmd):
+            raise ControllerError(
+                f"the controller returned link angle {cmd} at t = {t:.4f} s; "
+                f"expected a finite angle [rad] from the link's minimal state")
+        target = mb.link_qpos(self.cfg, cmd)
+        if target < self._lo or target > self._hi:
+            self.clipped += 1
+            target = min(max(target, self._lo), self._hi)
+        # Constant speed to the command over one control period (from now, one
+        # physics step after t: the chunk's first step has been taken).
+        self._qvel[self._v] = (target - self._qpos[self._q]) / self.dt
+        self.commands[sample] = mb.link_angle(self.cfg, target)
