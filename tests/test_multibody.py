@@ -10,6 +10,7 @@ import scipy.signal as sg
 from savgs_rig.model.roads import CamBump, SineRoad
 from savgs_rig.sim.rig import builder as mb
 from savgs_rig.sim.rig import loop as mbody
+from savgs_rig.sim.rig.layout import CONTACT_MASS
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import C1, C2, G_ACC
 
@@ -110,7 +111,7 @@ def test_static_tyre_deflection_is_load_over_kt(post_runs, name):
     spring = tr.rig_diagnostics.static_tyre_spring_force_n
     assert spring == pytest.approx(load, rel=1e-5)
     assert spring / cfg.k_t == pytest.approx(cfg.y3_max, abs=0.01e-3)
-    assert tr.tyre_force[0] == pytest.approx(load + mb.CONTACT_MASS * G_ACC, rel=1e-5)
+    assert tr.tyre_force[0] == pytest.approx(load + CONTACT_MASS * G_ACC, rel=1e-5)
 
 
 @pytest.mark.parametrize("name", ["C1", "C2"])

@@ -18,6 +18,7 @@ from savgs_rig.model import roads
 from savgs_rig.sim.rig import builder as mb
 from savgs_rig.sim.rig.equilibrium import Equilibrium
 from savgs_rig.sim.rig.feedback import LinkCommand
+from savgs_rig.sim.rig.layout import link_angle
 from savgs_rig.sim.rig.sampling import SampleRecorder
 from savgs_rig.sim.trace import CamCheck, RigDiagnostics, ServoLimits, Trace
 from savgs_rig.vehicle.configuration import CONFIGURATIONS
@@ -69,7 +70,7 @@ def assemble(rig: mb.Rig, eq: Equilibrium, minimal_arm_angle: float, road,
 def _active_signals(rig: mb.Rig, eq: Equilibrium, trace: Trace, rec: SampleRecorder,
                     command: LinkCommand) -> None:
     cfg, s = rig.cfg, rig.sensors
-    trace.link_angle = mb.link_angle(cfg, rec.sensors[:, s["link_angle"]][:, 0])
+    trace.link_angle = link_angle(cfg, rec.sensors[:, s["link_angle"]][:, 0])
     trace.link_speed = rec.sensors[:, s["link_speed"]][:, 0]
     trace.link_angle_cmd = hold(command.commands)
     trace.link_torque = rec.torque

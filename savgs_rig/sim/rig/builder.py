@@ -1,5 +1,8 @@
 """The MuJoCo multibody rig, generated with ``mujoco.MjSpec`` from the kinematics.
 
+The masses and the layout it is built from are in :mod:`layout`, the statics that
+set its strut free length in :mod:`statics`.
+
 One function builds the whole rig from a :class:`~savgs_rig.vehicle.configuration.
 Configuration`: every hard point comes from :func:`savgs_rig.vehicle.kinematics.points`
 at the static-equilibrium pose (lower arm at ``cfg.alpha_la_eq``, link at
@@ -50,11 +53,23 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from scipy.linalg import null_space
 
 from savgs_rig.errors import RigBuildError
 from savgs_rig.hardware.actuators import MG996R_4V8
 from savgs_rig.sim.rig import meshes
+from savgs_rig.sim.rig.layout import (
+    CAM_DENSITY,
+    CAM_ECCENTRICITY,
+    CAM_RADIUS,
+    POST_MASS,
+    TYRE_RADIUS,
+    RigLayout,
+    RigMasses,
+    link_qpos,
+    rig_layout,
+    rig_masses,
+)
+from savgs_rig.sim.rig.statics import Statics, solve_statics
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import G_ACC, Configuration
 
@@ -70,34 +85,6 @@ DEFAULT_INTEGRATOR = "implicitfast"
 # Physics step [s]: the coarsest of the timestep study (notes/validation-multibody.md)
 # that keeps the passive bump within 1 % of the linear model on every rms.
 DEFAULT_TIMESTEP = 5e-4
-
-# Tyre contact sphere and cam radii [m] (``roads``, where the cam's profile
-# lives). A sphere of radius r on a disc of radius R with eccentricity e lifts by
-# e sin(theta) + sqrt(S^2 - e^2 cos^2 theta) - sqrt(S^2 - e^2), S = R + r; the
-# second term is about e^2 sin^2(theta)/(2 S), which equals the thesis's
-# h_e sin(theta) (h_e = 0.15 mm) at the bump's peak for S = e^2 sin(theta_pk)/(2 h_e)
-# = 56.3 mm: r = 20 mm (a 40 mm mini tyre) and R = 36 mm make the 5 mm cam's road
-# follow eq. 3.69 (peak within 0.03 %). A cam of another eccentricity (the
-# scenario's road.h_cam_m) is built with the same radii.
-TYRE_RADIUS = meshes.TYRE_RADIUS
-CAM_RADIUS = meshes.CAM_RADIUS
-CAM_ECCENTRICITY = meshes.CAM_ECCENTRICITY  # h_CAM, thesis section 3.3.2
-
-# Part masses [kg]. Table 3.1: 0.46 kg on the rail (chassis, link, servo) and
-# 0.19 kg unsprung (knuckle, hub, wheel). The arms (a few grams each) swing
-# between the two: each is counted half sprung and half unsprung (its kinetic
-# energy for a uniform bar is m/3 (v_s^2 + v_s v_u + v_u^2), whose lumped
-# equivalent puts m/2 at each end), so the chassis and the knuckle are lighter by
-# half the arms' mass and the totals stay the table's.
-ARM_MASS = 0.003
-LINK_MASS = 0.004
-WHEEL_MASS = 0.050
-# The contact body beyond the tyre slide: it moves with the exciter while contact
-# holds, so its mass is not in the tyre's load; a few grams keep the contact's
-# penetration at micrometres (MuJoCo's contact stiffness scales with the mass).
-CONTACT_MASS = 0.010
-POST_MASS = 0.050
-CAM_DENSITY = 1240.0  # PLA [kg/m^3]
 
 # Prescribed motion: the exciters are slides/hinges whose qpos and qvel are
 # overwritten at every sampling instant (the driven link: its qvel at every control
@@ -127,124 +114,6 @@ SOLVER_TOLERANCE = 1e-10
 # the same definition the link's servo model uses (``actuators.MG996R_4V8``).
 MG996R_STALL_TORQUE = MG996R_4V8["stall_torque"]    # 0.922 N m
 MG996R_NO_LOAD_SPEED = MG996R_4V8["no_load_speed"]  # 6.16 rad/s
-
-
-@dataclass(frozen=True)
-class RigMasses:
-    """Masses of the rig's bodies [kg] (see the module's notes on counting)."""
-
-    chassis: float
-    link: float
-    lower_arm: float
-    upper_arm: float
-    knuckle: float
-    wheel: float
-    contact: float
-    post: float
-
-    @property
-    def sprung(self) -> float:
-        """Mass on the rail, arms counted half [kg] (Table 3.1's m_s)."""
-        return self.chassis + self.link + 0.5 * (self.lower_arm + self.upper_arm)
-
-    @property
-    def unsprung(self) -> float:
-        """Mass above the tyre slide, arms counted half [kg] (Table 3.1's m_u)."""
-        return self.knuckle + self.wheel + 0.5 * (self.lower_arm + self.upper_arm)
-
-    @property
-    def above_tyre(self) -> float:
-        """Everything the tyre spring carries [kg]: m_s + m_u."""
-        return (self.chassis + self.link + self.lower_arm + self.upper_arm
-                + self.knuckle + self.wheel)
-
-
-def rig_masses(cfg: Configuration) -> RigMasses:
-    """Body masses that add up to the configuration's m_s and m_u [kg]."""
-    half_arms = 0.5 * (2 * ARM_MASS)
-    chassis = cfg.m_s - LINK_MASS - half_arms
-    knuckle = cfg.m_u - WHEEL_MASS - half_arms
-    if chassis <= 0 or knuckle <= 0:
-        raise RigBuildError(
-            f"{cfg.name}: masses m_s = {cfg.m_s} kg, m_u = {cfg.m_u} kg leave no mass for "
-            f"the chassis ({chassis:.4f} kg) or the knuckle ({knuckle:.4f} kg); expected "
-            f"m_s > {LINK_MASS + half_arms} kg and m_u > {WHEEL_MASS + half_arms} kg")
-    return RigMasses(chassis=chassis, link=LINK_MASS, lower_arm=ARM_MASS,
-                     upper_arm=ARM_MASS, knuckle=knuckle, wheel=WHEEL_MASS,
-                     contact=CONTACT_MASS, post=POST_MASS)
-
-
-@dataclass(frozen=True)
-class RigLayout:
-    """Where the rig sits in the world at the build pose.
-
-    Attributes
-    ----------
-    points : kinematics.Points
-        Hard points in the planar frame (origin D) [m].
-    h_d : float
-        World height of D [m]; the exciter's surface is at z = 0 at rest.
-    strut_min, strut_max : float
-        Strut length at its compression and extension stops [m].
-    arm_range : tuple of float
-        Lower-arm hinge range, relative to the build pose [rad].
-    cam_axis_z : float
-        World height of the cam's rotation axis [m].
-    cam_eccentricity : float
-        Eccentricity of the cam [m].
-    """
-
-    points: kin.Points
-    h_d: float
-    strut_min: float
-    strut_max: float
-    arm_range: tuple[float, float]
-    cam_axis_z: float
-    cam_eccentricity: float = CAM_ECCENTRICITY
-
-    def world(self, p: np.ndarray) -> np.ndarray:
-        """World position of a planar point (y, z) relative to D [m]."""
-        return np.array([0.0, p[0], p[1] + self.h_d])
-
-
-def rig_layout(cfg: Configuration, cam_eccentricity: float = CAM_ECCENTRICITY) -> RigLayout:
-    """World layout of the rig at the static-equilibrium pose.
-
-    The end stops (``strut_min``, ``strut_max``, ``arm_range``) are the corner's,
-    ``vehicle.kinematics.end_stops``, which the linear model checks against too.
-
-    Raises
-    ------
-    kinematics.GeometryError
-        If the wishbone loop cannot close at the equilibrium angle or at the
-        ends of the lower arm's travel.
-    """
-    a, d = cfg.alpha_la_eq, cfg.nominal_link
-    p = kin.points(cfg, a, d)  # raises GeometryError naming the lengths
-    stops = kin.end_stops(cfg)  # the corner's (vehicle.kinematics), raises GeometryError
-    s = CAM_RADIUS + TYRE_RADIUS
-    if not 0.0 < cam_eccentricity < CAM_RADIUS:
-        raise ValueError(f"cam eccentricity {cam_eccentricity} m must be in (0, {CAM_RADIUS}) "
-                         f"m: the axis must lie inside the {CAM_RADIUS * 1e3:g} mm disc")
-    return RigLayout(points=p, h_d=TYRE_RADIUS - float(p.I[1]), strut_min=stops.strut_min,
-                     strut_max=stops.strut_max, arm_range=stops.arm_range,
-                     cam_axis_z=TYRE_RADIUS - math.sqrt(s**2 - cam_eccentricity**2),
-                     cam_eccentricity=cam_eccentricity)
-
-
-def link_qpos(cfg: Configuration, angle):
-    """The link hinge's qpos for a link angle (rotation from the minimal state) [rad].
-
-    The hinge is built at the nominal state, so its qpos is the rotation from
-    nominal. This and :func:`link_angle` are the only conversions between the two.
-    """
-    return angle - cfg.nominal_link
-
-
-def link_angle(cfg: Configuration, qpos):
-    """The link angle (rotation from the minimal state) [rad] of a link hinge qpos
-    [rad]; the inverse of :func:`link_qpos`. Floats or arrays."""
-    return qpos + cfg.nominal_link
 
 
 def _quat_x(angle: float) -> list[float]:
@@ -384,7 +253,13 @@ def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: Ri
     _set_inertial(wheel, parts["wheel"], masses.wheel)
     wheel.add_joint(name="wheel_spin", type=hinge, axis=[0.0, 1.0, 0.0])
     _add_mesh_geom(spec, wheel, parts["wheel"], mesh_mode, _RGBA["wheel"])
+    _add_tyre(spec, cfg, knuckle, p, masses, tyre_springref)
+    _add_loop_and_strut(spec, cfg, lay, free_length)
 
+
+def _add_tyre(spec: mujoco.MjSpec, cfg: Configuration, knuckle, p: kin.Points,
+              masses: RigMasses, tyre_springref: float) -> None:
+    """The tyre's contact body on the knuckle: its slide spring and contact sphere."""
     # Tyre compliance: the thesis's prismatic spring-damper (k_t, c_t) between hub
     # and tyre; everything above it is the 0.19 kg of the linear model's m_u.
     contact = knuckle.add_body(name="tyre_contact", pos=[0.0, *(p.I - p.A)])
@@ -393,7 +268,7 @@ def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: Ri
     contact.ipos = [0.0, 0.0, 0.0]
     j = 0.4 * masses.contact * TYRE_RADIUS**2  # solid sphere
     contact.fullinertia = [j, j, j, 0.0, 0.0, 0.0]
-    contact.add_joint(name="tyre_slide", type=slide, axis=[0.0, 0.0, 1.0],
+    contact.add_joint(name="tyre_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0.0, 0.0, 1.0],
                       stiffness=cfg.k_t, damping=cfg.c_t, springref=tyre_springref)
     contact.add_geom(name="tyre", default=spec.find_default("collision"),
                      type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[TYRE_RADIUS, 0.0, 0.0],
@@ -401,6 +276,10 @@ def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: Ri
     contact.add_site(name="tyre_touch", type=mujoco.mjtGeom.mjGEOM_SPHERE,
                      size=[1.1 * TYRE_RADIUS, 0.0, 0.0], rgba=[0.0, 0.0, 0.0, 0.0])
 
+
+def _add_loop_and_strut(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout,
+                        free_length: float) -> None:
+    """The wishbone loop's closure, the link lock and the strut tendon [free length m]."""
     # The wishbone loop: knuckle to upper arm at B (a connect between two sites; a
     # weld would remove the mechanism's freedom).
     spec.add_equality(name="upper_ball_joint", type=mujoco.mjtEq.mjEQ_CONNECT,
@@ -561,123 +440,6 @@ def build_spec(cfg: Configuration, exciter: str | None = "post", *,
         _add_exciter(spec, lay, exciter, mesh_mode, parts)
     _add_sensors(spec, exciter, car)
     return spec
-
-
-@dataclass
-class Statics:
-    """Static balance of the build pose, from the compiled model.
-
-    Attributes
-    ----------
-    strut_force : float
-        Compressive strut force holding the pose [N].
-    tyre_force : float
-        Tyre load [N] (the weight of everything above the tyre slide).
-    extra_strut_force : float
-        ``strut_force`` minus eq. 3.7's m_s g/|R| [N]: the arms' weight share and
-        the mass distribution's effect.
-    free_length : float
-        Strut free length putting the equilibrium at the build pose [m].
-    tyre_springref : float
-        Tyre slide reference [m].
-    residual : float
-        Largest unbalanced generalised force after the solve [N or N m].
-    """
-
-    strut_force: float
-    tyre_force: float
-    extra_strut_force: float
-    free_length: float
-    tyre_springref: float
-    residual: float
-
-
-def _dense_rows(m: mujoco.MjModel, d: mujoco.MjData, rows: np.ndarray) -> np.ndarray:
-    j = np.asarray(d.efc_J)
-    if j.size == d.nefc * m.nv:
-        return j.reshape(d.nefc, m.nv)[rows]
-    out = np.zeros((d.nefc, m.nv))
-    mujoco.mju_sparse2dense(out, j, d.efc_J_rownnz, d.efc_J_rowadr, d.efc_J_colind)
-    return out[rows]
-
-
-def tendon_jacobian(m: mujoco.MjModel, d: mujoco.MjData, tendon: int) -> np.ndarray:
-    """Dense row dL/dq of one tendon after ``mj_forward`` [m per unit of q]."""
-    out = np.zeros((m.ntendon, m.nv))
-    mujoco.mju_sparse2dense(out, np.asarray(d.ten_J), m.ten_J_rownnz, m.ten_J_rowadr,
-                            m.ten_J_colind)
-    return out[tendon]
-
-
-def feasible_motion(m: mujoco.MjModel, d: mujoco.MjData,
-                    exciter_fixed: bool = True) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """Generalised velocities the mechanism allows with the tyre on a fixed road.
-
-    Constraints: the equality rows (wishbone loop, link lock), the exciter and the
-    wheel spin held, and the tyre contact body's vertical velocity zero. The
-    result spans the body's and the wheel's vertical motion.
-
-    Returns
-    -------
-    basis : ndarray, shape (nv, 2)
-        Columns: unit chassis velocity with the wheel centre still, and unit
-        wheel-centre velocity with the chassis still [per m/s].
-    jac : dict
-        The rows used (``"constraints"``, ``"z_s"``, ``"z_u"``).
-    """
-    mujoco.mj_forward(m, d)
-    eq_rows = np.flatnonzero(np.asarray(d.efc_type) == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-    rows = [_dense_rows(m, d, eq_rows)]
-    for jname in ("wheel_spin", "tyre_roll", "post_z", "cam_hinge"):
-        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, jname)
-        if jid >= 0 and (exciter_fixed or jname in ("wheel_spin", "tyre_roll")):
-            r = np.zeros((1, m.nv))
-            r[0, m.jnt_dofadr[jid]] = 1.0
-            rows.append(r)
-    jacp = np.zeros((3, m.nv))
-    mujoco.mj_jacBody(m, d, jacp, None,
-                      mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tyre_contact"))
-    rows.append(jacp[2:3])
-    cons = np.vstack(rows)
-    zs = np.zeros((1, m.nv))
-    zs[0, m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "chassis_z")]] = 1.0
-    jsite = np.zeros((3, m.nv))
-    mujoco.mj_jacSite(m, d, jsite, None,
-                      mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "wheel_centre"))
-    zu = jsite[2:3]
-    n = null_space(cons, rcond=1e-9)
-    # Coordinates (z_s, z_u) on the null space: basis = N (P N)^-1, P = [zs; zu].
-    p = np.vstack([zs, zu])
-    basis = n @ np.linalg.solve(p @ n, np.eye(2))
-    return basis, {"constraints": cons, "z_s": zs, "z_u": zu}
-
-
-def solve_statics(m: mujoco.MjModel, cfg: Configuration) -> Statics:
-    """Strut and tyre forces that hold the compiled model at its build pose.
-
-    The model must have been built with zero spring forces at the pose (strut
-    free length equal to its length, tyre springref 0); the virtual work of
-    gravity, strut and tyre on the two feasible motions of :func:`feasible_motion`
-    must vanish (eq. 3.4 on the true geometry, with every body's weight).
-    """
-    d = mujoco.MjData(m)
-    basis, _ = feasible_motion(m, d)
-    strut = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_TENDON, "strut")
-    j_ten = tendon_jacobian(m, d, strut)
-    e_t = np.zeros(m.nv)
-    e_t[m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "tyre_slide")]] = 1.0
-    gravity = -np.asarray(d.qfrc_bias) + np.asarray(d.qfrc_passive)
-    # Tyre-slide generalised force f_t acts on the contact body along +z; basis
-    # columns move the hub over a still contact body, so the slide closes.
-    a = basis.T @ np.column_stack([j_ten, e_t])
-    b = -basis.T @ gravity
-    f, f_t = np.linalg.solve(a, b)
-    residual = float(np.max(np.abs(a @ np.array([f, f_t]) - b)))
-    a_eq, d_nom = cfg.alpha_la_eq, cfg.nominal_link
-    extra = float(f) - kin.static_strut_force(cfg, a_eq, d_nom)
-    l0 = kin.strut_free_length(cfg, extra_force=extra)
-    return Statics(strut_force=float(f), tyre_force=float(-f_t), extra_strut_force=extra,
-                   free_length=l0, tyre_springref=float(f_t) / cfg.k_t, residual=residual)
 
 
 @dataclass

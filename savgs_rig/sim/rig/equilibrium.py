@@ -17,6 +17,8 @@ import numpy as np
 from savgs_rig.errors import SimulationDiverged
 from savgs_rig.sim.rig import builder as mb
 from savgs_rig.sim.rig.checks import LOOP_BROKEN, check_finite
+from savgs_rig.sim.rig.layout import link_qpos
+from savgs_rig.sim.rig.statics import feasible_motion, tendon_jacobian
 from savgs_rig.vehicle.configuration import Configuration
 
 # Settling time from the build pose [s]: the pose is the statics' equilibrium
@@ -97,7 +99,7 @@ def settle(rig: mb.Rig, link_d: float | None = None, duration: float | None = No
     link_d = cfg.nominal_link if link_d is None else link_d
     d = new_data(rig)
     lock = rig.id(mujoco.mjtObj.mjOBJ_EQUALITY, "link_lock")
-    target = mb.link_qpos(cfg, link_d)
+    target = link_qpos(cfg, link_d)
     saved = float(m.eq_data[lock, 0])
     m.eq_data[lock, 0] = target
     try:
@@ -222,12 +224,12 @@ def linearise(rig: mb.Rig, eq: Equilibrium | None = None, eps: float = 1e-6
     damp = np.diag(np.asarray(m.dof_damping, float))
     if m.opt.integrator != mujoco.mjtIntegrator.mjINT_EULER:
         strut = rig.id(mujoco.mjtObj.mjOBJ_TENDON, "strut")
-        jt = mb.tendon_jacobian(m, d, strut)
+        jt = tendon_jacobian(m, d, strut)
         damp = damp + float(m.tendon_damping[strut]) * np.outer(jt, jt)
     mt = mass + h * damp
     k_gen = -mt @ dvdq / h
     c_gen = -mt @ (dvdv - np.eye(nv)) / h
-    basis, _ = mb.feasible_motion(m, d)
+    basis, _ = feasible_motion(m, d)
     k_r = basis.T @ k_gen @ basis
     c_r = basis.T @ c_gen @ basis
     m_r = basis.T @ mass @ basis

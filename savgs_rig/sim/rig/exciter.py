@@ -33,7 +33,11 @@ def cam_eccentricity(exciter: str, road) -> float:
 
 
 class Exciter:
-    """Sets the exciter's joint in ``d`` at each chunk instant.
+    """The exciter's drive over the run: where its joint goes at each chunk instant.
+
+    The loops (``loop._run_passive``, ``loop._run_active``) write ``targets[c]``
+    and ``speeds[c]`` into ``d.qpos[qadr]`` and ``d.qvel[dof]`` at chunk ``c``
+    themselves (a method call per chunk shows in the benchmarks).
 
     Parameters
     ----------
@@ -65,11 +69,6 @@ class Exciter:
         joint = EXCITER_JOINT[kind]
         self.qadr, self.dof = rig.qadr[joint], rig.dof[joint]
         self._qpos, self._qvel = d.qpos, d.qvel
-
-    def drive(self, chunk: int) -> None:
-        """Put the exciter at chunk ``chunk``'s start with that chunk's speed."""
-        self._qpos[self.qadr] = self.targets[chunk]
-        self._qvel[self.dof] = self.speeds[chunk]
 
     def place_at_end(self) -> None:
         """Put the exciter at the run's last instant (for the last sample)."""

@@ -15,6 +15,7 @@ import numpy as np
 
 from savgs_rig.errors import ControllerError
 from savgs_rig.sim.rig import builder as mb
+from savgs_rig.sim.rig.layout import link_angle, link_qpos
 
 
 class Controller(Protocol):
@@ -88,7 +89,7 @@ class Measurement:
             "dz_u": row[i["wheel_vel"] + 2], "z_r": z_r, "dz_r": dz_r,
             "body_acc": row[i["chassis_acc"] + 2] - self.g,
             "tyre_defl": z_u - z_r,
-            "link_angle": mb.link_angle(self.cfg, row[i["link_angle"]]),
+            "link_angle": link_angle(self.cfg, row[i["link_angle"]]),
             "link_speed": row[i["link_speed"]],
             "strut_length": length,
             "strut_force": self.k * (self.l0 - length) - self.c * vel,
@@ -98,10 +99,10 @@ class Measurement:
 class LinkCommand:
     """The control call: measure, ask the controller, move the link toward its answer.
 
-    Unlocks the link (its equality lock) in ``d``. ``commands`` holds the commanded
-    link angle [rad from the minimal state] at the samples where a control call
-    happened (NaN elsewhere); ``clipped`` counts the commands put back into the
-    hinge's range.
+    Unlocks the link (its equality lock) in ``d``. :attr:`apply` is the call the
+    loop makes at each control instant; ``commands`` holds the commanded link angle
+    [rad from the minimal state] at the samples where a control call happened (NaN
+    elsewhere); :attr:`clipped` counts the commands put back into the hinge's range.
 
     Parameters
     ----------
@@ -116,31 +117,40 @@ class LinkCommand:
 
     def __init__(self, rig: mb.Rig, d: mujoco.MjData, controller: Controller,
                  measurement: Measurement, n_samples: int):
-        m = rig.model
-        self.cfg = rig.cfg
-        self.controller = controller
-        self.dt = controller.dt
-        self.measurement = measurement
-        self._qpos, self._qvel, self._sensors = d.qpos, d.qvel, d.sensordata
-        self._q, self._v = rig.qadr["link_hinge"], rig.dof["link_hinge"]
-        self._lo, self._hi = (float(x) for x in
-                              m.jnt_range[rig.id(mujoco.mjtObj.mjOBJ_JOINT, "link_hinge")])
         d.eq_active[rig.id(mujoco.mjtObj.mjOBJ_EQUALITY, "link_lock")] = 0
         self.commands = np.full(n_samples + 1, np.nan)
-        self.clipped = 0
+        self._clipped = [0]
+        self.apply = self._control_call(rig, d, controller, measurement)
 
-    def __call__(self, t: float, sample: int) -> None:
-        """Control at time ``t`` [s], recording the command at sample ``sample``."""
-        cmd = float(self.controller.update(t, self.measurement.measure(self._sensors)))
-        if not math.isfinite(cmd):
-            raise ControllerError(
-                f"the controller returned link angle {cmd} at t = {t:.4f} s; "
-                f"expected a finite angle [rad] from the link's minimal state")
-        target = mb.link_qpos(self.cfg, cmd)
-        if target < self._lo or target > self._hi:
-            self.clipped += 1
-            target = min(max(target, self._lo), self._hi)
-        # Constant speed to the command over one control period (from now, one
-        # physics step after t: the chunk's first step has been taken).
-        self._qvel[self._v] = (target - self._qpos[self._q]) / self.dt
-        self.commands[sample] = mb.link_angle(self.cfg, target)
+    @property
+    def clipped(self) -> int:
+        """Commands clipped to the link hinge's range so far."""
+        return self._clipped[0]
+
+    def _control_call(self, rig: mb.Rig, d: mujoco.MjData, controller: Controller,
+                      measurement: Measurement):
+        # A closure over locals, not a method reading attributes: it runs at every
+        # control step (``savgs-rig bench active`` measures its cost).
+        cfg, commands, clipped = rig.cfg, self.commands, self._clipped
+        update, measure, dt = controller.update, measurement.measure, controller.dt
+        qpos, qvel, sensors = d.qpos, d.qvel, d.sensordata
+        q, v = rig.qadr["link_hinge"], rig.dof["link_hinge"]
+        lo, hi = rig.model.jnt_range[rig.id(mujoco.mjtObj.mjOBJ_JOINT, "link_hinge")]
+
+        def apply(t: float, sample: int) -> None:
+            """Control at time ``t`` [s], recording the command at sample ``sample``."""
+            cmd = float(update(t, measure(sensors)))
+            if not math.isfinite(cmd):
+                raise ControllerError(
+                    f"the controller returned link angle {cmd} at t = {t:.4f} s; "
+                    f"expected a finite angle [rad] from the link's minimal state")
+            target = link_qpos(cfg, cmd)
+            if target < lo or target > hi:
+                clipped[0] += 1
+                target = min(max(target, lo), hi)
+            # Constant speed to the command over one control period (from now, one
+            # physics step after t: the chunk's first step has been taken).
+            qvel[v] = (target - qpos[q]) / dt
+            commands[sample] = link_angle(cfg, target)
+
+        return apply

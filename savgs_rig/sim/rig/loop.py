@@ -222,10 +222,12 @@ def _run_passive(m: mujoco.MjModel, d: mujoco.MjData, g: _Grid, drive: Exciter,
                  rec: SampleRecorder, check: _Checker) -> None:
     """The locked link's loop: one chunk per sample.
 
-    Kept apart from the active loop, and written out rather than calling the
-    exciter's and the recorder's methods, so that each chunk costs the fewest Python
-    operations (the passive 8 s bump at 0.5 ms is 16000 steps of ~15 us each: a
-    method call per chunk shows in ``savgs-rig bench multibody``).
+    Kept apart from the active loop so that each chunk costs the fewest Python
+    operations (the passive 8 s bump at 0.5 ms is 16000 steps of ~5 us each:
+    ``savgs-rig bench multibody`` measures the loop against bare ``mj_step``). Both
+    loops write the exciter's and the recorder's work out on local names rather
+    than calling ``Exciter.drive`` and ``SampleRecorder.record``: a method call and
+    its attribute reads per chunk show in the benchmarks.
     """
     step = mujoco.mj_step
     qpos, qvel, sdata = d.qpos, d.qvel, d.sensordata
@@ -253,20 +255,34 @@ def _run_passive(m: mujoco.MjModel, d: mujoco.MjData, g: _Grid, drive: Exciter,
 def _run_active(m: mujoco.MjModel, d: mujoco.MjData, g: _Grid, drive: Exciter,
                 rec: SampleRecorder, command: LinkCommand, check: _Checker) -> None:
     """The driven link's loop: chunks of the greatest common step of the sampling and
-    the control grids; a sample and a control call at their chunks."""
+    the control grids; a sample (with the drive torque) and a control call at their
+    chunks. Written out like :func:`_run_passive` (see there)."""
     step = mujoco.mj_step
-    set_exciter, record = drive.drive, rec.record
+    qpos, qvel, qacc, sdata = d.qpos, d.qvel, d.qacc, d.sensordata
+    xpos, xquat, site_xpos = d.xpos, d.xquat, d.site_xpos
+    ex_q, ex_v, tgt, spd = drive.qadr, drive.dof, drive.targets, drive.speeds
+    sens, torque = rec.sensors, rec.torque
+    pos_buf, quat_buf, ef_buf = rec.pos, rec.quat, rec.site_pos
+    link_v, link_arm = rec.link_dof, rec.link_armature
+    control = command.apply
     per_sample, per_ctrl = g.per_sample // g.per_chunk, g.per_control // g.per_chunk
-    every, dt_chunk = check.every, g.per_chunk * m.opt.timestep
+    n_pose, every, dt_chunk = g.per_pose, check.every, g.per_chunk * m.opt.timestep
     rest = g.per_chunk - 1
     for c in range(g.n_chunks):
-        set_exciter(c)
+        qpos[ex_q] = tgt[c]
+        qvel[ex_v] = spd[c]
         step(m, d, 1)
         k = c // per_sample
         if c % per_sample == 0:
-            record(k)
+            sens[k] = sdata
+            torque[k] = -link_arm * qacc[link_v]
+            if n_pose and k % n_pose == 0:
+                i = k // n_pose
+                pos_buf[i] = xpos
+                quat_buf[i] = xquat
+                ef_buf[i] = site_xpos
         if c % per_ctrl == 0:
-            command(c * dt_chunk, k)
+            control(c * dt_chunk, k)
         if rest:
             step(m, d, rest)
         if c % every == every - 1:
