@@ -107,7 +107,8 @@ def kinematic_rig_bodies(trace: Trace, cfg: Configuration, mesh_dir) -> dict[str
     order = np.argsort(iz)
     iz0 = kin.wheel_z(cfg, a_eq)
     a = np.interp(iz0 + (trace.z_u - trace.z_s), iz[order], grid[order])
-    d = (trace.link_angle + cfg.nominal_link if trace.link_angle is not None
+    # Trace.link_angle is already the rotation from the minimal state (nominal = pi/2).
+    d = (trace.link_angle if trace.link_angle is not None
          else np.full_like(a, cfg.nominal_link))
     # Tabulate the loop on the grid and interpolate: exact solves per sample are slow.
     theta = np.interp(a, grid, [kin.knuckle_angle(cfg, x) for x in grid])
