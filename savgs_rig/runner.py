@@ -91,10 +91,36 @@ def _simulate_multibody(setup: Setup) -> Trace:
     controller = None if setup.passive else RigController(setup)
     trace = simulate_multibody(setup.cfg, setup.road, duration=scn.duration_s,
                                timestep=scn.timestep_s, exciter=scn.road.exciter,
-                               controller=controller)
+                               controller=controller, friction=rig_friction(scn))
     if controller is not None:
         controller.finish(trace)
     return trace
+
+
+def rig_friction(scn: Scenario):
+    """The rig's friction as the scenario asks (``sim.rig.builder.RigFriction``), or
+    None for the frictionless rig."""
+    from savgs_rig.sim.rig.builder import RigFriction
+    from savgs_rig.vehicle.configuration import strut_friction_from_test
+
+    f = scn.friction
+    if not f.active:
+        return None
+    strut = strut_friction_from_test() if f.strut == "table_2_2" else None
+    return RigFriction(strut_coulomb_n=strut.coulomb_n if strut else 0.0,
+                       strut_viscous_ns_per_m=strut.viscous_ns_per_m if strut else None,
+                       rail_coulomb_n=f.rail_coulomb_N)
+
+
+def friction_block(scn: Scenario) -> dict | None:
+    """The summary's record of the friction the rig applied (None: frictionless or
+    the linear model, which has none)."""
+    fr = rig_friction(scn) if scn.model == "multibody" else None
+    if fr is None:
+        return None
+    return {"strut": scn.friction.strut, "strut_coulomb_N": fr.strut_coulomb_n,
+            "strut_viscous_Ns_per_m": fr.strut_viscous_ns_per_m,
+            "rail_coulomb_N": fr.rail_coulomb_n}
 
 
 MODELS = {"linear": _simulate_linear, "multibody": _simulate_multibody}
@@ -170,6 +196,7 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "controller": scn.controller.type,
         "controller_settings": None if setup.passive else applied_controller_settings(scn),
         "road": road_block(scn, setup.road),
+        "friction": friction_block(scn),
         "duration_s": scn.duration_s,
         "timestep_s": scn.timestep_s,
         "seed": scn.seed,

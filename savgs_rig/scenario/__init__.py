@@ -36,6 +36,7 @@ from savgs_rig.scenario.models import (
     CONFIGURATION_CHOICES,
     BumpRoad,
     ControllerSpec,
+    FrictionSpec,
     HighwayRoad,
     Scenario,
     SineRoad,
@@ -71,7 +72,8 @@ __all__ = [
     "MAX_SEED", "MAX_SOURCE_CHARS", "MAX_YAML_DEPTH", "MAX_YAML_NODES", "MEMORY_CAP_BYTES",
     "MODELS", "MULTIBODY_SAMPLE_DT_S", "MULTIBODY_TIMESTEP_S", "QUOTE_CHARS", "ROAD_TYPES",
     "BumpRoad", "ControllerSpec", "HighwayRoad", "Scenario", "ScenarioError", "SineRoad",
-    "VehicleOverrides", "Weights", "apply_overrides", "load_scenario", "memory_breakdown",
+    "FrictionSpec", "VehicleOverrides", "Weights", "apply_overrides", "load_scenario",
+    "memory_breakdown",
     "memory_estimate_bytes", "parse_yaml", "read_scenario_text", "validate_scenario",
     "with_overrides",
 ]

@@ -185,6 +185,24 @@ class VehicleOverrides(_Strict):
 
 
 
+class FrictionSpec(_Strict):
+    """Friction the multibody rig adds (issue: hardware the verdict can stand on).
+
+    ``strut``: ``none`` (the frictionless, validated rig: viscous c_sus only) or
+    ``table_2_2`` (Coulomb plus viscous, fitted to Table 2.2's three drop tests:
+    ``vehicle.configuration.strut_friction_from_test``, 0.425 N + 28.9 N s/m in place
+    of the averaged 42.26 N s/m). ``rail_coulomb_N``: dry friction of the chassis's
+    linear bearings [N], an assumption (no measurement exists); 0 by default.
+    """
+
+    strut: Literal["none", "table_2_2"] = "none"
+    rail_coulomb_N: float = Field(0.0, ge=0, le=10.0)
+
+    @property
+    def active(self) -> bool:
+        return self.strut != "none" or self.rail_coulomb_N > 0
+
+
 class Scenario(_Strict):
     name: str = Field(min_length=1)
     description: str = ""
@@ -198,6 +216,8 @@ class Scenario(_Strict):
     road: RoadSpec
     controller: ControllerSpec = ControllerSpec()
     vehicle: VehicleOverrides = VehicleOverrides()
+    # The rig's friction (multibody only; the linear model refuses a non-default one).
+    friction: FrictionSpec = FrictionSpec()
     # Equivalent stiffness of the linear model (the plant, and the design model of
     # an active run on either model). The rig has the full stiffness physically,
     # so a passive multibody run does not use it.

@@ -111,6 +111,9 @@ def _check_controller(scn: Any, nominal_link_deg: float) -> None:
             "k_eq_form" in scn.model_fields_set:
         raise ValueError("k_eq_form: not used by a passive multibody run (the rig has the "
                          "full stiffness physically); remove it")
+    if scn.model == "linear" and scn.friction.active:
+        raise ValueError("friction: the linear model has no dry friction (only the rig "
+                         "models it); remove it or run --set model=multibody")
     est = memory_estimate_bytes(scn)
     if est > MEMORY_CAP_BYTES:
         raise ValueError(

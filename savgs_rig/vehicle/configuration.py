@@ -143,6 +143,50 @@ def strut_damping_from_test(g: float = G_ACC) -> tuple[float, dict[float, float]
     return sum(levels.values()) / len(levels), levels
 
 
+@dataclass(frozen=True)
+class StrutFriction:
+    """Coulomb plus viscous strut friction fitted to Table 2.2's drop tests.
+
+    Attributes
+    ----------
+    coulomb_n : float
+        Coulomb (dry) friction force [N].
+    viscous_ns_per_m : float
+        Viscous damping [N s/m].
+    levels : dict
+        Per load level [g]: (speed v = d / mean t [m/s], load F = m g [N]).
+    """
+
+    coulomb_n: float
+    viscous_ns_per_m: float
+    levels: dict
+
+
+def strut_friction_from_test(g: float = G_ACC) -> StrutFriction:
+    """Least-squares fit of F = F_c + c v to Table 2.2's three load levels.
+
+    Each drop test is a load m g falling d = 22.4 mm through the strut at the mean
+    speed v = d / t_mean (eq. 2.13-2.14). The thesis reads one damping c = F / v per
+    level and averages them (42.27 N s/m); the levels disagree (50.3, 41.1, 35.4
+    N s/m at 95, 165, 220 g) because a force F_c that does not scale with speed
+    (dry friction in the seals) is in every test. A straight line through the three
+    (v, F) points separates the two: F_c = 0.425 N, c = 28.9 N s/m (the residuals are
+    about 0.03-0.06 N). The fit is in F, the quantity the test sets.
+    """
+    levels = {}
+    for mass_g, times in STRUT_DAMPING_TEST.items():
+        levels[mass_g] = (STRUT_DAMPING_TRAVEL_MM * MM / (sum(times) / len(times)),
+                          mass_g * 1e-3 * g)
+    v = [lv[0] for lv in levels.values()]
+    f = [lv[1] for lv in levels.values()]
+    n = len(v)
+    v_mean, f_mean = sum(v) / n, sum(f) / n
+    slope = (sum((vi - v_mean) * (fi - f_mean) for vi, fi in zip(v, f, strict=True))
+             / sum((vi - v_mean) ** 2 for vi in v))
+    return StrutFriction(coulomb_n=f_mean - slope * v_mean, viscous_ns_per_m=slope,
+                         levels=levels)
+
+
 # --- The shipped configurations: data files installed with the package -----------
 #: Where the shipped vehicle files live (declared as package data in pyproject.toml).
 DATA_DIR = Path(__file__).resolve().parent / "data"

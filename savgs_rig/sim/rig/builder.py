@@ -496,10 +496,52 @@ def _compile(spec: mujoco.MjSpec, cfg: Configuration) -> mujoco.MjModel:
         raise RigBuildError(f"{cfg.name}: the rig's MJCF does not compile: {exc}") from exc
 
 
+@dataclass(frozen=True)
+class RigFriction:
+    """Friction the rig adds to its frictionless default (``scenario.friction``).
+
+    Attributes
+    ----------
+    strut_coulomb_n : float
+        Coulomb friction of the strut along its axis [N] (MuJoCo tendon
+        ``frictionloss``: a soft constraint that holds the strut still below it).
+    strut_viscous_ns_per_m : float or None
+        The strut's viscous damping [N s/m]; None keeps the configuration's c_sus
+        (which already lumps the dry friction in, Table 2.2's average).
+    rail_coulomb_n : float
+        Coulomb friction of the chassis's linear bearings [N] (joint ``frictionloss``).
+    """
+
+    strut_coulomb_n: float = 0.0
+    strut_viscous_ns_per_m: float | None = None
+    rail_coulomb_n: float = 0.0
+
+
+def apply_friction(rig: Rig, friction: RigFriction) -> None:
+    """Set ``friction`` on the compiled model (the committed models/ stay frictionless).
+
+    The friction constraints keep MuJoCo's default softness (solref 0.02 s, impedance
+    0.9-0.95), under which a "stuck" joint creeps: a chassis held by 2-5 N of rail
+    friction still moves 17 % of its free travel on the bump. Stiffer friction
+    constraints (solref 2 dt, impedance 0.99) hold it to 0.09 %, but a stuck strut or
+    chassis then over-constrains the closed wishbone loop against the kinematically
+    driven link (measured: the loop opened by 10-38 um on the active bump, the bar is
+    1 um). Real sticking needs the link driven through an actuator with its own
+    compliance (the realistic servo); notes/hardware-friction.md.
+    """
+    m = rig.model
+    strut = rig.id(mujoco.mjtObj.mjOBJ_TENDON, "strut")
+    m.tendon_frictionloss[strut] = friction.strut_coulomb_n
+    if friction.strut_viscous_ns_per_m is not None:
+        m.tendon_damping[strut] = friction.strut_viscous_ns_per_m
+    m.dof_frictionloss[rig.dof["chassis_z"]] = friction.rail_coulomb_n
+
+
 def build_rig(cfg: Configuration, exciter: str | None = "post", *,
               timestep: float = DEFAULT_TIMESTEP, mesh_mode: str = "none",
               integrator: str = DEFAULT_INTEGRATOR,
-              cam_eccentricity: float = CAM_ECCENTRICITY) -> Rig:
+              cam_eccentricity: float = CAM_ECCENTRICITY,
+              friction: RigFriction | None = None) -> Rig:
     """Build and compile the rig with the strut free length from its own statics.
 
     Parameters
@@ -512,6 +554,11 @@ def build_rig(cfg: Configuration, exciter: str | None = "post", *,
         See :func:`build_spec`; ``"files"`` needs ``spec.meshdir`` to resolve.
     cam_eccentricity : float
         Eccentricity of the cam exciter [m].
+    friction : RigFriction, optional
+        Strut and rail friction; None: frictionless (the validated default). The
+        statics (free length, equilibrium pose) are the frictionless ones: with dry
+        friction any pose in the stick band is an equilibrium, and the rig starts at
+        the frictionless one.
 
     Returns
     -------
@@ -551,4 +598,6 @@ def build_rig(cfg: Configuration, exciter: str | None = "post", *,
         rig.qadr[name] = int(m.jnt_qposadr[j])
     rig.times = {"build_s": (t1 - t0) + (t4 - t3), "compile_s": (t2 - t1) + (t5 - t4),
                  "statics_s": t3 - t2}
+    if friction is not None:
+        apply_friction(rig, friction)
     return rig

@@ -62,7 +62,8 @@ CHECK_PERIOD = 0.1
 def simulate_multibody(cfg: Configuration, road, *, duration: float,
                        timestep: float = mb.DEFAULT_TIMESTEP, exciter: str = "post",
                        sample_dt: float = 1e-3, controller: Controller | None = None,
-                       record_poses: bool = True, pose_dt: float = 0.01) -> Trace:
+                       record_poses: bool = True, pose_dt: float = 0.01,
+                       friction: mb.RigFriction | None = None) -> Trace:
     """Run the multibody rig over a road and return its Trace.
 
     MuJoCo's own warning messages are caught (:func:`collect_mujoco_warnings`) and
@@ -97,6 +98,8 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
         Record body poses for a 3D recording.
     pose_dt : float
         Pose sampling period [s], a multiple of ``sample_dt``.
+    friction : builder.RigFriction, optional
+        Strut and rail friction; None: the frictionless rig.
 
     Returns
     -------
@@ -120,7 +123,8 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
         try:
             trace = _simulate(cfg, road, duration=duration, timestep=timestep,
                               exciter=exciter, sample_dt=sample_dt, controller=controller,
-                              record_poses=record_poses, pose_dt=pose_dt)
+                              record_poses=record_poses, pose_dt=pose_dt,
+                              friction=friction)
         except SimulationDiverged as exc:
             extra = f" [{message_count(messages, 'MuJoCo warning message')}]" \
                 if messages else ""
@@ -164,11 +168,11 @@ def _grids(duration: float, timestep: float, sample_dt: float, controller,
 
 def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exciter: str,
               sample_dt: float, controller: Controller | None, record_poses: bool,
-              pose_dt: float) -> Trace:
+              pose_dt: float, friction: mb.RigFriction | None = None) -> Trace:
     check_exciter(exciter, road)
     g = _grids(duration, timestep, sample_dt, controller, record_poses, pose_dt)
     rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep,
-                       cam_eccentricity=cam_eccentricity(exciter, road))
+                       cam_eccentricity=cam_eccentricity(exciter, road), friction=friction)
     eq = settle(rig)
     eq_min = minimal_state_equilibrium(cfg)
     m = rig.model
