@@ -131,7 +131,7 @@ def test_cross_term_psd_check():
     Qt = Q - N @ np.linalg.solve(R, N.T)
     assert np.min(np.linalg.eigvalsh(Qt)) > -1e-12 * np.linalg.norm(Q)
     with pytest.raises(S.SynthesisError, match="positive semidefinite"):
-        S._solve(lm.A, lm.B_u[:, None], Q, R, 10 * N, "test")
+        carpet.solve_lqr(lm.A, lm.B_u[:, None], Q, R, 10 * N, "test")
 
 
 @pytest.mark.parametrize("cutoff_hz", [0.7, 2.5])
@@ -227,3 +227,43 @@ def test_bump_grid_matches_single_simulation():
     assert choice.rms["body_acc"] == pytest.approx(g.rms["body_acc"][1, 1], rel=1e-15)
     assert choice.improvement_pct["body_acc"] == pytest.approx(
         100 * (1 - g.rms["body_acc"][1, 1] / g.passive["body_acc"]), rel=1e-12)
+
+
+@pytest.mark.parametrize("cutoff_hz", [0.7, 2.5])
+def test_batch_fast_path_matches_python_control_lqr_on_the_filtered_plant(cutoff_hz):
+    # The engine's fast path (batched Hamiltonian, any n) on the 7-state filtered
+    # plant against python-control's lqr one design at a time (1e-7 of |K|), and
+    # its gains leave a relative Riccati residual below 1e-9 with all poles stable.
+    import control
+
+    lm = LM["C1"]
+    designs = [S.filter_aware_weights(lm, w, cutoff_hz) for w in
+               [(1.0, 1e4, 1e6), (1.0, 1.0, 1e2), (1e-3, 1e2, 1e5)]]
+    A, B_v = designs[0][0], designs[0][1]
+    Q = np.stack([d[2] for d in designs])
+    R = np.array([d[3][0, 0] for d in designs])
+    K = carpet.solve_lqr_batch(A, B_v, Q, R)
+    assert np.all(np.isfinite(K))
+    for g, d in enumerate(designs):
+        s = 1.0 / max(np.linalg.norm(d[2]), d[3][0, 0])
+        ref, _, _ = control.lqr(A, B_v[:, None], d[2] * s, d[3] * s)
+        ref = np.asarray(ref).ravel()
+        assert np.max(np.abs(K[g] - ref)) < 1e-7 * np.max(np.abs(ref))
+        P = sla.solve_continuous_are(A, B_v[:, None], d[2] * s, d[3] * s)
+        assert S.riccati_residual(A, B_v[:, None], d[2] * s, d[3] * s, np.zeros((7, 1)),
+                                  P) < 1e-9
+        assert np.max(np.linalg.eigvals(A - np.outer(B_v, K[g])).real) < 0
+
+
+def test_batch_lyapunov_matches_scipy():
+    # batch_lyapunov (Kronecker form) against scipy's Bartels-Stewart on each
+    # stable loop core, 1e-9 of |S|; _batch_lyapunov is the same function.
+    lm = LM["C2"]
+    K, solved, _ = carpet.batch_lqr(lm, np.array(LIN_GRID[::7]))
+    Ac, Bw, _ = carpet._core_matrices(lm, K[solved], 0.7, lm.gamma, 0.707)
+    stable = np.max(np.linalg.eigvals(Ac).real, axis=1) < 0
+    S_b = carpet.batch_lyapunov(Ac[stable], Bw)
+    assert carpet._batch_lyapunov is carpet.batch_lyapunov and stable.sum() >= 3
+    for A, Sg in zip(Ac[stable], S_b, strict=True):
+        ref = sla.solve_continuous_lyapunov(A, -np.outer(Bw, Bw))
+        assert np.max(np.abs(Sg - ref)) < 1e-9 * np.max(np.abs(ref))

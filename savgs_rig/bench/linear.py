@@ -23,7 +23,8 @@ from scipy import stats
 
 from savgs_rig.control import batched as carpet
 from savgs_rig.control.synthesis import design_lqr
-from savgs_rig.model import linear_model as L
+from savgs_rig.model import closed_loops, loop_statistics, sampled_loops
+from savgs_rig.model.plant import build_linear_model
 from savgs_rig.model.roads import WhiteNoiseHighway
 from savgs_rig.vehicle.configuration import get_configuration
 
@@ -65,26 +66,26 @@ def run_benchmark(config: str = "C1", weights=(1e-4, 1.0, 1e4), cutoff_hz: float
         ``grid_target_s``), ``grid_stable_points``, ``grid_points`` and the settings.
     """
     cfg = get_configuration(config)
-    lm = L.build_linear_model(cfg)
+    lm = build_linear_model(cfg)
     K = design_lqr(lm, weights).K
     road = WhiteNoiseHighway(dt=dt, duration=duration, seed=seed)
     V = road.intensity
 
     def exact():
         # A fresh loop each time: no cached factorisation is reused.
-        return L.exact_rms(L.augmented_loop(lm, K, cutoff_hz), V)
+        return loop_statistics.exact_rms(closed_loops.augmented_loop(lm, K, cutoff_hz), V)
 
     def simulate():
-        loop = L.augmented_loop(lm, K, cutoff_hz)
-        run = L.simulate_lti(loop, road.samples(), dt)
+        loop = closed_loops.augmented_loop(lm, K, cutoff_hz)
+        run = sampled_loops.simulate_lti(loop, road.samples(), dt)
         return {k: float(np.sqrt(np.mean(run.outputs[k] ** 2))) for k in _OUTPUTS}
 
     t_exact, rms_exact = _best_time(exact, 10 * repeat)
     t_sim, rms_sim = _best_time(simulate, repeat)
 
-    loop = L.augmented_loop(lm, K, cutoff_hz)
-    expected = L.expected_mean_square_finite(loop, V, dt, duration)
-    sd = L.mean_square_sampling_std(loop, V, dt, duration)
+    loop = closed_loops.augmented_loop(lm, K, cutoff_hz)
+    expected = sampled_loops.expected_mean_square_finite(loop, V, dt, duration)
+    sd = sampled_loops.mean_square_sampling_std(loop, V, dt, duration)
     z = {k: (rms_sim[k] ** 2 - expected[k]) / sd[k] for k in _OUTPUTS}
     z_bound = float(stats.norm.ppf(1 - 0.05 / (2 * len(_OUTPUTS))))
 

@@ -43,9 +43,14 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy.interpolate import CubicSpline
-from scipy.linalg import expm
 
-DEFAULT_ZETA = 0.707          # thesis eq. 3.51, zeta_f
+from savgs_rig.model.lti import zoh
+from savgs_rig.model.savgs_filter import (  # noqa: F401 (re-exported for callers)
+    DEFAULT_ZETA,
+    filter_matrices,
+    step_overshoot_pct,
+)
+
 DEFAULT_GAMMA_FLOOR = 3e-4    # [m/rad]: 4 % of nominal Gamma; |Gamma| is below it only
 #                               within ~3.5 deg of its zeros (the very ends of case 2)
 _TABLE_POINTS = 4097          # uniform cubic table of Gamma over the link range
@@ -87,56 +92,23 @@ class BlockOutput(NamedTuple):
     gamma_floored: bool
 
 
-def filter_matrices(omega_c: float, zeta: float = DEFAULT_ZETA):
-    """State-space form of the link low pass (thesis eq. 3.52).
-
-    Parameters
-    ----------
-    omega_c : float
-        Cut-off (natural) frequency [rad/s].
-    zeta : float
-        Damping ratio [-].
-
-    Returns
-    -------
-    A_f, B_f, C_f, D_f : ndarray
-        States [alpha_SL, d alpha_SL / dt], input alpha_SL*, output alpha_SL.
-    """
-    A_f = np.array([[0.0, 1.0], [-omega_c**2, -2.0 * zeta * omega_c]])
-    B_f = np.array([[0.0], [omega_c**2]])
-    C_f = np.array([[1.0, 0.0]])
-    D_f = np.array([[0.0]])
-    return A_f, B_f, C_f, D_f
-
-
-def step_overshoot_pct(zeta: float) -> float:
-    """Percent overshoot of an underdamped 2nd-order step response [%].
-
-    Closed form 100 exp(-zeta pi / sqrt(1 - zeta^2)); 0 for zeta >= 1.
-    """
-    if zeta >= 1.0:
-        return 0.0
-    return 100.0 * math.exp(-zeta * math.pi / math.sqrt(1.0 - zeta * zeta))
-
-
 def discrete_chain(omega_c: float, zeta: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Exact discretisation of integrator + low pass with the link speed command held.
 
-    States [alpha*, alpha, alpha_dot], input d alpha*/dt held over ``dt`` [s].
+    States [alpha*, alpha, alpha_dot], input d alpha*/dt held over ``dt`` [s];
+    the low pass is :func:`savgs_rig.model.savgs_filter.filter_matrices` at
+    ``omega_c`` [rad/s], discretised by :func:`savgs_rig.model.lti.zoh`.
 
     Returns
     -------
     Phi : ndarray, shape (3, 3)
     Gam : ndarray, shape (3,)
     """
-    a = np.zeros((4, 4))
-    a[0, 3] = 1.0                      # d alpha*/dt = input
-    a[1, 2] = 1.0
-    a[2, 0] = omega_c**2
-    a[2, 1] = -omega_c**2
-    a[2, 2] = -2.0 * zeta * omega_c
-    m = expm(a * dt)
-    return m[:3, :3], m[:3, 3]
+    A_f, B_f, _, _ = filter_matrices(omega_c, zeta)
+    a = np.zeros((3, 3))
+    a[1:, 0] = B_f[:, 0]               # the filter's input is alpha*
+    a[1:, 1:] = A_f
+    return zoh(a, np.array([1.0, 0.0, 0.0]), dt)  # d alpha*/dt = input
 
 
 class _UniformCubic:

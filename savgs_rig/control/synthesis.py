@@ -22,7 +22,8 @@ velocity the link angle random-walks with the road height
 weights the link angle itself and has no drift.
 
 Conditioning: Q, R and N are scaled by one common factor before solving (this
-leaves K unchanged); Q - N R^-1 N^T >= 0 is checked here because
+leaves K unchanged); Q - N R^-1 N^T >= 0 is checked (``batched.solve_lqr``, the
+Riccati core this module shares with the weight grids) because
 ``control.lqr`` does not (python-control issue #252). Every weight set gives a
 stabilising gain or a :class:`SynthesisError`; weights whose ratios exceed what
 double precision can resolve (the thesis's 1e24-1e28 mixed with 1e-10) end in the
@@ -35,23 +36,20 @@ References: thesis eq. 2.7-2.11, 3.44-3.50; SPEC section 4; python-control
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field
 
-import control
 import numpy as np
-import scipy.linalg as sla
 
+from savgs_rig.control.batched import (  # noqa: F401 (public here too: riccati_residual)
+    DEFAULT_REGULARISATION,
+    plant_costs,
+    riccati_residual,
+    solve_lqr,
+)
 from savgs_rig.errors import SynthesisError
-from savgs_rig.model.linear_model import DEFAULT_ZETA, LinearModel, filtered_plant
-
-#: Default body-velocity regularisation, as a fraction of trace(Q) (SPEC section 4).
-DEFAULT_REGULARISATION = 1e-6
-
-# A Riccati solution whose relative residual exceeds this is not trusted.
-_RESIDUAL_TOL = 1e-6
-# Negative eigenvalues of Q - N R^-1 N^T down to this fraction of ||Q|| are rounding.
-_PSD_TOL = 1e-9
+from savgs_rig.model.closed_loops import filtered_plant
+from savgs_rig.model.plant import LinearModel
+from savgs_rig.model.savgs_filter import DEFAULT_ZETA
 
 
 @dataclass(frozen=True)
@@ -126,97 +124,8 @@ def output_weights(lm: LinearModel, weights) -> tuple[np.ndarray, np.ndarray, np
         r1 on body acceleration [1/(m/s^2)^2], r2 on x1 [1/m^2], r3 on tyre
         deflection [1/m^2] (any common unit of cost).
     """
-    w = np.asarray(_check_weights(weights))
-    Q = lm.C.T @ (w[:, None] * lm.C)
-    R = np.array([[float(lm.D @ (w * lm.D))]])
-    N = (lm.C.T @ (w * lm.D))[:, None]
-    return 0.5 * (Q + Q.T), R, N
-
-
-def riccati_residual(A, B, Q, R, N, P) -> float:
-    """Relative residual of A^T P + P A - (P B + N) R^-1 (B^T P + N^T) + Q = 0 [-]."""
-    G = P @ B + N
-    T = G @ np.linalg.solve(R, G.T)
-    res = A.T @ P + P @ A - T + Q
-    scale = (np.linalg.norm(A.T @ P) + np.linalg.norm(P @ A) + np.linalg.norm(T)
-             + np.linalg.norm(Q))
-    return float(np.linalg.norm(res) / scale) if scale > 0 else 0.0
-
-
-def _solve(A, B, Q, R, N, what: str):
-    """Scaled, checked ``control.lqr``. Returns (K (m,n), P, poles, residual, scale)."""
-    if R.shape != (B.shape[1], B.shape[1]) or np.min(np.linalg.eigvalsh(R)) <= 0:
-        raise SynthesisError(f"{what}: R must be positive definite, found {R.ravel()}")
-    Rinv_NT = np.linalg.solve(R, N.T)
-    Qt = Q - N @ Rinv_NT
-    qn = float(np.linalg.norm(Q))
-    lam = float(np.min(np.linalg.eigvalsh(0.5 * (Qt + Qt.T))))
-    if lam < -_PSD_TOL * max(qn, 1e-300):
-        raise SynthesisError(f"{what}: Q - N R^-1 N^T must be positive semidefinite, found "
-                             f"smallest eigenvalue {lam:.3e} (||Q|| = {qn:.3e})")
-    # One common factor: K is unchanged, the solver sees numbers of order one.
-    scale = 1.0 / max(qn, float(np.max(np.abs(R))))
-    Qs, Rs, Ns = Q * scale, R * scale, N * scale
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            K, Ps, _ = control.lqr(A, B, Qs, Rs, Ns)
-    except Exception as exc:  # scipy/python-control raise several types here
-        raise SynthesisError(f"{what}: the Riccati equation could not be solved "
-                             f"({type(exc).__name__}: {exc})") from None
-    K = np.asarray(K, dtype=float)
-    Ps = np.asarray(Ps, dtype=float)
-    if not (np.all(np.isfinite(K)) and np.all(np.isfinite(Ps))):
-        raise SynthesisError(f"{what}: the Riccati solver returned non-finite values")
-    residual = riccati_residual(A, B, Qs, Rs, Ns, Ps)
-    refined = 0
-    if residual > _RESIDUAL_TOL and np.max(np.linalg.eigvals(A - B @ K).real) < 0:
-        K, Ps, residual, refined = _newton_refine(A, B, Qs, Rs, Ns, K, Ps, residual)
-    P = Ps / scale
-    poles = np.linalg.eigvals(A - B @ K)
-    poles = poles[np.argsort(poles.real, kind="stable")]
-    if residual > _RESIDUAL_TOL:
-        raise SynthesisError(f"{what}: no accurate Riccati solution (relative residual "
-                             f"{residual:.2e}, expected <= {_RESIDUAL_TOL:.0e}, also after "
-                             f"Newton refinement): the cost's terms span more orders of "
-                             f"magnitude than double precision resolves; bring the weights' "
-                             f"ratios closer")
-    return K, P, poles, residual, scale, refined
-
-
-def _newton_refine(A, B, Q, R, N, K, P, residual, max_iter: int = 8):
-    """Newton-Kleinman steps from a stabilising gain (each one Lyapunov solve).
-
-    For wide weight spreads the Schur-based solver returns a stabilising but
-    inaccurate P (relative residual ~1e-5); Newton's method converges
-    quadratically from any stabilising gain. Returns the best (K, P, residual,
-    steps) found; a step that loses stability or does not improve ends it.
-    """
-    Rinv_NT = np.linalg.solve(R, N.T)
-    At = A - B @ Rinv_NT
-    Qt = Q - N @ Rinv_NT
-    best = (K, P, residual, 0)
-    Kv = K - Rinv_NT
-    for it in range(1, max_iter + 1):
-        Ai = At - B @ Kv
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                Pn = sla.solve_continuous_lyapunov(Ai.T, -(Qt + Kv.T @ R @ Kv))
-        except (ValueError, np.linalg.LinAlgError):
-            break
-        Pn = 0.5 * (Pn + Pn.T)
-        Kv = np.linalg.solve(R, B.T @ Pn)
-        Kn = Kv + Rinv_NT
-        if not (np.all(np.isfinite(Kn)) and np.max(np.linalg.eigvals(A - B @ Kn).real) < 0):
-            break
-        res = riccati_residual(A, B, Q, R, N, Pn)
-        if res >= best[2]:
-            break
-        best = (Kn, Pn, res, it)
-        if res < 1e-13:
-            break
-    return best
+    Q, R, N = plant_costs(lm, np.asarray([_check_weights(weights)]), 0.0)
+    return Q[0], R[:, None], N[0][:, None]
 
 
 def design_lqr(lm: LinearModel, weights, regularisation: float = DEFAULT_REGULARISATION,
@@ -249,11 +158,10 @@ def design_lqr(lm: LinearModel, weights, regularisation: float = DEFAULT_REGULAR
     if w[0] == 0:
         raise SynthesisError("r1 must be > 0: the body acceleration is the only output with a "
                              "direct term in u, so R = r1 (c_eq/m_s)^2 = 0 otherwise")
-    Q, R, N = output_weights(lm, w)
-    Q = Q.copy()
-    Q[2, 2] += regularisation * float(np.trace(Q))
+    Q, R, N = plant_costs(lm, np.asarray([w]), regularisation)
+    Q, R, N = Q[0], R[:, None], N[0][:, None]
     what = f"{lm.config} LQR with weights {w}, regularisation {regularisation:g}"
-    K, P, poles, residual, scale, refined = _solve(lm.A, lm.B_u[:, None], Q, R, N, what)
+    K, P, poles, residual, scale, refined = solve_lqr(lm.A, lm.B_u[:, None], Q, R, N, what)
     if require_stable and not np.max(poles.real) < 0:
         raise SynthesisError(f"{what}: closed loop not asymptotically stable, slowest pole "
                              f"{poles[-1]:.3e} 1/s")
@@ -334,7 +242,7 @@ def filter_aware_lqr(lm: LinearModel, weights, cutoff_hz: float, gamma: float | 
     Q[2, 2] += regularisation * float(np.trace(Q))
     what = (f"{lm.config} filter-aware LQR with weights {w}, f_c {cutoff_hz:g} Hz, "
             f"q_alpha {qa:.3g}, r_v {rv:.3g}")
-    K, P, poles, residual, scale, refined = _solve(A, B_v[:, None], Q, R, N, what)
+    K, P, poles, residual, scale, refined = solve_lqr(A, B_v[:, None], Q, R, N, what)
     if not np.max(poles.real) < 0:
         raise SynthesisError(f"{what}: closed loop not asymptotically stable, slowest pole "
                              f"{poles[-1]:.3e} 1/s")

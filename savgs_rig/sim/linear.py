@@ -14,16 +14,16 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from scipy.linalg import expm
 
 from savgs_rig.control.design import design_for
-from savgs_rig.model import linear_model as lmod
+from savgs_rig.model import plant
+from savgs_rig.model.lti import zoh
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import G_ACC
 
 
-def extended_plant(lm: lmod.LinearModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def extended_plant(lm: plant.LinearModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Continuous A6, B_u6, B_w6 over s = [x1, x2, dz_s, dz_u, z_s, z_u]."""
     A = np.zeros((6, 6))
     A[:4, :4] = lm.A
@@ -32,15 +32,11 @@ def extended_plant(lm: lmod.LinearModel) -> tuple[np.ndarray, np.ndarray, np.nda
     return A, np.concatenate([lm.B_u, [0, 0]]), np.concatenate([lm.B_w, [0, 0]])
 
 
-def discretise_extended(lm: lmod.LinearModel, dt: float):
+def discretise_extended(lm: plant.LinearModel, dt: float):
     """Exact ZOH discretisation of :func:`extended_plant` [dt in s]."""
     A, Bu, Bw = extended_plant(lm)
-    M = np.zeros((8, 8))
-    M[:6, :6] = A
-    M[:6, 6] = Bu
-    M[:6, 7] = Bw
-    E = expm(M * dt)
-    return E[:6, :6], E[:6, 6], E[:6, 7]
+    Ad, Bd = zoh(A, np.column_stack([Bu, Bw]), dt)
+    return Ad, Bd[:, 0].copy(), Bd[:, 1].copy()
 
 
 def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
@@ -105,7 +101,7 @@ def simulate_linear(setup) -> Trace:
     t = np.arange(n + 1) * dt
     z_r = np.asarray(setup.road.height(t), dtype=float)
     w = np.diff(z_r) / dt  # exact mean road velocity over each step
-    lm = lmod.build_linear_model(cfg, k_eq_form=scn.k_eq_form)
+    lm = plant.build_linear_model(cfg, k_eq_form=scn.k_eq_form)
     Ad, Bud, Bwd = discretise_extended(lm, dt)
     design = design_for(setup.design_spec, lm)
 
