@@ -182,7 +182,7 @@ class BumpRoad(_Strict):
     @field_validator("theta_amp_rad")
     @classmethod
     def _cam_servo_speed(cls, v, info):
-        from savgs_rig.hardware.actuators import MG996R_4V8
+        from savgs_rig.hardware.servo import MG996R_4V8
 
         f_r = info.data.get("f_r_hz")
         if info.data.get("exciter") == "cam" and f_r is not None:

@@ -7,14 +7,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from savgs_rig.hardware.actuators import (
+from savgs_rig.hardware.actuator_common import ActuatorLimits
+from savgs_rig.hardware.dc_motor import (
     DATASHEET_DC_MOTOR,
     DATASHEET_SPEED_LOOP,
     THESIS_DC_MOTOR,
     THESIS_SPEED_LOOP,
-    ActuatorLimits,
     DcMotorServo,
-    ServoMG996R,
     speed_loop,
     speed_loop_metrics,
 )
@@ -27,6 +26,7 @@ from savgs_rig.hardware.link_load import (
     strut_force_linear,
     strut_length_rate,
 )
+from savgs_rig.hardware.servo import ServoMG996R
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import C1, C2, G_ACC
 

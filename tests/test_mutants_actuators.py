@@ -16,19 +16,21 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from savgs_rig.hardware.actuators import (
+from savgs_rig.hardware.actuator_common import KGF_CM
+from savgs_rig.hardware.dc_motor import (
     DATASHEET_DC_MOTOR,
     DATASHEET_SPEED_LOOP,
-    KGF_CM,
-    MG996R_4V8,
-    MG996R_6V,
     THESIS_DC_MOTOR,
     THESIS_SPEED_LOOP,
     DcMotorServo,
-    ServoMG996R,
     design_speed_loop,
     speed_loop,
     speed_loop_metrics,
+)
+from savgs_rig.hardware.servo import (
+    MG996R_4V8,
+    MG996R_6V,
+    ServoMG996R,
 )
 
 
@@ -422,7 +424,7 @@ def test_a_zero_volt_supply_reports_zero_limits_not_infinite_ones():
     # v_max = 0 clips every voltage to 0 V: the motor can neither turn nor hold, and
     # its reported limits must say so (no_load_speed = stall torque = 0), not inf.
 
-    from savgs_rig.hardware.actuators import DATASHEET_DC_MOTOR, DcMotorServo
+    from savgs_rig.hardware.dc_motor import DATASHEET_DC_MOTOR, DcMotorServo
 
     motor = DcMotorServo(replace(DATASHEET_DC_MOTOR, v_max=0.0))
     assert motor.limits.max_speed == 0.0 and motor.limits.max_torque == 0.0

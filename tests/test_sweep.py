@@ -16,8 +16,8 @@ import math
 import numpy as np
 import pytest
 
-from savgs_rig.control import batched as carpet
 from savgs_rig.control import synthesis as S
+from savgs_rig.control import weight_grids as carpet
 from savgs_rig.hardware.actuators import ServoMG996R
 from savgs_rig.model import linear_model as L
 from savgs_rig.scenario import validate_scenario

@@ -9,6 +9,7 @@ import scipy.linalg as sla
 
 from savgs_rig.control import batched as carpet
 from savgs_rig.control import synthesis as S
+from savgs_rig.control import weight_grids
 from savgs_rig.model import linear_model as L
 from savgs_rig.vehicle.configuration import C1, C2
 
@@ -173,7 +174,7 @@ def test_weight_grid_matches_exact_rms():
     lm = LM["C2"]
     r2, r3 = np.logspace(-2, 8, 4), np.logspace(0, 8, 3)
     V = 7.7e-4
-    g = carpet.weight_grid(lm, 1.0, r2, r3, 2.5, V=V)
+    g = weight_grids.weight_grid(lm, 1.0, r2, r3, 2.5, V=V)
     for i, j in itertools.product(range(4), range(3)):
         loop = L.augmented_loop(lm, S.design_lqr(lm, (1.0, r2[i], r3[j])).K, 2.5)
         assert g.stable[i, j] == L.is_stable(loop)
@@ -181,7 +182,7 @@ def test_weight_grid_matches_exact_rms():
             assert np.isnan(g.rms["body_acc"][i, j])
             continue
         ex = L.exact_rms(loop, V)
-        for k in carpet.GRID_OUTPUTS:
+        for k in weight_grids.GRID_OUTPUTS:
             assert g.rms[k][i, j] == pytest.approx(ex[k], rel=1e-8), (i, j, k)
         assert g.link_drift_gain[i, j] == pytest.approx(L.link_drift_gain(loop), rel=1e-8)
     assert g.passive["tyre_defl"] == pytest.approx(
@@ -196,7 +197,7 @@ def test_bump_grid_matches_single_simulation():
     lm = LM["C1"]
     # (r1, r3) = (1e-8, 1e5) is unstable through the 0.7 Hz filter: flagged, NaN.
     r1v, r3v = np.array([1e-8, 1e-5]), np.array([1e2, 1e5])
-    g = carpet.bump_grid(lm, r1v, r3v, cutoff_hz=0.7)
+    g = weight_grids.bump_grid(lm, r1v, r3v, cutoff_hz=0.7)
     road = CamBump()
     t = np.arange(8001) * 1e-3
     assert not g.stable[0, 1] and np.isnan(g.rms["body_acc"][0, 1])
@@ -214,12 +215,12 @@ def test_bump_grid_matches_single_simulation():
     # Every active design here moves the body-to-wheel travel 7-11 times more than
     # passive (rms susp_defl 0.36-0.58 mm against 0.050 mm): none is feasible.
     assert np.all(g.rms["susp_defl"][g.stable] > 5 * g.passive["susp_defl"])
-    assert carpet.best_bump_weights(g, max_link_speed=1e3,
+    assert weight_grids.best_bump_weights(g, max_link_speed=1e3,
                                     link_range=(0.0, math.pi)) is None
     # On the equivalent spring's travel x1 all three stable designs are feasible
     # (strut_defl 0.030-0.049 mm <= 0.050 mm, tyre 9.4-12.3 um <= 12.6 um) and the
     # most comfortable is (1e-5, 1, 1e5): body_acc 0.0407 m/s^2, 31 % below passive.
-    choice = carpet.best_bump_weights(g, max_link_speed=1e3, link_range=(0.0, math.pi),
+    choice = weight_grids.best_bump_weights(g, max_link_speed=1e3, link_range=(0.0, math.pi),
                                       travel="strut_defl")
     assert choice.weights == (1e-5, 1.0, 1e5) and choice.feasible_points == 3
     assert choice.rms["tyre_defl"] <= g.passive["tyre_defl"]
@@ -260,7 +261,7 @@ def test_batch_lyapunov_matches_scipy():
     # stable loop core, 1e-9 of |S|; _batch_lyapunov is the same function.
     lm = LM["C2"]
     K, solved, _ = carpet.batch_lqr(lm, np.array(LIN_GRID[::7]))
-    Ac, Bw, _ = carpet._core_matrices(lm, K[solved], 0.7, lm.gamma, 0.707)
+    Ac, Bw, _ = weight_grids._core_matrices(lm, K[solved], 0.7, lm.gamma, 0.707)
     stable = np.max(np.linalg.eigvals(Ac).real, axis=1) < 0
     S_b = carpet.batch_lyapunov(Ac[stable], Bw)
     assert carpet._batch_lyapunov is carpet.batch_lyapunov and stable.sum() >= 3

@@ -21,7 +21,7 @@ import time
 import numpy as np
 from scipy import stats
 
-from savgs_rig.control import batched as carpet
+from savgs_rig.control import weight_grids
 from savgs_rig.control.synthesis import design_lqr
 from savgs_rig.model import closed_loops, loop_statistics, sampled_loops
 from savgs_rig.model.plant import build_linear_model
@@ -92,7 +92,7 @@ def run_benchmark(config: str = "C1", weights=(1e-4, 1.0, 1e4), cutoff_hz: float
     n = grid_size
     r2 = np.logspace(-2, 8, n)
     r3 = np.logspace(-2, 8, n)
-    t_grid, grid = _best_time(lambda: carpet.weight_grid(lm, 1.0, r2, r3, cutoff_hz, V=V),
+    t_grid, grid = _best_time(lambda: weight_grids.weight_grid(lm, 1.0, r2, r3, cutoff_hz, V=V),
                               max(1, repeat // 2))
     return {
         "config": config, "weights": [float(v) for v in weights], "cutoff_hz": cutoff_hz,

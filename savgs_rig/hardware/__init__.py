@@ -1,6 +1,8 @@
 """The hardware that moves the link: actuators and the load they see.
 
-Owns: ``actuators`` (MG996R servo, DC motor with its speed loop; their limits),
-``link_load`` (link torque eq. 3.3, power, limit verdicts).
+Owns: ``dc_motor`` (the thesis's DC motor with its speed loop), ``servo`` (the
+reduced MG996R), ``actuator_common`` (limits, end stops, the step call),
+``actuators`` (both named in one place, the step benchmark), ``link_load`` (link
+torque eq. 3.3, power, limit verdicts).
 May import: ``model``, ``vehicle`` and below.
 """
