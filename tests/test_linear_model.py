@@ -230,3 +230,46 @@ def test_bad_inputs():
         L.expected_mean_square_finite(L.passive_loop(lm), 1.0, 2.0, 1.0)
     with pytest.raises(L.LinearModelError, match="hold"):
         L.discretise(L.passive_loop(lm), 1e-3, hold="linear")
+
+
+def test_one_filter_definition_in_rad_per_s():
+    # The SAVGS low pass is defined once (model.savgs_filter, omega_c in rad/s): the
+    # filtered plant at f_c [Hz] carries exactly filter_matrices(2 pi f_c), whose poles
+    # have modulus 2 pi f_c and real part -zeta 2 pi f_c (eq. 3.52); the SAVGS block
+    # uses the same function and constant.
+    import math
+
+    from savgs_rig.control import savgs_block
+    from savgs_rig.model import savgs_filter
+
+    lm = L.build_linear_model(C1)
+    A, _, _, _ = L.filtered_plant(lm, 0.7)
+    A_f, B_f, _, _ = savgs_filter.filter_matrices(2 * math.pi * 0.7)
+    np.testing.assert_array_equal(A[5:7, 5:7], A_f)
+    np.testing.assert_array_equal(A[5:7, 4], B_f[:, 0])
+    p = np.linalg.eigvals(A_f)
+    np.testing.assert_allclose(np.abs(p), 2 * math.pi * 0.7, rtol=1e-12)
+    np.testing.assert_allclose(p.real, -0.707 * 2 * math.pi * 0.7, rtol=1e-12)
+    assert savgs_block.filter_matrices is savgs_filter.filter_matrices
+    assert savgs_block.DEFAULT_ZETA is L.DEFAULT_ZETA is savgs_filter.DEFAULT_ZETA
+    for bad in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(L.LinearModelError, match="omega_c"):
+            savgs_filter.filter_matrices(bad)
+        with pytest.raises(L.LinearModelError, match="cutoff_hz"):
+            L.filtered_plant(lm, bad)
+
+
+def test_extended_plant_discretisation_matches_cont2discrete():
+    # sim.linear's plant goes through model.lti.zoh; scipy.signal.cont2discrete (zoh)
+    # on the same continuous matrices as the independent check, 1e-12.
+    from scipy import signal
+
+    from savgs_rig.sim.linear import discretise_extended, extended_plant
+
+    lm = L.build_linear_model(C1)
+    A, Bu, Bw = extended_plant(lm)
+    Ad, Bud, Bwd = discretise_extended(lm, 1e-3)
+    ref = signal.cont2discrete((A, np.column_stack([Bu, Bw]), np.eye(6), np.zeros((6, 2))),
+                               1e-3, method="zoh")
+    np.testing.assert_allclose(Ad, ref[0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(np.column_stack([Bud, Bwd]), ref[1], rtol=1e-10, atol=1e-15)
