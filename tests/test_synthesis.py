@@ -258,13 +258,13 @@ def test_batch_fast_path_matches_python_control_lqr_on_the_filtered_plant(cutoff
 
 def test_batch_lyapunov_matches_scipy():
     # batch_lyapunov (Kronecker form) against scipy's Bartels-Stewart on each
-    # stable loop core, 1e-9 of |S|; _batch_lyapunov is the same function.
+    # stable loop core, 1e-9 of |S|.
     lm = LM["C2"]
     K, solved, _ = carpet.batch_lqr(lm, np.array(LIN_GRID[::7]))
     Ac, Bw, _ = weight_grids._core_matrices(lm, K[solved], 0.7, lm.gamma, 0.707)
     stable = np.max(np.linalg.eigvals(Ac).real, axis=1) < 0
     S_b = carpet.batch_lyapunov(Ac[stable], Bw)
-    assert carpet._batch_lyapunov is carpet.batch_lyapunov and stable.sum() >= 3
+    assert stable.sum() >= 3
     for A, Sg in zip(Ac[stable], S_b, strict=True):
         ref = sla.solve_continuous_lyapunov(A, -np.outer(Bw, Bw))
         assert np.max(np.abs(Sg - ref)) < 1e-9 * np.max(np.abs(ref))

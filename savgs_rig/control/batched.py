@@ -221,10 +221,6 @@ def batch_lyapunov(Ac: np.ndarray, Bw: np.ndarray) -> np.ndarray:
     return 0.5 * (S + np.transpose(S, (0, 2, 1)))
 
 
-#: The name the sweep study calls (:mod:`savgs_rig.studies.sweep`); same function.
-_batch_lyapunov = batch_lyapunov
-
-
 # --- the plant LQR over many weight sets ---------------------------------------------
 
 def plant_costs(lm: LinearModel, weights: np.ndarray,

@@ -19,7 +19,7 @@ block, each returning a JSON-ready dict and (with ``out_dir``) writing
 Statistics. On the highway (white road velocity of intensity V, eq. 3.66) every
 number is exact: the stationary covariance of each closed loop from a Lyapunov
 equation, batched over all designs of a sweep (:func:`control.batched.batch_lqr` and
-its Kronecker Lyapunov solve ``_batch_lyapunov``); ``nrms_*`` are rms / sqrt(V) (the thesis's
+its Kronecker Lyapunov solve ``batch_lyapunov``); ``nrms_*`` are rms / sqrt(V) (the thesis's
 normalised rms), ``rms_*`` the rms at the scenario's V. The link speed's "peak"
 on the highway is its 3-sigma value (the 99.7 % rule the thesis applies to its
 constraints). On the bump every design is simulated as :func:`control.batched.bump_grid`

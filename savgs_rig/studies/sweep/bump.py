@@ -1,6 +1,6 @@
 """Many designs simulated under the cam bump in one batched first-order-hold loop.
 
-:func:`expm_batch` discretises every loop (exact FOH at the scenario's timestep) and
+:func:`savgs_rig.model.lti.foh` discretises every loop (exact FOH at the scenario's timestep) and
 :func:`simulate_foh` runs them all at once. This is the computation of
 ``control.batched._simulate_batch`` (``bump_grid``) with a faster layout and an
 einsum matrix exponential (no BLAS call per matrix); the discretisation will move to
@@ -15,36 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from savgs_rig.model import linear_model as lmod
+from savgs_rig.model import lti
 from savgs_rig.studies.sweep.loops import closed_loops, neutral_core
 from savgs_rig.studies.sweep.settings import PC_KEYS, SweepContext
 from savgs_rig.vehicle.configuration import G_ACC
-
-
-def expm_batch(M: np.ndarray) -> np.ndarray:
-    """exp(M) for a stack of small matrices (G, n, n): scaling and squaring, Taylor.
-
-    Written with einsum (no BLAS call per matrix): ``scipy.linalg.expm`` on one
-    9x9 matrix costs ~25 us single-threaded but ~8 ms when OpenBLAS threads
-    contend on a loaded machine, which made a few hundred designs take seconds.
-    Each matrix is scaled by 2^-s to a 1-norm <= 1/2, where the Taylor series to
-    order 18 is exact to rounding (0.5^19/19! ~ 2e-23), then squared s times.
-
-    The discretisation of the sweep's loops (its one caller: :func:`simulate_foh`);
-    to be replaced by the shared discretisation routine (one for the linear model,
-    ``control.batched`` and the sweep), kept until that exists.
-    """
-    norm = np.max(np.sum(np.abs(M), axis=1), axis=1)
-    s = np.maximum(0, np.ceil(np.log2(np.maximum(norm, 1e-300) / 0.5))).astype(int)
-    X = M / (2.0 ** s)[:, None, None]
-    n = M.shape[1]
-    eye = np.broadcast_to(np.eye(n), M.shape)
-    E = eye.copy()
-    for k in range(18, 0, -1):  # Horner: I + X/1 (I + X/2 (I + ...))
-        E = eye + np.einsum("gij,gjk->gik", X, E) / k
-    for i in range(int(s.max())):
-        sq = np.einsum("gij,gjk->gik", E, E)
-        E = np.where((s > i)[:, None, None], sq, E)
-    return E
 
 
 def simulate_foh(Acl: np.ndarray, B_w: np.ndarray, rows: np.ndarray, w: np.ndarray,
@@ -52,23 +26,18 @@ def simulate_foh(Acl: np.ndarray, B_w: np.ndarray, rows: np.ndarray, w: np.ndarr
     """First-order-hold simulation of G loops at once from rest (as batched.bump_grid).
 
     The computation of ``batched._simulate_batch`` (not part of its stable API),
-    with the designs along the last axis (~3x faster) and :func:`expm_batch`; the
-    two agree to ~4e-11 relative (an 8 s bump), not bit for bit, so the sweep keeps
-    its own until the shared discretisation lands.
+    with the designs along the last axis (~3x faster), discretised by the one exact
+    FOH (``model.lti.foh`` with its einsum matrix exponential); the two agree to
+    ~4e-11 relative on an 8 s bump (summation order), not bit for bit.
 
     Samples before ``k0`` have w = 0 and zero state. Returns the sum of squares,
     the maximum and the minimum of each output over all samples, each (G, O).
     """
     G, n, _ = Acl.shape
-    M = np.zeros((G, n + 2, n + 2))
-    M[:, :n, :n] = Acl * dt
-    M[:, :n, n] = B_w * dt  # (n,) or (G, n)
-    M[:, n, n + 1] = 1.0
-    E = expm_batch(M)
+    Ad, B0, B1 = lti.foh(Acl, B_w, dt, expm=lti.expm_stack)  # B_w (n,) or (G, n)
     # Designs along the last axis: einsum over (i, j, g) runs ~3x faster than over
     # (g, i, j) for these 7x7 blocks. y_k+1 comes from z_k in the same product:
     # y_k+1 = (C Ad) z_k + (C B0) w_k + (C B1) (w_k+1 - w_k).
-    Ad, B0, B1 = E[:, :n, :n], E[:, :n, n], E[:, :n, n + 1]
     Mz = np.concatenate([Ad, np.einsum("goi,gij->goj", rows, Ad)], axis=1)  # (G, n+O, n)
     Bz0 = np.concatenate([B0, np.einsum("goi,gi->go", rows, B0)], axis=1)
     Bz1 = np.concatenate([B1, np.einsum("goi,gi->go", rows, B1)], axis=1)

@@ -17,8 +17,6 @@ from savgs_rig.control import batched, synthesis
 from savgs_rig.model import linear_model as lmod
 from savgs_rig.studies.sweep.settings import DESIGN_CHUNK, SweepContext
 
-_FAST_RESIDUAL_TOL = 1e-10  # fast-path solutions above this are recomputed
-
 
 def batch_filter_aware_lqr(lm: lmod.LinearModel, W: np.ndarray, cutoff_hz: float, gamma: float,
                            zeta: float, link_stroke_weight: float | None,
@@ -29,9 +27,8 @@ def batch_filter_aware_lqr(lm: lmod.LinearModel, W: np.ndarray, cutoff_hz: float
     defaults of the link-stroke and command weights are the design's own
     (r2 Gamma^2 and r1 (c_eq Gamma/m_s)^2).
 
-    Not a copy of ``control.batched``: it has no batched filter-aware design. The
-    Hamiltonian solve and its checks follow :func:`batched.batch_lqr` line by line
-    (7 states, no cross term); a generic batched Riccati solve there would serve both.
+    The batched Riccati solve is ``control.batched.solve_lqr_batch`` (7 states, no
+    cross term); what is the sweep's own is the filter-aware cost built here.
     """
     G = W.shape[0]
     A, B_v, _, rows = lmod.filtered_plant(lm, cutoff_hz, gamma, zeta)
@@ -51,39 +48,9 @@ def batch_filter_aware_lqr(lm: lmod.LinearModel, W: np.ndarray, cutoff_hz: float
     ok = (rv > 0) & (qa > 0) & np.all(np.isfinite(W), axis=1) & np.all(W >= 0, axis=1)
     idx = np.flatnonzero(ok)
     if idx.size:
-        s = 1.0 / np.maximum(np.linalg.norm(Q[idx], axis=(1, 2)), rv[idx])
-        Qs, Rs = Q[idx] * s[:, None, None], rv[idx] * s
-        n = 7
-        H = np.zeros((idx.size, 2 * n, 2 * n))
-        H[:, :n, :n] = A
-        H[:, :n, n:] = -np.outer(B_v, B_v)[None] / Rs[:, None, None]
-        H[:, n:, :n] = -Qs
-        H[:, n:, n:] = -A.T
-        with np.errstate(all="ignore"):
-            lam, vec = np.linalg.eig(H)
-            order = np.argsort(lam.real, axis=1)[:, :n]
-            good = np.sum(lam.real < 0, axis=1) == n
-            V = np.take_along_axis(vec, order[:, None, :], axis=2)
-            U1, U2 = V[:, :n, :], V[:, n:, :]
-            P = np.zeros((idx.size, n, n))
-            if np.any(good):
-                Pg = np.real(np.linalg.solve(np.transpose(U1[good], (0, 2, 1)),
-                                             np.transpose(U2[good], (0, 2, 1))))
-                P[good] = 0.5 * (Pg + np.transpose(Pg, (0, 2, 1)))
-                good[good] &= np.linalg.cond(U1[good]) < 1e12
-            Ks = np.einsum("i,gij->gj", B_v, P) / Rs[:, None]
-            PB = np.einsum("gij,j->gi", P, B_v)
-            T = np.einsum("gi,gj->gij", PB, PB) / Rs[:, None, None]
-            AtP = np.einsum("ji,gjk->gik", A, P)
-            PA = np.einsum("gij,jk->gik", P, A)
-            scale = (np.linalg.norm(AtP, axis=(1, 2)) + np.linalg.norm(PA, axis=(1, 2))
-                     + np.linalg.norm(T, axis=(1, 2)) + np.linalg.norm(Qs, axis=(1, 2)))
-            rel = np.linalg.norm(AtP + PA - T + Qs, axis=(1, 2)) / scale
-            Acl = A[None] - B_v[None, :, None] * Ks[:, None, :]
-            maxre = np.max(np.linalg.eigvals(Acl).real, axis=1)
-            good &= np.isfinite(rel) & (rel < _FAST_RESIDUAL_TOL) & (maxre < 0)
-            good &= np.all(np.isfinite(Ks), axis=1)
-        K[idx[good]] = Ks[good]
+        # The one batched Riccati solve (its trust checks included); NaN rows fall
+        # back to the single robust design below.
+        K[idx] = batched.solve_lqr_batch(A, B_v, Q[idx], rv[idx])
     for g in np.flatnonzero(~np.all(np.isfinite(K), axis=1)):
         try:
             K[g] = synthesis.filter_aware_lqr(lm, W[g], cutoff_hz, gamma=gamma,

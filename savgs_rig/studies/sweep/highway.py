@@ -1,7 +1,7 @@
 """Exact white-noise statistics of many designs: batched Lyapunov equations.
 
 The stationary covariance of each closed loop comes from
-:func:`savgs_rig.control.batched._batch_lyapunov` (Kronecker form); the link's torque
+:func:`savgs_rig.control.batched.batch_lyapunov` (Kronecker form); the link's torque
 and power statistics follow from it (Gaussian, Isserlis).
 """
 
@@ -52,7 +52,7 @@ def highway_stats(ctx: SweepContext, lm: lmod.LinearModel, Kz: np.ndarray, solve
         stable[gi] = st
         if not np.any(st):
             continue
-        S = batched._batch_lyapunov(A[st], b)
+        S = batched.batch_lyapunov(A[st], b)
         Rst = np.nan_to_num(R[st])
         C = np.einsum("goi,gij,gpj->gop", Rst, S, Rst)  # output covariances (G', O, O)
         var = np.maximum(np.einsum("goo->go", C), 0.0)

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from savgs_rig.errors import SweepError
-from savgs_rig.model import linear_model as lmod
 from savgs_rig.model.roads import WhiteNoiseHighway
+from savgs_rig.model.savgs_filter import DEFAULT_ZETA
 from savgs_rig.vehicle.configuration import Configuration
 
 SCHEMA = "savgs-rig.sweep/1"
@@ -160,7 +160,7 @@ def sweep_context(scn, design: str | None) -> SweepContext:
     lim = ServoMG996R().limits
     return SweepContext(
         scn=scn, cfg=configuration_for(scn), road_type=road_type, road=road, V=V,
-        design=design, cutoff_hz=float(c.cutoff_hz), zeta=lmod.DEFAULT_ZETA,
+        design=design, cutoff_hz=float(c.cutoff_hz), zeta=DEFAULT_ZETA,
         weights=(c.weights.r1, c.weights.r2, c.weights.r3),
         regularisation=float(c.regularisation), link_stroke_weight=c.link_stroke_weight,
         command_weight=c.command_weight, max_speed=float(lim.max_speed),
