@@ -49,9 +49,12 @@ def _mm(x: float) -> str:
 
 def _comments(cfg: Configuration, rig: mb.Rig) -> dict[tuple[str, str | None], str]:
     """Why each tuned number is what it is, keyed by (tag, name)."""
-    st, lay, ms = rig.statics, rig.layout, rig.masses
-    a, d = cfg.alpha_la_eq, cfg.nominal_link
-    f37 = kin.static_strut_force(cfg, a, d)
+    return {**_solver_comments(rig), **_car_comments(cfg, rig), **_strut_comments(cfg, rig),
+            **_exciter_comments()}
+
+
+def _solver_comments(rig: mb.Rig) -> dict[tuple[str, str | None], str]:
+    """The compiler, the integrator and the default classes (visual, contact, loop, stops)."""
     return {
         ("compiler", None):
             " SI units, angles in radians. Inertias are explicit (computed from the part"
@@ -74,6 +77,13 @@ def _comments(cfg: Configuration, rig: mb.Rig) -> dict[tuple[str, str | None], s
         ("default", "stop"):
             " End stops (strut stroke, lower-arm travel, link range): rubber-like, 5 ms"
             " time constant. ",
+    }
+
+
+def _car_comments(cfg: Configuration, rig: mb.Rig) -> dict[tuple[str, str | None], str]:
+    """The sprung and unsprung bodies, their hinges and the tyre."""
+    st, lay, ms = rig.statics, rig.layout, rig.masses
+    return {
         ("body", "chassis"):
             f" Sprung mass: Table 3.1's m_s = {cfg.m_s:g} kg on the rail is the chassis"
             f" ({ms.chassis:g} kg with the servo), the link ({ms.link:g} kg) and half of"
@@ -109,6 +119,15 @@ def _comments(cfg: Configuration, rig: mb.Rig) -> dict[tuple[str, str | None], s
             f" {_mm(mb.CAM_RADIUS)} it makes the cam's road follow eq. 3.69 (the thesis's"
             " h_e = 0.15 mm is the cam's geometric term e^2 sin^2(theta) / 2 (R + r)). The"
             " priority makes this geom's solref/solimp the contact's. ",
+    }
+
+
+def _strut_comments(cfg: Configuration, rig: mb.Rig) -> dict[tuple[str, str | None], str]:
+    """The strut, the loop closure, the link lock and the sensors."""
+    st, lay = rig.statics, rig.layout
+    a, d = cfg.alpha_la_eq, cfg.nominal_link
+    f37 = kin.static_strut_force(cfg, a, d)
+    return {
         ("spatial", "strut"):
             f" Strut: k = {cfg.k_sus:g} N/m, c = {cfg.c_sus:g} N s/m (Tables 2.1-2.2). Free"
             f" length {_mm(st.free_length)} = eq. 3.7's length plus (m_s g/|R| ="
@@ -124,6 +143,12 @@ def _comments(cfg: Configuration, rig: mb.Rig) -> dict[tuple[str, str | None], s
         ("sensor", None):
             " Everything the metrics and the controller read, so one copy of sensordata"
             " samples a step. ",
+    }
+
+
+def _exciter_comments() -> dict[tuple[str, str | None], str]:
+    """The eccentric cam and the road post (the scenes' exciters)."""
+    return {
         ("body", "cam"):
             f" Eccentric cam: eccentricity h_CAM = {_mm(mb.CAM_ECCENTRICITY)}, radius"
             f" {_mm(mb.CAM_RADIUS)}, driven along theta_CAM(t) (eq. 3.70) through qpos/qvel"
