@@ -20,13 +20,17 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import pickle
 import re
+import select
+import signal
 import sys
 import tempfile
 import textwrap
 import time
 import warnings
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -114,50 +118,9 @@ def inspect_recording(path) -> dict:
     path = Path(path)
     meta, entities = _load(path)
     runs: dict[str, dict] = {}
-
-    def run(prefix: str) -> dict:
-        return runs.setdefault(prefix, {"rms": {}, "samples": {}, "time_range": None,
-                                        "bodies": {}, "summary": None,
-                                        "summary_rms_rel_diff": {}, "verified": False})
-
-    for ent in entities.values():  # first: no numbers from samples that fail their digest
-        p = ent.path.lstrip("/")
-        if p.endswith(DIGEST_ENTITY) and _TEXT in ent.static:
-            _verify_digests(path, ent, entities)
-            run(p[: -len(DIGEST_ENTITY)].rstrip("/"))["verified"] = True
-    for ent in entities.values():
-        key = _metric_key(ent.path)
-        if key is not None and _SCALARS in ent.values:
-            prefix, name = key
-            x = ent.values[_SCALARS]
-            r = run(prefix)
-            # The metrics' formula, over all samples in logging order.
-            r["rms"][name] = float(np.sqrt(np.mean(x**2))) if len(x) else float("nan")
-            r["samples"][name] = int(len(x))
-            r["time_range"] = _merge_range(r["time_range"], ent.t_ns)
-        m = _POSE_RE.match(ent.path.lstrip("/"))
-        if m and _TRANSLATION in ent.values:
-            r = run(m.group("prefix") or "")
-            r["bodies"][m.group("body")] = {
-                "poses": int(len(ent.values[_TRANSLATION])),
-                "mesh": "Asset3D:blob" in ent.static,
-            }
-    for ent in entities.values():
-        p = ent.path.lstrip("/")
-        if p.endswith(SUMMARY_ENTITY) and _TEXT in ent.static:
-            prefix = p[: -len(SUMMARY_ENTITY)].rstrip("/")
-            try:
-                summary = json.loads(ent.static[_TEXT][-1])
-            except ValueError:
-                raise RecordingError(f"{path}: corrupt recording: {ent.path} is not valid "
-                                     "JSON") from None
-            r = run(prefix)
-            r["summary"] = summary
-            logged = summary.get("rms") if isinstance(summary, dict) else None
-            for k, v in (logged or {}).items():
-                if isinstance(v, (int, float)) and k in r["rms"]:
-                    r["summary_rms_rel_diff"][k] = _rel_diff(r["rms"][k], float(v))
-
+    _check_digests(path, entities, runs)  # first: no numbers from samples that fail it
+    _add_signals_and_poses(entities, runs)
+    _add_summaries(path, entities, runs)
     scen = entities.get("/" + SCENARIO_ENTITY)
     all_t = [e.t_ns for e in entities.values() if e.t_ns is not None and len(e.t_ns)]
     info = {
@@ -168,14 +131,7 @@ def inspect_recording(path) -> dict:
         "recording_id": meta["recording_id"],
         "timeline": TIMELINE,
         "time_range": _merge_range(None, np.concatenate(all_t)) if all_t else None,
-        "entities": [
-            {"path": e.path, "samples": 0 if e.t_ns is None else int(len(e.t_ns)),
-             "static": bool(e.static), "components": sorted(e.components),
-             "start_ns": int(e.t_ns.min()) if e.t_ns is not None and len(e.t_ns) else None,
-             "end_ns": int(e.t_ns.max()) if e.t_ns is not None and len(e.t_ns) else None}
-            for e in sorted(entities.values(), key=lambda e: e.path)
-            if e.path != "/__properties"
-        ],
+        "entities": _entity_table(entities),
         "runs": {k: _ordered(runs[k]) for k in sorted(runs)},
         "scenario_yaml": scen.static[_TEXT][-1] if scen and _TEXT in scen.static else None,
     }
@@ -272,6 +228,74 @@ def format_inspection(info: dict) -> str:
 
 # --------------------------------------------------------------------------- internals
 
+def _run(runs: dict[str, dict], prefix: str) -> dict:
+    """The inspection of run ``prefix`` in ``runs``, created empty on first use."""
+    return runs.setdefault(prefix, {"rms": {}, "samples": {}, "time_range": None,
+                                    "bodies": {}, "summary": None,
+                                    "summary_rms_rel_diff": {}, "verified": False})
+
+
+def _check_digests(path: Path, entities: dict, runs: dict[str, dict]) -> None:
+    """Check every run's samples against its digest entity; mark those runs verified."""
+    for ent in entities.values():
+        p = ent.path.lstrip("/")
+        if p.endswith(DIGEST_ENTITY) and _TEXT in ent.static:
+            _verify_digests(path, ent, entities)
+            _run(runs, p[: -len(DIGEST_ENTITY)].rstrip("/"))["verified"] = True
+
+
+def _add_signals_and_poses(entities: dict, runs: dict[str, dict]) -> None:
+    """Each run's rms, sample count and time range per signal, and pose count per body."""
+    for ent in entities.values():
+        key = _metric_key(ent.path)
+        if key is not None and _SCALARS in ent.values:
+            prefix, name = key
+            x = ent.values[_SCALARS]
+            r = _run(runs, prefix)
+            # The metrics' formula, over all samples in logging order.
+            r["rms"][name] = float(np.sqrt(np.mean(x**2))) if len(x) else float("nan")
+            r["samples"][name] = int(len(x))
+            r["time_range"] = _merge_range(r["time_range"], ent.t_ns)
+        m = _POSE_RE.match(ent.path.lstrip("/"))
+        if m and _TRANSLATION in ent.values:
+            r = _run(runs, m.group("prefix") or "")
+            r["bodies"][m.group("body")] = {
+                "poses": int(len(ent.values[_TRANSLATION])),
+                "mesh": "Asset3D:blob" in ent.static,
+            }
+
+
+def _add_summaries(path: Path, entities: dict, runs: dict[str, dict]) -> None:
+    """Each run's logged summary, and its rms against the recomputed one (relative)."""
+    for ent in entities.values():
+        p = ent.path.lstrip("/")
+        if p.endswith(SUMMARY_ENTITY) and _TEXT in ent.static:
+            prefix = p[: -len(SUMMARY_ENTITY)].rstrip("/")
+            try:
+                summary = json.loads(ent.static[_TEXT][-1])
+            except ValueError:
+                raise RecordingError(f"{path}: corrupt recording: {ent.path} is not valid "
+                                     "JSON") from None
+            r = _run(runs, prefix)
+            r["summary"] = summary
+            logged = summary.get("rms") if isinstance(summary, dict) else None
+            for k, v in (logged or {}).items():
+                if isinstance(v, (int, float)) and k in r["rms"]:
+                    r["summary_rms_rel_diff"][k] = _rel_diff(r["rms"][k], float(v))
+
+
+def _entity_table(entities: dict) -> list[dict]:
+    """One row per entity (path order): samples on the timeline, static data, components."""
+    return [
+        {"path": e.path, "samples": 0 if e.t_ns is None else int(len(e.t_ns)),
+         "static": bool(e.static), "components": sorted(e.components),
+         "start_ns": int(e.t_ns.min()) if e.t_ns is not None and len(e.t_ns) else None,
+         "end_ns": int(e.t_ns.max()) if e.t_ns is not None and len(e.t_ns) else None}
+        for e in sorted(entities.values(), key=lambda e: e.path)
+        if e.path != "/__properties"
+    ]
+
+
 READ_TIMEOUT_S = 120.0
 """Longest a (forked) read may take before it is killed [s]."""
 
@@ -288,10 +312,6 @@ def _load(path: Path):
     """
     if not hasattr(os, "fork"):
         return _load_here(path)
-    import pickle
-    import select
-    import signal
-
     read_fd, write_fd = os.pipe()
     with warnings.catch_warnings():
         # Python >= 3.12 warns about fork() in a threaded process; the child only
@@ -300,21 +320,40 @@ def _load(path: Path):
         pid = os.fork()
     if pid == 0:  # child
         os.close(read_fd)
-        import faulthandler
-
-        faulthandler.disable()  # an abort here is reported by the parent, in one line
-        code = 0
-        try:
-            try:
-                payload = pickle.dumps(("ok", _load_here(path)))
-            except RecordingError as exc:
-                payload = pickle.dumps(("error", str(exc)))
-            with os.fdopen(write_fd, "wb") as out:
-                out.write(payload)
-        except BaseException:
-            code = 3
-        os._exit(code)
+        _decode_in_child(path, write_fd)
     os.close(write_fd)
+    return _result_from_child(path, pid, read_fd)
+
+
+def _decode_in_child(path: Path, write_fd: int) -> NoReturn:
+    """In the forked child: decode ``path``, pickle the outcome into ``write_fd``, exit.
+
+    Never returns: the child leaves with ``os._exit`` (status 0 once the outcome,
+    a result or a RecordingError's message, is written; 3 if writing it failed).
+    """
+    import faulthandler
+
+    faulthandler.disable()  # an abort here is reported by the parent, in one line
+    code = 0
+    try:
+        try:
+            payload = pickle.dumps(("ok", _load_here(path)))
+        except RecordingError as exc:
+            payload = pickle.dumps(("error", str(exc)))
+        with os.fdopen(write_fd, "wb") as out:
+            out.write(payload)
+    except BaseException:
+        code = 3
+    os._exit(code)
+
+
+def _result_from_child(path: Path, pid: int, read_fd: int):
+    """In the parent: read the child's pickled outcome from ``read_fd`` and reap it.
+
+    Kills the child after :data:`READ_TIMEOUT_S`; a crash (signal or non-zero
+    status, or nothing written) or an error the child reported becomes a
+    RecordingError.
+    """
     chunks, deadline = [], time.monotonic() + READ_TIMEOUT_S
     try:
         while True:
