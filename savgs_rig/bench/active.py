@@ -38,6 +38,7 @@ def _bare_step_cost(cfg, exciter: str, timestep: float, steps: int) -> float:
     rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep)
     return bare(rig, mbody.settle(rig), steps)
 
+
 def _active(overrides: list[str]) -> tuple[float, float, Trace]:
     """(loop cost per physics step [s], end-to-end wall [s], Trace) of one run."""
     scn, _, _ = load_scenario(SCENARIO, ["model=multibody", *overrides])
@@ -46,6 +47,28 @@ def _active(overrides: list[str]) -> tuple[float, float, Trace]:
     e2e = time.perf_counter() - t0
     dg = trace.rig_diagnostics
     return dg.wall_s / dg.steps, e2e, trace
+
+
+CASES = {
+    # The shipped scenario as it is (0.5 ms physics, 2 ms control, servo).
+    "servo_shipped": [],
+    "servo_1ms": ["controller.actuator=servo", "timestep_s=0.001"],
+    "servo_0.5ms": ["controller.actuator=servo", "timestep_s=0.0005",
+                    "controller.control_dt_s=0.001"],
+    "servo_0.25ms": ["controller.actuator=servo", "timestep_s=0.00025",
+                     "controller.control_dt_s=0.001"],
+    "servo_1ms_post": ["controller.actuator=servo", "timestep_s=0.001",
+                       "road.exciter=post"],
+    "dc_thesis_1ms": ["controller.actuator=dc_thesis", "timestep_s=0.001"],
+    "dc_datasheet_1ms": ["controller.actuator=dc_datasheet", "timestep_s=0.001"],
+}
+"""Scenario overrides of each benchmarked case, by case name."""
+
+RATIO_MAX = 1.5
+"""Target: the active loop's cost per physics step at most this multiple of a bare ``mj_step``."""
+
+REALTIME_FACTOR_MIN = 10.0
+"""Target: the shipped active bump at least this many times faster than real time."""
 
 
 def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
@@ -71,36 +94,41 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
         ``"<case>.<field>"`` copies of the headline numbers for printing.
     """
     scn, _, _ = load_scenario(SCENARIO, ["model=multibody"])
-    from savgs_rig.runner import configuration_for
+    cfg = runner.configuration_for(scn)
+    best = _best_timings(scn, cfg, repeats, verbose)
+    out = {"scenario": scn.name, "configuration": cfg.name, "exciter": scn.road.exciter,
+           "duration_s": scn.duration_s}
+    for key, b in best.items():
+        out[key] = _case_result(b, scn.duration_s)
+    out.update(_targets(out))
+    # Flat copies of the headline numbers (one line each in `savgs-rig bench`).
+    for k in CASES:
+        for f in ("bare_step_us", "loop_step_us", "ratio", "realtime_factor"):
+            out[f"{k}.{f}"] = out[k][f]
+    return out
 
-    cfg = configuration_for(scn)
-    exciter = scn.road.exciter
-    cases = {
-        # The shipped scenario as it is (0.5 ms physics, 2 ms control, servo).
-        "servo_shipped": [],
-        "servo_1ms": ["controller.actuator=servo", "timestep_s=0.001"],
-        "servo_0.5ms": ["controller.actuator=servo", "timestep_s=0.0005",
-                        "controller.control_dt_s=0.001"],
-        "servo_0.25ms": ["controller.actuator=servo", "timestep_s=0.00025",
-                         "controller.control_dt_s=0.001"],
-        "servo_1ms_post": ["controller.actuator=servo", "timestep_s=0.001",
-                           "road.exciter=post"],
-        "dc_thesis_1ms": ["controller.actuator=dc_thesis", "timestep_s=0.001"],
-        "dc_datasheet_1ms": ["controller.actuator=dc_datasheet", "timestep_s=0.001"],
-    }
 
-    def timestep(key: str) -> float:
-        if key == "servo_shipped":
-            return scn.timestep_s
-        return {"0.5ms": 5e-4, "0.25ms": 2.5e-4}.get(key.split("_")[1], 1e-3)
+def _case_timestep(key: str, shipped_timestep: float) -> float:
+    """Physics step of case ``key`` [s] (the case names carry it)."""
+    if key == "servo_shipped":
+        return shipped_timestep
+    return {"0.5ms": 5e-4, "0.25ms": 2.5e-4}.get(key.split("_")[1], 1e-3)
 
-    best = {k: {"bare": float("inf"), "loop": float("inf"), "e2e": float("inf")} for k in cases}
+
+def _best_timings(scn, cfg, repeats: int, verbose: bool) -> dict[str, dict]:
+    """Best bare step [s], loop step [s] and end to end [s] of each case over ``repeats``.
+
+    The cases are interleaved (every case once per repetition) so a slow spell of
+    the shared machine spreads over all of them. Each case's entry also holds its
+    ``control_dt`` [s], ``timestep`` [s] and ``exciter`` as the run reported them.
+    """
+    best = {k: {"bare": float("inf"), "loop": float("inf"), "e2e": float("inf")} for k in CASES}
     # Warm up: imports, mesh and equilibrium caches, the CPU's clocks.
-    _active(cases["servo_1ms"] + ["duration_s=1.0"])
+    _active(CASES["servo_1ms"] + ["duration_s=1.0"])
     for _ in range(repeats):
-        for key, ov in cases.items():
-            dt = timestep(key)
-            ex = "post" if key.endswith("_post") else exciter
+        for key, ov in CASES.items():
+            dt = _case_timestep(key, scn.timestep_s)
+            ex = "post" if key.endswith("_post") else scn.road.exciter
             b = best[key]
             steps = int(round(scn.duration_s / dt))
             b["bare"] = min(b["bare"], _bare_step_cost(cfg, ex, dt, steps))
@@ -113,32 +141,35 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
             if verbose:
                 print(f"{key}: bare {b['bare'] * 1e6:.1f} us, loop {loop * 1e6:.1f} us/step, "
                       f"end to end {e2e:.2f} s", file=sys.stderr)
-    out = {"scenario": scn.name, "configuration": cfg.name, "exciter": exciter,
-           "duration_s": scn.duration_s}
-    for key, b in best.items():
-        per_ctrl = b["control_dt"] / b["timestep"]
-        out[key] = {
-            "exciter": b["exciter"],
-            "timestep_s": b["timestep"],
-            "control_dt_s": b["control_dt"],
-            "bare_step_us": b["bare"] * 1e6,
-            "loop_step_us": b["loop"] * 1e6,
-            "ratio": b["loop"] / b["bare"],
-            "control_call_us": (b["loop"] - b["bare"]) * per_ctrl * 1e6,
-            "end_to_end_s": b["e2e"],
-            "realtime_factor": scn.duration_s / b["e2e"],
-        }
-    best_ratio = min(out[k]["ratio"] for k in cases if k.startswith("servo"))
+    return best
+
+
+def _case_result(b: dict, duration_s: float) -> dict:
+    """One case's reported numbers from its best timings ``b`` (see :func:`_best_timings`)."""
+    per_ctrl = b["control_dt"] / b["timestep"]
+    return {
+        "exciter": b["exciter"],
+        "timestep_s": b["timestep"],
+        "control_dt_s": b["control_dt"],
+        "bare_step_us": b["bare"] * 1e6,
+        "loop_step_us": b["loop"] * 1e6,
+        "ratio": b["loop"] / b["bare"],
+        "control_call_us": (b["loop"] - b["bare"]) * per_ctrl * 1e6,
+        "end_to_end_s": b["e2e"],
+        "realtime_factor": duration_s / b["e2e"],
+    }
+
+
+def _targets(out: dict) -> dict:
+    """``targets`` and ``targets_met`` from the per-case results in ``out``."""
+    best_ratio = min(out[k]["ratio"] for k in CASES if k.startswith("servo"))
     rtf = out["servo_shipped"]["realtime_factor"]
-    out["targets"] = {"ratio_max": 1.5, "realtime_factor_min": 10.0}
-    out["targets_met"] = {**{f"ratio_{k}": out[k]["ratio"] <= 1.5 for k in cases},
-                          "best_servo_ratio": best_ratio <= 1.5,
-                          "realtime_factor_servo_shipped": rtf >= 10.0}
-    # Flat copies of the headline numbers (one line each in `savgs-rig bench`).
-    for k in cases:
-        for f in ("bare_step_us", "loop_step_us", "ratio", "realtime_factor"):
-            out[f"{k}.{f}"] = out[k][f]
-    return out
+    return {
+        "targets": {"ratio_max": RATIO_MAX, "realtime_factor_min": REALTIME_FACTOR_MIN},
+        "targets_met": {**{f"ratio_{k}": out[k]["ratio"] <= RATIO_MAX for k in CASES},
+                        "best_servo_ratio": best_ratio <= RATIO_MAX,
+                        "realtime_factor_servo_shipped": rtf >= REALTIME_FACTOR_MIN},
+    }
 
 
 if __name__ == "__main__":
