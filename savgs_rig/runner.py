@@ -13,6 +13,7 @@ import time
 from dataclasses import dataclass
 
 from savgs_rig.control.design import DesignSpec
+from savgs_rig.control.link_drive import DriveSpec
 from savgs_rig.errors import RunError
 from savgs_rig.model import roads
 from savgs_rig.results import metrics
@@ -38,6 +39,15 @@ class Setup:
     def design_spec(self) -> DesignSpec:
         """The controller design the scenario asks for, as the control layer sees it."""
         return design_spec(self.scenario)
+
+    @property
+    def drive_spec(self) -> DriveSpec:
+        """The link drive the scenario asks for (range in rad, cut-off, actuator...)."""
+        c = self.scenario.controller
+        lo, hi = (math.radians(v) for v in c.link_range_deg)
+        return DriveSpec(link_range=(lo, hi), cutoff_hz=c.cutoff_hz, actuator=c.actuator,
+                         command_speed_limit=c.command_speed_limit_rad_s,
+                         nominal_link=self.cfg.nominal_link)
 
 
 def design_spec(scn: Scenario) -> DesignSpec:
@@ -87,7 +97,9 @@ def _simulate_multibody(setup: Setup) -> Trace:
     from savgs_rig.sim.rig.loop import simulate_multibody
 
     scn = setup.scenario
-    controller = None if setup.passive else RigController(setup)
+    controller = None if setup.passive else RigController(
+        setup.cfg, setup.drive_spec, setup.design_spec, control_dt=scn.control_dt,
+        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form)
     trace = simulate_multibody(setup.cfg, setup.road, duration=scn.duration_s,
                                timestep=scn.timestep_s, exciter=scn.road.exciter,
                                controller=controller)

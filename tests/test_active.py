@@ -29,6 +29,14 @@ def _setup(path, *overrides):
     return runner.Setup(scenario=scn, cfg=runner.configuration_for(scn), road=runner.road_for(scn))
 
 
+def _controller(setup) -> RigController:
+    # as runner._simulate_multibody builds it
+    scn = setup.scenario
+    return RigController(setup.cfg, setup.drive_spec, setup.design_spec,
+                         control_dt=scn.control_dt, timestep=scn.timestep_s,
+                         k_eq_form=scn.k_eq_form)
+
+
 class _Probe:
     """Holds the link at nominal (the locked rig, test_multibody) and records x."""
 
@@ -49,7 +57,7 @@ def passive_probe():
     # 1 ms physics = the 1 ms sampling, so a sample's speed is its backward difference.
     setup = _setup(SHIPPED["C1"], "model=multibody", "road.exciter=post", "timestep_s=0.001",
                    "controller.control_dt_s=0.001")
-    probe = _Probe(RigController(setup))
+    probe = _Probe(_controller(setup))
     tr = mbody.simulate_multibody(setup.cfg, CamBump(), duration=8.0,
                                   timestep=setup.scenario.timestep_s, exciter="post",
                                   controller=probe, record_poses=False)
@@ -111,7 +119,7 @@ def test_quasi_static_link_rotation_moves_body_by_gamma():
     # so F = m_s g/|R| changes); adding back the strut's own length change over R
     # (what holding the force would have removed) leaves 0.1 %.
     setup = _setup(SHIPPED["C1"], "model=multibody", "road.exciter=post")
-    rc = RigController(setup)
+    rc = _controller(setup)
     cfg = setup.cfg
     dd = 0.1
 
@@ -128,7 +136,7 @@ def test_quasi_static_link_rotation_moves_body_by_gamma():
     end = float(tr.link_angle[-1])
     assert end == pytest.approx(cfg.nominal_link + dd, abs=1e-6)
     expected = rc.stroke(end)
-    g = kin.GammaTable(cfg)
+    g = kin.gamma_table(cfg)
     assert expected == pytest.approx(float(np.trapezoid(
         g(np.linspace(cfg.nominal_link, end, 201)), dx=(end - cfg.nominal_link) / 200)),
         rel=1e-6)
@@ -255,7 +263,7 @@ def test_case_2_runs_cleanly_into_gammas_zeros_on_the_rig(monkeypatch):
                                              "controller.link_range_deg=[0,180]",
                                              "duration_s=10"])
     setup, tr, _ = runner.execute(scn)
-    rc = RigController(setup)
+    rc = _controller(setup)
     assert tr.link_angle[3000] == pytest.approx(math.pi, abs=1e-9)
     assert tr.link_angle[-1] == pytest.approx(0.0, abs=1e-9)
     assert np.min(tr.link_angle) >= 0.0 and np.max(tr.link_angle) <= math.pi

@@ -25,7 +25,6 @@ from savgs_rig.hardware.link_load import (
     link_torque_linear,
     static_link_torque,
     strut_force_linear,
-    strut_length_rate,
 )
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import C1, C2, G_ACC
@@ -248,17 +247,18 @@ def test_static_preload_is_ms_g_gamma(cfg, gamma_mm):
 
 @pytest.mark.parametrize("cfg", [C1, C2])
 def test_strut_length_rate_matches_finite_difference(cfg):
-    # eq. 3.13 in closed form against the kinematics' central difference (its
-    # truncation and rounding errors are ~1e-11 m/rad): 1e-9 m/rad.
+    # eq. 3.13 in closed form against a central difference of the strut length
+    # (step 1e-5 rad: truncation and rounding ~1e-11 m/rad): 1e-9 m/rad.
+    h = 1e-5
     for a in (cfg.alpha_la_eq, math.radians(-5.0), math.radians(-10.0)):
         for d in np.linspace(0.0, math.pi, 13):
-            assert strut_length_rate(cfg, a, d) == pytest.approx(
-                kin.dl_dd(cfg, a, float(d)), abs=1e-9)
+            fd = (kin.strut_length(cfg, a, d + h) - kin.strut_length(cfg, a, d - h)) / (2 * h)
+            assert kin.dl_dd(cfg, a, d) == pytest.approx(fd, abs=1e-9)
 
 
 @pytest.mark.parametrize("cfg", [C1, C2])
 def test_linear_model_link_torque_and_power(cfg):
-    gamma = kin.GammaTable(cfg)
+    gamma = kin.gamma_table(cfg)
     # at equilibrium (x = 0, u = 0) F* Gamma is the static preload from -F dl/dd
     t0 = link_torque_linear(cfg, np.zeros(4), 0.0, cfg.nominal_link, gamma)
     assert float(t0) == pytest.approx(static_link_torque(cfg), rel=1e-6)

@@ -120,7 +120,7 @@ def test_geometry_error_when_upper_arm_too_short():
 
 
 def test_gamma_table_matches_exact():
-    tab = kin.GammaTable(C2)
+    tab = kin.gamma_table(C2)
     for d in (0.0, 0.02, 1.0, math.pi / 2, 3.0):
         assert tab(d) == pytest.approx(kin.gamma(C2, C2.alpha_la_eq, d), abs=1e-9)
 

@@ -208,7 +208,7 @@ def test_slow_link_rotation_moves_body_by_gamma():
     flat = SineRoad(amplitude=0.0)
     tr = mbody.simulate_multibody(C1, flat, duration=6.0, controller=Ramp(),
                                   record_poses=False)
-    g = kin.GammaTable(C1)
+    g = kin.gamma_table(C1)
     expected = float(np.trapezoid(g(np.linspace(C1.nominal_link, C1.nominal_link + dd, 51)),
                                   dx=dd / 50))
     assert tr.susp_defl[-1] == pytest.approx(expected, rel=0.01)

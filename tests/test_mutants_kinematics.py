@@ -137,33 +137,39 @@ def test_gamma_table_at_another_arm_angle_and_its_derivative(cfg):
     # Gamma at the arm's maximum deflection (2 % below nominal's), between the grid
     # nodes, and dGamma/dd against a central difference of the exact Gamma (1e-6).
     a = cfg.alpha_la_max_defl
-    tab = kin.GammaTable(cfg, a)
-    assert tab.a == a
+    tab = kin.gamma_table(cfg, a)
     rng = np.random.default_rng(3)
     for d in rng.uniform(0.0, math.pi, 40):
         assert float(tab(d)) == pytest.approx(kin.gamma(cfg, a, float(d)), abs=1e-9)
+        assert tab.at(float(d)) == pytest.approx(kin.gamma(cfg, a, float(d)), abs=1e-9)
         h = 1e-4
         fd = (kin.gamma(cfg, a, d + h) - kin.gamma(cfg, a, d - h)) / (2 * h)
         assert float(tab.derivative(d)) == pytest.approx(fd, abs=1e-7)
+    # the default arm angle is the equilibrium's, which differs by 2 % here
+    assert kin.gamma_table(cfg).at(1.0) == pytest.approx(
+        kin.gamma(cfg, cfg.alpha_la_eq, 1.0), abs=1e-12)
+    assert abs(tab.at(1.0) - kin.gamma_table(cfg).at(1.0)) > 1e-5
 
 
 @pytest.mark.parametrize("cfg", CFGS)
 def test_actuator_stroke_is_the_integral_of_gamma(cfg):
     # z_s - z_a = integral of Gamma from nominal (eq. 3.25): zero at nominal, the
-    # quadrature of the exact Gamma elsewhere (trapezoid on 2001 points, h = 1.8e-3
-    # rad: h^2 (b - a) max|Gamma''| / 12 ~ 4e-9 m, measured 4.5e-9; 1e-8 m),
-    # and about Gamma_nominal * 0.1 rad = 0.69 mm (C1) for a 0.1 rad turn.
+    # quadrature of the exact Gamma at the equilibrium arm angle elsewhere (the
+    # table integrates its cubic exactly: ~1e-15 m; 1e-12 m), and about
+    # Gamma_nominal * 0.1 rad = 0.69 mm (C1) for a 0.1 rad turn.
     a = cfg.alpha_la_eq
     n = cfg.nominal_link
     ds = np.array([0.1, 0.8, n, n + 0.1, 3.0])
     s = kin.actuator_stroke(cfg, ds)
     assert s[2] == pytest.approx(0.0, abs=1e-15)
+    table = kin.stroke_table(cfg)
     for d, v in zip(ds, s, strict=True):
-        ref = quad(lambda x: kin.gamma(cfg, a, x), n, d, epsabs=1e-13)[0]
-        assert v == pytest.approx(ref, abs=1e-8)
+        ref = quad(lambda x: kin.gamma(cfg, a, x), n, d, epsabs=1e-14)[0]
+        assert v == pytest.approx(ref, abs=1e-12)
+        assert table.at(float(d)) == pytest.approx(ref, abs=1e-12)
     if cfg is C1:
         assert s[3] == pytest.approx(6.926e-4, rel=0.01)
-    # another arm angle
+    # not at another arm angle: the maximum deflection's Gamma differs by 2 %
     b = cfg.alpha_la_max_defl
-    ref = quad(lambda x: kin.gamma(cfg, b, x), n, 2.5, epsabs=1e-13)[0]
-    assert float(kin.actuator_stroke(cfg, 2.5, a=b)) == pytest.approx(ref, abs=1e-8)
+    other = quad(lambda x: kin.gamma(cfg, b, x), n, 2.5, epsabs=1e-13)[0]
+    assert abs(float(kin.actuator_stroke(cfg, 2.5)) - other) > 1e-6

@@ -23,7 +23,6 @@ from savgs_rig.hardware.link_load import (
     link_torque_linear,
     static_link_torque,
     strut_force_linear,
-    strut_length_rate,
 )
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import C1, C2, G_ACC
@@ -36,13 +35,16 @@ KEYS = {"angle_min_rad", "angle_max_rad", "speed_peak_rad_per_s", "speed_rms_rad
 @pytest.mark.parametrize("cfg", [C1, C2])
 def test_scalar_inputs_give_python_floats(cfg):
     a, d = cfg.alpha_la_eq, cfg.nominal_link
-    r = strut_length_rate(cfg, a, d)
+    r = kin.dl_dd(cfg, a, d)
     t = link_torque(cfg, a, d, 10.0)
     assert type(r) is float and type(t) is float
     # dl/dd = Gamma R (eq. 3.26): SPEC Gamma 6.926 mm/rad and R = -0.7195 (C1)
     if cfg is C1:
         assert r == pytest.approx(-6.926e-3 * 0.7195, rel=2e-3)
-    assert t == pytest.approx(-10.0 * kin.dl_dd(cfg, a, d), rel=1e-8)
+    # -F dl/dd against a central difference of the strut length (1e-9 relative)
+    h = 1e-5
+    fd = (kin.strut_length(cfg, a, d + h) - kin.strut_length(cfg, a, d - h)) / (2 * h)
+    assert t == pytest.approx(-10.0 * fd, rel=1e-8)
 
 
 @pytest.mark.parametrize("cfg", [C1, C2])
@@ -50,7 +52,7 @@ def test_scalar_inputs_give_python_floats(cfg):
 def test_static_preload_away_from_nominal_is_ms_g_gamma_there(cfg, d):
     # With the link at d the arm settles at the equilibrium angle for d (free
     # length set for nominal); the preload is m_s g Gamma(a_eq(d), d) (module notes),
-    # Gamma from the kinematics' central differences: 1e-7 relative.
+    # Gamma from the kinematics' closed form: 1e-7 relative.
     a = kin.equilibrium_arm_angle(cfg, d)
     expected = cfg.m_s * G_ACC * kin.gamma(cfg, a, d)
     assert static_link_torque(cfg, d) == pytest.approx(expected, rel=1e-7)
@@ -93,7 +95,7 @@ def test_physical_strut_force_and_link_torque_pass_k_and_c_through():
     u = 0.01
     fstar = cfg.m_s * G_ACC - k * 2e-3 - c * (0.05 - 0.01 + 0.02)
     assert float(strut_force_linear(cfg, x, u, k, c)) == pytest.approx(fstar / r, rel=1e-12)
-    gam = kin.GammaTable(cfg)
+    gam = kin.gamma_table(cfg)
     t = float(link_torque_linear(cfg, x, u, cfg.nominal_link, gam, k, c))
     assert t == pytest.approx(fstar * float(gam(cfg.nominal_link)), rel=1e-12)
 

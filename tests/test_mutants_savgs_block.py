@@ -2,7 +2,7 @@
 
 Each test compares against a number from outside the block's code: the closed
 forms of a 2nd-order low pass (natural frequency, damping, overshoot, DC gain),
-kinematics.GammaTable / a plain math function for the Gamma table, the geometry
+kinematics.gamma_table / a plain math function for the Gamma table, the geometry
 of the link range, and the identity alpha*(k+1) - alpha*(k) = speed_cmd * dt.
 See notes/mutation-testing.md.
 """
@@ -20,7 +20,7 @@ from savgs_rig.control.savgs_block import (
     step_overshoot_pct,
 )
 from savgs_rig.vehicle.configuration import C1
-from savgs_rig.vehicle.kinematics import GammaTable
+from savgs_rig.vehicle.kinematics import gamma_table
 
 CASE1 = C1.link_range_case1          # 20-160 deg: the range does not start at 0
 WIDTH1 = CASE1[1] - CASE1[0]
@@ -28,7 +28,7 @@ WIDTH1 = CASE1[1] - CASE1[0]
 
 @pytest.fixture(scope="module")
 def gamma_c1():
-    return GammaTable(C1)
+    return gamma_table(C1)
 
 
 def _const(value):
@@ -91,15 +91,17 @@ def test_discrete_chain_shapes_and_integrator_row():
 # ------------------------------------------------------------------ the Gamma table
 
 def test_gamma_table_on_a_range_not_starting_at_zero(gamma_c1):
-    # Case 1 starts at 20 deg: the table must be indexed from the range's start.
-    block = SavgsBlock(gamma_c1, CASE1, 2.9, 1e-3)
+    # Case 1 starts at 20 deg: a Gamma that is not a table is tabulated on the
+    # range, indexed from the range's start.
+    block = SavgsBlock(lambda x: gamma_c1(x), CASE1, 2.9, 1e-3)
+    assert block.gamma_table.lo == CASE1[0] and block.gamma_table.hi == CASE1[1]
     d = np.linspace(CASE1[0], CASE1[1], 3001)
-    err = max(abs(block.gamma(float(x)) - float(gamma_c1(x))) for x in d)
+    err = max(abs(block.gamma_table.at(float(x)) - float(gamma_c1(x))) for x in d)
     assert err < 1e-9
     # just outside the range (3 grid steps of 6e-4 rad) the table extrapolates its
     # end cubic (smooth Gamma)
     for x in (CASE1[0] - 2e-3, CASE1[1] + 2e-3):
-        assert block.gamma(x) == pytest.approx(float(gamma_c1(x)), abs=1e-9)
+        assert block.gamma_table.at(x) == pytest.approx(float(gamma_c1(x)), abs=1e-9)
 
 
 def test_scalar_only_gamma_is_tabulated_point_by_point():
@@ -108,7 +110,7 @@ def test_scalar_only_gamma_is_tabulated_point_by_point():
         return 0.007 * math.sin(x) + 1e-3
     block = SavgsBlock(g, CASE1, 2.9, 1e-3)
     for x in np.linspace(CASE1[0], CASE1[1], 101):
-        assert block.gamma(float(x)) == pytest.approx(g(float(x)), abs=1e-12)
+        assert block.gamma_table.at(float(x)) == pytest.approx(g(float(x)), abs=1e-12)
 
 
 def test_array_only_gamma_is_tabulated_in_one_call():
@@ -120,7 +122,7 @@ def test_array_only_gamma_is_tabulated_in_one_call():
         return 0.007 * np.sin(x) + 1e-3
     block = SavgsBlock(g, CASE1, 2.9, 1e-3)
     assert calls == [(4097,)]
-    assert block.gamma(1.0) == pytest.approx(0.007 * math.sin(1.0) + 1e-3, abs=1e-12)
+    assert block.gamma_table.at(1.0) == pytest.approx(0.007 * math.sin(1.0) + 1e-3, abs=1e-12)
 
 
 def test_non_finite_gamma_is_refused_with_the_count():

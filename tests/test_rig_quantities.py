@@ -47,7 +47,7 @@ def test_rig_link_torque_on_a_slow_ramp_is_eq_3_3(cfg):
     # link_load.link_torque_linear on the rig's own states: measured within 0.14 %;
     # 0.5 % allowed (the arms' share of the strut force, R changing with the arm).
     tr = ramp_run(cfg)
-    gam = kin.GammaTable(cfg)
+    gam = kin.gamma_table(cfg)
     x = np.column_stack([tr.strut_defl, tr.tyre_defl, tr.dz_s, tr.dz_u])
     u = gam(tr.link_angle) * tr.link_speed  # u = Gamma dalpha (eq. 3.25)
     expected = link_load.link_torque_linear(cfg, x, u, tr.link_angle, gam)
@@ -95,7 +95,7 @@ def test_linear_link_torque_is_eq_3_3_and_matches_the_rig(bump_c1_active):
     cfg = setup.cfg
     lm = build_linear_model(cfg, k_eq_form=setup.scenario.k_eq_form)
     x = np.column_stack([tr.strut_defl, tr.tyre_defl, tr.dz_s, tr.dz_u])
-    expected = link_load.link_torque_linear(cfg, x, tr.u, tr.link_angle, kin.GammaTable(cfg),
+    expected = link_load.link_torque_linear(cfg, x, tr.u, tr.link_angle, kin.gamma_table(cfg),
                                             lm.k_eq, lm.c_eq)
     # Same formula on the trace's states (one control step of hold: 1.4e-4 N m).
     assert np.max(np.abs(tr.link_torque - expected)) < 1e-3

@@ -8,14 +8,14 @@ from scipy import signal
 
 from savgs_rig.control.savgs_block import SavgsBlock, step_overshoot_pct
 from savgs_rig.vehicle.configuration import C1, C2
-from savgs_rig.vehicle.kinematics import GammaTable
+from savgs_rig.vehicle.kinematics import gamma_table
 
 DEG = math.pi / 180.0
 
 
 @pytest.fixture(scope="module")
 def gammas():
-    return {"C1": GammaTable(C1), "C2": GammaTable(C2)}
+    return {"C1": gamma_table(C1), "C2": gamma_table(C2)}
 
 
 def _check(out, lo, hi):
@@ -26,12 +26,17 @@ def _check(out, lo, hi):
 
 
 def test_gamma_table_matches_kinematics(gammas):
-    # The block's float cubic table of GammaTable: tabulation error << 1e-9 m/rad
-    # (a cubic spline of a smooth function on a 0.04 deg grid).
+    # The block reads kinematics.gamma_table's UniformSpline as it is (its scalar
+    # path), against the exact Gamma: a cubic spline of a smooth function on a
+    # 0.05 deg grid, error << 1e-9 m/rad.
+    from savgs_rig.vehicle.kinematics import gamma
+
     g = gammas["C1"]
     block = SavgsBlock(g, C1.link_range_case2, 1.0, 1e-3)
+    assert block.gamma_table is g
     d = np.linspace(0.0, math.pi, 5001)
-    err = max(abs(block.gamma(float(x)) - float(g(x))) for x in d)
+    err = max(abs(block.gamma_table.at(float(x)) - gamma(C1, C1.alpha_la_eq, float(x)))
+              for x in d)
     assert err < 1e-9
 
 
@@ -45,7 +50,7 @@ def test_filter_step_overshoot_matches_closed_form(gammas):
     start = 45.0 * DEG
     block = SavgsBlock(gammas["C1"], C1.link_range_case2, 1.0, dt, start=start)
     jump = 45.0 * DEG
-    out = block.step(block.gamma(start) * jump / dt)
+    out = block.step(block.gamma_table.at(start) * jump / dt)
     assert out.alpha_star == pytest.approx(start + jump, abs=1e-12)
     peak = out.alpha
     for _ in range(int(4.0 / dt)):     # 4 s: 18 time constants 1/(zeta omega_c)

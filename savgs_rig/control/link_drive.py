@@ -13,13 +13,14 @@ torque, and returns the link's angle and speed as the actuator achieves them.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from savgs_rig.control.savgs_block import SavgsBlock
 from savgs_rig.errors import ControllerFault
+from savgs_rig.hardware.link_load import LinearModelTorque, link_stats
 from savgs_rig.vehicle import kinematics as kin
-from savgs_rig.vehicle.configuration import G_ACC
 
 
 class IdealLink:
@@ -62,46 +63,77 @@ def make_actuator(kind: str, start: float, link_range: tuple[float, float]):
     raise ValueError(f"unknown actuator {kind!r}; valid: ideal, servo, dc_thesis, dc_datasheet")
 
 
+@dataclass(frozen=True)
+class DriveSpec:
+    """The link drive's own parameters (``runner.Setup.drive_spec`` builds them).
+
+    Attributes
+    ----------
+    link_range : (float, float)
+        Link range from the minimal state [rad].
+    cutoff_hz : float
+        The SAVGS block's low-pass cut-off [Hz].
+    actuator : str
+        ``ideal``, ``servo``, ``dc_thesis`` or ``dc_datasheet`` (:func:`make_actuator`).
+    command_speed_limit : float or None
+        Cap on the link speed command [rad/s]; None: the actuator's no-load speed
+        (no cap for the ideal actuator).
+    nominal_link : float
+        Nominal link rotation [rad]: where the link starts, and the filter-aware
+        law's reference alpha_0.
+    """
+
+    link_range: tuple[float, float]
+    cutoff_hz: float
+    actuator: str
+    command_speed_limit: float | None
+    nominal_link: float
+
+
 class LinkDrive:
     """Controller + SAVGS block + actuator for one run.
 
     Parameters
     ----------
-    setup : runner.Setup
+    spec : DriveSpec
+    cfg : Configuration
+        For the Gamma table (``kinematics.gamma_table``, equilibrium arm angle) and
+        the linear load's m_s g.
     design : synthesis.LqrDesign
     lm : linear_model.LinearModel
+        Its k_eq, c_eq give the linear load (when ``load_torque`` is None).
     dt : float
         Control period [s].
-    load_torque : callable (x, angle, speed) -> torque [N m], optional
-        The link's load; the linear model derives it from the equivalent strut
-        force, the multibody rig passes its own reaction.
+    load_torque : callable (x, angle, speed, u) -> torque [N m], optional
+        The link's load; default the linear model's, T_SL = F* Gamma
+        (``link_load.LinearModelTorque.torque``); the multibody rig passes its own.
     """
 
-    def __init__(self, setup, design, lm, dt: float, load_torque=None, n_max: int | None = None):
-        c = setup.scenario.controller
-        cfg = setup.cfg
+    def __init__(self, spec: DriveSpec, cfg, design, lm, dt: float, load_torque=None):
+        self.spec = spec
         self.cfg = cfg
         self.dt = dt
         self.kind = design.kind
         self.K = np.asarray(design.K, dtype=float)
-        self._k = tuple(self.K.tolist())  # plain floats: the per-step dot product
-        self.start = cfg.nominal_link
-        self.gamma = kin.GammaTable(cfg)
-        lo, hi = (math.radians(v) for v in c.link_range_deg)
-        self.actuator = make_actuator(c.actuator, self.start, (lo, hi))
+        self._gains = tuple(self.K.tolist())  # plain floats: the per-step dot product
+        self.start = spec.nominal_link
+        self.gamma_table = kin.gamma_table(cfg)
+        self._gamma_at = self.gamma_table.at
+        lo, hi = (float(v) for v in spec.link_range)
+        self.actuator = make_actuator(spec.actuator, self.start, (lo, hi))
         limits = getattr(self.actuator, "limits", None)
         # A real actuator's no-load speed caps the link speed command; the ideal one
         # follows any command (its limits are only checked, not enforced); the
         # scenario may set the cap itself (controller.command_speed_limit_rad_s).
         ideal = isinstance(self.actuator, IdealLink)
         speed_limit = None if (limits is None or ideal) else limits.max_speed
-        if c.command_speed_limit_rad_s is not None:
-            speed_limit = c.command_speed_limit_rad_s
-        self.block = SavgsBlock(self.gamma, (lo, hi), c.cutoff_hz, dt, speed_limit=speed_limit,
-                                start=self.start)
+        if spec.command_speed_limit is not None:
+            speed_limit = spec.command_speed_limit
+        self.block = SavgsBlock(self.gamma_table, (lo, hi), spec.cutoff_hz, dt,
+                                speed_limit=speed_limit, start=self.start)
         self.link_range = (lo, hi)
-        self.gamma = self.block.gamma  # the block's fast float spline of the same table
-        self.load_torque = load_torque or self._linear_torque(lm)
+        self.load_torque = load_torque or LinearModelTorque(cfg, lm.k_eq, lm.c_eq,
+                                                            self.gamma_table).torque
         self.lm = lm
         self._angle = self.start
         self._speed = 0.0
@@ -110,21 +142,15 @@ class LinkDrive:
         self._filter_aware = self.kind == "filter_aware"
         self._rows: list[tuple] = []
 
-    def _linear_torque(self, lm):
-        cfg = self.cfg
-        f0 = cfg.m_s * G_ACC
-        gamma = self.gamma
+    @property
+    def link_angle(self) -> float:
+        """The link rotation the actuator reached at the last step [rad]."""
+        return self._angle
 
-        def torque(x, angle, speed, u):
-            # T_SL = F* Gamma(alpha) (link_load module, eq. 3.2-3.3, 3.24) with the
-            # equivalent strut force F* = m_s g - k_eq x1 - c_eq dx1 (eq. 3.30),
-            # dx1 = dz_s - u - dz_u; positive along increasing link rotation. The float
-            # form of link_load.link_torque_linear (that one is vectorised, for arrays),
-            # with this run's k_eq, c_eq (k R^2 or the full eq. 3.29).
-            dx1 = x[2] - u - x[3]
-            return (f0 - lm.k_eq * x[0] - lm.c_eq * dx1) * gamma(angle)
-
-        return torque
+    @property
+    def link_speed(self) -> float:
+        """The link speed the actuator reached at the last step [rad/s]."""
+        return self._speed
 
     def command(self, x) -> float:
         """The controller's u* [m/s] for measured state x.
@@ -133,23 +159,23 @@ class LinkDrive:
         dalpha], passed to the block as u* = v Gamma(alpha*) (the block divides by
         the same Gamma, so it integrates v itself).
         """
-        k = self._k
-        u = -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3])
+        gain = self._gains
+        u = -(gain[0] * x[0] + gain[1] * x[1] + gain[2] * x[2] + gain[3] * x[3])
         if self._filter_aware:
             blk = self.block
-            a_star, a, da = blk._alpha_star, blk._z1, blk._z2
+            a_star, a, da = blk.state
             s = self.start
-            u -= k[4] * (a_star - s) + k[5] * (a - s) + k[6] * da
-            g = self.gamma(a_star)
+            u -= gain[4] * (a_star - s) + gain[5] * (a - s) + gain[6] * da
+            g = self._gamma_at(a_star)
             return u * (g if g > blk.gamma_floor else blk.gamma_floor)
         return u
 
-    def step(self, x, k: int) -> float:
-        """One control step; returns u = Gamma(alpha) dalpha to apply [m/s]."""
+    def step(self, x, step_index: int) -> float:
+        """One control step (number ``step_index``); returns u = Gamma(alpha) dalpha [m/s]."""
         u_star = float(self.command(x))
         if not math.isfinite(u_star):
-            raise ControllerFault(f"controller returned u* = {u_star} at step {k} "
-                                  f"(t = {k * self.dt:.6f} s); refusing to apply it")
+            raise ControllerFault(f"controller returned u* = {u_star} at step {step_index} "
+                                  f"(t = {step_index * self.dt:.6f} s); refusing to apply it")
         out = self.block.step(u_star)
         torque = self.load_torque(x, self._angle, self._speed, self._u)
         angle, speed = self.actuator.step(out.alpha, out.alpha_dot, torque, self.dt)
@@ -158,7 +184,7 @@ class LinkDrive:
         elif angle > self._hi:
             angle = self._hi
         self._angle, self._speed = angle, speed
-        self._u = u = self.gamma(angle) * speed
+        self._u = u = self._gamma_at(angle) * speed
         self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop,
                            out.speed_limited))
         return u
@@ -183,8 +209,6 @@ class LinkDrive:
         trace.link_power = a["link_torque"] * a["link_speed"]
 
     def diagnostics(self) -> dict:
-        from savgs_rig.hardware.link_load import link_stats
-
         a = self.arrays()
         limits = getattr(self.actuator, "limits", None)
         stats = link_stats(a["link_angle"], a["link_speed"], a["link_torque"], limits,

@@ -42,13 +42,14 @@ from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 from scipy.linalg import expm
+
+from savgs_rig.vehicle.kinematics import UniformSpline
 
 DEFAULT_ZETA = 0.707          # thesis eq. 3.51, zeta_f
 DEFAULT_GAMMA_FLOOR = 3e-4    # [m/rad]: 4 % of nominal Gamma; |Gamma| is below it only
 #                               within ~3.5 deg of its zeros (the very ends of case 2)
-_TABLE_POINTS = 4097          # uniform cubic table of Gamma over the link range
+_TABLE_POINTS = 4097          # a Gamma that is not a table is tabulated on the link range
 
 
 class BlockOutput(NamedTuple):
@@ -139,45 +140,16 @@ def discrete_chain(omega_c: float, zeta: float, dt: float) -> tuple[np.ndarray, 
     return m[:3, :3], m[:3, 3]
 
 
-class _UniformCubic:
-    """Gamma on a uniform grid as a cubic spline evaluated with plain floats."""
-
-    def __init__(self, gamma: Callable, lo: float, hi: float, n: int = _TABLE_POINTS):
-        x = np.linspace(lo, hi, n)
-        try:
-            y = np.asarray(gamma(x), dtype=float).reshape(x.shape)
-        except (TypeError, ValueError):
-            y = np.array([float(gamma(float(v))) for v in x])
-        if not np.all(np.isfinite(y)):
-            raise ValueError(f"Gamma must be finite on the link range [{lo}, {hi}] rad; "
-                             f"found {int(np.sum(~np.isfinite(y)))} non-finite values")
-        spline = CubicSpline(x, y)
-        self.x0 = float(lo)
-        self.h = float(x[1] - x[0])
-        self.inv_h = 1.0 / self.h
-        self.last = n - 2
-        c = spline.c  # shape (4, n - 1), highest power first
-        self.c3, self.c2, self.c1, self.c0 = (c[k].tolist() for k in range(4))
-
-    def __call__(self, d: float) -> float:
-        i = int((d - self.x0) * self.inv_h)
-        if i < 0:
-            i = 0
-        elif i > self.last:
-            i = self.last
-        t = d - (self.x0 + i * self.h)
-        return ((self.c3[i] * t + self.c2[i]) * t + self.c1[i]) * t + self.c0[i]
-
-
 class SavgsBlock:
     """Discrete-time SAVGS block (thesis Figure 3.16), one call per control step.
 
     Parameters
     ----------
-    gamma : callable
+    gamma : kinematics.UniformSpline or callable
         Gamma(d) [m/rad] for link rotation d [rad], for example
-        ``kinematics.GammaTable(cfg)``. It is tabulated once on the link range
-        (cubic spline on 4097 points) so ``step`` costs no kinematics.
+        ``kinematics.gamma_table(cfg)`` (used as it is); any other callable is
+        tabulated once on the link range (``UniformSpline`` on 4097 points), so
+        ``step`` costs no kinematics.
     link_range : (float, float)
         Link range from the minimal state [rad] (case 1: 20-160 deg, case 2: 0-180).
     cutoff_hz : float
@@ -237,7 +209,14 @@ class SavgsBlock:
         self.gamma_floor = float(gamma_floor)
         self.range_margin = float(range_margin)
         self.start = float(start)
-        self.gamma = _UniformCubic(gamma, lo, hi)
+        if isinstance(gamma, UniformSpline):
+            if not (gamma.lo <= lo and hi <= gamma.hi):
+                raise ValueError(f"the Gamma table [{gamma.lo:.4f}, {gamma.hi:.4f}] rad must "
+                                 f"cover the link range [{lo:.4f}, {hi:.4f}] rad")
+            self.gamma_table = gamma
+        else:
+            self.gamma_table = UniformSpline.of(gamma, lo, hi, _TABLE_POINTS)
+        self._gamma_at = self.gamma_table.at
 
         phi, gam = discrete_chain(self.omega_c, self.zeta, self.dt)
         # Rows of alpha and alpha_dot; the alpha* row is [1, 0, 0 | dt].
@@ -278,7 +257,7 @@ class SavgsBlock:
             raise ValueError(f"SAVGS block: commanded equivalent speed u* must be finite "
                              f"[m/s]; found {u_star}")
         a0 = self._alpha_star
-        g = self.gamma(a0)
+        g = self._gamma_at(a0)
         floored = g < self.gamma_floor
         if floored:
             g = self.gamma_floor
@@ -312,7 +291,7 @@ class SavgsBlock:
             if n2 < 0.0:
                 n2 = 0.0
         self._alpha_star, self._z1, self._z2 = a1, n1, n2
-        return BlockOutput(a1, n1, n2, self.gamma(n1) * n2, r, limited, clamped,
+        return BlockOutput(a1, n1, n2, self._gamma_at(n1) * n2, r, limited, clamped,
                            at_stop, floored)
 
 
@@ -326,9 +305,9 @@ def benchmark_step(n: int = 50_000, repeat: int = 5, seed: int = 0) -> float:
     import time
 
     from savgs_rig.vehicle.configuration import C1
-    from savgs_rig.vehicle.kinematics import GammaTable
+    from savgs_rig.vehicle.kinematics import gamma_table
 
-    block = SavgsBlock(GammaTable(C1), C1.link_range_case2, 2.9, 1e-3, speed_limit=6.0)
+    block = SavgsBlock(gamma_table(C1), C1.link_range_case2, 2.9, 1e-3, speed_limit=6.0)
     cmds = np.random.default_rng(seed).uniform(-0.05, 0.05, n).tolist()
     step = block.step
     best = math.inf

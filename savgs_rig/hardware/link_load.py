@@ -28,25 +28,6 @@ from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import G_ACC, Configuration
 
 
-def strut_length_rate(cfg: Configuration, a, d):
-    """dl_Sus/d alpha_SL in closed form (eq. 3.13) [m/rad]; vectorised over a, d.
-
-    dl/dd = (F - E) . dF/dd / |F - E| with F(d) of eq. 3.9 and E(a) of eq. 3.10.
-    """
-    a = np.asarray(a, dtype=float)
-    d = np.asarray(d, dtype=float)
-    ang = cfg.alpha_sl_min - d
-    fy = cfg.dg_y + cfg.l_sl * np.cos(ang)
-    fz = cfg.dg_z + cfg.l_sl * np.sin(ang)
-    ca, sa = np.cos(a), np.sin(a)
-    ey = cfg.dj * ca - cfg.ej * sa
-    ez = -cfg.dj * sa - cfg.ej * ca
-    ry, rz = fy - ey, fz - ez
-    # dF/dd = l_SL (sin(ang), -cos(ang))
-    out = (ry * cfg.l_sl * np.sin(ang) - rz * cfg.l_sl * np.cos(ang)) / np.hypot(ry, rz)
-    return float(out) if out.ndim == 0 else out
-
-
 def link_torque(cfg: Configuration, a, d, strut_force):
     """Torque the actuator applies to hold the link, T_SL = -F dl_Sus/d alpha_SL [N m].
 
@@ -65,8 +46,32 @@ def link_torque(cfg: Configuration, a, d, strut_force):
     float or ndarray
         T_SL [N m], positive along increasing d (module notes).
     """
-    t = -np.asarray(strut_force, dtype=float) * strut_length_rate(cfg, a, d)
+    t = -np.asarray(strut_force, dtype=float) * kin.dl_dd(cfg, a, d)
     return float(t) if np.ndim(t) == 0 else t
+
+
+class MeasuredForceTorque:
+    """Per-step link load from a measured strut force (the rig's actuator model).
+
+    :func:`link_torque` one control step at a time with plain floats, T_SL = -F
+    dl_Sus/d alpha_SL, with dl/d alpha_SL (``kinematics.dl_dd``) tabulated at the
+    equilibrium lower-arm angle (the arm moves about a degree under the bump, dl/dd
+    by ~0.3 % per degree); ``tests/test_link_torque_paths.py`` holds the two equal.
+    Set ``strut_force`` [N] (compression positive) before each control step;
+    :meth:`torque` is the link drive's load ``(x, angle, speed, u) -> T_SL [N m]``
+    (a bound method: a call through ``__call__`` costs ~50 ns more per step).
+    """
+
+    def __init__(self, cfg: Configuration):
+        a = cfg.alpha_la_eq
+        self.dl_dd_table = kin.UniformSpline.of(lambda d: kin.dl_dd(cfg, a, d),
+                                                *kin.TABLE_RANGE, kin.TABLE_POINTS)
+        self._dl_dd_at = self.dl_dd_table.at
+        self.strut_force = 0.0
+
+    def torque(self, x, angle: float, speed: float, u: float) -> float:
+        """T_SL [N m] at link rotation ``angle`` [rad] under ``strut_force``."""
+        return -self.strut_force * self._dl_dd_at(angle)
 
 
 def static_link_torque(cfg: Configuration, d: float | None = None,
@@ -124,19 +129,14 @@ def strut_force_linear(cfg: Configuration, x, u, k_eq: float | None = None,
     link, Figs. 3.11-3.14); None uses the nominal link. See
     ``equivalent_strut_force`` for the other arguments.
     """
-    a = cfg.alpha_la_eq
-    if link_angle is None:
-        r = abs(kin.installation_ratio(cfg, a, cfg.nominal_link))
-    else:
-        la = np.asarray(link_angle, dtype=float)
-        r = np.array([abs(kin.installation_ratio(cfg, a, float(v)))
-                      for v in la.ravel()]).reshape(la.shape)
+    d = cfg.nominal_link if link_angle is None else np.asarray(link_angle, dtype=float)
+    r = np.abs(kin.installation_ratio(cfg, cfg.alpha_la_eq, d))
     return equivalent_strut_force(cfg, x, u, k_eq, c_eq) / r
 
 
-def link_torque_linear(cfg: Configuration, x, u, link_angle, gamma,
+def link_torque_linear(cfg: Configuration, x, u, link_angle, gamma_of,
                        k_eq: float | None = None, c_eq: float | None = None):
-    """Link torque of a linear-model run, T_SL = F* Gamma(alpha_SL) [N m].
+    """Link torque of a linear-model run, T_SL = F* Gamma(alpha_SL) [N m]; vectorised.
 
     Parameters
     ----------
@@ -144,17 +144,47 @@ def link_torque_linear(cfg: Configuration, x, u, link_angle, gamma,
         As in ``equivalent_strut_force``.
     link_angle : float or array
         Link rotation from the minimal state [rad].
-    gamma : callable
-        Gamma(d) [m/rad], e.g. ``kinematics.GammaTable(cfg)``.
+    gamma_of : callable
+        Gamma(d) [m/rad] on arrays, e.g. ``kinematics.gamma_table(cfg)``.
 
     Notes
     -----
     Equivalent to -F dl_Sus/d alpha_SL with F = F*/|R(alpha_SL)| (module notes,
     ``strut_force_linear`` with ``link_angle``); then
     T_SL d(alpha_SL)/dt = F* u when u = Gamma d(alpha_SL)/dt (eq. 3.2).
+    :class:`LinearModelTorque` is the same torque one control step at a time.
     """
-    g = np.asarray(gamma(np.asarray(link_angle, dtype=float)), dtype=float)
+    g = np.asarray(gamma_of(np.asarray(link_angle, dtype=float)), dtype=float)
     return equivalent_strut_force(cfg, x, u, k_eq, c_eq) * g
+
+
+class LinearModelTorque:
+    """Per-step link load of a linear-model run, T_SL = F* Gamma(alpha) [N m].
+
+    :func:`link_torque_linear` one control step at a time with plain floats, with
+    this run's k_eq, c_eq (k R^2 or the full eq. 3.29) and the tabulated Gamma;
+    ``tests/test_link_torque_paths.py`` holds the two equal. :meth:`torque` is the
+    link drive's load ``(x, angle, speed, u) -> T_SL``, x = [x1, x2, dz_s, dz_u]
+    [m, m/s] and u the equivalent actuator speed of the last step [m/s].
+
+    Parameters
+    ----------
+    cfg : Configuration
+    k_eq, c_eq : float
+        Equivalent stiffness [N/m] and damping [N s/m].
+    gamma_table : kinematics.UniformSpline
+        Gamma(d) [m/rad].
+    """
+
+    def __init__(self, cfg: Configuration, k_eq: float, c_eq: float, gamma_table):
+        self.f_static = cfg.m_s * G_ACC
+        self.k_eq, self.c_eq = float(k_eq), float(c_eq)
+        self._gamma_at = gamma_table.at
+
+    def torque(self, x, angle: float, speed: float, u: float) -> float:
+        """T_SL = F* Gamma(angle) [N m], F* = m_s g - k_eq x1 - c_eq (dz_s - u - dz_u)."""
+        return (self.f_static - self.k_eq * x[0] - self.c_eq * (x[2] - u - x[3])) \
+            * self._gamma_at(angle)
 
 
 def _rms(v: np.ndarray) -> float:

@@ -76,21 +76,15 @@ def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = lay.arm_range  # relative to alpha_la_eq
     a_eq = cfg.alpha_la_eq
     grid = a_eq + np.linspace(1.05 * lo, 1.05 * hi, 2001)
-    iz = np.array([kin.wheel_z(cfg, float(a)) for a in grid]) - kin.wheel_z(cfg, a_eq)
+    iz = kin.wheel_z(cfg, grid) - kin.wheel_z(cfg, a_eq)
     order = np.argsort(iz)
     target = -np.asarray(susp_defl, dtype=float)
     a = np.interp(target, iz[order], grid[order])  # clamped beyond 1.05x the travel
     # Beyond the table the arm is past its stop whatever the clamp says.
     outside = (target < iz.min()) | (target > iz.max())
     arm_stop = outside | (a <= a_eq + lo) | (a >= a_eq + hi)
-    d = np.full_like(a, cfg.nominal_link) if link_angle is None else \
-        np.asarray(link_angle, dtype=float)
-    ang = cfg.alpha_sl_min - d
-    fy = cfg.dg_y + cfg.l_sl * np.cos(ang)
-    fz = cfg.dg_z + cfg.l_sl * np.sin(ang)
-    ey = cfg.dj * np.cos(a) - cfg.ej * np.sin(a)
-    ez = -cfg.dj * np.sin(a) - cfg.ej * np.cos(a)
-    length = np.hypot(fy - ey, fz - ez)
+    d = cfg.nominal_link if link_angle is None else np.asarray(link_angle, dtype=float)
+    length = kin.strut_length(cfg, a, d)
     strut_stop = outside | (length <= lay.strut_min) | (length >= lay.strut_max)
     return strut_stop, arm_stop
 
@@ -123,7 +117,7 @@ def simulate_linear(setup) -> Trace:
         # Control every m physics steps (Scenario.control_dt, the rig's rule too),
         # u held in between, as on the rig.
         m = max(1, int(round(scn.control_dt / dt)))
-        drive = LinkDrive(setup, design, lm, m * dt)
+        drive = LinkDrive(setup.drive_spec, cfg, design, lm, m * dt)
         u = 0.0
         for k in range(n):
             S[k] = s

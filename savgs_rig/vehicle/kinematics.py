@@ -16,10 +16,6 @@ import numpy as np
 from savgs_rig.errors import GeometryError
 from savgs_rig.vehicle.configuration import G_ACC, Configuration
 
-# Central-difference step [rad] for the derivatives: truncation error ~h^2 (1e-10
-# relative) and rounding ~eps/h (1e-11): far below every tolerance used.
-_H = 1e-5
-
 
 @dataclass(frozen=True)
 class Points:
@@ -63,28 +59,59 @@ def point_f(cfg: Configuration, d: float) -> np.ndarray:
     return point_g(cfg) + cfg.l_sl * np.array([math.cos(ang), math.sin(ang)])
 
 
-def knuckle_angle(cfg: Configuration, a: float) -> float:
-    """Knuckle angle Theta for lower-arm angle ``a`` (eq. 3.22) [rad].
+def _out(x):
+    """A 0-d result as a float, an array as it is."""
+    return float(x) if np.ndim(x) == 0 else x
+
+
+def _knuckle(cfg: Configuration, a):
+    """Knuckle angle Theta(a) (eq. 3.22) and its exact derivative dTheta/da [rad, -].
+
+    Theta = theta_f - beta - e with beta the angle of the diagonal C->A' (A' = A
+    mirrored in y, as the thesis measures it) and e the knuckle's angle in triangle
+    ABC (cosine rule); both differentiated in closed form. Vectorised over ``a``.
 
     Raises
     ------
     GeometryError
         If triangle ABC cannot be formed (the four-bar does not close).
     """
-    ac_y = cfg.ad * math.cos(a) - cfg.cd_y
-    ac_z = cfg.ad * math.sin(a) + cfg.cd_z
-    ac = math.hypot(ac_y, ac_z)
+    a = np.asarray(a, dtype=float)
+    ca, sa = np.cos(a), np.sin(a)
+    ac_y = cfg.ad * ca - cfg.cd_y
+    ac_z = cfg.ad * sa + cfg.cd_z
+    ac = np.hypot(ac_y, ac_z)
     cos_e = (cfg.ab**2 + ac**2 - cfg.bc**2) / (2.0 * cfg.ab * ac)
-    if not -1.0 <= cos_e <= 1.0:
+    bad = ~(np.abs(cos_e) <= 1.0)
+    if np.any(bad):
+        k = np.flatnonzero(bad)[0]
+        a0, ac0 = float(a.ravel()[k]), float(ac.ravel()[k])
         raise GeometryError(
             f"{cfg.name}: the wishbone loop cannot close at lower-arm angle "
-            f"{math.degrees(a):.3f} deg: |AC| = {ac * 1e3:.4f} mm, knuckle AB = "
+            f"{math.degrees(a0):.3f} deg: |AC| = {ac0 * 1e3:.4f} mm, knuckle AB = "
             f"{cfg.ab * 1e3:.4f} mm and upper arm BC = {cfg.bc * 1e3:.4f} mm "
             f"(need |AB - BC| <= |AC| <= AB + BC)"
         )
-    beta = math.acos(ac_y / ac)
-    e = math.acos(cos_e)
-    return cfg.theta_f - beta - e
+    beta = np.arccos(ac_y / ac)
+    e = np.arccos(cos_e)
+    # d/da of the diagonal; beta = atan2(|ac_z|, ac_y), e = acos(cos_e(|AC|)).
+    dac_y, dac_z = -cfg.ad * sa, cfg.ad * ca
+    dac = (ac_y * dac_y + ac_z * dac_z) / ac
+    dbeta = np.sign(ac_z) * (ac_y * dac_z - ac_z * dac_y) / ac**2
+    dcos_e = (1.0 / cfg.ab - cos_e / ac) * dac
+    de = -dcos_e / np.sqrt(1.0 - cos_e * cos_e)
+    return cfg.theta_f - beta - e, -dbeta - de
+
+
+def knuckle_angle(cfg: Configuration, a):
+    """Knuckle angle Theta for lower-arm angle ``a`` (eq. 3.22) [rad]; vectorised.
+
+    Raises
+    ------
+    GeometryError
+        If triangle ABC cannot be formed (the four-bar does not close).
+    """
+    return _out(_knuckle(cfg, a)[0])
 
 
 def knuckle_axes(theta: float) -> tuple[np.ndarray, np.ndarray]:
@@ -110,9 +137,24 @@ def loop_residual(cfg: Configuration, a: float) -> float:
     return abs(float(np.linalg.norm(p.B - p.C)) - cfg.bc)
 
 
-def strut_length(cfg: Configuration, a: float, d: float) -> float:
-    """Strut length l_Sus = |F - E| (eq. 3.11) [m]."""
-    return float(np.linalg.norm(point_f(cfg, d) - point_e(cfg, a)))
+def _strut(cfg: Configuration, a, d):
+    """F - E (eq. 3.9-3.10) and what its derivatives need; vectorised over a, d.
+
+    Returns (r_y, r_z, |F - E|, ang, cos a, sin a) [m, m, m, rad, -, -] with
+    ang = alpha_SL,min - d the direction of G->F.
+    """
+    a = np.asarray(a, dtype=float)
+    d = np.asarray(d, dtype=float)
+    ang = cfg.alpha_sl_min - d
+    ca, sa = np.cos(a), np.sin(a)
+    ry = cfg.dg_y + cfg.l_sl * np.cos(ang) - (cfg.dj * ca - cfg.ej * sa)
+    rz = cfg.dg_z + cfg.l_sl * np.sin(ang) - (-cfg.dj * sa - cfg.ej * ca)
+    return ry, rz, np.hypot(ry, rz), ang, ca, sa
+
+
+def strut_length(cfg: Configuration, a, d):
+    """Strut length l_Sus = |F - E| (eq. 3.11) [m]; vectorised over ``a``, ``d``."""
+    return _out(_strut(cfg, a, d)[2])
 
 
 def wheel_centre(cfg: Configuration, a: float) -> np.ndarray:
@@ -122,38 +164,50 @@ def wheel_centre(cfg: Configuration, a: float) -> np.ndarray:
     return point_a(cfg, a) + cfg.ai_y * yp - cfg.ai_z * zp
 
 
-def wheel_z(cfg: Configuration, a: float) -> float:
-    """Wheel-centre height I_z (eq. 3.17) [m]."""
-    return float(wheel_centre(cfg, a)[1])
+def wheel_z(cfg: Configuration, a):
+    """Wheel-centre height I_z (eq. 3.17) [m]; vectorised over ``a``."""
+    theta = _knuckle(cfg, a)[0]
+    return _out(-cfg.ad * np.sin(a) + cfg.ai_y * np.sin(theta) - cfg.ai_z * np.cos(theta))
 
 
-def _diff(f, x: float, h: float = _H) -> float:
-    return (f(x + h) - f(x - h)) / (2.0 * h)
+# The derivatives below are exact (closed form, vectorised); tests/test_kinematics.py
+# checks each against a central difference of the positions.
+
+def dl_da(cfg: Configuration, a, d):
+    """dl_Sus/d alpha_LA (eq. 3.15) [m/rad]: -(F - E) . dE/da / |F - E|."""
+    ry, rz, length, _, ca, sa = _strut(cfg, a, d)
+    de_y, de_z = -cfg.dj * sa - cfg.ej * ca, -cfg.dj * ca + cfg.ej * sa
+    return _out(-(ry * de_y + rz * de_z) / length)
 
 
-def dl_da(cfg: Configuration, a: float, d: float) -> float:
-    """dl_Sus/d alpha_LA (eq. 3.15) [m/rad]."""
-    return _diff(lambda x: strut_length(cfg, x, d), a)
+def dl_dd(cfg: Configuration, a, d):
+    """dl_Sus/d alpha_SL (eq. 3.13) [m/rad]: (F - E) . dF/dd / |F - E|.
+
+    dF/dd = l_SL (sin ang, -cos ang) with ang = alpha_SL,min - d (eq. 3.9).
+    """
+    ry, rz, length, ang, _, _ = _strut(cfg, a, d)
+    return _out(cfg.l_sl * (ry * np.sin(ang) - rz * np.cos(ang)) / length)
 
 
-def dl_dd(cfg: Configuration, a: float, d: float) -> float:
-    """dl_Sus/d alpha_SL (eq. 3.13) [m/rad]."""
-    return _diff(lambda x: strut_length(cfg, a, x), d)
+def diz_da(cfg: Configuration, a):
+    """dI_z/d alpha_LA (eq. 3.18) [m/rad], through the knuckle's dTheta/da."""
+    theta, dtheta = _knuckle(cfg, a)
+    return _out(-cfg.ad * np.cos(a)
+                + (cfg.ai_y * np.cos(theta) + cfg.ai_z * np.sin(theta)) * dtheta)
 
 
-def diz_da(cfg: Configuration, a: float) -> float:
-    """dI_z/d alpha_LA (eq. 3.18) [m/rad]."""
-    return _diff(lambda x: wheel_z(cfg, x), a)
-
-
-def installation_ratio(cfg: Configuration, a: float, d: float) -> float:
+def installation_ratio(cfg: Configuration, a, d):
     """Signed installation ratio R = dl_Sus/dI_z (eq. 3.6) [-]; negative here."""
-    return dl_da(cfg, a, d) / diz_da(cfg, a)
+    return _out(np.asarray(dl_da(cfg, a, d)) / diz_da(cfg, a))
 
 
-def gamma(cfg: Configuration, a: float, d: float) -> float:
-    """Link transmission Gamma = (dl_Sus/d alpha_SL)/R (eq. 3.26) [m/rad]."""
-    return dl_dd(cfg, a, d) / installation_ratio(cfg, a, d)
+def gamma(cfg: Configuration, a, d):
+    """Link transmission Gamma = (dl_Sus/d alpha_SL)/R (eq. 3.26) [m/rad].
+
+    The package's one Gamma: exact derivatives, vectorised over ``a`` and ``d``;
+    every table of it is :func:`gamma_table` of this function.
+    """
+    return _out(np.asarray(dl_dd(cfg, a, d)) / installation_ratio(cfg, a, d))
 
 
 def c_eq(cfg: Configuration, a: float, d: float) -> float:
@@ -176,14 +230,13 @@ def k_eq_full(cfg: Configuration, a: float, d: float) -> float:
 
     k_eq = k R^2 - F dR/dI_z with F the compressive strut force and R signed:
     the strut's potential V = k (l - l0)^2 / 2 has d2V/dI_z^2 = k R^2 +
-    k (l - l0) dR/dI_z, and k (l - l0) = -F.
+    k (l - l0) dR/dI_z, and k (l - l0) = -F. dR/d alpha_LA is a central difference
+    of the exact R (step 1e-4 rad: truncation ~1e-8 relative, rounding ~1e-12).
     """
     f_comp = static_strut_force(cfg, a, d)
-
-    def r_of_iz(x: float) -> float:
-        return installation_ratio(cfg, x, d)
-
-    dr_dIz = _diff(r_of_iz, a, 1e-4) / diz_da(cfg, a)
+    h = 1e-4
+    r_minus, r_plus = installation_ratio(cfg, np.array([a - h, a + h]), d)
+    dr_dIz = (r_plus - r_minus) / (2.0 * h) / diz_da(cfg, a)
     return k_eq_simple(cfg, a, d) - f_comp * dr_dIz
 
 
@@ -227,8 +280,7 @@ def fit_gamma_polynomial(cfg: Configuration, a: float | None = None, degree: int
     """
     a = cfg.alpha_la_static if a is None else a
     d = np.linspace(0.0, math.pi, n)
-    g = np.array([gamma(cfg, a, x) for x in d]) * 1e3
-    return np.polyfit(d, g, degree)
+    return np.polyfit(d, gamma(cfg, a, d) * 1e3, degree)
 
 
 # Thesis eq. 3.27-3.28 [mm/rad], d in rad, highest power first.
@@ -238,64 +290,135 @@ THESIS_GAMMA_POLYNOMIAL = {
 }
 
 
-def gamma_on_grid(cfg: Configuration, a: float, d) -> np.ndarray:
-    """Gamma(a, d) for an array of link rotations ``d`` at one arm angle [m/rad].
+class UniformSpline:
+    """A cubic spline through samples on a uniform grid: the package's one interpolant.
 
-    Closed-form derivatives (eq. 3.13, 3.15) with dI_z/d alpha_LA numerically:
-    the same quantity as :func:`gamma`, vectorised over ``d`` for the tables.
-    """
-    d = np.asarray(d, dtype=float)
-    ang = cfg.alpha_sl_min - d
-    fy = cfg.dg_y + cfg.l_sl * np.cos(ang)
-    fz = cfg.dg_z + cfg.l_sl * np.sin(ang)
-    e = point_e(cfg, a)
-    ry, rz = fy - e[0], fz - e[1]
-    length = np.hypot(ry, rz)
-    # dF/dd = l_SL (sin ang, -cos ang); dE/da = (-DJ sin a - EJ cos a, -DJ cos a + EJ sin a)
-    dl_dd_v = cfg.l_sl * (ry * np.sin(ang) - rz * np.cos(ang)) / length
-    ca, sa = math.cos(a), math.sin(a)
-    de_y, de_z = -cfg.dj * sa - cfg.ej * ca, -cfg.dj * ca + cfg.ej * sa
-    dl_da_v = -(ry * de_y + rz * de_z) / length
-    return dl_dd_v * diz_da(cfg, a) / dl_da_v
+    Every table of a function of the link angle (Gamma, the actuator stroke,
+    dl_Sus/d alpha_SL) is one of these. Two paths from the same coefficients:
+    ``at(x)`` evaluates one point with plain floats (the control step's path: no
+    numpy call), ``__call__`` evaluates an array with numpy (equal to ``at`` to
+    rounding, ``tests/test_uniform_spline.py``). Not-a-knot cubic (scipy's
+    CubicSpline); outside [lo, hi] the end pieces extrapolate.
 
-
-class GammaTable:
-    """Gamma(d) at a fixed lower-arm angle, tabulated and interpolated for speed.
-
-    The controller and the SAVGS block call Gamma every control step; the exact
-    function costs a few kinematic solves, so it is tabulated once on a fine grid
-    (cubic spline; interpolation error below 1e-9 m/rad on 2001 points).
+    Parameters
+    ----------
+    lo, hi : float
+        Grid ends [rad].
+    values : array_like
+        Samples at ``numpy.linspace(lo, hi, len(values))`` (at least 4, finite).
     """
 
-    def __init__(self, cfg: Configuration, a: float | None = None, n: int = 2001,
-                 d_range: tuple[float, float] = (-0.2, math.pi + 0.2)):
+    def __init__(self, lo: float, hi: float, values):
         from scipy.interpolate import CubicSpline
 
-        self.a = cfg.alpha_la_eq if a is None else a
-        self.d = np.linspace(d_range[0], d_range[1], n)
-        self.values = gamma_on_grid(cfg, self.a, self.d)
-        self._spline = CubicSpline(self.d, self.values)
-        self._dspline = self._spline.derivative()
+        v = np.asarray(values, dtype=float)
+        if v.ndim != 1 or v.size < 4 or not np.all(np.isfinite(v)):
+            raise ValueError(f"a table needs >= 4 finite samples in a row; found shape "
+                             f"{v.shape} with {int(np.sum(~np.isfinite(v)))} non-finite")
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"a table's grid needs lo < hi; found [{lo}, {hi}]")
+        self.lo, self.hi = float(lo), float(hi)
+        self.grid = np.linspace(self.lo, self.hi, v.size)
+        self.values = v
+        self.spline = CubicSpline(self.grid, v)
+        self.h = (self.hi - self.lo) / (v.size - 1)
+        self.inv_h = 1.0 / self.h
+        self.last = v.size - 2          # the last piece's index
+        self._top = float(self.last)    # (a float: float-to-float compares are faster)
+        self._coef = self.spline.c      # shape (4, n - 1), highest power first
+        self._c3, self._c2, self._c1, self._c0 = (self._coef[k].tolist() for k in range(4))
+        self._x = self.grid[:-1].tolist()   # each piece's left node
 
-    def __call__(self, d):
-        return self._spline(d)
+    @classmethod
+    def of(cls, f, lo: float, hi: float, n: int) -> UniformSpline:
+        """Tabulate ``f`` on ``n`` points over [lo, hi]; ``f`` vectorised or scalar."""
+        x = np.linspace(lo, hi, n)
+        try:
+            y = np.asarray(f(x), dtype=float).reshape(x.shape)
+        except (TypeError, ValueError):
+            y = np.array([float(f(float(v))) for v in x])
+        if not np.all(np.isfinite(y)):
+            raise ValueError(f"the function must be finite on [{lo}, {hi}] to be "
+                             f"tabulated; found {int(np.sum(~np.isfinite(y)))} non-finite values")
+        return cls(lo, hi, y)
 
-    def derivative(self, d):
-        return self._dspline(d)
+    def at(self, x: float) -> float:
+        """Value at one point ``x`` (plain floats; the per-step path)."""
+        s = (x - self.lo) * self.inv_h
+        if s > 0.0:
+            i = int(s) if s < self._top else self.last
+        else:
+            i = 0                  # below the grid, and NaN (which stays NaN)
+        t = x - self._x[i]
+        return ((self._c3[i] * t + self._c2[i]) * t + self._c1[i]) * t + self._c0[i]
+
+    def _piece(self, x):
+        x = np.asarray(x, dtype=float)
+        s = (x - self.lo) * self.inv_h
+        i = np.where(s > 0.0, np.minimum(s, self._top), 0.0).astype(np.intp)
+        return x, i, x - self.grid[i]
+
+    def __call__(self, x):
+        """Values at ``x`` (array or float; numpy, the same pieces as :meth:`at`)."""
+        x, i, t = self._piece(x)
+        c = self._coef
+        return _out(((c[0, i] * t + c[1, i]) * t + c[2, i]) * t + c[3, i])
+
+    def derivative(self, x):
+        """First derivative at ``x`` (array or float)."""
+        x, i, t = self._piece(x)
+        c = self._coef
+        return _out((3.0 * c[0, i] * t + 2.0 * c[1, i]) * t + c[2, i])
+
+    def integral_from(self, x0: float) -> UniformSpline:
+        """The table of int_{x0}^{x} of this spline, on the same grid.
+
+        The node values are the spline's exact integral (a quartic per piece).
+        """
+        anti = self.spline.antiderivative()
+        return UniformSpline(self.lo, self.hi, anti(self.grid) - anti(x0))
 
 
-def actuator_stroke(cfg: Configuration, d, a: float | None = None, n: int = 2001):
-    """Equivalent actuator stroke z_s - z_a for link rotation ``d`` [m].
+# Tables of functions of the link rotation d: the widest link range (case 2,
+# 0-180 deg) with a margin for the end stops [rad], and the number of points
+# (spacing 0.87 mrad: the cubic's interpolation error on Gamma is ~1e-16 m/rad).
+TABLE_RANGE = (-0.2, math.pi + 0.2)
+TABLE_POINTS = 4097
+
+
+def gamma_table(cfg: Configuration, a: float | None = None) -> UniformSpline:
+    """Gamma(d) [m/rad] at lower-arm angle ``a`` (default: the equilibrium), tabulated.
+
+    The controller, the SAVGS block and the link drive read Gamma every control
+    step; :func:`gamma` costs numpy calls, so they read this table of it
+    (:data:`TABLE_RANGE`, :data:`TABLE_POINTS`).
+    """
+    a = cfg.alpha_la_eq if a is None else a
+    return UniformSpline.of(lambda d: gamma(cfg, a, d), *TABLE_RANGE, TABLE_POINTS)
+
+
+def stroke_table(cfg: Configuration) -> UniformSpline:
+    """The equivalent actuator stroke z_s - z_a as a function of the link rotation [m].
 
     u = dz_s - dz_a = Gamma(d) dd/dt (eq. 3.25), so z_s - z_a is the integral of
-    Gamma from the nominal link angle to ``d`` (quasi-static, SPEC section 2),
-    with Gamma tabulated at lower-arm angle ``a`` (default: the equilibrium).
-    Trapezoidal on ``n`` points over [-0.2, pi + 0.2] rad; vectorised over ``d``.
+    Gamma from the nominal link angle to d (quasi-static, SPEC section 2).
+
+    One arm angle: Gamma is taken at the equilibrium lower-arm angle alpha_la_eq,
+    the point the linear model (and so the controller's design and its state x1 =
+    z_a - z_u) is linearised at. The rig's controller forms its state with this
+    table and the rig's trace reports x1 with it, so the state the controller acts
+    on and the strut deflection reported are one quantity. (Gamma changes by about
+    0.3 % per degree of arm; the rig settles within 1e-6 rad of alpha_la_eq.)
     """
-    g = GammaTable(cfg, a, n=n)
-    cum = np.concatenate(([0.0], np.cumsum(0.5 * (g.values[1:] + g.values[:-1])
-                                           * np.diff(g.d))))
-    return np.interp(d, g.d, cum - np.interp(cfg.nominal_link, g.d, cum))
+    return gamma_table(cfg).integral_from(cfg.nominal_link)
+
+
+def actuator_stroke(cfg: Configuration, d):
+    """Equivalent actuator stroke z_s - z_a for link rotation ``d`` [m]; vectorised.
+
+    :func:`stroke_table` (the one definition) evaluated at ``d``.
+    """
+    return stroke_table(cfg)(d)
 
 
 @dataclass(frozen=True)

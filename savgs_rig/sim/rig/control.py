@@ -9,10 +9,12 @@ actuator stroke is z_s - z_a = int_{alpha_nom}^{alpha} Gamma(d) dd and
     x1 = z_a - z_u = (z_s - z_u) - int_{alpha_nom}^{alpha} Gamma(d) dd.
 
 With the link locked (passive) x1 is the body-to-wheel travel, as in the linear
-model. Gamma is tabulated at the equilibrium lower-arm angle (it changes by
-about 0.3 % per degree of arm, and the arm moves by about 1 degree under the
-bump), so x1 agrees with the strut's own deflection over the installation
-ratio, (l - l_0)/|R|, to second order (``tests/test_active.py``).
+model. Gamma is taken at the equilibrium lower-arm angle
+(``kinematics.stroke_table``, the one definition of the stroke, which the rig's
+trace reports its strut deflection with too; Gamma changes by about 0.3 % per
+degree of arm, and the arm moves by about 1 degree under the bump), so x1
+agrees with the strut's own deflection over the installation ratio,
+(l - l_0)/|R|, to second order (``tests/test_active.py``).
 
 The chain after that (controller, SAVGS block, actuator model) is the same
 :class:`~savgs_rig.control.link_drive.LinkDrive` the linear runs use; the rig then moves
@@ -24,7 +26,8 @@ to the link hinge (``multibody``: the armature's reaction, inertia and constrain
 terms included), positive along increasing link rotation; the power is that
 torque times the link speed, positive when the actuator delivers power to the link.
 
-The per-step work is plain float arithmetic on uniform tables (no numpy calls):
+The per-step work is plain float arithmetic on uniform tables
+(``kinematics.UniformSpline.at``, no numpy calls):
 the control call has to cost less than a physics step (``bench_active``).
 """
 
@@ -34,70 +37,24 @@ import math
 
 import numpy as np
 
-from savgs_rig.control.design import design_for
-from savgs_rig.control.link_drive import ControllerFault, LinkDrive
+from savgs_rig.control.design import DesignSpec, design_for
+from savgs_rig.control.link_drive import ControllerFault, DriveSpec, LinkDrive
 from savgs_rig.errors import RunError
-from savgs_rig.hardware.link_load import link_stats, strut_length_rate
+from savgs_rig.hardware.link_load import MeasuredForceTorque, link_stats
 from savgs_rig.model.linear_model import build_linear_model
 from savgs_rig.vehicle import kinematics as kin
-
-# Link-angle tables span the widest range (case 2, 0-180 deg) with a margin for
-# the link's end stops [rad].
-_TABLE_LO, _TABLE_HI = -0.2, math.pi + 0.2
-_TABLE_POINTS = 8193  # spacing 0.41 mrad: linear interpolation errs < 1e-10 m
+from savgs_rig.vehicle.configuration import Configuration
 
 
-class UniformTable:
-    """Linear interpolation of samples on a uniform grid, with plain floats.
+def measured_state(meas: dict, stroke_at) -> tuple[float, float, float, float]:
+    """x = [z_a - z_u, z_u - z_r, dz_s, dz_u] from the rig's measurements [m, m/s].
 
-    Parameters
-    ----------
-    lo, hi : float
-        Grid ends [rad].
-    values : array_like
-        Samples at ``numpy.linspace(lo, hi, len(values))``.
-
-    Outside [lo, hi] the end segments are extrapolated linearly.
+    ``stroke_at(link_angle)`` is z_s - z_a [m] (``kinematics.stroke_table``), so
+    x1 = (z_s - z_u) - (z_s - z_a).
     """
-
-    def __init__(self, lo: float, hi: float, values):
-        v = np.asarray(values, dtype=float)
-        if v.ndim != 1 or v.size < 2 or not np.all(np.isfinite(v)):
-            raise ValueError(f"table needs >= 2 finite samples; found shape {v.shape}")
-        self.lo = float(lo)
-        self.h = (float(hi) - self.lo) / (v.size - 1)
-        self.inv_h = 1.0 / self.h
-        self.last = v.size - 2
-        self.v = v.tolist()
-        self.dv = np.diff(v).tolist()
-
-    def __call__(self, x: float) -> float:
-        s = (x - self.lo) * self.inv_h
-        i = int(s) if s > 0.0 else 0
-        if i > self.last:
-            i = self.last
-        return self.v[i] + (s - i) * self.dv[i]
-
-
-def stroke_table(cfg, a: float | None = None, n: int = _TABLE_POINTS):
-    """Grid and cumulative integral of Gamma(d) dd from the nominal link angle [m].
-
-    Parameters
-    ----------
-    cfg : Configuration
-    a : float, optional
-        Lower-arm angle at which Gamma is tabulated [rad] (default: equilibrium).
-    n : int
-        Grid points on [-0.2, pi + 0.2] rad.
-
-    Returns
-    -------
-    grid : ndarray  [rad]
-    stroke : ndarray  [m]
-        z_s - z_a for the link at ``grid``: int_{nominal}^{d} Gamma.
-    """
-    grid = np.linspace(_TABLE_LO, _TABLE_HI, n)
-    return grid, kin.actuator_stroke(cfg, grid, a, n=n)
+    z_u = meas["z_u"]
+    return (meas["z_s"] - z_u - stroke_at(meas["link_angle"]), z_u - meas["z_r"],
+            meas["dz_s"], meas["dz_u"])
 
 
 class RigController:
@@ -105,53 +62,53 @@ class RigController:
 
     Parameters
     ----------
-    setup : runner.Setup
-        The scenario (controller weights, cut-off, range, actuator, control_dt_s).
+    cfg : Configuration
+    drive : DriveSpec
+        The link drive (range, cut-off, actuator, command speed limit, nominal).
+    design : DesignSpec
+        The controller design (``control.design.design_for``).
+    control_dt : float
+        Control period [s]: a whole multiple of ``timestep``.
+    timestep : float
+        The rig's physics step [s].
+    k_eq_form : str
+        The linear model's equivalent stiffness (``build_linear_model``).
 
     Attributes
     ----------
     dt : float
-        Control period [s] (``controller.control_dt_s``, default 1 ms or the
-        physics step if that is longer), a whole multiple of the physics step.
+        Control period [s].
     drive : LinkDrive
         Controller, SAVGS block and actuator model.
     """
 
-    def __init__(self, setup):
-        scn, cfg = setup.scenario, setup.cfg
+    def __init__(self, cfg: Configuration, drive: DriveSpec, design: DesignSpec, *,
+                 control_dt: float, timestep: float, k_eq_form: str):
         self.cfg = cfg
-        self.dt = scn.control_dt
-        ratio = self.dt / scn.timestep_s
+        self.dt = control_dt
+        ratio = self.dt / timestep
         if abs(ratio - round(ratio)) > 1e-9:
             raise RunError(f"controller.control_dt_s ({self.dt}) must be a whole multiple of "
-                           f"timestep_s ({scn.timestep_s})")
-        self.lm = build_linear_model(setup.cfg, k_eq_form=setup.scenario.k_eq_form)
-        self.design = design_for(setup.design_spec, self.lm)
-        grid, stroke = stroke_table(cfg)
-        self._stroke = UniformTable(grid[0], grid[-1], stroke)
-        # dl/d alpha at the equilibrium arm angle, for the actuator model's load.
-        self._dl = UniformTable(grid[0], grid[-1],
-                                strut_length_rate(cfg, cfg.alpha_la_eq, grid))
-        self._strut_force = 0.0
-        self.drive = LinkDrive(setup, self.design, self.lm, self.dt,
-                               load_torque=self._load_torque)
-        self._k = 0
+                           f"timestep_s ({timestep})")
+        self.lm = build_linear_model(cfg, k_eq_form=k_eq_form)
+        self.design = design_for(design, self.lm)
+        self.stroke_table = kin.stroke_table(cfg)
+        self._stroke_at = self.stroke_table.at
+        # The actuator model's load: the rig's measured strut force through eq. 3.3.
+        self._load = MeasuredForceTorque(cfg)
+        self.drive = LinkDrive(drive, cfg, self.design, self.lm, self.dt,
+                               load_torque=self._load.torque)
+        self._steps = 0  # control steps taken
         self.times: list[float] = []
         self.states: list[tuple] = []
 
-    def _load_torque(self, x, angle, speed, u) -> float:
-        # T_SL = -F dl/d alpha (eq. 3.3), F the rig's measured compressive strut force.
-        return -self._strut_force * self._dl(angle)
-
     def stroke(self, link_angle: float) -> float:
         """Actuator stroke z_s - z_a = int Gamma from nominal to ``link_angle`` [m]."""
-        return self._stroke(link_angle)
+        return self._stroke_at(link_angle)
 
     def state(self, meas: dict) -> tuple[float, float, float, float]:
         """x = [z_a - z_u, z_u - z_r, dz_s, dz_u] from the rig's measurements [m, m/s]."""
-        z_u = meas["z_u"]
-        return (meas["z_s"] - z_u - self._stroke(meas["link_angle"]), z_u - meas["z_r"],
-                meas["dz_s"], meas["dz_u"])
+        return measured_state(meas, self._stroke_at)
 
     def update(self, t: float, meas: dict) -> float:
         """One control step: the link angle to reach at ``t + dt`` [rad].
@@ -162,19 +119,17 @@ class RigController:
             A non-finite measured state, command or link angle (a RunError: the
             CLI exits with status 1 and says when).
         """
-        z_u = meas["z_u"]
-        x = (meas["z_s"] - z_u - self._stroke(meas["link_angle"]), z_u - meas["z_r"],
-             meas["dz_s"], meas["dz_u"])
+        x = measured_state(meas, self._stroke_at)
         if not math.isfinite(x[0] + x[1] + x[2] + x[3]):  # NaN or inf in any of them
             raise ControllerFault(f"the rig's measured state x = {x} is not finite at "
                                   f"t = {t:.6f} s; refusing to control on it")
-        self._strut_force = meas["strut_force"]
+        self._load.strut_force = meas["strut_force"]
         drive = self.drive
-        drive.step(x, self._k)
-        self._k += 1
+        drive.step(x, self._steps)
+        self._steps += 1
         self.times.append(t)
         self.states.append(x)
-        angle = drive._angle
+        angle = drive.link_angle
         if not math.isfinite(angle):
             raise ControllerFault(f"the link drive returned angle {angle} at t = {t:.6f} s; "
                                   f"refusing to apply it")
@@ -196,8 +151,7 @@ class RigController:
         tc = np.asarray(self.times)
         idx = np.clip(np.searchsorted(tc, trace.t + 1e-12, side="right") - 1, 0, len(tc) - 1)
         trace.u_star = a["u_star"][idx]
-        gam = kin.GammaTable(self.cfg)
-        trace.u = gam(trace.link_angle) * trace.link_speed
+        trace.u = self.drive.gamma_table(trace.link_angle) * trace.link_speed
         trace.link_angle_cmd = a["link_angle_cmd"][idx]
         limits = getattr(self.drive.actuator, "limits", None)
         stats = link_stats(trace.link_angle, trace.link_speed, trace.link_torque, limits,

@@ -614,7 +614,7 @@ def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exc
         # Power the drive delivers to the link (positive: the actuator drives the
         # suspension; negative: the strut drives the actuator), link_load's convention.
         trace.link_power = torque * trace.link_speed
-        stroke = actuator_stroke(cfg, trace.link_angle, eq.lower_arm_angle)
+        stroke = actuator_stroke(cfg, trace.link_angle)  # the controller's x1 (one arm angle)
         trace.strut_defl = trace.susp_defl - stroke
     if record_poses:
         trace.bodies = _poses(rig, pos_buf[:, pose_ids], quat_buf[:, pose_ids],
