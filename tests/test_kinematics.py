@@ -141,3 +141,40 @@ def test_strut_coefficients_from_thesis_tables():
     assert mean == pytest.approx(42.265, abs=0.002)
     assert C1.k_sus == pytest.approx(strut_stiffness_from_test(), abs=0.005)
     assert C1.c_sus == pytest.approx(mean, abs=0.01)  # Table 3.1 rounds to 42.26
+
+
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_exact_derivatives_against_central_differences(name):
+    # The closed forms (eq. 3.13, 3.15, 3.18 through dTheta/da, and Gamma = dl/dd / R)
+    # against central differences of the positions (strut_length, wheel_z,
+    # knuckle_angle) with step 1e-5 rad: truncation ~h^2 f'''/6 ~ 1e-12 and rounding
+    # ~eps |f| / h ~ 1e-12 m/rad; tolerance 1e-9 of each derivative's scale.
+    cfg = CFGS[name]
+    h = 1e-5
+    rng = np.random.default_rng(7)
+    a = rng.uniform(cfg.alpha_la_max_defl, cfg.alpha_la_static + 0.05, 30)
+    d = rng.uniform(0.0, math.pi, 30)
+
+    def cd(f, x):
+        return (f(x + h) - f(x - h)) / (2 * h)
+
+    fd_dl_dd = cd(lambda x: kin.strut_length(cfg, a, x), d)
+    fd_dl_da = cd(lambda x: kin.strut_length(cfg, x, d), a)
+    fd_diz = cd(lambda x: kin.wheel_z(cfg, x), a)
+    fd_theta = cd(lambda x: kin.knuckle_angle(cfg, x), a)
+    np.testing.assert_allclose(kin.dl_dd(cfg, a, d), fd_dl_dd, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(kin.dl_da(cfg, a, d), fd_dl_da, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(kin.diz_da(cfg, a), fd_diz, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(kin._knuckle(cfg, a)[1], fd_theta, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(kin.gamma(cfg, a, d), fd_dl_dd * fd_diz / fd_dl_da,
+                               rtol=0, atol=1e-11)
+    # vectorised and scalar calls are the same numbers
+    for ai, di, g in zip(a, d, kin.gamma(cfg, a, d), strict=True):
+        got = kin.gamma(cfg, float(ai), float(di))
+        assert type(got) is float and got == pytest.approx(g, rel=1e-14, abs=1e-18)
+
+
+def test_vectorised_knuckle_refuses_a_loop_that_cannot_close():
+    bad = C1.with_changes(bc=0.02)
+    with pytest.raises(kin.GeometryError, match="upper arm BC = 20.0000 mm"):
+        kin.gamma(bad, np.array([bad.alpha_la_eq, 0.0]), bad.nominal_link)
