@@ -190,7 +190,10 @@ def test_weight_grid_matches_exact_rms():
 
 def test_bump_grid_matches_single_simulation():
     # The batched bump simulation against simulate_lti of one loop (FOH, same dt):
-    # rms and peaks to 1e-9 relative; the selection honours its constraints.
+    # rms and peaks to 1e-8 relative (they agree to 1e-10..3e-9 at the
+    # (1e-5, 1, 1e5) design, the spread set by the 1e-11 digits of k_eq and c_eq:
+    # measured by perturbing k_sus, c_sus by 3e-11); the selection honours its
+    # constraints.
     from savgs_rig.model.roads import CamBump
 
     lm = LM["C1"]
@@ -208,9 +211,9 @@ def test_bump_grid_matches_single_simulation():
         run = L.simulate_lti(loop, road.velocity(t), 1e-3, hold="foh")
         for k in ("body_acc", "susp_defl", "tyre_defl", "link_speed"):
             ref = np.sqrt(np.mean(run.outputs[k] ** 2))
-            assert g.rms[k][i, j] == pytest.approx(ref, rel=1e-9), k
+            assert g.rms[k][i, j] == pytest.approx(ref, rel=1e-8, abs=0.0), k
         assert g.peak_link_speed[i, j] == pytest.approx(
-            np.max(np.abs(run.outputs["link_speed"])), rel=1e-9)
+            np.max(np.abs(run.outputs["link_speed"])), rel=1e-8)
     # Every active design here moves the body-to-wheel travel 7-11 times more than
     # passive (rms susp_defl 0.36-0.58 mm against 0.050 mm): none is feasible.
     assert np.all(g.rms["susp_defl"][g.stable] > 5 * g.passive["susp_defl"])

@@ -380,10 +380,12 @@ class UniformSpline:
 
 
 # Tables of functions of the link rotation d: the widest link range (case 2,
-# 0-180 deg) with a margin for the end stops [rad], and the number of points
-# (spacing 0.87 mrad: the cubic's interpolation error on Gamma is ~1e-16 m/rad).
+# 0-180 deg) with a margin for the end stops [rad], and the number of points:
+# spacing h = 3.3 mrad, so the cubic's error 5/384 h^4 max|f^(4)| is ~1e-14 of
+# each table's scale (tests/test_uniform_spline.py), and a table holds ~0.2 MB
+# (the rig's controller holds three).
 TABLE_RANGE = (-0.2, math.pi + 0.2)
-TABLE_POINTS = 4097
+TABLE_POINTS = 1025
 
 
 def gamma_table(cfg: Configuration, a: float | None = None) -> UniformSpline:
