@@ -56,7 +56,7 @@ class MeasuredForceTorque:
     :func:`link_torque` one control step at a time with plain floats, T_SL = -F
     dl_Sus/d alpha_SL, with dl/d alpha_SL (``kinematics.dl_dd``) tabulated at the
     equilibrium lower-arm angle (the arm moves about a degree under the bump, dl/dd
-    by ~0.3 % per degree); ``tests/test_link_torque_paths.py`` holds the two equal.
+    by ~0.3 % per degree); ``tests/test_mutants_link_load.py`` holds the two equal.
     Set ``strut_force`` [N] (compression positive) before each control step;
     :meth:`torque` is the link drive's load ``(x, angle, speed, u) -> T_SL [N m]``
     (a bound method: a call through ``__call__`` costs ~50 ns more per step).
@@ -163,7 +163,7 @@ class LinearModelTorque:
 
     :func:`link_torque_linear` one control step at a time with plain floats, with
     this run's k_eq, c_eq (k R^2 or the full eq. 3.29) and the tabulated Gamma;
-    ``tests/test_link_torque_paths.py`` holds the two equal. :meth:`torque` is the
+    ``tests/test_mutants_link_load.py`` holds the two equal. :meth:`torque` is the
     link drive's load ``(x, angle, speed, u) -> T_SL``, x = [x1, x2, dz_s, dz_u]
     [m, m/s] and u the equivalent actuator speed of the last step [m/s].
 

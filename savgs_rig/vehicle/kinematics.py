@@ -297,7 +297,7 @@ class UniformSpline:
     dl_Sus/d alpha_SL) is one of these. Two paths from the same coefficients:
     ``at(x)`` evaluates one point with plain floats (the control step's path: no
     numpy call), ``__call__`` evaluates an array with numpy (equal to ``at`` to
-    rounding, ``tests/test_uniform_spline.py``). Not-a-knot cubic (scipy's
+    rounding, ``tests/test_kinematics.py``). Not-a-knot cubic (scipy's
     CubicSpline); outside [lo, hi] the end pieces extrapolate.
 
     Parameters
@@ -382,7 +382,7 @@ class UniformSpline:
 # Tables of functions of the link rotation d: the widest link range (case 2,
 # 0-180 deg) with a margin for the end stops [rad], and the number of points:
 # spacing h = 3.3 mrad, so the cubic's error 5/384 h^4 max|f^(4)| is ~1e-14 of
-# each table's scale (tests/test_uniform_spline.py), and a table holds ~0.2 MB
+# each table's scale (tests/test_kinematics.py), and a table holds ~0.2 MB
 # (the rig's controller holds three).
 TABLE_RANGE = (-0.2, math.pi + 0.2)
 TABLE_POINTS = 1025
