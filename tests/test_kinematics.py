@@ -244,3 +244,18 @@ def test_gamma_table_is_the_exact_gamma_on_the_shared_grid():
     np.testing.assert_array_equal(tab.values, kin.gamma(C1, C1.alpha_la_eq, tab.grid))
     d = np.random.default_rng(5).uniform(0.0, math.pi, 500)
     assert np.max(np.abs(tab(d) - kin.gamma(C1, C1.alpha_la_eq, d))) < 1e-12
+
+
+def test_both_paths_are_scipys_not_a_knot_spline_on_every_piece():
+    # random (rough) samples: every piece, the first and the last included, is
+    # scipy's CubicSpline through them (an independent evaluation), to rounding
+    from scipy.interpolate import CubicSpline
+
+    rng = np.random.default_rng(8)
+    v = rng.normal(0.0, 1.0, 33)
+    tab = kin.UniformSpline(0.5, 2.5, v)
+    ref = CubicSpline(np.linspace(0.5, 2.5, 33), v)
+    x = np.concatenate([rng.uniform(0.5, 2.5, 500), [0.5, 2.5, 2.5 - 1e-9, 0.5 + 1e-9]])
+    np.testing.assert_allclose(tab(x), ref(x), rtol=0, atol=1e-12)
+    np.testing.assert_allclose([tab.at(float(u)) for u in x], ref(x), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tab.derivative(x), ref(x, 1), rtol=0, atol=1e-10)
