@@ -16,6 +16,8 @@ import pytest
 
 from savgs_rig.hardware.actuators import ActuatorLimits
 from savgs_rig.hardware.link_load import (
+    LinearModelTorque,
+    MeasuredForceTorque,
     equivalent_strut_force,
     link_power,
     link_stats,
@@ -23,7 +25,6 @@ from savgs_rig.hardware.link_load import (
     link_torque_linear,
     static_link_torque,
     strut_force_linear,
-    strut_length_rate,
 )
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import C1, C2, G_ACC
@@ -36,13 +37,16 @@ KEYS = {"angle_min_rad", "angle_max_rad", "speed_peak_rad_per_s", "speed_rms_rad
 @pytest.mark.parametrize("cfg", [C1, C2])
 def test_scalar_inputs_give_python_floats(cfg):
     a, d = cfg.alpha_la_eq, cfg.nominal_link
-    r = strut_length_rate(cfg, a, d)
+    r = kin.dl_dd(cfg, a, d)
     t = link_torque(cfg, a, d, 10.0)
     assert type(r) is float and type(t) is float
     # dl/dd = Gamma R (eq. 3.26): SPEC Gamma 6.926 mm/rad and R = -0.7195 (C1)
     if cfg is C1:
         assert r == pytest.approx(-6.926e-3 * 0.7195, rel=2e-3)
-    assert t == pytest.approx(-10.0 * kin.dl_dd(cfg, a, d), rel=1e-8)
+    # -F dl/dd against a central difference of the strut length (1e-9 relative)
+    h = 1e-5
+    fd = (kin.strut_length(cfg, a, d + h) - kin.strut_length(cfg, a, d - h)) / (2 * h)
+    assert t == pytest.approx(-10.0 * fd, rel=1e-8)
 
 
 @pytest.mark.parametrize("cfg", [C1, C2])
@@ -50,7 +54,7 @@ def test_scalar_inputs_give_python_floats(cfg):
 def test_static_preload_away_from_nominal_is_ms_g_gamma_there(cfg, d):
     # With the link at d the arm settles at the equilibrium angle for d (free
     # length set for nominal); the preload is m_s g Gamma(a_eq(d), d) (module notes),
-    # Gamma from the kinematics' central differences: 1e-7 relative.
+    # Gamma from the kinematics' closed form: 1e-7 relative.
     a = kin.equilibrium_arm_angle(cfg, d)
     expected = cfg.m_s * G_ACC * kin.gamma(cfg, a, d)
     assert static_link_torque(cfg, d) == pytest.approx(expected, rel=1e-7)
@@ -93,7 +97,7 @@ def test_physical_strut_force_and_link_torque_pass_k_and_c_through():
     u = 0.01
     fstar = cfg.m_s * G_ACC - k * 2e-3 - c * (0.05 - 0.01 + 0.02)
     assert float(strut_force_linear(cfg, x, u, k, c)) == pytest.approx(fstar / r, rel=1e-12)
-    gam = kin.GammaTable(cfg)
+    gam = kin.gamma_table(cfg)
     t = float(link_torque_linear(cfg, x, u, cfg.nominal_link, gam, k, c))
     assert t == pytest.approx(fstar * float(gam(cfg.nominal_link)), rel=1e-12)
 
@@ -193,3 +197,60 @@ def test_limits_without_a_name_and_gaps_in_a_trace():
         assert r["limits_broken"][:1] == ["non-finite"] and r["within_limits"] is False
     r = link_stats(ok, ok, ok, lim, power=gap)
     assert r["limits_broken"] == ["non-finite"]
+
+
+# The link torque's per-step paths (LinearModelTorque, MeasuredForceTorque) against
+# its vectorised ones (link_torque_linear, link_torque) on random inputs, and the
+# sign against independent numbers: at rest the actuator holds the static preload
+# m_s g Gamma = +0.031 N m (C1, SPEC section 4), and T_SL dalpha/dt = F* u (eq. 3.2).
+
+@pytest.mark.parametrize("cfg", [C1, C2])
+def test_linear_model_torque_scalar_equals_vectorised(cfg):
+    k, c = 409.2 if cfg is C1 else 343.8, 25.0
+    gam = kin.gamma_table(cfg)
+    per_step = LinearModelTorque(cfg, k, c, gam).torque
+    rng = np.random.default_rng(4)
+    xs = rng.normal(0.0, [2e-3, 1e-3, 0.05, 0.1], size=(300, 4))
+    u = rng.normal(0.0, 0.02, 300)
+    angles = rng.uniform(0.0, math.pi, 300)
+    vec = link_torque_linear(cfg, xs, u, angles, gam, k, c)
+    scal = np.array([per_step(tuple(x), float(a), 0.0, float(ui))
+                     for x, a, ui in zip(xs, angles, u, strict=True)])
+    np.testing.assert_allclose(scal, vec, rtol=1e-13, atol=1e-16)
+    # eq. 3.2 (independent of both): T_SL dalpha/dt = F* u with u = Gamma dalpha/dt
+    rates = u / gam(angles)
+    fstar = cfg.m_s * G_ACC - k * xs[:, 0] - c * (xs[:, 2] - u - xs[:, 3])
+    np.testing.assert_allclose(scal * rates, fstar * u, rtol=1e-10)
+
+
+def test_linear_model_torque_at_rest_is_the_positive_static_preload():
+    # SPEC section 4: 0.031 N m (C1) at nominal, turning the link towards larger d
+    lm_k, lm_c = kin.k_eq_simple(C1, C1.alpha_la_eq, C1.nominal_link), 21.88
+    per_step = LinearModelTorque(C1, lm_k, lm_c, kin.gamma_table(C1)).torque
+    t0 = per_step((0.0, 0.0, 0.0, 0.0), C1.nominal_link, 0.0, 0.0)
+    assert t0 == pytest.approx(0.031, abs=5e-4)
+    assert t0 == pytest.approx(static_link_torque(C1), rel=1e-9)
+    # a stroke x1 > 0 (strut extended) unloads it: k_eq Gamma per metre
+    t1 = per_step((1e-3, 0.0, 0.0, 0.0), C1.nominal_link, 0.0, 0.0)
+    assert t0 - t1 == pytest.approx(lm_k * 1e-3 * kin.gamma(C1, C1.alpha_la_eq,
+                                                             C1.nominal_link), rel=1e-9)
+
+
+@pytest.mark.parametrize("cfg", [C1, C2])
+def test_measured_force_torque_scalar_equals_vectorised(cfg):
+    load = MeasuredForceTorque(cfg)
+    rng = np.random.default_rng(9)
+    forces = rng.uniform(0.0, 30.0, 300)
+    angles = rng.uniform(0.0, math.pi, 300)
+    vec = link_torque(cfg, cfg.alpha_la_eq, angles, forces)
+    scal = []
+    for f, a in zip(forces, angles, strict=True):
+        load.strut_force = float(f)
+        scal.append(load.torque(None, float(a), 0.0, 0.0))
+    np.testing.assert_allclose(scal, vec, rtol=1e-11, atol=1e-15)
+    # the sign (independent): the static strut force at nominal needs +m_s g Gamma
+    load.strut_force = kin.static_strut_force(cfg, cfg.alpha_la_eq, cfg.nominal_link)
+    t = load.torque(None, cfg.nominal_link, 0.0, 0.0)
+    assert t == pytest.approx(cfg.m_s * G_ACC * kin.gamma(cfg, cfg.alpha_la_eq,
+                                                          cfg.nominal_link), rel=1e-9)
+    assert t > 0.0

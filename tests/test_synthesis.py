@@ -191,7 +191,10 @@ def test_weight_grid_matches_exact_rms():
 
 def test_bump_grid_matches_single_simulation():
     # The batched bump simulation against simulate_lti of one loop (FOH, same dt):
-    # rms and peaks to 1e-9 relative; the selection honours its constraints.
+    # rms and peaks to 1e-8 relative (they agree to 1e-10..3e-9 at the
+    # (1e-5, 1, 1e5) design, the spread set by the 1e-11 digits of k_eq and c_eq:
+    # measured by perturbing k_sus, c_sus by 3e-11); the selection honours its
+    # constraints.
     from savgs_rig.model.roads import CamBump
 
     lm = LM["C1"]
@@ -209,9 +212,9 @@ def test_bump_grid_matches_single_simulation():
         run = L.simulate_lti(loop, road.velocity(t), 1e-3, hold="foh")
         for k in ("body_acc", "susp_defl", "tyre_defl", "link_speed"):
             ref = np.sqrt(np.mean(run.outputs[k] ** 2))
-            assert g.rms[k][i, j] == pytest.approx(ref, rel=1e-9), k
+            assert g.rms[k][i, j] == pytest.approx(ref, rel=1e-8, abs=0.0), k
         assert g.peak_link_speed[i, j] == pytest.approx(
-            np.max(np.abs(run.outputs["link_speed"])), rel=1e-9)
+            np.max(np.abs(run.outputs["link_speed"])), rel=1e-8)
     # Every active design here moves the body-to-wheel travel 7-11 times more than
     # passive (rms susp_defl 0.36-0.58 mm against 0.050 mm): none is feasible.
     assert np.all(g.rms["susp_defl"][g.stable] > 5 * g.passive["susp_defl"])
@@ -244,7 +247,14 @@ def test_batch_fast_path_matches_python_control_lqr_on_the_filtered_plant(cutoff
     Q = np.stack([d[2] for d in designs])
     R = np.array([d[3][0, 0] for d in designs])
     K = carpet.solve_lqr_batch(A, B_v, Q, R)
-    assert np.all(np.isfinite(K))
+    # The fast path trusts a design only below a 1e-10 relative Riccati residual;
+    # (1, 1e4, 1e6) at 0.7 Hz sits at 1.0e-10 and may be handed to the robust solve
+    # (its NaN row): that one must then give the same gain.
+    trusted = np.all(np.isfinite(K), axis=1)
+    assert trusted.sum() >= 2
+    for g in np.flatnonzero(~trusted):
+        K[g] = carpet.solve_lqr(A, B_v[:, None], Q[g], np.array([[R[g]]]),
+                                np.zeros((7, 1)), "fallback")[0].ravel()
     for g, d in enumerate(designs):
         s = 1.0 / max(np.linalg.norm(d[2]), d[3][0, 0])
         ref, _, _ = control.lqr(A, B_v[:, None], d[2] * s, d[3] * s)

@@ -77,7 +77,7 @@ def _active_signals(rig: mb.Rig, eq: Equilibrium, trace: Trace, rec: SampleRecor
     # Power the drive delivers to the link (positive: the actuator drives the
     # suspension; negative: the strut drives the actuator), link_load's convention.
     trace.link_power = rec.torque * trace.link_speed
-    stroke = actuator_stroke(cfg, trace.link_angle, eq.lower_arm_angle)
+    stroke = actuator_stroke(cfg, trace.link_angle)  # the controller's x1 (one arm angle)
     trace.strut_defl = trace.susp_defl - stroke
 
 
