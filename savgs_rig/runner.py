@@ -12,8 +12,7 @@ import math
 import time
 from dataclasses import dataclass
 
-from savgs_rig.control.design import DesignSpec
-from savgs_rig.control.link_drive import DriveSpec
+from savgs_rig.control.design import DesignSpec, DriveSpec
 from savgs_rig.errors import RunError
 from savgs_rig.model import roads
 from savgs_rig.results import metrics

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from savgs_rig import runner
-from savgs_rig.control.design import design_for
-from savgs_rig.control.link_drive import DriveSpec, LinkDrive
+from savgs_rig.control.design import DriveSpec, design_for
+from savgs_rig.control.link_drive import LinkDrive
 from savgs_rig.hardware.link_load import LinearModelTorque
 from savgs_rig.model.linear_model import build_linear_model
 from savgs_rig.scenario import load_scenario

@@ -1,4 +1,4 @@
-"""The controller design a run asks for, as typed data, and its synthesis.
+"""The controller a run asks for, as typed data (design and drive), and its synthesis.
 
 :class:`DesignSpec` is what the control layer needs to know of a scenario's
 controller (the runner builds it from the scenario: ``runner.design_spec``);
@@ -8,9 +8,10 @@ controller (the runner builds it from the scenario: ``runner.design_spec``);
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-from savgs_rig.control import synthesis
-from savgs_rig.model.linear_model import LinearModel
+if TYPE_CHECKING:
+    from savgs_rig.model.linear_model import LinearModel
 
 
 @dataclass(frozen=True)
@@ -45,8 +46,41 @@ class DesignSpec:
         return self.kind == "passive"
 
 
+@dataclass(frozen=True)
+class DriveSpec:
+    """The link drive's own parameters (``runner.Setup.drive_spec`` builds them; used by
+    ``control.link_drive.LinkDrive``).
+
+    Attributes
+    ----------
+    link_range : (float, float)
+        Link range from the minimal state [rad].
+    cutoff_hz : float
+        The SAVGS block's low-pass cut-off [Hz].
+    actuator : str
+        ``ideal``, ``servo``, ``dc_thesis`` or ``dc_datasheet``
+        (``control.link_drive.make_actuator``).
+    command_speed_limit : float or None
+        Cap on the link speed command [rad/s]; None: the actuator's no-load speed
+        (no cap for the ideal actuator).
+    nominal_link : float
+        Nominal link rotation [rad]: where the link starts, and the filter-aware
+        law's reference alpha_0.
+    """
+
+    link_range: tuple[float, float]
+    cutoff_hz: float
+    actuator: str
+    command_speed_limit: float | None
+    nominal_link: float
+
+
 def design_for(spec: DesignSpec, lm: LinearModel):
     """The design ``spec`` asks for on ``lm`` (an ``LqrDesign``), or None when passive."""
+    # Imported here: synthesis pulls in python-control (about 1 s to import), which a
+    # passive run never needs.
+    from savgs_rig.control import synthesis
+
     if spec.kind == "lqr":
         return synthesis.design_lqr(lm, spec.weights, regularisation=spec.regularisation)
     if spec.kind == "lqr_filter_aware":

@@ -13,10 +13,10 @@ torque, and returns the link's angle and speed as the actuator achieves them.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
+from savgs_rig.control.design import DriveSpec
 from savgs_rig.control.savgs_block import SavgsBlock
 from savgs_rig.errors import ControllerFault
 from savgs_rig.hardware.link_load import LinearModelTorque, link_stats
@@ -61,33 +61,6 @@ def make_actuator(kind: str, start: float, link_range: tuple[float, float]):
         params = actuators.DC_MOTORS[kind.removeprefix("dc_")]
         return actuators.DcMotorServo(params, angle_range=link_range, start=start)
     raise ValueError(f"unknown actuator {kind!r}; valid: ideal, servo, dc_thesis, dc_datasheet")
-
-
-@dataclass(frozen=True)
-class DriveSpec:
-    """The link drive's own parameters (``runner.Setup.drive_spec`` builds them).
-
-    Attributes
-    ----------
-    link_range : (float, float)
-        Link range from the minimal state [rad].
-    cutoff_hz : float
-        The SAVGS block's low-pass cut-off [Hz].
-    actuator : str
-        ``ideal``, ``servo``, ``dc_thesis`` or ``dc_datasheet`` (:func:`make_actuator`).
-    command_speed_limit : float or None
-        Cap on the link speed command [rad/s]; None: the actuator's no-load speed
-        (no cap for the ideal actuator).
-    nominal_link : float
-        Nominal link rotation [rad]: where the link starts, and the filter-aware
-        law's reference alpha_0.
-    """
-
-    link_range: tuple[float, float]
-    cutoff_hz: float
-    actuator: str
-    command_speed_limit: float | None
-    nominal_link: float
 
 
 class LinkDrive:

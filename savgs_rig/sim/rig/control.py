@@ -37,8 +37,8 @@ import math
 
 import numpy as np
 
-from savgs_rig.control.design import DesignSpec, design_for
-from savgs_rig.control.link_drive import ControllerFault, DriveSpec, LinkDrive
+from savgs_rig.control.design import DesignSpec, DriveSpec, design_for
+from savgs_rig.control.link_drive import ControllerFault, LinkDrive
 from savgs_rig.errors import RunError
 from savgs_rig.hardware.link_load import MeasuredForceTorque, link_stats
 from savgs_rig.model.linear_model import build_linear_model
