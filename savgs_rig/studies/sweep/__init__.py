@@ -75,27 +75,34 @@ Modules (imports run down this list; none imports the package itself):
 
 from __future__ import annotations
 
-from savgs_rig.errors import SweepError
-from savgs_rig.studies.sweep.bandwidth import sweep_bandwidth
-from savgs_rig.studies.sweep.cli import add_arguments, command, options_from_args
-from savgs_rig.studies.sweep.format import format_result
-from savgs_rig.studies.sweep.geometry import sweep_geometry
-from savgs_rig.studies.sweep.kinds import run_sweep
-from savgs_rig.studies.sweep.outputs import write_outputs
-from savgs_rig.studies.sweep.settings import (
-    DEFAULT_CARPETS,
-    DEFAULT_CUTOFFS_HZ,
-    DESIGNS,
-    GEOMETRY_FIELDS,
-    KINDS,
-    MAX_AXIS_POINTS,
-    MAX_GEOMETRY_POINTS,
-    SCHEMA,
-    WEIGHT_NAMES,
-    parse_values,
-)
-from savgs_rig.studies.sweep.tables import FEASIBLE_MEANS, MODEL_NOTE
-from savgs_rig.studies.sweep.weights import sweep_weights
+# The public names load their module on first use (PEP 562): ``savgs-rig`` builds the
+# sweep's argument parser at every start, and the numerics pull in python-control.
+_WHERE = {
+    "SweepError": "savgs_rig.errors",
+    "sweep_bandwidth": "savgs_rig.studies.sweep.bandwidth",
+    "add_arguments": "savgs_rig.studies.sweep.cli",
+    "command": "savgs_rig.studies.sweep.cli",
+    "options_from_args": "savgs_rig.studies.sweep.cli",
+    "format_result": "savgs_rig.studies.sweep.format",
+    "sweep_geometry": "savgs_rig.studies.sweep.geometry",
+    "run_sweep": "savgs_rig.studies.sweep.kinds",
+    "write_outputs": "savgs_rig.studies.sweep.outputs",
+    **{name: "savgs_rig.studies.sweep.settings" for name in (
+        "DEFAULT_CARPETS", "DEFAULT_CUTOFFS_HZ", "DESIGNS", "GEOMETRY_FIELDS", "KINDS",
+        "MAX_AXIS_POINTS", "MAX_GEOMETRY_POINTS", "SCHEMA", "WEIGHT_NAMES", "parse_values")},
+    "FEASIBLE_MEANS": "savgs_rig.studies.sweep.tables",
+    "MODEL_NOTE": "savgs_rig.studies.sweep.tables",
+    "sweep_weights": "savgs_rig.studies.sweep.weights",
+}
+
+
+def __getattr__(name: str):
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    import importlib
+
+    return getattr(importlib.import_module(_WHERE[name]), name)
+
 
 __all__ = [
     "DEFAULT_CARPETS", "DEFAULT_CUTOFFS_HZ", "DESIGNS", "FEASIBLE_MEANS", "GEOMETRY_FIELDS",

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 from savgs_rig.errors import SweepError
-from savgs_rig.studies.sweep.format import format_result
-from savgs_rig.studies.sweep.kinds import run_sweep
 from savgs_rig.studies.sweep.plots import PLOT_FILES
 from savgs_rig.studies.sweep.settings import DESIGNS, GEOMETRY_FIELDS, KINDS, WEIGHT_NAMES
 
@@ -80,6 +78,11 @@ def command(args) -> int:
         out = check_folder(default_folder(scn.name, "runs", f"sweep-{args.kind}"), names,
                            what="output folder")
     try:
+        # The numerics (and python-control, ~1 s to import) load only when a sweep
+        # runs, not when the CLI builds its parser.
+        from savgs_rig.studies.sweep.format import format_result
+        from savgs_rig.studies.sweep.kinds import run_sweep
+
         res = run_sweep(args.kind, scn, out_dir=out, **options_from_args(args))
     except SweepError as exc:
         raise UsageError(str(exc)) from None
