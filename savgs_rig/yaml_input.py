@@ -274,3 +274,49 @@ def parse_yaml(text: str, source: str | Path, *, error: type[InputError]) -> Any
         label = "" if isinstance(exc, DocumentError) else "malformed YAML"
         msg = f"{label}{where}: {problem}" if label else problem
         raise error(f"{source_name(source)}: {msg}") from None
+
+
+def validation_message(err: dict, path: str) -> str:
+    """One pydantic error as ``path: what`` (the part common to every input file).
+
+    ``err`` is one entry of ``ValidationError.errors()``; ``path`` its dotted field
+    path as the caller names it. Unknown and missing fields, then the validator's
+    message with the offending value quoted (cut to QUOTE_CHARS).
+    """
+    typ = err["type"]
+    if typ == "extra_forbidden":
+        return f"{path}: unknown field"
+    if typ == "missing":
+        return f"{path}: required field missing"
+    msg = err["msg"]
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if not path:  # model-level check: the message names its fields
+        return msg
+    if "input" in err and typ != "value_error":
+        return f"{path}: {msg} (got {quote(err['input'])})"
+    return f"{path}: {msg}"
+
+
+def validate_mapping(model, data: Any, source: str | Path, *, error: type[InputError],
+                     what: str, format_error) -> Any:
+    """``model.model_validate(data)`` with one-line errors naming ``source``.
+
+    ``data`` must be a mapping of ``what`` fields; the first pydantic error is
+    formatted by ``format_error(err) -> "field: message"`` and the count of the others
+    appended. Raises ``error``.
+    """
+    from pydantic import ValidationError
+
+    src = source_name(source)
+    if not isinstance(data, dict):
+        kind = "empty" if data is None else type(data).__name__
+        raise error(f"{src}: expected a mapping of {what} fields, found {kind}")
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        errors = exc.errors()
+        more = len(errors) - 1
+        tail = f" (and {more} more error{'s' if more > 1 else ''})" if more else ""
+        raise error(f"{src}: {format_error(errors[0])}{tail}") from None
+

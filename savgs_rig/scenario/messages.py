@@ -9,8 +9,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import ValidationError
-
 from savgs_rig.errors import ScenarioError
 from savgs_rig.scenario.models import CONFIGURATION_CHOICES, Scenario
 from savgs_rig.scenario.reading import (
@@ -20,8 +18,8 @@ from savgs_rig.scenario.reading import (
     QUOTE_CHARS,
     ROAD_TYPES,
     quote,
-    source_name,
 )
+from savgs_rig.yaml_input import validate_mapping, validation_message
 
 _CHOICES = {
     ("configuration",): CONFIGURATION_CHOICES,
@@ -58,30 +56,10 @@ def _format_error(err: dict) -> str:
                 got = err.get("ctx", {}).get("tag", got)
                 path = f"{path}.type"
             return f"{path}: unknown value {quote(got)}; valid: {', '.join(choices)}"
-    if typ == "extra_forbidden":
-        return f"{path}: unknown field"
-    if typ == "missing":
-        return f"{path}: required field missing"
-    msg = err["msg"]
-    if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
-    if not path:  # model-level check: the message names its fields
-        return msg
-    if "input" in err and typ != "value_error":
-        return f"{path}: {msg} (got {quote(err['input'])})"
-    return f"{path}: {msg}"
+    return validation_message(err, path)
 
 
 def validate_scenario(data: Any, source: str) -> Scenario:
     """Validate raw data into a :class:`Scenario`; ScenarioError names ``source``."""
-    src = source_name(source)
-    if not isinstance(data, dict):
-        kind = "empty" if data is None else type(data).__name__
-        raise ScenarioError(f"{src}: expected a mapping of scenario fields, found {kind}")
-    try:
-        return Scenario.model_validate(data)
-    except ValidationError as exc:
-        errors = exc.errors()
-        more = len(errors) - 1
-        tail = f" (and {more} more error{'s' if more > 1 else ''})" if more else ""
-        raise ScenarioError(f"{src}: {_format_error(errors[0])}{tail}") from None
+    return validate_mapping(Scenario, data, source, error=ScenarioError, what="scenario",
+                            format_error=_format_error)

@@ -25,6 +25,7 @@ from savgs_rig.vehicle.files import (
     is_vehicle_path,
     load_vehicle_file,
 )
+from savgs_rig.vehicle.schema import check_link_range_deg
 
 #: What ``configuration`` takes, as the messages list it.
 CONFIGURATION_CHOICES = (*SHIPPED, f"a path to a vehicle file ({', '.join(VEHICLE_SUFFIXES)})")
@@ -166,10 +167,7 @@ class ControllerSpec(_Strict):
     @field_validator("link_range_deg")
     @classmethod
     def _range(cls, v):
-        lo, hi = v
-        if not (0.0 <= lo < hi <= 180.0):
-            raise ValueError(f"must satisfy 0 <= low < high <= 180 deg, got [{lo:g}, {hi:g}]")
-        return v
+        return check_link_range_deg(v)
 
 
 

@@ -19,15 +19,29 @@ import hashlib
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from savgs_rig.errors import VehicleFileError
-from savgs_rig.yaml_input import parse_yaml, quote, read_text, source_name
+from savgs_rig.yaml_input import (
+    parse_yaml,
+    read_text,
+    validate_mapping,
+    validation_message,
+)
 
 KIND = "vehicle file"
 MAX_NAME_CHARS = 40  # a vehicle's name (it names the rig's MJCF files too)
 
 _Length = Field(gt=0)
+
+
+def check_link_range_deg(v: tuple[float, float]) -> tuple[float, float]:
+    """A link range [deg from the minimal state]: 0 <= low < high <= 180 (SPEC section 4's
+    cases are 20-160 and 0-180); ValueError otherwise. Vehicle files and scenarios share it."""
+    lo, hi = v
+    if not (0.0 <= lo < hi <= 180.0):
+        raise ValueError(f"must satisfy 0 <= low < high <= 180 deg, got [{lo:g}, {hi:g}]")
+    return v
 
 
 class VehicleData(BaseModel):
@@ -86,10 +100,7 @@ class VehicleData(BaseModel):
     @field_validator("link_range_case1_deg", "link_range_case2_deg")
     @classmethod
     def _range(cls, v):
-        lo, hi = v
-        if not (0.0 <= lo < hi <= 180.0):
-            raise ValueError(f"must satisfy 0 <= low < high <= 180 deg, got [{lo:g}, {hi:g}]")
-        return v
+        return check_link_range_deg(v)
 
     @model_validator(mode="after")
     def _nominal_inside_the_ranges(self):
@@ -106,35 +117,13 @@ class VehicleData(BaseModel):
 
 
 def _format_error(err: dict) -> str:
-    path = ".".join(str(p) for p in err["loc"])
-    typ = err["type"]
-    if typ == "extra_forbidden":
-        return f"{path}: unknown field"
-    if typ == "missing":
-        return f"{path}: required field missing"
-    msg = err["msg"]
-    if msg.startswith("Value error, "):
-        msg = msg[len("Value error, "):]
-    if not path:  # model-level check: the message names its fields
-        return msg
-    if "input" in err and typ != "value_error":
-        return f"{path}: {msg} (got {quote(err['input'])})"
-    return f"{path}: {msg}"
+    return validation_message(err, ".".join(str(p) for p in err["loc"]))
 
 
 def validate_vehicle_data(data: Any, source: str | Path) -> VehicleData:
     """Validate raw data into :class:`VehicleData`; VehicleFileError names ``source``."""
-    src = source_name(source)
-    if not isinstance(data, dict):
-        kind = "empty" if data is None else type(data).__name__
-        raise VehicleFileError(f"{src}: expected a mapping of vehicle fields, found {kind}")
-    try:
-        return VehicleData.model_validate(data)
-    except ValidationError as exc:
-        errors = exc.errors()
-        more = len(errors) - 1
-        tail = f" (and {more} more error{'s' if more > 1 else ''})" if more else ""
-        raise VehicleFileError(f"{src}: {_format_error(errors[0])}{tail}") from None
+    return validate_mapping(VehicleData, data, source, error=VehicleFileError, what="vehicle",
+                            format_error=_format_error)
 
 
 def read_vehicle_data(path: str | Path) -> tuple[VehicleData, str]:
