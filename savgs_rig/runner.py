@@ -89,7 +89,12 @@ def road_for(scn: Scenario):
 def _simulate_linear(setup: Setup) -> Trace:
     from savgs_rig.sim.linear import simulate_linear
 
-    return simulate_linear(setup)
+    scn = setup.scenario
+    return simulate_linear(setup.cfg, setup.road, duration=scn.duration_s,
+                           timestep=scn.timestep_s, k_eq_form=scn.k_eq_form,
+                           design_spec=setup.design_spec,
+                           drive_spec=None if setup.passive else setup.drive_spec,
+                           control_dt=scn.control_dt)
 
 
 def _simulate_multibody(setup: Setup) -> Trace:

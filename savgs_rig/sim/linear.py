@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from savgs_rig.control.design import design_for
+from savgs_rig.control.design import DesignSpec, DriveSpec, design_for
 from savgs_rig.model import plant
 from savgs_rig.model.lti import zoh
 from savgs_rig.sim.trace import Trace
@@ -85,19 +85,31 @@ def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
     return strut_stop, arm_stop
 
 
-def simulate_linear(setup) -> Trace:
-    """Simulate the scenario on the linear equivalent model; returns a Trace."""
+def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: str,
+                    design_spec: DesignSpec, drive_spec: DriveSpec | None = None,
+                    control_dt: float | None = None) -> Trace:
+    """Simulate the linear equivalent model over ``road``; returns a Trace.
+
+    Parameters
+    ----------
+    cfg : Configuration
+    road : roads object  ``height(t)`` [m].
+    duration, timestep : float  Run length and step [s].
+    k_eq_form : {"simple", "full"}  Equivalent stiffness of the plant (SPEC section 2).
+    design_spec : DesignSpec  The controller design ("passive": none).
+    drive_spec : DriveSpec, optional  The link drive (needed when not passive).
+    control_dt : float, optional  Control period [s], a multiple of ``timestep``.
+    """
     from savgs_rig.control.link_drive import LinkDrive
 
-    scn, cfg = setup.scenario, setup.cfg
-    dt = scn.timestep_s
-    n = int(round(scn.duration_s / dt))
+    dt = timestep
+    n = int(round(duration / dt))
     t = np.arange(n + 1) * dt
-    z_r = np.asarray(setup.road.height(t), dtype=float)
+    z_r = np.asarray(road.height(t), dtype=float)
     w = np.diff(z_r) / dt  # exact mean road velocity over each step
-    lm = plant.build_linear_model(cfg, k_eq_form=scn.k_eq_form)
+    lm = plant.build_linear_model(cfg, k_eq_form=k_eq_form)
     Ad, Bud, Bwd = discretise_extended(lm, dt)
-    design = design_for(setup.design_spec, lm)
+    design = design_for(design_spec, lm)
 
     s = np.zeros(6)
     S = np.empty((n + 1, 6))
@@ -112,8 +124,8 @@ def simulate_linear(setup) -> Trace:
     else:
         # Control every m physics steps (Scenario.control_dt, the rig's rule too),
         # u held in between, as on the rig.
-        m = max(1, int(round(scn.control_dt / dt)))
-        drive = LinkDrive(setup.drive_spec, cfg, design, lm, m * dt)
+        m = max(1, int(round((control_dt or dt) / dt)))
+        drive = LinkDrive(drive_spec, cfg, design, lm, m * dt)
         u = 0.0
         for k in range(n):
             S[k] = s
