@@ -339,6 +339,31 @@ def _row(c: Candidate) -> dict:
             "tail_body_acc_rms": m.get("tail_body_acc_rms"), "error": m.get("error")}
 
 
+def _verify(scn, ranked: list, rows: list, passive: dict, req: Requirements,
+            verify_model: str | None, verify_top: int, say):
+    """Re-run the best linear-model candidates on ``verify_model`` and pick the best
+    that passes there (None: the linear ranking decides). Adds the verification rows to
+    ``rows`` and the verification's passive reference to ``passive``.
+
+    Returns (choice overrides or None, chosen rows or None, notes).
+    """
+    if not ranked:
+        return None, None, []
+    if not verify_model:
+        return ranked[0].overrides, {"linear": _row(ranked[0])}, []
+    vscn = with_overrides(scn, {"model": verify_model})
+    passive[verify_model] = passive_reference(vscn, req.tail_s)
+    finalists = ranked[:verify_top]
+    say(f"verification: {len(finalists)} runs on the {verify_model} model")
+    checked = evaluate(vscn, [c.overrides for c in finalists], passive[verify_model], req,
+                       processes=1)
+    rows += [_row(c) for c in checked]
+    v, lin = sorted(zip(checked, finalists, strict=True), key=lambda p: -p[0].score)[0]
+    if not v.feasible:
+        return None, None, [f"none of the {len(finalists)} finalists passed on {verify_model}"]
+    return v.overrides, {"linear": _row(lin), verify_model: _row(v)}, []
+
+
 def tune_bump(scenario_path: str | Path, *, overrides: list[str] | None = None,
               design: str = "lqr_filter_aware", requirements: Requirements | None = None,
               grid: dict | None = None, refine: bool = True, verify_top: int = 6,
@@ -399,25 +424,8 @@ def tune_bump(scenario_path: str | Path, *, overrides: list[str] | None = None,
         cands += evaluate(scn, extra, passive["linear"], req, processes)
     ranked = sorted((c for c in cands if c.feasible), key=lambda c: -c.score)
     rows = [_row(c) for c in cands]
-    choice, chosen = None, None
-    notes = []
-    if ranked and verify_model:
-        vscn = with_overrides(scn, {"model": verify_model})
-        passive[verify_model] = passive_reference(vscn, req.tail_s)
-        finalists = ranked[:verify_top]
-        say(f"verification: {len(finalists)} runs on the {verify_model} model")
-        checked = evaluate(vscn, [c.overrides for c in finalists], passive[verify_model], req,
-                           processes=1)
-        rows += [_row(c) for c in checked]
-        pairs = sorted(zip(checked, finalists, strict=True), key=lambda p: -p[0].score)
-        if pairs[0][0].feasible:
-            v, lin = pairs[0]
-            choice = v.overrides
-            chosen = {"linear": _row(lin), verify_model: _row(v)}
-        else:
-            notes.append(f"none of the {len(finalists)} finalists passed on {verify_model}")
-    elif ranked:
-        choice, chosen = ranked[0].overrides, {"linear": _row(ranked[0])}
+    choice, chosen, notes = _verify(scn, ranked, rows, passive, req, verify_model,
+                                    verify_top, say)
     base = {"configuration": scn.configuration, "controller.type": design,
             "controller.link_range_deg": list(scn.controller.link_range_deg),
             "controller.actuator": scn.controller.actuator,
