@@ -128,6 +128,12 @@ def rig_friction(scn: Scenario):
                        rail_coulomb_n=f.rail_coulomb_N)
 
 
+def k_eq_form_used(scn: Scenario) -> bool:
+    """The equivalent stiffness form matters: the linear model's plant, or the design
+    model of an active run on either model (the rig has the full form physically)."""
+    return scn.model == "linear" or scn.controller.type != "passive"
+
+
 def friction_block(scn: Scenario) -> dict | None:
     """The summary's record of the friction the rig applied (None: frictionless or
     the linear model, which has none)."""
@@ -159,9 +165,7 @@ def road_block(scn: Scenario, road) -> dict:
     if isinstance(road, roads.WhiteNoiseHighway):
         d["intensity_m2_per_s"] = road.intensity
     if isinstance(road, roads.CamBump):
-        t0 = road.start_periods * road.period
-        t_peak = t0 + math.acos(1.0 - road.peak_angle / road.theta_amp) / (2 * math.pi * road.f_r)
-        d["applied_peak_m"] = (road.bump_height if t_peak <= scn.duration_s
+        d["applied_peak_m"] = (road.bump_height if road.peak_time <= scn.duration_s
                                else float(np.max(road.height(grid))))
         d["profile"] = road.profile
         if road.profile == "cam_geometry":
@@ -212,6 +216,8 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "controller": scn.controller.type,
         "controller_settings": None if setup.passive else applied_controller_settings(scn),
         "road": road_block(scn, setup.road),
+        "vehicle_overrides": scn.vehicle.model_dump(exclude_none=True) or None,
+        "k_eq_form": scn.k_eq_form if k_eq_form_used(scn) else None,
         "friction": friction_block(scn),
         "duration_s": scn.duration_s,
         "timestep_s": scn.timestep_s,

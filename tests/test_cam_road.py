@@ -116,3 +116,21 @@ def test_half_cam_reports_its_peak_scales_and_both_models_agree(half_cam_runs, n
     lin_tr, rig_tr = runs[name, 2.5e-3, "linear"][2], tr
     z_lin = np.interp(rig_tr.t, lin_tr.t, lin_tr.z_r)
     assert np.max(np.abs(z_lin - rig_tr.z_r)) < 1e-6 * rb["applied_peak_m"]
+
+
+@pytest.mark.parametrize("start", [0.5, 2.25, 6.0])
+def test_a_fractional_start_starts_the_cam_from_rest(start):
+    # theta_cam = theta_amp (1 - cos(2 pi f_r (t - t0))) from t0 = start T: at t0 the
+    # angle and its rate are zero whatever start is (eq. 3.70 timed from t0), so the
+    # road has no step; the peak is at t0 + T/2 for the thesis's cam (theta at
+    # 2 theta_amp = 0.7416 rad < pi/2, the cam's own peak angle) and equals bump_height.
+    from savgs_rig.model.roads import CamBump
+
+    road = CamBump(start_periods=start, profile="eq_3_69")
+    t0 = start * road.period
+    assert road.cam_angle(t0) == pytest.approx(0.0, abs=1e-15)
+    assert road.cam_rate(t0) == pytest.approx(0.0, abs=1e-12)
+    t = t0 + np.linspace(0.0, road.period, 2001)
+    assert np.max(np.abs(np.diff(road.height(t)))) < 1e-5  # smooth: no 3.5 mm step
+    assert road.peak_time == pytest.approx(t0 + road.period / 2, rel=1e-12)
+    assert float(road.height(road.peak_time)) == pytest.approx(road.bump_height, rel=1e-12)

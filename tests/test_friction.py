@@ -98,3 +98,13 @@ def test_rail_friction_above_the_spring_force_change_nearly_holds_the_body():
         assert metrics.rms(tr.body_acc) < 0.08 * metrics.rms(free.body_acc)
         assert np.max(np.abs(tr.z_s)) < 0.25 * np.max(np.abs(free.z_s))
     np.testing.assert_allclose(held[2].z_s, held[5].z_s, atol=1e-9)
+
+
+def test_strut_friction_and_a_strut_damping_override_are_refused_together(tmp_path, capsys):
+    # friction.strut replaces c_sus by the fit's viscous part: an explicit c_sus would
+    # be recorded but not applied.
+    assert main(["run", BUMP, "--no-record", "--out", str(tmp_path / "o"),
+                 "--set", "friction.strut=table_2_2",
+                 "--set", "vehicle.c_sus_Ns_per_m=40"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "vehicle.c_sus_Ns_per_m" in err[0]

@@ -161,6 +161,9 @@ def test_a_file_with_another_mass_runs_as_the_override(user_dir, model):
     a = _without_timing(_summary(user_dir / "shipped.yaml", ["vehicle.m_s_kg=0.52"]))
     b = _without_timing(_summary(user_dir / "file.yaml"))
     b.pop("vehicle_file")
+    # The override run records the override it applied; the file run has none.
+    assert a.pop("vehicle_overrides") == {"m_s_kg": 0.52}
+    assert b.pop("vehicle_overrides") is None
     # The mass moved the result (so the comparison can fail) ...
     base = _without_timing(_summary(user_dir / "shipped.yaml"))
     assert base["rms"] != a["rms"]
@@ -196,6 +199,10 @@ BAD = {
     # An upper arm of 20 mm cannot reach: |AC| ~ 94 mm > AB + BC.
     "loop cannot close": ("bc_mm: 81.5429", "bc_mm: 20.0",
                           ["bc_mm", "cannot close", "upper arm BC = 20.0000 mm"]),
+    # A 50 mm link: the strut cannot hold the body with the link at its minimal
+    # state anywhere in the arm's range (the kinematics report solves that pose).
+    "no static equilibrium": ("l_sl_mm: 5.0", "l_sl_mm: 50.0",
+                              ["l_sl_mm", "no static equilibrium"]),
 }
 
 
@@ -241,6 +248,21 @@ def test_kinematics_from_a_vehicle_file_equals_c1(user_dir, capsys):
     assert main(["kinematics", "--config", str(user_dir / "c1-copy.yaml"), "--json"]) == 0
     from_file = json.loads(capsys.readouterr().out)
     assert shipped == from_file
+
+
+def test_kinematics_of_a_renamed_vehicle_has_no_thesis_polynomial(user_dir, capsys):
+    # The thesis printed its Gamma polynomial for its own C1 and C2 only: a user's
+    # corner (another name) gets the fit and no thesis comparison, not a KeyError.
+    path = _bad_copy(user_dir, "name: C1", "name: my-corner")
+    assert main(["kinematics", "--config", str(path), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["configuration"] == "my-corner"
+    assert d["gamma_polynomial_thesis_mm_per_rad"] is None
+    assert d["gamma_polynomial_mm_per_rad"] == pytest.approx(
+        [0.2203, -1.5543, 0.7171, 6.3324, -0.1069], abs=0.02)  # SPEC section 2 (C1)
+    assert main(["kinematics", "--config", "C1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["gamma_polynomial_thesis_mm_per_rad"] == \
+        pytest.approx([0.2203, -1.5543, 0.7171, 6.3324, -0.1069])
 
 
 def test_generator_builds_a_vehicle_file_as_the_committed_model(user_dir, tmp_path, capsys):

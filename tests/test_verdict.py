@@ -553,3 +553,21 @@ def test_run_comparison_records_the_scenario_path_in_every_run():
     assert r["other_passive"]["configuration"] == "C2"
     r, _ = run_comparison(scn, scenario_path="quick.yaml", other_configuration=False)
     assert r["other_passive"] is None and r["min_improvement_pct"] == 0.0  # the default
+
+
+def test_summary_records_vehicle_overrides_and_the_stiffness_form(tmp_path):
+    import json
+
+    from savgs_rig.cli import main
+    out = tmp_path / "o"
+    assert main(["run", "scenarios/bump-c1.yaml", "--no-record", "--out", str(out),
+                 "--set", "model=linear", "--set", "duration_s=1", "--set",
+                 "vehicle.m_s_kg=0.6", "--set", "k_eq_form=full"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["vehicle_overrides"] == {"m_s_kg": 0.6} and s["k_eq_form"] == "full"
+    out2 = tmp_path / "o2"
+    assert main(["run", "scenarios/bump-c1.yaml", "--no-record", "--out", str(out2),
+                 "--set", "duration_s=1", "--set", "controller.type=passive"]) == 0
+    s = json.loads((out2 / "summary.json").read_text())
+    # A passive rig run does not use the linear stiffness form; no overrides given.
+    assert s["vehicle_overrides"] is None and s["k_eq_form"] is None

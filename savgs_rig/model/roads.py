@@ -116,21 +116,34 @@ class CamBump:
     def period(self) -> float:
         return 1.0 / self.f_r
 
+    @property
+    def start_time(self) -> float:
+        """t0 = start_periods T, when the cam starts to turn [s]."""
+        return self.start_periods * self.period
+
+    @property
+    def peak_time(self) -> float:
+        """When the road peaks [s]: theta_cam reaches the profile's peak angle."""
+        return self.start_time + math.acos(1.0 - self.peak_angle / self.theta_amp) \
+            / (2 * math.pi * self.f_r)
+
     def _window(self, t):
-        t = np.asarray(t, dtype=float)
-        t0 = self.start_periods * self.period
-        return t, (t >= t0) & (t <= t0 + self.period)
+        """Time since t0 [s] and the mask of the bump's one period."""
+        tau = np.asarray(t, dtype=float) - self.start_time
+        return tau, (tau >= 0.0) & (tau <= self.period)
 
     def cam_angle(self, t):
-        """theta_cam(t) (eq. 3.70) [rad]."""
-        t, w = self._window(t)
-        return np.where(w, self.theta_amp * (1.0 - np.cos(2 * math.pi * self.f_r * t)), 0.0)
+        """theta_cam(t) (eq. 3.70) [rad], timed from t0: the thesis's whole-period start
+        makes 1 - cos(2 pi f_r t) the same; with a fractional ``start_periods`` only the
+        time since t0 starts the cam from rest (no step in the road)."""
+        tau, w = self._window(t)
+        return np.where(w, self.theta_amp * (1.0 - np.cos(2 * math.pi * self.f_r * tau)), 0.0)
 
     def cam_rate(self, t):
         """d theta_cam/dt [rad/s]."""
-        t, w = self._window(t)
+        tau, w = self._window(t)
         om = 2 * math.pi * self.f_r
-        return np.where(w, self.theta_amp * om * np.sin(om * t), 0.0)
+        return np.where(w, self.theta_amp * om * np.sin(om * tau), 0.0)
 
     def height_at_angle(self, theta):
         """Road height for cam angle ``theta`` [m], by ``profile``."""

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from savgs_rig.vehicle import kinematics as kin
-from savgs_rig.vehicle.configuration import Configuration
+from savgs_rig.vehicle.configuration import CONFIGURATIONS, Configuration
 
 
 def kinematics_report(cfg: Configuration) -> dict:
@@ -39,7 +39,10 @@ def kinematics_report(cfg: Configuration) -> dict:
         "static_strut_force_N": kin.static_strut_force(cfg, a_eq, d_nom),
         "lower_arm_angle_equilibrium_link_minimal_rad": kin.equilibrium_arm_angle(cfg, 0.0),
         "gamma_polynomial_mm_per_rad": kin.fit_gamma_polynomial(cfg).tolist(),
-        "gamma_polynomial_thesis_mm_per_rad": kin.THESIS_GAMMA_POLYNOMIAL[cfg.name].tolist(),
+        # The thesis printed its polynomial for its own C1 and C2 only.
+        "gamma_polynomial_thesis_mm_per_rad": (
+            kin.THESIS_GAMMA_POLYNOMIAL[cfg.name].tolist()
+            if CONFIGURATIONS.get(cfg.name) == cfg else None),
         "wheel_travel": {
             "lower_arm_angle_rad": arm.tolist(),
             "wheel_centre_y_m": [float(w[0]) for w in wheel],

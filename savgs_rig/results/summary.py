@@ -12,8 +12,20 @@ Schema 2, what changed from 1 (keys are added, none renamed):
   force at or below which the tyre counts as lifted off). ``tyre_liftoff_s`` is the
   only lift-off figure: from the contact force on the rig, from the tyre force on the
   linear model; ``diagnostics`` no longer carries lift-off or end-stop keys.
+- ``road``: ``applied_peak_m`` (the peak height at the tyre of the road actually
+  applied), ``profile`` (``eq_3_69`` or ``cam_geometry``) and, for the cam, ``cam``
+  (its geometry, peak speed, eq. 3.69's peak, what the recording draws); the asked
+  fields stay (``bump_height_m`` is gone: ``applied_peak_m`` replaces it).
+- ``recording``, ``recording_sha256``: the recording's file name and digest (null
+  without one); the summary is committed after it.
+- ``vehicle_overrides`` (the ``vehicle.*`` fields applied, null if none), ``k_eq_form``
+  (null where no model used it: a passive rig run), ``friction`` (what the rig applied,
+  null when frictionless), ``vehicle_file`` (name, path, SHA-256; only when the
+  configuration is a file).
+- ``controller_settings`` lists only the fields the design applied.
 - compare.json: ``checks`` (one entry per verdict check: ``name``, ``passive``,
-  ``active``, ``limit``, ``unit``, ``rule``, ``passed``), ``command_speed_cap_s``.
+  ``active``, ``limit``, ``unit``, ``rule``, ``passed``), ``command_speed_cap_s``;
+  ``configuration`` is the vehicle's name, as in the summaries.
 """
 
 from __future__ import annotations

@@ -53,7 +53,7 @@ def comparison_result(scn: Scenario, scenario_path: str, passive: dict, active: 
         "schema": COMPARE_SCHEMA,
         "scenario": {"name": scn.name, "path": scenario_path},
         "model": scn.model,
-        "configuration": scn.configuration,
+        "configuration": active["configuration"],  # the vehicle's name, as in summaries
         "passive": passive,
         "active": active,
         "other_passive": other,

@@ -104,7 +104,9 @@ class Configuration:
     y3_max: float
 
     def with_changes(self, **changes) -> Configuration:
-        """Return a copy with some fields replaced (SI units)."""
+        """Return a copy with some fields replaced (SI units). y3_max stays as typed
+        (the thesis's 2.19 mm) even when a mass or k_t changes: a vehicle file and the
+        same change as an override then judge the tyre against the same limit."""
         return replace(self, **changes)
 
 

@@ -51,18 +51,21 @@ def is_vehicle_path(value: str) -> bool:
 def check_geometry(cfg: Configuration, source: str | Path) -> None:
     """VehicleFileError (naming the file, the field and the lengths) unless the
     wishbone loop closes at the equilibrium and "static" angles and at both ends of
-    the lower arm's travel (:func:`kinematics.end_stops`)."""
+    the lower arm's travel (:func:`kinematics.end_stops`), and the arm has a static
+    equilibrium with the link at its minimal state (the kinematics report solves it)."""
     checks = (("alpha_la_eq_deg", lambda: kinematics.knuckle_angle(cfg, cfg.alpha_la_eq)),
               ("alpha_la_static_deg",
                lambda: kinematics.knuckle_angle(cfg, cfg.alpha_la_static)),
-              ("alpha_la_max_defl_deg", lambda: kinematics.end_stops(cfg)))
+              ("alpha_la_max_defl_deg", lambda: kinematics.end_stops(cfg)),
+              ("l_sl_mm, dj_mm, ej_mm (the link's minimal state)",
+               lambda: kinematics.equilibrium_arm_angle(cfg, 0.0)))
     for field, check in checks:
         try:
             check()
         except GeometryError as exc:
             msg = str(exc).removeprefix(f"{cfg.name}: ")
-            raise VehicleFileError(f"{source_name(source)}: ab_mm, bc_mm ({field}): {msg}") \
-                from None
+            where = field if field.startswith("l_sl") else f"ab_mm, bc_mm ({field})"
+            raise VehicleFileError(f"{source_name(source)}: {where}: {msg}") from None
 
 
 def load_vehicle_file(path: str | Path) -> VehicleFile:

@@ -268,7 +268,15 @@ def equilibrium_arm_angle(cfg: Configuration, d: float, free_length: float | Non
         return cfg.k_sus * (l0 - strut_length(cfg, a, d)) * abs(
             installation_ratio(cfg, a, d)) - cfg.m_s * G_ACC
 
-    return brentq(residual, *bracket, xtol=1e-12)
+    lo, hi = bracket
+    r_lo, r_hi = residual(lo), residual(hi)
+    if not (np.isfinite(r_lo) and np.isfinite(r_hi)) or r_lo * r_hi > 0:
+        raise GeometryError(
+            f"{cfg.name}: no static equilibrium of the lower arm in [{math.degrees(lo):.1f}, "
+            f"{math.degrees(hi):.1f}] deg with the link at {math.degrees(d):.1f} deg (strut "
+            f"force minus m_s g / |R|: {r_lo:.3g} and {r_hi:.3g} N at the ends; check the "
+            f"strut mount, link and stiffness)")
+    return brentq(residual, lo, hi, xtol=1e-12)
 
 
 def fit_gamma_polynomial(cfg: Configuration, a: float | None = None, degree: int = 4,
