@@ -16,7 +16,7 @@ import pytest
 
 from savgs_rig.results import metrics, verdict
 from savgs_rig.results.summary import to_dict
-from savgs_rig.scenario import validate_scenario
+from savgs_rig.scenario import load_scenario, validate_scenario
 from savgs_rig.sim.trace import Trace
 from savgs_rig.studies.compare import comparison_result, format_comparison
 from savgs_rig.vehicle.configuration import get_configuration
@@ -38,9 +38,10 @@ def _trace(susp_amp=1e-3, tyre_amp=0.2e-3, acc_amp=0.1, force=None, strut_stop=N
                  arm_stop=np.zeros(T.size, bool) if arm_stop is None else arm_stop)
 
 
-def _link(broken=(), speed=1.0, torque=0.05):
+def _link(broken=(), speed=1.0, torque=0.05, at_stop=0.0):
     return {"angle_min_rad": 1.2, "angle_max_rad": 1.9, "speed_peak_rad_per_s": speed,
             "torque_peak_N_m": torque, "within_limits": not broken,
+            "time_at_link_stop_s": at_stop, "time_at_range_clamp_s": 0.0,
             "limits_broken": list(broken), "time_at_command_speed_limit_s": 0.0,
             "limits": {"max_speed_rad_per_s": 6.16, "max_torque_N_m": 0.922,
                        "range_rad": [math.radians(20), math.radians(160)]}}
@@ -416,8 +417,9 @@ def test_check_records_are_exact():
                      "no end stop of the lower-arm travel that passive did not touch"),
         "rattle_space": (1e-3 / root2, 1e-3 / root2, y2 / 3.0, "m",
                          "susp_defl rms <= y2_max/3 and peak <= y2_max"),
-        "link_range": (None, 1.9, math.radians(160), "rad",
-                       "link angle inside the scenario's link range"),
+        "link_range": (None, 0.0, 0.0, "s",
+                       "link never at an end of its range (20-160 deg; time at the block's "
+                       "range clamp or stop)"),
         "link_speed": (None, 1.0, 6.16, "rad/s",
                        "link speed peak within the actuator's no-load speed"),
         "link_torque": (None, 0.05, 0.922, "N m",
@@ -487,8 +489,9 @@ def test_compare_json_fields_and_the_printed_table():
                         "improvement over passive >= 10 %)")
     assert lines[8] == ("  tyre_defl          0.0002     0.0001     0.0002  m      ok  (rms not "
                         "larger than passive's)")
-    assert lines[13] == ("  link_range            n/a        1.9      2.793  rad    ok  (link "
-                         "angle inside the scenario's link range)")
+    assert lines[13] == ("  link_range            n/a          0          0  s      ok  (link "
+                         "never at an end of its range (20-160 deg; time at the block's "
+                         "range clamp or stop))")
     assert lines[-1] == "  verdict (min improvement 10 %): PASSED"
     assert not any("cap on the link speed" in ln for ln in lines)  # no time at the cap
     capped = _round_result()
@@ -571,3 +574,26 @@ def test_summary_records_vehicle_overrides_and_the_stiffness_form(tmp_path):
     s = json.loads((out2 / "summary.json").read_text())
     # A passive rig run does not use the linear stiffness form; no overrides given.
     assert s["vehicle_overrides"] is None and s["k_eq_form"] is None
+
+
+def test_a_link_resting_on_its_range_stop_fails_link_range():
+    # The drive clamps the link to its range, so the angle alone cannot leave it: the
+    # time at the block's range stop is what the check judges.
+    passive, active = _pair(link=_link(at_stop=0.004))
+    checks = _checks(passive, active)
+    assert not checks["link_range"].passed and checks["link_range"].active == 0.004
+    assert [n for n, c in checks.items() if not c.passed] == ["link_range"]
+
+
+def test_link_range_fails_on_a_real_run_that_drives_the_link_into_its_stop():
+    # End to end on the linear model: the shipped C1 design with its range narrowed
+    # to 85-95 deg (the design swings 82-104 deg): the block holds the link on its
+    # stops, the verdict's link_range check fails, and the others are still judged.
+    from savgs_rig.studies.compare import run_comparison
+
+    scn = load_scenario("scenarios/bump-c1.yaml", ["model=linear",
+                                                   "controller.link_range_deg=[85,95]"])[0]
+    r, _ = run_comparison(scn, scenario_path="x.yaml", other_configuration=False)
+    checks = {c["name"]: c for c in r["checks"]}
+    assert checks["link_range"]["passed"] is False and checks["link_range"]["active"] > 0
+    assert r["passed"] is False

@@ -159,14 +159,22 @@ class LinkDrive:
         self._angle, self._speed = angle, speed
         self._u = u = self._gamma_at(angle) * speed
         self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop,
-                           out.speed_limited))
+                           out.speed_limited, out.range_clamped))
         return u
 
     def arrays(self) -> dict[str, np.ndarray]:
         a = np.array(self._rows, dtype=float)
         return {"u_star": a[:, 0], "link_angle_cmd": a[:, 1], "link_angle": a[:, 2],
                 "link_speed": a[:, 3], "link_torque": a[:, 4], "at_stop": a[:, 5],
-                "speed_limited": a[:, 6]}
+                "speed_limited": a[:, 6], "range_clamped": a[:, 7]}
+
+    def saturation_times(self) -> dict[str, float]:
+        """Time the SAVGS block spent at each of its limits [s]: the link's end stop,
+        the cap on the link speed command, the range clamp of the commanded angle."""
+        a = self.arrays()
+        return {"time_at_link_stop_s": float(np.sum(a["at_stop"]) * self.dt),
+                "time_at_command_speed_limit_s": float(np.sum(a["speed_limited"]) * self.dt),
+                "time_at_range_clamp_s": float(np.sum(a["range_clamped"]) * self.dt)}
 
     def fill(self, trace, u, index=None) -> None:
         """Put the drive's signals into ``trace``; ``index`` maps samples to control steps."""
@@ -186,8 +194,7 @@ class LinkDrive:
         limits = getattr(self.actuator, "limits", None)
         stats = link_stats(a["link_angle"], a["link_speed"], a["link_torque"], limits,
                            link_range=self.link_range)
-        stats["time_at_link_stop_s"] = float(np.sum(a["at_stop"]) * self.dt)
-        stats["time_at_command_speed_limit_s"] = float(np.sum(a["speed_limited"]) * self.dt)
+        stats.update(self.saturation_times())
         stats["actuator"] = getattr(self.actuator, "name", "ideal")
         return {"link": stats, "controller_gain": self.K.tolist(),
                 "controller_kind": self.kind}

@@ -22,7 +22,8 @@ Schema 2, what changed from 1 (keys are added, none renamed):
   (null where no model used it: a passive rig run), ``friction`` (what the rig applied,
   null when frictionless), ``vehicle_file`` (name, path, SHA-256; only when the
   configuration is a file).
-- ``controller_settings`` lists only the fields the design applied.
+- ``controller_settings`` lists only the fields the design applied; ``link`` adds
+  ``time_at_range_clamp_s`` (the commanded angle held at the range's ends).
 - compare.json: ``checks`` (one entry per verdict check: ``name``, ``passive``,
   ``active``, ``limit``, ``unit``, ``rule``, ``passed``), ``command_speed_cap_s``;
   ``configuration`` is the vehicle's name, as in the summaries.

@@ -14,8 +14,10 @@ verdict never hinges on a flag the passive rig already breaks):
 - ``rattle_space``: body-to-wheel travel rms <= y2_max / 3 (the 99.7 % rule) and its
   peak <= y2_max; if passive breaks the rule too, active must not be worse (rms and
   peak not larger);
-- ``link_range``, ``link_speed``, ``link_torque``: the link stayed inside its range
-  and its actuator's speed and torque limits (``link_load.link_stats``).
+- ``link_range``: the link never sat on an end of its range (the drive clamps it
+  there, so the time at the block's range stop is what can fail);
+  ``link_speed``, ``link_torque``: the link stayed inside its actuator's speed and
+  torque limits (``link_load.link_stats``).
 
 Each check is a :class:`summary.Check`; the verdict is the conjunction.
 """
@@ -73,16 +75,31 @@ def checks(passive: dict, active: dict, improvement_pct: dict,
     broken = set(link.get("limits_broken", ["no link data"]))
     lim = link.get("limits") or {}
     rng = lim.get("range_rad")
-    values = {"range": (link.get("angle_max_rad"), rng[1] if rng else None, "rad",
-                        "link angle inside the scenario's link range"),
+    # The SAVGS block clamps the commanded angle to the range and stops the link at its
+    # ends, so "inside the range" alone cannot fail: the check is the time the block
+    # spent at either (a design inside its range by construction spends none).
+    times = [link.get("time_at_range_clamp_s"), link.get("time_at_link_stop_s")]
+    at_stop = None if None in times else max(times)
+    values = {"range": (at_stop, 0.0, "s",
+                        "link never at an end of its range "
+                        f"({_deg_range(rng)}; time at the block's range clamp or stop)"),
               "speed": (link.get("speed_peak_rad_per_s"), lim.get("max_speed_rad_per_s"),
                         "rad/s", "link speed peak within the actuator's no-load speed"),
               "torque": (link.get("torque_peak_N_m"), lim.get("max_torque_N_m"), "N m",
                          "link torque peak within the actuator's stall torque")}
     for key, (value, limit, unit, rule) in values.items():
         ok = bool(link) and key not in broken and "non-finite" not in broken
+        if key == "range":
+            ok = ok and at_stop is not None and at_stop == 0.0
         out.append(Check(f"link_{key}", None, value, limit, unit, rule, ok))
     return out
+
+
+def _deg_range(rng) -> str:
+    import math
+
+    return "range unknown" if not rng else \
+        f"{math.degrees(rng[0]):.0f}-{math.degrees(rng[1]):.0f} deg"
 
 
 def failure_reasons(results: list[Check]) -> list[str]:

@@ -157,10 +157,9 @@ class RigController:
         stats = link_stats(trace.link_angle, trace.link_speed, trace.link_torque, limits,
                            link_range=self.drive.link_range)
         stats["actuator"] = getattr(self.drive.actuator, "name", "ideal")
-        stats["time_at_link_stop_s"] = float(np.sum(a["at_stop"]) * self.dt)
-        # The SAVGS block held the link speed command at its cap (a design that
-        # leans on this saturation is not represented by the linearised loop).
-        stats["time_at_command_speed_limit_s"] = float(np.sum(a["speed_limited"]) * self.dt)
+        # Time at the block's limits: a design that leans on the link speed command's
+        # cap is not represented by the linearised loop.
+        stats.update(self.drive.saturation_times())
         stats["actuator_model_torque_peak_N_m"] = float(np.max(np.abs(a["link_torque"])))
         trace.diagnostics["link"] = stats
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
