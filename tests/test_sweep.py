@@ -318,3 +318,26 @@ def test_geometry_columns_do_not_depend_on_string_hashing():
     rest = [k for k in res["points"][0] if k not in ("value", "closes", "error", *kinematic)]
     assert len(rest) > 20
     assert res["columns"] == ["value", "closes", "error", *kinematic, *rest]
+
+
+def test_sweep_judges_the_scenarios_actuator_and_has_no_other_configuration_for_a_file(
+        tmp_path):
+    # The link limits the sweep marks come from the scenario's actuator, as a run's
+    # verdict takes them (the ideal actuator is checked against the MG996R's; the
+    # thesis's DC motor has its own 90 rad/s), and a vehicle file has no "other
+    # configuration" to compare with.
+    import shutil
+
+    from savgs_rig.scenario import load_scenario
+    from savgs_rig.studies.sweep.settings import sweep_context
+
+    scn = load_scenario("scenarios/bump-c1.yaml", ["model=linear"])[0]
+    ctx = sweep_context(scn, None)
+    assert (ctx.max_speed, ctx.other_config) == (pytest.approx(6.16, abs=0.01), "C2")
+    dc = load_scenario("scenarios/bump-c1.yaml",
+                       ["model=linear", "controller.actuator=dc_thesis"])[0]
+    assert sweep_context(dc, None).max_speed == pytest.approx(90.05, abs=0.01)
+    shutil.copy("savgs_rig/vehicle/data/c1.yaml", tmp_path / "corner.yaml")
+    mine = load_scenario("scenarios/bump-c1.yaml",
+                         ["model=linear", f"configuration={tmp_path / 'corner.yaml'}"])[0]
+    assert sweep_context(mine, None).other_config is None

@@ -86,7 +86,8 @@ def sweep_bandwidth(scn, *, cutoffs_hz=None, design: str | None = None,
     res = result_header(ctx, "bandwidth")
     res.update({"weights": list(ctx.weights), "gamma_m_per_rad": lm.gamma,
                 "cutoffs_hz": fc.tolist(), "passive": passive,
-                f"passive_{ctx.other_config}": other, "units": column_units(ctx),
+                "units": column_units(ctx),
+                **({f"passive_{ctx.other_config}": other} if ctx.other_config else {}),
                 "ideal": _ideal(ctx, lm, Kz[0] * lm.gamma, passive)
                 if ctx.design == "lqr" and solved[0] else None,
                 "best_feasible": best_point(points, "feasible"), "points": points,

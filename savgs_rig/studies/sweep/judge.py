@@ -66,7 +66,10 @@ def judge(ctx: SweepContext, st: dict[str, np.ndarray], passive: dict[str, float
     return out
 
 
-def other_passive(ctx: SweepContext) -> dict[str, float]:
-    """Passive statistics of the other configuration (C2 for a C1 scenario, and back)."""
+def other_passive(ctx: SweepContext) -> dict[str, float] | None:
+    """Passive statistics of the other configuration (C2 for a C1 scenario, and back;
+    None for a vehicle file, which has no other configuration, as in ``compare``)."""
+    if ctx.other_config is None:
+        return None
     model = lmod.build_linear_model(other_configuration(ctx), k_eq_form=ctx.scn.k_eq_form)
     return passive_stats(ctx, model)

@@ -139,11 +139,11 @@ class SweepContext:
     link_range: tuple[float, float]
     duration: float
     dt: float
-    other_config: str
+    other_config: str | None  # the other shipped configuration; None for a vehicle file
 
 
 def sweep_context(scn, design: str | None) -> SweepContext:
-    from savgs_rig.hardware.actuators import ServoMG996R
+    from savgs_rig.control.link_drive import make_actuator
     from savgs_rig.runner import configuration_for, road_for
 
     road_type = scn.road.type
@@ -157,17 +157,20 @@ def sweep_context(scn, design: str | None) -> SweepContext:
         raise SweepError(f"design: unknown value {design!r}; valid: {', '.join(DESIGNS)}")
     road = road_for(scn)
     V = road.intensity if isinstance(road, WhiteNoiseHighway) else None
-    lim = ServoMG996R().limits
+    # The scenario's actuator's limits (the ideal actuator has none: inf).
+    link_range = tuple(math.radians(v) for v in c.link_range_deg)
+    lim = getattr(make_actuator(c.actuator, math.pi / 2, link_range), "limits", None)
     return SweepContext(
         scn=scn, cfg=configuration_for(scn), road_type=road_type, road=road, V=V,
         design=design, cutoff_hz=float(c.cutoff_hz), zeta=DEFAULT_ZETA,
         weights=(c.weights.r1, c.weights.r2, c.weights.r3),
         regularisation=float(c.regularisation), link_stroke_weight=c.link_stroke_weight,
-        command_weight=c.command_weight, max_speed=float(lim.max_speed),
-        max_torque=float(lim.max_torque),
-        link_range=tuple(math.radians(v) for v in c.link_range_deg),
+        command_weight=c.command_weight,
+        max_speed=math.inf if lim is None else float(lim.max_speed),
+        max_torque=math.inf if lim is None else float(lim.max_torque),
+        link_range=link_range,
         duration=float(scn.duration_s), dt=float(scn.timestep_s),
-        other_config="C2" if scn.configuration == "C1" else "C1")
+        other_config={"C1": "C2", "C2": "C1"}.get(scn.configuration))
 
 
 def other_configuration(ctx: SweepContext) -> Configuration:

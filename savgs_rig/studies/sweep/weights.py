@@ -82,7 +82,7 @@ def sweep_weights(scn, *, x_axis: str | None = None, x_values=None, y_axis: str 
                  "y_values": yv.tolist(), "fixed": fixed, "fixed_value": fixed_value,
                  "order": "x-major: point i*len(y)+j has x_values[i], y_values[j]"},
         "passive": passive,
-        f"passive_{ctx.other_config}": other,
+        **({f"passive_{ctx.other_config}": other} if ctx.other_config else {}),
         "units": column_units(ctx),
         "counts": {"points": len(points), "solved": int(solved.sum()),
                    "stable": int(np.sum(st["stable"])),
