@@ -1,8 +1,8 @@
 """Run a validated scenario on a model and assemble its summary.
 
 The runner is model-agnostic: a model is a function ``(setup) -> Trace``
-registered in :data:`MODELS`; the linear model lives in ``linear_sim``, the
-multibody rig in ``multibody``. Everything after the Trace (metrics, summary,
+registered in :data:`MODELS`; the linear model lives in ``sim.linear``, the
+multibody rig in ``sim.rig``. Everything after the Trace (metrics, summary,
 recording) is shared.
 """
 

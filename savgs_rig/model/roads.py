@@ -16,7 +16,7 @@ import numpy as np
 # 40 mm mini tyre), the cam disc's radius and the default eccentricity h_CAM. With
 # S = R + r = 56 mm the 5 mm cam's geometric term e^2 sin^2(theta) / 2S equals the
 # thesis's h_e sin(theta) (h_e = 0.15 mm) at the bump's peak: that cam follows eq. 3.69
-# (peak +0.024 %). ``mjcf_builder`` and ``meshes`` build the cam from these numbers.
+# (peak +0.024 %). ``sim.rig.builder`` and ``sim.rig.meshes`` build the cam from these numbers.
 TYRE_RADIUS = 0.020
 CAM_RADIUS = 0.036
 CAM_ECCENTRICITY = 0.005

@@ -16,10 +16,10 @@ from savgs_rig.scenario.reading import MULTIBODY_SAMPLE_DT_S
 # Bytes of the per-step arrays of one run (memory_estimate_bytes). A float64 is 8 B;
 # a Python float in a list 32 B (24 B object + 8 B slot).
 _F8 = 8
-# linear_sim.simulate_linear, per physics step (n + 1 samples):
+# sim.linear.simulate_linear, per physics step (n + 1 samples):
 #   t, z_r, w, S (6 columns), U, acc, dz_r, tyre_force, susp_defl = 14 float64, plus
 #   2 for the temporaries while acc and tyre_force are formed, plus 6 for the peak
-#   of linear_sim.end_stops' temporaries (arm angle, link angle, F and E
+#   of sim.linear.end_stops' temporaries (arm angle, link angle, F and E
 #   coordinates, strut length; measured: 8 s at 0.2 ms went from ratio 0.84 to 1.02).
 _LINEAR_PER_STEP = (14 + 2 + 6) * _F8
 # ... active, LinkDrive.fill: the index map (2 int64) and the 7 drive signals put

@@ -3,7 +3,7 @@
 Every part is built in its MuJoCo body frame at the build pose (the static
 equilibrium: lower arm at ``cfg.alpha_la_eq``, link at nominal), so a mesh file
 can be drawn at the body's world pose as it is (the Trace's ``BodyPoses``) and
-the MJCF visual geoms need no offset. Body frames (see ``mjcf_builder``): axes
+the MJCF visual geoms need no offset. Body frames (see ``builder``): axes
 parallel to the world's (x longitudinal, y outboard, z up) except the wheel,
 turned by the knuckle angle about x so that its y axis is the axle; origins at
 the joint points (chassis and lower arm at D, upper arm at C, knuckle at A,
@@ -38,7 +38,7 @@ from savgs_rig.vehicle.configuration import Configuration
 SECTIONS = 48
 
 # Shared sizes [m]. The tyre and cam radii are tuned numbers (see
-# ``mjcf_builder.TYRE_RADIUS``); the others are cosmetic.
+# ``builder.TYRE_RADIUS``); the others are cosmetic.
 TYRE_RADIUS = roads.TYRE_RADIUS
 TYRE_WIDTH = 0.012
 CAM_RADIUS = roads.CAM_RADIUS
