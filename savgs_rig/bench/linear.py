@@ -26,6 +26,7 @@ from savgs_rig.control.synthesis import design_lqr
 from savgs_rig.model import closed_loops, loop_statistics, sampled_loops
 from savgs_rig.model.plant import build_linear_model
 from savgs_rig.model.roads import WhiteNoiseHighway
+from savgs_rig.signals import rms
 from savgs_rig.vehicle.configuration import get_configuration
 
 SPEEDUP_TARGET = 100.0
@@ -78,7 +79,7 @@ def run_benchmark(config: str = "C1", weights=(1e-4, 1.0, 1e4), cutoff_hz: float
     def simulate():
         loop = closed_loops.augmented_loop(lm, K, cutoff_hz)
         run = sampled_loops.simulate_lti(loop, road.samples(), dt)
-        return {k: float(np.sqrt(np.mean(run.outputs[k] ** 2))) for k in _OUTPUTS}
+        return {k: rms(run.outputs[k]) for k in _OUTPUTS}
 
     t_exact, rms_exact = _best_time(exact, 10 * repeat)
     t_sim, rms_sim = _best_time(simulate, repeat)

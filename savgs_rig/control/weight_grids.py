@@ -37,6 +37,7 @@ from savgs_rig.model.plant import LinearModel
 from savgs_rig.model.roads import CamBump
 from savgs_rig.model.sampled_loops import simulate_lti
 from savgs_rig.model.savgs_filter import DEFAULT_ZETA, angular_cutoff, filter_matrices
+from savgs_rig.signals import rms
 
 #: Outputs a weight grid reports.
 GRID_OUTPUTS = ("body_acc", "strut_defl", "tyre_defl", "control_u", "link_speed")
@@ -338,7 +339,7 @@ def bump_grid(lm: LinearModel, r1_values, r3_values, r2: float = 1.0, cutoff_hz:
             ymin[k][idx] = mn[:, i]
     pas = passive_loop(lm)
     run = simulate_lti(pas, w, dt, hold="foh")
-    passive = {k: float(np.sqrt(np.mean(v ** 2))) for k, v in run.outputs.items()}
+    passive = {k: rms(v) for k, v in run.outputs.items()}
     shape = (n1, n3)
     peak_speed = np.maximum(np.abs(ymax["link_speed"]), np.abs(ymin["link_speed"]))
     return BumpGrid(r1_values=r1v, r2=float(r2), r3_values=r3v, cutoff_hz=float(cutoff_hz),

@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from savgs_rig.signals import rms
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import G_ACC, Configuration
 
@@ -188,7 +189,7 @@ class LinearModelTorque:
 
 
 def _rms(v: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(v * v))) if v.size else 0.0
+    return rms(v, empty=0.0)
 
 
 def _peak(v: np.ndarray) -> float:

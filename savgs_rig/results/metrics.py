@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from savgs_rig.results.summary import Constraints, Peaks, Rms
+from savgs_rig.signals import rms  # the one rms (re-exported: metrics.rms)
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration
 
@@ -24,12 +25,6 @@ RMS_SIGNALS = {
     "tyre_defl": "tyre_defl",
     "control_u": "u",
 }
-
-
-def rms(x) -> float:
-    """Root mean square over all samples, sqrt(mean(x^2)) [unit of x]."""
-    x = np.asarray(x, dtype=float)
-    return float(np.sqrt(np.mean(x**2)))
 
 
 def rms_block(trace: Trace) -> Rms:

@@ -43,6 +43,7 @@ from savgs_rig.results.recording import (
     RecordingError,
     sample_digest,
 )
+from savgs_rig.signals import rms
 
 __all__ = ["RecordingError", "inspect_recording", "format_inspection", "read_signals",
            "read_poses"]
@@ -253,7 +254,7 @@ def _add_signals_and_poses(entities: dict, runs: dict[str, dict]) -> None:
             x = ent.values[_SCALARS]
             r = _run(runs, prefix)
             # The metrics' formula, over all samples in logging order.
-            r["rms"][name] = float(np.sqrt(np.mean(x**2))) if len(x) else float("nan")
+            r["rms"][name] = rms(x)
             r["samples"][name] = int(len(x))
             r["time_range"] = _merge_range(r["time_range"], ent.t_ns)
         m = _POSE_RE.match(ent.path.lstrip("/"))

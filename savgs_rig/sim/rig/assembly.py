@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from savgs_rig.model import roads
+from savgs_rig.signals import rms
 from savgs_rig.sim.rig import builder as mb
 from savgs_rig.sim.rig.equilibrium import Equilibrium
 from savgs_rig.sim.rig.feedback import LinkCommand
@@ -231,7 +232,7 @@ def cam_check(rig: mb.Rig, road, trace: Trace) -> CamCheck:
     z_formula = np.asarray(_formula_height(road, t), float)
     peak_f = float(np.max(z_formula))
     peak = float(road.bump_height) if hasattr(road, "bump_height") else peak_f
-    rms_diff = float(np.sqrt(np.mean((trace.z_r - z_formula)**2)))
+    rms_diff = rms(trace.z_r - z_formula)
     exact = roads.cam_road_height(theta, eccentricity=e, radius_sum=s)
     default = e == mb.CAM_ECCENTRICITY
     return CamCheck(

@@ -10,6 +10,7 @@ import numpy as np
 
 from savgs_rig.errors import SweepError
 from savgs_rig.model import linear_model as lmod
+from savgs_rig.signals import rms
 from savgs_rig.studies.sweep.bump import bump_time
 from savgs_rig.studies.sweep.designs import design_gains
 from savgs_rig.studies.sweep.judge import design_stats, judge, other_passive, passive_stats
@@ -115,7 +116,7 @@ def _ideal(ctx: SweepContext, lm, K: np.ndarray, passive: dict) -> dict:
     else:
         t, w, _ = bump_time(ctx)
         run = lmod.simulate_lti(loop, w, ctx.dt, hold="foh")
-        out = {f"rms_{k}": float(np.sqrt(np.mean(run.outputs[k] ** 2)))
+        out = {f"rms_{k}": rms(run.outputs[k])
                for k in ("body_acc", "strut_defl", "susp_defl", "tyre_defl", "control_u")}
         key = "rms"
     for k in ("body_acc", "strut_defl", "tyre_defl"):
