@@ -597,3 +597,12 @@ def test_link_range_fails_on_a_real_run_that_drives_the_link_into_its_stop():
     checks = {c["name"]: c for c in r["checks"]}
     assert checks["link_range"]["passed"] is False and checks["link_range"]["active"] > 0
     assert r["passed"] is False
+
+
+def test_link_range_rule_says_when_the_range_is_unknown():
+    link = _link()
+    link["limits"] = {**link["limits"], "range_rad": None}
+    passive, active = _pair(link=link)
+    rule = _checks(passive, active)["link_range"].rule
+    assert rule == ("link never at an end of its range (range unknown; time at the block's "
+                    "range clamp or stop)")
