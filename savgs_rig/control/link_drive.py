@@ -49,7 +49,9 @@ def make_actuator(kind: str, start: float, link_range: tuple[float, float]):
 
     ``ideal`` (the filtered command, exactly), ``servo`` (reduced MG996R at 4.8 V,
     the default), ``dc_thesis`` / ``dc_datasheet`` (the DC motor of Table 3.2 with
-    its speed loop, thesis or datasheet parameter set, driving the link directly).
+    its speed loop, thesis or datasheet parameter set, driving the link directly),
+    ``mg996r`` (the hobby servo at 4.8 V as it is driven: 50 Hz position frames,
+    deadband, backlash; ``hardware.hobby_servo``; ignores the speed command).
     """
     if kind == "ideal":
         return IdealLink()
@@ -60,7 +62,12 @@ def make_actuator(kind: str, start: float, link_range: tuple[float, float]):
     if kind in ("dc_thesis", "dc_datasheet"):
         params = actuators.DC_MOTORS[kind.removeprefix("dc_")]
         return actuators.DcMotorServo(params, angle_range=link_range, start=start)
-    raise ValueError(f"unknown actuator {kind!r}; valid: ideal, servo, dc_thesis, dc_datasheet")
+    if kind == "mg996r":
+        from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
+
+        return HobbyServoMG996R(angle_range=link_range, start=start)
+    raise ValueError(f"unknown actuator {kind!r}; valid: ideal, servo, dc_thesis, "
+                     f"dc_datasheet, mg996r")
 
 
 class LinkDrive:

@@ -152,7 +152,7 @@ class ControllerSpec(_Strict):
     cutoff_hz: float = Field(0.7, gt=0)
     # Link rotation from its minimal state [deg]; must contain the nominal angle.
     link_range_deg: tuple[float, float] = (20.0, 160.0)
-    actuator: Literal["ideal", "servo", "dc_thesis", "dc_datasheet"] = "servo"
+    actuator: Literal["ideal", "servo", "dc_thesis", "dc_datasheet", "mg996r"] = "servo"
     control_dt_s: float | None = Field(None, gt=0)
     # Limit on the SAVGS block's link speed command [rad/s]; None: the actuator's
     # no-load speed (no limit for the ideal actuator).

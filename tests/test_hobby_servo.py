@@ -1,0 +1,130 @@
+"""The MG996R hobby-servo model (savgs_rig.hardware.hobby_servo) against its datasheet.
+
+Sources: SPEC section 10 (TowerPro MG996R datasheet: 0.17 s / 60 deg at 4.8 V and
+0.14 s at 6 V, stall 9.4 and 11 kgf cm, dead band 5 us, a pulse every 20 ms) and the
+model's stated assumptions (2000 us / 180 deg calibration, 1 deg backlash).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from savgs_rig.control.link_drive import make_actuator
+from savgs_rig.hardware.actuator_common import KGF_CM
+from savgs_rig.hardware.hobby_servo import MG996R_DEADBAND, HobbyServoMG996R
+from savgs_rig.scenario import ACTUATORS
+
+DT = 1e-3
+
+
+def _step_time(servo, target, dt=DT, t_max=1.0):
+    """Time for the link to come within the deadband of ``target`` [s], no load."""
+    for k in range(int(t_max / dt)):
+        angle, _ = servo.step(target, 0.0, 0.0, dt)
+        if abs(target - angle) <= 0.5 * servo.deadband + 1e-12:
+            return (k + 1) * dt
+    raise AssertionError("servo never reached the target")
+
+
+@pytest.mark.parametrize("supply, datasheet_s", [("4.8V", 0.17), ("6V", 0.14)])
+def test_60deg_no_load_step_takes_the_datasheet_time(supply, datasheet_s):
+    # SPEC section 10: 0.17 s / 60 deg at 4.8 V, 0.14 s at 6 V; tolerance 10 %.
+    servo = HobbyServoMG996R(supply=supply, backlash=0.0, start=0.0)
+    t = _step_time(servo, math.radians(60.0))
+    assert t == pytest.approx(datasheet_s, rel=0.10)
+    assert t >= datasheet_s - DT          # no faster than the no-load speed allows
+
+
+@pytest.mark.parametrize("supply, stall_kgf_cm", [("4.8V", 9.4), ("6V", 11.0)])
+def test_speed_falls_along_the_line_to_zero_at_the_datasheet_stall(supply, stall_kgf_cm):
+    # SPEC section 10: stall 9.4 kgf cm = 0.922 N m (4.8 V), 11 kgf cm (6 V). Far from
+    # the target the loop saturates: the speed is the line's, w0 (1 - T / tau_s).
+    stall = stall_kgf_cm * KGF_CM
+    w0 = (math.pi / 3.0) / (0.17 if supply == "4.8V" else 0.14)
+    for fraction in (0.0, 0.5, 1.0):
+        servo = HobbyServoMG996R(supply=supply, backlash=0.0, start=0.0)
+        _, speed = servo.step(1.0, 0.0, fraction * stall, DT)
+        assert speed == pytest.approx(w0 * (1.0 - fraction), rel=1e-9, abs=1e-12)
+    assert servo.speed_limited
+
+
+def test_command_changes_only_on_frame_boundaries():
+    # SPEC section 10: a pulse every 20 ms. A command changed at every 1 ms step is
+    # taken only at t = 0, 20, 40 ms: the target holds within each frame.
+    servo = HobbyServoMG996R(backlash=0.0, start=0.0)
+    latched = []
+    for k in range(60):
+        servo.step(math.radians(0.1 * k), 0.0, 0.0, DT)
+        latched.append(servo.target)
+    changes = [k for k in range(1, 60) if latched[k] != latched[k - 1]]
+    assert changes == [20, 40]
+    assert latched[20] == pytest.approx(math.radians(2.0), abs=1e-15)
+
+
+def test_command_change_inside_the_deadband_does_not_move_it():
+    # SPEC section 10: dead band 5 us = 0.45 deg at 2000 us / 180 deg (assumption).
+    assert math.degrees(MG996R_DEADBAND) == pytest.approx(0.45, rel=1e-9)
+    servo = HobbyServoMG996R(backlash=0.0, start=0.0)
+    for _ in range(100):                       # a move up, resting at the band's edge
+        rest, _ = servo.step(math.radians(10.0), 0.0, 0.0, DT)
+    # It stops in the step that enters the band: within one step's decay of the loop,
+    # exp(-K dt) = 0.82, of the band's edge (tolerance 20 %).
+    assert math.radians(10.0) - rest == pytest.approx(0.5 * MG996R_DEADBAND, rel=0.2)
+    for _ in range(100):                       # back by 0.9 of the band: no motion
+        angle, speed = servo.step(math.radians(10.0) - 0.9 * MG996R_DEADBAND, 0.0, 0.0, DT)
+        assert angle == rest and speed == 0.0
+    for _ in range(100):                       # just over the band: it moves
+        angle, _ = servo.step(math.radians(10.0) - 1.2 * MG996R_DEADBAND, 0.0, 0.0, DT)
+    assert angle < rest
+
+
+@pytest.mark.parametrize("backlash_deg", [0.5, 1.0, 2.0])
+def test_output_lags_a_reversal_by_the_backlash(backlash_deg):
+    # Assumption (SPEC section 10: backlash of the order of a degree, to vary). No
+    # load: after a reversal the gear crosses the play before the link moves, so at
+    # rest the link sits a backlash above where the same command leaves it when
+    # approached from below (deadband 0, so only the play separates the two).
+    b = math.radians(backlash_deg)
+    servo = HobbyServoMG996R(backlash=b, deadband=0.0, start=0.0)
+    target = math.radians(20.0)
+
+    def settle(cmd):
+        for _ in range(300):
+            angle, _ = servo.step(cmd, 0.0, 0.0, DT)
+        return angle
+
+    from_below = settle(target)
+    settle(0.0)
+    assert settle(target) == pytest.approx(from_below, abs=1e-12)   # repeatable
+    settle(math.radians(40.0))
+    from_above = settle(target)
+    assert from_above - from_below == pytest.approx(b, rel=1e-6)
+    assert servo.motor_angle == pytest.approx(target, abs=1e-9)   # the loop closed on the gear
+    # Reversing again (up), the gear moves up to a backlash before the link follows.
+    assert settle(target + 0.9 * b) == pytest.approx(from_above, abs=1e-12)
+    assert settle(target + 1.5 * b) > from_above
+
+
+def test_load_presses_the_link_on_one_flank():
+    # Inertia neglected: a positive load (strut pushing the link down) holds it a half
+    # backlash below the gear, a negative one a half backlash above.
+    b = math.radians(1.0)
+    servo = HobbyServoMG996R(backlash=b, deadband=0.0, start=0.0)
+    angle, _ = servo.step(0.0, 0.0, 0.03, DT)
+    assert servo.motor_angle - angle == pytest.approx(0.5 * b, rel=1e-9)
+    angle, _ = servo.step(0.0, 0.0, -0.03, DT)
+    assert angle - servo.motor_angle == pytest.approx(0.5 * b, rel=1e-9)
+
+
+def test_registered_as_a_scenario_actuator_and_ignores_the_speed_command():
+    assert "mg996r" in ACTUATORS
+    a = make_actuator("mg996r", math.pi / 2, (math.radians(20), math.radians(160)))
+    b = make_actuator("mg996r", math.pi / 2, (math.radians(20), math.radians(160)))
+    assert a.limits.max_torque == pytest.approx(9.4 * KGF_CM, rel=1e-12)
+    for k in range(50):
+        cmd = math.pi / 2 + 0.01 * k
+        assert a.step(cmd, 5.0, 0.031, DT) == b.step(cmd, -5.0, 0.031, DT)
+    a.reset(math.pi / 2)
+    assert a.angle == math.pi / 2 and a.target == math.pi / 2
