@@ -40,9 +40,17 @@ def _add_run_args(p: argparse.ArgumentParser) -> None:
                    metavar="KEY=VALUE", help="override a scenario field (dotted path)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with bad arguments as a UsageError: one line, exit 2 (not argparse's
+    usage block). ``--help`` still prints the usage and exits 0."""
+
+    def error(self, message: str):
+        raise UsageError(f"{self.prog}: {message}")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="savgs-rig", description=__doc__.splitlines()[0])
-    sub = ap.add_subparsers(dest="command", required=True)
+    ap = _Parser(prog="savgs-rig", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("run", help="run a scenario: summary.json (+ recording.rrd)")
     _add_run_args(p)
@@ -78,7 +86,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except errors.InputError as exc:
+        print(f"savgs-rig: error: {exc}", file=sys.stderr)
+        return 2
     try:
         return _COMMANDS[args.command](args)
     except KeyboardInterrupt:

@@ -119,3 +119,13 @@ def test_sweep_bad_range_is_exit_2(tmp_path, capsys):
                  str(tmp_path / "x"), "--cutoffs", "0:2:3"]) == 2
     assert "cutoffs" in capsys.readouterr().err
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("argv", [["bogus"], ["run"], ["run", "s.yaml", "--set", "-:"],
+                                  ["compare", "s.yaml", "--min-improvement", "x"]])
+def test_bad_arguments_are_one_line_and_exit_2(argv, capsys):
+    # argparse's own errors (unknown command, missing or malformed argument) go the way
+    # of every bad input: exit 2 and one line, no usage block.
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("savgs-rig: error: savgs-rig")
