@@ -128,3 +128,57 @@ def test_registered_as_a_scenario_actuator_and_ignores_the_speed_command():
         assert a.step(cmd, 5.0, 0.031, DT) == b.step(cmd, -5.0, 0.031, DT)
     a.reset(math.pi / 2)
     assert a.angle == math.pi / 2 and a.target == math.pi / 2
+
+
+# --- boundaries and state (each kills a mutant mutmut left; notes/mutation-testing.md)
+
+@pytest.mark.parametrize("kwargs", [{"supply": "12V"}, {"frame_period": 0.0},
+                                    {"deadband": -1e-3}, {"loop_gain": 0.0},
+                                    {"backlash": -1e-3}])
+def test_bad_parameters_are_refused(kwargs):
+    with pytest.raises(ValueError, match="hobby servo"):
+        HobbyServoMG996R(**kwargs)
+
+
+def test_zero_deadband_and_backlash_are_allowed_and_named():
+    s = HobbyServoMG996R(deadband=0.0, backlash=0.0, frame_period=0.004)
+    assert s.name == "mg996r-hobby-4.8V (4 ms frames, deadband 0.00 deg, backlash 0.00 deg)"
+    assert (s.limits.name, s.limits.max_speed, s.limits.max_torque) == \
+        (s.name, pytest.approx(6.16, abs=0.01), pytest.approx(0.922, abs=1e-3))
+
+
+@pytest.mark.parametrize("bad", [(math.nan, 0.0), (1.0, math.inf)])
+def test_non_finite_commands_are_refused(bad):
+    s = HobbyServoMG996R()
+    with pytest.raises(ValueError, match="finite"):
+        s.step(bad[0], 0.0, bad[1], 1e-3)
+
+
+def test_reset_puts_the_link_at_rest_on_the_lower_flank():
+    s = HobbyServoMG996R(angle_range=(0.5, 2.5))
+    assert s.angle_range == (0.5, 2.5)
+    s.step(2.0, 0.0, 0.03, 1e-3)
+    s.reset(1.0)
+    b = s.backlash
+    assert (s.angle, s.motor_angle, s.target, s.speed) == (1.0, 1.0 + 0.5 * b, 1.0, 0.0)
+    assert s.speed_limited is False and s.at_stop is False
+    s.reset()
+    assert s.angle == s.start == math.pi / 2
+
+
+def test_end_stops_hold_the_link_inside_its_range():
+    s = HobbyServoMG996R(angle_range=(1.4, 1.7), backlash=0.0, deadband=0.0)
+    for _ in range(400):
+        angle, _ = s.step(2.5, 0.0, 0.03, 1e-3)
+    assert angle == pytest.approx(1.7, abs=1e-12) and s.at_stop is True
+
+
+def test_a_pulse_lands_exactly_on_each_frame_boundary():
+    # The command is latched at t = 0, 20, 40 ms (a step at the boundary takes it):
+    # with 1 ms steps, a command set at step 20 is latched there, not at step 21.
+    s = HobbyServoMG996R(backlash=0.0, deadband=0.0)
+    for k in range(20):
+        s.step(math.pi / 2, 0.0, 0.0, 1e-3)
+    assert s.target == pytest.approx(math.pi / 2)
+    s.step(math.pi / 2 + 0.1, 0.0, 0.0, 1e-3)  # step 20: t = 20 ms
+    assert s.target == pytest.approx(math.pi / 2 + 0.1)
