@@ -177,7 +177,7 @@ def test_a_pulse_lands_exactly_on_each_frame_boundary():
     # The command is latched at t = 0, 20, 40 ms (a step at the boundary takes it):
     # with 1 ms steps, a command set at step 20 is latched there, not at step 21.
     s = HobbyServoMG996R(backlash=0.0, deadband=0.0)
-    for k in range(20):
+    for _ in range(20):
         s.step(math.pi / 2, 0.0, 0.0, 1e-3)
     assert s.target == pytest.approx(math.pi / 2)
     s.step(math.pi / 2 + 0.1, 0.0, 0.0, 1e-3)  # step 20: t = 20 ms
