@@ -295,3 +295,28 @@ def test_lower_stop_holds_the_link_and_keeps_a_speed_into_the_range():
                 assert out.alpha_dot >= 0.0
                 inward += out.alpha_dot > 0.0
     assert inward >= 2
+
+
+@pytest.mark.parametrize("zeta", [0.3, 0.707, 1.2])
+def test_discrete_chain_is_the_exact_solution_for_any_damping(zeta):
+    # The chain [alpha*, alpha, alpha_dot] with the command speed v held: alpha* = v t
+    # and the low pass alpha'' = w^2 (alpha* - alpha) - 2 zeta w alpha'. Independent
+    # check: scipy's cont2discrete (ZOH) of the same continuous system at this zeta.
+    w, dt = 2 * math.pi * 1.3, 2e-3
+    A = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [w * w, -w * w, -2 * zeta * w]])
+    B = np.array([[1.0], [0.0], [0.0]])
+    Ad, Bd, *_ = signal.cont2discrete((A, B, np.eye(3), np.zeros((3, 1))), dt, method="zoh")
+    phi, gam = discrete_chain(w, zeta, dt)
+    np.testing.assert_allclose(phi, Ad, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(gam, Bd[:, 0], rtol=0, atol=1e-15)
+
+
+def test_a_gamma_table_must_cover_the_link_range():
+    from savgs_rig.vehicle.kinematics import UniformSpline
+
+    narrow = UniformSpline.of(lambda d: 6.9e-3 + 0.0 * d, 0.5, 2.5, 65)
+    for rng in [(0.4, 2.0), (0.6, 2.6), (0.4, 2.6)]:
+        with pytest.raises(ValueError, match="must cover the link range"):
+            SavgsBlock(narrow, rng, 2.9, 1e-3)
+    # Exactly the table's ends are covered.
+    SavgsBlock(narrow, (0.5, 2.5), 2.9, 1e-3)
