@@ -278,3 +278,80 @@ def test_batch_lyapunov_matches_scipy():
     for A, Sg in zip(Ac[stable], S_b, strict=True):
         ref = sla.solve_continuous_lyapunov(A, -np.outer(Bw, Bw))
         assert np.max(np.abs(Sg - ref)) < 1e-9 * np.max(np.abs(ref))
+
+
+def test_filter_aware_defaults_are_the_thesis_weights_in_link_units():
+    # Defaults: the link stroke Gamma alpha [m] weighed like the strut deflection
+    # (q_a = r2 Gamma^2), the command like the thesis's implicit weight on u through
+    # the body acceleration's direct term (r_v = r1 (c_eq Gamma / m_s)^2); with r2 = 0,
+    # q_a = 1e-6 trace(Q). Independent numbers: Gamma, c_eq, m_s of C1 (SPEC section 2).
+    from savgs_rig.vehicle.configuration import C1
+
+    lm = LM["C1"]
+    g = lm.gamma
+    w = (1e-6, 2.0, 0.03)
+    _, _, Q, R, N, qa, rv = S.filter_aware_weights(lm, w, 0.7)
+    assert qa == pytest.approx(2.0 * g ** 2, rel=1e-12)
+    assert rv == pytest.approx(1e-6 * (lm.c_eq * g / C1.m_s) ** 2, rel=1e-12)
+    assert R[0, 0] == rv and np.all(N == 0) and np.allclose(Q, Q.T, rtol=0, atol=0)
+    _, _, Q0, *_ = S.filter_aware_weights(lm, (1e-6, 0.0, 0.03), 0.7)
+    _, _, _, _, _, qa0, _ = S.filter_aware_weights(lm, (1e-6, 0.0, 0.03), 0.7)
+    assert qa0 == pytest.approx(1e-6 * (np.trace(Q0) - qa0), rel=1e-9)
+    # Q's link-angle entry carries q_a on top of the outputs' (which have none there).
+    _, _, Qn, *_ = S.filter_aware_weights(lm, w, 0.7, link_stroke_weight=1e-9)
+    assert Q[5, 5] - Qn[5, 5] == pytest.approx(qa - 1e-9, rel=1e-9)
+    # Another Gamma changes the plant and both defaults.
+    _, B2, _, _, _, qa2, rv2 = S.filter_aware_weights(lm, w, 0.7, gamma=2 * g)
+    assert qa2 == pytest.approx(4 * qa) and rv2 == pytest.approx(4 * rv)
+    with pytest.raises(S.SynthesisError, match="command_weight"):
+        S.filter_aware_weights(lm, (0.0, 1.0, 1.0), 0.7)
+
+
+def test_filter_aware_design_is_stable_and_solves_its_riccati_equation():
+    lm = LM["C1"]
+    d = S.filter_aware_lqr(lm, (1e-6, 1.0, 0.0316), 0.7, link_stroke_weight=1.78e-10,
+                           command_weight=1.78e-14)
+    A, B, Q, R, N, _, _ = S.filter_aware_weights(lm, (1e-6, 1.0, 0.0316), 0.7,
+                                                 link_stroke_weight=1.78e-10,
+                                                 command_weight=1.78e-14)
+    K = np.asarray(d.K).ravel()
+    poles = np.linalg.eigvals(A - np.outer(B, K))
+    assert np.max(poles.real) < 0
+    assert np.sort_complex(poles) == pytest.approx(np.sort_complex(d.poles), rel=1e-6)
+    # The SPEC-documented slowest pole pair of the shipped C1 design: -0.80 +- 0.80j 1/s.
+    slow = poles[np.argmax(poles.real)]
+    assert slow.real == pytest.approx(-0.80, abs=0.02) and abs(slow.imag) == pytest.approx(
+        0.80, abs=0.02)
+    s = 1.0 / max(np.linalg.norm(Q), R[0, 0])
+    P = sla.solve_continuous_are(A, B[:, None], Q * s, R * s)
+    assert K == pytest.approx((B @ P) / (R[0, 0] * s), rel=1e-6)
+    assert d.weights == (1e-6, 1.0, 0.0316)
+
+
+def test_design_records_say_what_was_designed():
+    # The records the summaries and the tuning read: weights, regularisation, kind,
+    # the solver's scale and Newton steps, the filter-aware weights.
+    lm = LM["C1"]
+    d = S.design_lqr(lm, (1.0, 1e4, 1e6), regularisation=1e-6)
+    assert (d.weights, d.regularisation, d.kind) == ((1.0, 1e4, 1e6), 1e-6, "plant")
+    assert set(d.info) == {"scale", "newton_steps"} and d.info["scale"] > 0
+    assert d.info["newton_steps"] >= 0
+    f = S.filter_aware_lqr(lm, (1e-6, 1.0, 0.0316), 0.7, link_stroke_weight=1.78e-10,
+                           command_weight=1.78e-14)
+    assert (f.weights, f.regularisation, f.kind) == ((1e-6, 1.0, 0.0316), 0.0, "filter_aware")
+    assert f.info["link_stroke_weight"] == 1.78e-10 and f.info["command_weight"] == 1.78e-14
+    assert f.info["scale"] > 0 and f.info["newton_steps"] >= 0
+    assert (f.info["cutoff_hz"], f.info["gamma"], f.info["zeta"]) == (0.7, lm.gamma, 0.707)
+    for bad in (-1.0, math.inf, math.nan):
+        with pytest.raises(S.SynthesisError, match="regularisation must be finite and >= 0"):
+            S.design_lqr(lm, (1.0, 1.0, 1.0), regularisation=bad)
+        with pytest.raises(S.SynthesisError, match="regularisation must be finite and >= 0"):
+            S.filter_aware_lqr(lm, (1e-6, 1.0, 0.03), 0.7, regularisation=bad)
+    with pytest.raises(S.SynthesisError, match="r1 must be > 0: the body acceleration is the "
+                                               "only output with a direct term in u"):
+        S.design_lqr(lm, (0.0, 1.0, 1.0))
+    # A regularisation on the filter-aware design weights the body velocity, as the plant
+    # design's does: the gain moves.
+    g = S.filter_aware_lqr(lm, (1e-6, 1.0, 0.0316), 0.7, link_stroke_weight=1.78e-10,
+                           command_weight=1.78e-14, regularisation=1e-3)
+    assert g.regularisation == 1e-3 and not np.allclose(g.K, f.K, rtol=1e-6, atol=0)
