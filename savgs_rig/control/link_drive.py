@@ -203,5 +203,7 @@ class LinkDrive:
                            link_range=self.link_range)
         stats.update(self.saturation_times())
         stats["actuator"] = getattr(self.actuator, "name", "ideal")
+        if hasattr(self.actuator, "time_in_deadband"):   # the hobby servo's own state
+            stats["time_in_deadband_s"] = float(self.actuator.time_in_deadband)
         return {"link": stats, "controller_gain": self.K.tolist(),
                 "controller_kind": self.kind}

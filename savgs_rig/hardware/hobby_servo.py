@@ -131,6 +131,8 @@ class HobbyServoMG996R:
         self.at_stop = False
         self._clock = 0.0               # time since reset [s]
         self._next_frame = 0.0          # the first step takes a pulse
+        self.time_in_deadband = 0.0     # time with the motor off inside the band [s]
+        self.time_moving = 0.0          # time with the motor driving [s]
 
     def speed_bounds(self, load_torque: float) -> tuple[float, float]:
         """Slowest and fastest gear speed available under ``load_torque`` [rad/s]."""
@@ -158,7 +160,12 @@ class HobbyServoMG996R:
         if dt != self._dt:
             self._dt, self._e = dt, math.exp(-self.loop_gain * dt)
         err = self.target - self.motor_angle
-        demand = 0.0 if abs(err) <= 0.5 * self.deadband else (1.0 - self._e) * err / dt
+        inside = abs(err) <= 0.5 * self.deadband
+        demand = 0.0 if inside else (1.0 - self._e) * err / dt
+        if inside:
+            self.time_in_deadband += dt
+        else:
+            self.time_moving += dt
         lo, hi = self.speed_bounds(load_torque)
         limited = not (lo <= demand <= hi)
         mean = min(max(demand, lo), hi)

@@ -161,6 +161,8 @@ class RigController:
         # cap is not represented by the linearised loop.
         stats.update(self.drive.saturation_times())
         stats["actuator_model_torque_peak_N_m"] = float(np.max(np.abs(a["link_torque"])))
+        if hasattr(self.drive.actuator, "time_in_deadband"):   # the hobby servo's own state
+            stats["time_in_deadband_s"] = float(self.drive.actuator.time_in_deadband)
         trace.diagnostics["link"] = stats
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
         trace.diagnostics["controller_kind"] = self.drive.kind
