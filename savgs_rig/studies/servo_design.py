@@ -19,6 +19,7 @@ SCENARIO`` prints the table; notes/hardware-design.md has the results.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -136,6 +137,52 @@ def candidates(base: Scenario) -> list[tuple[str, dict]]:
     return out
 
 
+SERVO_VARIANTS = {   # HobbyServoMG996R constructor arguments (notes/hardware-design.md)
+    "as modelled": {}, "no backlash": {"backlash": 0.0}, "no deadband": {"deadband": 0.0},
+    "frames 5 ms": {"frame_period": 0.005}, "frames 1 ms": {"frame_period": 0.001},
+    "frames 1 ms, no deadband": {"frame_period": 0.001, "deadband": 0.0},
+    "loop gain 50 1/s": {"loop_gain": 50.0}, "loop gain 20 1/s": {"loop_gain": 20.0},
+}
+
+
+@contextlib.contextmanager
+def servo_variant(**kwargs):
+    """Build every ``HobbyServoMG996R`` with ``kwargs`` inside the block (a study tool:
+    the servo's parameters are not scenario keys here). Restored on exit."""
+    from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
+
+    init = HobbyServoMG996R.__init__
+
+    def patched(self, *a, **k):
+        init(self, *a, **{**k, **kwargs})
+
+    HobbyServoMG996R.__init__ = patched
+    try:
+        yield
+    finally:
+        HobbyServoMG996R.__init__ = init
+
+
+def sensitivity(scenario_path: str, designs: dict[str, dict], progress=print) -> list[dict]:
+    """Each design of ``designs`` (label: overrides) with each of :data:`SERVO_VARIANTS`,
+    linear model, mg996r, control at 1 ms; rows as :func:`evaluate`."""
+    base, _, _ = load_scenario(scenario_path, ["controller.actuator=mg996r", "model=linear"]
+                               + RESOLVED)
+    passive = _summary(with_overrides(base, {"controller.type": "passive"}))
+    rows = []
+    for name, kw in SERVO_VARIANTS.items():
+        with servo_variant(**kw):
+            for label, o in designs.items():
+                r = evaluate(base, o, passive)
+                r["label"] = f"{name}: {label}"
+                rows.append(r)
+                progress(r["label"] + " " + _line(r))
+    return rows
+
+
+GENTLEST = {"controller.command_weight": 1.78e-8, "controller.link_stroke_weight": 1.78e-9}
+
+
 def _key(row: dict) -> float:
     if "error" in row:
         return -math.inf
@@ -161,7 +208,8 @@ def search(scenario_path: str, overrides: list[str] | None = None, verify_top: i
     good = sorted((r for r in rows if "error" not in r and
                    not any(n.startswith(("tyre", "rattle", "link")) for n in r["reasons"])),
                   key=_key, reverse=True)
-    rig = with_overrides(base, {"model": "multibody", "timestep_s": 0.0005})  # control_dt_s stays 1 ms
+    # the rig at its default step; control_dt_s stays 1 ms
+    rig = with_overrides(base, {"model": "multibody", "timestep_s": 0.0005})
     rig_passive = _summary(with_overrides(rig, {"controller.type": "passive"}))
     checked = []
     for r in good[:verify_top]:
@@ -190,8 +238,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--verify-top", type=int, default=4)
     ap.add_argument("--json", help="write the rows to this file")
+    ap.add_argument("--sensitivity", action="store_true",
+                    help="the servo variants instead of the design search")
     a = ap.parse_args(argv)
-    out = search(a.scenario, a.set, a.verify_top)
+    if a.sensitivity:
+        out = {"sensitivity": sensitivity(a.scenario, {"shipped": {}, "gentlest": GENTLEST})}
+    else:
+        out = search(a.scenario, a.set, a.verify_top)
     if a.json:
         with open(a.json, "w") as fh:
             json.dump(out, fh, indent=1)
