@@ -49,6 +49,55 @@ class Setup:
                          nominal_link=self.cfg.nominal_link)
 
 
+    @property
+    def state_spec(self):
+        """The controller's state source (``control.state_feed.StateSpec``)."""
+        return state_spec(self.scenario, self.road)
+
+
+def sensor_set(scn: Scenario):
+    """The scenario's sensors as a ``hardware.sensors.SensorSet``."""
+    from savgs_rig.hardware import sensors as hs
+
+    s = scn.sensors
+    if isinstance(s, str):
+        return hs.SENSOR_SETS[s]
+    a, t, k = s.accelerometer, s.travel, s.link_angle
+    return hs.SensorSet(
+        name="custom", delay_samples=s.delay_samples,
+        accelerometer=hs.AccelerometerSpec(a.noise_density_m_s2_per_sqrt_hz, a.bias_m_s2,
+                                           a.bandwidth_hz, a.filter_order),
+        travel=hs.TravelSensorSpec(t.noise_std_m, t.range_m, t.adc_bits),
+        link_angle=hs.LinkAngleSensorSpec(k.encoder_bits, k.noise_std_rad))
+
+
+def state_spec(scn: Scenario, road):
+    """The controller's state source: measured, or the sensors and the estimator's
+    tuning (road intensity: the scenario's, else the highway's own V on a highway,
+    else the thesis's highway V; the highway's hold time when it divides the
+    control period, so that the process model is exact there)."""
+    from savgs_rig.control.estimator import EstimatorSpec
+    from savgs_rig.control.state_feed import StateSpec
+
+    c = scn.controller
+    if c.state == "measured":
+        return StateSpec(kind="measured", sensors=sensor_set(scn), seed=scn.seed)
+    e = c.estimator
+    hold = None
+    if isinstance(road, roads.WhiteNoiseHighway):
+        intensity = road.intensity
+        ratio = scn.control_dt / road.dt
+        if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1:
+            hold = road.dt
+    else:
+        intensity = roads.WhiteNoiseHighway().intensity
+    if e.road_intensity_m2_per_s is not None:
+        intensity = e.road_intensity_m2_per_s
+    return StateSpec(kind="estimated", sensors=sensor_set(scn), seed=scn.seed,
+                     estimator=EstimatorSpec(road_intensity=intensity, road_hold_dt=hold,
+                                             bias_walk=e.accel_bias_walk_m_s2_per_sqrt_s))
+
+
 def design_spec(scn: Scenario) -> DesignSpec:
     """The scenario's controller as a :class:`~savgs_rig.control.design.DesignSpec`."""
     c = scn.controller
@@ -94,7 +143,8 @@ def _simulate_linear(setup: Setup) -> Trace:
                            timestep=scn.timestep_s, k_eq_form=scn.k_eq_form,
                            design_spec=setup.design_spec,
                            drive_spec=None if setup.passive else setup.drive_spec,
-                           control_dt=scn.control_dt)
+                           control_dt=scn.control_dt,
+                           state_spec=None if setup.passive else setup.state_spec)
 
 
 def _simulate_multibody(setup: Setup) -> Trace:
@@ -104,7 +154,7 @@ def _simulate_multibody(setup: Setup) -> Trace:
     scn = setup.scenario
     controller = None if setup.passive else RigController(
         setup.cfg, setup.drive_spec, setup.design_spec, control_dt=scn.control_dt,
-        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form)
+        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, state_spec=setup.state_spec)
     trace = simulate_multibody(setup.cfg, setup.road, duration=scn.duration_s,
                                timestep=scn.timestep_s, exciter=scn.road.exciter,
                                controller=controller, friction=rig_friction(scn))
@@ -188,7 +238,10 @@ def applied_controller_settings(scn: Scenario) -> dict:
     """The controller fields the run applied: those its design ignores are left out
     (the scenario boundary refuses them when set), so none is recorded as applied."""
     c = scn.controller
-    return c.model_dump(exclude=set(IGNORED_BY_DESIGN.get(c.type, ())))
+    ignored = set(IGNORED_BY_DESIGN.get(c.type, ()))
+    if c.state == "measured":
+        ignored.add("estimator")  # no estimator runs (the rules refuse it when set)
+    return c.model_dump(exclude=ignored)
 
 
 def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: float) -> dict:
@@ -219,6 +272,8 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "vehicle_overrides": scn.vehicle.model_dump(exclude_none=True) or None,
         "k_eq_form": scn.k_eq_form if k_eq_form_used(scn) else None,
         "friction": friction_block(scn),
+        "sensors": sensors_block(setup),
+        "estimator": _estimator_block(trace),
         "duration_s": scn.duration_s,
         "timestep_s": scn.timestep_s,
         "seed": scn.seed,
@@ -229,6 +284,22 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "constraints": to_dict(metrics.constraints(trace, cfg)),
         "diagnostics": _scalar_diagnostics(diag),
     }
+
+
+def sensors_block(setup: Setup) -> dict | None:
+    """The summary's record of the sensors as run (``SensorSet.record``) and what read
+    them: ``read_by`` is ``estimator`` or null (the exact state went to the
+    controller: ``controller.state: measured``); null for a passive run."""
+    if setup.passive:
+        return None
+    rec = sensor_set(setup.scenario).record()
+    rec["read_by"] = "estimator" if setup.scenario.controller.state == "estimated" else None
+    return rec
+
+
+def _estimator_block(trace: Trace) -> dict | None:
+    rep = trace.diagnostics.get("estimator")
+    return None if rep is None else to_dict(metrics.estimator_report(rep))
 
 
 def _vehicle_file_record(scn: Scenario) -> dict:
@@ -248,7 +319,7 @@ def _scalar_diagnostics(diag: dict) -> dict:
 
     out = {}
     for k, v in diag.items():
-        if k == "link":
+        if k in ("link", "estimator"):  # their own sections
             continue
         if isinstance(v, np.ndarray) and v.size > 16:
             continue

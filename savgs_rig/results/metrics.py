@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from savgs_rig.results.summary import Constraints, Peaks, Rms
+from savgs_rig.results.summary import Constraints, EstimatorReport, Peaks, Rms
 from savgs_rig.signals import rms  # the one rms (re-exported: metrics.rms)
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration
@@ -25,6 +25,22 @@ RMS_SIGNALS = {
     "tyre_defl": "tyre_defl",
     "control_u": "u",
 }
+
+
+def estimator_report(rep: dict) -> EstimatorReport:
+    """The estimator's errors against the true state (``state_feed.EstimatedState.report``:
+    the true and estimated state at each control step)."""
+    from savgs_rig.control.state_feed import STATE_NAMES
+
+    true, est = rep["state_true"], rep["state_estimate"]
+    return EstimatorReport(
+        state_names=list(STATE_NAMES),
+        error_rms=[rms(est[:, i] - true[:, i]) for i in range(4)],
+        signal_rms=[rms(true[:, i]) for i in range(4)],
+        predicted_std=list(rep["predicted_std"]),
+        measurement_std=list(rep["measurement_std"]),
+        bias_estimate_m_s2=rep["bias_estimate_m_s2"],
+        bias_predicted_std_m_s2=rep["bias_predicted_std_m_s2"])
 
 
 def rms_block(trace: Trace) -> Rms:

@@ -24,6 +24,14 @@ Schema 2, what changed from 1 (keys are added, none renamed):
   configuration is a file).
 - ``controller_settings`` lists only the fields the design applied; ``link`` adds
   ``time_at_range_clamp_s`` (the commanded angle held at the range's ends).
+- ``sensors`` (the controller's sensors as run: ``name`` ideal / realistic / custom,
+  ``delay_samples``, ``accelerometer`` {noise_density_m_s2_per_sqrt_hz, bias_m_s2,
+  bandwidth_hz, filter_order}, ``travel`` {noise_std_m, range_m, adc_bits, step_m},
+  ``link_angle`` {encoder_bits, noise_std_rad, step_rad}, ``read_by``: ``estimator`` or
+  null when the controller got the exact state; null for a passive run);
+  ``controller_settings.state`` (measured / estimated) and, estimated,
+  ``controller_settings.estimator``; ``estimator`` (:class:`EstimatorReport`, null
+  unless estimated).
 - compare.json: ``checks`` (one entry per verdict check: ``name``, ``passive``,
   ``active``, ``limit``, ``unit``, ``rule``, ``passed``), ``command_speed_cap_s``;
   ``configuration`` is the vehicle's name, as in the summaries.
@@ -88,6 +96,28 @@ class Constraints:
     strut_stop_s: float | None
     arm_stop_s: float | None
     end_stop_ok: bool | None
+
+
+@dataclass(frozen=True)
+class EstimatorReport:
+    """The Kalman estimator against the true state, per state x1, x2, dz_s, dz_u.
+
+    ``error_rms``: rms of (estimate - true state) over the run's control steps (the
+    rig's true state from its exact measurements) [m, m, m/s, m/s]; ``signal_rms``:
+    rms of the true state there; ``predicted_std``: the steady-state filter's
+    predicted error std (DARE, the delay's prediction included);
+    ``measurement_std``: the std the filter assumed for x1 [m] and the body
+    acceleration [m/s^2]; ``bias_estimate_m_s2``: the accelerometer bias estimate at
+    the end (null without a bias state) and ``bias_predicted_std_m_s2``.
+    """
+
+    state_names: list[str]
+    error_rms: list[float]
+    signal_rms: list[float]
+    predicted_std: list[float]
+    measurement_std: list[float]
+    bias_estimate_m_s2: float | None
+    bias_predicted_std_m_s2: float | None
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from savgs_rig.errors import VehicleFileError
+from savgs_rig.hardware.sensors import REALISTIC as _REAL
 from savgs_rig.scenario.reading import DEFAULT_CONTROL_DT_S, MAX_NAME_CHARS, MAX_SEED
 from savgs_rig.scenario.rules import check_scenario
 from savgs_rig.vehicle.configuration import CONFIGURATIONS, SHIPPED, Configuration
@@ -137,6 +138,19 @@ class Weights(_Strict):
     r3: float = Field(ge=0)
 
 
+class EstimatorFields(_Strict):
+    """The Kalman estimator's tuning (``controller.state: estimated`` only).
+
+    ``road_intensity_m2_per_s``: the road velocity's assumed white-noise intensity V;
+    None: the highway's own V on a highway road, else the thesis's highway (2 pi
+    4.9e-6 m 25 m/s, eq. 3.66; an assumption on the bump). ``accel_bias_walk_m_s2_per_sqrt_s``:
+    random-walk intensity of the accelerometer bias state (assumption); 0: no bias state.
+    """
+
+    road_intensity_m2_per_s: float | None = Field(None, gt=0)
+    accel_bias_walk_m_s2_per_sqrt_s: float = Field(1e-3, ge=0)
+
+
 class ControllerSpec(_Strict):
     type: Literal["passive", "lqr", "lqr_filter_aware"] = "passive"
     weights: Weights = Weights(r1=1.0, r2=1.0, r3=1.0)
@@ -157,6 +171,10 @@ class ControllerSpec(_Strict):
     # Limit on the SAVGS block's link speed command [rad/s]; None: the actuator's
     # no-load speed (no limit for the ideal actuator).
     command_speed_limit_rad_s: float | None = Field(None, gt=0)
+    # The controller's state: the model's exact state (measured), or the sensors'
+    # readings through the steady-state Kalman filter (estimated, control.estimator).
+    state: Literal["measured", "estimated"] = "measured"
+    estimator: EstimatorFields = EstimatorFields()
 
     @field_validator("link_range_deg", mode="before")
     @classmethod
@@ -169,6 +187,44 @@ class ControllerSpec(_Strict):
     def _range(cls, v):
         return check_link_range_deg(v)
 
+
+
+class AccelerometerFields(_Strict):
+    """The body accelerometer (defaults: ``hardware.sensors.REALISTIC``)."""
+
+    noise_density_m_s2_per_sqrt_hz: float = Field(
+        _REAL.accelerometer.noise_density, ge=0)
+    bias_m_s2: float = _REAL.accelerometer.bias
+    # None: no low pass of its own.
+    bandwidth_hz: float | None = Field(_REAL.accelerometer.bandwidth_hz, gt=0)
+    filter_order: Literal[1, 2] = _REAL.accelerometer.filter_order
+
+
+class TravelFields(_Strict):
+    """The travel sensor z_s - z_u through an ADC (defaults: ``REALISTIC``)."""
+
+    noise_std_m: float = Field(_REAL.travel.noise_std, ge=0)
+    range_m: float = Field(_REAL.travel.range_m, gt=0)
+    # None: not quantised.
+    adc_bits: int | None = Field(_REAL.travel.adc_bits, ge=1, le=32)
+
+
+class LinkAngleFields(_Strict):
+    """The link angle's encoder (defaults: ``REALISTIC``)."""
+
+    # None: not quantised.
+    encoder_bits: int | None = Field(_REAL.link_angle.encoder_bits, ge=1, le=32)
+    noise_std_rad: float = Field(_REAL.link_angle.noise_std, ge=0)
+
+
+class SensorsSpec(_Strict):
+    """The sensors as a mapping: each field not given takes the realistic set's value."""
+
+    accelerometer: AccelerometerFields = AccelerometerFields()
+    travel: TravelFields = TravelFields()
+    link_angle: LinkAngleFields = LinkAngleFields()
+    # Control periods between a reading and its use.
+    delay_samples: int = Field(_REAL.delay_samples, ge=0, le=1000)
 
 
 class VehicleOverrides(_Strict):
@@ -220,6 +276,9 @@ class Scenario(_Strict):
     # an active run on either model). The rig has the full stiffness physically,
     # so a passive multibody run does not use it.
     k_eq_form: Literal["simple", "full"] = "simple"
+    # What the controller's sensors are (hardware.sensors): ideal, realistic or a
+    # mapping of each sensor's parameters. Read only with controller.state: estimated.
+    sensors: Literal["ideal", "realistic"] | SensorsSpec = "ideal"
     # The vehicle file loaded by the last validation (None for C1/C2).
     _vehicle_file: VehicleFile | None = PrivateAttr(None)
 

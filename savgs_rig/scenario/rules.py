@@ -117,9 +117,31 @@ def _check_controller(scn: Any, nominal_link_deg: float) -> None:
     if scn.model == "linear" and scn.friction.active:
         raise ValueError("friction: the linear model has no dry friction (only the rig "
                          "models it); remove it or run --set model=multibody")
+    _check_state(scn)
     est = memory_estimate_bytes(scn)
     if est > MEMORY_CAP_BYTES:
         raise ValueError(
             f"timestep_s: {scn.duration_s / dt:.3g} steps over duration_s {dur:g} need an "
             f"estimated {est:.3g} bytes ({est / 2**30:.3g} GiB) of per-step arrays, more "
             f"than the {MEMORY_CAP_BYTES / 2**30:g} GiB cap")
+
+
+def _check_state(scn: Any) -> None:
+    """Sensors and estimator settings that would not be read are refused."""
+    c = scn.controller
+    if c.type == "passive":
+        if c.state != "measured":
+            raise ValueError("controller.state: a passive run has no controller to feed; "
+                             "remove it")
+        if scn.sensors != "ideal":
+            raise ValueError("sensors: a passive run reads no sensor (no controller); "
+                             "remove it")
+        return
+    if c.state == "measured":
+        if scn.sensors != "ideal":
+            raise ValueError("sensors: not read with controller.state=measured (the "
+                             "controller gets the model's exact state); set "
+                             "controller.state=estimated or remove sensors")
+        if "estimator" in c.model_fields_set:
+            raise ValueError("controller.estimator: not used with controller.state=measured; "
+                             "set controller.state=estimated or remove it")

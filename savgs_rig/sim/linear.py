@@ -85,9 +85,25 @@ def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
     return strut_stop, arm_stop
 
 
+def _estimated_control(drive, feed, lm: plant.LinearModel, stroke_at):
+    """The control call through the sensors and the estimator: (x, step) -> u."""
+    a2, b2 = lm.A[2].tolist(), float(lm.B_u[2])
+    last = [0.0]  # the input held before this call [m/s]
+
+    def control(x, step: int) -> float:
+        acc = a2[0] * x[0] + a2[1] * x[1] + a2[2] * x[2] + a2[3] * x[3] + b2 * last[0]
+        angle = drive.link_angle
+        u = drive.step(feed.state(x, acc, x[0] + stroke_at(angle), angle), step)
+        feed.applied(u)
+        last[0] = u
+        return u
+
+    return control
+
+
 def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: str,
                     design_spec: DesignSpec, drive_spec: DriveSpec | None = None,
-                    control_dt: float | None = None) -> Trace:
+                    control_dt: float | None = None, state_spec=None) -> Trace:
     """Simulate the linear equivalent model over ``road``; returns a Trace.
 
     Parameters
@@ -99,8 +115,14 @@ def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: s
     design_spec : DesignSpec  The controller design ("passive": none).
     drive_spec : DriveSpec, optional  The link drive (needed when not passive).
     control_dt : float, optional  Control period [s], a multiple of ``timestep``.
+    state_spec : control.state_feed.StateSpec, optional  The controller's state source
+        (None: the exact state). Estimated: the sensors read the body acceleration
+        A[2] x + B_u[2] u (u the input held before the control call), the travel
+        x1 + stroke(alpha) (the link's stroke at its angle, so that ideal sensors give
+        x1 exactly) and the link angle.
     """
     from savgs_rig.control.link_drive import LinkDrive
+    from savgs_rig.control.state_feed import make_state_feed
 
     dt = timestep
     n = int(round(duration / dt))
@@ -126,15 +148,20 @@ def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: s
         # u held in between, as on the rig.
         m = max(1, int(round((control_dt or dt) / dt)))
         drive = LinkDrive(drive_spec, cfg, design, lm, m * dt)
+        feed = make_state_feed(state_spec, lm, m * dt, kin.stroke_table(cfg).at, lm.gamma)
+        if feed.estimating:
+            control = _estimated_control(drive, feed, lm, kin.stroke_table(cfg).at)
+        else:
+            control = drive.step
         u = 0.0
         for k in range(n):
             S[k] = s
             if k % m == 0:
-                u = drive.step(s[:4], k // m)
+                u = control(s[:4], k // m)
             U[k] = u
             s = Ad @ s + Bud * u + Bwd * w[k]
         S[n] = s
-        U[n] = drive.step(s[:4], n // m + 1) if n % m == 0 else u
+        U[n] = control(s[:4], n // m + 1) if n % m == 0 else u
     wall = time.perf_counter() - t0
 
     x1, x2, dz_s, dz_u, z_s, z_u = S.T
@@ -152,6 +179,8 @@ def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: s
         rows = len(drive.arrays()["u_star"])
         drive.fill(trace, U, index=np.minimum(np.arange(n + 1) // m, rows - 1))
         diag.update(drive.diagnostics())
+        if feed.estimating:
+            diag["estimator"] = feed.report()
     trace.strut_stop, trace.arm_stop = end_stops(cfg, trace.susp_defl, trace.link_angle)
     trace.diagnostics = diag
     return trace

@@ -39,6 +39,7 @@ import numpy as np
 
 from savgs_rig.control.design import DesignSpec, DriveSpec, design_for
 from savgs_rig.control.link_drive import ControllerFault, LinkDrive
+from savgs_rig.control.state_feed import make_state_feed
 from savgs_rig.errors import RunError
 from savgs_rig.hardware.link_load import MeasuredForceTorque, link_stats
 from savgs_rig.model.linear_model import build_linear_model
@@ -73,6 +74,11 @@ class RigController:
         The rig's physics step [s].
     k_eq_form : str
         The linear model's equivalent stiffness (``build_linear_model``).
+    state_spec : control.state_feed.StateSpec, optional
+        The controller's state source; None: the exact measured state. Estimated:
+        the sensors read the rig's accelerometer (MuJoCo's, at the chassis IMU
+        site), its travel z_s - z_u and its link angle; the state from the exact
+        measurements is kept as the truth the estimate is judged against.
 
     Attributes
     ----------
@@ -83,7 +89,7 @@ class RigController:
     """
 
     def __init__(self, cfg: Configuration, drive: DriveSpec, design: DesignSpec, *,
-                 control_dt: float, timestep: float, k_eq_form: str):
+                 control_dt: float, timestep: float, k_eq_form: str, state_spec=None):
         self.cfg = cfg
         self.dt = control_dt
         ratio = self.dt / timestep
@@ -98,6 +104,8 @@ class RigController:
         self._load = MeasuredForceTorque(cfg)
         self.drive = LinkDrive(drive, cfg, self.design, self.lm, self.dt,
                                load_torque=self._load.torque)
+        self.feed = make_state_feed(state_spec, self.lm, self.dt, self._stroke_at,
+                                    self.lm.gamma)
         self._steps = 0  # control steps taken
         self.times: list[float] = []
         self.states: list[tuple] = []
@@ -125,7 +133,10 @@ class RigController:
                                   f"t = {t:.6f} s; refusing to control on it")
         self._load.strut_force = meas["strut_force"]
         drive = self.drive
-        drive.step(x, self._steps)
+        if self.feed.estimating:
+            x = self.feed.state(x, meas["body_acc"], meas["z_s"] - meas["z_u"],
+                                meas["link_angle"])
+        self.feed.applied(drive.step(x, self._steps))
         self._steps += 1
         self.times.append(t)
         self.states.append(x)
@@ -165,6 +176,8 @@ class RigController:
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
         trace.diagnostics["controller_kind"] = self.drive.kind
         trace.diagnostics["control_dt_s"] = self.dt
+        if self.feed.estimating:
+            trace.diagnostics["estimator"] = self.feed.report()
         # The load the actuator model was given (T_SL = -F dl/d alpha from the measured
         # strut force), held over each control period: the rig's own drive torque
         # (trace.link_torque) is the check on it.

@@ -1,0 +1,136 @@
+"""Where the controller's state comes from: the exact state, or the sensors and a Kalman filter.
+
+Both loops (``sim.linear``, ``sim.rig.control``) call the same object once per
+control step, before ``LinkDrive.step``, and tell it the input the drive applied
+after it:
+
+    x = feed.state(x_true, body_acc, travel, link_angle)
+    u = drive.step(x, k)
+    feed.applied(u)
+
+``measured`` (:class:`MeasuredState`): the controller gets ``x_true`` itself (the
+model's exact state, road height and wheel speed included: what no sensor gives;
+the default, today's results). ``estimated`` (:class:`EstimatedState`): the
+sensors (``hardware.sensors.SensorBank``) read the body acceleration, the travel
+z_s - z_u and the link angle; the steady-state Kalman filter
+(``control.estimator``) turns travel - stroke(angle) and the acceleration into x.
+It keeps the true and the estimated state of every step for the report.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from savgs_rig.control.estimator import EstimatorSpec, SteadyStateKalman
+from savgs_rig.hardware.sensors import IDEAL, SensorBank, SensorSet, accelerometer_noise_std
+
+STATE_NAMES = ("strut_defl_x1", "tyre_defl_x2", "body_vel", "wheel_vel")
+
+
+@dataclass(frozen=True)
+class StateSpec:
+    """The controller's state source (``runner`` builds it from the scenario).
+
+    Attributes
+    ----------
+    kind : str
+        ``measured`` or ``estimated``.
+    sensors : SensorSet
+    estimator : EstimatorSpec or None
+        Needed when ``estimated``.
+    seed : int
+        The scenario's seed (the sensors' noise stream).
+    """
+
+    kind: str = "measured"
+    sensors: SensorSet = IDEAL
+    estimator: EstimatorSpec | None = None
+    seed: int = 0
+
+
+class MeasuredState:
+    """The exact state, passed through."""
+
+    estimating = False
+
+    def state(self, x_true, body_acc: float, travel: float, link_angle: float):
+        return x_true
+
+    def applied(self, u: float) -> None:
+        pass
+
+    def report(self) -> None:
+        return None
+
+
+class EstimatedState:
+    """Sensors plus the steady-state Kalman filter.
+
+    Parameters
+    ----------
+    spec : StateSpec
+    lm : plant.LinearModel
+        The estimator's model.
+    dt : float
+        Control period [s].
+    stroke_at : callable
+        Link angle [rad] -> actuator stroke z_s - z_a [m] (``kinematics.stroke_table``).
+    gamma : float
+        Gamma at nominal [m/rad]: the link angle's error in the x1 measurement.
+    """
+
+    estimating = True
+
+    def __init__(self, spec: StateSpec, lm, dt: float, stroke_at, gamma: float):
+        s = spec.sensors
+        self.sensors = s
+        self.bank = SensorBank(s, dt, spec.seed)
+        t, a = s.travel, s.link_angle
+        # Quantisation as uniform noise of variance step^2/12.
+        x1_var = (t.noise_std ** 2 + t.step ** 2 / 12
+                  + gamma ** 2 * (a.noise_std ** 2 + a.step ** 2 / 12))
+        std = (float(np.sqrt(x1_var)), accelerometer_noise_std(s.accelerometer, dt))
+        self._spec = spec
+        self._lm, self._dt, self._std = lm, dt, std
+        self.kalman: SteadyStateKalman | None = None
+        self._stroke_at = stroke_at
+        self.true: list = []
+        self.est: list = []
+
+    def state(self, x_true, body_acc: float, travel: float, link_angle: float):
+        acc, tr, ang = self.bank.read(body_acc, travel, link_angle)
+        if self.kalman is None:
+            # The run starts at rest: the first reading of the acceleration is its bias
+            # (a zeroing at standstill), the bias state's start value.
+            self.kalman = SteadyStateKalman(self._lm, self._dt, self._spec.estimator,
+                                            self._std, delay=self.sensors.delay_samples,
+                                            bias0=acc)
+        x = self.kalman.estimate(tr - self._stroke_at(ang), acc)
+        self.true.append(tuple(x_true))
+        self.est.append(x)
+        return x
+
+    def applied(self, u: float) -> None:
+        self.kalman.applied(u)
+
+    def report(self) -> dict:
+        """True and estimated states per control step and the filter's prediction."""
+        k = self.kalman
+        return {"state_true": np.asarray(self.true, float),
+                "state_estimate": np.asarray(self.est, float),
+                "predicted_std": k.predicted_std[:4].tolist(),
+                "measurement_std": list(self._std),
+                "bias_estimate_m_s2": k.bias_estimate,
+                "bias_predicted_std_m_s2": (float(k.predicted_std[4]) if k.n == 5 else None),
+                "kalman_gain": k.L.tolist()}
+
+
+def make_state_feed(spec: StateSpec | None, lm, dt: float, stroke_at, gamma: float):
+    """The feed ``spec`` asks for (None: measured)."""
+    if spec is None or spec.kind == "measured":
+        return MeasuredState()
+    if spec.kind == "estimated":
+        return EstimatedState(spec, lm, dt, stroke_at, gamma)
+    raise ValueError(f"unknown state source {spec.kind!r}; valid: measured, estimated")
