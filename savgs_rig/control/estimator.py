@@ -135,7 +135,7 @@ class SteadyStateKalman:
         if bias:
             C[1, 4] = 1.0
             Qd[4, 4] = spec.bias_walk ** 2 * dt
-        std = [max(s, f) for s, f in zip(noise_std, R_FLOOR_STD)]
+        std = [max(s, f) for s, f in zip(noise_std, R_FLOOR_STD, strict=True)]
         R = np.diag(np.square(std))
         P = sla.solve_discrete_are(Ad.T, C.T, Qd, R)
         P = (P + P.T) / 2

@@ -241,21 +241,26 @@ class SensorBank:
         self._travel_std, self._travel_q = sensors.travel.noise_std, sensors.travel.step
         self._angle_std, self._angle_q = sensors.link_angle.noise_std, sensors.link_angle.step
         filt = filter_matrices(a, dt)
-        if filt is None:
-            self._filt = None
-        else:
-            Ad, Bd, c = filt
-            self._filt = (Ad, Bd, c)
-            self._fx: np.ndarray | None = None
+        # Plain floats: the filter runs at every control step.
+        self._filt = None if filt is None else tuple(np.asarray(m, float).tolist()
+                                                     for m in filt)
+        self._fx: list[float] | None = None
         self._queue: deque[tuple[float, float, float]] = deque()
         self.delay = sensors.delay_samples
 
     def _filtered(self, acc: float) -> float:
         Ad, Bd, c = self._filt
         if self._fx is None:  # at rest before t = 0: the filter in steady state
-            self._fx = np.linalg.solve(np.eye(len(Bd)) - Ad, Bd) * acc
-        out = float(c @ self._fx)
-        self._fx = Ad @ self._fx + Bd * acc
+            Adn = np.asarray(Ad)
+            self._fx = (np.linalg.solve(np.eye(len(Bd)) - Adn, np.asarray(Bd)) * acc).tolist()
+        x = self._fx
+        if len(x) == 1:
+            out = c[0] * x[0]
+            self._fx = [Ad[0][0] * x[0] + Bd[0] * acc]
+            return out
+        out = c[0] * x[0] + c[1] * x[1]
+        self._fx = [Ad[0][0] * x[0] + Ad[0][1] * x[1] + Bd[0] * acc,
+                    Ad[1][0] * x[0] + Ad[1][1] * x[1] + Bd[1] * acc]
         return out
 
     def sample(self, body_acc: float, travel: float, link_angle: float) -> tuple[float,
