@@ -259,3 +259,39 @@ def test_both_paths_are_scipys_not_a_knot_spline_on_every_piece():
     np.testing.assert_allclose(tab(x), ref(x), rtol=0, atol=1e-12)
     np.testing.assert_allclose([tab.at(float(u)) for u in x], ref(x), rtol=0, atol=1e-12)
     np.testing.assert_allclose(tab.derivative(x), ref(x, 1), rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("cfg", [C1, C2], ids=["C1", "C2"])
+def test_static_travel_table_holds_the_sprung_mass_at_every_link_angle(cfg):
+    """kin.static_travel_table: at each link angle the table's travel puts the arm
+    where the strut holds m_s g (eq. 3.7's residual, < 1e-9 of m_s g); the table
+    equals the solved values to 1e-10 m between its nodes; its slope at nominal is
+    the implicit-function closed form -dI_z/da * da/dd, da/dd = -(dG/dd)/(dG/da) of
+    the force balance G(a, d) = k (l0 - l) |R| - m_s g (central differences of G,
+    step 1e-6 rad: agreement to 1e-6 relative), and it differs from Gamma there by
+    0.5-1 % (the preload times dR/dd: what the linear model leaves out)."""
+    from scipy.optimize import brentq
+
+    table = kin.static_travel_table(cfg)
+    l0 = kin.strut_free_length(cfg)
+    a_nom = kin.equilibrium_arm_angle(cfg, cfg.nominal_link)
+
+    def G(a, d):
+        return cfg.k_sus * (l0 - kin.strut_length(cfg, a, d)) * abs(
+            kin.installation_ratio(cfg, a, d)) - cfg.m_s * 9.81
+
+    iz_nom = kin.wheel_z(cfg, a_nom)
+    for d in np.radians([20.3, 47.1, 90.0, 123.4, 159.7]):
+        travel = table.at(d)
+        assert travel == pytest.approx(kin.static_travel(cfg, d), abs=1e-10)
+        # The arm angle with this travel (I_z falls with a), then the force balance.
+        a = brentq(lambda x, tr=travel: iz_nom - kin.wheel_z(cfg, x) - tr, -0.3, 0.2,
+                   xtol=1e-14)
+        assert abs(G(a, d)) < 1e-9 * cfg.m_s * 9.81
+    h, d0 = 1e-6, cfg.nominal_link
+    dG_dd = (G(a_nom, d0 + h) - G(a_nom, d0 - h)) / (2 * h)
+    dG_da = (G(a_nom + h, d0) - G(a_nom - h, d0)) / (2 * h)
+    slope = -kin.diz_da(cfg, a_nom) * (-dG_dd / dG_da)
+    assert table.derivative(d0) == pytest.approx(slope, rel=1e-6)
+    g = kin.gamma(cfg, cfg.alpha_la_eq, d0)
+    assert 0.005 < 1 - slope / g < 0.01

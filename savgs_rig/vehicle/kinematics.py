@@ -423,6 +423,44 @@ def stroke_table(cfg: Configuration) -> UniformSpline:
     return gamma_table(cfg).integral_from(cfg.nominal_link)
 
 
+#: Points of :func:`static_travel_table` (one root solve each; spacing 13 mrad, the
+#: cubic's error below 1e-10 m against the solved values, tests/test_kinematics.py).
+STATIC_TRAVEL_POINTS = 257
+
+
+def static_travel(cfg: Configuration, d: float) -> float:
+    """Body-to-wheel travel z_s - z_u at the static equilibrium with the link at ``d`` [m].
+
+    From the one at the nominal link: the lower arm settles at
+    :func:`equilibrium_arm_angle` (the full geometry: the strut's preload times the
+    change of the installation ratio with the link included), and the wheel centre
+    moves relative to the chassis by I_z(a) - I_z(a_nom), so the travel moves by
+    minus that. Near nominal its slope differs from Gamma by about 0.7 % (C1) and,
+    at 160 deg, its value from :func:`stroke_table`'s by 0.11 mm (C1): the linear
+    model's static response to the link is the integral of Gamma, the geometry's is
+    this.
+    """
+    a_nom = equilibrium_arm_angle(cfg, cfg.nominal_link)
+    a = equilibrium_arm_angle(cfg, d)
+    return float(-(wheel_z(cfg, a) - wheel_z(cfg, a_nom)))
+
+
+def static_travel_table(cfg: Configuration) -> UniformSpline:
+    """:func:`static_travel` tabulated over :data:`TABLE_RANGE` [m].
+
+    What the rig's estimator subtracts from the measured travel to form its x1
+    (``sim.rig.control``): with it the rig at rest at any link angle has x1 = 0, as
+    the linear model's state has, so the acceleration the model predicts from x1
+    matches the rig's (with :func:`stroke_table` the rig at rest at 160 deg reads
+    x1 = -0.11 mm, which the model turns into 0.097 m/s^2 of acceleration).
+    """
+    a_nom = equilibrium_arm_angle(cfg, cfg.nominal_link)
+    iz_nom = float(wheel_z(cfg, a_nom))
+    return UniformSpline.of(
+        lambda d: iz_nom - float(wheel_z(cfg, equilibrium_arm_angle(cfg, d))),
+        *TABLE_RANGE, STATIC_TRAVEL_POINTS)
+
+
 def actuator_stroke(cfg: Configuration, d):
     """Equivalent actuator stroke z_s - z_a for link rotation ``d`` [m]; vectorised.
 

@@ -78,7 +78,8 @@ class RigController:
         The controller's state source; None: the exact measured state. Estimated:
         the sensors read the rig's accelerometer (MuJoCo's, at the chassis IMU
         site), its travel z_s - z_u and its link angle; the state from the exact
-        measurements is kept as the truth the estimate is judged against.
+        measurements is kept as the truth the estimate is judged against (its x1 the
+        travel minus ``kinematics.static_travel_table``, the estimator's x1).
 
     Attributes
     ----------
@@ -104,7 +105,17 @@ class RigController:
         self._load = MeasuredForceTorque(cfg)
         self.drive = LinkDrive(drive, cfg, self.design, self.lm, self.dt,
                                load_torque=self._load.torque)
-        self.feed = make_state_feed(state_spec, self.lm, self.dt, self._stroke_at,
+        # The estimator's x1 on the rig: the travel minus the static travel at the
+        # measured link angle (kinematics.static_travel_table), so that the rig at rest
+        # at any link angle reads x1 = 0 as the model it predicts with does. With
+        # stroke_table's integral of Gamma the static responses differ by 0.7 % of the
+        # stroke, which the filter integrates into the body and wheel speeds
+        # (notes/hardware-sensors.md). The exact-state controller keeps stroke_table.
+        self._static_at = None
+        feed_stroke = self._stroke_at
+        if state_spec is not None and state_spec.kind == "estimated":
+            self._static_at = feed_stroke = kin.static_travel_table(cfg).at
+        self.feed = make_state_feed(state_spec, self.lm, self.dt, feed_stroke,
                                     self.lm.gamma)
         self._steps = 0  # control steps taken
         self.times: list[float] = []
@@ -134,8 +145,10 @@ class RigController:
         self._load.strut_force = meas["strut_force"]
         drive = self.drive
         if self.feed.estimating:
-            x = self.feed.state(x, meas["body_acc"], meas["z_s"] - meas["z_u"],
-                                meas["link_angle"])
+            # The truth the estimate is judged against, in the estimator's x1.
+            travel = meas["z_s"] - meas["z_u"]
+            x_est_def = (travel - self._static_at(meas["link_angle"]), x[1], x[2], x[3])
+            x = self.feed.state(x_est_def, meas["body_acc"], travel, meas["link_angle"])
         self.feed.applied(drive.step(x, self._steps))
         self._steps += 1
         self.times.append(t)
