@@ -121,5 +121,6 @@
     <jointvel joint="link_hinge" name="link_speed" />
     <framepos objtype="site" objname="knuckle_ball_joint" name="loop_knuckle" />
     <framepos objtype="site" objname="upper_ball_joint" name="loop_upper" />
+    <accelerometer site="wheel_centre" name="wheel_acc" />
   </sensor>
 </mujoco>

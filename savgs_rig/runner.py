@@ -62,13 +62,17 @@ def sensor_set(scn: Scenario):
     s = scn.sensors
     if isinstance(s, str):
         return hs.SENSOR_SETS[s]
-    a, t, k = s.accelerometer, s.travel, s.link_angle
+    a, t, k, w = s.accelerometer, s.travel, s.link_angle, s.wheel_accelerometer
+
+    def acc(f):
+        return hs.AccelerometerSpec(f.noise_density_m_s2_per_sqrt_hz, f.bias_m_s2,
+                                    f.bandwidth_hz, f.filter_order)
+
     return hs.SensorSet(
-        name="custom", delay_samples=s.delay_samples,
-        accelerometer=hs.AccelerometerSpec(a.noise_density_m_s2_per_sqrt_hz, a.bias_m_s2,
-                                           a.bandwidth_hz, a.filter_order),
+        name="custom", delay_samples=s.delay_samples, accelerometer=acc(a),
         travel=hs.TravelSensorSpec(t.noise_std_m, t.range_m, t.adc_bits),
-        link_angle=hs.LinkAngleSensorSpec(k.encoder_bits, k.noise_std_rad))
+        link_angle=hs.LinkAngleSensorSpec(k.encoder_bits, k.noise_std_rad),
+        wheel_accelerometer=None if w is None else acc(w))
 
 
 def state_spec(scn: Scenario, road):

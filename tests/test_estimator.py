@@ -37,7 +37,7 @@ def _run(sensors, duration, *, delay=0, seed=3, kind="estimated"):
     road = roads.WhiteNoiseHighway(dt=DT, duration=duration, seed=seed)
     s = hs.SensorSet(name=sensors.name, accelerometer=sensors.accelerometer,
                      travel=sensors.travel, link_angle=sensors.link_angle,
-                     delay_samples=delay)
+                     delay_samples=delay, wheel_accelerometer=sensors.wheel_accelerometer)
     spec = StateSpec(kind=kind, sensors=s, seed=seed,
                      estimator=EstimatorSpec(road_intensity=road.intensity, road_hold_dt=DT))
     return simulate_linear(CFG, road, duration=duration, timestep=DT, k_eq_form="simple",
@@ -45,8 +45,15 @@ def _run(sensors, duration, *, delay=0, seed=3, kind="estimated"):
                            state_spec=spec)
 
 
-@pytest.mark.parametrize("delay", [0, 1])
-def test_error_covariance_matches_the_riccati_prediction(delay):
+GAUSS_WHEEL = hs.SensorSet(name="custom", accelerometer=GAUSS.accelerometer,
+                           travel=GAUSS.travel, link_angle=GAUSS.link_angle,
+                           wheel_accelerometer=GAUSS.accelerometer)
+
+
+@pytest.mark.parametrize("delay,sensors", [(0, GAUSS), (1, GAUSS), (0, GAUSS_WHEEL),
+                                           (1, GAUSS_WHEEL)],
+                         ids=["delay0", "delay1", "wheel-delay0", "wheel-delay1"])
+def test_error_covariance_matches_the_riccati_prediction(delay, sensors):
     """Highway road (white road velocity held over the control period: the filter's
     process model is exact) and white Gaussian sensor noise (no bias, filter or
     quantisation): the empirical error variance of each state matches P_out's diagonal.
@@ -55,7 +62,7 @@ def test_error_covariance_matches_the_riccati_prediction(delay):
     correlation rho_j the variance estimate has relative std sqrt(2/N sum_j rho_j^2)
     (j over all lags); rho_j of the error is (F^j P_out)_ii / P_out,ii with
     F = (I - L C) Ad the error's dynamics. Held to 4 of those std."""
-    trace = _run(GAUSS, 40.0, delay=delay)
+    trace = _run(sensors, 40.0, delay=delay)
     rep = trace.diagnostics["estimator"]
     err = rep["state_estimate"] - rep["state_true"]
     skip = 500  # the start from rest (the filter's own transient)
@@ -63,7 +70,10 @@ def test_error_covariance_matches_the_riccati_prediction(delay):
     n = len(err)
     kal = SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=roads.WhiteNoiseHighway(
         dt=DT).intensity, road_hold_dt=DT), rep["measurement_std"], delay=delay)
-    F = (np.eye(4) - kal.L @ kal.C) @ kal.Ad
+    # The error's dynamics (the filtered estimate's; with the wheel accelerometer's
+    # correlated noise the prior's gain is Ad L + S Re^-1, and x_f's error follows
+    # (I - L C) (Ad - G C) in place of (I - L C) Ad).
+    F = (np.eye(4) - kal.L @ kal.C) @ (kal.Ad - kal.G @ kal.C)
     P = kal.P_out
     for i in range(4):
         rho2, Fj = 1.0, np.eye(4)

@@ -6,26 +6,33 @@ the control period dt with u held over it, ``model.lti.zoh``)::
     x_k+1 = Ad x_k + Bu u_k + e_k,          e_k ~ N(0, Qd)   (road velocity w)
     y_k   = C x_k + D u_k-1 + v_k,          v_k ~ N(0, R)
 
-with x = [x1, x2, dz_s, dz_u] (and, optionally, the accelerometer's bias b as a
-random walk, x5 = b). Measurements: y1 = x1 = travel - stroke(alpha) (the travel
-sensor minus the link's stroke at the measured link angle) and y2 = the body
-acceleration A[2] x + B_u[2] u (+ b); the acceleration sampled at t_k sees the input
-applied before the control call, u_k-1.
+with x = [x1, x2, dz_s, dz_u] (and, optionally, each accelerometer's bias as a
+random walk, x5 = b, x6 = b_wheel). Measurements: y1 = x1 = travel - stroke(alpha)
+(the travel sensor minus the link's stroke at the measured link angle), y2 = the
+body acceleration A[2] x + B_u[2] u (+ b) and, optionally, y3 = the wheel
+acceleration A[3] x + B_u[3] u + B_w[3] w (+ b_wheel); an acceleration sampled at
+t_k sees the input applied before the control call, u_k-1. The wheel's sees the
+road velocity w through the tyre damping (B_w[3] = c_t/m_u): its road part is
+measurement noise correlated with the process noise (cross-covariance S,
+:func:`measurement_road_noise`), which the DARE and the prediction carry.
 
 The road velocity is white noise of intensity V [m^2/s] (an assumption on any road
 but the white-noise highway): held over ``road_hold_dt`` (the highway's samples;
 then Qd is exact: the sum over the sub-steps of Ah^j Bwh Bwh^T Ah^jT V / h), or
 continuous white noise (Van Loan 1978: Qd = int_0^dt e^(As) Bw V Bw^T e^(A^T s) ds).
 
-Gain: the prior covariance P solves the DARE (``scipy.linalg.solve_discrete_are``),
-L = P C^T (C P C^T + R)^-1. With ``delay`` d, the measurement used at step k was
-taken at k - d: the filter updates its estimate of x_k-d, then predicts d steps
-with the inputs it applied since (stored). Both are one linear map of
-[x_f(k-d-1), y, u_k-d-1 .. u_k-1], precomputed (:attr:`SteadyStateKalman.M`), so
+Gain: the prior covariance P solves the DARE (``scipy.linalg.solve_discrete_are``
+with the cross term S), L = P C^T (C P C^T + R)^-1; the prediction adds
+G = S (C P C^T + R)^-1 times the innovation (0 without S). With ``delay`` d, the
+measurement used at step k was taken at k - d: the filter updates its estimate
+of x_k-d, then predicts d steps with the inputs it applied since (stored). Both
+are one linear map of [z, y, u_k-d-1 .. u_k-1] (z the prior of x_k-d before its
+input), precomputed (:attr:`SteadyStateKalman.M`), so
 a step is one small matrix-vector product.
 
-Predicted error covariance of the estimate the controller gets:
-P_out = Ad^d P_f Ad^dT + sum_j<d Ad^j Qd Ad^jT with P_f = (I - L C) P.
+Predicted error covariance of the estimate the controller gets: P_f = (I - L C) P
+for d = 0, else P_out = Ad^(d-1) P Ad^(d-1)T + sum_j<d-1 Ad^j Qd Ad^jT (the prior one
+step on is the DARE's P).
 """
 
 from __future__ import annotations
@@ -36,11 +43,21 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from savgs_rig.errors import RunError
 from savgs_rig.model.lti import zoh
 
-#: Smallest measurement std the filter assumes [m, m/s^2]: ideal sensors have no
+#: Smallest measurement std the filter assumes [m, m/s^2, m/s^2]: ideal sensors have no
 #: noise, which leaves the Riccati equation singular; a numerical floor, not a sensor.
-R_FLOOR_STD = (1e-9, 1e-6)
+R_FLOOR_STD = (1e-9, 1e-6, 1e-6)
+#: The same with the wheel accelerometer: it tells the road velocity from the
+#: wheel's, so with ideal sensors nothing disturbs the body and the wheel moving up
+#: together (the filter's slow mode) and at 1e-9 m the DARE's pencil has eigenvalues
+#: on the unit circle to rounding; 1e-8 m leaves that mode at |lambda| = 1 - 8e-8.
+R_FLOOR_STD_WHEEL = (1e-8, 1e-6, 1e-6)
+
+
+class EstimatorError(RunError):
+    """The filter cannot be designed for the tuning asked (a RunError: exit 1, one line)."""
 
 
 @dataclass(frozen=True)
@@ -90,6 +107,26 @@ def process_noise(lm, dt: float, intensity: float, hold_dt: float | None) -> np.
     return (Q + Q.T) / 2
 
 
+def measurement_road_noise(lm, dt: float, intensity: float, hold_dt: float | None
+                           ) -> tuple[np.ndarray, float]:
+    """The road velocity's part in a wheel-acceleration sample: (S, r).
+
+    The wheel acceleration A[3] x + B_u[3] u + B_w[3] w sees the road velocity w of
+    the hold interval starting at the sample (the rig's exciter convention: its
+    velocity is set at each instant to the mean to the next), the same w that drives
+    the first sub-step of the period's process noise e. With w held over h (``hold_dt``;
+    None: h = dt) of variance V / h: S = E[e v] = Ah^(m-1) Bwh B_w[3] V / h [n], and
+    r = B_w[3]^2 V / h, its variance in the reading [(m/s^2)^2].
+    """
+    A, Bw = np.asarray(lm.A, float), np.asarray(lm.B_w, float)
+    h = dt if hold_dt is None else hold_dt
+    m = int(round(dt / h))
+    Ah, Bh = zoh(A, Bw, h)
+    var_w = intensity / h
+    S = np.linalg.matrix_power(Ah, m - 1) @ Bh * Bw[3] * var_w
+    return S, float(Bw[3] ** 2 * var_w)
+
+
 class SteadyStateKalman:
     """The steady-state Kalman filter of the module docstring, one call per control step.
 
@@ -100,66 +137,104 @@ class SteadyStateKalman:
     dt : float
         Control period [s].
     spec : EstimatorSpec
-    noise_std : (float, float)
-        Std of the x1 measurement [m] and of the acceleration [m/s^2] (floored at
-        :data:`R_FLOOR_STD`).
+    noise_std : (float, float) or (float, float, float)
+        Std of the x1 measurement [m], of the body acceleration [m/s^2] and, when
+        given, of the wheel acceleration [m/s^2] (each floored at
+        :data:`R_FLOOR_STD`). Three: the wheel accelerometer is a measurement
+        (y3 = A[3] x + B_u[3] u_k-1 + B_w[3] w, its road part correlated with the
+        process noise: :func:`measurement_road_noise`; with a continuous road the
+        road is then taken as held over the period, so that both are defined).
     delay : int
         Control periods between a measurement and its use.
-    bias0 : float
-        Start value of the bias state [m/s^2] (when there is one).
+    bias0 : float or sequence of float
+        Start value of the bias state(s) [m/s^2] (body, then wheel accelerometer).
 
     Attributes
     ----------
     P, L : ndarray
         DARE prior covariance and the Kalman gain.
+    S : ndarray
+        Cross-covariance of the process and the measurement noise (0 without the
+        wheel accelerometer).
     P_out : ndarray
         Predicted error covariance of the estimate returned (the delay's prediction
         included).
-    M : ndarray, shape (2n, n + 2 + d + 1)
-        The step's linear map.
+    M : ndarray, shape (2n, n + m + d + 1)
+        The step's linear map of [z, y, u_k-d-1 .. u_k-1] to [z_next, x_out], z the
+        prior before the input (Ad x_f + S Re^-1 innovation).
     """
 
-    def __init__(self, lm, dt: float, spec: EstimatorSpec, noise_std: tuple[float, float],
-                 delay: int = 0, bias0: float = 0.0):
+    def __init__(self, lm, dt: float, spec: EstimatorSpec, noise_std,
+                 delay: int = 0, bias0=0.0):
         A, Bu = np.asarray(lm.A, float), np.asarray(lm.B_u, float)
+        wheel = len(noise_std) == 3
+        hold = spec.road_hold_dt if (spec.road_hold_dt is not None or not wheel) else dt
         Ad4, Bd4 = zoh(A, Bu, dt)
-        Q4 = process_noise(lm, dt, spec.road_intensity, spec.road_hold_dt)
-        bias = spec.bias_walk > 0
-        n = 5 if bias else 4
+        Q4 = process_noise(lm, dt, spec.road_intensity, hold)
+        nm = 3 if wheel else 2
+        nb = (nm - 1) if spec.bias_walk > 0 else 0
+        n = 4 + nb
         Ad, Bd, Qd = np.eye(n), np.zeros(n), np.zeros((n, n))
         Ad[:4, :4], Bd[:4], Qd[:4, :4] = Ad4, Bd4, Q4
-        C = np.zeros((2, n))
+        C, D = np.zeros((nm, n)), np.zeros(nm)
         C[0, 0] = 1.0
-        C[1, :4] = A[2]
-        D = np.array([0.0, Bu[2]])
-        if bias:
-            C[1, 4] = 1.0
-            Qd[4, 4] = spec.bias_walk ** 2 * dt
-        std = [max(s, f) for s, f in zip(noise_std, R_FLOOR_STD, strict=True)]
+        C[1, :4], D[1] = A[2], Bu[2]
+        if wheel:
+            C[2, :4], D[2] = A[3], Bu[3]
+        for j in range(nb):
+            C[1 + j, 4 + j] = 1.0
+            Qd[4 + j, 4 + j] = spec.bias_walk ** 2 * dt
+        floor = R_FLOOR_STD_WHEEL if wheel else R_FLOOR_STD[:2]
+        std = [max(v, f) for v, f in zip(noise_std, floor, strict=True)]
         R = np.diag(np.square(std))
-        P = sla.solve_discrete_are(Ad.T, C.T, Qd, R)
+        S = np.zeros((n, nm))
+        if wheel:
+            S[:4, 2], r_road = measurement_road_noise(lm, dt, spec.road_intensity, hold)
+            R[2, 2] += r_road
+        try:
+            P = sla.solve_discrete_are(Ad.T, C.T, Qd, R, s=S)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise EstimatorError(f"the estimator's Riccati equation has no stabilising "
+                                 f"solution at measurement std {std} and road intensity "
+                                 f"{spec.road_intensity} m^2/s ({exc})") from None
         P = (P + P.T) / 2
-        L = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
+        Re_inv = np.linalg.inv(C @ P @ C.T + R)
+        L = P @ C.T @ Re_inv
+        G = S @ Re_inv
         ImLC = np.eye(n) - L @ C
         Pf = ImLC @ P @ ImLC.T + L @ R @ L.T  # Joseph form (= (I - L C) P at the optimum)
-        P_out, Adj = Pf, np.eye(n)
-        for _ in range(delay):
-            P_out = Ad @ P_out @ Ad.T + Qd
-        # The step: xf = F xf_prev + L y + g u0; x_out = Ad^d xf + sum Ad^(d-1-j) Bd u_j+1.
-        F, g = ImLC @ Ad, ImLC @ Bd - L @ D
-        M = np.zeros((2 * n, n + 2 + delay + 1))
-        M[:n, :n], M[:n, n:n + 2], M[:n, n + 2] = F, L, g
-        Adj = np.linalg.matrix_power(Ad, delay)
-        M[n:, :] = Adj @ M[:n, :]
-        for j in range(delay):
-            M[n:, n + 3 + j] += np.linalg.matrix_power(Ad, delay - 1 - j) @ Bd
-        self.n, self.delay, self.dt = n, delay, dt
-        self.Ad, self.Bd, self.C, self.D, self.Qd, self.R = Ad, Bd, C, D, Qd, R
-        self.P, self.L, self.P_f, self.P_out, self.M = P, L, Pf, P_out, M
+        # The estimate d steps on: the prior one step on (the DARE's P), then d - 1
+        # plain predictions.
+        P_out = Pf
+        if delay >= 1:
+            P_out = P
+            for _ in range(delay - 1):
+                P_out = Ad @ P_out @ Ad.T + Qd
+        # The step on v = [z, y, u0 .. ud]: prior = z + Bd u0, innovation
+        # y - C prior - D u0, x_f = prior + L innov, z_next = Ad x_f + G innov.
+        N = n + nm + delay + 1
+        prior = np.zeros((n, N))
+        prior[:, :n], prior[:, n + nm] = np.eye(n), Bd
+        innov = -C @ prior
+        innov[:, n:n + nm] += np.eye(nm)
+        innov[:, n + nm] -= D
+        XF = prior + L @ innov
+        Z = Ad @ XF + G @ innov
+        if delay == 0:
+            OUT = XF
+        else:
+            OUT = Z.copy()
+            OUT[:, n + nm + 1] += Bd
+            for j in range(2, delay + 1):
+                OUT = Ad @ OUT
+                OUT[:, n + nm + j] += Bd
+        M = np.vstack([Z, OUT])
+        self.n, self.nm, self.delay, self.dt = n, nm, delay, dt
+        self.Ad, self.Bd, self.C, self.D, self.Qd, self.R, self.S = Ad, Bd, C, D, Qd, R, S
+        self.P, self.L, self.G, self.P_f, self.P_out, self.M = P, L, G, Pf, P_out, M
         self.spec = spec
-        self._xf = [0.0] * n
-        if bias:
-            self._xf[4] = bias0
+        b0 = [float(bias0)] * nb if np.ndim(bias0) == 0 else [float(v) for v in bias0][:nb]
+        self._z = [0.0] * 4 + b0
         self._u: deque[float] = deque([0.0] * (delay + 1), maxlen=delay + 1)
         self._n = n
 
@@ -170,15 +245,24 @@ class SteadyStateKalman:
 
     @property
     def bias_estimate(self) -> float | None:
-        """The filter's current bias estimate [m/s^2] (None without a bias state)."""
-        return self._xf[4] if self._n == 5 else None
+        """The filter's current estimate of the body accelerometer's bias [m/s^2]
+        (None without a bias state)."""
+        return self._z[4] if self._n > 4 else None
 
-    def estimate(self, y_x1: float, y_acc: float) -> tuple[float, float, float, float]:
+    @property
+    def wheel_bias_estimate(self) -> float | None:
+        """The same for the wheel accelerometer [m/s^2] (None without its state)."""
+        return self._z[5] if self._n > 5 else None
+
+    def estimate(self, y_x1: float, y_acc: float, y_wheel_acc: float | None = None
+                 ) -> tuple[float, float, float, float]:
         """The state estimate for now from the measurements of ``delay`` steps ago
-        (x1 [m], body acceleration [m/s^2]); call :meth:`applied` with the input next."""
-        out = (self.M @ np.array([*self._xf, y_x1, y_acc, *self._u])).tolist()
+        (x1 [m], body acceleration [m/s^2], wheel acceleration [m/s^2] when the filter
+        has it); call :meth:`applied` with the input next."""
+        y = (y_x1, y_acc) if self.nm == 2 else (y_x1, y_acc, y_wheel_acc)
+        out = (self.M @ np.array([*self._z, *y, *self._u])).tolist()
         n = self._n
-        self._xf = out[:n]
+        self._z = out[:n]
         return out[n], out[n + 1], out[n + 2], out[n + 3]
 
     def applied(self, u: float) -> None:

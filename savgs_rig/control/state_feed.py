@@ -4,7 +4,7 @@ Both loops (``sim.linear``, ``sim.rig.control``) call the same object once per
 control step, before ``LinkDrive.step``, and tell it the input the drive applied
 after it:
 
-    x = feed.state(x_true, body_acc, travel, link_angle)
+    x = feed.state(x_true, body_acc, travel, link_angle[, wheel_acc])
     u = drive.step(x, k)
     feed.applied(u)
 
@@ -12,7 +12,8 @@ after it:
 model's exact state, road height and wheel speed included: what no sensor gives;
 the default, today's results). ``estimated`` (:class:`EstimatedState`): the
 sensors (``hardware.sensors.SensorBank``) read the body acceleration, the travel
-z_s - z_u and the link angle; the steady-state Kalman filter
+z_s - z_u and the link angle (and the wheel acceleration, when the set has a wheel
+accelerometer); the steady-state Kalman filter
 (``control.estimator``) turns travel - stroke(angle) and the acceleration into x.
 It keeps the true and the estimated state of every step for the report.
 """
@@ -92,6 +93,8 @@ class EstimatedState:
         x1_var = (t.noise_std ** 2 + t.step ** 2 / 12
                   + gamma ** 2 * (a.noise_std ** 2 + a.step ** 2 / 12))
         std = (float(np.sqrt(x1_var)), accelerometer_noise_std(s.accelerometer, dt))
+        if s.wheel_accelerometer is not None:
+            std = (*std, accelerometer_noise_std(s.wheel_accelerometer, dt))
         self._spec = spec
         self._lm, self._dt, self._std = lm, dt, std
         self.kalman: SteadyStateKalman | None = None
@@ -99,15 +102,17 @@ class EstimatedState:
         self.true: list = []
         self.est: list = []
 
-    def state(self, x_true, body_acc: float, travel: float, link_angle: float):
-        acc, tr, ang = self.bank.read(body_acc, travel, link_angle)
+    def state(self, x_true, body_acc: float, travel: float, link_angle: float,
+              wheel_acc: float = 0.0):
+        r = self.bank.read(body_acc, travel, link_angle, wheel_acc)
+        acc, tr, ang = r[:3]
         if self.kalman is None:
-            # The run starts at rest: the first reading of the acceleration is its bias
-            # (a zeroing at standstill), the bias state's start value.
+            # The run starts at rest: the first reading of each acceleration is its
+            # bias (a zeroing at standstill), the bias states' start values.
             self.kalman = SteadyStateKalman(self._lm, self._dt, self._spec.estimator,
                                             self._std, delay=self.sensors.delay_samples,
-                                            bias0=acc)
-        x = self.kalman.estimate(tr - self._stroke_at(ang), acc)
+                                            bias0=(acc, *r[3:]))
+        x = self.kalman.estimate(tr - self._stroke_at(ang), acc, *r[3:])
         self.true.append(tuple(x_true))
         self.est.append(x)
         return x
@@ -123,7 +128,8 @@ class EstimatedState:
                 "predicted_std": k.predicted_std[:4].tolist(),
                 "measurement_std": list(self._std),
                 "bias_estimate_m_s2": k.bias_estimate,
-                "bias_predicted_std_m_s2": (float(k.predicted_std[4]) if k.n == 5 else None),
+                "bias_predicted_std_m_s2": (float(k.predicted_std[4]) if k.n > 4 else None),
+                "wheel_bias_estimate_m_s2": k.wheel_bias_estimate,
                 "kalman_gain": k.L.tolist()}
 
 

@@ -123,6 +123,9 @@ class SensorSet:
     accelerometer, travel, link_angle : the three sensors' specs.
     delay_samples : int
         Control periods between a reading and its use [-].
+    wheel_accelerometer : AccelerometerSpec or None
+        An accelerometer on the wheel hub (SPEC section 10: "optionally a wheel
+        accelerometer"); None: none. ``ideal`` allows a noise-free one.
     """
 
     name: str = "ideal"
@@ -130,11 +133,14 @@ class SensorSet:
     travel: TravelSensorSpec = TravelSensorSpec()
     link_angle: LinkAngleSensorSpec = LinkAngleSensorSpec()
     delay_samples: int = 0
+    wheel_accelerometer: AccelerometerSpec | None = None
 
     @property
     def ideal(self) -> bool:
         """No noise, bias, filter, quantisation or delay."""
-        return self.__eq__(SensorSet(name=self.name))
+        w = self.wheel_accelerometer
+        return self.__eq__(SensorSet(name=self.name, wheel_accelerometer=(
+            None if w is None else AccelerometerSpec())))
 
     def record(self) -> dict:
         """The parameters as the summary records them (SI units in the keys)."""
@@ -146,7 +152,15 @@ class SensorSet:
                 "travel": {"noise_std_m": t.noise_std, "range_m": t.range_m,
                            "adc_bits": t.adc_bits, "step_m": t.step},
                 "link_angle": {"encoder_bits": k.encoder_bits, "noise_std_rad": k.noise_std,
-                               "step_rad": k.step}}
+                               "step_rad": k.step},
+                "wheel_accelerometer": _accelerometer_record(self.wheel_accelerometer)}
+
+
+def _accelerometer_record(a: AccelerometerSpec | None) -> dict | None:
+    if a is None:
+        return None
+    return {"noise_density_m_s2_per_sqrt_hz": a.noise_density, "bias_m_s2": a.bias,
+            "bandwidth_hz": a.bandwidth_hz, "filter_order": a.filter_order}
 
 
 IDEAL = SensorSet()
@@ -167,7 +181,19 @@ REALISTIC = SensorSet(
     link_angle=LinkAngleSensorSpec(encoder_bits=12, noise_std=0.0),
     delay_samples=1)
 
-SENSOR_SETS = {"ideal": IDEAL, "realistic": REALISTIC}
+#: The realistic set with a wheel (hub) accelerometer of the body's part class
+#: (assumption: the same 300 ug/sqrt(Hz), 20 mg, 200 Hz; a hub part would have a wider
+#: range, which these numbers do not model).
+REALISTIC_WHEEL = SensorSet(
+    name="realistic_wheel", accelerometer=REALISTIC.accelerometer, travel=REALISTIC.travel,
+    link_angle=REALISTIC.link_angle, delay_samples=REALISTIC.delay_samples,
+    wheel_accelerometer=REALISTIC.accelerometer)
+
+#: Ideal sensors plus a noise-free wheel accelerometer.
+IDEAL_WHEEL = SensorSet(name="ideal_wheel", wheel_accelerometer=AccelerometerSpec())
+
+SENSOR_SETS = {"ideal": IDEAL, "realistic": REALISTIC, "ideal_wheel": IDEAL_WHEEL,
+               "realistic_wheel": REALISTIC_WHEEL}
 
 
 def accelerometer_noise_std(spec: AccelerometerSpec, dt: float) -> float:
@@ -217,8 +243,44 @@ class _Noise:
         return self.buf.pop()
 
 
+class _AccelerometerChannel:
+    """One accelerometer's low pass, noise std and bias, in plain floats."""
+
+    def __init__(self, spec: AccelerometerSpec, dt: float):
+        self.std = accelerometer_noise_std(spec, dt)
+        self.bias = spec.bias
+        filt = filter_matrices(spec, dt)
+        # Plain floats: the filter runs at every control step.
+        self.filt = None if filt is None else tuple(np.asarray(m, float).tolist()
+                                                    for m in filt)
+        self.fx: list[float] | None = None
+
+    def filtered(self, acc: float) -> float:
+        Ad, Bd, c = self.filt
+        if self.fx is None:  # at rest before t = 0: the filter in steady state
+            Adn = np.asarray(Ad)
+            self.fx = (np.linalg.solve(np.eye(len(Bd)) - Adn, np.asarray(Bd)) * acc).tolist()
+        x = self.fx
+        if len(x) == 1:
+            out = c[0] * x[0]
+            self.fx = [Ad[0][0] * x[0] + Bd[0] * acc]
+            return out
+        out = c[0] * x[0] + c[1] * x[1]
+        self.fx = [Ad[0][0] * x[0] + Ad[0][1] * x[1] + Bd[0] * acc,
+                   Ad[1][0] * x[0] + Ad[1][1] * x[1] + Bd[1] * acc]
+        return out
+
+    def reading(self, acc: float, noise) -> float:
+        """One sample of the true acceleration ``acc`` [m/s^2]."""
+        if self.filt is not None:
+            acc = self.filtered(acc)
+        if self.std:
+            acc += self.std * noise()
+        return acc + self.bias
+
+
 class SensorBank:
-    """The three sensors of a run, read once per control period.
+    """The sensors of a run, read once per control period.
 
     Parameters
     ----------
@@ -227,7 +289,9 @@ class SensorBank:
         Control period [s] (the sampling period).
     seed : int
         The scenario's seed; the noise is drawn from
-        ``default_rng(SeedSequence(seed, spawn_key=(SENSOR_STREAM,)))``.
+        ``default_rng(SeedSequence(seed, spawn_key=(SENSOR_STREAM,)))`` (per sample:
+        the body accelerometer's, the travel's, the link angle's, then the wheel
+        accelerometer's draw).
     """
 
     def __init__(self, sensors: SensorSet, dt: float, seed: int):
@@ -235,62 +299,45 @@ class SensorBank:
         self.dt = dt
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(SENSOR_STREAM,)))
         self._noise = _Noise(rng)
-        a = sensors.accelerometer
-        self._acc_std = accelerometer_noise_std(a, dt)
-        self._bias = a.bias
+        self._acc = _AccelerometerChannel(sensors.accelerometer, dt)
+        w = sensors.wheel_accelerometer
+        self._wheel = None if w is None else _AccelerometerChannel(w, dt)
         self._travel_std, self._travel_q = sensors.travel.noise_std, sensors.travel.step
         self._angle_std, self._angle_q = sensors.link_angle.noise_std, sensors.link_angle.step
-        filt = filter_matrices(a, dt)
-        # Plain floats: the filter runs at every control step.
-        self._filt = None if filt is None else tuple(np.asarray(m, float).tolist()
-                                                     for m in filt)
-        self._fx: list[float] | None = None
-        self._queue: deque[tuple[float, float, float]] = deque()
+        self._queue: deque[tuple] = deque()
         self.delay = sensors.delay_samples
 
-    def _filtered(self, acc: float) -> float:
-        Ad, Bd, c = self._filt
-        if self._fx is None:  # at rest before t = 0: the filter in steady state
-            Adn = np.asarray(Ad)
-            self._fx = (np.linalg.solve(np.eye(len(Bd)) - Adn, np.asarray(Bd)) * acc).tolist()
-        x = self._fx
-        if len(x) == 1:
-            out = c[0] * x[0]
-            self._fx = [Ad[0][0] * x[0] + Bd[0] * acc]
-            return out
-        out = c[0] * x[0] + c[1] * x[1]
-        self._fx = [Ad[0][0] * x[0] + Ad[0][1] * x[1] + Bd[0] * acc,
-                    Ad[1][0] * x[0] + Ad[1][1] * x[1] + Bd[1] * acc]
-        return out
-
-    def sample(self, body_acc: float, travel: float, link_angle: float) -> tuple[float,
-                                                                                 float, float]:
-        """The readings of one sample of the true values [m/s^2, m, rad]."""
+    def sample(self, body_acc: float, travel: float, link_angle: float,
+               wheel_acc: float = 0.0) -> tuple:
+        """The readings of one sample of the true values [m/s^2, m, rad, m/s^2]: body
+        acceleration, travel, link angle (and the wheel acceleration when the set has
+        a wheel accelerometer)."""
         noise = self._noise
-        acc = self._filtered(body_acc) if self._filt is not None else body_acc
-        if self._acc_std:
-            acc += self._acc_std * noise()
-        acc += self._bias
+        acc = self._acc.reading(body_acc, noise)
         if self._travel_std:
             travel += self._travel_std * noise()
         if self._angle_std:
             link_angle += self._angle_std * noise()
-        return (acc, quantise(travel, self._travel_q), quantise(link_angle, self._angle_q))
+        out = (acc, quantise(travel, self._travel_q), quantise(link_angle, self._angle_q))
+        if self._wheel is None:
+            return out
+        return (*out, self._wheel.reading(wheel_acc, noise))
 
-    def read(self, body_acc: float, travel: float, link_angle: float) -> tuple[float,
-                                                                               float, float]:
+    def read(self, body_acc: float, travel: float, link_angle: float,
+             wheel_acc: float = 0.0) -> tuple:
         """Sample the true values now; return the reading taken ``delay`` periods ago
-        (body acceleration [m/s^2], travel [m], link angle [rad])."""
+        (:meth:`sample`'s tuple)."""
         q = self._queue
-        reading = self.sample(body_acc, travel, link_angle)
+        reading = self.sample(body_acc, travel, link_angle, wheel_acc)
         if not self.delay:
             return reading
         while len(q) < self.delay:  # before t = 0: at rest where the run starts
-            q.append(self.sample(body_acc, travel, link_angle))
+            q.append(self.sample(body_acc, travel, link_angle, wheel_acc))
         q.append(reading)
         return q.popleft()
 
 
-__all__ = ["AccelerometerSpec", "IDEAL", "LinkAngleSensorSpec", "REALISTIC", "SENSOR_SETS",
+__all__ = ["AccelerometerSpec", "IDEAL", "IDEAL_WHEEL", "LinkAngleSensorSpec", "REALISTIC",
+           "REALISTIC_WHEEL", "SENSOR_SETS",
            "SensorBank", "SensorSet", "TravelSensorSpec", "accelerometer_noise_std",
            "filter_matrices", "quantise"]

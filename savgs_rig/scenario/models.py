@@ -225,6 +225,8 @@ class SensorsSpec(_Strict):
     link_angle: LinkAngleFields = LinkAngleFields()
     # Control periods between a reading and its use.
     delay_samples: int = Field(_REAL.delay_samples, ge=0, le=1000)
+    # An accelerometer on the wheel hub (SPEC section 10's optional one); null: none.
+    wheel_accelerometer: AccelerometerFields | None = None
 
 
 class VehicleOverrides(_Strict):
@@ -276,9 +278,11 @@ class Scenario(_Strict):
     # an active run on either model). The rig has the full stiffness physically,
     # so a passive multibody run does not use it.
     k_eq_form: Literal["simple", "full"] = "simple"
-    # What the controller's sensors are (hardware.sensors): ideal, realistic or a
-    # mapping of each sensor's parameters. Read only with controller.state: estimated.
-    sensors: Literal["ideal", "realistic"] | SensorsSpec = "ideal"
+    # What the controller's sensors are (hardware.sensors): ideal, realistic (the
+    # _wheel sets add a wheel accelerometer) or a mapping of each sensor's
+    # parameters. Read only with controller.state: estimated.
+    sensors: Literal["ideal", "realistic", "ideal_wheel", "realistic_wheel"] | SensorsSpec = \
+        "ideal"
     # The vehicle file loaded by the last validation (None for C1/C2).
     _vehicle_file: VehicleFile | None = PrivateAttr(None)
 

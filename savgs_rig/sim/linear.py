@@ -85,15 +85,24 @@ def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
     return strut_stop, arm_stop
 
 
-def _estimated_control(drive, feed, lm: plant.LinearModel, stroke_at):
-    """The control call through the sensors and the estimator: (x, step) -> u."""
-    a2, b2 = lm.A[2].tolist(), float(lm.B_u[2])
-    last = [0.0]  # the input held before this call [m/s]
+def _estimated_control(drive, feed, lm: plant.LinearModel, stroke_at, road_w):
+    """The control call through the sensors and the estimator: (x, step, k) -> u.
 
-    def control(x, step: int) -> float:
+    The wheel acceleration A[3] x + B_u[3] u + B_w[3] w sees the road velocity
+    ``road_w[k]`` of the physics step starting at the sample (k), as the rig's does.
+    """
+    a2, b2 = lm.A[2].tolist(), float(lm.B_u[2])
+    a3, b3, bw3 = lm.A[3].tolist(), float(lm.B_u[3]), float(lm.B_w[3])
+    last = [0.0]  # the input held before this call [m/s]
+    n_w = len(road_w)
+
+    def control(x, step: int, k: int) -> float:
         acc = a2[0] * x[0] + a2[1] * x[1] + a2[2] * x[2] + a2[3] * x[3] + b2 * last[0]
+        w = float(road_w[min(k, n_w - 1)])
+        wacc = (a3[0] * x[0] + a3[1] * x[1] + a3[2] * x[2] + a3[3] * x[3] + b3 * last[0]
+                + bw3 * w)
         angle = drive.link_angle
-        u = drive.step(feed.state(x, acc, x[0] + stroke_at(angle), angle), step)
+        u = drive.step(feed.state(x, acc, x[0] + stroke_at(angle), angle, wacc), step)
         feed.applied(u)
         last[0] = u
         return u
@@ -119,7 +128,8 @@ def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: s
         (None: the exact state). Estimated: the sensors read the body acceleration
         A[2] x + B_u[2] u (u the input held before the control call), the travel
         x1 + stroke(alpha) (the link's stroke at its angle, so that ideal sensors give
-        x1 exactly) and the link angle.
+        x1 exactly), the link angle and, with a wheel accelerometer, A[3] x + B_u[3] u
+        + B_w[3] w (w the road velocity of the step starting at the sample).
     """
     from savgs_rig.control.link_drive import LinkDrive
     from savgs_rig.control.state_feed import make_state_feed
@@ -150,18 +160,21 @@ def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: s
         drive = LinkDrive(drive_spec, cfg, design, lm, m * dt)
         feed = make_state_feed(state_spec, lm, m * dt, kin.stroke_table(cfg).at, lm.gamma)
         if feed.estimating:
-            control = _estimated_control(drive, feed, lm, kin.stroke_table(cfg).at)
+            est = _estimated_control(drive, feed, lm, kin.stroke_table(cfg).at, w)
         else:
-            control = drive.step
+            est, control = None, drive.step
         u = 0.0
         for k in range(n):
             S[k] = s
             if k % m == 0:
-                u = control(s[:4], k // m)
+                u = control(s[:4], k // m) if est is None else est(s[:4], k // m, k)
             U[k] = u
             s = Ad @ s + Bud * u + Bwd * w[k]
         S[n] = s
-        U[n] = control(s[:4], n // m + 1) if n % m == 0 else u
+        if n % m == 0:
+            U[n] = control(s[:4], n // m + 1) if est is None else est(s[:4], n // m + 1, n)
+        else:
+            U[n] = u
     wall = time.perf_counter() - t0
 
     x1, x2, dz_s, dz_u, z_s, z_u = S.T

@@ -364,6 +364,8 @@ _CAR_SENSORS = [
     ("link_speed", _S.mjSENS_JOINTVEL, _O.mjOBJ_JOINT, "link_hinge"),
     ("loop_knuckle", _S.mjSENS_FRAMEPOS, _O.mjOBJ_SITE, "knuckle_ball_joint"),
     ("loop_upper", _S.mjSENS_FRAMEPOS, _O.mjOBJ_SITE, "upper_ball_joint"),
+    # The optional wheel (hub) accelerometer the estimator may read (SPEC section 10).
+    ("wheel_acc", _S.mjSENS_ACCELEROMETER, _O.mjOBJ_SITE, "wheel_centre"),
 ]
 _EXCITER_SENSORS = {
     "post": [("exciter_pos", _S.mjSENS_JOINTPOS, _O.mjOBJ_JOINT, "post_z"),

@@ -148,7 +148,8 @@ class RigController:
             # The truth the estimate is judged against, in the estimator's x1.
             travel = meas["z_s"] - meas["z_u"]
             x_est_def = (travel - self._static_at(meas["link_angle"]), x[1], x[2], x[3])
-            x = self.feed.state(x_est_def, meas["body_acc"], travel, meas["link_angle"])
+            x = self.feed.state(x_est_def, meas["body_acc"], travel, meas["link_angle"],
+                                meas["wheel_acc"])
         self.feed.applied(drive.step(x, self._steps))
         self._steps += 1
         self.times.append(t)

@@ -64,6 +64,9 @@ class Measurement:
         self._s2 = (mb.CAM_RADIUS + mb.TYRE_RADIUS) ** 2
         self._ecc = rig.layout.cam_eccentricity
         self._root0 = math.sqrt(self._s2 - self._ecc ** 2)
+        # The wheel accelerometer's vertical axis (the knuckle's frame), zeroed at the
+        # equilibrium (a zeroing at standstill: gravity along the axis removed).
+        self._wheel_acc0 = float(e[self.i["wheel_acc"] + 2]) if "wheel_acc" in self.i else 0.0
 
     def measure(self, sd: np.ndarray) -> dict[str, float]:
         """The measurements of one sensordata row ``sd`` (keys and units: see
@@ -93,6 +96,8 @@ class Measurement:
             "link_speed": row[i["link_speed"]],
             "strut_length": length,
             "strut_force": self.k * (self.l0 - length) - self.c * vel,
+            "wheel_acc": (row[i["wheel_acc"] + 2] - self._wheel_acc0
+                          if "wheel_acc" in i else math.nan),
         }
 
 
