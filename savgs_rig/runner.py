@@ -77,10 +77,11 @@ def sensor_set(scn: Scenario):
 
 def state_spec(scn: Scenario, road):
     """The controller's state source: measured, or the sensors and the estimator's
-    tuning (road intensity: the scenario's, else the highway's own V on a highway,
-    else the thesis's highway V; the highway's hold time when it divides the
-    control period, so that the process model is exact there)."""
-    from savgs_rig.control.estimator import EstimatorSpec
+    tuning. Each field the scenario leaves unset takes the road's default: on a
+    highway its own V, no leak, ``HIGHWAY_BIAS_WALK`` and the highway's hold time
+    when it divides the control period (so that the process model is exact there);
+    on any other road ``control.estimator.BUMP_TUNING``."""
+    from savgs_rig.control import estimator as est
     from savgs_rig.control.state_feed import StateSpec
 
     c = scn.controller
@@ -89,17 +90,22 @@ def state_spec(scn: Scenario, road):
     e = c.estimator
     hold = None
     if isinstance(road, roads.WhiteNoiseHighway):
-        intensity = road.intensity
+        intensity, leak, walk = road.intensity, None, est.HIGHWAY_BIAS_WALK
         ratio = scn.control_dt / road.dt
         if abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1:
             hold = road.dt
     else:
-        intensity = roads.WhiteNoiseHighway().intensity
+        t = est.BUMP_TUNING
+        intensity, leak, walk = t["road_intensity"], t["road_leak_time"], t["bias_walk"]
     if e.road_intensity_m2_per_s is not None:
         intensity = e.road_intensity_m2_per_s
+    if e.accel_bias_walk_m_s2_per_sqrt_s is not None:
+        walk = e.accel_bias_walk_m_s2_per_sqrt_s
+    if e.road_leak_time_s is not None:
+        leak = e.road_leak_time_s or None
     return StateSpec(kind="estimated", sensors=sensor_set(scn), seed=scn.seed,
-                     estimator=EstimatorSpec(road_intensity=intensity, road_hold_dt=hold,
-                                             bias_walk=e.accel_bias_walk_m_s2_per_sqrt_s))
+                     estimator=est.EstimatorSpec(road_intensity=intensity, road_hold_dt=hold,
+                                                 bias_walk=walk, road_leak_time=leak))
 
 
 def design_spec(scn: Scenario) -> DesignSpec:

@@ -56,6 +56,18 @@ R_FLOOR_STD = (1e-9, 1e-6, 1e-6)
 R_FLOOR_STD_WHEEL = (1e-8, 1e-6, 1e-6)
 
 
+#: The estimator's tuning on a road other than the white-noise highway (the bump), an
+#: assumption picked by a search on the linear model (scenarios/bump-c1.yaml, shipped
+#: design, realistic sensors, seeds 0-2, mean body-acceleration rms; grid V 1e-7..7.7e-4
+#: m^2/s, tau none/0.1/0.3/1 s, bias walk 1e-3..1e-1 m/s^2/sqrt(s);
+#: notes/hardware-sensors.md): road intensity V [m^2/s], road leak time tau [s], bias
+#: random walk [m/s^2/sqrt(s)].
+BUMP_TUNING = {"road_intensity": 1e-6, "road_leak_time": 0.3, "bias_walk": 1e-2}
+#: The bias walk on the highway (assumption; the road's own V and no leak there, so
+#: that the process model is the road's).
+HIGHWAY_BIAS_WALK = 1e-3
+
+
 class EstimatorError(RunError):
     """The filter cannot be designed for the tuning asked (a RunError: exit 1, one line)."""
 
@@ -74,15 +86,20 @@ class EstimatorSpec:
     bias_walk : float
         Random-walk intensity of the accelerometer's bias [m/s^2/sqrt(s)];
         0: no bias state.
+    road_leak_time : float or None
+        Time constant tau [s] of a mean-reverting road height (:func:`road_model`);
+        None: the road height is the white road velocity's integral (a random walk).
     """
 
     road_intensity: float
     road_hold_dt: float | None = None
     bias_walk: float = 0.0
+    road_leak_time: float | None = None
 
 
 def process_noise(lm, dt: float, intensity: float, hold_dt: float | None) -> np.ndarray:
-    """Qd [4x4] of the road velocity over one period ``dt`` [s] (see module docstring)."""
+    """Qd [n x n] of the road velocity over one period ``dt`` [s] (see module
+    docstring); ``lm`` gives A and B_w (a LinearModel or a :class:`RoadModel`)."""
     A, Bw = np.asarray(lm.A, float), np.asarray(lm.B_w, float)
     n = A.shape[0]
     if hold_dt is not None:
@@ -105,6 +122,38 @@ def process_noise(lm, dt: float, intensity: float, hold_dt: float | None) -> np.
     Ad = E[n:, n:].T
     Q = Ad @ E[:n, n:]
     return (Q + Q.T) / 2
+
+
+@dataclass(frozen=True)
+class RoadModel:
+    """The estimator's plant: A, B_u, B_w over its state (4 or 5 entries)."""
+
+    A: np.ndarray
+    B_u: np.ndarray
+    B_w: np.ndarray
+
+
+def road_model(lm, leak_time: float | None) -> RoadModel:
+    """The plant the estimator predicts with, with or without a leaky road.
+
+    None: the design model's A, B_u, B_w (the road velocity w white). A time
+    constant tau [s]: the road height z_r is a first-order Gauss-Markov process,
+    dz_r/dt = -z_r/tau + w, so that body, wheel and road cannot drift up together at
+    a constant speed. z_r = z_u - x2 needs the wheel's height, the fifth state
+    (dz_u/dt = x4); the road velocity w + (x2 - z_u)/tau then enters wherever B_w
+    does: A5[:4, :4] = A + B_w [0, 1/tau, 0, 0], A5[:4, 4] = -B_w/tau, A5[4, 3] = 1.
+    """
+    A, Bu, Bw = (np.asarray(v, float) for v in (lm.A, lm.B_u, lm.B_w))
+    if leak_time is None:
+        return RoadModel(A, Bu, Bw)
+    if not leak_time > 0:
+        raise ValueError(f"road_leak_time must be > 0 s, got {leak_time}")
+    A5 = np.zeros((5, 5))
+    A5[:4, :4] = A
+    A5[:4, 1] += Bw / leak_time
+    A5[:4, 4] = -Bw / leak_time
+    A5[4, 3] = 1.0
+    return RoadModel(A5, np.append(Bu, 0.0), np.append(Bw, 0.0))
 
 
 def measurement_road_noise(lm, dt: float, intensity: float, hold_dt: float | None
@@ -166,30 +215,32 @@ class SteadyStateKalman:
 
     def __init__(self, lm, dt: float, spec: EstimatorSpec, noise_std,
                  delay: int = 0, bias0=0.0):
-        A, Bu = np.asarray(lm.A, float), np.asarray(lm.B_u, float)
+        plant = road_model(lm, spec.road_leak_time)
+        A, Bu = plant.A, plant.B_u
+        nx = len(Bu)  # 4, or 5 with the leaky road's z_u
         wheel = len(noise_std) == 3
         hold = spec.road_hold_dt if (spec.road_hold_dt is not None or not wheel) else dt
-        Ad4, Bd4 = zoh(A, Bu, dt)
-        Q4 = process_noise(lm, dt, spec.road_intensity, hold)
+        Adx, Bdx = zoh(A, Bu, dt)
+        Qx = process_noise(plant, dt, spec.road_intensity, hold)
         nm = 3 if wheel else 2
         nb = (nm - 1) if spec.bias_walk > 0 else 0
-        n = 4 + nb
+        n = nx + nb
         Ad, Bd, Qd = np.eye(n), np.zeros(n), np.zeros((n, n))
-        Ad[:4, :4], Bd[:4], Qd[:4, :4] = Ad4, Bd4, Q4
+        Ad[:nx, :nx], Bd[:nx], Qd[:nx, :nx] = Adx, Bdx, Qx
         C, D = np.zeros((nm, n)), np.zeros(nm)
         C[0, 0] = 1.0
-        C[1, :4], D[1] = A[2], Bu[2]
+        C[1, :nx], D[1] = A[2], Bu[2]
         if wheel:
-            C[2, :4], D[2] = A[3], Bu[3]
+            C[2, :nx], D[2] = A[3], Bu[3]
         for j in range(nb):
-            C[1 + j, 4 + j] = 1.0
-            Qd[4 + j, 4 + j] = spec.bias_walk ** 2 * dt
+            C[1 + j, nx + j] = 1.0
+            Qd[nx + j, nx + j] = spec.bias_walk ** 2 * dt
         floor = R_FLOOR_STD_WHEEL if wheel else R_FLOOR_STD[:2]
         std = [max(v, f) for v, f in zip(noise_std, floor, strict=True)]
         R = np.diag(np.square(std))
         S = np.zeros((n, nm))
         if wheel:
-            S[:4, 2], r_road = measurement_road_noise(lm, dt, spec.road_intensity, hold)
+            S[:nx, 2], r_road = measurement_road_noise(plant, dt, spec.road_intensity, hold)
             R[2, 2] += r_road
         try:
             P = sla.solve_discrete_are(Ad.T, C.T, Qd, R, s=S)
@@ -229,30 +280,31 @@ class SteadyStateKalman:
                 OUT = Ad @ OUT
                 OUT[:, n + nm + j] += Bd
         M = np.vstack([Z, OUT])
-        self.n, self.nm, self.delay, self.dt = n, nm, delay, dt
+        self.n, self.nx, self.nm, self.delay, self.dt = n, nx, nm, delay, dt
         self.Ad, self.Bd, self.C, self.D, self.Qd, self.R, self.S = Ad, Bd, C, D, Qd, R, S
         self.P, self.L, self.G, self.P_f, self.P_out, self.M = P, L, G, Pf, P_out, M
         self.spec = spec
         b0 = [float(bias0)] * nb if np.ndim(bias0) == 0 else [float(v) for v in bias0][:nb]
-        self._z = [0.0] * 4 + b0
+        self._z = [0.0] * nx + b0
         self._u: deque[float] = deque([0.0] * (delay + 1), maxlen=delay + 1)
         self._n = n
 
     @property
     def predicted_std(self) -> np.ndarray:
-        """Predicted error std of each estimated state [SI units of the state]."""
+        """Predicted error std of x1, x2, dz_s, dz_u [m, m, m/s, m/s], then of the
+        model's further states (the leaky road's z_u [m], the biases [m/s^2])."""
         return np.sqrt(np.diag(self.P_out))
 
     @property
     def bias_estimate(self) -> float | None:
         """The filter's current estimate of the body accelerometer's bias [m/s^2]
         (None without a bias state)."""
-        return self._z[4] if self._n > 4 else None
+        return self._z[self.nx] if self._n > self.nx else None
 
     @property
     def wheel_bias_estimate(self) -> float | None:
         """The same for the wheel accelerometer [m/s^2] (None without its state)."""
-        return self._z[5] if self._n > 5 else None
+        return self._z[self.nx + 1] if self._n > self.nx + 1 else None
 
     def estimate(self, y_x1: float, y_acc: float, y_wheel_acc: float | None = None
                  ) -> tuple[float, float, float, float]:

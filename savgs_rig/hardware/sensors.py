@@ -1,6 +1,7 @@
 """The rig's sensors as the controller reads them: noise, bias, bandwidth, quantisation, delay.
 
-Three sensors, each sampled at the control rate (SPEC section 10):
+Three sensors, and optionally a fourth, each sampled at the control rate (SPEC
+section 10):
 
 - a body accelerometer (MEMS): its own low pass (none, first or second order at
   ``bandwidth_hz``), a constant bias and white noise of ``noise_density`` sampled
@@ -11,7 +12,8 @@ Three sensors, each sampled at the control rate (SPEC section 10):
   ``adc_bits`` over ``range_m``): white noise of ``noise_std_m``, then quantised to
   the ADC's step range / 2^bits;
 - the link angle (a magnetic encoder of ``encoder_bits`` per turn): quantised to
-  2 pi / 2^bits.
+  2 pi / 2^bits;
+- optionally a wheel (hub) accelerometer, modelled as the body's.
 
 Each reading reaches the controller ``delay_samples`` control periods after it was
 taken. Before the first sample the buffer holds copies of the first reading (both
@@ -165,7 +167,7 @@ def _accelerometer_record(a: AccelerometerSpec | None) -> dict | None:
 
 IDEAL = SensorSet()
 
-#: The realistic set (assumptions after SPEC section 10, which gives the ranges):
+#: The realistic body-only set (assumptions after SPEC section 10, which gives the ranges):
 #: 300 ug/sqrt(Hz) ("a few hundred ug/sqrt(Hz)"), 20 mg bias ("tens of mg"), a
 #: first-order 200 Hz bandwidth (assumption: a MEMS part's output data rate of
 #: 400 Hz, bandwidth half of it); a 40 mm travel potentiometer (assumption: spans
@@ -173,27 +175,31 @@ IDEAL = SensorSet()
 #: 1 LSB (9.8 um) of noise (assumption); a 12-bit magnetic encoder ("12-14 bit",
 #: e.g. an AS5600-class part), noise-free; one control period of delay ("at least
 #: one sample").
-REALISTIC = SensorSet(
-    name="realistic",
+REALISTIC_BODY = SensorSet(
+    name="realistic_body",
     accelerometer=AccelerometerSpec(noise_density=300e-6 * G0, bias=20e-3 * G0,
                                     bandwidth_hz=200.0, filter_order=1),
     travel=TravelSensorSpec(noise_std=0.04 / 2 ** 12, range_m=0.04, adc_bits=12),
     link_angle=LinkAngleSensorSpec(encoder_bits=12, noise_std=0.0),
     delay_samples=1)
 
-#: The realistic set with a wheel (hub) accelerometer of the body's part class
-#: (assumption: the same 300 ug/sqrt(Hz), 20 mg, 200 Hz; a hub part would have a wider
-#: range, which these numbers do not model).
-REALISTIC_WHEEL = SensorSet(
-    name="realistic_wheel", accelerometer=REALISTIC.accelerometer, travel=REALISTIC.travel,
-    link_angle=REALISTIC.link_angle, delay_samples=REALISTIC.delay_samples,
-    wheel_accelerometer=REALISTIC.accelerometer)
+#: The realistic set: :data:`REALISTIC_BODY` plus a wheel (hub) accelerometer of the
+#: body's part class (assumption: the same 300 ug/sqrt(Hz), 20 mg, 200 Hz; a hub part
+#: would have a wider range, which these numbers do not model). SPEC section 10 makes
+#: it optional; it is in the default realistic set because without it the wheel
+#: speed is barely observable and the shipped design, which feeds the speeds back,
+#: keeps about half its gain on the bump (notes/hardware-sensors.md).
+REALISTIC = SensorSet(
+    name="realistic", accelerometer=REALISTIC_BODY.accelerometer,
+    travel=REALISTIC_BODY.travel, link_angle=REALISTIC_BODY.link_angle,
+    delay_samples=REALISTIC_BODY.delay_samples,
+    wheel_accelerometer=REALISTIC_BODY.accelerometer)
 
 #: Ideal sensors plus a noise-free wheel accelerometer.
 IDEAL_WHEEL = SensorSet(name="ideal_wheel", wheel_accelerometer=AccelerometerSpec())
 
-SENSOR_SETS = {"ideal": IDEAL, "realistic": REALISTIC, "ideal_wheel": IDEAL_WHEEL,
-               "realistic_wheel": REALISTIC_WHEEL}
+SENSOR_SETS = {"ideal": IDEAL, "realistic": REALISTIC, "realistic_body": REALISTIC_BODY,
+               "ideal_wheel": IDEAL_WHEEL}
 
 
 def accelerometer_noise_std(spec: AccelerometerSpec, dt: float) -> float:
@@ -338,6 +344,6 @@ class SensorBank:
 
 
 __all__ = ["AccelerometerSpec", "IDEAL", "IDEAL_WHEEL", "LinkAngleSensorSpec", "REALISTIC",
-           "REALISTIC_WHEEL", "SENSOR_SETS",
+           "REALISTIC_BODY", "SENSOR_SETS",
            "SensorBank", "SensorSet", "TravelSensorSpec", "accelerometer_noise_std",
            "filter_matrices", "quantise"]

@@ -141,14 +141,19 @@ class Weights(_Strict):
 class EstimatorFields(_Strict):
     """The Kalman estimator's tuning (``controller.state: estimated`` only).
 
-    ``road_intensity_m2_per_s``: the road velocity's assumed white-noise intensity V;
-    None: the highway's own V on a highway road, else the thesis's highway (2 pi
-    4.9e-6 m 25 m/s, eq. 3.66; an assumption on the bump). ``accel_bias_walk_m_s2_per_sqrt_s``:
-    random-walk intensity of the accelerometer bias state (assumption); 0: no bias state.
+    Each None takes the road's default (``runner.state_spec``): on a highway its own
+    V, no leak and a bias walk of ``control.estimator.HIGHWAY_BIAS_WALK``; on any
+    other road ``control.estimator.BUMP_TUNING`` (assumptions tuned on the bump).
+    ``road_intensity_m2_per_s``: the road velocity's assumed white-noise intensity V.
+    ``accel_bias_walk_m_s2_per_sqrt_s``: random-walk intensity of the accelerometers'
+    bias states; 0: no bias state. ``road_leak_time_s``: time constant of a
+    mean-reverting (first-order Gauss-Markov) road height in the estimator's model
+    (``control.estimator.road_model``); 0: none (the road height a random walk).
     """
 
     road_intensity_m2_per_s: float | None = Field(None, gt=0)
-    accel_bias_walk_m_s2_per_sqrt_s: float = Field(1e-3, ge=0)
+    accel_bias_walk_m_s2_per_sqrt_s: float | None = Field(None, ge=0)
+    road_leak_time_s: float | None = Field(None, ge=0)
 
 
 class ControllerSpec(_Strict):
@@ -225,8 +230,9 @@ class SensorsSpec(_Strict):
     link_angle: LinkAngleFields = LinkAngleFields()
     # Control periods between a reading and its use.
     delay_samples: int = Field(_REAL.delay_samples, ge=0, le=1000)
-    # An accelerometer on the wheel hub (SPEC section 10's optional one); null: none.
-    wheel_accelerometer: AccelerometerFields | None = None
+    # An accelerometer on the wheel hub (SPEC section 10's optional one; the realistic
+    # set's, of the body's part class); null: none.
+    wheel_accelerometer: AccelerometerFields | None = AccelerometerFields()
 
 
 class VehicleOverrides(_Strict):
@@ -278,10 +284,10 @@ class Scenario(_Strict):
     # an active run on either model). The rig has the full stiffness physically,
     # so a passive multibody run does not use it.
     k_eq_form: Literal["simple", "full"] = "simple"
-    # What the controller's sensors are (hardware.sensors): ideal, realistic (the
-    # _wheel sets add a wheel accelerometer) or a mapping of each sensor's
-    # parameters. Read only with controller.state: estimated.
-    sensors: Literal["ideal", "realistic", "ideal_wheel", "realistic_wheel"] | SensorsSpec = \
+    # What the controller's sensors are (hardware.sensors): ideal, realistic (with a
+    # wheel accelerometer), realistic_body (without), ideal_wheel, or a mapping of
+    # each sensor's parameters. Read only with controller.state: estimated.
+    sensors: Literal["ideal", "realistic", "realistic_body", "ideal_wheel"] | SensorsSpec = \
         "ideal"
     # The vehicle file loaded by the last validation (None for C1/C2).
     _vehicle_file: VehicleFile | None = PrivateAttr(None)
