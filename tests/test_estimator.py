@@ -211,3 +211,86 @@ def test_step_cost_is_small():
         kal.applied(0.001)
     per = (time.perf_counter() - t0) / n
     assert per < 50e-6, per
+
+
+def test_leaky_road_height_decays_with_its_time_constant():
+    """road_model's fifth state: z_r = z_u - x2 obeys dz_r/dt = -z_r/tau + w whatever
+    the suspension does (closed form z_r(t) = z_r(0) e^(-t/tau) with w = 0, from the
+    exact matrix exponential of A5), and the other four rows are the plant's with
+    the road velocity w + (x2 - z_u)/tau in place of w."""
+    import scipy.linalg as sla
+
+    from savgs_rig.control.estimator import road_model
+
+    tau = 0.3
+    rm = road_model(LM, tau)
+    x0 = np.array([1e-3, -2e-4, 0.05, -0.1, 3e-3])
+    for t in (0.01, 0.1, 0.5):
+        x = sla.expm(rm.A * t) @ x0
+        assert x[4] - x[1] == pytest.approx((x0[4] - x0[1]) * math.exp(-t / tau), rel=1e-9)
+    dzr = (x0[1] - x0[4]) / tau
+    np.testing.assert_allclose(rm.A[:4] @ x0, LM.A @ x0[:4] + LM.B_w * dzr, rtol=1e-12)
+    assert road_model(LM, None).A.shape == (4, 4)
+
+
+def test_leaky_wheel_filter_on_its_own_process_model():
+    """The estimator's own discrete model (leaky road, wheel accelerometer, bias states,
+    delay 1), its process and measurement noise drawn jointly with the cross-covariance
+    S: the error variance of each of x1..dz_u matches P_out within 4 standard errors of
+    a variance estimate (N/(sum rho_j^2) effective samples, rho from the error's own
+    dynamics); S left out of the filter (G = 0) misses it (checked: the same test
+    then fails)."""
+    dt = 4e-3
+    spec = EstimatorSpec(road_intensity=1e-5, bias_walk=1e-2, road_leak_time=0.3)
+    kal = SteadyStateKalman(LM, dt, spec, (1e-5, 0.033, 0.033), delay=1)
+    n, nm = kal.n, kal.nm
+    cov = np.block([[kal.Qd, kal.S], [kal.S.T, kal.R]])
+    rng = np.random.default_rng(5)
+    N = 60000
+    noise = rng.multivariate_normal(np.zeros(n + nm), cov, size=N, method="eigh")
+    x = np.zeros(n)
+    u_prev, ys, xs, us = 0.0, [], [], []
+    for k in range(N):
+        u = 0.002 * math.sin(0.01 * k)
+        ys.append(kal.C @ x + kal.D * u_prev + noise[k, n:])
+        xs.append(x)
+        us.append(u)
+        x = kal.Ad @ x + kal.Bd * u + noise[k, :n]
+        u_prev = u
+    err = []
+    for k in range(N):
+        y = ys[k - 1] if k >= 1 else ys[0]
+        est = np.array(kal.estimate(*y))
+        kal.applied(us[k])
+        err.append(est - xs[k][:4])
+    err = np.array(err[2000:])
+    F = kal.Ad - (kal.Ad @ kal.L + kal.G) @ kal.C  # the prior's error dynamics
+    P = kal.P_out
+    for i in range(4):
+        rho2, Fj = 1.0, np.eye(n)
+        for _ in range(20000):
+            Fj = F @ Fj
+            r = (Fj @ P)[i, i] / P[i, i]
+            rho2 += 2 * r * r
+            if abs(r) < 1e-6:
+                break
+        rel = math.sqrt(2 * rho2 / len(err))
+        got = float(np.mean(err[:, i] ** 2))
+        assert got == pytest.approx(P[i, i], rel=4 * rel), (i, got, P[i, i], rel)
+
+
+def test_leak_shortens_the_slow_common_mode():
+    """Without the leak the filter's slowest mode at 4 ms is |lambda| = 0.99977 (17 s:
+    the body and the wheel rising together, see above); a 0.3 s leak on the road
+    height ties that mode to the road's mean and shortens it to 3.2 s (measured
+    0.99876; bound: under 4 s)."""
+    dt = 4e-3
+    taus = []
+    for leak in (None, 0.3):
+        kal = SteadyStateKalman(LM, dt, EstimatorSpec(road_intensity=1e-4, road_leak_time=leak),
+                                (1e-5, 0.05))
+        F = (np.eye(kal.n) - kal.L @ kal.C) @ kal.Ad
+        radius = float(np.max(np.abs(np.linalg.eigvals(F))))
+        taus.append(-dt / math.log(radius))
+    assert taus[0] == pytest.approx(17.4, rel=0.05)
+    assert taus[1] < 4.0, taus

@@ -165,3 +165,24 @@ def test_scenario_sensor_mapping_takes_realistic_defaults():
     assert got.delay_samples == 3 and got.accelerometer.bias == 0.0
     assert got.travel == hs.REALISTIC.travel
     assert got.accelerometer.noise_density == hs.REALISTIC.accelerometer.noise_density
+
+
+def test_wheel_accelerometer_reading_noise_bias_and_independence():
+    """The realistic set's wheel accelerometer: a fourth reading with the body part's
+    noise (std density sqrt(f_s/2), to 4 standard errors of a sample std), its bias
+    (20 mg) and the first-order 200 Hz filter's steady state at rest; its noise is a
+    separate draw (uncorrelated with the body's to 4/sqrt(N)). Without one the
+    reading is the three-tuple of before."""
+    dt = 4e-3
+    bank = _bank(hs.REALISTIC, dt)
+    r = np.array([bank.read(0.0, 0.0, 0.0, 0.0) for _ in range(N)])
+    assert r.shape == (N, 4)
+    want = 300e-6 * hs.G0 * math.sqrt(0.5 / dt)
+    assert np.std(r[:, 3]) == pytest.approx(want, rel=4 / math.sqrt(2 * N))
+    assert np.mean(r[:, 3]) == pytest.approx(20e-3 * hs.G0, abs=4 * want / math.sqrt(N))
+    assert abs(np.corrcoef(r[:, 0], r[:, 3])[0, 1]) < 4 / math.sqrt(N)
+    assert len(_bank(hs.REALISTIC_BODY, dt).read(0.0, 0.0, 0.0, 0.0)) == 3
+    assert hs.IDEAL_WHEEL.ideal and not hs.REALISTIC.ideal
+    # A constant acceleration at rest reads through the filter's steady state.
+    b = _bank(hs.SensorSet(wheel_accelerometer=hs.AccelerometerSpec(bandwidth_hz=200.0)), dt)
+    assert b.read(0.0, 0.0, 0.0, 2.5)[3] == pytest.approx(2.5, rel=1e-12)

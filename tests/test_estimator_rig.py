@@ -1,0 +1,75 @@
+"""The estimator on the MuJoCo rig (scenarios/bump-c1.yaml, shipped design): bounds
+on its error against the rig's exact state, with the numbers measured when they
+were set (notes/hardware-sensors.md)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from savgs_rig import runner
+from savgs_rig.scenario import load_scenario
+
+BUMP = Path(__file__).resolve().parents[1] / "scenarios" / "bump-c1.yaml"
+
+
+def _run(*sets):
+    scn, _, _ = load_scenario(BUMP, list(sets))
+    setup, trace, _ = runner.execute(scn)
+    return setup, trace
+
+
+def _rms(x):
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {name: _run(*sets) for name, sets in {
+        "passive": ["controller.type=passive"],
+        "measured": [],
+        "ideal": ["controller.state=estimated"],
+        "realistic": ["controller.state=estimated", "sensors=realistic"]}.items()}
+
+
+def _errors(trace):
+    rep = trace.diagnostics["estimator"]
+    err = rep["state_estimate"] - rep["state_true"]
+    return (np.sqrt(np.mean(err ** 2, axis=0)), np.sqrt(np.mean(rep["state_true"] ** 2, axis=0)),
+            np.asarray(rep["predicted_std"][:4]))
+
+
+def test_ideal_sensors_estimate_gives_the_measured_state_result(runs):
+    """Ideal sensors, state estimated: the rig's body-acceleration rms within 1 % of
+    the exact-state run's (measured 0.04704 against 0.04695 m/s^2: 0.2 %), and the
+    speeds' errors below 10 % of their rms (measured 8.5 % and 8.0 %: the rig's own
+    departure from the linear model, no sensor error). Before the static travel
+    table the same run gave 0.05183 m/s^2 with speed errors of 0.136 m/s."""
+    a_meas = _rms(runs["measured"][1].body_acc)
+    a_est = _rms(runs["ideal"][1].body_acc)
+    assert a_est == pytest.approx(a_meas, rel=0.01)
+    err, sig, _ = _errors(runs["ideal"][1])
+    assert np.all(err[2:] < 0.10 * sig[2:]), (err, sig)
+    assert err[0] < 1e-9  # x1 is measured (travel minus the static travel table)
+
+
+def test_realistic_sensors_error_bounded_against_signal_and_prediction(runs):
+    """Realistic sensors (wheel accelerometer included), seed 0. Error rms over
+    signal rms, measured: x1 10.5 %, x2 53 %, dz_s 15.1 %, dz_u 16.5 %; bounds 15 %,
+    70 %, 20 %, 20 %. The errors of the speeds against the filter's predicted std
+    (the bump tuning's, DARE): measured 1.07 and 1.05, bound 1.25 either way. The
+    link stays off its stops and the run keeps at least 15 % of the passive body
+    acceleration rms (measured 18.2 %; ideal + measured 20.8 %)."""
+    _, tr = runs["realistic"]
+    err, sig, pred = _errors(tr)
+    frac = err / sig
+    assert np.all(frac < [0.15, 0.70, 0.20, 0.20]), frac
+    ratio = err[2:] / pred[2:]
+    assert np.all((ratio > 1 / 1.25) & (ratio < 1.25)), ratio
+    setup = runs["realistic"][0]
+    lo, hi = setup.drive_spec.link_range
+    assert np.min(tr.link_angle) > lo + 0.1 and np.max(tr.link_angle) < hi - 0.1
+    gain = 1 - _rms(tr.body_acc) / _rms(runs["passive"][1].body_acc)
+    assert gain > 0.15, gain
