@@ -254,6 +254,19 @@ def applied_controller_settings(scn: Scenario) -> dict:
     return c.model_dump(exclude=ignored)
 
 
+def _with_estimator_tuning(settings: dict, setup: Setup) -> dict:
+    """The estimator's tuning as applied (the road's defaults filled in for the
+    fields the scenario left unset), in the scenario's units and names."""
+    if "estimator" not in settings:
+        return settings
+    e = setup.state_spec.estimator
+    settings["estimator"] = {"road_intensity_m2_per_s": e.road_intensity,
+                             "accel_bias_walk_m_s2_per_sqrt_s": e.bias_walk,
+                             "road_leak_time_s": e.road_leak_time or 0.0,
+                             "road_hold_s": e.road_hold_dt}
+    return settings
+
+
 def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: float) -> dict:
     """summary.json content for one run (schema :data:`summary.SUMMARY_SCHEMA`).
 
@@ -277,7 +290,8 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "configuration": scn.base_configuration.name,
         **_vehicle_file_record(scn),
         "controller": scn.controller.type,
-        "controller_settings": None if setup.passive else applied_controller_settings(scn),
+        "controller_settings": None if setup.passive else _with_estimator_tuning(
+            applied_controller_settings(scn), setup),
         "road": road_block(scn, setup.road),
         "vehicle_overrides": scn.vehicle.model_dump(exclude_none=True) or None,
         "k_eq_form": scn.k_eq_form if k_eq_form_used(scn) else None,

@@ -294,3 +294,25 @@ def test_leak_shortens_the_slow_common_mode():
         taus.append(-dt / math.log(radius))
     assert taus[0] == pytest.approx(17.4, rel=0.05)
     assert taus[1] < 4.0, taus
+
+
+def test_wheel_bias_state_starts_from_a_standstill_reading():
+    """Highway, white Gaussian sensors with 20 mg biases on both accelerometers, bias
+    states (walk 1e-3), 4 s: the wheel's bias state starts at a reading with the
+    road still (SensorBank.wheel_zero_reading), so the x1 and x2 errors stay within
+    4x the DARE's prediction (measured 1.31x and 1.32x: the bias states' own start
+    transient). Started from the run's first reading, which holds B_w[3] times the
+    road velocity at t = 0 (tens of m/s^2 on this road), x1's error was 210x (checked)."""
+    acc = hs.AccelerometerSpec(noise_density=300e-6 * hs.G0, bias=20e-3 * hs.G0)
+    s = hs.SensorSet(name="custom", accelerometer=acc, travel=GAUSS.travel,
+                     link_angle=GAUSS.link_angle, wheel_accelerometer=acc)
+    road = roads.WhiteNoiseHighway(dt=DT, duration=4.0, seed=1)
+    spec = StateSpec(kind="estimated", sensors=s, seed=1,
+                     estimator=EstimatorSpec(road_intensity=road.intensity, road_hold_dt=DT,
+                                             bias_walk=1e-3))
+    tr = simulate_linear(CFG, road, duration=4.0, timestep=DT, k_eq_form="simple",
+                         design_spec=DESIGN, drive_spec=DRIVE, control_dt=DT, state_spec=spec)
+    rep = tr.diagnostics["estimator"]
+    err = np.sqrt(np.mean((rep["state_estimate"] - rep["state_true"]) ** 2, axis=0))
+    pred = np.asarray(rep["predicted_std"])
+    assert np.all(err[:2] < 4 * pred[:2]), (err, pred)

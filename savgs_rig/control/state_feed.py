@@ -107,11 +107,14 @@ class EstimatedState:
         r = self.bank.read(body_acc, travel, link_angle, wheel_acc)
         acc, tr, ang = r[:3]
         if self.kalman is None:
-            # The run starts at rest: the first reading of each acceleration is its
-            # bias (a zeroing at standstill), the bias states' start values.
+            # The run starts at rest: the first reading of the body acceleration is
+            # its bias (a zeroing at standstill), the bias state's start value; the
+            # wheel accelerometer's is a reading with the road still
+            # (SensorBank.wheel_zero_reading).
+            wheel0 = (self.bank.wheel_zero_reading(),) if len(r) > 3 else ()
             self.kalman = SteadyStateKalman(self._lm, self._dt, self._spec.estimator,
                                             self._std, delay=self.sensors.delay_samples,
-                                            bias0=(acc, *r[3:]))
+                                            bias0=(acc, *wheel0))
         x = self.kalman.estimate(tr - self._stroke_at(ang), acc, *r[3:])
         self.true.append(tuple(x_true))
         self.est.append(x)

@@ -305,6 +305,7 @@ class SensorBank:
         self.dt = dt
         rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(SENSOR_STREAM,)))
         self._noise = _Noise(rng)
+        self._seed = seed
         self._acc = _AccelerometerChannel(sensors.accelerometer, dt)
         w = sensors.wheel_accelerometer
         self._wheel = None if w is None else _AccelerometerChannel(w, dt)
@@ -312,6 +313,18 @@ class SensorBank:
         self._angle_std, self._angle_q = sensors.link_angle.noise_std, sensors.link_angle.step
         self._queue: deque[tuple] = deque()
         self.delay = sensors.delay_samples
+
+    def wheel_zero_reading(self) -> float:
+        """The wheel accelerometer's reading at standstill before the run [m/s^2]:
+        its bias plus one noise sample (the filter's state at rest is 0). A zeroing
+        the rig does with the road still: the first reading of a run cannot serve, the
+        wheel's acceleration sees the road's velocity at once (a white-noise road's at
+        t = 0 is tens of m/s^2). Drawn from its own stream (spawn key
+        (SENSOR_STREAM, 1)), so the readings' draws are those of a run without it."""
+        w = self._wheel
+        rng = np.random.default_rng(np.random.SeedSequence(self._seed,
+                                                           spawn_key=(SENSOR_STREAM, 1)))
+        return w.bias + w.std * float(rng.standard_normal())
 
     def sample(self, body_acc: float, travel: float, link_angle: float,
                wheel_acc: float = 0.0) -> tuple:
