@@ -70,7 +70,8 @@ class Measurement:
 
     def measure(self, sd: np.ndarray) -> dict[str, float]:
         """The measurements of one sensordata row ``sd`` (keys and units: see
-        :func:`loop.simulate_multibody`)."""
+        :func:`loop.simulate_multibody`; also ``wheel_acc`` [m/s^2], the wheel-centre
+        accelerometer's axis zeroed at the equilibrium, NaN on a model without it)."""
         # Plain floats (one tolist per call): this runs at every control step.
         i = self.i
         row = sd.tolist()
