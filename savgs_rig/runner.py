@@ -227,8 +227,14 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "peak": to_dict(metrics.peaks(trace)),
         "link": trace.diagnostics.get("link") if not setup.passive else None,
         "constraints": to_dict(metrics.constraints(trace, cfg)),
+        "comfort": _maybe_dict(metrics.comfort_block(trace)),
+        "tyre_load": to_dict(metrics.tyre_load_block(trace)),
         "diagnostics": _scalar_diagnostics(diag),
     }
+
+
+def _maybe_dict(block) -> dict | None:
+    return None if block is None else to_dict(block)
 
 
 def _vehicle_file_record(scn: Scenario) -> dict:

@@ -389,6 +389,8 @@ def _cli_run(tmp_path, *overrides):
 def _assert_rms_round_trip(summary_rms: dict, recorded_rms: dict):
     checked = 0
     for key, value in summary_rms.items():
+        if key in ("body_acc_wk", "dynamic_tyre_load"):
+            continue  # measures derived from a signal (tests/test_measures.py), not signals
         if value is None:
             assert key not in recorded_rms
             continue

@@ -356,7 +356,9 @@ def test_improvement_against_the_other_configuration():
     assert imp["body_acc"] == pytest.approx(50.0) and imp["susp_defl"] == pytest.approx(-100.0)
     assert imp["vs_other_configuration"] == {
         "configuration": "C2", "body_acc": pytest.approx(75.0), "susp_defl": pytest.approx(50.0),
-        "strut_defl": pytest.approx(50.0), "tyre_defl": pytest.approx(75.0)}
+        "strut_defl": pytest.approx(50.0), "tyre_defl": pytest.approx(75.0),
+        # the standard measures: None where the summaries do not carry them
+        "body_acc_wk": None, "dynamic_tyre_load": None, "vdv": None, "mtvv": None}
 
 
 def test_equal_runs_are_not_worse_and_exactly_the_required_gain_passes():
@@ -464,6 +466,8 @@ def _round_result(other=True):
     # Round numbers so the expected text below is written by hand.
     passive["rms"].update(body_acc=0.1, susp_defl=1e-3, strut_defl=1e-3, tyre_defl=2e-4)
     active["rms"].update(body_acc=0.05, susp_defl=2e-3, strut_defl=0.5e-3, tyre_defl=1e-4)
+    for s in (passive, active):  # the standard measures' rows: tests/test_measures.py
+        s["rms"].update(body_acc_wk=None, dynamic_tyre_load=None)
     o = {"configuration": "C2", "rms": {"body_acc": 0.2, "susp_defl": 4e-3,
                                         "strut_defl": 1e-3, "tyre_defl": 4e-4}}
     return comparison_result(scn, "demo.yaml", passive, active, o if other else None, 10.0)

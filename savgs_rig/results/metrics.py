@@ -2,8 +2,9 @@
 
 Sources: rms and normalised rms by sqrt(V), eq. 3.66; PC = (1 - N/N_ref) 100,
 eq. 3.67; constraints y2_max, y3_max and the two rules of SPEC section 5; lift-off
-and end-stop times (SPEC sections 2, 5). Each reported quantity is computed here
-once, from the Trace, for every model.
+and end-stop times (SPEC sections 2, 5); the ISO 2631-1 weighted rms, VDV and
+MTVV of the body acceleration (``comfort``) and the dynamic tyre load (SPEC section
+8). Each reported quantity is computed here once, from the Trace, for every model.
 """
 
 from __future__ import annotations
@@ -12,7 +13,8 @@ import math
 
 import numpy as np
 
-from savgs_rig.results.summary import Constraints, Peaks, Rms
+from savgs_rig.results import comfort
+from savgs_rig.results.summary import Comfort, Constraints, Peaks, Rms, TyreLoad
 from savgs_rig.signals import rms  # the one rms (re-exported: metrics.rms)
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration
@@ -28,12 +30,83 @@ RMS_SIGNALS = {
 
 
 def rms_block(trace: Trace) -> Rms:
-    """The ``rms`` block of summary.json (None where a signal does not exist)."""
+    """The ``rms`` block of summary.json (None where a signal does not exist):
+    the signals of :data:`RMS_SIGNALS`, the ISO 2631-1 Wk-weighted body acceleration
+    (``body_acc_wk``, :func:`weighted_body_acc`) and the dynamic tyre load
+    (:func:`dynamic_tyre_load`)."""
     out = {}
     for key, attr in RMS_SIGNALS.items():
         x = getattr(trace, attr)
         out[key] = None if x is None else rms(x)
+    a_w = weighted_body_acc(trace)
+    out["body_acc_wk"] = None if a_w is None else comfort.weighted_rms(a_w)
+    load = dynamic_tyre_load(trace)
+    out["dynamic_tyre_load"] = None if load is None else rms(load)
     return Rms(**out)
+
+
+def sample_dt(trace: Trace) -> float | None:
+    """The trace's sample period [s], None unless its samples are uniform (every
+    model's are) and there are at least two."""
+    t = np.asarray(trace.t, dtype=float)
+    if t.size < 2:
+        return None
+    steps = np.diff(t)
+    dt = (t[-1] - t[0]) / (t.size - 1)
+    return float(dt) if dt > 0 and np.ptp(steps) <= 1e-6 * dt else None
+
+
+def weighted_body_acc(trace: Trace) -> np.ndarray | None:
+    """The body acceleration weighted by ISO 2631-1 Wk, a_w(t) [m/s^2]
+    (``comfort.wk_filter``, unscaled: the mini rig's signal as it is); None when
+    the samples are not uniform."""
+    dt = sample_dt(trace)
+    return None if dt is None else comfort.wk_filter(trace.body_acc, dt)
+
+
+def comfort_block(trace: Trace) -> Comfort | None:
+    """ISO 2631-1's measures of the body acceleration (see :class:`Comfort`)."""
+    a_w = weighted_body_acc(trace)
+    if a_w is None:
+        return None
+    dt = sample_dt(trace)
+    a_rms = comfort.weighted_rms(a_w)
+    v, m = comfort.vdv(a_w, dt), comfort.mtvv(a_w, dt)
+    duration = dt * (len(a_w) - 1)
+    mtvv_ratio = m / a_rms if a_rms > 0 else None
+    vdv_ratio = v / (a_rms * duration ** 0.25) if a_rms > 0 else None
+    return Comfort(
+        weighting="ISO 2631-1 Wk", frequency_scaling=None, vdv=v, mtvv=m,
+        mtvv_window_s=comfort.MTVV_WINDOW_S, mtvv_ratio=mtvv_ratio, vdv_ratio=vdv_ratio,
+        basic_method_ok=(None if mtvv_ratio is None else
+                         bool(mtvv_ratio <= MTVV_RATIO_LIMIT and
+                              vdv_ratio <= VDV_RATIO_LIMIT)))
+
+
+#: ISO 2631-1 6.3.3: the basic evaluation (a_w alone) may underestimate the effect of
+#: shocks when MTVV / a_w exceeds 1.5 or VDV / (a_w T^(1/4)) exceeds 1.75.
+MTVV_RATIO_LIMIT = 1.5
+VDV_RATIO_LIMIT = 1.75
+
+
+def dynamic_tyre_load(trace: Trace) -> np.ndarray | None:
+    """(F_t - F_static) / F_static [-] over the run (SPEC section 8): the tyre-road
+    force against the model's static tyre load (``Trace.tyre_static_force``); None
+    when the model does not state that load."""
+    f0 = trace.tyre_static_force
+    if f0 is None or not f0 > 0:
+        return None
+    return (np.asarray(trace.tyre_force, dtype=float) - f0) / f0
+
+
+def tyre_load_block(trace: Trace) -> TyreLoad:
+    """The tyre's load over the run (see :class:`TyreLoad`)."""
+    load = dynamic_tyre_load(trace)
+    dur = float(trace.t[-1] - trace.t[0]) if len(trace.t) > 1 else 0.0
+    return TyreLoad(
+        static_force_n=trace.tyre_static_force,
+        dynamic_load_peak=None if load is None else float(np.max(np.abs(load))),
+        liftoff_share=liftoff_s(trace) / dur if dur > 0 else 0.0)
 
 
 def normalised(rms_values: dict, intensity: float | None) -> dict | None:
@@ -124,11 +197,23 @@ def constraints(trace: Trace, cfg: Configuration) -> Constraints:
 
 def compare_block(passive: dict, active: dict, other_passive: dict | None = None) -> dict:
     """Improvement of ``active`` over ``passive`` summaries (and another passive)."""
-    keys = ("body_acc", "susp_defl", "strut_defl", "tyre_defl")
-    out = {k: improvement_pct(active["rms"][k], passive["rms"][k]) for k in keys}
+    keys = ("body_acc", "susp_defl", "strut_defl", "tyre_defl", "body_acc_wk",
+            "dynamic_tyre_load")
+    out = {k: improvement_pct(active["rms"].get(k), passive["rms"].get(k)) for k in keys}
     if other_passive is not None:
         out["vs_other_configuration"] = {
             "configuration": other_passive["configuration"],
-            **{k: improvement_pct(active["rms"][k], other_passive["rms"][k]) for k in keys},
+            **{k: improvement_pct(active["rms"].get(k), other_passive["rms"].get(k))
+               for k in keys},
         }
+    for k in ("vdv", "mtvv"):  # ISO 2631-1's transient measures (``comfort`` block)
+        out[k] = improvement_pct(_comfort(active, k), _comfort(passive, k))
+        if other_passive is not None:
+            out["vs_other_configuration"][k] = improvement_pct(
+                _comfort(active, k), _comfort(other_passive, k))
     return out
+
+
+def _comfort(summary: dict, key: str) -> float | None:
+    block = summary.get("comfort")
+    return None if block is None else block.get(key)

@@ -46,6 +46,52 @@ class Rms:
     strut_defl: float      # equivalent spring deflection x1 = z_a - z_u [m]
     tyre_defl: float       # tyre deflection z_u - z_r [m]
     control_u: float | None  # achieved equivalent actuator speed u [m/s]; None if passive
+    # ISO 2631-1 Wk-weighted body acceleration a_w [m/s^2], unscaled (``comfort``);
+    # None when the samples are not uniform.
+    body_acc_wk: float | None = None
+    # (F_t - F_static) / F_static of the tyre-road force [-]; None when the model does
+    # not state its static tyre load.
+    dynamic_tyre_load: float | None = None
+
+
+@dataclass(frozen=True)
+class Comfort:
+    """ISO 2631-1:1997 measures of the body acceleration (``results/comfort.py``).
+
+    ``weighting``: the frequency weighting applied to the acceleration (Wk, vertical);
+    ``frequency_scaling``: None (the mini rig's signal weighted as it is).
+    ``vdv``: vibration dose value (integral a_w^4 dt)^(1/4) [m/s^1.75] (eq. 5);
+    ``mtvv``: maximum transient vibration value, the largest running rms over
+    ``mtvv_window_s`` [m/s^2] (eq. 3-4). ``mtvv_ratio`` = MTVV / a_w and
+    ``vdv_ratio`` = VDV / (a_w T^(1/4)) [-]; ``basic_method_ok``: both within the
+    standard's 1.5 and 1.75 (section 6.3.3), i.e. a_w alone describes the run; a bump
+    run exceeds them (None when a_w is zero).
+    """
+
+    weighting: str
+    frequency_scaling: float | None
+    vdv: float
+    mtvv: float
+    mtvv_window_s: float
+    mtvv_ratio: float | None
+    vdv_ratio: float | None
+    basic_method_ok: bool | None
+
+
+@dataclass(frozen=True)
+class TyreLoad:
+    """The tyre-road force over the run (SPEC section 8).
+
+    ``static_force_n``: the static tyre load F_static the model states [N] (the linear
+    model (m_s + m_u) g; the rig the contact force at its equilibrium, contact body
+    included); ``dynamic_load_peak``: max |F_t - F_static| / F_static [-] (its rms is
+    ``rms.dynamic_tyre_load``); ``liftoff_share``: ``constraints.tyre_liftoff_s`` over
+    the run's length [-].
+    """
+
+    static_force_n: float | None
+    dynamic_load_peak: float | None
+    liftoff_share: float
 
 
 @dataclass(frozen=True)

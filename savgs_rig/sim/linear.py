@@ -144,7 +144,7 @@ def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: s
     tyre_force = f_static - cfg.k_t * x2 - cfg.c_t * (dz_u - dz_r)
     trace = Trace(t=t, z_r=z_r, dz_r=dz_r, z_s=z_s, z_u=z_u, dz_s=dz_s, dz_u=dz_u,
                   body_acc=acc, susp_defl=z_s - z_u, strut_defl=x1, tyre_defl=x2,
-                  tyre_force=tyre_force)
+                  tyre_force=tyre_force, tyre_static_force=f_static)
     diag = {"steps": n, "wall_s": wall, "model": "linear", "k_eq_form": lm.k_eq_form,
             "k_eq_N_per_m": lm.k_eq, "c_eq_Ns_per_m": lm.c_eq,
             "gamma_nominal_m_per_rad": kin.gamma(cfg, cfg.alpha_la_eq, cfg.nominal_link)}

@@ -208,6 +208,9 @@ class Trace:
         tyre has lifted off), on the linear model the tyre spring-damper force (which
         goes negative where a real tyre would lift off). Lift-off is computed from this
         signal only (``metrics.liftoff_s``).
+    tyre_static_force : the static tyre load F_static the model has at rest [N] (the
+        linear model (m_s + m_u) g; the rig the contact force at its equilibrium),
+        the reference of the dynamic tyre load (None where a model does not state it)
     u_star, u : commanded and achieved equivalent actuator speed [m/s] (None if passive)
     link_angle, link_angle_cmd : link rotation from the minimal state [rad]
     link_speed [rad/s], link_torque [N m], link_power [W]
@@ -240,6 +243,7 @@ class Trace:
     strut_defl: np.ndarray
     tyre_defl: np.ndarray
     tyre_force: np.ndarray
+    tyre_static_force: float | None = None
     u_star: np.ndarray | None = None
     u: np.ndarray | None = None
     link_angle: np.ndarray | None = None

@@ -81,6 +81,7 @@ def format_comparison(r: dict) -> str:
         if other:
             line += _pct(other[k], 13)
         lines.append(line + f"  [{unit}]")
+    lines += _standard_rows(r)
     lines.append(f"  {'check':<14}{'passive':>11}{'active':>11}{'limit':>11}  unit   verdict")
     for c in r["checks"]:
         lines.append(f"  {c['name']:<14}{_cell(c['passive'])}{_cell(c['active'])}"
@@ -93,6 +94,33 @@ def format_comparison(r: dict) -> str:
     verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
     lines.append(f"  verdict (min improvement {r['min_improvement_pct']:g} %): {verdict_line}")
     return "\n".join(lines)
+
+
+#: The standard measures' rows: (label, where in a summary, key, unit, factor).
+STANDARD_ROWS = (
+    ("acc_wk", "rms", "body_acc_wk", "m/s^2", 1.0),          # ISO 2631-1 a_w, rms
+    ("vdv", "comfort", "vdv", "m/s^1.75", 1.0),              # ISO 2631-1 eq. 5
+    ("mtvv", "comfort", "mtvv", "m/s^2", 1.0),               # ISO 2631-1 eq. 3-4
+    ("tyre_load", "rms", "dynamic_tyre_load", "%", 100.0),   # rms (F - F0) / F0
+)
+
+
+def _standard_rows(r: dict) -> list[str]:
+    """Table lines of the standard measures (ISO 2631-1 a_w, VDV, MTVV; dynamic tyre
+    load), each with its improvement over passive; a measure a run lacks is left out."""
+    imp = r["improvement_pct"]
+    other = imp.get("vs_other_configuration")
+    lines = []
+    for label, block, key, unit, f in STANDARD_ROWS:
+        pv = (r["passive"].get(block) or {}).get(key)
+        av = (r["active"].get(block) or {}).get(key)
+        if pv is None or av is None:
+            continue
+        line = f"  {label:<11}{pv * f:>11.5g}{av * f:>11.5g}{_pct(imp.get(key), 9)}"
+        if other:
+            line += _pct(other.get(key), 13)
+        lines.append(line + f"  [{unit}]")
+    return lines
 
 
 def _pct(v, width: int) -> str:

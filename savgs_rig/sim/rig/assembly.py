@@ -179,7 +179,10 @@ def _passive_signals(rig: mb.Rig, eq: Equilibrium, road, sens: np.ndarray, sampl
     tr = Trace(t=t, z_r=z_r, dz_r=dz_r, z_s=z_s, z_u=z_u, dz_s=col("chassis_vz"),
                dz_u=col("wheel_vel", 2), body_acc=body_acc, susp_defl=susp,
                strut_defl=susp.copy(), tyre_defl=z_u - z_r, tyre_force=tyre_force,
-               strut_stop=strut_stop, arm_stop=arm_stop)
+               strut_stop=strut_stop, arm_stop=arm_stop,
+               # the contact force at the settled equilibrium (the exciter at rest)
+               tyre_static_force=float(col0("tyre_touch")
+                                       * np.atleast_1d(normal_z)[0]))
     tr.series.update({"z_r_formula": np.asarray(_formula_height(road, t), float),
                       "dz_r_formula": np.asarray(_formula_velocity(road, t), float),
                       "loop_residual": loop, "contact_force": touch,
