@@ -83,6 +83,10 @@ def road_for(scn: Scenario):
         return roads.WhiteNoiseHighway(eps_f=r.eps_f_m, speed=r.speed_m_s,
                                        dt=r.sample_dt_s or scn.timestep_s,
                                        duration=scn.duration_s, seed=scn.seed)
+    if r.type == "iso8608":
+        return roads.Iso8608Road(road_class=r.road_class, speed=r.speed_m_s,
+                                 duration=scn.duration_s, length_scale=r.length_scale,
+                                 seed=scn.seed)
     return roads.SineRoad(amplitude=r.amplitude_m, frequency=r.frequency_hz)
 
 
@@ -160,10 +164,16 @@ def road_block(scn: Scenario, road) -> dict:
     """
     import numpy as np
 
-    d = scn.road.model_dump()
+    d = scn.road.model_dump(by_alias=True)
     grid = np.arange(int(round(scn.duration_s / scn.timestep_s)) + 1) * scn.timestep_s
     if isinstance(road, roads.WhiteNoiseHighway):
         d["intensity_m2_per_s"] = road.intensity
+    if isinstance(road, roads.Iso8608Road):
+        # the PSD level and band applied (scaled), and the road's sinusoids
+        d["gd_n0_m3"] = road.gd_n0
+        d["band_cycles_per_m"] = list(road.band)
+        d["components"] = road.n_components
+        d["length_m"] = road.length
     if isinstance(road, roads.CamBump):
         d["applied_peak_m"] = (road.bump_height if road.peak_time <= scn.duration_s
                                else float(np.max(road.height(grid))))

@@ -2,6 +2,7 @@
 
 Sources: cam bump, thesis eq. 3.69-3.71, or the exact profile of the rig's cam;
 highway white noise, eq. 3.64-3.66 with the intensity convention of SPEC section 5;
+ISO 8608 random roads of a class (SPEC section 8), at full or reduced length scale;
 a sine for frequency checks.
 """
 
@@ -9,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -270,4 +272,133 @@ class SineRoad:
         return self.amplitude * om * np.cos(om * t)
 
 
-Road = CamBump | WhiteNoiseHighway | SineRoad
+#: ISO 8608 road classes: the geometric mean of each class's displacement PSD at
+#: n0 = 0.1 cycles/m, G_d(n0) [m^3] (SPEC section 8; the class limits are half and
+#: twice these: the means are the class).
+ISO8608_GD_N0 = {"A": 16e-6, "B": 64e-6, "C": 256e-6, "D": 1024e-6, "E": 4096e-6,
+                 "F": 16384e-6, "G": 65536e-6, "H": 262144e-6}
+#: Reference spatial frequency n0 [cycles/m] and the band the standard defines the
+#: PSD over [cycles/m], at full scale (SPEC section 8).
+ISO8608_N0 = 0.1
+ISO8608_BAND = (0.011, 2.83)
+#: The number of sinusoids a road may have (the band over the spatial frequency
+#: step 1/L of its length L); the scenario boundary refuses longer, faster roads.
+ISO8608_MAX_COMPONENTS = 200_000
+
+
+def iso8608_components(speed: float, duration: float, length_scale: float = 1.0) -> int:
+    """The number of sinusoids of an ISO 8608 road [-] (see :class:`Iso8608Road`)."""
+    length = speed * duration
+    lo, hi = (b / length_scale for b in ISO8608_BAND)
+    return max(0, math.floor(hi * length) - math.ceil(lo * length) + 1)
+
+
+@dataclass(frozen=True)
+class Iso8608Road:
+    """A random road of an ISO 8608 class, driven at constant speed (SPEC section 8).
+
+    Full scale, the class's displacement PSD (one-sided, waviness 2) is
+    G_d(n) = G_d(n0) (n / n0)^-2 for 0.011 <= n <= 2.83 cycles/m, n0 = 0.1 cycles/m,
+    G_d(n0) the class's geometric mean (:data:`ISO8608_GD_N0`). At length scale
+    ``length_scale`` = lambda (heights and lengths times lambda: a 1:15 model road
+    for lambda = 1/15) the road is z_lambda(x) = lambda z_1(x / lambda): its band is
+    0.011/lambda .. 2.83/lambda cycles/m and its PSD
+    G_lambda(n) = lambda^3 G_d(lambda n) = lambda G_d(n0) (n / n0)^-2. Driven at speed
+    lambda v it is the full-scale road at v with every height times lambda.
+
+    Generated as a sum of sinusoids over the road length L = v T (the run's
+    length): at each spatial frequency n_k = k / L of the band, a_k cos(2 pi n_k x)
+    + b_k sin(2 pi n_k x) with a_k, b_k independent N(0, G(n_k) / L) (numpy PCG64,
+    ``seed``): a Gaussian road whose expected periodogram is G(n_k) and whose
+    variance is the PSD's integral over the band. Height and velocity are exact
+    at any time; the height is offset to start at 0 (a constant: the PSD is that of
+    z at every n > 0).
+
+    With waviness 2 the road velocity is white in the band: its one-sided PSD is
+    4 pi^2 G(n0) n0^2 v, the thesis's highway of intensity V = 2 pi eps_f v with
+    eps_f = pi G(n0) n0^2 (so the thesis's eps_f = 4.9e-6 m is G_d(n0) = 156e-6 m^3,
+    inside class C).
+
+    Attributes
+    ----------
+    road_class : str  "A" .. "H".
+    speed : float  Speed over the road [m/s] (the scaled road's own speed).
+    duration : float  Length of the run [s]: the road is L = speed * duration long.
+    length_scale : float  lambda [-] (1: full scale).
+    seed : int  Seed of the generator.
+    """
+
+    road_class: str = "C"
+    speed: float = 25.0
+    duration: float = 6.0
+    length_scale: float = 1.0
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.road_class not in ISO8608_GD_N0:
+            raise ValueError(f"unknown ISO 8608 class {self.road_class!r}; valid: "
+                             f"{', '.join(ISO8608_GD_N0)}")
+
+    @property
+    def gd_n0(self) -> float:
+        """The scaled road's PSD at n0, lambda G_d(n0) [m^3]."""
+        return self.length_scale * ISO8608_GD_N0[self.road_class]
+
+    @property
+    def band(self) -> tuple[float, float]:
+        """The scaled road's band [cycles/m]."""
+        return tuple(b / self.length_scale for b in ISO8608_BAND)
+
+    @property
+    def length(self) -> float:
+        """L = speed * duration [m]."""
+        return self.speed * self.duration
+
+    @property
+    def n_components(self) -> int:
+        """The number of sinusoids [-]."""
+        return int(self._components[0].size)
+
+    def psd(self, n):
+        """The scaled road's displacement PSD G(n) [m^3] (0 outside the band)."""
+        n = np.asarray(n, dtype=float)
+        lo, hi = self.band
+        inside = (n >= lo) & (n <= hi)
+        return np.where(inside, self.gd_n0 * (np.where(inside, n, 1.0) / ISO8608_N0) ** -2,
+                        0.0)
+
+    @cached_property
+    def _components(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Spatial frequencies n_k [cycles/m] and coefficients a_k, b_k [m]."""
+        L = self.length
+        lo, hi = self.band
+        k = np.arange(math.ceil(lo * L), math.floor(hi * L) + 1)
+        n = k / L
+        rng = np.random.default_rng(self.seed)
+        sd = np.sqrt(self.psd(n) / L)
+        return n, rng.standard_normal(n.size) * sd, rng.standard_normal(n.size) * sd
+
+    def _sum(self, t, derivative: bool):
+        t = np.asarray(t, dtype=float)
+        n, a, b = self._components
+        flat = t.reshape(-1)
+        out = np.empty(flat.size)
+        om = 2 * math.pi * n * self.speed  # temporal angular frequency of each [rad/s]
+        step = max(1, 2_000_000 // max(1, n.size))
+        for i in range(0, flat.size, step):
+            ph = np.outer(flat[i:i + step], om)
+            c, s = np.cos(ph), np.sin(ph)
+            out[i:i + step] = (s @ (-a * om) + c @ (b * om)) if derivative else (c @ a + s @ b)
+        return out.reshape(t.shape)
+
+    def height(self, t):
+        """Road height z_r(t) = z(speed t) - z(0) [m]: from rest height 0 at t = 0, as
+        every road here (the models start at their equilibrium on z_r = 0)."""
+        return self._sum(t, derivative=False) - float(self._sum(0.0, derivative=False))
+
+    def velocity(self, t):
+        """Road velocity dz_r/dt [m/s]."""
+        return self._sum(t, derivative=True)
+
+
+Road = CamBump | WhiteNoiseHighway | SineRoad | Iso8608Road

@@ -126,7 +126,29 @@ class SineRoad(_Strict):
     exciter: Literal["post"] = "post"
 
 
-RoadSpec = Annotated[BumpRoad | HighwayRoad | SineRoad, Field(discriminator="type")]
+class Iso8608Road(_Strict):
+    """A random road of an ISO 8608 class (``model.roads.Iso8608Road``, SPEC section 8).
+
+    ``class``: A .. H (the class's geometric-mean PSD level at n0 = 0.1 cycles/m);
+    ``speed_m_s``: the speed over the (scaled) road; ``length_scale``: lambda, the
+    road's heights and lengths times lambda (1: full scale; a mini rig sets its own,
+    its scenario says which and why). The post exciter (the cam makes only the bump);
+    seeded by the scenario's ``seed``.
+    """
+
+    # "class" is a Python keyword: the field is road_class, written "class" in YAML
+    # (road_class is accepted too, as a scenario copied in code dumps it).
+    model_config = ConfigDict(populate_by_name=True)
+
+    type: Literal["iso8608"]
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = Field(alias="class")
+    speed_m_s: float = Field(gt=0)
+    length_scale: float = Field(1.0, gt=0, le=1.0)
+    exciter: Literal["post"] = "post"
+
+
+RoadSpec = Annotated[BumpRoad | HighwayRoad | SineRoad | Iso8608Road,
+                     Field(discriminator="type")]
 
 
 class Weights(_Strict):

@@ -18,7 +18,7 @@ from pydantic import BaseModel, ValidationError
 
 from savgs_rig.errors import ScenarioError
 from savgs_rig.scenario.messages import _format_error, _part, validate_scenario
-from savgs_rig.scenario.models import BumpRoad, HighwayRoad, Scenario, SineRoad
+from savgs_rig.scenario.models import BumpRoad, HighwayRoad, Iso8608Road, Scenario, SineRoad
 from savgs_rig.scenario.reading import (
     LOAD_ERRORS,
     load_yaml,
@@ -80,8 +80,8 @@ def _check_path(parts: list[str], shown: str, src: str) -> None:
 def _known_fields(model) -> set[str]:
     if isinstance(model, tuple):  # union of road models
         out: set[str] = set()
-        for m in model:
-            out |= set(m.model_fields)
+        for m in model:  # a field's YAML name (its alias, e.g. road.class) where it has one
+            out |= {f.alias or name for name, f in m.model_fields.items()}
         return out
     return set(model.model_fields)
 
@@ -90,7 +90,7 @@ def _sub_model(model, name):
     if isinstance(model, tuple):
         return None
     if model is Scenario and name == "road":
-        return (BumpRoad, HighwayRoad, SineRoad)
+        return (BumpRoad, HighwayRoad, SineRoad, Iso8608Road)
     ann = model.model_fields[name].annotation
     if isinstance(ann, type) and issubclass(ann, BaseModel):
         return ann

@@ -80,6 +80,21 @@ def _check_timing(scn: Any) -> None:
         if scn.road.sample_dt_s > dur:
             raise ValueError(f"road.sample_dt_s: must not exceed duration_s "
                              f"({scn.road.sample_dt_s:g} > {dur:g})")
+    if scn.road.type == "iso8608":
+        from savgs_rig.model.roads import ISO8608_MAX_COMPONENTS, iso8608_components
+
+        r = scn.road
+        k = iso8608_components(r.speed_m_s, dur, r.length_scale)
+        if k > ISO8608_MAX_COMPONENTS:
+            raise ValueError(
+                f"road.speed_m_s: a {r.speed_m_s * dur:.4g} m road at length scale "
+                f"{r.length_scale:g} needs {k} sinusoids, more than the "
+                f"{ISO8608_MAX_COMPONENTS} allowed (shorten the run or lower the speed)")
+        if k < 1:
+            raise ValueError(
+                f"road.speed_m_s: a {r.speed_m_s * dur:.4g} m road is too short for the "
+                f"ISO 8608 band at length scale {r.length_scale:g} (no spatial frequency "
+                f"of the band fits; lengthen the run or raise the speed)")
     cdt = c.control_dt_s
     if cdt is not None:
         ok, ratio = _whole_multiple(cdt, dt)
