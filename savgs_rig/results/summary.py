@@ -27,6 +27,20 @@ Schema 2, what changed from 1 (keys are added, none renamed):
 - compare.json: ``checks`` (one entry per verdict check: ``name``, ``passive``,
   ``active``, ``limit``, ``unit``, ``rule``, ``passed``), ``command_speed_cap_s``;
   ``configuration`` is the vehicle's name, as in the summaries.
+
+Added within schema 2 (standard measures, issue 11; keys added, none renamed):
+- ``rms.body_acc_wk``: the ISO 2631-1 Wk-weighted body acceleration a_w [m/s^2], the
+  weighting applied unscaled (``results/comfort.py``); ``rms.dynamic_tyre_load``:
+  rms of (F_t - F_static) / F_static [-].
+- ``comfort`` (:class:`Comfort`): ``vdv`` [m/s^1.75], ``mtvv`` [m/s^2] (1 s running
+  rms), their ratios to a_w and ``basic_method_ok`` (ISO 2631-1 6.3.3).
+- ``tyre_load`` (:class:`TyreLoad`): ``static_force_n``, ``dynamic_load_peak``,
+  ``liftoff_share``.
+- ``road`` of an ``iso8608`` road: ``class``, ``speed_m_s``, ``length_scale`` as asked,
+  and ``gd_n0_m3``, ``band_cycles_per_m``, ``components``, ``length_m`` as applied.
+- compare.json's ``improvement_pct``: ``body_acc_wk``, ``dynamic_tyre_load``, ``vdv``,
+  ``mtvv`` (None where a summary lacks them); the printed table's rows ``acc_wk``,
+  ``vdv``, ``mtvv``, ``tyre_load``.
 """
 
 from __future__ import annotations
