@@ -132,6 +132,10 @@ def road_for(scn: Scenario):
         return roads.WhiteNoiseHighway(eps_f=r.eps_f_m, speed=r.speed_m_s,
                                        dt=r.sample_dt_s or scn.timestep_s,
                                        duration=scn.duration_s, seed=scn.seed)
+    if r.type == "iso8608":
+        return roads.Iso8608Road(road_class=r.road_class, speed=r.speed_m_s,
+                                 duration=scn.duration_s, length_scale=r.length_scale,
+                                 seed=scn.seed)
     return roads.SineRoad(amplitude=r.amplitude_m, frequency=r.frequency_hz)
 
 
@@ -210,10 +214,16 @@ def road_block(scn: Scenario, road) -> dict:
     """
     import numpy as np
 
-    d = scn.road.model_dump()
+    d = scn.road.model_dump(by_alias=True)
     grid = np.arange(int(round(scn.duration_s / scn.timestep_s)) + 1) * scn.timestep_s
     if isinstance(road, roads.WhiteNoiseHighway):
         d["intensity_m2_per_s"] = road.intensity
+    if isinstance(road, roads.Iso8608Road):
+        # the PSD level and band applied (scaled), and the road's sinusoids
+        d["gd_n0_m3"] = road.gd_n0
+        d["band_cycles_per_m"] = list(road.band)
+        d["components"] = road.n_components
+        d["length_m"] = road.length
     if isinstance(road, roads.CamBump):
         d["applied_peak_m"] = (road.bump_height if road.peak_time <= scn.duration_s
                                else float(np.max(road.height(grid))))
@@ -282,6 +292,8 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "peak": to_dict(metrics.peaks(trace)),
         "link": trace.diagnostics.get("link") if not setup.passive else None,
         "constraints": to_dict(metrics.constraints(trace, cfg)),
+        "comfort": _maybe_dict(metrics.comfort_block(trace)),
+        "tyre_load": to_dict(metrics.tyre_load_block(trace)),
         "diagnostics": _scalar_diagnostics(diag),
     }
 
@@ -300,6 +312,10 @@ def sensors_block(setup: Setup) -> dict | None:
 def _estimator_block(trace: Trace) -> dict | None:
     rep = trace.diagnostics.get("estimator")
     return None if rep is None else to_dict(metrics.estimator_report(rep))
+
+
+def _maybe_dict(block) -> dict | None:
+    return None if block is None else to_dict(block)
 
 
 def _vehicle_file_record(scn: Scenario) -> dict:

@@ -35,6 +35,20 @@ Schema 2, what changed from 1 (keys are added, none renamed):
 - compare.json: ``checks`` (one entry per verdict check: ``name``, ``passive``,
   ``active``, ``limit``, ``unit``, ``rule``, ``passed``), ``command_speed_cap_s``;
   ``configuration`` is the vehicle's name, as in the summaries.
+
+Added within schema 2 (standard measures, issue 11; keys added, none renamed):
+- ``rms.body_acc_wk``: the ISO 2631-1 Wk-weighted body acceleration a_w [m/s^2], the
+  weighting applied unscaled (``results/comfort.py``); ``rms.dynamic_tyre_load``:
+  rms of (F_t - F_static) / F_static [-].
+- ``comfort`` (:class:`Comfort`): ``vdv`` [m/s^1.75], ``mtvv`` [m/s^2] (1 s running
+  rms), their ratios to a_w and ``basic_method_ok`` (ISO 2631-1 6.3.3).
+- ``tyre_load`` (:class:`TyreLoad`): ``static_force_n``, ``dynamic_load_peak``,
+  ``liftoff_share``.
+- ``road`` of an ``iso8608`` road: ``class``, ``speed_m_s``, ``length_scale`` as asked,
+  and ``gd_n0_m3``, ``band_cycles_per_m``, ``components``, ``length_m`` as applied.
+- compare.json's ``improvement_pct``: ``body_acc_wk``, ``dynamic_tyre_load``, ``vdv``,
+  ``mtvv`` (None where a summary lacks them); the printed table's rows ``acc_wk``,
+  ``vdv``, ``mtvv``, ``tyre_load``.
 """
 
 from __future__ import annotations
@@ -54,6 +68,52 @@ class Rms:
     strut_defl: float      # equivalent spring deflection x1 = z_a - z_u [m]
     tyre_defl: float       # tyre deflection z_u - z_r [m]
     control_u: float | None  # achieved equivalent actuator speed u [m/s]; None if passive
+    # ISO 2631-1 Wk-weighted body acceleration a_w [m/s^2], unscaled (``comfort``);
+    # None when the samples are not uniform.
+    body_acc_wk: float | None = None
+    # (F_t - F_static) / F_static of the tyre-road force [-]; None when the model does
+    # not state its static tyre load.
+    dynamic_tyre_load: float | None = None
+
+
+@dataclass(frozen=True)
+class Comfort:
+    """ISO 2631-1:1997 measures of the body acceleration (``results/comfort.py``).
+
+    ``weighting``: the frequency weighting applied to the acceleration (Wk, vertical);
+    ``frequency_scaling``: None (the mini rig's signal weighted as it is).
+    ``vdv``: vibration dose value (integral a_w^4 dt)^(1/4) [m/s^1.75] (eq. 5);
+    ``mtvv``: maximum transient vibration value, the largest running rms over
+    ``mtvv_window_s`` [m/s^2] (eq. 3-4). ``mtvv_ratio`` = MTVV / a_w and
+    ``vdv_ratio`` = VDV / (a_w T^(1/4)) [-]; ``basic_method_ok``: both within the
+    standard's 1.5 and 1.75 (section 6.3.3), i.e. a_w alone describes the run; a bump
+    run exceeds them (None when a_w is zero).
+    """
+
+    weighting: str
+    frequency_scaling: float | None
+    vdv: float
+    mtvv: float
+    mtvv_window_s: float
+    mtvv_ratio: float | None
+    vdv_ratio: float | None
+    basic_method_ok: bool | None
+
+
+@dataclass(frozen=True)
+class TyreLoad:
+    """The tyre-road force over the run (SPEC section 8).
+
+    ``static_force_n``: the static tyre load F_static the model states [N] (the linear
+    model (m_s + m_u) g; the rig the contact force at its equilibrium, contact body
+    included); ``dynamic_load_peak``: max |F_t - F_static| / F_static [-] (its rms is
+    ``rms.dynamic_tyre_load``); ``liftoff_share``: ``constraints.tyre_liftoff_s`` over
+    the run's length [-].
+    """
+
+    static_force_n: float | None
+    dynamic_load_peak: float | None
+    liftoff_share: float
 
 
 @dataclass(frozen=True)
