@@ -85,6 +85,62 @@ def end_stops(cfg, susp_defl, link_angle=None) -> tuple[np.ndarray, np.ndarray]:
     return strut_stop, arm_stop
 
 
+def _trace(cfg, lm, t, z_r, w, S, U) -> Trace:
+    """The Trace of a linear run from its states S (n+1, 6) and held inputs U (n+1,)."""
+    x1, x2, dz_s, dz_u, z_s, z_u = S.T
+    acc = S[:, :4] @ lm.A[2] + lm.B_u[2] * U
+    f_static = (cfg.m_s + cfg.m_u) * G_ACC
+    dz_r = np.concatenate([w, w[-1:]])
+    tyre_force = f_static - cfg.k_t * x2 - cfg.c_t * (dz_u - dz_r)
+    return Trace(t=t, z_r=z_r, dz_r=dz_r, z_s=z_s, z_u=z_u, dz_s=dz_s, dz_u=dz_u,
+                 body_acc=acc, susp_defl=z_s - z_u, strut_defl=x1, tyre_defl=x2,
+                 tyre_force=tyre_force)
+
+
+def simulate_input(cfg, road, u, *, duration: float, timestep: float, k_eq_form: str,
+                   link_angle=None, link_speed=None) -> Trace:
+    """The linear model driven open loop by a given input sequence; returns a Trace.
+
+    The same exact discretisation as :func:`simulate_linear` (u held over each step).
+
+    Parameters
+    ----------
+    u : array, shape (n,)
+        Equivalent actuator speed u = dz_s - dz_a over each step [m/s]; n steps of
+        ``timestep`` make ``duration``. The last sample holds the last step's u.
+    link_angle, link_speed : array, shape (n + 1,), optional
+        The link's rotation from the minimal state [rad] and speed [rad/s] that
+        produced ``u``, stored in the Trace (and used for the end-stop map).
+    """
+    dt = timestep
+    n = int(round(duration / dt))
+    u = np.asarray(u, dtype=float)
+    if u.shape != (n,):
+        raise ValueError(f"input sequence must have {n} steps, found shape {u.shape}")
+    t = np.arange(n + 1) * dt
+    z_r = np.asarray(road.height(t), dtype=float)
+    w = np.diff(z_r) / dt
+    lm = plant.build_linear_model(cfg, k_eq_form=k_eq_form)
+    Ad, Bud, Bwd = discretise_extended(lm, dt)
+    S = np.empty((n + 1, 6))
+    s = np.zeros(6)
+    for k in range(n):
+        S[k] = s
+        s = Ad @ s + Bud * u[k] + Bwd * w[k]
+    S[n] = s
+    U = np.concatenate([u, u[-1:]])
+    trace = _trace(cfg, lm, t, z_r, w, S, U)
+    trace.u = U
+    if link_angle is not None:
+        trace.link_angle = np.asarray(link_angle, dtype=float)
+    if link_speed is not None:
+        trace.link_speed = np.asarray(link_speed, dtype=float)
+    trace.strut_stop, trace.arm_stop = end_stops(cfg, trace.susp_defl, trace.link_angle)
+    trace.diagnostics = {"steps": n, "model": "linear", "k_eq_form": lm.k_eq_form,
+                         "input": "open loop (a given sequence)"}
+    return trace
+
+
 def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: str,
                     design_spec: DesignSpec, drive_spec: DriveSpec | None = None,
                     control_dt: float | None = None) -> Trace:
@@ -137,14 +193,7 @@ def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: s
         U[n] = drive.step(s[:4], n // m + 1) if n % m == 0 else u
     wall = time.perf_counter() - t0
 
-    x1, x2, dz_s, dz_u, z_s, z_u = S.T
-    acc = S[:, :4] @ lm.A[2] + lm.B_u[2] * U
-    f_static = (cfg.m_s + cfg.m_u) * G_ACC
-    dz_r = np.concatenate([w, w[-1:]])
-    tyre_force = f_static - cfg.k_t * x2 - cfg.c_t * (dz_u - dz_r)
-    trace = Trace(t=t, z_r=z_r, dz_r=dz_r, z_s=z_s, z_u=z_u, dz_s=dz_s, dz_u=dz_u,
-                  body_acc=acc, susp_defl=z_s - z_u, strut_defl=x1, tyre_defl=x2,
-                  tyre_force=tyre_force)
+    trace = _trace(cfg, lm, t, z_r, w, S, U)
     diag = {"steps": n, "wall_s": wall, "model": "linear", "k_eq_form": lm.k_eq_form,
             "k_eq_N_per_m": lm.k_eq, "c_eq_Ns_per_m": lm.c_eq,
             "gamma_nominal_m_per_rad": kin.gamma(cfg, cfg.alpha_la_eq, cfg.nominal_link)}

@@ -1,0 +1,201 @@
+"""The discrete prediction model a quadratic program plans with (the bound, the MPC).
+
+States xi = [x1, x2, dz_s, dz_u, delta]: the linear plant's four (eq. 3.45-3.46,
+:func:`savgs_rig.model.plant.build_linear_model`) and the link angle from nominal
+delta = alpha - alpha_nom [rad]. The plant's input is u = Gamma(alpha) dalpha/dt
+(SPEC section 9), linearised about the nominal link: u = Gamma0 v with v the link
+speed, held over each step as the linear simulator holds u (``sim.linear``), so the
+plant's step is the exact zero-order hold of :func:`savgs_rig.model.lti.zoh`.
+
+The decision variable mu and the link's own dynamics, per step dt:
+
+* ``ideal``: mu is the link speed, v = mu, delta_k+1 = delta_k + dt mu.
+* ``servo`` (the hobby servo's small-signal model, :mod:`savgs_rig.hardware.hobby_servo`):
+  mu is the position command, held over frames of ``hold`` steps; the servo's
+  proportional loop (gain K) moves the link by its exact mean speed over a step,
+  v = (1 - e^(-K dt)) / dt (mu - delta), so delta_k+1 = e^(-K dt) delta + (1 - e^(-K dt)) mu.
+  Deadband, backlash and the clip at the torque-speed line are left out; the line
+  becomes a linear constraint instead (:meth:`PredictionModel.speed_rows`).
+
+In both, v = Cv xi + Dv mu; outputs y = Cy xi + Dy mu = [d2z_s, x1, x2]; the link
+torque T = F* Gamma (``hardware.link_load.LinearModelTorque``) linearised about the
+static state, T = T0 + Ct xi + Dt mu.
+
+Scaling (SPEC section 9: the outputs span 1e-1 m/s^2 to 1e-5 m and an unscaled
+problem stalls OSQP): :attr:`PredictionModel.scale_x` and ``scale_mu`` are typical
+magnitudes; a QP works in xi / scale_x, mu / scale_mu (:meth:`PredictionModel.scaled`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from savgs_rig.hardware.hobby_servo import MG996R_FRAME_PERIOD, MG996R_LOOP_GAIN
+from savgs_rig.hardware.servo import MG996R_4V8
+from savgs_rig.model import plant
+from savgs_rig.model.lti import zoh
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import G_ACC, Configuration
+
+#: Typical magnitudes of xi = [x1, x2, dz_s, dz_u, delta] for the scaled QP
+#: (assumption: the C1/C2 bump's passive peaks, rounded to a decade: 1 mm strut,
+#: 0.1 mm tyre, 10 mm/s speeds, 0.1 rad link).
+STATE_SCALE = np.array([1e-3, 1e-4, 1e-2, 1e-2, 0.1])
+
+
+@dataclass(frozen=True)
+class LinkActuatorModel:
+    """The link actuator as a QP sees it (linear).
+
+    Attributes
+    ----------
+    kind : {"ideal", "servo"}
+        Speed-commanded link, or the hobby servo's position loop with framed commands.
+    max_speed : float
+        No-load speed [rad/s] (SPEC section 10: MG996R 4.8 V 6.16 rad/s).
+    stall_torque : float or None
+        Stall torque [N m]: the torque-speed line and |T| <= stall become
+        constraints; None: only |v| <= max_speed.
+    loop_gain : float or None
+        Servo position-loop gain [1/s] (``servo`` only).
+    frame_period : float or None
+        Time a position command is held [s] (``servo`` only).
+    name : str
+    """
+
+    kind: str
+    max_speed: float
+    stall_torque: float | None = None
+    loop_gain: float | None = None
+    frame_period: float | None = None
+    name: str = ""
+
+
+def ideal_link(max_speed: float = MG996R_4V8["no_load_speed"]) -> LinkActuatorModel:
+    """A link that takes any speed within +-``max_speed`` [rad/s] at once (SPEC 9's bound)."""
+    return LinkActuatorModel(kind="ideal", max_speed=float(max_speed),
+                             name=f"ideal link, |speed| <= {max_speed:.4g} rad/s")
+
+
+def hobby_servo_link(supply: dict = MG996R_4V8, loop_gain: float = MG996R_LOOP_GAIN,
+                     frame_period: float = MG996R_FRAME_PERIOD) -> LinkActuatorModel:
+    """The MG996R hobby servo's small-signal model: frames, P loop, torque-speed line."""
+    return LinkActuatorModel(
+        kind="servo", max_speed=float(supply["no_load_speed"]),
+        stall_torque=float(supply["stall_torque"]), loop_gain=float(loop_gain),
+        frame_period=float(frame_period),
+        name=(f"MG996R {supply['voltage']:g} V small-signal: {1e3 * frame_period:g} ms "
+              f"frames, P loop {loop_gain:g} 1/s, torque-speed line; no deadband, "
+              "backlash or friction"))
+
+
+@dataclass(frozen=True)
+class PredictionModel:
+    """xi_k+1 = Phi xi_k + G mu_k + E w_k (w: mean road velocity over the step [m/s]).
+
+    Attributes
+    ----------
+    dt : float  Step [s].
+    Phi : ndarray (5, 5);  G, E : ndarray (5,)
+    Cy : ndarray (3, 5);  Dy : ndarray (3,)  Outputs [m/s^2, m, m].
+    Cv : ndarray (5,);  Dv : float  Link speed (mean over the step) [rad/s].
+    Ct : ndarray (5,);  Dt : float;  T0 : float  Linearised link torque [N m].
+    hold : int  Steps a decision is held (servo frames; 1 for ideal).
+    gamma0 : float  Gamma at nominal [m/rad].
+    actuator : LinkActuatorModel
+    scale_x : ndarray (5,);  scale_mu : float  Typical magnitudes (see module notes).
+    """
+
+    dt: float
+    Phi: np.ndarray
+    G: np.ndarray
+    E: np.ndarray
+    Cy: np.ndarray
+    Dy: np.ndarray
+    Cv: np.ndarray
+    Dv: float
+    Ct: np.ndarray
+    Dt: float
+    T0: float
+    hold: int
+    gamma0: float
+    actuator: LinkActuatorModel
+    scale_x: np.ndarray
+    scale_mu: float
+
+    @property
+    def n(self) -> int:
+        return self.Phi.shape[0]
+
+    def scaled(self) -> PredictionModel:
+        """The same model in the scaled variables xi/scale_x, mu/scale_mu (T0 in N m,
+        outputs and speed in their own units: only the variables are scaled)."""
+        S, s = self.scale_x, self.scale_mu
+        return replace(self, Phi=self.Phi * S[None, :] / S[:, None], G=self.G * s / S,
+                       E=self.E / S, Cy=self.Cy * S[None, :], Dy=self.Dy * s,
+                       Cv=self.Cv * S, Dv=self.Dv * s, Ct=self.Ct * S, Dt=self.Dt * s,
+                       scale_x=np.ones_like(S), scale_mu=1.0)
+
+    def step(self, xi, mu, w):
+        """One step of the model (unscaled variables)."""
+        return self.Phi @ xi + self.G * mu + self.E * w
+
+
+def gamma_slope(cfg: Configuration, d: float | None = None, h: float = 1e-4) -> float:
+    """dGamma/dalpha at the link rotation ``d`` [m/rad^2] (central difference of
+    ``kinematics.gamma``, step ``h`` [rad])."""
+    d = cfg.nominal_link if d is None else d
+    a = cfg.alpha_la_eq
+    return float((kin.gamma(cfg, a, d + h) - kin.gamma(cfg, a, d - h)) / (2.0 * h))
+
+
+def prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
+                     k_eq_form: str = "simple") -> PredictionModel:
+    """The prediction model of configuration ``cfg`` at step ``dt`` [s].
+
+    Raises ValueError when a servo frame is not a whole number of steps.
+    """
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"QP step must be a finite time > 0 [s], found {dt}")
+    lm = plant.build_linear_model(cfg, k_eq_form=k_eq_form)
+    Ad, Bd = zoh(lm.A, np.column_stack([lm.B_u, lm.B_w]), dt)
+    bu, bw = Bd[:, 0], Bd[:, 1]
+    g0 = lm.gamma
+    if actuator.kind == "ideal":
+        ad, bd, cv, dv, hold = 1.0, dt, 0.0, 1.0, 1
+        scale_mu = 1.0                                  # [rad/s]
+    elif actuator.kind == "servo":
+        e = math.exp(-actuator.loop_gain * dt)
+        a = (1.0 - e) / dt
+        ad, bd, cv, dv = e, 1.0 - e, -a, a
+        hold = int(round(actuator.frame_period / dt))
+        if hold < 1 or abs(hold * dt - actuator.frame_period) > 1e-9 * actuator.frame_period:
+            raise ValueError(f"servo frame {actuator.frame_period} s is not a whole number "
+                             f"of QP steps of {dt} s")
+        scale_mu = 0.1                                  # [rad]
+    else:
+        raise ValueError(f"actuator kind must be 'ideal' or 'servo', found {actuator.kind!r}")
+    n = 5
+    Phi = np.zeros((n, n))
+    Phi[:4, :4] = Ad
+    Phi[:4, 4] = g0 * bu * cv
+    Phi[4, 4] = ad
+    G = np.concatenate([g0 * bu * dv, [bd]])
+    E = np.concatenate([bw, [0.0]])
+    Cy = np.column_stack([lm.C, lm.D * g0 * cv])
+    Dy = lm.D * g0 * dv
+    Cv = np.array([0.0, 0.0, 0.0, 0.0, cv])
+    # T = F* Gamma(alpha), F* = m_s g - k x1 - c (dz_s - u - dz_u) (link_load), about
+    # the static state: T0 = m_s g Gamma0, dT = m_s g Gamma' delta + Gamma0 dF*.
+    f0 = cfg.m_s * G_ACC
+    T0 = f0 * g0
+    c_u = g0 * lm.c_eq * g0                            # dT/dv through u = Gamma0 v
+    Ct = np.array([-g0 * lm.k_eq, 0.0, -g0 * lm.c_eq, g0 * lm.c_eq,
+                   f0 * gamma_slope(cfg)]) + c_u * Cv
+    Dt = c_u * dv
+    return PredictionModel(dt=float(dt), Phi=Phi, G=G, E=E, Cy=Cy, Dy=Dy, Cv=Cv, Dv=dv,
+                           Ct=Ct, Dt=Dt, T0=T0, hold=hold, gamma0=g0, actuator=actuator,
+                           scale_x=STATE_SCALE.copy(), scale_mu=scale_mu)
