@@ -60,6 +60,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--min-improvement", type=float, default=0.0, metavar="PCT",
                    help="required body-acceleration rms improvement over passive [%%]")
 
+    p = sub.add_parser("bound", help="offline optimum over the run, the whole road known")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", help="output directory (default runs/<scenario name>)")
+    p.add_argument("--json", action="store_true", help="print bound.json")
+    p.add_argument("--step-s", type=float, default=0.004, metavar="S",
+                   help="QP step [s] (default 0.004, SPEC section 9)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a scenario field (dotted path)")
+
     p = sub.add_parser("kinematics", help="kinematic and linear-model quantities")
     p.add_argument("--config", default="C1",
                    help="C1, C2 or a path to a vehicle file (savgs_rig/vehicle/data/c1.yaml "
@@ -207,6 +216,24 @@ def cmd_compare(args) -> int:
     return 0 if result["passed"] else 1
 
 
+def cmd_bound(args) -> int:
+    from savgs_rig.studies import bound
+
+    scn, _, _ = load_scenario(args.scenario, args.overrides)
+    if args.out:
+        out = check_folder(args.out, (bound.BOUND,))
+    else:
+        out = check_folder(default_folder(scn.name, "runs"), (bound.BOUND,),
+                           what="output folder")
+    with RunOutputs(out) as outs:
+        result = bound.run_bound(scn, scenario_path=args.scenario, step=args.step_s)
+        written = outs.commit({bound.BOUND: result})
+    print(json_text(result) if args.json else bound.format_bound(result))
+    if not args.json:
+        print(f"wrote {written[bound.BOUND]}")
+    return 0
+
+
 def cmd_kinematics(args) -> int:
     from savgs_rig.results import report
 
@@ -267,9 +294,9 @@ def cmd_generate(args) -> int:
     return 0
 
 
-_COMMANDS = {"run": cmd_run, "compare": cmd_compare, "kinematics": cmd_kinematics,
-             "inspect": cmd_inspect, "bench": cmd_bench, "generate": cmd_generate,
-             "sweep": cmd_sweep}
+_COMMANDS = {"run": cmd_run, "compare": cmd_compare, "bound": cmd_bound,
+             "kinematics": cmd_kinematics, "inspect": cmd_inspect, "bench": cmd_bench,
+             "generate": cmd_generate, "sweep": cmd_sweep}
 
 
 def _seconds(v) -> str:

@@ -169,7 +169,7 @@ class HorizonQP:
         if warm is not None:
             self._solver.warm_start(x=warm)
         t0 = time.perf_counter()
-        res = self._solver.solve()
+        res = self._solver.solve(raise_error=False)
         wall = time.perf_counter() - t0
         status = str(res.info.status)
         ok = status == "solved"

@@ -1,0 +1,169 @@
+"""The QP prediction model and the offline bound (issue 10, item 3; SPEC section 9)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spl
+
+from savgs_rig import runner
+from savgs_rig.cli import main
+from savgs_rig.control.horizon_qp import HorizonQP
+from savgs_rig.control.qp_model import hobby_servo_link, ideal_link, prediction_model
+from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
+from savgs_rig.model import plant
+from savgs_rig.scenario import load_scenario
+from savgs_rig.sim.linear import discretise_extended
+from savgs_rig.studies.bound import BoundProblem, choose_r3
+
+RANGE = (math.radians(20.0), math.radians(160.0))   # link case 1 (SPEC section 4)
+
+
+@pytest.fixture(scope="module")
+def c1():
+    scn, _, _ = load_scenario("scenarios/bump-c1.yaml", ["model=linear"])
+    return runner.configuration_for(scn), runner.road_for(scn)
+
+
+@pytest.fixture(scope="module")
+def ideal_bound(c1):
+    cfg, road = c1
+    p = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
+                     actuator=ideal_link(), link_range=RANGE)
+    return p, p.solve(0.0)
+
+
+def test_ideal_step_is_the_linear_simulators_zoh(c1):
+    # Closed form: with u = Gamma0 v held over the step, the QP model's plant rows are
+    # sim.linear's exact ZOH (the same matrix exponential), and delta integrates v.
+    cfg, _ = c1
+    dt = 0.004
+    m = prediction_model(cfg, dt, ideal_link())
+    lm = plant.build_linear_model(cfg)
+    Ad, Bu, Bw = discretise_extended(lm, dt)
+    rng = np.random.default_rng(0)
+    xi, v, w = rng.normal(size=5) * m.scale_x, 0.7, 0.01
+    s = Ad[:4, :4] @ xi[:4] + Bu[:4] * lm.gamma * v + Bw[:4] * w
+    nxt = m.step(xi, v, w)
+    assert np.allclose(nxt[:4], s, rtol=1e-12, atol=1e-15)
+    assert nxt[4] == pytest.approx(xi[4] + dt * v, rel=1e-14)
+
+
+def test_servo_model_is_the_hobby_servo_without_deadband_and_backlash(c1):
+    # Independent model: hardware/hobby_servo.py with no deadband and no backlash, fed
+    # position commands well inside the torque-speed line, follows the QP model's
+    # delta_k+1 = e delta_k + (1 - e) mu to rounding (tolerance 1e-12 rad).
+    cfg, _ = c1
+    dt = 0.004
+    m = prediction_model(cfg, dt, hobby_servo_link())
+    servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, start=cfg.nominal_link)
+    xi = np.zeros(5)
+    cmds = 0.004 * np.sin(np.arange(60) * 0.3)
+    for k in range(60):
+        mu = cmds[(k // m.hold) * m.hold]   # held over 20 ms frames as the servo latches
+        angle, speed = servo.step(cfg.nominal_link + mu, 0.0, m.T0, dt)
+        v = m.Cv @ xi + m.Dv * mu
+        xi = m.step(xi, mu, 0.0)
+        assert angle - cfg.nominal_link == pytest.approx(xi[4], abs=1e-12)
+        assert speed == pytest.approx(v, abs=1e-9)
+
+
+def test_bound_reproduces_spec_section_9(ideal_bound):
+    # SPEC section 9 (C1 bump, linear model, 4 ms over 8 s, |v| <= 6.16 rad/s, +-70 deg,
+    # OSQP): comfort +98.5..+100 %, strut deflection +91 %, tyre +52..+68 %, link peaks
+    # near 3.1 rad/s and 25 deg. Tolerances: the SPEC's ranges; +-2 % on the strut,
+    # +-0.3 rad/s and +-3 deg on the peaks (the SPEC says "near").
+    _, r = ideal_bound
+    assert r["ok"] and r["status"] == "solved"
+    imp = r["improvement_pct"]
+    assert 98.5 <= imp["body_acc"] <= 100.0
+    assert imp["strut_defl"] == pytest.approx(91.0, abs=2.0)
+    assert 52.0 <= imp["tyre_defl"] <= 68.0
+    assert r["link"]["speed_peak_rad_s"] == pytest.approx(3.1, abs=0.3)
+    assert r["link"]["angle_peak_from_nominal_deg"] == pytest.approx(25.0, abs=3.0)
+    # The QP's prediction agrees with the independent simulation of its input.
+    errs = r["verification"]["prediction_vs_simulation_max_rel_error"]
+    assert max(errs.values()) < 1e-3
+
+
+def test_bound_respects_a_binding_speed_limit(c1):
+    # With a 2 rad/s limit (below the unconstrained 3.0 rad/s peak) the plan never
+    # exceeds it (tolerance: OSQP's eps 1e-7 in rad/s units) and comfort falls. 4 s
+    # hold the bump (3.0-3.5 s); OSQP needs about 25 000 iterations here.
+    cfg, road = c1
+    p = BoundProblem(cfg, road, duration=4.0, step=0.004, k_eq_form="simple",
+                     actuator=ideal_link(2.0), link_range=RANGE)
+    r = p.solve(0.0)
+    sol, trace = p.last
+    assert r["ok"]
+    assert np.max(np.abs(sol.v)) <= 2.0 + 1e-5
+    assert np.max(np.abs(trace.link_speed)) == pytest.approx(2.0, abs=1e-3)  # active
+    assert r["improvement_pct"]["body_acc"] < 98.5
+
+
+def test_osqp_optimum_equals_the_kkt_solution_when_no_bound_is_active(c1):
+    # Independent solver: with the hobby servo's frames the optimum keeps far from every
+    # inequality (link 0.84 rad/s, 0.9 deg), so it is the equality-constrained least
+    # squares solved by one sparse KKT system (scipy spsolve). Tolerance 1e-6 relative
+    # on the cost.
+    cfg, road = c1
+    p = BoundProblem(cfg, road, duration=4.0, step=0.004, k_eq_form="simple",
+                     actuator=hobby_servo_link(), link_range=RANGE)
+    qp = HorizonQP(p.model, p.N, (1.0, 0.0, 0.0), p.delta_range,
+                   cost_scale=1.0 / (p.N * p.passive_rms.body_acc ** 2))
+    sol = qp.solve(np.zeros(5), p.w)
+    assert sol.ok
+    P = qp.P + sp.triu(qp.P, 1).T
+    Aeq = qp.A[:qp.n_eq]
+    b = qp.vectors(np.zeros(5), p.w)[0][:qp.n_eq]
+    K = sp.bmat([[P, Aeq.T], [Aeq, None]], format="csc")
+    z = spl.spsolve(K, np.concatenate([np.zeros(qp.nz), b]))[:qp.nz]
+    assert sol.objective == pytest.approx(0.5 * z @ P @ z, rel=1e-6)
+    _, _, v = qp.unpack(z)
+    assert np.max(np.abs(v)) < 0.5 * hobby_servo_link().max_speed
+
+
+def test_servo_bound_and_its_replay(c1):
+    # The hobby servo's 20 ms frames: the bound falls to about +8 % comfort (measured;
+    # with 4 ms frames it is +100 %: the frames' speed pulses enter the body
+    # acceleration through c_eq/m_s u). The replay through hardware/hobby_servo.py
+    # agrees with the plan to 1e-12 rad.
+    cfg, road = c1
+    p = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
+                     actuator=hobby_servo_link(), link_range=RANGE)
+    best, tried = choose_r3(p)
+    assert best["r3"] == 0.0 and len(tried) == 1
+    assert best["improvement_pct"]["tyre_defl"] >= 0.0
+    assert best["improvement_pct"]["body_acc"] == pytest.approx(7.8, abs=0.5)
+    assert best["verification"]["servo_replay_max_angle_diff_rad"] < 1e-12
+    fast = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
+                        actuator=hobby_servo_link(frame_period=0.004), link_range=RANGE)
+    assert fast.solve(0.0)["improvement_pct"]["body_acc"] > 99.0
+
+
+def test_cli_bound_writes_bound_json(tmp_path, capsys):
+    out = tmp_path / "b"
+    assert main(["bound", "scenarios/bump-c1.yaml", "--out", str(out), "--set",
+                 "controller.actuator=ideal"]) == 0
+    r = json.loads((out / "bound.json").read_text())
+    assert r["schema"] == "savgs-rig.bound/1"
+    assert set(r["improvement_pct"]) == {"body_acc", "strut_defl", "tyre_defl", "susp_defl"}
+    assert {"speed_peak_rad_s", "angle_min_deg", "angle_max_deg",
+            "torque_peak_N_m"} <= set(r["link"])
+    assert r["leaves_out"] and r["r3_scan"][0]["r3"] == 0.0
+    assert r["improvement_pct"]["tyre_defl"] >= 0.0
+
+
+@pytest.mark.parametrize("args, word", [
+    (["--set", "controller.actuator=dc_thesis"], "controller.actuator"),
+    (["--step-s", "0.003"], "--step-s"),
+    (["--step-s", "nan"], "--step-s"),
+])
+def test_cli_bound_bad_input_is_exit_2(tmp_path, capsys, args, word):
+    out = tmp_path / "b"
+    assert main(["bound", "scenarios/bump-c1.yaml", "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and word in err
+    assert not (out / "bound.json").exists()
