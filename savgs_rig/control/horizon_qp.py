@@ -71,10 +71,13 @@ class HorizonQP:
     input_weight : float  r_mu on the scaled decision (per decision) [-].
     terminal : ndarray (5, 5) or None  P_N on the scaled state.
     cost_scale : float  Common factor on the cost (conditioning; the optimum is the same).
+    state_weight : ndarray (5, 5) or None  Extra stage cost xi_k' Q_x xi_k, k = 0..N-1, on
+        the scaled state (the MPC's regularisation).
     """
 
     def __init__(self, model: PredictionModel, horizon: int, weights, delta_range,
-                 input_weight: float = 0.0, terminal=None, cost_scale: float = 1.0):
+                 input_weight: float = 0.0, terminal=None, cost_scale: float = 1.0,
+                 state_weight=None):
         self.raw = model
         m = model.scaled()
         self.model = m
@@ -87,7 +90,6 @@ class HorizonQP:
         H = sp.csr_matrix((np.ones(N), (np.arange(N), np.arange(N) // h)), shape=(N, F))
         self.H = H
         sel = sp.hstack([sp.eye(N, format="csr"), sp.csr_matrix((N, 1))])  # xi_0..xi_N-1
-        stepx = sp.kron(sel, sp.eye(n))                                       # (N n, nx)
 
         def rows(c, d):  # c xi_k + d mu_f(k), k = 0..N-1, as (N, nz)
             return sp.hstack([sp.kron(sel, sp.csr_matrix(np.atleast_2d(c))),
@@ -100,6 +102,9 @@ class HorizonQP:
         P = My.T @ Wd @ My
         if input_weight > 0:
             P = P + sp.block_diag([sp.csr_matrix((nx, nx)), input_weight * sp.eye(F)])
+        if state_weight is not None:
+            P = P + sp.block_diag([sp.kron(sp.eye(N), sp.csr_matrix(state_weight)),
+                                   sp.csr_matrix((n + F, n + F))])
         if terminal is not None:
             Pt = sp.block_diag([sp.csr_matrix((N * n, N * n)), sp.csr_matrix(terminal),
                                 sp.csr_matrix((F, F))])
@@ -136,7 +141,6 @@ class HorizonQP:
         self.l_ineq = np.concatenate([a for a, _ in lo_hi])
         self.u_ineq = np.concatenate([b for _, b in lo_hi])
         self._Mv = Mv
-        del stepx
         self._solver = None
 
     def vectors(self, xi0, w) -> tuple[np.ndarray, np.ndarray]:

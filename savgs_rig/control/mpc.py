@@ -1,0 +1,168 @@
+"""Receding-horizon (linear MPC) link controller on the QP prediction model.
+
+Each call: the measured state xi = [x1, x2, dz_s, dz_u, delta] enters the QP's
+equality vector (``HorizonQP.vectors``; the matrices are set up once), OSQP is
+warm-started from the previous plan shifted by one step, and the first decision is
+returned. Cost (issue 10): the thesis's outputs r1 y1^2 + r2 y2^2 + r3 y3^2, a small
+input weight, the body-velocity regularisation of SPEC section 4 (a fraction of the
+stage cost's trace), a small link-angle weight (assumption: the ideal link's angle is
+an integrator the outputs do not see, which the discrete Riccati equation needs
+detectable), and the terminal cost P of the discrete Riccati equation of the same
+stage cost (:func:`terminal_cost`), so that without active constraints the plan's
+first move is the infinite-horizon LQR's (tested).
+
+Faults (issue 10 item 4): a solve that is not "solved" (infeasible, iteration or
+time limit, a non-finite answer) falls back to the previous plan shifted, then to
+the LQR of the same cost clipped to the speed bound; each fallback is counted with
+its reason (:attr:`MpcController.fallbacks`).
+
+The road ahead is not known here (w = 0 over the horizon) unless ``step`` is given
+a preview.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import scipy.linalg as sla
+
+from savgs_rig.control.horizon_qp import HorizonQP
+from savgs_rig.control.qp_model import PredictionModel
+from savgs_rig.errors import SynthesisError
+
+#: OSQP settings per call (assumption, measured on the C1 bump with a 0.4 s
+#: horizon: eps 1e-5 keeps the applied move within 1e-4 relative of a tight solve).
+MPC_SETTINGS = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=4000, polishing=False,
+                    warm_starting=True, verbose=False)
+
+
+def stage_cost(model: PredictionModel, weights, input_weight: float,
+               regularisation: float, angle_weight: float):
+    """Q, R, N of the stage cost on the model's (scaled) variables.
+
+    y' W y with y = Cy xi + Dy mu; plus ``regularisation`` trace(Q) on the body
+    velocity (SPEC section 4), ``angle_weight`` trace(Q) on delta and
+    ``input_weight`` on mu.
+    """
+    W = np.diag(np.asarray(weights, dtype=float))
+    Q = model.Cy.T @ W @ model.Cy
+    R = float(model.Dy @ W @ model.Dy) + input_weight
+    N = model.Cy.T @ W @ model.Dy
+    tr = np.trace(Q)
+    Q = Q.copy()
+    Q[2, 2] += regularisation * tr
+    Q[4, 4] += angle_weight * tr
+    return Q, R, N
+
+
+def terminal_cost(model: PredictionModel, Q, R, N) -> tuple[np.ndarray, np.ndarray]:
+    """P of the discrete Riccati equation and the LQR gain K (mu = -K xi), scaled
+    variables; the relative Riccati residual is checked (<= 1e-8)."""
+    A, B = model.Phi, model.G[:, None]
+    Rm = np.atleast_2d(R)
+    try:
+        P = sla.solve_discrete_are(A, B, Q, Rm, s=N[:, None])
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SynthesisError(f"MPC terminal cost: discrete Riccati equation failed: "
+                             f"{exc}") from None
+    S = Rm + B.T @ P @ B
+    K = np.linalg.solve(S, B.T @ P @ A + N[None, :])
+    res = A.T @ P @ A - P - (A.T @ P @ B + N[:, None]) @ K + Q
+    if np.linalg.norm(res) > 1e-8 * max(np.linalg.norm(P), 1e-300):
+        raise SynthesisError(f"MPC terminal cost: Riccati residual {np.linalg.norm(res):.3g}")
+    return P, K[0]
+
+
+class MpcController:
+    """Linear MPC on ``model`` over ``horizon`` steps; see the module notes.
+
+    Parameters
+    ----------
+    model : PredictionModel  Unscaled (scaled inside).
+    horizon : int  Steps.
+    weights : (r1, r2, r3)
+    delta_range : (float, float)  Link angle from nominal [rad].
+    input_weight : float  On the scaled decision [-] (default 1e-6 of trace(Q)).
+    regularisation : float  Body-velocity weight, fraction of trace(Q) (SPEC 4).
+    angle_weight : float  Link-angle weight, fraction of trace(Q) (assumption).
+    settings : dict  OSQP settings (default :data:`MPC_SETTINGS`).
+    """
+
+    def __init__(self, model: PredictionModel, horizon: int, weights, delta_range,
+                 input_weight: float | None = None, regularisation: float = 1e-6,
+                 angle_weight: float = 1e-6, settings: dict | None = None):
+        scaled = model.scaled()
+        Q0, _, _ = stage_cost(scaled, weights, 0.0, 0.0, 0.0)
+        rw = 1e-6 * np.trace(Q0) if input_weight is None else input_weight
+        Q, R, N = stage_cost(scaled, weights, rw, regularisation, angle_weight)
+        self.P, self.K = terminal_cost(scaled, Q, R, N)
+        scale = 1.0 / max(np.trace(Q), 1e-300)   # conditioning only
+        extra = Q - Q0
+        self.qp = HorizonQP(model, horizon, weights, delta_range, input_weight=rw,
+                            terminal=self.P, cost_scale=scale, state_weight=extra)
+        self.qp.setup(settings or MPC_SETTINGS)
+        self.model, self.scaled_model = model, scaled
+        self.horizon = int(horizon)
+        self.delta_range = delta_range
+        self.fallbacks: Counter = Counter()
+        self.calls = 0
+        self.solve_s: list[float] = []
+        self._plan: np.ndarray | None = None   # remaining decisions (unscaled)
+        self._z: np.ndarray | None = None
+
+    def lqr(self, xi) -> float:
+        """The infinite-horizon LQR of the same cost, mu = -K xi (unscaled in and out)."""
+        m = self.model
+        return float(-self.K @ (np.asarray(xi, dtype=float) / m.scale_x)) * m.scale_mu
+
+    def step(self, xi, preview=None) -> float:
+        """The decision for the state ``xi`` (unscaled); ``preview``: road velocity over
+        the horizon [m/s] (default zeros, unknown)."""
+        self.calls += 1
+        w = np.zeros(self.horizon) if preview is None else np.asarray(preview, dtype=float)
+        warm = None
+        if self._z is not None:
+            warm = self._shifted(self._z)
+        sol = self.qp.solve(np.asarray(xi, dtype=float), w, warm=warm)
+        self.solve_s.append(sol.solve_s)
+        if sol.ok:
+            self._z = self.qp.last_z
+            self._plan = sol.mu[1:].copy()
+            return float(sol.mu[0])
+        return self._fallback(xi, sol.status)
+
+    def _fallback(self, xi, status: str) -> float:
+        self._z = None
+        if self._plan is not None and self._plan.size:
+            self.fallbacks[f"{status}: previous plan shifted"] += 1
+            mu, self._plan = float(self._plan[0]), self._plan[1:]
+            return mu
+        self.fallbacks[f"{status}: LQR"] += 1
+        self._plan = None
+        mu = self.lqr(xi)
+        m = self.model
+        if m.actuator.kind == "ideal":
+            v = m.actuator.max_speed
+            return float(np.clip(mu, -v, v))
+        lo, hi = self.delta_range
+        return float(np.clip(mu, lo, hi))
+
+    def _shifted(self, z: np.ndarray) -> np.ndarray:
+        """The previous solution moved one step on (last state and decision repeated)."""
+        n, N = self.qp.n, self.qp.N
+        x = z[:(N + 1) * n].reshape(N + 1, n)
+        mu = z[(N + 1) * n:]
+        x = np.vstack([x[1:], x[-1:]])
+        if self.qp.model.hold == 1:
+            mu = np.concatenate([mu[1:], mu[-1:]])
+        return np.concatenate([x.ravel(), mu])
+
+    def diagnostics(self) -> dict:
+        """Calls, fallbacks by reason, and the solve time per call [s]."""
+        s = np.asarray(self.solve_s)
+        return {"calls": self.calls, "fallbacks": dict(self.fallbacks),
+                "fallback_share": sum(self.fallbacks.values()) / max(self.calls, 1),
+                "solve_s_mean": float(s.mean()) if s.size else None,
+                "solve_s_max": float(s.max()) if s.size else None,
+                "solve_s_p95": float(np.percentile(s, 95)) if s.size else None}
