@@ -81,7 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
     from savgs_rig.studies.sweep import add_arguments as add_sweep_arguments
 
     add_sweep_arguments(sub.add_parser(
-        "sweep", help="sweep weights, bandwidth or geometry (linear model, exact statistics)"))
+        "sweep", help="run a sweep file (any scenario field, either model; cached, parallel) "
+                      "or SCENARIO weights|bandwidth|geometry (linear, exact statistics)"))
     return ap
 
 

@@ -1,4 +1,10 @@
-"""``savgs-rig sweep``: its arguments, their checking and the command."""
+"""``savgs-rig sweep``: its arguments, their checking and the command.
+
+Two forms share the command: ``savgs-rig sweep SWEEP.yaml`` (a sweep file, whose top
+level has ``base:``: the engine, :mod:`.engine`) and the older
+``savgs-rig sweep SCENARIO weights|bandwidth|geometry`` (the three exact-statistics
+studies on the linear model, :mod:`.kinds`). Each form refuses the other's options.
+"""
 
 from __future__ import annotations
 
@@ -9,9 +15,20 @@ from savgs_rig.studies.sweep.settings import DESIGNS, GEOMETRY_FIELDS, KINDS, WE
 
 def add_arguments(p) -> None:
     """Arguments of ``savgs-rig sweep`` on an argparse (sub)parser ``p``."""
-    p.add_argument("scenario", help="scenario YAML file (configuration, road, controller)")
-    p.add_argument("kind", choices=KINDS, help="what to sweep")
-    p.add_argument("--out", help="output directory (default runs/<scenario name>/sweep-<kind>)")
+    p.add_argument("scenario", help="a sweep file (top-level base:) or a scenario YAML file "
+                   "followed by KIND")
+    p.add_argument("kind", nargs="?", choices=KINDS,
+                   help="with a scenario file: what to sweep (linear model, exact statistics)")
+    p.add_argument("--out", help="output directory (default runs/<sweep name>; with KIND "
+                   "runs/<scenario name>/sweep-<kind>)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="sweep file: worker processes (default the number of cores; 1 runs "
+                        "in this process); with --scheduler local, the LocalCluster's workers")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="sweep file: run on a Dask scheduler tcp://HOST:PORT, or 'local' "
+                        "for a LocalCluster (needs the cluster extra)")
+    p.add_argument("--cache", metavar="PATH",
+                   help="sweep file: cache folder (default DIR/cache)")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="KEY=VALUE", help="override a scenario field (dotted path)")
     p.add_argument("--design", choices=DESIGNS,
@@ -34,7 +51,9 @@ def add_arguments(p) -> None:
     p.add_argument("--carpet-points", type=int, default=12, metavar="N",
                    help="geometry: N x N weight carpet per point for the best feasible "
                         "comfort (0: off; default 12)")
-    p.add_argument("--no-plots", action="store_true", help="write JSON and CSV only")
+    p.add_argument("--no-plots", action="store_true",
+                   help="with KIND: write JSON and CSV only (a sweep file's engine writes no "
+                        "plots yet: the table and sweep.json only)")
     p.add_argument("--json", action="store_true", help="print sweep.json instead of a table")
 
 
@@ -62,8 +81,52 @@ def options_from_args(args) -> dict:
     return opts
 
 
+_ENGINE_ONLY = ("workers", "scheduler", "cache")
+_KIND_ONLY = ("design", "x_axis", "x_values", "y_axis", "y_values", "fixed_value",
+              "cutoffs_hz", "field", "values", "overrides", "json")
+
+
+def _flag(name: str) -> str:
+    return "--" + {"x_axis": "x", "y_axis": "y", "fixed_value": "fixed", "cutoffs_hz": "cutoffs",
+                   "overrides": "set"}.get(name, name).replace("_", "-")
+
+
 def command(args) -> int:
-    """``savgs-rig sweep``: run, write the files, print a table (or the JSON)."""
+    """``savgs-rig sweep``: a sweep file through the engine, or SCENARIO KIND."""
+    from savgs_rig.studies.sweep.sweep_file import is_sweep_file
+
+    if args.kind is None:
+        if not is_sweep_file(args.scenario):
+            from savgs_rig.errors import UsageError
+
+            raise UsageError(f"{args.scenario}: not a sweep file (no top-level base:); "
+                             f"for a scenario give a kind: {', '.join(KINDS)}")
+        return _engine_command(args)
+    for n in _ENGINE_ONLY:
+        if getattr(args, n, None) is not None:
+            raise SweepError(f"{_flag(n)}: belongs to a sweep file's run, not to "
+                             f"'sweep SCENARIO {args.kind}'")
+    return _kind_command(args)
+
+
+def _engine_command(args) -> int:
+    from savgs_rig.studies.sweep.engine import format_manifest, run_sweep_file
+
+    for n in _KIND_ONLY:
+        v = getattr(args, n, None)
+        if v not in (None, False, []):
+            raise SweepError(f"{_flag(n)}: not an option of a sweep file's run (fixed "
+                             f"overrides go under set: in {args.scenario})")
+    if args.carpet_points != 12:
+        raise SweepError("--carpet-points: not an option of a sweep file's run")
+    m = run_sweep_file(args.scenario, out=args.out, workers=args.workers,
+                       scheduler=args.scheduler, cache=args.cache)
+    print(format_manifest(m))
+    return 0
+
+
+def _kind_command(args) -> int:
+    """``savgs-rig sweep SCENARIO KIND``: run, write the files, print a table (or the JSON)."""
     import json
 
     from savgs_rig.errors import UsageError

@@ -1,0 +1,148 @@
+"""Where a sweep's points run: in this process, a local process pool, or Dask.
+
+Each executor takes tasks ``(index, scenario, scenario_path)`` and yields the
+results of :func:`~savgs_rig.studies.sweep.point_run.run_point` as they complete
+(in any order; the table sorts them). The rows do not depend on the executor: each
+point runs the same function on the same resolved scenario.
+
+* :class:`SerialExecutor` (``--workers 1``): in this process.
+* :class:`PoolExecutor` (``--workers N``, default the number of cores): a
+  ``concurrent.futures`` process pool of spawned interpreters (never forked: the
+  parent may hold threads, e.g. the progress bar's).
+* :class:`DaskExecutor` (``--scheduler tcp://host:port`` or ``--scheduler local``):
+  a ``dask.distributed`` client of a running scheduler, or of a ``LocalCluster`` of
+  ``--workers`` single-threaded worker processes started for the sweep. Dask is the
+  optional ``cluster`` extra; the task function is importable on the workers
+  (they need the same package installed).
+
+Closing an executor (also on Ctrl-C) cancels the points not yet started.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+
+from savgs_rig.errors import UsageError
+from savgs_rig.studies.sweep.point_run import run_point
+
+
+def default_workers() -> int:
+    """The number of cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class SerialExecutor:
+    """Points one after another in this process."""
+
+    name = "serial"
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def results(self, tasks: list[tuple]) -> Iterator[dict]:
+        for t in tasks:
+            yield run_point(*t)
+
+
+class PoolExecutor:
+    """A local pool of ``workers`` spawned processes."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.name = f"process pool ({workers} workers)"
+        self._pool = None
+
+    def __enter__(self):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                         mp_context=multiprocessing.get_context("spawn"))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def results(self, tasks: list[tuple]) -> Iterator[dict]:
+        from concurrent.futures import as_completed
+
+        futures = [self._pool.submit(run_point, *t) for t in tasks]
+        try:
+            for f in as_completed(futures):
+                yield f.result()
+        finally:
+            for f in futures:
+                f.cancel()
+
+
+class DaskExecutor:
+    """A ``dask.distributed`` client: of ``address`` or of a LocalCluster (``"local"``)."""
+
+    def __init__(self, address: str, workers: int):
+        self.address = address
+        self.workers = workers
+        self.name = (f"dask LocalCluster ({workers} workers)" if address == "local"
+                     else f"dask scheduler {address}")
+        self._client = self._cluster = None
+
+    def __enter__(self):
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:
+            raise UsageError("--scheduler: needs dask.distributed (pip install "
+                             "'savgs-rig[cluster]')") from None
+        try:
+            if self.address == "local":
+                self._cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
+                                             processes=True, dashboard_address=None)
+                self._client = Client(self._cluster)
+            else:
+                self._client = Client(self.address, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            self.__exit__()
+            raise UsageError(f"--scheduler {self.address}: cannot connect "
+                             f"({type(exc).__name__}: {str(exc)[:120]})") from None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def results(self, tasks: list[tuple]) -> Iterator[dict]:
+        from dask.distributed import as_completed
+
+        if not tasks:
+            return
+        idx, scns, paths = zip(*tasks, strict=True)
+        futures = self._client.map(run_point, idx, scns, paths, pure=False)
+        try:
+            for f in as_completed(futures):
+                yield f.result()
+        finally:
+            self._client.cancel(futures)
+
+
+def make_executor(workers: int | None, scheduler: str | None):
+    """The executor the command line asks for."""
+    n = default_workers() if workers is None else workers
+    if n < 1:
+        raise UsageError(f"--workers: must be >= 1, found {n}")
+    if scheduler is not None:
+        if scheduler != "local" and not scheduler.startswith(("tcp://", "tls://", "ucx://")):
+            raise UsageError(f"--scheduler: expected tcp://HOST:PORT or local, found "
+                             f"{scheduler!r}")
+        return DaskExecutor(scheduler, n)
+    return SerialExecutor() if n == 1 else PoolExecutor(n)

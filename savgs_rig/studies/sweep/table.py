@@ -1,0 +1,155 @@
+"""The results table of a sweep: one row per point, every summary metric a column.
+
+:func:`flatten` turns a run's summary into ``section.key`` columns generically (a
+metric added to the summary becomes a column without a change here); lists become
+JSON text. Measured times (wall clock, real-time factor, build and settle times)
+are left out: they depend on the machine and the executor, and the rows are
+identical whichever executor ran them. :func:`write_table` writes ``results.csv``
+(and ``results.parquet`` when pyarrow is installed) beside a ``sweep.json``
+manifest, all into temporary files first and renamed in with SIGINT held, so an
+interrupted sweep leaves no half-written table.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import os
+from pathlib import Path
+
+from savgs_rig.results.outputs import create_temp, json_text, sigint_blocked, write_fd
+
+RESULTS_CSV = "results.csv"
+RESULTS_PARQUET = "results.parquet"
+MANIFEST = "sweep.json"
+TABLE_FILES = (RESULTS_CSV, RESULTS_PARQUET, MANIFEST)
+#: Summary keys that are not results of the point (who ran it, when, where).
+SKIPPED = ("schema", "scenario", "recording", "recording_sha256")
+#: Last parts of measured-time keys (machine- and executor-dependent).
+TIMING = ("build_s", "compile_s", "statics_s", "equilibrium_s", "settle_s", "realtime_factor")
+#: The columns every row starts with; the axes follow as ``param.<field>``.
+LEAD = ("point", "status", "error")
+
+
+def _is_timing(key: str) -> bool:
+    last = key.rsplit(".", 1)[-1]
+    return "wall" in last or last in TIMING
+
+
+def flatten(summary: dict) -> dict:
+    """A summary (JSON data) as ``{dotted key: scalar}``; lists as JSON text."""
+    out: dict = {}
+
+    def walk(d: dict, prefix: str) -> None:
+        for k, v in d.items():
+            key = f"{prefix}{k}"
+            if not prefix and k in SKIPPED:
+                continue
+            if isinstance(v, dict):
+                walk(v, key + ".")
+            elif _is_timing(key):
+                continue
+            elif isinstance(v, (list, tuple)):
+                out[key] = json.dumps(v, allow_nan=False)
+            else:
+                out[key] = v
+    walk(summary, "")
+    return out
+
+
+def param_column(axis: str) -> str:
+    return f"param.{axis}"
+
+
+def rows_of(points, results: dict[int, dict]) -> tuple[list[str], list[dict]]:
+    """Columns and rows (in point order) of the points and their results."""
+    rows, metric_cols = [], {}
+    axis_cols = list(dict.fromkeys(param_column(k) for p in points for k in p.params))
+    for p in points:
+        r = results[p.index]
+        row = {"point": p.index, "status": r["status"], "error": r["error"]}
+        for k, v in p.params.items():
+            row[param_column(k)] = json.dumps(v) if isinstance(v, (list, dict)) else v
+        for k, v in r["metrics"].items():
+            metric_cols.setdefault(k, None)
+            row[k] = v
+        rows.append(row)
+    return [*LEAD, *axis_cols, *sorted(metric_cols)], rows
+
+
+def _csv_value(v) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def csv_text(columns: list[str], rows: list[dict]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([_csv_value(r.get(c)) for c in columns])
+    return buf.getvalue()
+
+
+def parquet_bytes(columns: list[str], rows: list[dict]) -> bytes | None:
+    """The table as Parquet (None without pyarrow). A column of mixed types is text."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return None
+    arrays = {}
+    for c in columns:
+        vals = [r.get(c) for r in rows]
+        kinds = {type(v) for v in vals if v is not None}
+        if kinds <= {int, float} and kinds != {int} and kinds:
+            vals = [None if v is None else float(v) for v in vals]
+        elif len(kinds) > 1:
+            vals = [None if v is None else _csv_value(v) for v in vals]
+        arrays[c] = pa.array(vals) if kinds else pa.array(vals, type=pa.null())
+    sink = pa.BufferOutputStream()
+    pq.write_table(pa.table(arrays), sink)
+    return sink.getvalue().to_pybytes()
+
+
+def write_table(out: Path, columns: list[str], rows: list[dict], manifest: dict) -> list[Path]:
+    """Write results.csv, results.parquet (if pyarrow) and sweep.json into ``out``.
+
+    All are written to unique temporary files in ``out`` first; the renames run with
+    SIGINT held, sweep.json last (its presence means the table beside it is whole).
+    Returns the paths written.
+    """
+    blobs = {RESULTS_CSV: csv_text(columns, rows).encode()}
+    pq_data = parquet_bytes(columns, rows)
+    manifest = {**manifest, "files": [RESULTS_CSV] + ([RESULTS_PARQUET] if pq_data else []),
+                "parquet": "written" if pq_data else "not written: pyarrow is not installed"}
+    if pq_data is not None:
+        blobs[RESULTS_PARQUET] = pq_data
+    blobs[MANIFEST] = (json_text(manifest) + "\n").encode()
+    temps = []
+    try:
+        for name, data in blobs.items():
+            fd, t = create_temp(out, name)
+            temps.append((name, t))
+            write_fd(fd, data, path=t.path)
+        with sigint_blocked():
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(out / MANIFEST)
+            if pq_data is None:
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(out / RESULTS_PARQUET)  # an older sweep's, stale
+            for name, t in temps:
+                os.replace(t.path, out / name)
+        temps = []
+    finally:
+        for _, t in temps:
+            with contextlib.suppress(OSError):
+                os.unlink(t.path)
+    return [out / n for n in blobs]
