@@ -62,7 +62,7 @@ def resolve(sf: SweepFile, base: Path, source: str | Path) -> list[Point]:
     fixed = []
     for key, value in sf.set.items():
         fixed.append(_checked_override(f"set.{key}", key, value, src))
-    _load(base, fixed, src, lambda msg: f"{src}: set: {msg}", fixed_keys=sf.set)
+    _load(base, fixed, src, lambda msg: _blame_set(sf, src, msg) or f"{src}: set: {msg}")
     points = []
     for i, params in enumerate(expand(sf, source)):
         items = fixed + [_checked_override(f"axes.{k}", k, v, src) for k, v in params.items()]
@@ -72,15 +72,23 @@ def resolve(sf: SweepFile, base: Path, source: str | Path) -> list[Point]:
                 if msg.startswith(f"--set {quote(override(k, v))}"):
                     return (f"{src}: axes.{k} = {quote(v)} (point {i}): "
                             f"{msg.split(': ', 1)[1]}")
-            for k in sf.set:
-                if msg.startswith(f"--set {quote(override(k, sf.set[k]))}"):
-                    return f"{src}: set.{k} (point {i}): {msg.split(': ', 1)[1]}"
+            found = _blame_set(sf, src, msg, f" (point {i})")
+            if found:
+                return found
             shown = ", ".join(f"{k} = {quote(v)}" for k, v in params.items())
             return f"{src}: axes ({shown}; point {i}): {msg}"
 
         scn = _load(base, items, src, blame)
         points.append(Point(index=i, params=params, scenario=scn))
     return points
+
+
+def _blame_set(sf: SweepFile, src: str, msg: str, where: str = "") -> str | None:
+    """The message naming the ``set:`` entry ``msg`` (a load_scenario error) is about."""
+    for k, v in sf.set.items():
+        if msg.startswith(f"--set {quote(override(k, v))}"):
+            return f"{src}: set.{k} = {quote(v)}{where}: {msg.split(': ', 1)[1]}"
+    return None
 
 
 def _checked_override(where: str, key: str, value, src: str) -> str:
@@ -90,7 +98,7 @@ def _checked_override(where: str, key: str, value, src: str) -> str:
         raise SweepError(f"{src}: {where}: value {quote(value)} is not plain data") from None
 
 
-def _load(base: Path, items: list[str], src: str, blame, fixed_keys=None) -> Scenario:
+def _load(base: Path, items: list[str], src: str, blame) -> Scenario:
     try:
         scn, _, _ = load_scenario(base, items)
     except ScenarioError as exc:

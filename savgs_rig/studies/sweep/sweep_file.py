@@ -33,6 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, field
 from savgs_rig.errors import SweepError
 from savgs_rig.yaml_input import (
     parse_yaml,
+    quote,
     read_text,
     source_name,
     validate_mapping,
@@ -52,17 +53,22 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
+def _count(v: list) -> list:
+    if not isinstance(v[2], int) or not 1 <= v[2] <= MAX_AXIS_VALUES:
+        raise ValueError(f"n (the third entry) must be an integer 1..{MAX_AXIS_VALUES}, "
+                         f"found {v[2]!r}")
+    return v
+
+
 class LinRange(_Strict):
     """``{lin: [lo, hi, n]}``: n linearly spaced values from lo to hi (both included)."""
 
-    lin: tuple[Number, Number, StrictInt]
+    lin: list[Number] = Field(min_length=3, max_length=3)
 
     @field_validator("lin")
     @classmethod
     def _count(cls, v):
-        if not 1 <= v[2] <= MAX_AXIS_VALUES:
-            raise ValueError(f"n must be 1..{MAX_AXIS_VALUES}, found {v[2]}")
-        return v
+        return _count(v)
 
     def values(self) -> list:
         lo, hi, n = self.lin
@@ -74,13 +80,12 @@ class LinRange(_Strict):
 class LogRange(_Strict):
     """``{log: [lo, hi, n]}``: n log-spaced values from lo to hi (both included, > 0)."""
 
-    log: tuple[Number, Number, StrictInt]
+    log: list[Number] = Field(min_length=3, max_length=3)
 
     @field_validator("log")
     @classmethod
     def _check(cls, v):
-        if not 1 <= v[2] <= MAX_AXIS_VALUES:
-            raise ValueError(f"n must be 1..{MAX_AXIS_VALUES}, found {v[2]}")
+        _count(v)
         if not (v[0] > 0 and v[1] > 0):
             raise ValueError(f"a log range needs lo, hi > 0, found {v[0]!r}, {v[1]!r}")
         return v
@@ -103,31 +108,48 @@ class SweepFile(_Strict):
     base: str = Field(min_length=1)
     set: dict[str, Any] = Field(default_factory=dict)
     mode: Literal["grid", "zip"] = "grid"
-    axes: dict[str, list[Any] | LinRange | LogRange] = Field(min_length=1)
+    axes: dict[str, Any] = Field(min_length=1)
 
     @field_validator("axes")
     @classmethod
     def _axes(cls, v):
-        for key, spec in v.items():
-            if not key or not all(key.split(".")):
-                raise ValueError(f"axes: {key!r} is not a dotted field name")
-            if isinstance(spec, list) and not 1 <= len(spec) <= MAX_AXIS_VALUES:
-                raise ValueError(f"axes.{key}: 1..{MAX_AXIS_VALUES} values, found {len(spec)}")
-        return v
+        return {key: _axis(key, spec) for key, spec in v.items()}
 
     def axis_values(self) -> dict[str, list]:
         """Each axis's values, in the file's order."""
         return {k: (list(s) if isinstance(s, list) else s.values()) for k, s in self.axes.items()}
 
 
+_AXIS_FORMS = "a list of values, {lin: [lo, hi, n]} or {log: [lo, hi, n]}"
+
+
+def _axis(key: str, spec: Any) -> list | LinRange | LogRange:
+    """One axis's values as given; ValueError naming ``axes.<key>``."""
+    from pydantic import ValidationError
+
+    where = f"axes.{key}"
+    if not isinstance(key, str) or not key or not all(key.split(".")):
+        raise ValueError(f"axes: {quote(key)} is not a dotted field name")
+    if isinstance(spec, list):
+        if not 1 <= len(spec) <= MAX_AXIS_VALUES:
+            raise ValueError(f"{where}: 1..{MAX_AXIS_VALUES} values, found {len(spec)}")
+        return list(spec)
+    if isinstance(spec, dict) and len(spec) == 1 and next(iter(spec)) in ("lin", "log"):
+        model = LinRange if "lin" in spec else LogRange
+        try:
+            return model.model_validate(spec)
+        except ValidationError as exc:
+            e = exc.errors()[0]
+            loc = ".".join(str(p) for p in e["loc"])
+            return_msg = validation_message(e, f"{where}.{loc}")
+            raise ValueError(return_msg + " (a range is [lo, hi, n])") from None
+    raise ValueError(f"{where}: expected {_AXIS_FORMS}, found {quote(spec)}")
+
+
 def _format_error(err: dict) -> str:
     loc = [str(p) for p in err["loc"]]
-    # pydantic's union members ("list[any]", "LinRange") are not part of the field.
-    if loc[:1] == ["axes"] and len(loc) > 2:
-        loc = loc[:2] + [p for p in loc[3:] if not p.isdigit()]
-        if err["type"] == "extra_forbidden" or err["type"] in ("list_type", "model_type"):
-            return (f"{'.'.join(loc[:2])}: expected a list of values, {{lin: [lo, hi, n]}} "
-                    f"or {{log: [lo, hi, n]}}")
+    if loc == ["axes"] and err["type"] == "value_error":
+        return validation_message(err, "")  # the message names axes.<field>
     return validation_message(err, ".".join(loc))
 
 
@@ -153,12 +175,12 @@ def read_sweep_file(path: str | Path) -> tuple[SweepFile, Path]:
 
 
 def is_sweep_file(path: str | Path) -> bool:
-    """Whether ``path`` reads as a mapping with a top-level ``base`` (a sweep file);
-    False for anything else (a scenario, an unreadable file: the caller's loader
-    then reports it)."""
+    """False when ``path`` reads as a mapping without a top-level ``base`` (a scenario,
+    say); True otherwise (a sweep file, or a file :func:`read_sweep_file` refuses
+    with its own message)."""
     try:
         data = parse_yaml(read_text(path, error=SweepError, kind="file"), path,
                           error=SweepError)
     except SweepError:
-        return False
-    return isinstance(data, dict) and "base" in data
+        return True
+    return not isinstance(data, dict) or "base" in data

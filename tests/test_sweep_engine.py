@@ -1,0 +1,305 @@
+"""The sweep engine (savgs_rig.studies.sweep.engine): sweep files, points, executors, cache.
+
+Rows are compared between executors byte for byte (each with its own empty cache);
+the cache is judged by how many points were computed (the manifest's ``computed``
+and a counter on the point function), never by seconds.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from savgs_rig.cli import main
+from savgs_rig.errors import SweepError
+from savgs_rig.studies.sweep import executors, point_run
+from savgs_rig.studies.sweep.cache import code_hash
+from savgs_rig.studies.sweep.engine import run_sweep_file
+from savgs_rig.studies.sweep.points import expand, resolve
+from savgs_rig.studies.sweep.sweep_file import read_sweep_file
+
+REPO = Path(__file__).resolve().parents[1]
+SMOKE = REPO / "scenarios" / "sweeps" / "smoke.yaml"
+BUMP = REPO / "scenarios" / "bump-c1.yaml"
+
+
+def sweep_file(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:
+    p = tmp_path / name
+    p.write_text(f"base: {BUMP}\n" + text)
+    return p
+
+
+LINEAR_SET = "set: {model: linear, duration_s: 1.0}\n"
+
+
+def rows(folder: Path) -> list[dict]:
+    with open(folder / "results.csv") as f:
+        return list(csv.DictReader(f))
+
+
+# --- the sweep file and its points -------------------------------------------------
+
+@pytest.mark.parametrize("body, where", [
+    ("axes: {model: [linear]}\nextra: 1\n", "extra: unknown field"),
+    ("axes: {controller.cutoff_hz: {lin: [1, 2]}}\n", "axes.controller.cutoff_hz"),
+    ("axes: {controller.cutoff_hz: {log: [0, 2, 3]}}\n", "lo, hi > 0"),
+    ("axes: {controller.cutoff_hz: {lin: [1, 2, 3], log: [1, 2, 3]}}\n",
+     "axes.controller.cutoff_hz"),
+    ("axes: {controller.cutoff_hz: [0.7, -1.0]}\n",
+     "axes.controller.cutoff_hz = -1.0 (point 1)"),
+    ("axes: {controller.cutof_hz: [0.7]}\n", "axes.controller.cutof_hz = 0.7 (point 0)"),
+    ("axes: {controller.cutoff_hz: ['0.7']}\n", "axes.controller.cutoff_hz = '0.7'"),
+    ("set: {duration_s: -1}\naxes: {model: [linear]}\n", "set.duration_s"),
+    ("mode: zip\naxes: {model: [linear, multibody], seed: [1, 2, 3]}\n",
+     "mode zip needs axes of equal length"),
+    ("mode: stack\naxes: {model: [linear]}\n", "mode"),
+    ("axes: {}\n", "axes"),
+    ("axes: {model: [linear]}\naxes: {model: [linear]}\n", "duplicate key"),
+])
+def test_bad_sweep_file_is_exit_2_one_line_nothing_written(tmp_path, capsys, body, where):
+    p = sweep_file(tmp_path, body)
+    out = tmp_path / "out"
+    assert main(["sweep", str(p), "--out", str(out), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(p) in err and where in err, err
+    assert not out.exists()
+
+
+def test_missing_base_is_named(tmp_path, capsys):
+    p = tmp_path / "s.yaml"
+    p.write_text("base: nowhere.yaml\naxes: {model: [linear]}\n")
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o")]) == 2
+    assert "base: scenario file 'nowhere.yaml' not found" in capsys.readouterr().err
+
+
+def test_scenario_without_kind_and_options_of_the_other_form_are_refused(tmp_path, capsys):
+    assert main(["sweep", str(BUMP), "--out", str(tmp_path / "o")]) == 2
+    assert "not a sweep file" in capsys.readouterr().err
+    assert main(["sweep", str(SMOKE), "--set", "seed=1", "--out", str(tmp_path / "o")]) == 2
+    assert "--set: not an option of a sweep file's run" in capsys.readouterr().err
+    assert main(["sweep", "scenarios/highway-c1.yaml", "bandwidth", "--workers", "2",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "--workers: belongs to a sweep file's run" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_grid_and_zip_point_counts(tmp_path):
+    grid = sweep_file(tmp_path, "axes: {seed: [1, 2, 3], controller.cutoff_hz: "
+                                "{lin: [0.5, 1.0, 4]}, model: [linear, multibody]}\n", "g.yaml")
+    sf, _ = read_sweep_file(grid)
+    pts = expand(sf, grid)
+    assert len(pts) == 3 * 4 * 2
+    assert pts[0] == {"seed": 1, "controller.cutoff_hz": 0.5, "model": "linear"}
+    assert pts[1]["model"] == "multibody"  # the last axis fastest
+    zipped = sweep_file(tmp_path, "mode: zip\naxes: {seed: [1, 2, 3], controller.cutoff_hz: "
+                                  "{log: [0.5, 2.0, 3]}}\n", "z.yaml")
+    sf, _ = read_sweep_file(zipped)
+    pts = expand(sf, zipped)
+    assert [p["seed"] for p in pts] == [1, 2, 3]
+    assert [p["controller.cutoff_hz"] for p in pts] == pytest.approx([0.5, 1.0, 2.0],
+                                                                     rel=1e-15)
+
+
+def test_lin_and_log_ranges_equal_numpy_with_exact_ends(tmp_path):
+    # Against numpy's linspace/logspace (independent implementation), 1e-14 relative;
+    # the ends exactly as written.
+    p = sweep_file(tmp_path, "axes: {controller.weights.r2: {log: [1.0e-2, 1.0e12, 29]}, "
+                             "controller.cutoff_hz: {lin: [0.1, 5, 50]}}\n")
+    sf, _ = read_sweep_file(p)
+    ax = sf.axis_values()
+    r2, fc = ax["controller.weights.r2"], ax["controller.cutoff_hz"]
+    np.testing.assert_allclose(r2, np.logspace(-2, 12, 29), rtol=1e-14)
+    np.testing.assert_allclose(fc, np.linspace(0.1, 5, 50), rtol=1e-14)
+    assert (r2[0], r2[-1], fc[0], fc[-1]) == (1e-2, 1e12, 0.1, 5.0)
+
+
+def test_points_are_validated_scenarios_with_the_values_applied(tmp_path):
+    # The base's filter-aware settings are refused with lqr (the boundary's rule: they
+    # would be recorded, not applied), naming the point; null unsets them.
+    body = "axes: {configuration: [C1, C2], controller.type: [passive, lqr]}\n"
+    p = sweep_file(tmp_path, LINEAR_SET + body)
+    sf, base = read_sweep_file(p)
+    with pytest.raises(SweepError, match=r"controller.type = 'lqr'; point 1\): "
+                                         r"controller.link_stroke_weight: not used"):
+        resolve(sf, base, p)
+    p = sweep_file(tmp_path, "set: {model: linear, duration_s: 1.0, "
+                             "controller.link_stroke_weight: null, "
+                             "controller.command_weight: null}\n" + body)
+    sf, base = read_sweep_file(p)
+    pts = resolve(sf, base, p)
+    assert [(q.scenario.configuration, q.scenario.controller.type) for q in pts] == [
+        ("C1", "passive"), ("C1", "lqr"), ("C2", "passive"), ("C2", "lqr")]
+    assert all(q.scenario.model == "linear" and q.scenario.duration_s == 1.0 for q in pts)
+
+
+# --- executors, cache, failures, resume ---------------------------------------------
+
+def test_smoke_rows_identical_serial_pool_and_dask(tmp_path):
+    pytest.importorskip("dask.distributed")
+    outs = {}
+    for name, kw in {"serial": {"workers": 1}, "pool": {"workers": 2},
+                     "dask": {"workers": 2, "scheduler": "local"}}.items():
+        m = run_sweep_file(SMOKE, out=tmp_path / name, progress=False, **kw)
+        assert (m["computed"], m["cached"], m["failed"]) == (4, 0, 0), name
+        outs[name] = (tmp_path / name / "results.csv").read_bytes()
+    assert outs["serial"] == outs["pool"] == outs["dask"]
+    r = rows(tmp_path / "serial")
+    assert {(x["param.model"], x["param.controller.type"]) for x in r} == {
+        (m, c) for m in ("linear", "multibody") for c in ("passive", "lqr_filter_aware")}
+    # Both models' passive bump agree as notes/validation-multibody.md says (within 1 %),
+    # and active is better than passive on both: the rows are real runs.
+    acc = {(x["param.model"], x["param.controller.type"]): float(x["rms.body_acc"]) for x in r}
+    assert acc["multibody", "passive"] == pytest.approx(acc["linear", "passive"], rel=0.01)
+    for model in ("linear", "multibody"):
+        assert acc[model, "lqr_filter_aware"] < 0.9 * acc[model, "passive"]
+
+
+class Counter:
+    """Wraps run_point in the serial executor and counts the calls."""
+
+    def __init__(self, monkeypatch, fail_after: int | None = None):
+        self.calls = 0
+        self.fail_after = fail_after
+        real = point_run.run_point
+
+        def counted(*a):
+            if self.fail_after is not None and self.calls == self.fail_after:
+                raise KeyboardInterrupt
+            self.calls += 1
+            return real(*a)
+        monkeypatch.setattr(executors, "run_point", counted)
+
+
+CUTOFFS = LINEAR_SET + "axes: {controller.cutoff_hz: [0.5, 0.7, 1.0, 2.0]}\n"
+
+
+def test_cache_makes_a_rerun_compute_nothing(tmp_path, monkeypatch):
+    p = sweep_file(tmp_path, CUTOFFS)
+    count = Counter(monkeypatch)
+    m1 = run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False)
+    first = (tmp_path / "o" / "results.csv").read_bytes()
+    m2 = run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False)
+    assert (m1["computed"], m2["computed"], m2["cached"], count.calls) == (4, 0, 4, 4)
+    assert (tmp_path / "o" / "results.csv").read_bytes() == first
+
+
+def test_code_hash_change_recomputes(tmp_path, monkeypatch):
+    p = sweep_file(tmp_path, CUTOFFS)
+    count = Counter(monkeypatch)
+    run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False, code="a" * 64)
+    m = run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False, code="b" * 64)
+    assert (m["computed"], m["cached"], count.calls) == (4, 0, 8)
+
+
+def test_code_hash_follows_the_package_files(tmp_path):
+    import savgs_rig
+
+    pkg = tmp_path / "savgs_rig"
+    shutil.copytree(Path(savgs_rig.__file__).parent, pkg,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    h0 = code_hash(str(pkg))
+    assert h0 == code_hash.__wrapped__(str(Path(savgs_rig.__file__).parent))
+    f = pkg / "runner.py"
+    f.write_text(f.read_text() + "\n# changed\n")
+    assert code_hash.__wrapped__(str(pkg)) != h0
+    f2 = pkg / "vehicle" / "data" / "c1.yaml"
+    h1 = code_hash.__wrapped__(str(pkg))
+    f2.write_text(f2.read_text() + "\n# changed\n")
+    assert code_hash.__wrapped__(str(pkg)) != h1
+
+
+def test_failing_point_is_recorded_and_the_rest_complete(tmp_path):
+    # Point 0 has every weight zero: the design refuses it (SynthesisError, a failed
+    # run, exit 1 for `savgs-rig run`); the others run.
+    p = sweep_file(tmp_path, "set: {model: linear, duration_s: 1.0, controller.weights.r2: 0, "
+                             "controller.weights.r3: 0}\n"
+                             "axes: {controller.weights.r1: [0, 1.0e-6, 1.0e-5]}\n")
+    m = run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False)
+    assert (m["points"], m["failed"]) == (3, 1)
+    r = rows(tmp_path / "o")
+    assert r[0]["status"] == "failed" and r[0]["error"].startswith("SynthesisError: weights "
+                                                                   "are all zero")
+    assert r[0]["rms.body_acc"] == ""
+    assert [x["status"] for x in r[1:]] == ["ok", "ok"]
+    assert all(math.isfinite(float(x["rms.body_acc"])) for x in r[1:])
+    # The failure is deterministic: cached, not rerun.
+    m2 = run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False)
+    assert (m2["computed"], m2["failed"]) == (0, 1)
+
+
+def test_interrupted_sweep_resumes_without_recomputing(tmp_path, monkeypatch):
+    p = sweep_file(tmp_path, CUTOFFS)
+    count = Counter(monkeypatch, fail_after=2)  # Ctrl-C while the third point runs
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False)
+    assert not (tmp_path / "o" / "results.csv").exists()  # no half table
+    assert not (tmp_path / "o" / "sweep.json").exists()
+    assert len(list((tmp_path / "o" / "cache").rglob("*.json"))) == 2
+    count.fail_after = None
+    m = run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False)
+    assert (m["computed"], m["cached"], count.calls) == (2, 2, 4)
+    fresh = run_sweep_file(p, out=tmp_path / "fresh", workers=1, progress=False)
+    assert fresh["computed"] == 4
+    assert (tmp_path / "o" / "results.csv").read_bytes() == \
+        (tmp_path / "fresh" / "results.csv").read_bytes()
+
+
+def test_cache_shared_between_sweeps_resumes_a_larger_one(tmp_path, monkeypatch):
+    small = sweep_file(tmp_path, LINEAR_SET + "axes: {controller.cutoff_hz: [0.5, 0.7]}\n",
+                       "small.yaml")
+    big = sweep_file(tmp_path, CUTOFFS, "big.yaml")
+    cache = tmp_path / "cache"
+    run_sweep_file(small, out=tmp_path / "a", workers=1, cache=cache, progress=False)
+    m = run_sweep_file(big, out=tmp_path / "b", workers=1, cache=cache, progress=False)
+    assert (m["computed"], m["cached"]) == (2, 2)
+
+
+def test_table_has_every_summary_metric_and_parquet_matches(tmp_path):
+    pa = pytest.importorskip("pyarrow.parquet")
+    p = sweep_file(tmp_path, CUTOFFS)
+    m = run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False)
+    r = rows(tmp_path / "o")
+    for col in ("rms.body_acc", "peak.tyre_defl", "constraints.rattle_space_ok",
+                "link.speed_peak_rad_per_s", "param.controller.cutoff_hz"):
+        assert col in r[0]
+    assert not any("wall" in c for c in r[0])  # measured times are not results
+    assert [float(x["param.controller.cutoff_hz"]) for x in r] == [0.5, 0.7, 1.0, 2.0]
+    t = pa.read_table(tmp_path / "o" / "results.parquet").to_pylist()
+    assert [x["rms.body_acc"] for x in t] == [float(x["rms.body_acc"]) for x in r]
+    doc = json.loads((tmp_path / "o" / "sweep.json").read_text())
+    assert doc["columns"] == list(r[0]) and doc["parquet"] == "written"
+    assert m["points"] == doc["points"] == 4
+
+
+def test_sweep_file_via_cli(tmp_path, capsys):
+    p = sweep_file(tmp_path, CUTOFFS)
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o"), "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "4 points (grid), 4 computed on serial" in out
+    assert len(rows(tmp_path / "o")) == 4
+
+
+def test_bad_workers_and_scheduler_are_exit_2(tmp_path, capsys):
+    for extra in (["--workers", "0"], ["--scheduler", "http://x"]):
+        assert main(["sweep", str(SMOKE), "--out", str(tmp_path / "o"), *extra]) == 2
+        assert capsys.readouterr().err.count("\n") == 1
+    assert not (tmp_path / "o").exists()
+
+
+def test_unreadable_cache_entry_is_recomputed(tmp_path):
+    p = sweep_file(tmp_path, LINEAR_SET + "axes: {controller.cutoff_hz: [0.5]}\n")
+    run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False)
+    (entry,) = (tmp_path / "o" / "cache").rglob("*.json")
+    entry.write_text("{not json")
+    m = run_sweep_file(p, out=tmp_path / "o", workers=1, progress=False)
+    assert m["computed"] == 1
+
+
+def test_sweep_error_is_an_input_error():
+    assert issubclass(SweepError, ValueError)
