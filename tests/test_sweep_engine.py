@@ -303,3 +303,24 @@ def test_unreadable_cache_entry_is_recomputed(tmp_path):
 
 def test_sweep_error_is_an_input_error():
     assert issubclass(SweepError, ValueError)
+
+
+def test_multibody_points_reuse_the_compiled_rig_with_the_same_numbers(tmp_path):
+    # A worker builds the rig once per configuration and exciter: the second run of
+    # C1 is a cache hit (no build), and its row equals a run on a freshly built rig,
+    # after a C2 run in between.
+    from savgs_rig.scenario import load_scenario
+    from savgs_rig.sim.rig.loop import rig_at_equilibrium
+
+    def scn(*ov):
+        return load_scenario(BUMP, ["duration_s=4.0", *ov])[0]
+
+    rig_at_equilibrium.cache_clear()
+    fresh = point_run.run_point(0, scn(), "x")
+    assert rig_at_equilibrium.cache_info().misses == 1
+    point_run.run_point(1, scn("configuration=C2", "controller.type=passive"), "x")
+    again = point_run.run_point(0, scn(), "x")
+    info = rig_at_equilibrium.cache_info()
+    assert (info.misses, info.hits) == (2, 1)
+    assert again["status"] == fresh["status"] == "ok"
+    assert again["metrics"] == fresh["metrics"]

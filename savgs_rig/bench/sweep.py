@@ -1,7 +1,9 @@
-"""Speed of the sweeps (``savgs-rig bench sweep``): wall times, no files written.
+"""Speed of the sweeps (``savgs-rig bench sweep``): wall times and ratios in one run.
 
-The timings the sweep's docstring quotes (:mod:`savgs_rig.studies.sweep`); nothing
-here is a pass/fail test (shared, noisy machines).
+The timings the sweep's docstring quotes (:mod:`savgs_rig.studies.sweep`), and the
+sweep engine's (:func:`engine_benchmark`: a multibody point in a sweep against a run
+of it, 2 workers against 1, a repeated sweep from its cache). Nothing here is a
+pass/fail test (shared, noisy machines).
 """
 
 from __future__ import annotations
@@ -12,6 +14,66 @@ import time
 import numpy as np
 
 from savgs_rig.studies.sweep import sweep_bandwidth, sweep_geometry, sweep_weights
+
+
+def engine_benchmark(points: int = 64, duration_s: float = 8.0, repeats: int = 3) -> dict:
+    """The sweep engine on multibody points, measured in one run.
+
+    A sweep of ``points`` active C1 bumps on the rig (``scenarios/bump-c1.yaml``,
+    ``duration_s``; the axis is the cut-off 0.5..1.2 Hz) in a temporary folder:
+
+    * ``run_s``: one point run as ``savgs-rig run`` runs it in a process that has
+      imported the package (``runner.execute`` + ``summarise``, the rig built and
+      settled for it: the per-process rig cache cleared first), best of ``repeats``;
+    * ``serial_point_s``: the serial sweep's wall time per point (resolving,
+      caching, the table included; the rig built once and reused);
+      ``point_vs_run`` their ratio (target <= 1.2);
+    * ``pool2_s`` / ``serial_s``: the same sweep on a 2-worker process pool (a new
+      empty cache; the workers' start-up and imports included) against serially;
+      ``pool2_speedup`` = serial_s / pool2_s (target >= 1.8 on two free cores);
+    * ``cached_rerun_s``: the serial sweep again, every point from the cache.
+    """
+    import tempfile
+    from pathlib import Path
+
+    from savgs_rig import runner
+    from savgs_rig.paths import REPO_ROOT
+    from savgs_rig.scenario import load_scenario
+    from savgs_rig.sim.rig.loop import rig_at_equilibrium
+    from savgs_rig.studies.sweep.engine import run_sweep_file
+
+    base = REPO_ROOT / "scenarios" / "bump-c1.yaml"
+    scn, _, _ = load_scenario(base, [f"duration_s={duration_s!r}"])
+    runner.execute(scn)  # imports and one-off tables (Gamma, the minimal state) warm
+    run_s = math.inf
+    for _ in range(repeats):
+        rig_at_equilibrium.cache_clear()
+        t0 = time.perf_counter()
+        setup, trace, _ = runner.execute(scn)
+        runner.summarise(setup, trace, scenario_path=str(base), total_wall_s=0.0)
+        run_s = min(run_s, time.perf_counter() - t0)
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "bench.yaml"
+        f.write_text(f"base: {base}\nset: {{duration_s: {duration_s!r}}}\n"
+                     f"axes: {{controller.cutoff_hz: {{lin: [0.5, 1.2, {points}]}}}}\n")
+        rig_at_equilibrium.cache_clear()
+        t0 = time.perf_counter()
+        m = run_sweep_file(f, out=Path(tmp) / "serial", workers=1, progress=False)
+        serial_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_sweep_file(f, out=Path(tmp) / "serial", workers=1, progress=False)
+        cached_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        run_sweep_file(f, out=Path(tmp) / "pool", workers=2, progress=False)
+        pool_s = time.perf_counter() - t0
+    return {
+        "engine_points": points, "engine_failed": m["failed"],
+        "engine_run_s": run_s, "engine_serial_point_s": serial_s / points,
+        "engine_point_vs_run": serial_s / points / run_s,
+        "engine_serial_s": serial_s, "engine_pool2_s": pool_s,
+        "engine_pool2_speedup": serial_s / pool_s,
+        "engine_cached_rerun_s": cached_s,
+    }
 
 
 def run_benchmark(repeat: int = 3) -> dict:
@@ -43,6 +105,7 @@ def run_benchmark(repeat: int = 3) -> dict:
         scn("bump", "lqr")
     axis = "1e-2:1e14:50"
     return {
+        **engine_benchmark(),
         "weights_highway_filter_aware_50x50_s": best(lambda: sweep_weights(
             hw_fa, x_values=axis, y_values=axis)),
         "weights_highway_lqr_50x50_s": best(lambda: sweep_weights(

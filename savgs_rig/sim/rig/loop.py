@@ -10,6 +10,13 @@ everything read is a sensor) and the poses; :mod:`feedback` makes the controller
 measurement and applies its command; :mod:`checks` stops a run that diverges;
 :mod:`assembly` makes the Trace and its diagnostics.
 
+Reuse: the compiled rig at its static equilibrium is kept per process
+(:func:`rig_at_equilibrium`, the last :data:`RIG_CACHE_SIZE` of (configuration,
+exciter, step, cam, friction)); each run gets a fresh ``MjData`` set to that
+equilibrium, so a run's numbers do not depend on what ran before it in the process
+(a sweep's worker runs many points; ``tests/test_sweep_engine.py`` checks the rows
+equal). The rig diagnostics' build and settle times are then those of the build.
+
 Timing of a sample: the sensors are computed by the forward pass at the start
 of a step, so the sample at t_k is read after the first step of the chunk that
 starts at t_k, with the exciter already at its t_k position.
@@ -21,6 +28,7 @@ import dataclasses
 import math
 import sys
 import time
+from functools import lru_cache
 
 import mujoco
 
@@ -54,6 +62,9 @@ from savgs_rig.vehicle.configuration import Configuration
 __all__ = ["Controller", "ControllerError", "Equilibrium", "Linearisation",
            "SimulationDiverged", "collect_mujoco_warnings", "linearise",
            "minimal_state_equilibrium", "settle", "simulate_multibody", "warning_summary"]
+
+#: Compiled rigs kept per process (a sweep over both configurations, two exciters...).
+RIG_CACHE_SIZE = 8
 
 # Simulated time between two divergence checks [s].
 CHECK_PERIOD = 0.1
@@ -171,9 +182,8 @@ def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exc
               pose_dt: float, friction: mb.RigFriction | None = None) -> Trace:
     check_exciter(exciter, road)
     g = _grids(duration, timestep, sample_dt, controller, record_poses, pose_dt)
-    rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep,
-                       cam_eccentricity=cam_eccentricity(exciter, road), friction=friction)
-    eq = settle(rig)
+    rig, eq = rig_at_equilibrium(cfg, exciter, timestep, cam_eccentricity(exciter, road),
+                                 friction)
     eq_min = minimal_state_equilibrium(cfg)
     m = rig.model
     d = new_data(rig)
@@ -205,6 +215,23 @@ def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exc
                      RunTiming(sample_dt=sample_dt, timestep=timestep,
                                steps=g.n_chunks * g.per_chunk, wall_s=wall, duration=duration,
                                mujoco_warnings=warning_counts(d)))
+
+
+@lru_cache(maxsize=RIG_CACHE_SIZE)
+def rig_at_equilibrium(cfg: Configuration, exciter: str, timestep: float,
+                       cam_ecc: float, friction: mb.RigFriction | None):
+    """The compiled rig and its static equilibrium, built once per process and key.
+
+    Parameters are those of :func:`builder.build_rig` (``cam_ecc``: the cam's
+    eccentricity [m]). The model is only read by a run (each run steps its own
+    ``MjData``); :func:`settle` restores what it changes.
+    """
+    rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep, cam_eccentricity=cam_ecc,
+                       friction=friction)
+    eq = settle(rig)
+    for a in (eq.qpos, eq.sensordata):  # shared by every run of this rig: read-only
+        a.flags.writeable = False
+    return rig, eq
 
 
 class _Checker:

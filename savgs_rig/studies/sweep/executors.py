@@ -7,8 +7,10 @@ point runs the same function on the same resolved scenario.
 
 * :class:`SerialExecutor` (``--workers 1``): in this process.
 * :class:`PoolExecutor` (``--workers N``, default the number of cores): a
-  ``concurrent.futures`` process pool of spawned interpreters (never forked: the
-  parent may hold threads, e.g. the progress bar's).
+  ``concurrent.futures`` process pool forked from a fork server that has imported
+  the simulation modules once (:data:`PRELOAD`: about 2 s of imports a worker would
+  otherwise pay), never forked from this process (it may hold threads, e.g. the
+  progress bar's); ``spawn`` where there is no fork server.
 * :class:`DaskExecutor` (``--scheduler tcp://host:port`` or ``--scheduler local``):
   a ``dask.distributed`` client of a running scheduler, or of a ``LocalCluster`` of
   ``--workers`` single-threaded worker processes started for the sweep. Dask is the
@@ -51,6 +53,22 @@ class SerialExecutor:
             yield run_point(*t)
 
 
+#: Modules the pool's fork server imports before forking its workers.
+PRELOAD = ["savgs_rig.studies.sweep.point_run", "savgs_rig.runner",
+           "savgs_rig.control.synthesis", "savgs_rig.control.design", "savgs_rig.sim.linear",
+           "savgs_rig.sim.rig.loop", "savgs_rig.sim.rig.control", "savgs_rig.results.metrics"]
+
+
+def _pool_context():
+    import multiprocessing
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(PRELOAD)
+    return ctx
+
+
 class PoolExecutor:
     """A local pool of ``workers`` spawned processes."""
 
@@ -60,11 +78,9 @@ class PoolExecutor:
         self._pool = None
 
     def __enter__(self):
-        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                         mp_context=multiprocessing.get_context("spawn"))
+        self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=_pool_context())
         return self
 
     def __exit__(self, *exc) -> None:
