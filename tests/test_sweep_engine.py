@@ -324,3 +324,14 @@ def test_multibody_points_reuse_the_compiled_rig_with_the_same_numbers(tmp_path)
     assert (info.misses, info.hits) == (2, 1)
     assert again["status"] == fresh["status"] == "ok"
     assert again["metrics"] == fresh["metrics"]
+
+
+@pytest.mark.parametrize("path", sorted((REPO / "scenarios" / "sweeps").glob("*.yaml")),
+                         ids=lambda p: p.name)
+def test_shipped_sweep_files_resolve(path):
+    sf, base = read_sweep_file(path)
+    pts = resolve(sf, base, path)
+    n = 1
+    for v in sf.axis_values().values():
+        n *= len(v)
+    assert len(pts) == n and n > 0

@@ -97,22 +97,30 @@ def _sub_model(model, name):
     return None
 
 
-def load_scenario(path: str | Path, overrides: list[str] | None = None
-                  ) -> tuple[Scenario, str, dict]:
+def read_base(path: str | Path) -> tuple[str, dict]:
+    """A scenario file's text and its data before overrides (read and parsed once:
+    a sweep passes it to :func:`load_scenario` for each of its points)."""
+    source = str(path)
+    text = read_scenario_text(path)
+    data = parse_yaml(text, source)
+    if not isinstance(data, dict):
+        validate_scenario(data, source)  # raises with the right message
+    return text, _vehicle_relative_to(data, Path(path).parent)
+
+
+def load_scenario(path: str | Path, overrides: list[str] | None = None, *,
+                  base: tuple[str, dict] | None = None) -> tuple[Scenario, str, dict]:
     """Load, override and validate a scenario file.
 
     Returns the scenario, the file's text and the effective raw data (after
     overrides) for logging. A vehicle file the file names (``configuration: PATH``)
     is taken relative to the scenario file's folder; one from ``--set
-    configuration=PATH`` relative to the working directory.
+    configuration=PATH`` relative to the working directory. ``base``: the file's
+    :func:`read_base`, when already read.
     """
     source = str(path)
     src = source_name(source)
-    text = read_scenario_text(path)
-    data = parse_yaml(text, source)
-    if not isinstance(data, dict):
-        validate_scenario(data, source)  # raises with the right message
-    data = _vehicle_relative_to(data, Path(path).parent)
+    text, data = base if base is not None else read_base(path)
     overrides = list(overrides or [])
     data = apply_overrides(data, overrides, source)
     try:

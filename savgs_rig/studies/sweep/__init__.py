@@ -71,6 +71,17 @@ Modules (imports run down this list; none imports the package itself):
 ``weights``, ``bandwidth``, ``geometry``   the three sweeps; ``kinds`` runs one by name
 ``outputs``    sweep.json, sweep.csv and the PNGs (``plots``), written as a set
 ``cli``        ``savgs-rig sweep`` (arguments, checks, command); ``format`` its table
+
+The sweep engine (``savgs-rig sweep SWEEP.yaml``: any scenario field, either model,
+each point a run as ``savgs-rig run`` makes it):
+
+``sweep_file`` the sweep file (base, set, axes as lists or lin/log ranges, grid|zip)
+``points``     the axes expanded and every point resolved and validated up front
+``point_run``  one point run (the function the executors call), failures recorded
+``cache``      the cache keyed by the resolved scenario and the package's code hash
+``executors``  serial, the local process pool, Dask (a scheduler or a LocalCluster)
+``table``      the summary flattened into columns; results.csv, .parquet, sweep.json
+``engine``     the whole: resolve, serve from the cache, run the rest, write the table
 """
 
 from __future__ import annotations

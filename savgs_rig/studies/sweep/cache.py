@@ -32,11 +32,7 @@ def code_hash(root: str | None = None) -> str:
     root : str, optional
         The package folder; default the imported ``savgs_rig``'s.
     """
-    if root is None:
-        import savgs_rig
-
-        root = str(Path(savgs_rig.__file__).parent)
-    base = Path(root)
+    base = Path(root) if root is not None else Path(__file__).resolve().parents[2]
     h = hashlib.sha256()
     files = sorted(p for p in base.rglob("*") if p.suffix in CODE_SUFFIXES and p.is_file()
                    and "__pycache__" not in p.parts)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from savgs_rig.errors import ScenarioError, SweepError
 from savgs_rig.scenario import Scenario, load_scenario
+from savgs_rig.scenario.overrides import read_base
 from savgs_rig.studies.sweep.sweep_file import MAX_POINTS, SweepFile
 from savgs_rig.yaml_input import quote, source_name
 
@@ -59,10 +60,15 @@ def expand(sf: SweepFile, source: str | Path) -> list[dict]:
 def resolve(sf: SweepFile, base: Path, source: str | Path) -> list[Point]:
     """Every point as a validated scenario; SweepError on the first bad one."""
     src = source_name(source)
+    try:
+        parsed = read_base(base)
+    except ScenarioError as exc:
+        raise SweepError(f"{src}: base: {exc}") from None
     fixed = []
     for key, value in sf.set.items():
         fixed.append(_checked_override(f"set.{key}", key, value, src))
-    _load(base, fixed, src, lambda msg: _blame_set(sf, src, msg) or f"{src}: set: {msg}")
+    _load(base, parsed, fixed, src,
+          lambda msg: _blame_set(sf, src, msg) or f"{src}: set: {msg}")
     points = []
     for i, params in enumerate(expand(sf, source)):
         items = fixed + [_checked_override(f"axes.{k}", k, v, src) for k, v in params.items()]
@@ -78,7 +84,7 @@ def resolve(sf: SweepFile, base: Path, source: str | Path) -> list[Point]:
             shown = ", ".join(f"{k} = {quote(v)}" for k, v in params.items())
             return f"{src}: axes ({shown}; point {i}): {msg}"
 
-        scn = _load(base, items, src, blame)
+        scn = _load(base, parsed, items, src, blame)
         points.append(Point(index=i, params=params, scenario=scn))
     return points
 
@@ -98,9 +104,9 @@ def _checked_override(where: str, key: str, value, src: str) -> str:
         raise SweepError(f"{src}: {where}: value {quote(value)} is not plain data") from None
 
 
-def _load(base: Path, items: list[str], src: str, blame) -> Scenario:
+def _load(base: Path, parsed: tuple, items: list[str], src: str, blame) -> Scenario:
     try:
-        scn, _, _ = load_scenario(base, items)
+        scn, _, _ = load_scenario(base, items, base=parsed)
     except ScenarioError as exc:
         msg = str(exc)
         head = source_name(base) + ": "
