@@ -16,7 +16,7 @@ import numpy as np
 from savgs_rig.studies.sweep import sweep_bandwidth, sweep_geometry, sweep_weights
 
 
-def engine_benchmark(points: int = 64, duration_s: float = 8.0, repeats: int = 3) -> dict:
+def engine_benchmark(points: int = 64, duration_s: float = 8.0, runs: int = 8) -> dict:
     """The sweep engine on multibody points, measured in one run.
 
     A sweep of ``points`` active C1 bumps on the rig (``scenarios/bump-c1.yaml``,
@@ -24,10 +24,13 @@ def engine_benchmark(points: int = 64, duration_s: float = 8.0, repeats: int = 3
 
     * ``run_s``: one point run as ``savgs-rig run`` runs it in a process that has
       imported the package (``runner.execute`` + ``summarise``, the rig built and
-      settled for it: the per-process rig cache cleared first), best of ``repeats``;
+      settled for each: the per-process rig cache cleared first), the mean of
+      ``runs`` runs before the sweep and ``runs`` after it (the machine's load
+      drifts);
     * ``serial_point_s``: the serial sweep's wall time per point (resolving,
       caching, the table included; the rig built once and reused);
-      ``point_vs_run`` their ratio (target <= 1.2);
+      ``point_vs_run`` their ratio (target <= 1.2); ``serial_overhead_s`` the
+      sweep's wall time not spent inside its points;
     * ``pool2_s`` / ``serial_s``: the same sweep on a 2-worker process pool (a new
       empty cache; the workers' start-up and imports included) against serially;
       ``pool2_speedup`` = serial_s / pool2_s (target >= 1.8 on two free cores);
@@ -45,13 +48,18 @@ def engine_benchmark(points: int = 64, duration_s: float = 8.0, repeats: int = 3
     base = REPO_ROOT / "scenarios" / "bump-c1.yaml"
     scn, _, _ = load_scenario(base, [f"duration_s={duration_s!r}"])
     runner.execute(scn)  # imports and one-off tables (Gamma, the minimal state) warm
-    run_s = math.inf
-    for _ in range(repeats):
-        rig_at_equilibrium.cache_clear()
-        t0 = time.perf_counter()
-        setup, trace, _ = runner.execute(scn)
-        runner.summarise(setup, trace, scenario_path=str(base), total_wall_s=0.0)
-        run_s = min(run_s, time.perf_counter() - t0)
+
+    def run_times() -> list[float]:
+        out = []
+        for _ in range(runs):
+            rig_at_equilibrium.cache_clear()
+            t0 = time.perf_counter()
+            setup, trace, _ = runner.execute(scn)
+            runner.summarise(setup, trace, scenario_path=str(base), total_wall_s=0.0)
+            out.append(time.perf_counter() - t0)
+        return out
+
+    before = run_times()
     with tempfile.TemporaryDirectory() as tmp:
         f = Path(tmp) / "bench.yaml"
         f.write_text(f"base: {base}\nset: {{duration_s: {duration_s!r}}}\n"
@@ -60,16 +68,21 @@ def engine_benchmark(points: int = 64, duration_s: float = 8.0, repeats: int = 3
         t0 = time.perf_counter()
         m = run_sweep_file(f, out=Path(tmp) / "serial", workers=1, progress=False)
         serial_s = time.perf_counter() - t0
+        after = run_times()
         t0 = time.perf_counter()
         run_sweep_file(f, out=Path(tmp) / "serial", workers=1, progress=False)
         cached_s = time.perf_counter() - t0
         t0 = time.perf_counter()
         run_sweep_file(f, out=Path(tmp) / "pool", workers=2, progress=False)
         pool_s = time.perf_counter() - t0
+    run_s = float(np.mean(before + after))
     return {
         "engine_points": points, "engine_failed": m["failed"],
-        "engine_run_s": run_s, "engine_serial_point_s": serial_s / points,
+        "engine_run_s": run_s, "engine_run_s_before_after": [float(np.mean(before)),
+                                                           float(np.mean(after))],
+        "engine_serial_point_s": serial_s / points,
         "engine_point_vs_run": serial_s / points / run_s,
+        "engine_serial_overhead_s": serial_s - m["points_wall_s"],
         "engine_serial_s": serial_s, "engine_pool2_s": pool_s,
         "engine_pool2_speedup": serial_s / pool_s,
         "engine_cached_rerun_s": cached_s,

@@ -66,7 +66,8 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
     -------
     dict
         The manifest: the sweep, its points' counts (``computed``, ``cached``,
-        ``failed``), the columns and the files written.
+        ``failed``), the columns and the files written; ``wall_s`` the sweep's wall
+        time, ``points_wall_s`` the sum of the computed points' own wall times.
     """
     t0 = time.perf_counter()
     sf, base = read_sweep_file(path)
@@ -92,7 +93,7 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
         todo = [(p.index, p.scenario, sf.base) for p in points if p.index not in results]
         bar = _progress(len(points), name, progress)
         failed = sum(r["status"] != "ok" for r in results.values())
-        computed = 0
+        computed, compute_s = 0, 0.0
         try:
             if bar is not None:
                 bar.update(len(results))
@@ -101,6 +102,7 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
                 with executor:
                     for r in executor.results(todo):
                         computed += 1
+                        compute_s += r["wall_s"]
                         entry = {k: r[k] for k in ("status", "error", "metrics")}
                         if r["cacheable"]:
                             store.put(keys[r["index"]], entry)
@@ -120,7 +122,7 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
             "cached": len(points) - len(todo), "failed": failed,
             "executor": executor.name if todo else "none (all points cached)",
             "code_sha256": code, "cache": str(store.folder), "columns": columns,
-            "wall_s": time.perf_counter() - t0,
+            "wall_s": time.perf_counter() - t0, "points_wall_s": compute_s,
         }
         written = write_table(folder, columns, rows, manifest)
     manifest["written"] = [str(p) for p in written]
