@@ -335,3 +335,66 @@ def test_shipped_sweep_files_resolve(path):
     for v in sf.axis_values().values():
         n *= len(v)
     assert len(pts) == n and n > 0
+
+
+# --- method: exact (linear highway points by exact statistics) ----------------------
+
+HIGHWAY = REPO / "scenarios" / "highway-c1.yaml"
+
+
+def exact_file(tmp_path: Path, axes: str, extra: str = "") -> Path:
+    p = tmp_path / "exact.yaml"
+    p.write_text(f"base: {HIGHWAY}\nmethod: exact\n{extra}axes: {axes}\n")
+    return p
+
+
+def test_exact_rows_are_the_bandwidth_study_numbers(tmp_path):
+    # The engine's exact path routes each point to the batched statistics of
+    # `sweep SCENARIO bandwidth` (tested against independent solvers in
+    # tests/test_sweep.py): the same numbers to 1e-12.
+    from savgs_rig.scenario import load_scenario
+    from savgs_rig.studies import sweep
+
+    fcs = [0.5, 1.0, 2.5, 4.0]
+    p = exact_file(tmp_path, f"{{controller.cutoff_hz: {fcs}}}")
+    m = run_sweep_file(p, out=tmp_path / "o", progress=False)
+    assert (m["points"], m["failed"], m["method"]) == (4, 0, "exact")
+    r = rows(tmp_path / "o")
+    ref = sweep.sweep_bandwidth(load_scenario(HIGHWAY)[0], cutoffs_hz=fcs)["points"]
+    for row, q in zip(r, ref, strict=True):
+        for k in ("nrms_body_acc", "rms_tyre_defl", "pc_body_acc", "link_speed_peak"):
+            assert float(row[f"exact.{k}"]) == pytest.approx(q[k], rel=1e-12), k
+        assert row["exact.feasible"] == ("true" if q["feasible"] else "false")
+
+
+def test_exact_agrees_with_a_long_simulated_run(tmp_path):
+    # Independent route: the same point simulated for 60 s (seed 1, noise held at
+    # the 1 ms step) gives rms within sampling error of the exact stationary values
+    # (measured -2.5 % / +0.3 % for seeds 1 / 2 on body acceleration): 6 %.
+    from savgs_rig.scenario import load_scenario
+
+    p = exact_file(tmp_path, "{controller.cutoff_hz: [2.5]}")
+    run_sweep_file(p, out=tmp_path / "o", progress=False)
+    (row,) = rows(tmp_path / "o")
+    scn = load_scenario(HIGHWAY, ["duration_s=60.0"])[0]
+    sim = point_run.run_point(0, scn, "x")["metrics"]
+    for k in ("body_acc", "tyre_defl", "strut_defl"):
+        assert sim[f"rms.{k}"] == pytest.approx(float(row[f"exact.rms_{k}"]), rel=0.06), k
+
+
+@pytest.mark.parametrize("axes, extra, args, where", [
+    ("{seed: [1, 2]}", "", [], "axes.seed: method exact does not use this field"),
+    ("{controller.cutoff_hz: [1.0]}", "set: {timestep_s: 0.0005}\n", [],
+     "set.timestep_s: method exact does not use"),
+    ("{model: [linear, multibody]}", "", [], "method exact needs model linear, found "
+                                            "'multibody' at point 1"),
+    ("{controller.type: [passive]}", "", [], "needs controller.type lqr or lqr_filter_aware"),
+    ("{controller.cutoff_hz: [1.0]}", "", ["--workers", "2"], "--workers: method exact"),
+])
+def test_exact_refuses_points_and_fields_it_cannot_honour(tmp_path, capsys, axes, extra,
+                                                          args, where):
+    p = exact_file(tmp_path, axes, extra)
+    assert main(["sweep", str(p), "--out", str(tmp_path / "o"), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and where in err, err
+    assert not (tmp_path / "o").exists()

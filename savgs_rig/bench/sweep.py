@@ -89,6 +89,27 @@ def engine_benchmark(points: int = 64, duration_s: float = 8.0, runs: int = 8) -
     }
 
 
+def engine_exact_benchmark(n: int = 50) -> dict:
+    """A ``method: exact`` carpet of ``n`` x ``n`` weights through the engine (resolving
+    and validating each point, the batched statistics, the table), wall time [s]."""
+    import tempfile
+    from pathlib import Path
+
+    from savgs_rig.paths import REPO_ROOT
+    from savgs_rig.studies.sweep.engine import run_sweep_file
+
+    base = REPO_ROOT / "scenarios" / "highway-c1.yaml"
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "carpet.yaml"
+        f.write_text(f"base: {base}\nmethod: exact\naxes:\n"
+                     f"  controller.weights.r2: {{log: [1.0e-2, 1.0e14, {n}]}}\n"
+                     f"  controller.weights.r3: {{log: [1.0e-2, 1.0e14, {n}]}}\n")
+        t0 = time.perf_counter()
+        m = run_sweep_file(f, out=Path(tmp) / "o", progress=False)
+        wall = time.perf_counter() - t0
+    return {f"engine_exact_carpet_{n}x{n}_s": wall, "engine_exact_carpet_failed": m["failed"]}
+
+
 def run_benchmark(repeat: int = 3) -> dict:
     """Wall times of the sweeps (no files written), best of ``repeat``.
 
@@ -119,6 +140,7 @@ def run_benchmark(repeat: int = 3) -> dict:
     axis = "1e-2:1e14:50"
     return {
         **engine_benchmark(),
+        **engine_exact_benchmark(),
         "weights_highway_filter_aware_50x50_s": best(lambda: sweep_weights(
             hw_fa, x_values=axis, y_values=axis)),
         "weights_highway_lqr_50x50_s": best(lambda: sweep_weights(

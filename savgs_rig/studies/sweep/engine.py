@@ -15,6 +15,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from savgs_rig.errors import SweepError
 from savgs_rig.results.outputs import FolderLock, OutputError, check_folder, default_folder
 from savgs_rig.studies.sweep.cache import Cache, code_hash, point_key
 from savgs_rig.studies.sweep.executors import make_executor
@@ -73,6 +74,14 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
     sf, base = read_sweep_file(path)
     name = sf.name or Path(path).stem
     points = resolve(sf, base, path)
+    if sf.method == "exact":
+        from savgs_rig.studies.sweep.exact import check_exact
+
+        check_exact(sf, points, path)
+        for flag, v in (("--workers", workers), ("--scheduler", scheduler), ("--cache", cache)):
+            if v is not None:
+                raise SweepError(f"{flag}: method exact solves all points as one batch in "
+                                 f"this process, uncached; remove {flag}")
     executor = make_executor(workers, scheduler)
     folder = check_folder(out, TABLE_FILES) if out else check_folder(
         default_folder(name, "runs"), TABLE_FILES, what="output folder")
@@ -86,7 +95,13 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
                           f"{exc.strerror or exc}") from None
     results: dict[int, dict] = {}
     with FolderLock(folder):
+        if sf.method == "exact":
+            from savgs_rig.studies.sweep.exact import exact_results
+
+            results = exact_results(points)
         for p in points:
+            if p.index in results:
+                continue
             hit = store.get(keys[p.index])
             if hit is not None:
                 results[p.index] = hit
@@ -118,10 +133,16 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
         manifest = {
             "schema": SCHEMA, "name": name, "sweep_file": str(path), "base": sf.base,
             "mode": sf.mode, "axes": sf.axis_values(), "set": sf.set,
-            "points": len(points), "computed": computed,
-            "cached": len(points) - len(todo), "failed": failed,
-            "executor": executor.name if todo else "none (all points cached)",
-            "code_sha256": code, "cache": str(store.folder), "columns": columns,
+            "points": len(points),
+            "computed": len(points) if sf.method == "exact" else computed,
+            "cached": 0 if sf.method == "exact" else len(points) - len(todo),
+            "failed": failed,
+            "method": sf.method,
+            "executor": executor.name if todo else (
+                "exact statistics, batched in this process" if sf.method == "exact"
+                else "none (all points cached)"),
+            "code_sha256": code, "cache": str(store.folder) if sf.method == "run" else None,
+            "columns": columns,
             "wall_s": time.perf_counter() - t0, "points_wall_s": compute_s,
         }
         written = write_table(folder, columns, rows, manifest)
@@ -132,6 +153,9 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
 
 def format_manifest(m: dict) -> str:
     """The one-paragraph report ``savgs-rig sweep`` prints."""
+    if m["method"] == "exact":
+        return (f"{m['name']}: {m['points']} points ({m['mode']}), {m['executor']}, "
+                f"{m['failed']} failed; {m['wall_s']:.3g} s\nwrote " + ", ".join(m["written"]))
     return (f"{m['name']}: {m['points']} points ({m['mode']}), {m['computed']} computed on "
             f"{m['executor']}, {m['cached']} from the cache, {m['failed']} failed; "
             f"{m['wall_s']:.3g} s\nwrote " + ", ".join(m["written"]))

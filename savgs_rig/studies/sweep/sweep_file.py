@@ -9,6 +9,9 @@ frozen, no unknown key)::
     set:                          # fixed overrides applied to every point
       controller.actuator: servo
     mode: grid                    # grid (every combination) or zip (axes in step)
+    method: run                   # run: each point run as `savgs-rig run` does;
+                                  # exact: linear highway LQR points by exact
+                                  # statistics (studies/sweep/exact.py)
     axes:
       controller.cutoff_hz: {log: [0.1, 5, 25]}   # 25 log-spaced values
       controller.weights.r2: {lin: [1, 10, 10]}   # 10 linear values
@@ -108,6 +111,7 @@ class SweepFile(_Strict):
     base: str = Field(min_length=1)
     set: dict[str, Any] = Field(default_factory=dict)
     mode: Literal["grid", "zip"] = "grid"
+    method: Literal["run", "exact"] = "run"
     axes: dict[str, Any] = Field(min_length=1)
 
     @field_validator("axes")
