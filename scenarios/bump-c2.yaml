@@ -21,7 +21,7 @@
 # actuators (no such limit at these speeds) the same gains give only about 3 %.
 #
 # Weights: savgs_rig.studies.tuning.tune_bump("scenarios/bump-c1.yaml",
-# overrides=["controller.actuator=servo", "configuration=C2"]), a time-domain grid (r1
+# overrides=["controller.actuator=servo_ideal", "configuration=C2"]), a time-domain grid (r1
 # 1e-10..1e-6, r3 1e-2..1e4, link_stroke_weight 1e-11..1e-6, command_weight
 # 1e-16..1e-12, then quarter decades around the best) on the linear model through the
 # real block and servo; the six best re-run on the rig and the best that passes there
@@ -60,5 +60,5 @@ controller:
   command_weight: 1.78e-14
   cutoff_hz: 0.7
   link_range_deg: [20, 160]
-  actuator: servo
+  actuator: servo_ideal
   control_dt_s: 0.004

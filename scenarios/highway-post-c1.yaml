@@ -41,5 +41,5 @@ controller:
   command_weight: 1.09e-4
   cutoff_hz: 2.5
   link_range_deg: [20, 160]
-  actuator: servo
+  actuator: servo_ideal
   control_dt_s: 0.001

@@ -13,7 +13,13 @@ import pytest
 
 from savgs_rig.control.link_drive import make_actuator
 from savgs_rig.hardware.actuator_common import KGF_CM
-from savgs_rig.hardware.hobby_servo import MG996R_DEADBAND, HobbyServoMG996R
+from savgs_rig.hardware.hobby_servo import (
+    MG996R_DEADBAND,
+    MG996R_GEAR_FRICTION,
+    MG996R_REFLECTED_INERTIA,
+    HobbyServoMG996R,
+    HobbyServoParameters,
+)
 from savgs_rig.scenario import ACTUATORS
 
 DT = 1e-3
@@ -44,7 +50,10 @@ def test_speed_falls_along_the_line_to_zero_at_the_datasheet_stall(supply, stall
     stall = stall_kgf_cm * KGF_CM
     w0 = (math.pi / 3.0) / (0.17 if supply == "4.8V" else 0.14)
     for fraction in (0.0, 0.5, 1.0):
-        servo = HobbyServoMG996R(supply=supply, backlash=0.0, start=0.0)
+        # With the gears' friction (0.05 N m) and no inertia: the line's ends are set
+        # so that the output, friction included, has the datasheet's two points.
+        servo = HobbyServoMG996R(supply=supply, backlash=0.0, start=0.0,
+                                 reflected_inertia=0.0)
         _, speed = servo.step(1.0, 0.0, fraction * stall, DT)
         assert speed == pytest.approx(w0 * (1.0 - fraction), rel=1e-9, abs=1e-12)
     assert servo.speed_limited
@@ -66,7 +75,8 @@ def test_command_changes_only_on_frame_boundaries():
 def test_command_change_inside_the_deadband_does_not_move_it():
     # SPEC section 10: dead band 5 us = 0.45 deg at 2000 us / 180 deg (assumption).
     assert math.degrees(MG996R_DEADBAND) == pytest.approx(0.45, rel=1e-9)
-    servo = HobbyServoMG996R(backlash=0.0, start=0.0)
+    servo = HobbyServoMG996R(backlash=0.0, start=0.0, gear_friction=0.0,
+                             reflected_inertia=0.0)
     for _ in range(100):                       # a move up, resting at the band's edge
         rest, _ = servo.step(math.radians(10.0), 0.0, 0.0, DT)
     # It stops in the step that enters the band: within one step's decay of the loop,
@@ -87,7 +97,8 @@ def test_output_lags_a_reversal_by_the_backlash(backlash_deg):
     # rest the link sits a backlash above where the same command leaves it when
     # approached from below (deadband 0, so only the play separates the two).
     b = math.radians(backlash_deg)
-    servo = HobbyServoMG996R(backlash=b, deadband=0.0, start=0.0)
+    servo = HobbyServoMG996R(backlash=b, deadband=0.0, start=0.0, gear_friction=0.0,
+                             reflected_inertia=0.0)
     target = math.radians(20.0)
 
     def settle(cmd):
@@ -142,7 +153,8 @@ def test_bad_parameters_are_refused(kwargs):
 
 def test_zero_deadband_and_backlash_are_allowed_and_named():
     s = HobbyServoMG996R(deadband=0.0, backlash=0.0, frame_period=0.004)
-    assert s.name == "mg996r-hobby-4.8V (4 ms frames, deadband 0.00 deg, backlash 0.00 deg)"
+    assert s.name == ("mg996r-hobby-4.8V (4 ms frames, deadband 0.00 deg, backlash 0.00 deg, "
+                      "friction 0.05 N m, inertia 0.0009 kg m^2)")
     assert (s.limits.name, s.limits.max_speed, s.limits.max_torque) == \
         (s.name, pytest.approx(6.16, abs=0.01), pytest.approx(0.922, abs=1e-3))
 
@@ -182,3 +194,153 @@ def test_a_pulse_lands_exactly_on_each_frame_boundary():
     assert s.target == pytest.approx(math.pi / 2)
     s.step(math.pi / 2 + 0.1, 0.0, 0.0, 1e-3)  # step 20: t = 20 ms
     assert s.target == pytest.approx(math.pi / 2 + 0.1)
+
+
+# --- gear friction and the rotor's inertia (issue 9; assumptions stated in the module)
+
+W0_48 = (math.pi / 3.0) / 0.17        # SPEC section 10: 0.17 s / 60 deg at 4.8 V
+TAU_48 = 9.4 * KGF_CM                 # SPEC section 10: 9.4 kgf cm at 4.8 V
+
+
+def test_default_inertia_and_friction_are_the_stated_assumptions():
+    # 0.1 g cm^2 rotor x the quoted 1:300 squared; 0.05 N m of gear friction.
+    assert MG996R_REFLECTED_INERTIA == pytest.approx(1e-8 * 300.0**2, rel=1e-12)
+    s = HobbyServoMG996R()
+    assert s.reflected_inertia == MG996R_REFLECTED_INERTIA
+    assert s.gear_friction == MG996R_GEAR_FRICTION == 0.05
+    # Mechanical time constant J w0 / tau_s: 6.0 ms at 4.8 V.
+    assert s.time_constant == pytest.approx(9e-4 * W0_48 / TAU_48, rel=1e-12)
+    assert s.time_constant == pytest.approx(6.0e-3, abs=0.05e-3)
+
+
+@pytest.mark.parametrize("load", [0.0, 0.3])
+def test_acceleration_phase_of_a_step_is_the_first_order_closed_form(load):
+    # Closed form: at full duty the output obeys J dw/dt = tau_s (1 - w / w_ss) ...
+    # i.e. w(t) = w_ss (1 - exp(-t / tc)), theta(t) = w_ss (t - tc (1 - exp(-t / tc))),
+    # tc = J w0 / tau_s, w_ss = w0 (1 - T / tau_s) the datasheet line's speed (friction
+    # included by construction). Exact within the integration: tolerance 1e-9.
+    s = HobbyServoMG996R(backlash=0.0, start=0.0)
+    tc = s.time_constant
+    w_ss = W0_48 * (1.0 - load / TAU_48)
+    for k in range(1, 31):
+        angle, _ = s.step(1.0, 0.0, load, DT)       # 57 deg away: saturated throughout
+        t = k * DT
+        assert s.motor_speed == pytest.approx(w_ss * (1.0 - math.exp(-t / tc)), rel=1e-9)
+        assert angle == pytest.approx(w_ss * (t - tc * (1.0 - math.exp(-t / tc))), rel=1e-9)
+    assert s.speed_limited
+
+
+def test_inertia_lets_the_speed_rise_no_faster_than_the_torque_allows():
+    # (torque available - load) / J: from rest the first sub-step's acceleration is
+    # tau_s / J (the motor's full torque at w = 0 minus the friction, = the datasheet
+    # stall torque). Against it, the inertia-free servo reaches the line at once.
+    fast = HobbyServoMG996R(backlash=0.0, start=0.0, reflected_inertia=0.0)
+    fast.step(1.0, 0.0, 0.0, DT)
+    assert fast.motor_speed == pytest.approx(W0_48, rel=1e-12)
+    slow = HobbyServoMG996R(backlash=0.0, start=0.0)
+    slow.step(1.0, 0.0, 0.0, 1e-5)
+    assert slow.motor_speed / 1e-5 == pytest.approx(TAU_48 / MG996R_REFLECTED_INERTIA,
+                                                    rel=1e-3)
+
+
+def _at_rest_in_the_deadband(**kw):
+    s = HobbyServoMG996R(backlash=0.0, start=0.0, **kw)
+    for _ in range(400):
+        s.step(math.radians(10.0), 0.0, 0.0, DT)
+    assert s.motor_speed == 0.0 and abs(s.target - s.motor_angle) <= 0.5 * s.deadband
+    return s
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+@pytest.mark.parametrize("inertia", [0.0, MG996R_REFLECTED_INERTIA])
+def test_stalled_gear_train_holds_a_load_below_its_friction(sign, inertia):
+    # Motor off in the deadband: a load of 0.9 T_f either way cannot turn the
+    # stalled train (stiction); the output does not move at all.
+    s = _at_rest_in_the_deadband(reflected_inertia=inertia)
+    rest = s.motor_angle
+    for _ in range(1000):
+        s.step(math.radians(10.0), 0.0, sign * 0.9 * MG996R_GEAR_FRICTION, DT)
+        assert s.motor_angle == rest and s.motor_speed == 0.0
+    assert s.deadband_time == pytest.approx(DT, rel=1e-9)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_a_load_above_the_friction_back_drives_the_braked_motor(sign):
+    # Motor off (terminals shorted, V = 0): the quasi-static back-driven speed is
+    # -(T - T_f) w0 / tau_s (the line through the origin), until the output leaves
+    # the deadband and the motor pushes back.
+    s = _at_rest_in_the_deadband(reflected_inertia=0.0)
+    load = sign * 2.0 * MG996R_GEAR_FRICTION
+    before = s.motor_angle
+    s.step(math.radians(10.0), 0.0, load, 1e-4)
+    expected = -sign * MG996R_GEAR_FRICTION * W0_48 / TAU_48
+    assert (s.motor_angle - before) / 1e-4 == pytest.approx(expected, rel=1e-9)
+    for _ in range(300):
+        s.step(math.radians(10.0), 0.0, load, DT)
+    # It comes to rest just outside the band, where the loop's torque balances it.
+    err = s.target - s.motor_angle
+    assert sign * err > 0.5 * s.deadband
+    assert s.deadband_time == 0.0
+
+
+def test_friction_needs_a_minimum_error_to_move_the_unloaded_servo():
+    # No deadband, no inertia: the duty K e / w_m must exceed T_f / tau_m, i.e. the
+    # error must exceed T_f w0 / (tau_s K) = 0.096 deg (closed form of module note 3).
+    e_min = MG996R_GEAR_FRICTION * W0_48 / (TAU_48 * 200.0)
+    assert math.degrees(e_min) == pytest.approx(0.0955, abs=5e-4)
+    for factor, moves in ((0.99, False), (1.01, True)):
+        s = HobbyServoMG996R(backlash=0.0, deadband=0.0, reflected_inertia=0.0, start=0.0)
+        s.step(factor * e_min, 0.0, 0.0, 1e-4)
+        assert (s.motor_angle != 0.0) is moves
+    # Just above it: speed K e - T_f w0 / tau_s (the droop friction leaves).
+    s = HobbyServoMG996R(backlash=0.0, deadband=0.0, reflected_inertia=0.0, start=0.0)
+    s.step(2.0 * e_min, 0.0, 0.0, 1e-5)
+    assert s.motor_angle / 1e-5 == pytest.approx(200.0 * e_min, rel=1e-3)
+
+
+def test_friction_stops_a_coasting_output_at_the_closed_form_time():
+    # Motor off and braked, no load: J dw/dt = -(tau_s / w0) w - T_f. From w_start the
+    # speed reaches zero at t0 = tc ln(1 + w_start tau_s / (w0 T_f)) and stays there.
+    s = HobbyServoMG996R(backlash=0.0, deadband=math.radians(40.0), start=0.0)
+    s.motor_speed = 2.0
+    tc = s.time_constant
+    w_inf = -MG996R_GEAR_FRICTION * W0_48 / TAU_48
+    t0 = tc * math.log((w_inf - 2.0) / w_inf)
+    travel = w_inf * t0 + (2.0 - w_inf) * tc * (1.0 - math.exp(-t0 / tc))
+    for _ in range(100):
+        s.step(0.0, 0.0, 0.0, DT)
+    assert s.motor_speed == 0.0
+    assert s.motor_angle == pytest.approx(travel, rel=1e-9)
+
+
+def test_flank_and_deadband_time_are_reported():
+    s = HobbyServoMG996R(backlash=math.radians(1.0))
+    assert s.flank == -1
+    # Commanded at the gear's angle (where the loop closes): the motor stays off.
+    s.step(s.motor_angle, 0.0, -0.03, DT)
+    assert s.flank == 1
+    s.step(s.motor_angle, 0.0, 0.03, DT)
+    assert s.flank == -1
+    assert s.deadband_time == pytest.approx(DT, rel=1e-9)   # the motor never ran
+    assert HobbyServoMG996R(backlash=0.0).flank == 0
+
+
+@pytest.mark.parametrize("kwargs", [{"gear_friction": -0.01}, {"gear_friction": 0.922},
+                                    {"reflected_inertia": -1e-4}])
+def test_bad_friction_or_inertia_is_refused(kwargs):
+    with pytest.raises(ValueError, match="gear_friction"):
+        HobbyServoMG996R(**kwargs)
+
+
+def test_parameters_record_what_was_run():
+    p = HobbyServoParameters(supply="6V", frame_period=0.01, deadband=0.001, loop_gain=150.0,
+                             backlash=0.002, gear_friction=0.02, reflected_inertia=1e-4)
+    s = HobbyServoMG996R.from_parameters(p, angle_range=(0.5, 2.5), start=1.0)
+    rec = s.parameters()
+    assert rec == {"model": "mg996r", "supply": "6V",
+                   "no_load_speed_rad_s": pytest.approx((math.pi / 3.0) / 0.14),
+                   "stall_torque_N_m": pytest.approx(11.0 * KGF_CM),
+                   "frame_period_s": 0.01, "deadband_rad": 0.001, "loop_gain_per_s": 150.0,
+                   "backlash_rad": 0.002, "gear_friction_N_m": 0.02,
+                   "reflected_inertia_kg_m2": 1e-4}
+    assert s.angle == 1.0 and s.angle_range == (0.5, 2.5)

@@ -68,7 +68,7 @@ def test_the_gamma_floor_replaces_gamma_near_its_zero():
     assert d2.command(X) == pytest.approx(v * d2.block.gamma_floor, rel=1e-12)
 
 
-@pytest.mark.parametrize("kind, cls", [("ideal", IdealLink), ("servo", ServoMG996R),
+@pytest.mark.parametrize("kind, cls", [("ideal", IdealLink), ("servo_ideal", ServoMG996R),
                                        ("dc_thesis", DcMotorServo),
                                        ("dc_datasheet", DcMotorServo),
                                        ("mg996r", HobbyServoMG996R)])
@@ -85,13 +85,13 @@ def test_make_actuator_builds_each_kind_at_its_start_inside_the_range(kind, cls)
 
 
 def test_speed_cap_is_the_actuators_unless_ideal_or_set():
-    assert _drive("lqr", "servo")[0].block.speed_limit == pytest.approx(6.16, abs=0.01)
+    assert _drive("lqr", "servo_ideal")[0].block.speed_limit == pytest.approx(6.16, abs=0.01)
     assert _drive("lqr", "ideal")[0].block.speed_limit is None
-    assert _drive("lqr", "servo", limit=3.0)[0].block.speed_limit == 3.0
+    assert _drive("lqr", "servo_ideal", limit=3.0)[0].block.speed_limit == 3.0
 
 
 def test_saturation_times_and_diagnostics_name_what_the_block_did():
-    d, _ = _drive("lqr_filter_aware", "servo")
+    d, _ = _drive("lqr_filter_aware", "servo_ideal")
     for k in range(250):  # 1 s of a large state: the speed cap is hit
         d.step(X * 200, k)
     a = d.arrays()
@@ -108,7 +108,7 @@ def test_saturation_times_and_diagnostics_name_what_the_block_did():
     # section 4), the commanded angle stays in the range.
     rate = np.diff(a["link_angle"]) / 4e-3
     assert np.corrcoef(rate, a["link_speed"][1:])[0, 1] > 0.99
-    rest, _ = _drive("lqr_filter_aware", "servo")
+    rest, _ = _drive("lqr_filter_aware", "servo_ideal")
     rest.step(np.zeros(4), 0)
     preload = C1.m_s * G_ACC * kin.gamma(C1, C1.alpha_la_eq, C1.nominal_link)
     assert rest.arrays()["link_torque"][0] == pytest.approx(preload, rel=1e-3)

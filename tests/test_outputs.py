@@ -42,7 +42,7 @@ def _scenario(tmp_path: Path, name: str = "t", duration: float = 0.3) -> str:
           weights: {{r1: 1.0, r2: 1.0, r3: 1.0}}
           cutoff_hz: 0.7
           link_range_deg: [20, 160]
-          actuator: servo
+          actuator: servo_ideal
         """))
     return str(f)
 

@@ -35,7 +35,7 @@ GOOD = textwrap.dedent("""\
       weights: {r1: 1.0, r2: 1.0, r3: 1.0}
       cutoff_hz: 0.7
       link_range_deg: [20, 160]
-      actuator: servo
+      actuator: servo_ideal
     """)
 
 

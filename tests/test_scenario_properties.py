@@ -24,7 +24,7 @@ FIELDS = ["name", "description", "configuration", "model", "duration_s", "timest
           "link_range_deg", "actuator", "control_dt_s", "regularisation",
           "link_stroke_weight", "command_weight", "m_s_kg", "junk", "<<"]
 WORDS = ["C1", "C2", "linear", "multibody", "bump", "highway", "sine", "passive", "lqr",
-         "lqr_filter_aware", "servo", "ideal", "post", "cam", "full", "simple"]
+         "lqr_filter_aware", "servo_ideal", "ideal", "post", "cam", "full", "simple"]
 
 scalars = st.one_of(
     st.none(), st.booleans(),

@@ -101,7 +101,7 @@ SCENARIO = textwrap.dedent("""\
     controller:
       type: lqr_filter_aware
       weights: {{r1: 1.0e-6, r2: 1.0, r3: 0.0316}}
-      actuator: servo
+      actuator: servo_ideal
       control_dt_s: 0.004
     """)
 

@@ -52,12 +52,12 @@ def _active(overrides: list[str]) -> tuple[float, float, Trace]:
 CASES = {
     # The shipped scenario as it is (0.5 ms physics, 2 ms control, servo).
     "servo_shipped": [],
-    "servo_1ms": ["controller.actuator=servo", "timestep_s=0.001"],
-    "servo_0.5ms": ["controller.actuator=servo", "timestep_s=0.0005",
+    "servo_1ms": ["controller.actuator=servo_ideal", "timestep_s=0.001"],
+    "servo_0.5ms": ["controller.actuator=servo_ideal", "timestep_s=0.0005",
                     "controller.control_dt_s=0.001"],
-    "servo_0.25ms": ["controller.actuator=servo", "timestep_s=0.00025",
+    "servo_0.25ms": ["controller.actuator=servo_ideal", "timestep_s=0.00025",
                      "controller.control_dt_s=0.001"],
-    "servo_1ms_post": ["controller.actuator=servo", "timestep_s=0.001",
+    "servo_1ms_post": ["controller.actuator=servo_ideal", "timestep_s=0.001",
                        "road.exciter=post"],
     "dc_thesis_1ms": ["controller.actuator=dc_thesis", "timestep_s=0.001"],
     "dc_datasheet_1ms": ["controller.actuator=dc_datasheet", "timestep_s=0.001"],

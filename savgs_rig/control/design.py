@@ -58,7 +58,7 @@ class DriveSpec:
     cutoff_hz : float
         The SAVGS block's low-pass cut-off [Hz].
     actuator : str
-        ``ideal``, ``servo``, ``dc_thesis``, ``dc_datasheet`` or ``mg996r``
+        ``ideal``, ``servo_ideal``, ``dc_thesis``, ``dc_datasheet`` or ``mg996r``
         (``control.link_drive.make_actuator``).
     command_speed_limit : float or None
         Cap on the link speed command [rad/s]; None: the actuator's no-load speed

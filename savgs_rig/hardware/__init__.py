@@ -1,7 +1,7 @@
 """The hardware that moves the link: actuators and the load they see.
 
 Owns: ``dc_motor`` (the thesis's DC motor with its speed loop), ``servo`` (the
-reduced MG996R), ``hobby_servo`` (the MG996R as it is driven: 50 Hz position
+reduced MG996R, ``controller.actuator: servo_ideal``), ``hobby_servo`` (the MG996R as it is driven: 50 Hz position
 frames, deadband, backlash; opt-in, ``controller.actuator: mg996r``),
 ``actuator_common`` (limits, end stops, the step call),
 ``actuators`` (both named in one place, the step benchmark), ``link_load`` (link

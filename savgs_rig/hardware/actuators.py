@@ -48,7 +48,7 @@ __all__ = [
 def benchmark_steps(n: int = 10_000, repeat: int = 5, seed: int = 0) -> dict:
     """Wall time of one actuator step [us], 1 kHz, smooth random commands.
 
-    The best of ``repeat`` runs of ``n`` steps each. Returns ``{"servo": ...,
+    The best of ``repeat`` runs of ``n`` steps each. Returns ``{"servo_ideal": ...,
     "dc_thesis": ..., "dc_datasheet": ..., "dc_datasheet_saturating": ...}``; the
     last drives the datasheet motor with reference jumps that saturate its 12 V
     supply every step (the sub-step path).
@@ -62,7 +62,7 @@ def benchmark_steps(n: int = 10_000, repeat: int = 5, seed: int = 0) -> dict:
     spd = (0.3 * 2 * math.pi * 1.3 * np.cos(2 * math.pi * 1.3 * t)).tolist()
     torque = (0.031 + 0.01 * rng.standard_normal(n)).tolist()
     square = (math.pi / 2 + 0.5 * np.sign(np.sin(2 * math.pi * 250 * t))).tolist()
-    cases = {"servo": (ServoMG996R(), ang, spd),
+    cases = {"servo_ideal": (ServoMG996R(), ang, spd),
              "dc_thesis": (DcMotorServo(THESIS_DC_MOTOR), ang, spd),
              "dc_datasheet": (DcMotorServo(DATASHEET_DC_MOTOR), ang, spd),
              "dc_datasheet_saturating": (DcMotorServo(DATASHEET_DC_MOTOR), square,

@@ -1,41 +1,55 @@
-"""A realistic MG996R hobby servo: framed position commands, deadband, backlash.
+"""A realistic MG996R hobby servo: framed position commands, deadband, backlash,
+gear friction and the rotor's inertia.
 
-Unlike the reduced servo (:mod:`savgs_rig.hardware.servo`, a continuous position loop
-with speed feedforward), a hobby servo takes only a position: one pulse per frame,
-which its own controller then chases on its potentiometer. This model keeps that:
+Unlike the reduced servo (:mod:`savgs_rig.hardware.servo`, ``servo_ideal``: a
+continuous position loop with speed feedforward), a hobby servo takes only a
+position: one pulse per frame, which its own controller then chases on its
+potentiometer. This model keeps that:
 
 1. Frames. The commanded angle is latched at the start of each frame (a new pulse
    every ``frame_period``, 20 ms at the standard 50 Hz) and held until the next: the
    target changes only on frame boundaries. The speed command is ignored.
-2. Deadband. Inside ``|target - motor angle| <= deadband / 2`` the servo does not
-   drive (the motor is off); outside it demands a speed ``loop_gain`` times the
-   error. After a move the servo rests at the band's edge, so a command change
-   smaller than the deadband back toward where it came from does not move it.
-3. Torque-speed line. The demanded speed is clipped to the speeds the DC motor can
-   deliver under the load torque (:meth:`ServoMG996R.speed_bounds`, the same line as
-   the reduced servo's: no-load speed w0 falling to zero at the stall torque).
-4. Backlash. The loop closes on the gear side (the motor angle); the link sits in a
+2. Deadband. Inside ``|target - motor angle| <= deadband / 2`` the motor is off
+   (its terminals shorted: it brakes, V = 0); outside it the drive is proportional,
+   duty ``u = loop_gain * error / w_m`` clipped to +-1 (full supply).
+3. Motor and gear train. At the output the motor delivers
+   ``tau_m (u - w / w_m)`` (a DC motor at duty u on its torque-speed line, reflected
+   through the gears); the gears lose a Coulomb friction torque ``T_f`` against the
+   motion, and hold the output still (stiction) while ``|tau_m u - T| <= T_f``, T the
+   load torque. The line's two ends are set so that the output, friction included,
+   reproduces the datasheet: ``tau_m = tau_s + T_f`` and
+   ``w_m = w0 (tau_s + T_f) / tau_s`` give stall torque tau_s at zero speed and the
+   no-load speed w0 (SPEC section 10); in the driving quadrant the output's line is
+   then exactly the datasheet's, friction shows where the load helps the motion and
+   when the motor is off: a load below ``T_f`` cannot back-drive the stalled train.
+4. Inertia. The rotor's inertia as seen at the output, ``J = J_rotor N^2`` (the link's
+   own, a 5 mm link of a few grams, is some 1e-8 kg m^2 and neglected), limits the
+   acceleration: ``J dw/dt = tau_m (u - w/w_m) - T - T_f sign(w)``. With J = 0 the
+   speed is the quasi-static one, ``w = (tau_m u - T -+ T_f) / (tau_s / w0)``.
+5. Backlash. The loop closes on the gear side (the motor angle); the link sits in a
    play of width ``backlash`` around it. The load torque presses the link on one
    flank (a positive load, which the servo must push against, on the lower flank:
    link = motor - backlash/2); with no load the link stays where it is until a flank
-   takes it along (the play operator). Inertia is neglected (as in the reduced
-   servo), so the link crosses the play within one step when the load reverses.
+   takes it along (the play operator). The link is massless, so it crosses the play
+   within the step in which the load reverses (``flank`` records the flank).
 
-Integration over a control step dt: with the target held, the loop's mean speed
-over the step is the exact one of the unconstrained proportional loop,
-``(1 - exp(-K dt)) e / dt``, then clipped to the line; the angle moves by that mean
-times dt. Friction is not modelled.
+Integration over a control step dt: sub-steps of at most :data:`MAX_SUBSTEP` (and
+0.05 / loop_gain), the duty held over each; within a sub-step the speed equation
+is linear and is integrated exactly (time constant ``J w0 / tau_s``), stopping at
+zero speed when friction would reverse it (then stiction decides the next
+sub-step).
 
 Every number below names its source: SPEC section 10 (the TowerPro datasheet values
-it lists) or "assumption".
+it lists), a quoted figure, or "assumption".
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from savgs_rig.hardware.actuator_common import ActuatorLimits, end_stop
-from savgs_rig.hardware.servo import MG996R_4V8, MG996R_6V, ServoMG996R
+from savgs_rig.hardware.servo import SUPPLIES, ServoMG996R
 
 # SPEC section 10: a standard hobby-servo pulse every 20 ms (50 Hz).
 MG996R_FRAME_PERIOD = 0.020                      # [s]
@@ -46,21 +60,67 @@ MG996R_PULSE_PER_RAD = 2000e-6 / math.pi         # [s/rad]
 # print 1 us); at the calibration above 5 us is 0.45 deg of link rotation.
 MG996R_DEADBAND_PULSE = 5e-6                     # [s]
 MG996R_DEADBAND = MG996R_DEADBAND_PULSE / MG996R_PULSE_PER_RAD   # [rad] 0.45 deg
-# Assumption: proportional gain of the servo's internal position loop [1/s]. Chosen
-# so that a 60 deg no-load step, which runs at w0 and so cannot be shorter than the
-# datasheet time (w0 is defined from it), comes within the deadband only a few per
-# cent later: 0.175 s at 4.8 V (datasheet 0.17 s), 0.146 s at 6 V (0.14 s). The
-# speed saturates for errors above w0/K = 1.8 deg (4.8 V).
+# Assumption: proportional gain of the servo's internal position loop [1/s] (speed
+# per unit error at small errors, no load). Chosen so that a 60 deg no-load step,
+# which runs at w0 and so cannot be shorter than the datasheet time (w0 is defined
+# from it), comes within the deadband only a few per cent later (the test measures
+# it, with the inertia and friction below). The speed saturates for errors above
+# w0/K = 1.8 deg (4.8 V).
 MG996R_LOOP_GAIN = 200.0                         # [1/s]
 # Assumption (SPEC section 10: "backlash of the order of a degree at the output, an
 # assumption to state and vary, not a datasheet figure").
 MG996R_BACKLASH = math.radians(1.0)              # [rad]
+# Quoted, not a datasheet figure: the MG996R's gear train is often quoted as about
+# 1:300 (motor turns per output turn) in teardowns and shop listings.
+MG996R_GEAR_RATIO = 300.0                        # [-]
+# Assumption: rotor inertia of the servo's small (~20 mm) DC motor, 0.1 g cm^2, the
+# low end of the 0.1-1 g cm^2 such motors' catalogues give. Reflected through the
+# quoted 1:300 it is 9e-4 kg m^2 at the output, a mechanical time constant
+# J w0 / tau_s of 6 ms at 4.8 V; the 60 deg step then takes 7 % more than the
+# datasheet's 0.17 s, which already includes the acceleration. A rotor of 0.3 g cm^2
+# (18 ms) would put the step outside the 10 % window, so the low end is taken.
+MG996R_ROTOR_INERTIA = 1.0e-8                    # [kg m^2]
+MG996R_REFLECTED_INERTIA = MG996R_ROTOR_INERTIA * MG996R_GEAR_RATIO**2   # [kg m^2]
+# Assumption: Coulomb friction of the gear train at the output, 0.05 N m (about
+# 0.5 kgf cm, 5 % of the 4.8 V stall torque; no datasheet figure). Of the order a
+# metal-gear servo needs to be turned by hand when unpowered; above the SAVGS link's
+# load (static 0.031 N m, peaks 0.032-0.042 N m on the shipped bumps), so the
+# stalled train holds the link when the motor is off in the deadband.
+MG996R_GEAR_FRICTION = 0.05                      # [N m]
+# Longest internal sub-step [s] (the servo's own loop runs far faster than any
+# control period; 0.25 ms resolves the 6 ms mechanical time constant and K = 200).
+MAX_SUBSTEP = 2.5e-4
 
-SUPPLIES = {"4.8V": MG996R_4V8, "6V": MG996R_6V}  # SPEC section 10 (TowerPro datasheet)
 
-# The torque-speed line, one implementation: the reduced servo's (it reads only
-# ``no_load_speed`` and ``stall_torque`` from the instance).
-_speed_bounds = ServoMG996R.speed_bounds
+@dataclass(frozen=True)
+class HobbyServoParameters:
+    """The hobby servo's parameters, as a scenario sets them (SI units).
+
+    Attributes
+    ----------
+    supply : str
+        ``"4.8V"`` or ``"6V"``: the datasheet's no-load speed and stall torque.
+    frame_period : float
+        Time between command pulses [s].
+    deadband : float
+        Full width of the deadband at the link [rad].
+    loop_gain : float
+        Proportional gain of the internal position loop [1/s].
+    backlash : float
+        Play between the gear train and the link [rad].
+    gear_friction : float
+        Coulomb friction of the gear train at the output [N m].
+    reflected_inertia : float
+        Rotor inertia as seen at the output, J_rotor N^2 [kg m^2].
+    """
+
+    supply: str = "4.8V"
+    frame_period: float = MG996R_FRAME_PERIOD
+    deadband: float = MG996R_DEADBAND
+    loop_gain: float = MG996R_LOOP_GAIN
+    backlash: float = MG996R_BACKLASH
+    gear_friction: float = MG996R_GEAR_FRICTION
+    reflected_inertia: float = MG996R_REFLECTED_INERTIA
 
 
 class HobbyServoMG996R:
@@ -79,6 +139,10 @@ class HobbyServoMG996R:
         Proportional gain of the internal position loop [1/s].
     backlash : float
         Play between the gear train and the link [rad] (1 deg); 0 for none.
+    gear_friction : float
+        Coulomb friction of the gear train at the output [N m] (0.05); 0 for none.
+    reflected_inertia : float
+        Rotor inertia at the output [kg m^2] (9e-4); 0: quasi-static speed.
     angle_range : (float, float) or None
         Link end stops [rad].
     start : float
@@ -88,6 +152,8 @@ class HobbyServoMG996R:
     def __init__(self, supply: str = "4.8V", frame_period: float = MG996R_FRAME_PERIOD,
                  deadband: float = MG996R_DEADBAND, loop_gain: float = MG996R_LOOP_GAIN,
                  backlash: float = MG996R_BACKLASH,
+                 gear_friction: float = MG996R_GEAR_FRICTION,
+                 reflected_inertia: float = MG996R_REFLECTED_INERTIA,
                  angle_range: tuple[float, float] | None = None,
                  start: float = math.pi / 2):
         if supply not in SUPPLIES:
@@ -99,22 +165,57 @@ class HobbyServoMG996R:
                              f"[rad], loop_gain > 0 [1/s], backlash >= 0 [rad]; found "
                              f"{frame_period}, {deadband}, {loop_gain}, {backlash}")
         line = SUPPLIES[supply]
+        self.supply = supply
         self.no_load_speed = float(line["no_load_speed"])
         self.stall_torque = float(line["stall_torque"])
+        if not (0.0 <= gear_friction < self.stall_torque and reflected_inertia >= 0.0):
+            raise ValueError(f"hobby servo needs 0 <= gear_friction < stall torque "
+                             f"{self.stall_torque:.3f} [N m] and reflected_inertia >= 0 "
+                             f"[kg m^2]; found {gear_friction}, {reflected_inertia}")
         self.frame_period = float(frame_period)
         self.deadband = float(deadband)
         self.loop_gain = float(loop_gain)
         self.backlash = float(backlash)
+        self.gear_friction = float(gear_friction)
+        self.reflected_inertia = float(reflected_inertia)
+        tau_s, w0 = self.stall_torque, self.no_load_speed
+        # The motor's line at the output, before the gears' friction (module notes 3).
+        self._tau_m = tau_s + self.gear_friction                 # [N m]
+        self._w_m = w0 * self._tau_m / tau_s                     # [rad/s]
+        self._slope = tau_s / w0                                 # [N m s/rad]
+        self.time_constant = self.reflected_inertia / self._slope   # [s]
+        self._h_max = min(MAX_SUBSTEP, 0.05 / self.loop_gain)
         self.angle_range = None if angle_range is None else tuple(float(v) for v in angle_range)
         self.start = float(start)
         self.name = (f"mg996r-hobby-{supply} ({1e3 * frame_period:g} ms frames, "
                      f"deadband {math.degrees(deadband):.2f} deg, "
-                     f"backlash {math.degrees(backlash):.2f} deg)")
+                     f"backlash {math.degrees(backlash):.2f} deg, "
+                     f"friction {gear_friction:g} N m, inertia {reflected_inertia:g} kg m^2)")
         self.limits = ActuatorLimits(name=self.name, max_speed=self.no_load_speed,
                                      max_torque=self.stall_torque)
         self._dt = None
-        self._e = 1.0
+        self._sub = (1, 0.0, 0.0)
         self.reset()
+
+    @classmethod
+    def from_parameters(cls, p: HobbyServoParameters,
+                        angle_range: tuple[float, float] | None = None,
+                        start: float = math.pi / 2) -> HobbyServoMG996R:
+        """The servo of parameter set ``p`` (a scenario's ``controller.servo``)."""
+        return cls(supply=p.supply, frame_period=p.frame_period, deadband=p.deadband,
+                   loop_gain=p.loop_gain, backlash=p.backlash,
+                   gear_friction=p.gear_friction, reflected_inertia=p.reflected_inertia,
+                   angle_range=angle_range, start=start)
+
+    def parameters(self) -> dict:
+        """The parameters as run, SI units in the keys (for the summary's link block)."""
+        return {"model": "mg996r", "supply": self.supply,
+                "no_load_speed_rad_s": self.no_load_speed,
+                "stall_torque_N_m": self.stall_torque,
+                "frame_period_s": self.frame_period, "deadband_rad": self.deadband,
+                "loop_gain_per_s": self.loop_gain, "backlash_rad": self.backlash,
+                "gear_friction_N_m": self.gear_friction,
+                "reflected_inertia_kg_m2": self.reflected_inertia}
 
     def reset(self, angle: float | None = None) -> None:
         """Link at rest at ``angle`` [rad] (default ``start``), target held there.
@@ -125,16 +226,29 @@ class HobbyServoMG996R:
         """
         self.angle = self.start if angle is None else float(angle)
         self.motor_angle = self.angle + 0.5 * self.backlash   # gear side, measured [rad]
+        self.motor_speed = 0.0          # gear speed at the output [rad/s]
         self.target = self.angle        # latched command [rad]
         self.speed = 0.0
         self.speed_limited = False
         self.at_stop = False
+        self.deadband_time = 0.0        # time of the last step with the motor off [s]
+        self.flank = -1 if self.backlash > 0.0 else 0   # -1 lower, +1 upper, 0 in play
         self._clock = 0.0               # time since reset [s]
         self._next_frame = 0.0          # the first step takes a pulse
 
     def speed_bounds(self, load_torque: float) -> tuple[float, float]:
-        """Slowest and fastest gear speed available under ``load_torque`` [rad/s]."""
-        return _speed_bounds(self, load_torque)
+        """Slowest and fastest steady gear speed at full duty under ``load_torque``
+        [rad/s] (the datasheet's line, as the reduced servo's)."""
+        return ServoMG996R.speed_bounds(self, load_torque)
+
+    def _substeps(self, dt: float) -> tuple[int, float, float]:
+        """(count, length [s], exp(-h / time constant)) of the sub-steps of ``dt``."""
+        if dt != self._dt:
+            n = max(1, math.ceil(dt / self._h_max - 1e-9))
+            h = dt / n
+            tc = self.time_constant
+            self._dt, self._sub = dt, (n, h, math.exp(-h / tc) if tc > 0.0 else 0.0)
+        return self._sub
 
     def step(self, angle_cmd: float, speed_cmd: float, load_torque: float,
              dt: float) -> tuple[float, float]:
@@ -144,7 +258,8 @@ class HobbyServoMG996R:
         -------
         angle, speed : float
             Link rotation [rad] and mean link speed over the step [rad/s];
-            ``speed_limited`` and ``at_stop`` are left as attributes.
+            ``speed_limited`` (full duty in some sub-step), ``at_stop``,
+            ``deadband_time`` [s] and ``flank`` are left as attributes.
         """
         if not (math.isfinite(angle_cmd) and math.isfinite(load_torque)):
             raise ValueError(f"{self.name}: commands must be finite; found angle "
@@ -155,27 +270,75 @@ class HobbyServoMG996R:
             while self._next_frame <= self._clock + 1e-6 * period:
                 self._next_frame += period
         self._clock += dt
-        if dt != self._dt:
-            self._dt, self._e = dt, math.exp(-self.loop_gain * dt)
-        err = self.target - self.motor_angle
-        demand = 0.0 if abs(err) <= 0.5 * self.deadband else (1.0 - self._e) * err / dt
-        lo, hi = self.speed_bounds(load_torque)
-        limited = not (lo <= demand <= hi)
-        mean = min(max(demand, lo), hi)
-        motor, _, at_stop = end_stop(self.motor_angle + mean * dt, mean, self.angle_range)
-        self.motor_angle = motor
-        link = self._link_in_play(motor, load_torque)
-        link, _, stop = end_stop(link, 0.0, self.angle_range)
+        n, h, decay = self._substeps(dt)
+        tc = self.time_constant
+        half_band = 0.5 * self.deadband
+        gain = self.loop_gain / self._w_m
+        tau_m, slope, fric = self._tau_m, self._slope, self.gear_friction
+        target, th, w = self.target, self.motor_angle, self.motor_speed
+        rng = self.angle_range
+        limited = stop = False
+        off_time = 0.0
+        for _ in range(n):
+            err = target - th
+            if -half_band <= err <= half_band:
+                u = 0.0
+                off_time += h
+            else:
+                u = gain * err
+                if u > 1.0:
+                    u, limited = 1.0, True
+                elif u < -1.0:
+                    u, limited = -1.0, True
+            drive = tau_m * u - load_torque      # torque on the gears but friction [N m]
+            if tc == 0.0:                        # quasi-static: force balance
+                if drive > fric:
+                    w = (drive - fric) / slope
+                elif drive < -fric:
+                    w = (drive + fric) / slope
+                else:
+                    w = 0.0
+                th += w * h
+            else:
+                if w == 0.0:
+                    if -fric <= drive <= fric:   # stiction holds the train
+                        continue
+                    s = 1.0 if drive > 0.0 else -1.0
+                else:
+                    s = 1.0 if w > 0.0 else -1.0
+                w_inf = (drive - s * fric) / slope
+                w_end = w_inf + (w - w_inf) * decay
+                if w_end * s < 0.0:              # friction stops it inside the sub-step
+                    r = w_inf / (w_inf - w)      # exp(-t0 / tc) at the stop
+                    th += w_inf * (-tc * math.log(r)) + (w - w_inf) * tc * (1.0 - r)
+                    w = 0.0
+                else:
+                    th += w_inf * h + (w - w_inf) * tc * (1.0 - decay)
+                    w = w_end
+            if rng is not None:
+                th, w, hit = end_stop(th, w, rng)
+                stop = stop or hit
+        self.motor_angle, self.motor_speed = th, w
+        link = self._link_in_play(th, load_torque)
+        link, _, hit = end_stop(link, 0.0, rng)
         speed = (link - self.angle) / dt
         self.angle, self.speed = link, speed
-        self.speed_limited, self.at_stop = limited, at_stop or stop
+        self.speed_limited, self.at_stop = limited, stop or hit
+        self.deadband_time = off_time
         return link, speed
 
     def _link_in_play(self, motor: float, load_torque: float) -> float:
-        """Link angle in the play around the gear angle ``motor`` [rad]."""
+        """Link angle in the play around the gear angle ``motor`` [rad]; sets ``flank``."""
         half = 0.5 * self.backlash
+        if half == 0.0:
+            self.flank = 0
+            return motor
         if load_torque > 0.0:        # the strut pushes the link down: lower flank
+            self.flank = -1
             return motor - half
         if load_torque < 0.0:
+            self.flank = 1
             return motor + half
-        return min(max(self.angle, motor - half), motor + half)   # play operator
+        link = min(max(self.angle, motor - half), motor + half)   # play operator
+        self.flank = -1 if link == motor - half else (1 if link == motor + half else 0)
+        return link

@@ -1,4 +1,4 @@
-"""The reduced MG996R hobby servo (the default link actuator).
+"""The reduced MG996R hobby servo (``controller.actuator: servo_ideal``, the default).
 
 Rate- and torque-limited first-order position servo on a DC-motor torque-speed
 line, no electrical or inertial state. Reference tracking and the step call:
@@ -20,6 +20,8 @@ MG996R_4V8 = {"no_load_speed": (math.pi / 3.0) / 0.17,   # 6.16 rad/s
 MG996R_6V = {"no_load_speed": (math.pi / 3.0) / 0.14,    # 7.48 rad/s
              "stall_torque": 11.0 * KGF_CM,               # 1.079 N m
              "voltage": 6.0}
+# The two supplies by the names a scenario gives them (``controller.servo.supply``).
+SUPPLIES = {"4.8V": MG996R_4V8, "6V": MG996R_6V}
 
 # Position-loop bandwidth of the reduced servo [rad/s] (6.4 Hz): a hobby servo's
 # small-signal position bandwidth is a few hertz; with speed feedforward it only

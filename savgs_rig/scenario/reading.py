@@ -30,7 +30,7 @@ from savgs_rig.yaml_input import parse_yaml as _parse_yaml
 MODELS = ("linear", "multibody")
 ROAD_TYPES = ("bump", "highway", "sine")
 CONTROLLER_TYPES = ("passive", "lqr", "lqr_filter_aware")
-ACTUATORS = ("ideal", "servo", "dc_thesis", "dc_datasheet", "mg996r")
+ACTUATORS = ("ideal", "servo_ideal", "dc_thesis", "dc_datasheet", "mg996r")
 DEFAULT_CONTROL_DT_S = 1e-3  # 1 kHz unless the scenario says otherwise
 MAX_NAME_CHARS = 120
 MAX_SEED = 2**63 - 1         # numpy's PCG64 takes any int; 63 bits are plenty
