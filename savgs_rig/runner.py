@@ -14,10 +14,11 @@ from dataclasses import dataclass
 
 from savgs_rig.control.design import DesignSpec, DriveSpec
 from savgs_rig.errors import RunError
+from savgs_rig.hardware.hobby_servo import HobbyServoParameters
 from savgs_rig.model import roads
 from savgs_rig.results import metrics
 from savgs_rig.results.summary import SUMMARY_SCHEMA, to_dict
-from savgs_rig.scenario import IGNORED_BY_DESIGN, Scenario
+from savgs_rig.scenario import IGNORED_BY_DESIGN, SERVO_FIELDS_USED, Scenario
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration
 
@@ -46,7 +47,18 @@ class Setup:
         lo, hi = (math.radians(v) for v in c.link_range_deg)
         return DriveSpec(link_range=(lo, hi), cutoff_hz=c.cutoff_hz, actuator=c.actuator,
                          command_speed_limit=c.command_speed_limit_rad_s,
-                         nominal_link=self.cfg.nominal_link)
+                         nominal_link=self.cfg.nominal_link,
+                         servo=servo_parameters(self.scenario))
+
+
+def servo_parameters(scn: Scenario) -> HobbyServoParameters:
+    """``controller.servo`` in SI units (``hardware.hobby_servo.HobbyServoParameters``)."""
+    s = scn.controller.servo
+    return HobbyServoParameters(
+        supply=s.supply, frame_period=1.0 / s.frame_rate_hz,
+        deadband=math.radians(s.deadband_us / s.pulse_us_per_deg),
+        loop_gain=s.loop_gain_per_s, backlash=math.radians(s.backlash_deg),
+        gear_friction=s.gear_friction_N_m, reflected_inertia=s.reflected_inertia_kg_m2)
 
 
 def design_spec(scn: Scenario) -> DesignSpec:
@@ -188,7 +200,11 @@ def applied_controller_settings(scn: Scenario) -> dict:
     """The controller fields the run applied: those its design ignores are left out
     (the scenario boundary refuses them when set), so none is recorded as applied."""
     c = scn.controller
-    return c.model_dump(exclude=set(IGNORED_BY_DESIGN.get(c.type, ())))
+    out = c.model_dump(exclude=set(IGNORED_BY_DESIGN.get(c.type, ())))
+    # controller.servo: only the fields the actuator used (none: no block).
+    used = SERVO_FIELDS_USED.get(c.actuator, ())
+    out["servo"] = {k: v for k, v in out["servo"].items() if k in used} or None
+    return out
 
 
 def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: float) -> dict:

@@ -7,8 +7,10 @@ controller (the runner builds it from the scenario: ``runner.design_spec``);
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
+
+from savgs_rig.hardware.hobby_servo import HobbyServoParameters
 
 if TYPE_CHECKING:
     from savgs_rig.model.linear_model import LinearModel
@@ -66,6 +68,9 @@ class DriveSpec:
     nominal_link : float
         Nominal link rotation [rad]: where the link starts, and the filter-aware
         law's reference alpha_0.
+    servo : HobbyServoParameters
+        The MG996R's parameters (``controller.servo``): all of them for ``mg996r``,
+        the supply for ``servo_ideal``; unused by the other actuators.
     """
 
     link_range: tuple[float, float]
@@ -73,6 +78,7 @@ class DriveSpec:
     actuator: str
     command_speed_limit: float | None
     nominal_link: float
+    servo: HobbyServoParameters = field(default_factory=HobbyServoParameters)
 
 
 def design_for(spec: DesignSpec, lm: LinearModel):

@@ -19,6 +19,8 @@ import numpy as np
 from savgs_rig.control.design import DriveSpec
 from savgs_rig.control.savgs_block import SavgsBlock
 from savgs_rig.errors import ControllerFault
+from savgs_rig.hardware.actuator_figures import actuator_figures
+from savgs_rig.hardware.hobby_servo import HobbyServoMG996R, HobbyServoParameters
 from savgs_rig.hardware.link_load import LinearModelTorque, link_stats
 from savgs_rig.vehicle import kinematics as kin
 
@@ -43,30 +45,42 @@ class IdealLink:
     def reset(self, angle: float) -> None:
         pass
 
+    def parameters(self) -> dict:
+        """The parameters as run (none of its own)."""
+        return {"model": "ideal"}
 
-def make_actuator(kind: str, start: float, link_range: tuple[float, float]):
+
+def make_actuator(kind: str, start: float, link_range: tuple[float, float],
+                  servo: HobbyServoParameters | None = None):
     """Link actuator by scenario name.
 
-    ``ideal`` (the filtered command, exactly), ``servo`` (reduced MG996R at 4.8 V,
-    the default), ``dc_thesis`` / ``dc_datasheet`` (the DC motor of Table 3.2 with
-    its speed loop, thesis or datasheet parameter set, driving the link directly),
-    ``mg996r`` (the hobby servo at 4.8 V as it is driven: 50 Hz position frames,
-    deadband, backlash; ``hardware.hobby_servo``; ignores the speed command).
+    ``ideal`` (the filtered command, exactly), ``servo_ideal`` (the reduced MG996R on
+    the torque-speed line of ``servo.supply``, the default), ``dc_thesis`` /
+    ``dc_datasheet`` (the DC motor of Table 3.2 with its speed loop, thesis or
+    datasheet parameter set, driving the link directly, its angle read by an
+    encoder), ``mg996r`` (the hobby servo as it is driven: 50 Hz position frames,
+    deadband, backlash, gear friction, rotor inertia, all from ``servo``;
+    ``hardware.hobby_servo``; ignores the speed command). ``servo`` defaults to
+    :class:`~savgs_rig.hardware.hobby_servo.HobbyServoParameters` ().
     """
     if kind == "ideal":
         return IdealLink()
     from savgs_rig.hardware import actuators
 
-    if kind == "servo":
-        return actuators.ServoMG996R(angle_range=link_range, start=start)
+    servo = HobbyServoParameters() if servo is None else servo
+    if kind == "servo_ideal":
+        line = actuators.SERVO_SUPPLIES[servo.supply]
+        return actuators.ServoMG996R(no_load_speed=line["no_load_speed"],
+                                     stall_torque=line["stall_torque"],
+                                     angle_range=link_range, start=start,
+                                     name=f"mg996r-{servo.supply}")
     if kind in ("dc_thesis", "dc_datasheet"):
         params = actuators.DC_MOTORS[kind.removeprefix("dc_")]
-        return actuators.DcMotorServo(params, angle_range=link_range, start=start)
+        return actuators.DcMotorServo(params, angle_range=link_range, start=start,
+                                      encoder_counts=actuators.DC_ENCODER_COUNTS)
     if kind == "mg996r":
-        from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
-
-        return HobbyServoMG996R(angle_range=link_range, start=start)
-    raise ValueError(f"unknown actuator {kind!r}; valid: ideal, servo, dc_thesis, "
+        return HobbyServoMG996R.from_parameters(servo, angle_range=link_range, start=start)
+    raise ValueError(f"unknown actuator {kind!r}; valid: ideal, servo_ideal, dc_thesis, "
                      f"dc_datasheet, mg996r")
 
 
@@ -100,7 +114,7 @@ class LinkDrive:
         self.gamma_table = kin.gamma_table(cfg)
         self._gamma_at = self.gamma_table.at
         lo, hi = (float(v) for v in spec.link_range)
-        self.actuator = make_actuator(spec.actuator, self.start, (lo, hi))
+        self.actuator = make_actuator(spec.actuator, self.start, (lo, hi), spec.servo)
         limits = getattr(self.actuator, "limits", None)
         # A real actuator's no-load speed caps the link speed command; the ideal one
         # follows any command (its limits are only checked, not enforced); the
@@ -121,6 +135,17 @@ class LinkDrive:
         self._lo, self._hi = lo, hi
         self._filter_aware = self.kind == "filter_aware"
         self._rows: list[tuple] = []
+        # What the actuator reports of each step beyond its angle: (time with the
+        # motor off [s], flank in the play, supply limited) (actuator_figures).
+        act = self.actuator
+        self._hobby = isinstance(act, HobbyServoMG996R)
+        self._dc = hasattr(act, "saturated")
+        if self._hobby:
+            self._extra = lambda: (act.deadband_time, act.flank, False)
+        elif self._dc:
+            self._extra = lambda: (0.0, 0, act.saturated)
+        else:
+            self._extra = lambda: (0.0, 0, False)
 
     @property
     def link_angle(self) -> float:
@@ -166,14 +191,16 @@ class LinkDrive:
         self._angle, self._speed = angle, speed
         self._u = u = self._gamma_at(angle) * speed
         self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop,
-                           out.speed_limited, out.range_clamped))
+                           out.speed_limited, out.range_clamped, out.alpha, *self._extra()))
         return u
 
     def arrays(self) -> dict[str, np.ndarray]:
         a = np.array(self._rows, dtype=float)
         return {"u_star": a[:, 0], "link_angle_cmd": a[:, 1], "link_angle": a[:, 2],
                 "link_speed": a[:, 3], "link_torque": a[:, 4], "at_stop": a[:, 5],
-                "speed_limited": a[:, 6], "range_clamped": a[:, 7]}
+                "speed_limited": a[:, 6], "range_clamped": a[:, 7],
+                "link_angle_ref": a[:, 8], "deadband_time": a[:, 9], "flank": a[:, 10],
+                "supply_limited": a[:, 11]}
 
     def saturation_times(self) -> dict[str, float]:
         """Time the SAVGS block spent at each of its limits [s]: the link's end stop,
@@ -182,6 +209,20 @@ class LinkDrive:
         return {"time_at_link_stop_s": float(np.sum(a["at_stop"]) * self.dt),
                 "time_at_command_speed_limit_s": float(np.sum(a["speed_limited"]) * self.dt),
                 "time_at_range_clamp_s": float(np.sum(a["range_clamped"]) * self.dt)}
+
+    def actuator_figures(self) -> dict:
+        """The actuator's own figures (``hardware.actuator_figures``): tracking error
+        of the link angle the actuator reached against the block's command alpha,
+        time in the deadband, backlash reversals and time in the play (hobby servo),
+        time at the supply limit (DC motor), its parameters as run."""
+        a = self.arrays()
+        act = self.actuator
+        backlash = self._hobby and act.backlash > 0.0
+        return actuator_figures(
+            a["link_angle_ref"], a["link_angle"], self.dt, parameters=act.parameters(),
+            deadband_time=a["deadband_time"] if self._hobby else None,
+            flank=a["flank"] if backlash else None,
+            supply_limited=a["supply_limited"] if self._dc else None).to_dict()
 
     def fill(self, trace, u, index=None) -> None:
         """Put the drive's signals into ``trace``; ``index`` maps samples to control steps."""
@@ -203,5 +244,6 @@ class LinkDrive:
                            link_range=self.link_range)
         stats.update(self.saturation_times())
         stats["actuator"] = getattr(self.actuator, "name", "ideal")
+        stats.update(self.actuator_figures())
         return {"link": stats, "controller_gain": self.K.tolist(),
                 "controller_kind": self.kind}

@@ -18,6 +18,7 @@ from savgs_rig.hardware.actuator_common import KGF_CM, ActuatorLimits
 from savgs_rig.hardware.dc_motor import (
     DATASHEET_DC_MOTOR,
     DATASHEET_SPEED_LOOP,
+    DC_ENCODER_COUNTS,
     DC_MOTORS,
     SPEED_LOOPS,
     THESIS_DC_MOTOR,
@@ -35,13 +36,14 @@ from savgs_rig.hardware.servo import (
     MG996R_POSITION_BANDWIDTH,
     ServoMG996R,
 )
+from savgs_rig.hardware.servo import SUPPLIES as SERVO_SUPPLIES
 
 __all__ = [
-    "DATASHEET_DC_MOTOR", "DATASHEET_SPEED_LOOP", "DC_MOTORS", "KGF_CM", "MG996R_4V8",
-    "MG996R_6V", "MG996R_POSITION_BANDWIDTH", "SPEED_LOOPS", "THESIS_DC_MOTOR",
-    "THESIS_SPEED_LOOP", "ActuatorLimits", "DcMotorParameters", "DcMotorServo",
-    "ServoMG996R", "SpeedLoopGain", "benchmark_steps", "design_speed_loop", "speed_loop",
-    "speed_loop_metrics",
+    "DATASHEET_DC_MOTOR", "DATASHEET_SPEED_LOOP", "DC_ENCODER_COUNTS", "DC_MOTORS",
+    "KGF_CM", "MG996R_4V8", "MG996R_6V", "MG996R_POSITION_BANDWIDTH", "SERVO_SUPPLIES",
+    "SPEED_LOOPS", "THESIS_DC_MOTOR", "THESIS_SPEED_LOOP", "ActuatorLimits",
+    "DcMotorParameters", "DcMotorServo", "ServoMG996R", "SpeedLoopGain", "benchmark_steps",
+    "design_speed_loop", "speed_loop", "speed_loop_metrics",
 ]
 
 

@@ -112,6 +112,12 @@ DATASHEET_DC_MOTOR = DcMotorParameters(
 
 DC_MOTORS = {"thesis": THESIS_DC_MOTOR, "datasheet": DATASHEET_DC_MOTOR}
 
+# Assumption: an incremental encoder of 512 lines on the motor shaft, decoded in
+# quadrature (x 4): 2048 counts per motor turn (the thesis names no sensor; 512 lines
+# is a common option on FAULHABER 2657 motors' encoders). At N = 1 one count is
+# 2 pi / 2048 = 3.07e-3 rad = 0.176 deg of link.
+DC_ENCODER_COUNTS = 512 * 4
+
 
 @dataclass(frozen=True)
 class SpeedLoopGain:
@@ -263,6 +269,9 @@ class DcMotorServo:
         Outer position loop omega_p [rad/s] (0: follow ``speed_cmd`` only).
     load_inertia : float
         Link-side inertia added to the rotor, reflected as J_load / N^2 [kg m^2].
+    encoder_counts : int or None
+        Counts per motor turn of the encoder the outer position loop reads the angle
+        from (``DC_ENCODER_COUNTS`` for a scenario's ``dc_*``); None: the exact angle.
     angle_range : (float, float) or None
         Link end stops [rad]: the angle is held there and an outward speed zeroed.
     start : float
@@ -277,14 +286,26 @@ class DcMotorServo:
     trajectory, |V_eq| + sum_k |beta_k| (the modal amplitudes of V, each decaying),
     stays within v_max; otherwise the step is split into sub-steps of at most
     0.2 / |lambda|_max, each in the regime its start is in.
+
+    Feedback. The outer position loop reads the link angle from the encoder,
+    quantised to the nearest count (2 pi / (encoder_counts N) at the link), once per
+    control step. The inner speed loop's current and speed feedback stay continuous:
+    the thesis's K_dc is a continuous-time law closing at 2.8e4 rad/s, which no
+    encoder speed estimate at a control rate of 1 kHz could close (an analogue
+    speed loop, or a tachometer, is what it stands for).
     """
 
     def __init__(self, params: DcMotorParameters, gear_ratio: float = 1.0,
                  gain: SpeedLoopGain | None = None, position_bandwidth: float = 100.0,
-                 load_inertia: float = 0.0, angle_range: tuple[float, float] | None = None,
+                 load_inertia: float = 0.0, encoder_counts: int | None = None,
+                 angle_range: tuple[float, float] | None = None,
                  start: float = math.pi / 2):
         if not gear_ratio > 0.0:
             raise ValueError(f"gear_ratio must be > 0; found {gear_ratio}")
+        if encoder_counts is not None and not (isinstance(encoder_counts, int)
+                                               and encoder_counts > 0):
+            raise ValueError(f"encoder_counts must be a positive int or None; found "
+                             f"{encoder_counts!r}")
         if not position_bandwidth >= 0.0:
             raise ValueError(f"position_bandwidth must be >= 0 [rad/s]; found "
                              f"{position_bandwidth}")
@@ -292,6 +313,10 @@ class DcMotorServo:
         self.gain = SPEED_LOOPS[params.name] if gain is None else gain
         self.gear_ratio = float(gear_ratio)
         self.position_bandwidth = float(position_bandwidth)
+        self.encoder_counts = encoder_counts
+        # One encoder count at the link [rad] (0: the exact angle).
+        self.angle_quantum = 0.0 if encoder_counts is None else \
+            2.0 * math.pi / (encoder_counts * self.gear_ratio)
         self.angle_range = None if angle_range is None else tuple(float(v) for v in angle_range)
         self.name = f"dc-motor-{params.name}"
         self.start = float(start)
@@ -346,6 +371,21 @@ class DcMotorServo:
     def speed(self) -> float:
         """Link speed w / N [rad/s]."""
         return self.motor_speed / self.gear_ratio
+
+    def measured_angle(self) -> float:
+        """The link angle as the encoder reads it [rad]: the nearest count."""
+        q = self.angle_quantum
+        return self.angle if q == 0.0 else q * math.floor(self.angle / q + 0.5)
+
+    def parameters(self) -> dict:
+        """The parameters as run, SI units in the keys (for the summary's link block)."""
+        p = self.params
+        return {"model": f"dc_{p.name}", "source": p.source, "J_kg_m2": p.J,
+                "b_N_m_s": p.b, "k_e_V_s_rad": p.k_e, "k_t_N_m_A": p.k_t, "r_ohm": p.r,
+                "L_H": p.L, "supply_V": p.v_max, "gear_ratio": self.gear_ratio,
+                "speed_loop_K": list(self.gain.K), "speed_loop_n_bar": self.gain.n_bar,
+                "position_bandwidth_rad_s": self.position_bandwidth,
+                "encoder_counts_per_rev": self.encoder_counts}
 
     def _matrices(self, dt: float):
         m = self._cache.get(dt)
@@ -441,7 +481,7 @@ class DcMotorServo:
                              f"{angle_cmd}, speed {speed_cmd}, load torque {load_torque}")
         full, sub_cl, sub_ol, n_sub, e = self._matrices(dt)
         n = self.gear_ratio
-        w_ref = n * ((1.0 - e) * (angle_cmd - self.angle) / dt + e * speed_cmd)
+        w_ref = n * ((1.0 - e) * (angle_cmd - self.measured_angle()) / dt + e * speed_cmd)
         t_m = load_torque / n
         i, w, th = self.current, self.motor_speed, self.angle
         k1, k2 = self.gain.K

@@ -91,6 +91,12 @@ class ServoMG996R:
         self.speed_limited = False
         self.at_stop = False
 
+    def parameters(self) -> dict:
+        """The parameters as run, SI units in the keys (for the summary's link block)."""
+        return {"model": "servo_ideal", "no_load_speed_rad_s": self.no_load_speed,
+                "stall_torque_N_m": self.stall_torque,
+                "position_bandwidth_rad_s": self.position_bandwidth}
+
     def speed_bounds(self, load_torque: float) -> tuple[float, float]:
         """Slowest and fastest link speed available under ``load_torque`` [rad/s]."""
         w0 = self.no_load_speed

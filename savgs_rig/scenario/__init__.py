@@ -39,6 +39,7 @@ from savgs_rig.scenario.models import (
     FrictionSpec,
     HighwayRoad,
     Scenario,
+    ServoSpec,
     SineRoad,
     VehicleOverrides,
     Weights,
@@ -64,14 +65,16 @@ from savgs_rig.scenario.reading import (
     parse_yaml,
     read_scenario_text,
 )
-from savgs_rig.scenario.rules import IGNORED_BY_DESIGN
+from savgs_rig.scenario.rules import IGNORED_BY_DESIGN, SERVO_FIELDS_USED
 
 __all__ = [
     "ACTUATORS", "CONFIGURATION_CHOICES", "CONTROLLER_TYPES", "DEFAULT_CONTROL_DT_S",
-    "IGNORED_BY_DESIGN", "LINEAR_MAX_TIMESTEP_S", "MAX_FILE_BYTES", "MAX_NAME_CHARS",
+    "IGNORED_BY_DESIGN", "SERVO_FIELDS_USED", "LINEAR_MAX_TIMESTEP_S", "MAX_FILE_BYTES",
+    "MAX_NAME_CHARS",
     "MAX_SEED", "MAX_SOURCE_CHARS", "MAX_YAML_DEPTH", "MAX_YAML_NODES", "MEMORY_CAP_BYTES",
     "MODELS", "MULTIBODY_SAMPLE_DT_S", "MULTIBODY_TIMESTEP_S", "QUOTE_CHARS", "ROAD_TYPES",
-    "BumpRoad", "ControllerSpec", "HighwayRoad", "Scenario", "ScenarioError", "SineRoad",
+    "BumpRoad", "ControllerSpec", "HighwayRoad", "Scenario", "ScenarioError", "ServoSpec",
+    "SineRoad",
     "FrictionSpec", "VehicleOverrides", "Weights", "apply_overrides", "load_scenario",
     "memory_breakdown",
     "memory_estimate_bytes", "parse_yaml", "read_scenario_text", "validate_scenario",

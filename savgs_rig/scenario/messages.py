@@ -46,7 +46,9 @@ def _format_error(err: dict) -> str:
     path = _loc_path(loc)
     typ = err["type"]
     key = tuple(p for p in loc if p not in ROAD_TYPES)
-    if typ in ("literal_error", "union_tag_invalid", "union_tag_not_found") or key in _CHOICES:
+    renamed = key == ("controller", "actuator") and typ == "value_error"  # servo -> servo_ideal
+    if typ in ("literal_error", "union_tag_invalid", "union_tag_not_found") or \
+            (key in _CHOICES and not renamed):
         if typ == "union_tag_not_found":
             return f"{path}.type: missing; valid: {', '.join(ROAD_TYPES)}"
         choices = _CHOICES.get(key) or _CHOICES.get(key + ("type",))

@@ -16,6 +16,8 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from savgs_rig.errors import VehicleFileError
+from savgs_rig.hardware import hobby_servo as hs
+from savgs_rig.hardware.servo import SUPPLIES as SERVO_SUPPLIES
 from savgs_rig.scenario.reading import DEFAULT_CONTROL_DT_S, MAX_NAME_CHARS, MAX_SEED
 from savgs_rig.scenario.rules import check_scenario
 from savgs_rig.vehicle.configuration import CONFIGURATIONS, SHIPPED, Configuration
@@ -137,6 +139,39 @@ class Weights(_Strict):
     r3: float = Field(ge=0)
 
 
+class ServoSpec(_Strict):
+    """The MG996R's parameters (``controller.servo``; ``hardware.hobby_servo``).
+
+    ``mg996r`` uses every field; ``servo_ideal`` only ``supply`` (its torque-speed
+    line); the others refuse a set field (``rules``). Defaults and sources:
+    ``hardware.hobby_servo`` (SPEC section 10 or stated assumptions). Bounds keep a
+    hobby servo: frames 1-1000 Hz (analog 50 Hz, digital up to a few hundred), a
+    deadband up to 100 us, 2-50 us of pulse per degree (500-2500 us spans
+    40-1000 deg ... 180 deg at 11.1), backlash up to 10 deg, gear friction below the
+    supply's stall torque.
+    """
+
+    supply: Literal["4.8V", "6V"] = "4.8V"
+    frame_rate_hz: float = Field(1.0 / hs.MG996R_FRAME_PERIOD, ge=1.0, le=1000.0)
+    deadband_us: float = Field(hs.MG996R_DEADBAND_PULSE * 1e6, ge=0, le=100.0)
+    pulse_us_per_deg: float = Field(hs.MG996R_PULSE_PER_RAD * 1e6 * math.pi / 180.0,
+                                    ge=2.0, le=50.0)
+    backlash_deg: float = Field(math.degrees(hs.MG996R_BACKLASH), ge=0, le=10.0)
+    loop_gain_per_s: float = Field(hs.MG996R_LOOP_GAIN, gt=0, le=1e4)
+    gear_friction_N_m: float = Field(hs.MG996R_GEAR_FRICTION, ge=0)
+    reflected_inertia_kg_m2: float = Field(hs.MG996R_REFLECTED_INERTIA, ge=0, le=0.1)
+
+    @model_validator(mode="after")
+    def _friction_below_stall(self):
+        stall = SERVO_SUPPLIES[self.supply]["stall_torque"]
+        if not self.gear_friction_N_m < stall:
+            raise ValueError(
+                f"controller.servo.gear_friction_N_m: {self.gear_friction_N_m:g} N m is not "
+                f"below the {self.supply} stall torque {stall:.3f} N m (the servo could "
+                f"not move)")
+        return self
+
+
 class ControllerSpec(_Strict):
     type: Literal["passive", "lqr", "lqr_filter_aware"] = "passive"
     weights: Weights = Weights(r1=1.0, r2=1.0, r3=1.0)
@@ -152,11 +187,23 @@ class ControllerSpec(_Strict):
     cutoff_hz: float = Field(0.7, gt=0)
     # Link rotation from its minimal state [deg]; must contain the nominal angle.
     link_range_deg: tuple[float, float] = (20.0, 160.0)
-    actuator: Literal["ideal", "servo", "dc_thesis", "dc_datasheet", "mg996r"] = "servo"
+    # "servo" was renamed "servo_ideal" (refused with a message naming the new names).
+    actuator: Literal["ideal", "servo_ideal", "dc_thesis", "dc_datasheet",
+                      "mg996r"] = "servo_ideal"
+    # The MG996R's parameters: mg996r uses them all, servo_ideal only the supply.
+    servo: ServoSpec = ServoSpec()
     control_dt_s: float | None = Field(None, gt=0)
     # Limit on the SAVGS block's link speed command [rad/s]; None: the actuator's
     # no-load speed (no limit for the ideal actuator).
     command_speed_limit_rad_s: float | None = Field(None, gt=0)
+
+    @field_validator("actuator", mode="before")
+    @classmethod
+    def _renamed(cls, v):
+        if v == "servo":
+            raise ValueError("'servo' was renamed 'servo_ideal' (the idealised MG996R); "
+                             "'mg996r' is the realistic hobby servo")
+        return v
 
     @field_validator("link_range_deg", mode="before")
     @classmethod

@@ -29,6 +29,13 @@ IGNORED_BY_DESIGN = {
     "lqr_filter_aware": ("regularisation",),
 }
 
+# The fields of controller.servo each actuator uses (the others refuse a set one).
+SERVO_FIELDS_USED = {
+    "servo_ideal": ("supply",),
+    "mg996r": ("supply", "frame_rate_hz", "deadband_us", "pulse_us_per_deg", "backlash_deg",
+               "loop_gain_per_s", "gear_friction_N_m", "reflected_inertia_kg_m2"),
+}
+
 
 def _whole_multiple(big: float, small: float) -> tuple[bool, float]:
     ratio = big / small
@@ -107,6 +114,8 @@ def _check_controller(scn: Any, nominal_link_deg: float) -> None:
         if fld in c.model_fields_set and getattr(c, fld) is not None:
             raise ValueError(f"controller.{fld}: not used by controller type {c.type!r}; "
                              f"remove it (it would be recorded but not applied)")
+    if c.type != "passive":   # a passive run records no controller settings at all
+        _check_servo(c)
     if scn.model == "multibody" and c.type == "passive" and \
             "k_eq_form" in scn.model_fields_set:
         raise ValueError("k_eq_form: not used by a passive multibody run (the rig has the "
@@ -123,3 +132,13 @@ def _check_controller(scn: Any, nominal_link_deg: float) -> None:
             f"timestep_s: {scn.duration_s / dt:.3g} steps over duration_s {dur:g} need an "
             f"estimated {est:.3g} bytes ({est / 2**30:.3g} GiB) of per-step arrays, more "
             f"than the {MEMORY_CAP_BYTES / 2**30:g} GiB cap")
+
+
+def _check_servo(c: Any) -> None:
+    """controller.servo's set fields against what the actuator (and design) uses."""
+    used = SERVO_FIELDS_USED.get(c.actuator, ())
+    for fld in sorted(c.servo.model_fields_set):
+        if fld not in used:
+            only = f" (it uses only {', '.join(used)})" if used else ""
+            raise ValueError(f"controller.servo.{fld}: not used by actuator {c.actuator!r}"
+                             f"{only}; remove it (it would be recorded but not applied)")

@@ -160,6 +160,7 @@ class RigController:
         # Time at the block's limits: a design that leans on the link speed command's
         # cap is not represented by the linearised loop.
         stats.update(self.drive.saturation_times())
+        stats.update(self.drive.actuator_figures())
         stats["actuator_model_torque_peak_N_m"] = float(np.max(np.abs(a["link_torque"])))
         trace.diagnostics["link"] = stats
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
