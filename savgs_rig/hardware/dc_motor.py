@@ -303,6 +303,7 @@ class DcMotorServo:
         if not gear_ratio > 0.0:
             raise ValueError(f"gear_ratio must be > 0; found {gear_ratio}")
         if encoder_counts is not None and not (isinstance(encoder_counts, int)
+                                               and not isinstance(encoder_counts, bool)
                                                and encoder_counts > 0):
             raise ValueError(f"encoder_counts must be a positive int or None; found "
                              f"{encoder_counts!r}")
