@@ -48,7 +48,8 @@ class Setup:
         return DriveSpec(link_range=(lo, hi), cutoff_hz=c.cutoff_hz, actuator=c.actuator,
                          command_speed_limit=c.command_speed_limit_rad_s,
                          nominal_link=self.cfg.nominal_link,
-                         servo=servo_parameters(self.scenario))
+                         servo=servo_parameters(self.scenario),
+                         encoder_counts=c.dc_encoder_counts_per_rev)
 
 
 def servo_parameters(scn: Scenario) -> HobbyServoParameters:
@@ -204,6 +205,8 @@ def applied_controller_settings(scn: Scenario) -> dict:
     # controller.servo: only the fields the actuator used (none: no block).
     used = SERVO_FIELDS_USED.get(c.actuator, ())
     out["servo"] = {k: v for k, v in out["servo"].items() if k in used} or None
+    if not c.actuator.startswith("dc_"):
+        del out["dc_encoder_counts_per_rev"]
     return out
 
 

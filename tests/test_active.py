@@ -233,9 +233,11 @@ def test_dc_motor_variants_drive_the_rig(actuator, ideal_link_run):
     # far faster than the 0.7 Hz block and its no-load speed (90 / 620 rad/s) never
     # limits the command here, so the comfort result is the ideal actuator's to
     # 1 point (the proportional speed loop droops under the 0.03 N m preload, leaving
-    # the link ~0.5 deg off its command, which the LQR then corrects).
+    # the link ~0.5 deg off its command, which the LQR then corrects). With the exact
+    # angle: the encoder's quantisation costs more (tests/test_dc_encoder.py).
     ideal, _ = ideal_link_run
-    scn, _, _ = load_scenario(SHIPPED["C1"], ["model=multibody", f"controller.actuator={actuator}"])
+    scn, _, _ = load_scenario(SHIPPED["C1"], ["model=multibody", f"controller.actuator={actuator}",
+                                              "controller.dc_encoder_counts_per_rev=null"])
     setup, tr, _ = runner.execute(scn)
     s = runner.summarise(setup, tr, scenario_path="x", total_wall_s=0.0)
     link = s["link"]

@@ -96,3 +96,31 @@ def test_supply_limit_holds_the_terminal_voltage_at_12_v():
     m2 = DcMotorServo(DATASHEET_DC_MOTOR, position_bandwidth=0.0)
     m2.step(math.pi / 2, 20.0, 0.0, 1e-5)
     assert m2.saturated and m2.voltage == pytest.approx(12.0, abs=1e-12)
+
+
+def _bump_body_acc(*overrides):
+    from pathlib import Path
+
+    from savgs_rig import runner
+    from savgs_rig.scenario import load_scenario
+
+    f = Path(__file__).resolve().parents[1] / "scenarios" / "bump-c1.yaml"
+    scn, _, _ = load_scenario(f, ["model=linear", *overrides])
+    _, tr, _ = runner.execute(scn)
+    return float(np.sqrt(np.mean(tr.body_acc**2)))
+
+
+def test_the_encoders_quantisation_costs_comfort_on_the_direct_drive():
+    # N = 1: one count of 2048 is 0.18 deg of link, and the 100 rad/s position loop
+    # chatters between counts. Measured on the shipped C1 bump (linear model): +4.5 %
+    # improvement over passive with the exact angle, -3.1 % with 2048 counts, +4.3 %
+    # with 16384. The test holds the cause, not the numbers: 2048 counts cost more than
+    # 5 % of passive's rms, 8x finer counts come back within 1 %.
+    passive = _bump_body_acc("controller.type=passive")
+    exact = _bump_body_acc("controller.actuator=dc_thesis",
+                           "controller.dc_encoder_counts_per_rev=null")
+    coarse = _bump_body_acc("controller.actuator=dc_thesis")
+    fine = _bump_body_acc("controller.actuator=dc_thesis",
+                          "controller.dc_encoder_counts_per_rev=16384")
+    assert coarse - exact > 0.05 * passive
+    assert abs(fine - exact) < 0.01 * passive

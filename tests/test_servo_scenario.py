@@ -9,7 +9,6 @@ assumptions (``hardware.hobby_servo``).
 from __future__ import annotations
 
 import math
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +20,7 @@ from savgs_rig.control.link_drive import make_actuator
 from savgs_rig.hardware.actuator_common import KGF_CM
 from savgs_rig.hardware.actuator_figures import actuator_figures, backlash_reversals
 from savgs_rig.hardware.hobby_servo import HobbyServoMG996R, HobbyServoParameters
-from savgs_rig.scenario import ScenarioError, load_scenario, validate_scenario
+from savgs_rig.scenario import ScenarioError, validate_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 RANGE = (math.radians(20.0), math.radians(160.0))
@@ -135,6 +134,15 @@ def test_controller_settings_record_the_servo_block_only_as_used(actuator, recor
     settings = runner.applied_controller_settings(_scn(actuator=actuator))
     assert settings["servo"] == recorded
     assert settings["actuator"] == actuator
+    # The DC motor's encoder likewise (dc_* only).
+    assert ("dc_encoder_counts_per_rev" in settings) is actuator.startswith("dc_")
+
+
+@pytest.mark.parametrize("actuator", ["mg996r", "servo_ideal", "ideal"])
+def test_dc_encoder_is_refused_on_other_actuators(actuator):
+    msg = _error(actuator=actuator, dc_encoder_counts_per_rev=1024)
+    assert "controller.dc_encoder_counts_per_rev: not used by actuator" in msg
+    assert _scn(actuator="dc_thesis", dc_encoder_counts_per_rev=1024)
 
 
 def test_backlash_reversals_count_flank_changes_through_the_play():
@@ -163,7 +171,8 @@ def test_actuator_figures_closed_forms():
 def _summary(tmp_path, *sets):
     out = tmp_path / "out"
     code = main(["run", str(ROOT / "scenarios" / "bump-c1.yaml"), "--out", str(out),
-                 "--no-record", "--set", "model=linear", "--set", "duration_s=2.0", "--set", "road.start_periods=0",
+                 "--no-record", "--set", "model=linear", "--set", "duration_s=2.0",
+                 "--set", "road.start_periods=0",
                  *[a for s in sets for a in ("--set", s)]])
     assert code == 0
     import json

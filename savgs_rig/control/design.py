@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from savgs_rig.hardware.dc_motor import DC_ENCODER_COUNTS
 from savgs_rig.hardware.hobby_servo import HobbyServoParameters
 
 if TYPE_CHECKING:
@@ -71,6 +72,9 @@ class DriveSpec:
     servo : HobbyServoParameters
         The MG996R's parameters (``controller.servo``): all of them for ``mg996r``,
         the supply for ``servo_ideal``; unused by the other actuators.
+    encoder_counts : int or None
+        Counts per motor turn of the DC motor's encoder (``dc_*`` only); None: the
+        exact angle.
     """
 
     link_range: tuple[float, float]
@@ -79,6 +83,7 @@ class DriveSpec:
     command_speed_limit: float | None
     nominal_link: float
     servo: HobbyServoParameters = field(default_factory=HobbyServoParameters)
+    encoder_counts: int | None = DC_ENCODER_COUNTS
 
 
 def design_for(spec: DesignSpec, lm: LinearModel):

@@ -20,6 +20,7 @@ from savgs_rig.control.design import DriveSpec
 from savgs_rig.control.savgs_block import SavgsBlock
 from savgs_rig.errors import ControllerFault
 from savgs_rig.hardware.actuator_figures import actuator_figures
+from savgs_rig.hardware.dc_motor import DC_ENCODER_COUNTS
 from savgs_rig.hardware.hobby_servo import HobbyServoMG996R, HobbyServoParameters
 from savgs_rig.hardware.link_load import LinearModelTorque, link_stats
 from savgs_rig.vehicle import kinematics as kin
@@ -51,7 +52,8 @@ class IdealLink:
 
 
 def make_actuator(kind: str, start: float, link_range: tuple[float, float],
-                  servo: HobbyServoParameters | None = None):
+                  servo: HobbyServoParameters | None = None,
+                  encoder_counts: int | None = DC_ENCODER_COUNTS):
     """Link actuator by scenario name.
 
     ``ideal`` (the filtered command, exactly), ``servo_ideal`` (the reduced MG996R on
@@ -61,7 +63,9 @@ def make_actuator(kind: str, start: float, link_range: tuple[float, float],
     encoder), ``mg996r`` (the hobby servo as it is driven: 50 Hz position frames,
     deadband, backlash, gear friction, rotor inertia, all from ``servo``;
     ``hardware.hobby_servo``; ignores the speed command). ``servo`` defaults to
-    :class:`~savgs_rig.hardware.hobby_servo.HobbyServoParameters` ().
+    :class:`~savgs_rig.hardware.hobby_servo.HobbyServoParameters` (); ``encoder_counts``
+    (the DC motor's, counts per motor turn; None: the exact angle) to
+    ``dc_motor.DC_ENCODER_COUNTS``.
     """
     if kind == "ideal":
         return IdealLink()
@@ -77,7 +81,7 @@ def make_actuator(kind: str, start: float, link_range: tuple[float, float],
     if kind in ("dc_thesis", "dc_datasheet"):
         params = actuators.DC_MOTORS[kind.removeprefix("dc_")]
         return actuators.DcMotorServo(params, angle_range=link_range, start=start,
-                                      encoder_counts=actuators.DC_ENCODER_COUNTS)
+                                      encoder_counts=encoder_counts)
     if kind == "mg996r":
         return HobbyServoMG996R.from_parameters(servo, angle_range=link_range, start=start)
     raise ValueError(f"unknown actuator {kind!r}; valid: ideal, servo_ideal, dc_thesis, "
@@ -114,7 +118,8 @@ class LinkDrive:
         self.gamma_table = kin.gamma_table(cfg)
         self._gamma_at = self.gamma_table.at
         lo, hi = (float(v) for v in spec.link_range)
-        self.actuator = make_actuator(spec.actuator, self.start, (lo, hi), spec.servo)
+        self.actuator = make_actuator(spec.actuator, self.start, (lo, hi), spec.servo,
+                                      spec.encoder_counts)
         limits = getattr(self.actuator, "limits", None)
         # A real actuator's no-load speed caps the link speed command; the ideal one
         # follows any command (its limits are only checked, not enforced); the

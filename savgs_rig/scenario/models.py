@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator,
 
 from savgs_rig.errors import VehicleFileError
 from savgs_rig.hardware import hobby_servo as hs
+from savgs_rig.hardware.dc_motor import DC_ENCODER_COUNTS
 from savgs_rig.hardware.servo import SUPPLIES as SERVO_SUPPLIES
 from savgs_rig.scenario.reading import DEFAULT_CONTROL_DT_S, MAX_NAME_CHARS, MAX_SEED
 from savgs_rig.scenario.rules import check_scenario
@@ -192,6 +193,9 @@ class ControllerSpec(_Strict):
                       "mg996r"] = "servo_ideal"
     # The MG996R's parameters: mg996r uses them all, servo_ideal only the supply.
     servo: ServoSpec = ServoSpec()
+    # dc_* only: counts per motor turn of the encoder the DC motor's position loop
+    # reads (hardware.dc_motor.DC_ENCODER_COUNTS, an assumption); null: the exact angle.
+    dc_encoder_counts_per_rev: int | None = Field(DC_ENCODER_COUNTS, gt=0, le=2**24)
     control_dt_s: float | None = Field(None, gt=0)
     # Limit on the SAVGS block's link speed command [rad/s]; None: the actuator's
     # no-load speed (no limit for the ideal actuator).

@@ -135,7 +135,12 @@ def _check_controller(scn: Any, nominal_link_deg: float) -> None:
 
 
 def _check_servo(c: Any) -> None:
-    """controller.servo's set fields against what the actuator (and design) uses."""
+    """controller.servo's and the DC encoder's set fields against the actuator."""
+    if "dc_encoder_counts_per_rev" in c.model_fields_set and \
+            not c.actuator.startswith("dc_"):
+        raise ValueError(f"controller.dc_encoder_counts_per_rev: not used by actuator "
+                         f"{c.actuator!r} (only dc_thesis, dc_datasheet); remove it (it "
+                         f"would be recorded but not applied)")
     used = SERVO_FIELDS_USED.get(c.actuator, ())
     for fld in sorted(c.servo.model_fields_set):
         if fld not in used:
