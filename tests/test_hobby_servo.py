@@ -344,3 +344,127 @@ def test_parameters_record_what_was_run():
                    "backlash_rad": 0.002, "gear_friction_N_m": 0.02,
                    "reflected_inertia_kg_m2": 1e-4}
     assert s.angle == 1.0 and s.angle_range == (0.5, 2.5)
+
+
+# --- boundaries of the friction/inertia integration and the frames (mutants left)
+
+def test_small_loop_gains_and_friction_just_below_stall_are_accepted():
+    assert HobbyServoMG996R(loop_gain=0.5).loop_gain == 0.5
+    assert HobbyServoMG996R(gear_friction=0.999 * TAU_48).gear_friction < TAU_48
+    with pytest.raises(ValueError, match="gear_friction"):
+        HobbyServoMG996R(gear_friction=TAU_48)          # exactly the stall torque
+
+
+@pytest.mark.parametrize("dt, gain, n", [(1e-3, 200.0, 4), (1e-4, 200.0, 1), (4e-3, 200.0, 16),
+                                         (1e-3, 1000.0, 20), (1e-3, 100.0, 4)])
+def test_sub_steps_are_at_most_a_quarter_millisecond_and_a_twentieth_of_the_loop(dt, gain, n):
+    s = HobbyServoMG996R(loop_gain=gain)
+    count, h, decay = s._substeps(dt)
+    assert (count, h) == (n, pytest.approx(dt / n, rel=1e-15))
+    assert decay == pytest.approx(math.exp(-h / s.time_constant), rel=1e-15)
+    assert s._substeps(dt) is s._substeps(dt)           # computed once per dt
+
+
+def test_reset_clears_the_clock_and_the_step_figures():
+    s = HobbyServoMG996R()
+    for _ in range(3):
+        s.step(2.0, 0.0, 0.03, DT)
+    assert s.clock == pytest.approx(3 * DT) and s.deadband_time == 0.0
+    s.reset()
+    assert s.clock == 0.0 and s.deadband_time == 0.0 and s.motor_speed == 0.0
+
+
+def test_a_step_just_short_of_a_frame_boundary_takes_no_pulse():
+    # Tolerance of the boundary test: 1e-6 of a frame (20 ns), not more: a step ending
+    # 30 us before the boundary takes no pulse there.
+    s = HobbyServoMG996R()
+    s.step(1.0, 0.0, 0.0, 0.01997)                       # pulse at t = 0
+    s.step(1.2, 0.0, 0.0, 1e-5)                          # t = 19.97 ms
+    assert s.target == 1.0
+    s.step(1.3, 0.0, 0.0, 2e-5)                          # t = 19.98 ms
+    assert s.target == 1.0
+
+
+def test_a_long_step_moves_the_next_frame_past_the_clock():
+    # A step of 39.99 ms skips the pulse at 20 ms; the next is at 40 ms, not 60 ms.
+    s = HobbyServoMG996R()
+    s.step(1.0, 0.0, 0.0, 1e-3)                          # t = 0: pulse
+    s.step(1.1, 0.0, 0.0, 0.03899)                       # t = 1 ms
+    s.step(1.2, 0.0, 0.0, 2e-5)                          # t = 39.99 ms: pulse (20 ms due)
+    assert s.target == 1.2
+    s.step(1.3, 0.0, 0.0, 2e-5)                          # t = 40.01 ms: the 40 ms pulse
+    assert s.target == 1.3
+
+
+def test_flags_stay_false_for_a_small_move():
+    s = HobbyServoMG996R(angle_range=(0.5, 2.5))
+    s.step(s.motor_angle + 0.001, 0.0, 0.03, DT)
+    assert s.speed_limited is False and s.at_stop is False
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_deadband_edges_belong_to_the_band(sign):
+    # |error| == deadband / 2 exactly: the motor stays off (0.25 is exact in binary).
+    s = HobbyServoMG996R(deadband=0.5, backlash=0.0, start=0.0)
+    s.step(sign * 0.25, 0.0, 0.0, DT)
+    assert s.motor_angle == 0.0 and s.deadband_time == pytest.approx(DT, rel=1e-12)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_duty_is_clipped_at_full_supply_in_both_directions(sign):
+    # An error of 1.5 w_m / K asks for 150 % duty: clipped, so the (inertia-free) speed
+    # is the line's w0, flagged as limited, in either direction.
+    s = HobbyServoMG996R(backlash=0.0, start=0.0, reflected_inertia=0.0)
+    w_m = W0_48 * (TAU_48 + MG996R_GEAR_FRICTION) / TAU_48
+    s.step(sign * 1.5 * w_m / 200.0, 0.0, 0.0, 1e-5)
+    assert s.motor_angle / 1e-5 == pytest.approx(sign * W0_48, rel=1e-9)
+    assert s.speed_limited is True
+
+
+def test_acceleration_closed_form_downwards():
+    # The first-order closed form as above, moving down (friction on the other side).
+    s = HobbyServoMG996R(backlash=0.0, start=0.0)
+    tc = s.time_constant
+    for k in range(1, 21):
+        angle, _ = s.step(-1.0, 0.0, 0.0, DT)
+        t = k * DT
+        assert angle == pytest.approx(-W0_48 * (t - tc * (1.0 - math.exp(-t / tc))), rel=1e-9)
+
+
+def test_the_gear_stops_at_the_end_stop_with_the_link_off_it():
+    # A positive load holds the link on the lower flank: the gear reaches the upper
+    # stop, the link stays half a backlash below it, and the step reports the stop.
+    b = math.radians(1.0)
+    s = HobbyServoMG996R(angle_range=(1.4, 1.7), backlash=b)
+    for _ in range(400):
+        angle, _ = s.step(2.5, 0.0, 0.03, DT)
+    assert s.motor_angle == pytest.approx(1.7, abs=1e-12) and s.motor_speed == 0.0
+    assert angle == pytest.approx(1.7 - 0.5 * b, abs=1e-12)
+    assert s.at_stop is True
+    # A negative load puts the link on the upper flank: held at the stop itself.
+    angle, _ = s.step(2.5, 0.0, -0.03, DT)
+    assert angle == 1.7 and s.at_stop is True
+
+
+def test_flank_in_the_play_with_no_load():
+    # No load: the link stays where it is until a flank takes it along (the play
+    # operator); the flank reported follows it. No deadband, friction or inertia, so
+    # the gear goes where it is told.
+    b = math.radians(1.0)
+    s = HobbyServoMG996R(backlash=b, deadband=0.0, gear_friction=0.0, reflected_inertia=0.0,
+                         frame_period=1e-3, start=0.0)
+    for _ in range(50):
+        s.step(s.motor_angle, 0.0, 0.0, DT)
+    assert s.flank == -1 and s.angle == pytest.approx(s.motor_angle - 0.5 * b)
+    for _ in range(100):                                 # gear down by 0.3 b: in the play
+        s.step(0.2 * b, 0.0, 0.0, DT)
+    assert s.flank == 0 and s.angle == pytest.approx(0.0, abs=1e-12)
+    for _ in range(100):                                 # gear down by 2 b: upper flank
+        s.step(-2.0 * b, 0.0, 0.0, DT)
+    assert s.flank == 1 and s.angle == pytest.approx(s.motor_angle + 0.5 * b)
+
+
+def test_no_backlash_has_no_flank():
+    s = HobbyServoMG996R(backlash=0.0)
+    s.step(s.angle, 0.0, 0.03, DT)
+    assert s.flank == 0 and s.angle == s.motor_angle

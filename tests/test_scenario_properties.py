@@ -22,9 +22,11 @@ FIELDS = ["name", "description", "configuration", "model", "duration_s", "timest
           "seed", "road", "controller", "vehicle", "k_eq_form", "type", "h_cam_m",
           "sample_dt_s", "eps_f_m", "exciter", "weights", "r1", "r2", "r3", "cutoff_hz",
           "link_range_deg", "actuator", "control_dt_s", "regularisation",
-          "link_stroke_weight", "command_weight", "m_s_kg", "junk", "<<"]
+          "link_stroke_weight", "command_weight", "m_s_kg", "servo", "supply",
+          "backlash_deg", "gear_friction_N_m", "dc_encoder_counts_per_rev", "junk", "<<"]
 WORDS = ["C1", "C2", "linear", "multibody", "bump", "highway", "sine", "passive", "lqr",
-         "lqr_filter_aware", "servo_ideal", "ideal", "post", "cam", "full", "simple"]
+         "lqr_filter_aware", "servo_ideal", "servo", "mg996r", "4.8V", "6V", "ideal", "post",
+         "cam", "full", "simple"]
 
 scalars = st.one_of(
     st.none(), st.booleans(),

@@ -25,7 +25,8 @@ potentiometer. This model keeps that:
 4. Inertia. The rotor's inertia as seen at the output, ``J = J_rotor N^2`` (the link's
    own, a 5 mm link of a few grams, is some 1e-8 kg m^2 and neglected), limits the
    acceleration: ``J dw/dt = tau_m (u - w/w_m) - T - T_f sign(w)``. With J = 0 the
-   speed is the quasi-static one, ``w = (tau_m u - T -+ T_f) / (tau_s / w0)``.
+   speed is the quasi-static one, ``w = (tau_m u - T -+ T_f) / (tau_s / w0)`` (the
+   same integration with a zero time constant).
 5. Backlash. The loop closes on the gear side (the motor angle); the link sits in a
    play of width ``backlash`` around it. The load torque presses the link on one
    flank (a positive load, which the servo must push against, on the lower flank:
@@ -36,8 +37,8 @@ potentiometer. This model keeps that:
 Integration over a control step dt: sub-steps of at most :data:`MAX_SUBSTEP` (and
 0.05 / loop_gain), the duty held over each; within a sub-step the speed equation
 is linear and is integrated exactly (time constant ``J w0 / tau_s``), stopping at
-zero speed when friction would reverse it (then stiction decides the next
-sub-step).
+zero speed when friction would reverse it; from rest, friction opposes the motion
+the drive would start, so a drive within +-T_f leaves it at rest (stiction).
 
 Every number below names its source: SPEC section 10 (the TowerPro datasheet values
 it lists), a quoted figure, or "assumption".
@@ -49,7 +50,7 @@ import math
 from dataclasses import dataclass
 
 from savgs_rig.hardware.actuator_common import ActuatorLimits, end_stop
-from savgs_rig.hardware.servo import SUPPLIES, ServoMG996R
+from savgs_rig.hardware.servo import SUPPLIES
 
 # SPEC section 10: a standard hobby-servo pulse every 20 ms (50 Hz).
 MG996R_FRAME_PERIOD = 0.020                      # [s]
@@ -76,9 +77,10 @@ MG996R_GEAR_RATIO = 300.0                        # [-]
 # Assumption: rotor inertia of the servo's small (~20 mm) DC motor, 0.1 g cm^2, the
 # low end of the 0.1-1 g cm^2 such motors' catalogues give. Reflected through the
 # quoted 1:300 it is 9e-4 kg m^2 at the output, a mechanical time constant
-# J w0 / tau_s of 6 ms at 4.8 V; the 60 deg step then takes 7 % more than the
-# datasheet's 0.17 s, which already includes the acceleration. A rotor of 0.3 g cm^2
-# (18 ms) would put the step outside the 10 % window, so the low end is taken.
+# J w0 / tau_s of 6 ms at 4.8 V. The 60 deg no-load step then takes 0.176 s at 4.8 V
+# and 0.147 s at 6 V (+3.5 % / +5 % on the datasheet's 0.17 / 0.14 s, which include
+# the acceleration); a rotor of 0.3 g cm^2 (18 ms) takes 0.188 / 0.159 s (+10.6 % /
+# +13.6 %), outside the 10 % window, so the low end is taken.
 MG996R_ROTOR_INERTIA = 1.0e-8                    # [kg m^2]
 MG996R_REFLECTED_INERTIA = MG996R_ROTOR_INERTIA * MG996R_GEAR_RATIO**2   # [kg m^2]
 # Assumption: Coulomb friction of the gear train at the output, 0.05 N m (about
@@ -193,8 +195,7 @@ class HobbyServoMG996R:
                      f"friction {gear_friction:g} N m, inertia {reflected_inertia:g} kg m^2)")
         self.limits = ActuatorLimits(name=self.name, max_speed=self.no_load_speed,
                                      max_torque=self.stall_torque)
-        self._dt = None
-        self._sub = (1, 0.0, 0.0)
+        self._subs: dict[float, tuple[int, float, float]] = {}
         self.reset()
 
     @classmethod
@@ -233,22 +234,18 @@ class HobbyServoMG996R:
         self.at_stop = False
         self.deadband_time = 0.0        # time of the last step with the motor off [s]
         self.flank = -1 if self.backlash > 0.0 else 0   # -1 lower, +1 upper, 0 in play
-        self._clock = 0.0               # time since reset [s]
+        self.clock = 0.0                # time since reset [s]
         self._next_frame = 0.0          # the first step takes a pulse
-
-    def speed_bounds(self, load_torque: float) -> tuple[float, float]:
-        """Slowest and fastest steady gear speed at full duty under ``load_torque``
-        [rad/s] (the datasheet's line, as the reduced servo's)."""
-        return ServoMG996R.speed_bounds(self, load_torque)
 
     def _substeps(self, dt: float) -> tuple[int, float, float]:
         """(count, length [s], exp(-h / time constant)) of the sub-steps of ``dt``."""
-        if dt != self._dt:
+        sub = self._subs.get(dt)
+        if sub is None:
             n = max(1, math.ceil(dt / self._h_max - 1e-9))
             h = dt / n
             tc = self.time_constant
-            self._dt, self._sub = dt, (n, h, math.exp(-h / tc) if tc > 0.0 else 0.0)
-        return self._sub
+            sub = self._subs[dt] = (n, h, math.exp(-h / tc) if tc > 0.0 else 0.0)
+        return sub
 
     def step(self, angle_cmd: float, speed_cmd: float, load_torque: float,
              dt: float) -> tuple[float, float]:
@@ -265,11 +262,11 @@ class HobbyServoMG996R:
             raise ValueError(f"{self.name}: commands must be finite; found angle "
                              f"{angle_cmd}, load torque {load_torque}")
         period = self.frame_period
-        if self._clock >= self._next_frame - 1e-6 * period:   # a new pulse
+        if self.clock >= self._next_frame - 1e-6 * period:   # a new pulse
             self.target = float(angle_cmd)
-            while self._next_frame <= self._clock + 1e-6 * period:
+            while self._next_frame <= self.clock + 1e-6 * period:
                 self._next_frame += period
-        self._clock += dt
+        self.clock += dt
         n, h, decay = self._substeps(dt)
         tc = self.time_constant
         half_band = 0.5 * self.deadband
@@ -291,30 +288,19 @@ class HobbyServoMG996R:
                 elif u < -1.0:
                     u, limited = -1.0, True
             drive = tau_m * u - load_torque      # torque on the gears but friction [N m]
-            if tc == 0.0:                        # quasi-static: force balance
-                if drive > fric:
-                    w = (drive - fric) / slope
-                elif drive < -fric:
-                    w = (drive + fric) / slope
-                else:
-                    w = 0.0
-                th += w * h
+            # Friction opposes the motion, or the motion the drive would start.
+            s = 1.0 if (w if w != 0.0 else drive) > 0.0 else -1.0
+            w_inf = (drive - s * fric) / slope   # the speed it tends to [rad/s]
+            w_end = w_inf + (w - w_inf) * decay
+            if w_end * s < 0.0:
+                # Friction stops it inside the sub-step (and holds it: from rest with
+                # |drive| <= T_f, w_inf opposes s and the stop is at once, r = 1).
+                r = w_inf / (w_inf - w)          # exp(-t0 / tc) at the stop
+                th += w_inf * (-tc * math.log(r)) + (w - w_inf) * tc * (1.0 - r)
+                w = 0.0
             else:
-                if w == 0.0:
-                    if -fric <= drive <= fric:   # stiction holds the train
-                        continue
-                    s = 1.0 if drive > 0.0 else -1.0
-                else:
-                    s = 1.0 if w > 0.0 else -1.0
-                w_inf = (drive - s * fric) / slope
-                w_end = w_inf + (w - w_inf) * decay
-                if w_end * s < 0.0:              # friction stops it inside the sub-step
-                    r = w_inf / (w_inf - w)      # exp(-t0 / tc) at the stop
-                    th += w_inf * (-tc * math.log(r)) + (w - w_inf) * tc * (1.0 - r)
-                    w = 0.0
-                else:
-                    th += w_inf * h + (w - w_inf) * tc * (1.0 - decay)
-                    w = w_end
+                th += w_inf * h + (w - w_inf) * tc * (1.0 - decay)
+                w = w_end
             if rng is not None:
                 th, w, hit = end_stop(th, w, rng)
                 stop = stop or hit

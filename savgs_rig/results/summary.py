@@ -24,6 +24,18 @@ Schema 2, what changed from 1 (keys are added, none renamed):
   configuration is a file).
 - ``controller_settings`` lists only the fields the design applied; ``link`` adds
   ``time_at_range_clamp_s`` (the commanded angle held at the range's ends).
+- ``link`` adds the actuator's own figures (``hardware.actuator_figures``):
+  ``tracking_error_rms_rad``/``tracking_error_peak_rad`` (the SAVGS block's commanded
+  link angle alpha minus the angle the actuator reached, per control step [rad]),
+  ``time_in_deadband_s`` (the hobby servo's motor off [s]), ``backlash_reversals``
+  (flank changes in the gear play) and ``time_in_play_s`` (on neither flank [s]), both
+  hobby servo with backlash; ``time_at_supply_limit_s`` (DC motor at its 12 V [s]);
+  each null for an actuator that has no such part; ``actuator_parameters`` (the
+  actuator's parameters as run, SI units in the keys).
+- ``controller_settings.actuator``: ``servo`` is now ``servo_ideal``;
+  ``controller_settings.servo`` holds the ``controller.servo`` fields the actuator
+  used (``mg996r``: all; ``servo_ideal``: ``supply``; null for the others);
+  ``controller_settings.dc_encoder_counts_per_rev`` only for ``dc_*``.
 - compare.json: ``checks`` (one entry per verdict check: ``name``, ``passive``,
   ``active``, ``limit``, ``unit``, ``rule``, ``passed``), ``command_speed_cap_s``;
   ``configuration`` is the vehicle's name, as in the summaries.
