@@ -148,7 +148,7 @@ def run_metrics(scn: Scenario, tail_s: float = 2.0) -> dict:
         cmd = np.asarray(trace.link_angle_cmd, float)
         dt = float(trace.t[1] - trace.t[0])
         rate = np.abs(np.diff(cmd)) / dt
-        lim = _command_speed_limit(c.actuator)
+        lim = _command_speed_limit(scn)
         at = rate >= 0.999 * lim if lim is not None else np.zeros(rate.size, bool)
         out["command_at_limit"] = float(np.mean(at))
         out["tail_command_at_limit"] = float(np.mean(at[tail[1:]]))
@@ -167,13 +167,16 @@ def _end_stop_s(trace) -> float | None:
                               trace.t)
 
 
-def _command_speed_limit(actuator: str) -> float | None:
-    # The block's link speed command limit (link_drive: the actuator's no-load speed).
+def _command_speed_limit(scn: Scenario) -> float | None:
+    # The block's link speed command limit (link_drive: the actuator's no-load speed,
+    # at the scenario's servo supply).
+    actuator = scn.controller.actuator
     if actuator == "ideal":
         return None
     from savgs_rig.control.link_drive import make_actuator
 
-    return make_actuator(actuator, math.pi / 2, (0.0, math.pi)).limits.max_speed
+    return make_actuator(actuator, math.pi / 2, (0.0, math.pi),
+                         runner.servo_parameters(scn)).limits.max_speed
 
 
 def judge(m: dict, passive: dict, req: Requirements) -> tuple[bool, list[str], dict]:
@@ -548,7 +551,7 @@ def tune_highway(scenario_path: str | Path, *, overrides: list[str] | None = Non
     say(f"exact statistics: {len(pts)} designs")
     exact = highway_exact(scn, pts)
     V = runner.road_for(scn).intensity
-    cmd_limit = _command_speed_limit(scn.controller.actuator)
+    cmd_limit = _command_speed_limit(scn)
     feas = []
     for e in exact:
         if "error" in e or not e["stable"]:
