@@ -143,8 +143,6 @@ def test_scenario_defaults_ideal_measured():
     ({"sensors": {"delay_samples": 2}}, "sensors"),
     ({"controller": {"type": "lqr", "estimator": {"road_intensity_m2_per_s": 1e-3}}},
      "controller.estimator"),
-    ({"controller": {"type": "passive", "state": "estimated"}}, "controller.state"),
-    ({"controller": {"type": "passive"}, "sensors": "realistic"}, "sensors"),
     ({"controller": {"type": "lqr", "state": "estimated"},
       "sensors": {"travel": {"adc_bits": "12"}}}, "adc_bits"),
     ({"controller": {"type": "lqr", "state": "estimated"},
@@ -154,6 +152,18 @@ def test_scenario_defaults_ideal_measured():
 def test_scenario_refuses_sensors_that_would_not_be_read(kw, field):
     with pytest.raises(ScenarioError, match=field.replace(".", r"\.")):
         _scn(**kw)
+
+
+def test_passive_takes_the_active_hardware_and_records_none_of_it():
+    """compare makes its passive run by setting the type alone: the sensors and state
+    of the active scenario are accepted there, and the passive summary records no
+    sensors (none were read)."""
+    from savgs_rig.runner import Setup, sensors_block
+
+    s = _scn(controller={"type": "passive", "state": "estimated"}, sensors="realistic")
+    assert s.controller.state == "estimated"
+    setup = Setup(scenario=s, cfg=s.base_configuration, road=None)
+    assert sensors_block(setup) is None
 
 
 def test_scenario_sensor_mapping_takes_realistic_defaults():

@@ -171,9 +171,8 @@ class RigController:
         # Time at the block's limits: a design that leans on the link speed command's
         # cap is not represented by the linearised loop.
         stats.update(self.drive.saturation_times())
+        stats.update(self.drive.actuator_figures())
         stats["actuator_model_torque_peak_N_m"] = float(np.max(np.abs(a["link_torque"])))
-        if hasattr(self.drive.actuator, "time_in_deadband"):   # the hobby servo's own state
-            stats["time_in_deadband_s"] = float(self.drive.actuator.time_in_deadband)
         trace.diagnostics["link"] = stats
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
         trace.diagnostics["controller_kind"] = self.drive.kind
