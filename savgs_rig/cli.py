@@ -69,6 +69,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="KEY=VALUE", help="override a scenario field (dotted path)")
 
+    p = sub.add_parser("breakdown", help="what each piece of hardware realism costs the "
+                       "scenario's design (passive vs active per hardware setting)")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", help="output directory (default runs/<scenario name>-breakdown)")
+    p.add_argument("--json", action="store_true", help="print breakdown.json")
+    p.add_argument("--table", action="append", choices=("cumulative", "without", "loop_gain"),
+                   help="only these tables (default all three)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a scenario field (dotted path)")
+
     p = sub.add_parser("kinematics", help="kinematic and linear-model quantities")
     p.add_argument("--config", default="C1",
                    help="C1, C2 or a path to a vehicle file (savgs_rig/vehicle/data/c1.yaml "
@@ -217,6 +227,27 @@ def cmd_compare(args) -> int:
     return 0 if result["passed"] else 1
 
 
+def cmd_breakdown(args) -> int:
+    from savgs_rig.studies import breakdown
+
+    scn, _, _ = load_scenario(args.scenario, args.overrides)
+    if scn.controller.type == "passive":
+        raise UsageError(f"{args.scenario}: controller.type: breakdown needs an active "
+                         "controller, found passive")
+    name = breakdown.BREAKDOWN
+    out = check_folder(args.out or default_folder(scn.name + "-breakdown", "runs"), (name,),
+                       what="output folder")
+    tables = tuple(args.table) if args.table else ("cumulative", "without", "loop_gain")
+    with RunOutputs(out) as outs:
+        result = breakdown.breakdown(scn, args.scenario, tables=tables,
+                                     progress=None if args.json else print)
+        written = outs.commit({name: result})
+    print(json_text(result) if args.json else breakdown.format_breakdown(result))
+    if not args.json:
+        print(f"wrote {written[name]}")
+    return 0
+
+
 def cmd_bound(args) -> int:
     from savgs_rig.studies import bound
 
@@ -296,6 +327,7 @@ def cmd_generate(args) -> int:
 
 
 _COMMANDS = {"run": cmd_run, "compare": cmd_compare, "bound": cmd_bound,
+             "breakdown": cmd_breakdown,
              "kinematics": cmd_kinematics, "inspect": cmd_inspect, "bench": cmd_bench,
              "generate": cmd_generate, "sweep": cmd_sweep}
 

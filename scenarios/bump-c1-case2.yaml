@@ -68,3 +68,8 @@ controller:
   link_range_deg: [0, 180]
   actuator: servo_ideal
   control_dt_s: 0.004
+  state: measured            # the exact state, wheel speed and road included
+# The thesis's idealised hardware, stated (the defaults are the realistic MG996R,
+# sensors, estimator and friction: README, "Hardware").
+sensors: ideal
+friction: {strut: none, rail_coulomb_N: 0.0}

@@ -49,3 +49,8 @@ controller:
   cutoff_hz: 2.5
   link_range_deg: [20, 160]
   actuator: ideal
+  state: measured            # the exact state, wheel speed and road included
+# The thesis's idealised hardware, stated (the defaults are the realistic MG996R,
+# sensors, estimator and friction: README, "Hardware").
+sensors: ideal
+friction: {strut: none, rail_coulomb_N: 0.0}
