@@ -102,15 +102,28 @@ def _simulate_multibody(setup: Setup) -> Trace:
     from savgs_rig.sim.rig.loop import simulate_multibody
 
     scn = setup.scenario
+    servo = None if setup.passive else rig_link_servo(setup.drive_spec.actuator)
     controller = None if setup.passive else RigController(
         setup.cfg, setup.drive_spec, setup.design_spec, control_dt=scn.control_dt,
-        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form)
+        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, link_servo=servo)
     trace = simulate_multibody(setup.cfg, setup.road, duration=scn.duration_s,
                                timestep=scn.timestep_s, exciter=scn.road.exciter,
-                               controller=controller, friction=rig_friction(scn))
+                               controller=controller, friction=rig_friction(scn),
+                               link_servo=servo)
     if controller is not None:
         controller.finish(trace)
     return trace
+
+
+def rig_link_servo(actuator: str):
+    """The physical servo the rig drives its link through for ``actuator``
+    (``mg996r``: ``hardware.servo_mechanics``), or None for the kinematic drive
+    (``ideal``, ``servo``, the DC motors). The linear model keeps the Python model."""
+    if actuator != "mg996r":
+        return None
+    from savgs_rig.hardware.servo_mechanics import mg996r_mechanics
+
+    return mg996r_mechanics("4.8V")
 
 
 def rig_friction(scn: Scenario):

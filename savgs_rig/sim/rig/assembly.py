@@ -110,9 +110,14 @@ def _diagnostics(rig: mb.Rig, eq: Equilibrium, minimal_arm_angle: float, measure
         strut_static_force_n=rig.statics.strut_force,
         strut_extra_force_n=rig.statics.extra_strut_force,
         link_static_torque_nm=eq.link_torque,
-        link_control="kinematic" if active else "locked",
-        link_torque_source=("drive reaction -armature * qacc at the link hinge (strut, "
-                            "gravity, inertia and constraint terms)") if active else None,
+        link_control=("locked" if not active else "kinematic" if rig.link_servo is None
+                      else "physical servo"),
+        link_torque_source=(None if not active else
+                            ("drive reaction -armature * qacc at the link hinge (strut, "
+                             "gravity, inertia and constraint terms)")
+                            if rig.link_servo is None else
+                            "the servo's flank force on the link (limit force of the "
+                            "play tendon servo_play)"),
         link_clipped_samples=command.clipped if active else 0,
         meshes_match_configuration=CONFIGURATIONS.get(cfg.name) == cfg,
         cam=cam,

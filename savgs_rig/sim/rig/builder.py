@@ -56,6 +56,7 @@ import numpy as np
 
 from savgs_rig.errors import RigBuildError
 from savgs_rig.hardware.actuators import MG996R_4V8
+from savgs_rig.hardware.servo_mechanics import ServoMechanics
 from savgs_rig.sim.rig import meshes
 from savgs_rig.sim.rig.layout import (
     CAM_DENSITY,
@@ -69,6 +70,7 @@ from savgs_rig.sim.rig.layout import (
     rig_layout,
     rig_masses,
 )
+from savgs_rig.sim.rig.link_servo import add_link_servo
 from savgs_rig.sim.rig.statics import Statics, solve_statics
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import G_ACC, Configuration
@@ -197,7 +199,8 @@ def _options(spec: mujoco.MjSpec, timestep: float, integrator: str) -> None:
 
 def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: RigMasses,
              parts: dict[str, meshes.Part], mesh_mode: str, free_length: float,
-             tyre_springref: float) -> None:
+             tyre_springref: float, link_servo: ServoMechanics | None = None,
+             timestep: float = DEFAULT_TIMESTEP) -> None:
     p = lay.points
     wb = spec.worldbody
     X_NEG = [-1.0, 0.0, 0.0]
@@ -218,9 +221,16 @@ def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: Ri
     link = chassis.add_body(name="link", pos=[0.0, p.G[0], p.G[1]])
     _set_inertial(link, parts["link"], masses.link)
     lo, hi = cfg.link_range_case2
-    link.add_joint(name="link_hinge", type=hinge, axis=X_NEG, armature=DRIVE_ARMATURE,
+    # The kinematic drive's armature; a link on the physical servo carries the
+    # servo's output side (the motor's inertia is on its gear, link_servo.py).
+    link.add_joint(name="link_hinge", type=hinge, axis=X_NEG,
+                   armature=(DRIVE_ARMATURE if link_servo is None
+                             else link_servo.output_inertia),
                    range=[link_qpos(cfg, lo), link_qpos(cfg, hi)],
                    default=spec.find_default("stop"))
+    if link_servo is not None:
+        add_link_servo(spec, chassis, [0.0, p.G[0], p.G[1]], X_NEG, "link_hinge",
+                       link_servo, timestep, EQ_SOLIMP)
     _add_mesh_geom(spec, link, parts["link"], mesh_mode, _RGBA["link"])
     link.add_site(name="strut_top", pos=[0.0, *(p.F - p.G)])
 
@@ -383,7 +393,8 @@ def build_spec(cfg: Configuration, exciter: str | None = "post", *,
                timestep: float = DEFAULT_TIMESTEP, mesh_mode: str = "none",
                free_length: float | None = None, tyre_springref: float = 0.0,
                car: bool = True, integrator: str = DEFAULT_INTEGRATOR,
-               cam_eccentricity: float = CAM_ECCENTRICITY) -> mujoco.MjSpec:
+               cam_eccentricity: float = CAM_ECCENTRICITY,
+               link_servo: ServoMechanics | None = None) -> mujoco.MjSpec:
     """Assemble the rig's MjSpec (not compiled).
 
     Parameters
@@ -408,6 +419,9 @@ def build_spec(cfg: Configuration, exciter: str | None = "post", *,
         Include the car (False builds the exciter alone, for the scene files).
     cam_eccentricity : float
         Eccentricity of the cam exciter [m] (its radius stays ``CAM_RADIUS``).
+    link_servo : ServoMechanics, optional
+        Drive the link through this physical servo (``link_servo.py``) instead of
+        kinematically; None (the committed models): the kinematic drive.
 
     Returns
     -------
@@ -435,7 +449,8 @@ def build_spec(cfg: Configuration, exciter: str | None = "post", *,
     _defaults(spec, timestep)
     if car:
         l0 = kin.strut_free_length(cfg) if free_length is None else free_length
-        _add_car(spec, cfg, lay, masses, parts, mesh_mode, l0, tyre_springref)
+        _add_car(spec, cfg, lay, masses, parts, mesh_mode, l0, tyre_springref,
+                 link_servo, timestep)
     if exciter is not None:
         _add_exciter(spec, lay, exciter, mesh_mode, parts)
     _add_sensors(spec, exciter, car)
@@ -466,6 +481,8 @@ class Rig:
         Position index of each named joint.
     times : dict of float
         Build, compile and statics wall times [s].
+    link_servo : ServoMechanics or None
+        The link's physical servo (None: the kinematic drive).
     """
 
     cfg: Configuration
@@ -480,6 +497,7 @@ class Rig:
     dof: dict[str, int] = field(default_factory=dict)
     qadr: dict[str, int] = field(default_factory=dict)
     times: dict[str, float] = field(default_factory=dict)
+    link_servo: ServoMechanics | None = None
 
     def id(self, objtype: mujoco.mjtObj, name: str) -> int:
         """Index of a named element; raises KeyError if it does not exist."""
@@ -541,7 +559,8 @@ def build_rig(cfg: Configuration, exciter: str | None = "post", *,
               timestep: float = DEFAULT_TIMESTEP, mesh_mode: str = "none",
               integrator: str = DEFAULT_INTEGRATOR,
               cam_eccentricity: float = CAM_ECCENTRICITY,
-              friction: RigFriction | None = None) -> Rig:
+              friction: RigFriction | None = None,
+              link_servo: ServoMechanics | None = None) -> Rig:
     """Build and compile the rig with the strut free length from its own statics.
 
     Parameters
@@ -559,6 +578,9 @@ def build_rig(cfg: Configuration, exciter: str | None = "post", *,
         statics (free length, equilibrium pose) are the frictionless ones: with dry
         friction any pose in the stick band is an equilibrium, and the rig starts at
         the frictionless one.
+    link_servo : ServoMechanics, optional
+        The link on this physical servo (:func:`build_spec`); the statics are those
+        of the link locked at nominal, as without it.
 
     Returns
     -------
@@ -583,12 +605,13 @@ def build_rig(cfg: Configuration, exciter: str | None = "post", *,
     t3 = time.perf_counter()
     spec = build_spec(cfg, exciter=exciter, timestep=timestep, mesh_mode=mesh_mode,
                       free_length=st.free_length, tyre_springref=st.tyre_springref,
-                      integrator=integrator, cam_eccentricity=cam_eccentricity)
+                      integrator=integrator, cam_eccentricity=cam_eccentricity,
+                      link_servo=link_servo)
     t4 = time.perf_counter()
     m = _compile(spec, cfg)
     t5 = time.perf_counter()
     rig = Rig(cfg=cfg, exciter=exciter, spec=spec, model=m, statics=st, layout=lay,
-              masses=rig_masses(cfg), timestep=timestep)
+              masses=rig_masses(cfg), timestep=timestep, link_servo=link_servo)
     for i in range(m.nsensor):
         adr, dim = int(m.sensor_adr[i]), int(m.sensor_dim[i])
         rig.sensors[mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i)] = slice(adr, adr + dim)

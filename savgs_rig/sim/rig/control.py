@@ -73,6 +73,10 @@ class RigController:
         The rig's physics step [s].
     k_eq_form : str
         The linear model's equivalent stiffness (``build_linear_model``).
+    link_servo : ServoMechanics, optional
+        The rig carries this physical servo: the drive's actuator passes the block's
+        angle on as its pulse (``servo_command.ServoPulse``) instead of integrating
+        the Python model.
 
     Attributes
     ----------
@@ -83,7 +87,7 @@ class RigController:
     """
 
     def __init__(self, cfg: Configuration, drive: DriveSpec, design: DesignSpec, *,
-                 control_dt: float, timestep: float, k_eq_form: str):
+                 control_dt: float, timestep: float, k_eq_form: str, link_servo=None):
         self.cfg = cfg
         self.dt = control_dt
         ratio = self.dt / timestep
@@ -98,6 +102,10 @@ class RigController:
         self._load = MeasuredForceTorque(cfg)
         self.drive = LinkDrive(drive, cfg, self.design, self.lm, self.dt,
                                load_torque=self._load.torque)
+        if link_servo is not None:
+            from savgs_rig.sim.rig.servo_command import ServoPulse
+
+            self.drive.actuator = ServoPulse(self.drive.actuator, link_servo)
         self._steps = 0  # control steps taken
         self.times: list[float] = []
         self.states: list[tuple] = []

@@ -47,6 +47,7 @@ from savgs_rig.sim.rig.equilibrium import (
 from savgs_rig.sim.rig.exciter import Exciter, cam_eccentricity, check_exciter
 from savgs_rig.sim.rig.feedback import Controller, LinkCommand, Measurement
 from savgs_rig.sim.rig.sampling import SampleRecorder
+from savgs_rig.sim.rig.servo_command import ServoCommand, place_gear
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration
 
@@ -63,7 +64,8 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
                        timestep: float = mb.DEFAULT_TIMESTEP, exciter: str = "post",
                        sample_dt: float = 1e-3, controller: Controller | None = None,
                        record_poses: bool = True, pose_dt: float = 0.01,
-                       friction: mb.RigFriction | None = None) -> Trace:
+                       friction: mb.RigFriction | None = None,
+                       link_servo=None) -> Trace:
     """Run the multibody rig over a road and return its Trace.
 
     MuJoCo's own warning messages are caught (:func:`collect_mujoco_warnings`) and
@@ -100,6 +102,10 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
         Pose sampling period [s], a multiple of ``sample_dt``.
     friction : builder.RigFriction, optional
         Strut and rail friction; None: the frictionless rig.
+    link_servo : hardware.servo_mechanics.ServoMechanics, optional
+        Drive the link through this physical servo (``link_servo.py``,
+        ``servo_command.py``) instead of kinematically; needs a controller whose
+        angle is the servo's pulse. None: the kinematic drive.
 
     Returns
     -------
@@ -124,7 +130,7 @@ def simulate_multibody(cfg: Configuration, road, *, duration: float,
             trace = _simulate(cfg, road, duration=duration, timestep=timestep,
                               exciter=exciter, sample_dt=sample_dt, controller=controller,
                               record_poses=record_poses, pose_dt=pose_dt,
-                              friction=friction)
+                              friction=friction, link_servo=link_servo)
         except SimulationDiverged as exc:
             extra = f" [{message_count(messages, 'MuJoCo warning message')}]" \
                 if messages else ""
@@ -168,16 +174,22 @@ def _grids(duration: float, timestep: float, sample_dt: float, controller,
 
 def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exciter: str,
               sample_dt: float, controller: Controller | None, record_poses: bool,
-              pose_dt: float, friction: mb.RigFriction | None = None) -> Trace:
+              pose_dt: float, friction: mb.RigFriction | None = None,
+              link_servo=None) -> Trace:
     check_exciter(exciter, road)
+    if link_servo is not None and controller is None:
+        raise ValueError("a link on the physical servo needs a controller")
     g = _grids(duration, timestep, sample_dt, controller, record_poses, pose_dt)
     rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep,
-                       cam_eccentricity=cam_eccentricity(exciter, road), friction=friction)
+                       cam_eccentricity=cam_eccentricity(exciter, road), friction=friction,
+                       link_servo=link_servo)
     eq = settle(rig)
     eq_min = minimal_state_equilibrium(cfg)
     m = rig.model
     d = new_data(rig)
     d.qpos[:] = eq.qpos
+    if link_servo is not None:
+        place_gear(rig, d, eq.link_torque)
     mujoco.mj_forward(m, d)
 
     # Chunk c covers [t_c, t_c+1), t_c = c dt_chunk, the exciter set at its start.
@@ -186,8 +198,9 @@ def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exc
     dt_chunk = g.per_chunk * timestep
     drive = Exciter(rig, d, road, g.n_chunks, dt_chunk)
     rec = SampleRecorder(rig, d, g.n_samples, g.per_pose, drive_torque=controller is not None)
-    command = (LinkCommand(rig, d, controller, Measurement(rig, eq.sensordata, exciter),
-                           g.n_samples) if controller is not None else None)
+    command_type = LinkCommand if link_servo is None else ServoCommand
+    command = (command_type(rig, d, controller, Measurement(rig, eq.sensordata, exciter),
+                            g.n_samples) if controller is not None else None)
     check = _Checker(d, rec, dt_chunk, sample_dt)
     t_start = time.perf_counter()
     if command is None:
@@ -199,6 +212,8 @@ def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exc
     mujoco.mj_forward(m, d)
     rec.record(g.n_samples)
     wall = time.perf_counter() - t_start
+    if link_servo is not None:
+        rec.servo_torque()
     check(g.n_samples + 1, duration)
     check_loop(loop_residual(rig, rec.sensors), sample_dt, timestep)
     return assemble(rig, eq, eq_min, road, rec, command,

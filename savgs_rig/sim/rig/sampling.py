@@ -35,8 +35,9 @@ class SampleRecorder:
     ----------
     sensors : ndarray, shape (n_samples + 1, nsensordata)
     torque : ndarray or None
-        The torque the kinematic drive applies to the link, along +d [N m]: the
-        armature's reaction ``-armature * qacc`` (see :mod:`loop`).
+        The torque the drive applies to the link, along +d [N m]: the kinematic
+        drive's armature reaction ``-armature * qacc`` (see :mod:`loop`); on the
+        physical servo its flank force (:meth:`servo_torque`, after the run).
     pos, quat, site_pos : ndarray
         Poses of every body and site at the pose samples.
     """
@@ -63,6 +64,15 @@ class SampleRecorder:
             self.torque[k] = -self.link_armature * d.qacc[self.link_dof]
         if self.pose_every and k % self.pose_every == 0:
             self.record_pose(k // self.pose_every)
+
+    def servo_torque(self) -> None:
+        """Replace ``torque`` by the physical servo's torque on the link, from the
+        recorded flank force and play (``link_servo.flank_torque``)."""
+        from savgs_rig.sim.rig.link_servo import flank_torque
+
+        s = self.rig.sensors
+        self.torque[:] = flank_torque(self.sensors[:, s["servo_flank_force"]][:, 0],
+                                      self.sensors[:, s["servo_play"]][:, 0])
 
     def record_pose(self, i: int) -> None:
         """Pose sample number ``i``."""

@@ -1,0 +1,135 @@
+"""The control call of a link on the physical servo: what the servo's board does.
+
+Like :class:`~savgs_rig.sim.rig.feedback.LinkCommand` it measures, asks the
+controller and checks its answer, but instead of imposing the link's speed it does
+what the MG996R's electronics do (:class:`~savgs_rig.hardware.servo_mechanics.
+ServoElectronics`): latch the commanded position at frame boundaries, switch the
+motor off inside the deadband, and write the actuator's target (``ctrl``). The link
+then moves under the servo's torque, the strut's load and its own inertia
+(``link_servo.py``); nothing runs in Python between control instants.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from savgs_rig.errors import ControllerError
+from savgs_rig.hardware.servo_mechanics import ServoElectronics
+from savgs_rig.sim.rig import builder as mb
+from savgs_rig.sim.rig.feedback import Controller, Measurement
+from savgs_rig.sim.rig.layout import link_angle, link_qpos
+
+
+def place_gear(rig: mb.Rig, d: mujoco.MjData, holding_torque: float) -> None:
+    """Put the gear on the flank that carries the static load (``d.qpos`` in place).
+
+    ``holding_torque`` [N m, along +d] is what the servo must apply to hold the link
+    (``Equilibrium.link_torque``): positive, the gear is ahead of the link by half the
+    play (the link on its lower flank), as :class:`hardware.hobby_servo.
+    HobbyServoMG996R` starts; the target is latched there.
+    """
+    half = 0.5 * rig.link_servo.backlash
+    link = float(d.qpos[rig.qadr["link_hinge"]])
+    gear = link + (half if holding_torque >= 0.0 else -half)
+    d.qpos[rig.qadr["servo_gear"]] = gear
+    d.qvel[rig.dof["servo_gear"]] = 0.0
+    d.ctrl[rig.id(mujoco.mjtObj.mjOBJ_ACTUATOR, "link_servo")] = gear
+
+
+class ServoCommand:
+    """The control call on a physically driven link; same interface as ``LinkCommand``.
+
+    Parameters
+    ----------
+    rig : Rig
+        Built with ``link_servo``.
+    d : MjData
+    controller : Controller
+        Its angle is the servo's pulse (the block's filtered command: the rig's
+        controller passes it through, ``RigController(physical_servo=True)``).
+    measurement : Measurement
+    n_samples : int
+    """
+
+    def __init__(self, rig: mb.Rig, d: mujoco.MjData, controller: Controller,
+                 measurement: Measurement, n_samples: int):
+        if rig.link_servo is None:
+            raise ValueError("ServoCommand needs a rig built with link_servo")
+        d.eq_active[rig.id(mujoco.mjtObj.mjOBJ_EQUALITY, "link_lock")] = 0
+        self.commands = np.full(n_samples + 1, np.nan)
+        self._clipped = [0]
+        self.motor_on_calls = [0, 0]        # calls with the motor on, all calls
+        self.apply = self._control_call(rig, d, controller, measurement)
+
+    @property
+    def clipped(self) -> int:
+        """Commands clipped to the link hinge's range so far."""
+        return self._clipped[0]
+
+    def _control_call(self, rig: mb.Rig, d: mujoco.MjData, controller: Controller,
+                      measurement: Measurement):
+        cfg, commands, clipped, on_calls = rig.cfg, self.commands, self._clipped, \
+            self.motor_on_calls
+        update, measure = controller.update, measurement.measure
+        mech = rig.link_servo
+        m = rig.model
+        a = rig.id(mujoco.mjtObj.mjOBJ_ACTUATOR, "link_servo")
+        gain, bias = m.actuator_gainprm[a], m.actuator_biasprm[a]
+        kp, kv = mech.kp, mech.velocity_gain
+        qpos, ctrl, sensors = d.qpos, d.ctrl, d.sensordata
+        gear_q = rig.qadr["servo_gear"]
+        lo, hi = m.jnt_range[rig.id(mujoco.mjtObj.mjOBJ_JOINT, "link_hinge")]
+        board = ServoElectronics(mech.frame_period, mech.deadband,
+                                 start=float(qpos[gear_q]))
+
+        def apply(t: float, sample: int) -> None:
+            """Control at time ``t`` [s], recording the command at sample ``sample``."""
+            cmd = float(update(t, measure(sensors)))
+            if not math.isfinite(cmd):
+                raise ControllerError(
+                    f"the controller returned link angle {cmd} at t = {t:.4f} s; "
+                    f"expected a finite angle [rad] from the link's minimal state")
+            target = link_qpos(cfg, cmd)
+            if target < lo or target > hi:
+                clipped[0] += 1
+                target = min(max(target, lo), hi)
+            latched, on = board.step(t, target, qpos[gear_q])
+            ctrl[a] = latched
+            # Motor off: no drive voltage (the back-EMF damping stays: the bridge
+            # shorts the motor, an assumption).
+            gain[0] = kp if on else 0.0
+            bias[1] = -kp if on else 0.0
+            bias[2] = -kv if on else 0.0
+            on_calls[0] += on
+            on_calls[1] += 1
+            commands[sample] = link_angle(cfg, target)
+
+        return apply
+
+
+class ServoPulse:
+    """The link drive's actuator when the rig carries the physical servo: it passes
+    the SAVGS block's filtered angle on as the servo's pulse (the servo's own dynamics
+    are the rig's), keeping the Python model's ``limits`` and ``name``.
+
+    Parameters
+    ----------
+    model : object
+        The Python actuator model it stands in for (``hardware.hobby_servo``).
+    mech : ServoMechanics
+    """
+
+    def __init__(self, model, mech):
+        self.limits = model.limits
+        self.name = mech.name
+        self.angle_range = getattr(model, "angle_range", None)
+
+    def step(self, angle_cmd: float, speed_cmd: float, load_torque: float, dt: float):
+        """The pulse: the commanded angle [rad] (and its speed [rad/s], unused)."""
+        return angle_cmd, speed_cmd
+
+    def reset(self, angle: float | None = None) -> None:
+        """Nothing to reset (the servo's state is the rig's)."""
