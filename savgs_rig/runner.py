@@ -128,7 +128,11 @@ def rig_link_servo(actuator: str):
 
 def rig_friction(scn: Scenario):
     """The rig's friction as the scenario asks (``sim.rig.builder.RigFriction``), or
-    None for the frictionless rig."""
+    None for the frictionless rig. With ``controller.actuator: mg996r`` (its active
+    runs drive the link through the physical servo; its passive runs are their
+    reference) the friction sticks (``RigFriction.stick``); with the kinematic drives
+    it keeps MuJoCo's default softness (stiff, it opened the loop by up to 10 um
+    against the imposed link: notes/hardware-friction.md)."""
     from savgs_rig.sim.rig.builder import RigFriction
     from savgs_rig.vehicle.configuration import strut_friction_from_test
 
@@ -138,7 +142,8 @@ def rig_friction(scn: Scenario):
     strut = strut_friction_from_test() if f.strut == "table_2_2" else None
     return RigFriction(strut_coulomb_n=strut.coulomb_n if strut else 0.0,
                        strut_viscous_ns_per_m=strut.viscous_ns_per_m if strut else None,
-                       rail_coulomb_n=f.rail_coulomb_N)
+                       rail_coulomb_n=f.rail_coulomb_N,
+                       stick=scn.controller.actuator == "mg996r")
 
 
 def k_eq_form_used(scn: Scenario) -> bool:
@@ -155,7 +160,7 @@ def friction_block(scn: Scenario) -> dict | None:
         return None
     return {"strut": scn.friction.strut, "strut_coulomb_N": fr.strut_coulomb_n,
             "strut_viscous_Ns_per_m": fr.strut_viscous_ns_per_m,
-            "rail_coulomb_N": fr.rail_coulomb_n}
+            "rail_coulomb_N": fr.rail_coulomb_n, "sticks": fr.stick}
 
 
 MODELS = {"linear": _simulate_linear, "multibody": _simulate_multibody}

@@ -67,7 +67,7 @@ def test_friction_lands_on_the_compiled_model_and_in_the_summary(tmp_path):
     fit = strut_friction_from_test()
     assert s["friction"] == {"strut": "table_2_2", "strut_coulomb_N": fit.coulomb_n,
                              "strut_viscous_Ns_per_m": fit.viscous_ns_per_m,
-                             "rail_coulomb_N": 0.02}
+                             "rail_coulomb_N": 0.02, "sticks": False}
     out2 = tmp_path / "o2"
     assert main(["run", BUMP, "--no-record", "--out", str(out2), "--set", "duration_s=1",
                  "--set", "controller.type=passive"]) == 0

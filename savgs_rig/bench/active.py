@@ -14,7 +14,13 @@ machines are shared and noisy):
   10x faster);
 - the same loop with the DC motor (thesis and datasheet sets) in place of the
   servo, and the control call's own cost (measurement dict, state, LQR, block,
-  actuator).
+  actuator);
+- ``mg996r_rig``: the shipped scenario with ``controller.actuator=mg996r``, the link
+  on the physical servo (``sim/rig/link_servo.py``; target: loop at most
+  :data:`RATIO_MAX_SERVO` x bare), its bare step measured on the same model (the
+  servo's bodies and constraints, the link unlocked and its gear placed as in a run,
+  the tighter solver tolerance); ``bare_vs_kinematic`` is that bare step over the
+  kinematic rig's.
 """
 
 from __future__ import annotations
@@ -32,11 +38,29 @@ from savgs_rig.sim.trace import Trace
 SCENARIO = REPO_ROOT / "scenarios" / "bump-c1.yaml"
 
 
-def _bare_step_cost(cfg, exciter: str, timestep: float, steps: int) -> float:
+def _bare_step_cost(cfg, exciter: str, timestep: float, steps: int,
+                    physical_servo: bool = False) -> float:
     from savgs_rig.bench.multibody import _bare_step_cost as bare
 
-    rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep)
-    return bare(rig, mbody.settle(rig), steps)
+    if not physical_servo:
+        rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep)
+        return bare(rig, mbody.settle(rig), steps)
+    import mujoco
+
+    from savgs_rig.sim.rig.servo_command import place_gear
+
+    rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep,
+                       link_servo=runner.rig_link_servo("mg996r"))
+    eq = mbody.settle(rig)
+    m = rig.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = eq.qpos
+    place_gear(rig, d, eq.link_torque)
+    d.eq_active[rig.id(mujoco.mjtObj.mjOBJ_EQUALITY, "link_lock")] = 0
+    mujoco.mj_forward(m, d)
+    t0 = time.perf_counter()
+    mujoco.mj_step(m, d, steps)
+    return (time.perf_counter() - t0) / steps
 
 
 def _active(overrides: list[str]) -> tuple[float, float, Trace]:
@@ -61,11 +85,16 @@ CASES = {
                        "road.exciter=post"],
     "dc_thesis_1ms": ["controller.actuator=dc_thesis", "timestep_s=0.001"],
     "dc_datasheet_1ms": ["controller.actuator=dc_datasheet", "timestep_s=0.001"],
+    # The shipped scenario with the link on the physical servo (0.5 ms, 2 ms control).
+    "mg996r_rig": ["controller.actuator=mg996r"],
 }
 """Scenario overrides of each benchmarked case, by case name."""
 
 RATIO_MAX = 1.5
 """Target: the active loop's cost per physics step at most this multiple of a bare ``mj_step``."""
+
+RATIO_MAX_SERVO = 2.0
+"""Target: the loop with the link on the physical servo at most this multiple of its bare step."""
 
 REALTIME_FACTOR_MIN = 10.0
 """Target: the shipped active bump at least this many times faster than real time."""
@@ -100,6 +129,8 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
            "duration_s": scn.duration_s}
     for key, b in best.items():
         out[key] = _case_result(b, scn.duration_s)
+    out["mg996r_rig"]["bare_vs_kinematic"] = (out["mg996r_rig"]["bare_step_us"]
+                                              / out["servo_shipped"]["bare_step_us"])
     out.update(_targets(out))
     # Flat copies of the headline numbers (one line each in `savgs-rig bench`).
     for k in CASES:
@@ -110,7 +141,7 @@ def run_benchmark(verbose: bool = False, repeats: int = 3) -> dict:
 
 def _case_timestep(key: str, shipped_timestep: float) -> float:
     """Physics step of case ``key`` [s] (the case names carry it)."""
-    if key == "servo_shipped":
+    if key in ("servo_shipped", "mg996r_rig"):
         return shipped_timestep
     return {"0.5ms": 5e-4, "0.25ms": 2.5e-4}.get(key.split("_")[1], 1e-3)
 
@@ -131,7 +162,8 @@ def _best_timings(scn, cfg, repeats: int, verbose: bool) -> dict[str, dict]:
             ex = "post" if key.endswith("_post") else scn.road.exciter
             b = best[key]
             steps = int(round(scn.duration_s / dt))
-            b["bare"] = min(b["bare"], _bare_step_cost(cfg, ex, dt, steps))
+            b["bare"] = min(b["bare"], _bare_step_cost(cfg, ex, dt, steps,
+                                                       physical_servo=key == "mg996r_rig"))
             loop, e2e, trace = _active(ov)
             b["loop"] = min(b["loop"], loop)
             b["e2e"] = min(b["e2e"], e2e)
@@ -165,8 +197,11 @@ def _targets(out: dict) -> dict:
     best_ratio = min(out[k]["ratio"] for k in CASES if k.startswith("servo"))
     rtf = out["servo_shipped"]["realtime_factor"]
     return {
-        "targets": {"ratio_max": RATIO_MAX, "realtime_factor_min": REALTIME_FACTOR_MIN},
-        "targets_met": {**{f"ratio_{k}": out[k]["ratio"] <= RATIO_MAX for k in CASES},
+        "targets": {"ratio_max": RATIO_MAX, "ratio_max_servo": RATIO_MAX_SERVO,
+                    "realtime_factor_min": REALTIME_FACTOR_MIN},
+        "targets_met": {**{f"ratio_{k}": out[k]["ratio"] <= (
+                            RATIO_MAX_SERVO if k == "mg996r_rig" else RATIO_MAX)
+                           for k in CASES},
                         "best_servo_ratio": best_ratio <= RATIO_MAX,
                         "realtime_factor_servo_shipped": rtf >= REALTIME_FACTOR_MIN},
     }

@@ -528,11 +528,25 @@ class RigFriction:
         (which already lumps the dry friction in, Table 2.2's average).
     rail_coulomb_n : float
         Coulomb friction of the chassis's linear bearings [N] (joint ``frictionloss``).
+    stick : bool
+        Stiff friction constraints (:data:`STICK_SOLREF_STEPS`, :data:`STICK_SOLIMP`)
+        and the tight solver tolerance they need, so that a joint below its Coulomb
+        level sticks instead of creeping; False: MuJoCo's default softness.
     """
 
     strut_coulomb_n: float = 0.0
     strut_viscous_ns_per_m: float | None = None
     rail_coulomb_n: float = 0.0
+    stick: bool = False
+
+
+# Sticking friction: the friction rows' time constant in physics steps (2: the
+# stiffest MuJoCo resolves) and impedance, and the Newton tolerance they need (as
+# the servo's gear friction, link_servo.SOLVER_TOLERANCE: at 1e-10 a stick
+# transition leaves the light upper arm a spurious speed that opens the loop).
+STICK_SOLREF_STEPS = 2.0
+STICK_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+STICK_SOLVER_TOLERANCE = 1e-14
 
 
 def apply_friction(rig: Rig, friction: RigFriction) -> None:
@@ -553,6 +567,13 @@ def apply_friction(rig: Rig, friction: RigFriction) -> None:
     if friction.strut_viscous_ns_per_m is not None:
         m.tendon_damping[strut] = friction.strut_viscous_ns_per_m
     m.dof_frictionloss[rig.dof["chassis_z"]] = friction.rail_coulomb_n
+    if friction.stick:
+        solref = (STICK_SOLREF_STEPS * m.opt.timestep, 1.0)
+        m.tendon_solref_fri[strut] = solref
+        m.tendon_solimp_fri[strut] = STICK_SOLIMP
+        m.dof_solref[rig.dof["chassis_z"]] = solref
+        m.dof_solimp[rig.dof["chassis_z"]] = STICK_SOLIMP
+        m.opt.tolerance = min(float(m.opt.tolerance), STICK_SOLVER_TOLERANCE)
 
 
 def build_rig(cfg: Configuration, exciter: str | None = "post", *,
