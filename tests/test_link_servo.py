@@ -189,3 +189,27 @@ def test_an_mg996r_run_on_the_rig_drives_the_link_through_the_servo():
     assert 0.02 < float(np.median(trace.link_torque)) < 0.05
     assert float(np.max(np.abs(trace.link_torque))) < mg996r_mechanics().stall_torque
     assert float(np.ptp(trace.link_angle)) > math.radians(0.5)
+
+
+def test_the_small_error_loop_is_the_second_order_system_of_its_parameters():
+    # Closed form: for errors below the saturation the gear obeys J s^2 + (T_s/w0) s +
+    # kp = 0 (kv = 0), kp = 200 T_s/w0: damping ratio zeta = 0.456 with the 9e-4 kg m^2
+    # reflected inertia, so a step overshoots by exp(-pi zeta / sqrt(1 - zeta^2)) =
+    # 20.0 %. Measured at the rig's 0.5 ms step (no deadband, no gear friction, so
+    # the loop is linear): 20.6 %; tolerance 1.5 points. It settles on the target.
+    mech = mg996r_mechanics(deadband=0.0, gear_friction=0.0)
+    zeta = mech.damping_ratio
+    assert zeta == pytest.approx(0.456, abs=0.001)
+    bench = Bench(mech)
+    step = math.radians(0.5)
+    peak = [0.0]
+
+    def track(b):
+        peak[0] = max(peak[0], b.gear)
+        return False
+
+    bench.run(step, 0.3, until=track)
+    overshoot = peak[0] / step - 1.0
+    assert overshoot == pytest.approx(math.exp(-math.pi * zeta / math.sqrt(1 - zeta ** 2)),
+                                      abs=0.015)
+    assert bench.gear == pytest.approx(step, abs=1e-6)

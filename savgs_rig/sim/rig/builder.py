@@ -26,7 +26,10 @@ chassis       chassis_z (slide, z)        sprung mass on the rails (0.46 kg with
                                           link and half of each arm)
 link          link_hinge (hinge, -x)      single link FG at G; locked (equality) or
                                           driven kinematically (its speed set at each
-                                          control instant, a huge armature keeps it)
+                                          control instant, a huge armature keeps it),
+                                          or (``link_servo``) through the physical
+                                          servo's gear body ``servo_gear`` and play
+                                          (``link_servo.py``)
 lower_arm     lower_arm_hinge (hinge, -x) D-A with the strut mount E; end stops
 upper_arm     upper_arm_hinge (hinge, -x) C-B
 knuckle       knuckle_hinge (hinge, -x)   A-B-I, closed to the upper arm at B by an
@@ -552,14 +555,15 @@ STICK_SOLVER_TOLERANCE = 1e-14
 def apply_friction(rig: Rig, friction: RigFriction) -> None:
     """Set ``friction`` on the compiled model (the committed models/ stay frictionless).
 
-    The friction constraints keep MuJoCo's default softness (solref 0.02 s, impedance
-    0.9-0.95), under which a "stuck" joint creeps: a chassis held by 2-5 N of rail
-    friction still moves 17 % of its free travel on the bump. Stiffer friction
-    constraints (solref 2 dt, impedance 0.99) hold it to 0.09 %, but a stuck strut or
-    chassis then over-constrains the closed wishbone loop against the kinematically
-    driven link (measured: the loop opened by 10-38 um on the active bump, the bar is
-    1 um). Real sticking needs the link driven through an actuator with its own
-    compliance (the realistic servo); notes/hardware-friction.md.
+    Without ``friction.stick`` the friction constraints keep MuJoCo's default softness
+    (solref 0.02 s, impedance 0.9-0.95), under which a "stuck" joint creeps: 1 N
+    below 2 N of rail friction moves the chassis 1.5 mm in 1 s (frictionless 2.8 mm).
+    With ``stick`` (:data:`STICK_SOLREF_STEPS`, :data:`STICK_SOLIMP`, and the solver
+    tolerance :data:`STICK_SOLVER_TOLERANCE`, without which a stick transition opens
+    the wishbone loop by tens of um) it moves 0.11 um. Against the kinematically
+    driven link the sticking friction still opened the loop by up to 9.9 um on the
+    active bump (bar 1 um); through the physical servo (``link_servo.py``) it stays
+    under 0.4 um. notes/hardware-friction.md.
     """
     m = rig.model
     strut = rig.id(mujoco.mjtObj.mjOBJ_TENDON, "strut")
