@@ -547,8 +547,12 @@ class RigFriction:
 # stiffest MuJoCo resolves) and impedance, and the Newton tolerance they need (as
 # the servo's gear friction, link_servo.SOLVER_TOLERANCE: at 1e-10 a stick
 # transition leaves the light upper arm a spurious speed that opens the loop).
+# The impedance trades creep against the loop (measured, notes/hardware-friction.md):
+# 0.99 creeps 11 um/s under 1 N below 2 N of rail friction, 0.999 1.1 um/s, 0.9999
+# 0.11 um/s but then opened the wishbone loop by up to 4.6 um on the bump with
+# strut and 0.01 N rail friction (0.999: at most 0.5 um).
 STICK_SOLREF_STEPS = 2.0
-STICK_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+STICK_SOLIMP = (0.999, 0.999, 0.001, 0.5, 2.0)
 STICK_SOLVER_TOLERANCE = 1e-14
 
 
@@ -560,7 +564,7 @@ def apply_friction(rig: Rig, friction: RigFriction) -> None:
     below 2 N of rail friction moves the chassis 1.5 mm in 1 s (frictionless 2.8 mm).
     With ``stick`` (:data:`STICK_SOLREF_STEPS`, :data:`STICK_SOLIMP`, and the solver
     tolerance :data:`STICK_SOLVER_TOLERANCE`, without which a stick transition opens
-    the wishbone loop by tens of um) it moves 0.11 um. Against the kinematically
+    the wishbone loop by tens of um) it moves 1.1 um. Against the kinematically
     driven link the sticking friction still opened the loop by up to 9.9 um on the
     active bump (bar 1 um); through the physical servo (``link_servo.py``) it stays
     under 0.4 um. notes/hardware-friction.md.
