@@ -16,6 +16,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
 from savgs_rig.errors import VehicleFileError
+from savgs_rig.hardware.sensors import REALISTIC as _REAL
 from savgs_rig.scenario.reading import DEFAULT_CONTROL_DT_S, MAX_NAME_CHARS, MAX_SEED
 from savgs_rig.scenario.rules import check_scenario
 from savgs_rig.vehicle.configuration import CONFIGURATIONS, SHIPPED, Configuration
@@ -126,7 +127,29 @@ class SineRoad(_Strict):
     exciter: Literal["post"] = "post"
 
 
-RoadSpec = Annotated[BumpRoad | HighwayRoad | SineRoad, Field(discriminator="type")]
+class Iso8608Road(_Strict):
+    """A random road of an ISO 8608 class (``model.roads.Iso8608Road``, SPEC section 8).
+
+    ``class``: A .. H (the class's geometric-mean PSD level at n0 = 0.1 cycles/m);
+    ``speed_m_s``: the speed over the (scaled) road; ``length_scale``: lambda, the
+    road's heights and lengths times lambda (1: full scale; a mini rig sets its own,
+    its scenario says which and why). The post exciter (the cam makes only the bump);
+    seeded by the scenario's ``seed``.
+    """
+
+    # "class" is a Python keyword: the field is road_class, written "class" in YAML
+    # (road_class is accepted too, as a scenario copied in code dumps it).
+    model_config = ConfigDict(populate_by_name=True)
+
+    type: Literal["iso8608"]
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = Field(alias="class")
+    speed_m_s: float = Field(gt=0)
+    length_scale: float = Field(1.0, gt=0, le=1.0)
+    exciter: Literal["post"] = "post"
+
+
+RoadSpec = Annotated[BumpRoad | HighwayRoad | SineRoad | Iso8608Road,
+                     Field(discriminator="type")]
 
 
 class Weights(_Strict):
@@ -135,6 +158,19 @@ class Weights(_Strict):
     r1: float = Field(ge=0)
     r2: float = Field(ge=0)
     r3: float = Field(ge=0)
+
+
+class EstimatorFields(_Strict):
+    """The Kalman estimator's tuning (``controller.state: estimated`` only).
+
+    ``road_intensity_m2_per_s``: the road velocity's assumed white-noise intensity V;
+    None: the highway's own V on a highway road, else the thesis's highway (2 pi
+    4.9e-6 m 25 m/s, eq. 3.66; an assumption on the bump). ``accel_bias_walk_m_s2_per_sqrt_s``:
+    random-walk intensity of the accelerometer bias state (assumption); 0: no bias state.
+    """
+
+    road_intensity_m2_per_s: float | None = Field(None, gt=0)
+    accel_bias_walk_m_s2_per_sqrt_s: float = Field(1e-3, ge=0)
 
 
 class ControllerSpec(_Strict):
@@ -157,6 +193,10 @@ class ControllerSpec(_Strict):
     # Limit on the SAVGS block's link speed command [rad/s]; None: the actuator's
     # no-load speed (no limit for the ideal actuator).
     command_speed_limit_rad_s: float | None = Field(None, gt=0)
+    # The controller's state: the model's exact state (measured), or the sensors'
+    # readings through the steady-state Kalman filter (estimated, control.estimator).
+    state: Literal["measured", "estimated"] = "measured"
+    estimator: EstimatorFields = EstimatorFields()
 
     @field_validator("link_range_deg", mode="before")
     @classmethod
@@ -169,6 +209,44 @@ class ControllerSpec(_Strict):
     def _range(cls, v):
         return check_link_range_deg(v)
 
+
+
+class AccelerometerFields(_Strict):
+    """The body accelerometer (defaults: ``hardware.sensors.REALISTIC``)."""
+
+    noise_density_m_s2_per_sqrt_hz: float = Field(
+        _REAL.accelerometer.noise_density, ge=0)
+    bias_m_s2: float = _REAL.accelerometer.bias
+    # None: no low pass of its own.
+    bandwidth_hz: float | None = Field(_REAL.accelerometer.bandwidth_hz, gt=0)
+    filter_order: Literal[1, 2] = _REAL.accelerometer.filter_order
+
+
+class TravelFields(_Strict):
+    """The travel sensor z_s - z_u through an ADC (defaults: ``REALISTIC``)."""
+
+    noise_std_m: float = Field(_REAL.travel.noise_std, ge=0)
+    range_m: float = Field(_REAL.travel.range_m, gt=0)
+    # None: not quantised.
+    adc_bits: int | None = Field(_REAL.travel.adc_bits, ge=1, le=32)
+
+
+class LinkAngleFields(_Strict):
+    """The link angle's encoder (defaults: ``REALISTIC``)."""
+
+    # None: not quantised.
+    encoder_bits: int | None = Field(_REAL.link_angle.encoder_bits, ge=1, le=32)
+    noise_std_rad: float = Field(_REAL.link_angle.noise_std, ge=0)
+
+
+class SensorsSpec(_Strict):
+    """The sensors as a mapping: each field not given takes the realistic set's value."""
+
+    accelerometer: AccelerometerFields = AccelerometerFields()
+    travel: TravelFields = TravelFields()
+    link_angle: LinkAngleFields = LinkAngleFields()
+    # Control periods between a reading and its use.
+    delay_samples: int = Field(_REAL.delay_samples, ge=0, le=1000)
 
 
 class VehicleOverrides(_Strict):
@@ -220,6 +298,9 @@ class Scenario(_Strict):
     # an active run on either model). The rig has the full stiffness physically,
     # so a passive multibody run does not use it.
     k_eq_form: Literal["simple", "full"] = "simple"
+    # What the controller's sensors are (hardware.sensors): ideal, realistic or a
+    # mapping of each sensor's parameters. Read only with controller.state: estimated.
+    sensors: Literal["ideal", "realistic"] | SensorsSpec = "ideal"
     # The vehicle file loaded by the last validation (None for C1/C2).
     _vehicle_file: VehicleFile | None = PrivateAttr(None)
 

@@ -80,6 +80,21 @@ def _check_timing(scn: Any) -> None:
         if scn.road.sample_dt_s > dur:
             raise ValueError(f"road.sample_dt_s: must not exceed duration_s "
                              f"({scn.road.sample_dt_s:g} > {dur:g})")
+    if scn.road.type == "iso8608":
+        from savgs_rig.model.roads import ISO8608_MAX_COMPONENTS, iso8608_components
+
+        r = scn.road
+        k = iso8608_components(r.speed_m_s, dur, r.length_scale)
+        if k > ISO8608_MAX_COMPONENTS:
+            raise ValueError(
+                f"road.speed_m_s: a {r.speed_m_s * dur:.4g} m road at length scale "
+                f"{r.length_scale:g} needs {k} sinusoids, more than the "
+                f"{ISO8608_MAX_COMPONENTS} allowed (shorten the run or lower the speed)")
+        if k < 1:
+            raise ValueError(
+                f"road.speed_m_s: a {r.speed_m_s * dur:.4g} m road is too short for the "
+                f"ISO 8608 band at length scale {r.length_scale:g} (no spatial frequency "
+                f"of the band fits; lengthen the run or raise the speed)")
     cdt = c.control_dt_s
     if cdt is not None:
         ok, ratio = _whole_multiple(cdt, dt)
@@ -117,9 +132,31 @@ def _check_controller(scn: Any, nominal_link_deg: float) -> None:
     if scn.model == "linear" and scn.friction.active:
         raise ValueError("friction: the linear model has no dry friction (only the rig "
                          "models it); remove it or run --set model=multibody")
+    _check_state(scn)
     est = memory_estimate_bytes(scn)
     if est > MEMORY_CAP_BYTES:
         raise ValueError(
             f"timestep_s: {scn.duration_s / dt:.3g} steps over duration_s {dur:g} need an "
             f"estimated {est:.3g} bytes ({est / 2**30:.3g} GiB) of per-step arrays, more "
             f"than the {MEMORY_CAP_BYTES / 2**30:g} GiB cap")
+
+
+def _check_state(scn: Any) -> None:
+    """Sensors and estimator settings that would not be read are refused."""
+    c = scn.controller
+    if c.type == "passive":
+        if c.state != "measured":
+            raise ValueError("controller.state: a passive run has no controller to feed; "
+                             "remove it")
+        if scn.sensors != "ideal":
+            raise ValueError("sensors: a passive run reads no sensor (no controller); "
+                             "remove it")
+        return
+    if c.state == "measured":
+        if scn.sensors != "ideal":
+            raise ValueError("sensors: not read with controller.state=measured (the "
+                             "controller gets the model's exact state); set "
+                             "controller.state=estimated or remove sensors")
+        if "estimator" in c.model_fields_set:
+            raise ValueError("controller.estimator: not used with controller.state=measured; "
+                             "set controller.state=estimated or remove it")
