@@ -14,10 +14,11 @@ from dataclasses import dataclass
 
 from savgs_rig.control.design import DesignSpec, DriveSpec
 from savgs_rig.errors import RunError
+from savgs_rig.hardware.hobby_servo import HobbyServoParameters
 from savgs_rig.model import roads
 from savgs_rig.results import metrics
 from savgs_rig.results.summary import SUMMARY_SCHEMA, to_dict
-from savgs_rig.scenario import IGNORED_BY_DESIGN, Scenario
+from savgs_rig.scenario import IGNORED_BY_DESIGN, SERVO_FIELDS_USED, Scenario
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration
 
@@ -46,13 +47,24 @@ class Setup:
         lo, hi = (math.radians(v) for v in c.link_range_deg)
         return DriveSpec(link_range=(lo, hi), cutoff_hz=c.cutoff_hz, actuator=c.actuator,
                          command_speed_limit=c.command_speed_limit_rad_s,
-                         nominal_link=self.cfg.nominal_link)
-
+                         nominal_link=self.cfg.nominal_link,
+                         servo=servo_parameters(self.scenario),
+                         encoder_counts=c.dc_encoder_counts_per_rev)
 
     @property
     def state_spec(self):
         """The controller's state source (``control.state_feed.StateSpec``)."""
         return state_spec(self.scenario, self.road)
+
+
+def servo_parameters(scn: Scenario) -> HobbyServoParameters:
+    """``controller.servo`` in SI units (``hardware.hobby_servo.HobbyServoParameters``)."""
+    s = scn.controller.servo
+    return HobbyServoParameters(
+        supply=s.supply, frame_period=1.0 / s.frame_rate_hz,
+        deadband=math.radians(s.deadband_us / s.pulse_us_per_deg),
+        loop_gain=s.loop_gain_per_s, backlash=math.radians(s.backlash_deg),
+        gear_friction=s.gear_friction_N_m, reflected_inertia=s.reflected_inertia_kg_m2)
 
 
 def sensor_set(scn: Scenario):
@@ -156,7 +168,7 @@ def _simulate_multibody(setup: Setup) -> Trace:
     from savgs_rig.sim.rig.loop import simulate_multibody
 
     scn = setup.scenario
-    servo = None if setup.passive else rig_link_servo(setup.drive_spec.actuator)
+    servo = None if setup.passive else rig_link_servo(setup.drive_spec)
     controller = None if setup.passive else RigController(
         setup.cfg, setup.drive_spec, setup.design_spec, control_dt=scn.control_dt,
         timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, state_spec=setup.state_spec,
@@ -170,15 +182,26 @@ def _simulate_multibody(setup: Setup) -> Trace:
     return trace
 
 
-def rig_link_servo(actuator: str):
-    """The physical servo the rig drives its link through for ``actuator``
-    (``mg996r``: ``hardware.servo_mechanics``), or None for the kinematic drive
-    (``ideal``, ``servo``, the DC motors). The linear model keeps the Python model."""
-    if actuator != "mg996r":
-        return None
-    from savgs_rig.hardware.servo_mechanics import mg996r_mechanics
+def rig_link_servo(drive_spec):
+    """The physical servo the rig drives its link through for ``drive_spec``
+    (``mg996r``: ``hardware.servo_mechanics`` from ``controller.servo``), or None for
+    the kinematic drive (``ideal``, ``servo_ideal``, the DC motors). The linear model
+    keeps the Python model.
 
-    return mg996r_mechanics("4.8V")
+    Raises
+    ------
+    ScenarioError
+        A servo parameter the rig's servo cannot build (one line, the field named).
+    """
+    if drive_spec.actuator != "mg996r":
+        return None
+    from savgs_rig.errors import ScenarioError
+    from savgs_rig.hardware.servo_mechanics import mechanics_from
+
+    try:
+        return mechanics_from(drive_spec.servo)
+    except ValueError as exc:
+        raise ScenarioError(f"{exc} (model multibody)") from None
 
 
 def rig_friction(scn: Scenario):
@@ -270,7 +293,13 @@ def applied_controller_settings(scn: Scenario) -> dict:
     ignored = set(IGNORED_BY_DESIGN.get(c.type, ()))
     if c.state == "measured":
         ignored.add("estimator")  # no estimator runs (the rules refuse it when set)
-    return c.model_dump(exclude=ignored)
+    out = c.model_dump(exclude=ignored)
+    # controller.servo: only the fields the actuator used (none: no block).
+    used = SERVO_FIELDS_USED.get(c.actuator, ())
+    out["servo"] = {k: v for k, v in out["servo"].items() if k in used} or None
+    if not c.actuator.startswith("dc_"):
+        del out["dc_encoder_counts_per_rev"]
+    return out
 
 
 def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: float) -> dict:

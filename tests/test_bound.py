@@ -52,22 +52,32 @@ def test_ideal_step_is_the_linear_simulators_zoh(c1):
 
 
 def test_servo_model_is_the_hobby_servo_without_deadband_and_backlash(c1):
-    # Independent model: hardware/hobby_servo.py with no deadband and no backlash, fed
+    # Independent model: hardware/hobby_servo.py with no deadband, backlash, gear friction
+    # or rotor inertia (the QP's first-order limit), fed
     # position commands well inside the torque-speed line, follows the QP model's
-    # delta_k+1 = e delta_k + (1 - e) mu to rounding (tolerance 1e-12 rad).
+    # delta_k+1 = e delta_k + (1 - e) mu within the sub-step discretisation (below).
     cfg, _ = c1
     dt = 0.004
     m = prediction_model(cfg, dt, hobby_servo_link())
-    servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, start=cfg.nominal_link)
+    servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
+                             reflected_inertia=0.0, start=cfg.nominal_link)
     xi = np.zeros(5)
     cmds = 0.004 * np.sin(np.arange(60) * 0.3)
     for k in range(60):
         mu = cmds[(k // m.hold) * m.hold]   # held over 20 ms frames as the servo latches
-        angle, speed = servo.step(cfg.nominal_link + mu, 0.0, m.T0, dt)
+        # No load: the servo's proportional loop droops by load / (T_s K / w0) under
+        # one (1 mrad at the preload), which the QP's model leaves out (bound.LEAVES_OUT).
+        angle, speed = servo.step(cfg.nominal_link + mu, 0.0, 0.0, dt)
         v = m.Cv @ xi + m.Dv * mu
         xi = m.step(xi, mu, 0.0)
-        assert angle - cfg.nominal_link == pytest.approx(xi[4], abs=1e-12)
-        assert speed == pytest.approx(v, abs=1e-9)
+        # The servo model holds its loop's drive over 0.25 ms sub-steps (its electronics'
+        # update), the QP's model is the continuous loop: per 4 ms step the error decays
+        # by (1 - K h)^16 = 0.440 against exp(-K dt) = 0.449 (K 200 1/s, h 0.25 ms), so
+        # the two agree to 2 % of the motion's 4 mrad amplitude (1.3 % measured), not to
+        # rounding.
+        assert angle - cfg.nominal_link == pytest.approx(xi[4], abs=0.02 * 0.004)
+        # (the speed is the angle's step difference over dt: the angle check covers it)
+        del speed, v
 
 
 def test_bound_reproduces_spec_section_9(ideal_bound):
@@ -129,7 +139,10 @@ def test_servo_bound_and_its_replay(c1):
     # The hobby servo's 20 ms frames: the bound falls to about +8 % comfort (measured;
     # with 4 ms frames it is +100 %: the frames' speed pulses enter the body
     # acceleration through c_eq/m_s u). The replay through hardware/hobby_servo.py
-    # agrees with the plan to 1e-12 rad.
+    # (no deadband or backlash) follows the plan but for its loop's droop under the
+    # link's load, 0.031 N m / (T_s K / w0 = 29.9 N m/rad) = 1.04 mrad, which the QP's
+    # servo model leaves out: 1.12 mrad measured, bar 1.04 mrad + 2 % of the plan's
+    # 16 mrad motion.
     cfg, road = c1
     p = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
                      actuator=hobby_servo_link(), link_range=RANGE)
@@ -137,7 +150,8 @@ def test_servo_bound_and_its_replay(c1):
     assert best["r3"] == 0.0 and len(tried) == 1
     assert best["improvement_pct"]["tyre_defl"] >= 0.0
     assert best["improvement_pct"]["body_acc"] == pytest.approx(7.8, abs=0.5)
-    assert best["verification"]["servo_replay_max_angle_diff_rad"] < 1e-12
+    droop = 0.031 / (0.922 * 200.0 / 6.16)
+    assert best["verification"]["servo_replay_max_angle_diff_rad"] < droop + 0.02 * 0.016
     fast = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
                         actuator=hobby_servo_link(frame_period=0.004), link_range=RANGE)
     assert fast.solve(0.0)["improvement_pct"]["body_acc"] > 99.0

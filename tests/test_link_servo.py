@@ -2,8 +2,9 @@
 
 Sources: SPEC section 10 (TowerPro MG996R datasheet: 0.17 s / 60 deg at 4.8 V,
 0.14 s at 6 V, stall 9.4 / 11 kgf cm, a pulse every 20 ms, dead band 5 us) and the
-assumptions named in ``hardware/servo_mechanics.py`` (1 deg backlash, gear friction
-2 % of stall, reflected inertia).
+assumptions named in ``hardware/hobby_servo.py`` and ``hardware/servo_mechanics.py``
+(1 deg backlash, 0.05 N m gear friction, 9e-4 kg m^2 reflected inertia, the output
+side's 1e-5 kg m^2).
 """
 
 from __future__ import annotations
@@ -74,8 +75,8 @@ class Bench:
 @pytest.mark.parametrize("supply, datasheet_s", [("4.8V", 0.17), ("6V", 0.14)])
 def test_60deg_no_load_step_takes_the_datasheet_time(supply, datasheet_s):
     # SPEC section 10: 0.17 s / 60 deg at 4.8 V, 0.14 s at 6 V; tolerance 10 % (the
-    # Python model's test). Measured: 0.1795 s and 0.149 s (the inertia's 6 ms run-up,
-    # the gear friction's 2 % and the loop's approach).
+    # Python model's test). Measured: see notes/hardware-servo.md (the inertia's 6 ms
+    # run-up and the loop's approach).
     mech = mg996r_mechanics(supply)
     bench = Bench(mech)
     target = math.radians(60.0)
@@ -87,10 +88,10 @@ def test_60deg_no_load_step_takes_the_datasheet_time(supply, datasheet_s):
 @pytest.mark.parametrize("supply, stall_kgf_cm", [("4.8V", 9.4), ("6V", 11.0)])
 def test_the_speed_falls_along_the_line_to_zero_at_the_stall_torque(supply, stall_kgf_cm):
     # SPEC section 10: stall 9.4 / 11 kgf cm. Far from its target the servo runs on
-    # the line T_s (1 - w / w0) less the gear friction F (servo_mechanics: 2 % of the
-    # 4.8 V stall, an assumption): under a load L the steady speed is
-    # w0 (1 - (L + F) / T_s). Two loads give the line; its zero is the stall torque
-    # the servo delivers at the link, T_s - F (within 3 % of the datasheet's T_s).
+    # the motor's line T_m (1 - w / w_m) less the gear friction T_f, with T_m = T_s +
+    # T_f (hobby_servo's construction): at the output, under a load L, the steady
+    # speed is the datasheet's w0 (1 - L / T_s). Two loads give the line; its zero is
+    # the stall torque at the link: T_s within 0.5 %.
     mech = mg996r_mechanics(supply)
     stall = stall_kgf_cm * KGF_CM
     speeds = []
@@ -99,12 +100,11 @@ def test_the_speed_falls_along_the_line_to_zero_at_the_stall_torque(supply, stal
         bench = Bench(mech)
         bench.run(10.0, 0.15, load=-load)          # command far ahead: saturated
         speeds.append(bench.gear_speed)
-        expected = mech.no_load_speed * (1.0 - (load + mech.gear_friction) / stall)
-        assert bench.gear_speed == pytest.approx(expected, rel=0.01)
+        assert bench.gear_speed == pytest.approx(mech.no_load_speed * (1.0 - load / stall),
+                                                 rel=0.01)
     slope = (speeds[1] - speeds[0]) / (loads[1] - loads[0])
     zero = loads[0] - speeds[0] / slope
-    assert zero == pytest.approx(stall - mech.gear_friction, rel=0.005)
-    assert zero == pytest.approx(stall, rel=0.03)
+    assert zero == pytest.approx(stall, rel=0.005)
 
 
 def test_the_link_crosses_the_backlash_when_the_load_reverses():

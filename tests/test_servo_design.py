@@ -1,4 +1,4 @@
-"""The hobby servo's deadband clock and the servo-design study's band split.
+"""The servo-design study: its band split and its evaluation of a design.
 
 Sources: the TowerPro MG996R datasheet (SPEC section 10: 0.17 s per 60 deg at 4.8 V);
 Parseval's theorem for the band split (two sines on whole periods: the rms of each
@@ -12,35 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from savgs_rig.hardware.hobby_servo import MG996R_DEADBAND, HobbyServoMG996R
 from savgs_rig.studies.servo_design import band_split, evaluate
 
 DT = 1e-3
-
-
-def test_a_command_inside_the_deadband_is_counted_as_deadband_time():
-    servo = HobbyServoMG996R(backlash=0.0)
-    for _ in range(500):
-        servo.step(servo.start + 0.4 * MG996R_DEADBAND, 0.0, 0.0, DT)
-    assert servo.time_in_deadband == pytest.approx(0.5, abs=1e-9)
-    assert servo.time_moving == 0.0
-
-
-def test_a_60deg_step_drives_for_the_datasheet_time_then_rests():
-    # datasheet 0.17 s per 60 deg at 4.8 V (SPEC section 10); the model's step
-    # takes 0.176 s (tests/test_hobby_servo.py), so moving time within 10 % of 0.17 s.
-    servo = HobbyServoMG996R(backlash=0.0)
-    for _ in range(1000):
-        servo.step(servo.start + math.radians(60.0), 0.0, 0.0, DT)
-    assert servo.time_moving == pytest.approx(0.17, rel=0.10)
-    assert servo.time_moving + servo.time_in_deadband == pytest.approx(1.0, abs=1e-9)
-
-
-def test_reset_clears_the_deadband_clock():
-    servo = HobbyServoMG996R()
-    servo.step(servo.start + 0.1, 0.0, 0.0, DT)
-    servo.reset()
-    assert servo.time_in_deadband == 0.0 and servo.time_moving == 0.0
 
 
 def test_band_split_separates_two_sines_by_parseval():
@@ -70,11 +44,14 @@ def test_evaluate_reports_the_verdict_and_the_servo_numbers():
     assert row["body_acc_high"] > row["passive_body_acc_high"]
 
 
-def test_servo_variant_builds_the_servo_with_the_given_parameters_and_restores():
-    from savgs_rig.studies.servo_design import servo_variant
+def test_servo_variants_are_valid_scenario_overrides():
+    """Every variant of the sensitivity table is a set of controller.servo keys the
+    scenario boundary takes for mg996r (no study-only patching of the servo)."""
+    from savgs_rig.scenario import load_scenario
+    from savgs_rig.studies.servo_design import SERVO_VARIANTS
 
-    with servo_variant(loop_gain=20.0, deadband=0.0):
-        inside = HobbyServoMG996R()
-    after = HobbyServoMG996R()
-    assert (inside.loop_gain, inside.deadband) == (20.0, 0.0)
-    assert (after.loop_gain, after.deadband) == (200.0, MG996R_DEADBAND)
+    for servo in SERVO_VARIANTS.values():
+        sets = ["controller.actuator=mg996r"] + [f"{k}={v}" for k, v in servo.items()]
+        scn, _, _ = load_scenario("scenarios/bump-c1.yaml", sets)
+        for k, v in servo.items():
+            assert getattr(scn.controller.servo, k.rsplit(".", 1)[1]) == v

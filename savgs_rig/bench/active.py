@@ -47,10 +47,11 @@ def _bare_step_cost(cfg, exciter: str, timestep: float, steps: int,
         return bare(rig, mbody.settle(rig), steps)
     import mujoco
 
+    from savgs_rig.hardware.servo_mechanics import mg996r_mechanics
     from savgs_rig.sim.rig.servo_command import place_gear
 
     rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep,
-                       link_servo=runner.rig_link_servo("mg996r"))
+                       link_servo=mg996r_mechanics())
     eq = mbody.settle(rig)
     m = rig.model
     d = mujoco.MjData(m)
@@ -76,12 +77,12 @@ def _active(overrides: list[str]) -> tuple[float, float, Trace]:
 CASES = {
     # The shipped scenario as it is (0.5 ms physics, 2 ms control, servo).
     "servo_shipped": [],
-    "servo_1ms": ["controller.actuator=servo", "timestep_s=0.001"],
-    "servo_0.5ms": ["controller.actuator=servo", "timestep_s=0.0005",
+    "servo_1ms": ["controller.actuator=servo_ideal", "timestep_s=0.001"],
+    "servo_0.5ms": ["controller.actuator=servo_ideal", "timestep_s=0.0005",
                     "controller.control_dt_s=0.001"],
-    "servo_0.25ms": ["controller.actuator=servo", "timestep_s=0.00025",
+    "servo_0.25ms": ["controller.actuator=servo_ideal", "timestep_s=0.00025",
                      "controller.control_dt_s=0.001"],
-    "servo_1ms_post": ["controller.actuator=servo", "timestep_s=0.001",
+    "servo_1ms_post": ["controller.actuator=servo_ideal", "timestep_s=0.001",
                        "road.exciter=post"],
     "dc_thesis_1ms": ["controller.actuator=dc_thesis", "timestep_s=0.001"],
     "dc_datasheet_1ms": ["controller.actuator=dc_datasheet", "timestep_s=0.001"],

@@ -7,8 +7,11 @@ controller (the runner builds it from the scenario: ``runner.design_spec``);
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
+
+from savgs_rig.hardware.dc_motor import DC_ENCODER_COUNTS
+from savgs_rig.hardware.hobby_servo import HobbyServoParameters
 
 if TYPE_CHECKING:
     from savgs_rig.model.linear_model import LinearModel
@@ -58,7 +61,7 @@ class DriveSpec:
     cutoff_hz : float
         The SAVGS block's low-pass cut-off [Hz].
     actuator : str
-        ``ideal``, ``servo``, ``dc_thesis``, ``dc_datasheet`` or ``mg996r``
+        ``ideal``, ``servo_ideal``, ``dc_thesis``, ``dc_datasheet`` or ``mg996r``
         (``control.link_drive.make_actuator``).
     command_speed_limit : float or None
         Cap on the link speed command [rad/s]; None: the actuator's no-load speed
@@ -66,6 +69,12 @@ class DriveSpec:
     nominal_link : float
         Nominal link rotation [rad]: where the link starts, and the filter-aware
         law's reference alpha_0.
+    servo : HobbyServoParameters
+        The MG996R's parameters (``controller.servo``): all of them for ``mg996r``,
+        the supply for ``servo_ideal``; unused by the other actuators.
+    encoder_counts : int or None
+        Counts per motor turn of the DC motor's encoder (``dc_*`` only); None: the
+        exact angle.
     """
 
     link_range: tuple[float, float]
@@ -73,6 +82,8 @@ class DriveSpec:
     actuator: str
     command_speed_limit: float | None
     nominal_link: float
+    servo: HobbyServoParameters = field(default_factory=HobbyServoParameters)
+    encoder_counts: int | None = DC_ENCODER_COUNTS
 
 
 def design_for(spec: DesignSpec, lm: LinearModel):

@@ -25,23 +25,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from savgs_rig.hardware.hobby_servo import (
-    MG996R_BACKLASH,
-    MG996R_DEADBAND,
-    MG996R_FRAME_PERIOD,
-    MG996R_LOOP_GAIN,
-    SUPPLIES,
-)
+from savgs_rig.hardware.hobby_servo import SUPPLIES, HobbyServoParameters
 
-# Assumption (TowerPro publishes neither): the rotor of the MG996R's brushed DC
-# motor, about 1e-8 kg m^2 (a 20 mm can motor's order of magnitude), seen through a
-# gear train of ratio about 300 (output speed 6.16 rad/s from a motor at ~1.8e3
-# rad/s, 17 000 rpm, a hobby motor's no-load speed).
-MG996R_ROTOR_INERTIA = 1.0e-8                    # [kg m^2] at the motor shaft
-MG996R_GEAR_RATIO = 300.0                        # [-] motor turns per output turn
-# Reflected to the output: J_rotor N^2 = 9e-4 kg m^2, a mechanical time constant
-# J w0 / T_s = 6 ms at 4.8 V (servo.py: "the motor time constants are milliseconds").
-MG996R_REFLECTED_INERTIA = MG996R_ROTOR_INERTIA * MG996R_GEAR_RATIO ** 2   # [kg m^2]
+# The servo's parameters (supply, frames, deadband, loop gain, backlash, gear
+# friction, reflected inertia J_rotor N^2) are hobby_servo's (the scenario's
+# controller.servo); the two below exist only on the rig.
+
 # Assumption, partly numerical: the inertia on the link's side of the play (output
 # gear and shaft, horn). Physically about 1e-6 kg m^2 (a few grams of metal gear and
 # horn within ~1 cm); 1e-5 is used, the smallest the rig's 0.5 ms step resolves
@@ -49,12 +38,16 @@ MG996R_REFLECTED_INERTIA = MG996R_ROTOR_INERTIA * MG996R_GEAR_RATIO ** 2   # [kg
 # link chatters between the flanks of the play, body acceleration rms 0.40 m/s^2
 # against 0.087 at 1e-5; the printed link alone, 3e-8, does not even settle).
 MG996R_OUTPUT_INERTIA = 1.0e-5                   # [kg m^2]
-# Assumption: Coulomb friction of the gear train at the output, 2 % of the 4.8 V
-# stall torque (no measurement; it lowers the no-load speed by the same 2 %).
-MG996R_GEAR_FRICTION = 0.02 * SUPPLIES["4.8V"]["stall_torque"]            # [N m]
 # Assumption: no extra velocity feedback in the voltage loop (kv = 0): the small-
 # error loop is then exactly the Python model's proportional speed loop.
 MG996R_VELOCITY_GAIN = 0.0                       # [N m s/rad]
+# A backlash of zero is built as this play [rad], far inside the flanks' contact
+# compliance (0.03 deg under 0.05 N m): MuJoCo's limit needs a range.
+MIN_PLAY = 1e-6
+# Below this reflected inertia [kg m^2] the gear (a 6 ms time constant at 9e-4)
+# is not resolved by the rig's step: refused (the Python model's quasi-static J = 0
+# has no rig counterpart).
+MIN_REFLECTED_INERTIA = 1e-5
 
 
 @dataclass(frozen=True)
@@ -64,7 +57,8 @@ class ServoMechanics:
     Attributes
     ----------
     stall_torque : float
-        T_s [N m]: the actuator's force range +-T_s.
+        T_s [N m] at the output, friction included (the actuator's force range is
+        +-(T_s + gear_friction), :attr:`motor_torque`).
     no_load_speed : float
         w0 [rad/s].
     reflected_inertia : float
@@ -78,7 +72,8 @@ class ServoMechanics:
         damped) [s]: the gear mesh's compliance; None: 2 physics steps (the
         stiffest MuJoCo resolves).
     backlash : float
-        Full play between the gear and the link [rad] (> 0).
+        Full play between the gear and the link [rad] (0 is built as
+        :data:`MIN_PLAY`).
     loop_gain : float
         Small-error speed loop gain [1/s]: kp = loop_gain T_s / w0.
     velocity_gain : float
@@ -92,22 +87,22 @@ class ServoMechanics:
 
     stall_torque: float
     no_load_speed: float
-    reflected_inertia: float = MG996R_REFLECTED_INERTIA
+    reflected_inertia: float
+    gear_friction: float
+    backlash: float
+    loop_gain: float
+    frame_period: float
+    deadband: float
     output_inertia: float = MG996R_OUTPUT_INERTIA
-    gear_friction: float = MG996R_GEAR_FRICTION
     mesh_time_constant: float | None = None
-    backlash: float = MG996R_BACKLASH
-    loop_gain: float = MG996R_LOOP_GAIN
     velocity_gain: float = MG996R_VELOCITY_GAIN
-    frame_period: float = MG996R_FRAME_PERIOD
-    deadband: float = MG996R_DEADBAND
     name: str = "mg996r"
 
     def __post_init__(self):
         if not (self.stall_torque > 0 and self.no_load_speed > 0
                 and self.reflected_inertia > 0 and self.output_inertia >= 0
-                and self.gear_friction >= 0
-                and self.backlash > 0 and self.loop_gain > 0 and self.velocity_gain >= 0
+                and 0 <= self.gear_friction < self.stall_torque
+                and self.backlash >= 0 and self.loop_gain > 0 and self.velocity_gain >= 0
                 and self.frame_period > 0 and self.deadband >= 0):
             raise ValueError(f"servo mechanics need positive torque, speed, inertia, "
                              f"backlash, loop gain and frame period and non-negative "
@@ -117,6 +112,13 @@ class ServoMechanics:
     def back_emf_damping(self) -> float:
         """T_s / w0 [N m s/rad]: the slope of the torque-speed line (joint damping)."""
         return self.stall_torque / self.no_load_speed
+
+    @property
+    def motor_torque(self) -> float:
+        """The motor's torque at full duty and zero speed at the output, before the
+        gears' friction [N m]: T_s + T_f (``hobby_servo`` module notes 3), so that the
+        output stalls at T_s and runs free at w0 with the friction included."""
+        return self.stall_torque + self.gear_friction
 
     @property
     def kp(self) -> float:
@@ -135,14 +137,39 @@ class ServoMechanics:
         return math.sqrt(self.kp / self.reflected_inertia)
 
 
-def mg996r_mechanics(supply: str = "4.8V", **overrides) -> ServoMechanics:
-    """The MG996R's physical servo at ``supply`` ("4.8V" or "6V", SPEC section 10)."""
-    if supply not in SUPPLIES:
-        raise ValueError(f"servo supply must be one of {sorted(SUPPLIES)}; found {supply!r}")
-    line = SUPPLIES[supply]
+def mechanics_from(params: HobbyServoParameters, **rig_overrides) -> ServoMechanics:
+    """The physical servo of the scenario's servo parameters (``controller.servo``).
+
+    Raises
+    ------
+    ValueError
+        A reflected inertia below :data:`MIN_REFLECTED_INERTIA` (not resolved by the
+        rig's step).
+    """
+    if params.reflected_inertia < MIN_REFLECTED_INERTIA:
+        raise ValueError(f"controller.servo.reflected_inertia {params.reflected_inertia:g} "
+                         f"kg m^2: the rig's physical servo needs at least "
+                         f"{MIN_REFLECTED_INERTIA:g} (its gear is not resolved below)")
+    line = SUPPLIES[params.supply]
     return ServoMechanics(stall_torque=float(line["stall_torque"]),
                           no_load_speed=float(line["no_load_speed"]),
-                          name=f"mg996r-{supply} physical servo on the rig", **overrides)
+                          reflected_inertia=params.reflected_inertia,
+                          gear_friction=params.gear_friction, backlash=params.backlash,
+                          loop_gain=params.loop_gain, frame_period=params.frame_period,
+                          deadband=params.deadband,
+                          name=f"mg996r-{params.supply} physical servo on the rig",
+                          **rig_overrides)
+
+
+def mg996r_mechanics(supply: str = "4.8V", **overrides) -> ServoMechanics:
+    """The MG996R's physical servo with ``hobby_servo``'s default parameters at
+    ``supply`` ("4.8V" or "6V", SPEC section 10); ``overrides`` replace fields."""
+    if supply not in SUPPLIES:
+        raise ValueError(f"servo supply must be one of {sorted(SUPPLIES)}; found {supply!r}")
+    import dataclasses
+
+    return dataclasses.replace(mechanics_from(HobbyServoParameters(supply=supply)),
+                               **overrides)
 
 
 class ServoElectronics:

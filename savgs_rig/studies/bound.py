@@ -14,10 +14,11 @@ definitions (``results.metrics``), not from the QP's own prediction; the predict
 disagreement with that simulation is reported too, and the same input through the
 nonlinear Gamma(alpha) (what linearising Gamma at nominal costs).
 
-What the bound leaves out (:data:`LEAVES_OUT`): the servo's deadband, backlash and
-friction, the clip at the torque-speed line (the plan is constrained to stay inside
-it instead), Gamma's change with the link angle (planned at nominal Gamma),
-measurement noise and delay, and causality (the whole road is known).
+What the bound leaves out (:data:`LEAVES_OUT`): the servo's deadband, backlash, gear
+friction and rotor inertia (its loop is the first-order, inertia-free limit), the
+clip at the torque-speed line (the plan is constrained to stay inside it instead),
+Gamma's change with the link angle (planned at nominal Gamma), measurement noise
+and delay, and causality (the whole road is known).
 """
 
 from __future__ import annotations
@@ -48,7 +49,10 @@ BOUND = "bound.json"
 DEFAULT_STEP_S = 0.004
 KEYS = ("body_acc", "strut_defl", "tyre_defl", "susp_defl")
 LEAVES_OUT = (
-    "the servo's deadband, backlash and friction (hardware/hobby_servo.py models them)",
+    "the servo's deadband, backlash and gear friction (hardware/hobby_servo.py models "
+    "them), and its rotor's reflected inertia: the QP's servo loop is the first-order, "
+    "inertia-free limit of hardware/hobby_servo.py, without its droop under the link's "
+    "load (load / (T_s K / w0), about 1 mrad at the 0.031 N m preload)",
     "the clip at the torque-speed line: the plan is constrained to stay inside it",
     "Gamma(alpha)'s change with the link angle: planned with Gamma at nominal "
     "(verification.gamma_nonlinear_improvement_pct replays the plan through Gamma(alpha))",
@@ -63,15 +67,15 @@ R3_SCAN = (0.0, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12)
 def actuator_for(actuator: str) -> LinkActuatorModel:
     """The QP's link actuator for a scenario's ``controller.actuator``.
 
-    ``ideal`` and ``servo`` (the reduced servo, speed-commanded): a speed-bounded link at
+    ``ideal`` and ``servo_ideal`` (the reduced servo, speed-commanded): a speed-bounded link at
     the MG996R's 4.8 V no-load speed (SPEC section 9's bound); ``mg996r``: the hobby
     servo's small-signal model. The DC motors have no linear model here: UsageError.
     """
-    if actuator in ("ideal", "servo"):
+    if actuator in ("ideal", "servo_ideal"):
         return ideal_link()
     if actuator == "mg996r":
         return hobby_servo_link()
-    raise UsageError(f"controller.actuator: the bound has a linear model of ideal, servo "
+    raise UsageError(f"controller.actuator: the bound has a linear model of ideal, servo_ideal "
                      f"and mg996r only, found {actuator!r}")
 
 
@@ -178,7 +182,8 @@ class BoundProblem:
         backlash: its largest link-angle difference from the plan [rad] (an independent
         check of the small-signal model)."""
         a = self.actuator
-        servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, loop_gain=a.loop_gain,
+        servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
+                                 reflected_inertia=0.0, loop_gain=a.loop_gain,
                                  frame_period=a.frame_period, angle_range=self.link_range,
                                  start=nom)
         m = self.model

@@ -41,6 +41,7 @@ from savgs_rig.control.design import DesignSpec, DriveSpec, design_for
 from savgs_rig.control.link_drive import ControllerFault, LinkDrive
 from savgs_rig.control.state_feed import make_state_feed
 from savgs_rig.errors import RunError
+from savgs_rig.hardware.actuator_figures import actuator_figures
 from savgs_rig.hardware.link_load import MeasuredForceTorque, link_stats
 from savgs_rig.model.linear_model import build_linear_model
 from savgs_rig.vehicle import kinematics as kin
@@ -114,7 +115,8 @@ class RigController:
         if link_servo is not None:
             from savgs_rig.sim.rig.servo_command import ServoPulse
 
-            self.drive.actuator = ServoPulse(self.drive.actuator, link_servo)
+            self.drive.use_actuator(ServoPulse(self.drive.actuator, link_servo))
+        self._physical_servo = link_servo is not None
         self._steps = 0  # control steps taken
         self.times: list[float] = []
         self.states: list[tuple] = []
@@ -180,9 +182,15 @@ class RigController:
         # Time at the block's limits: a design that leans on the link speed command's
         # cap is not represented by the linearised loop.
         stats.update(self.drive.saturation_times())
+        if self._physical_servo:
+            # The rig's own link against the block's command; the board's deadband
+            # time and the play's flanks are not reported from the rig yet.
+            stats.update(actuator_figures(
+                a["link_angle_ref"][idx], trace.link_angle, self.dt,
+                parameters=self.drive.actuator.parameters()).to_dict())
+        else:
+            stats.update(self.drive.actuator_figures())
         stats["actuator_model_torque_peak_N_m"] = float(np.max(np.abs(a["link_torque"])))
-        if hasattr(self.drive.actuator, "time_in_deadband"):   # the hobby servo's own state
-            stats["time_in_deadband_s"] = float(self.drive.actuator.time_in_deadband)
         trace.diagnostics["link"] = stats
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
         trace.diagnostics["controller_kind"] = self.drive.kind

@@ -13,8 +13,9 @@ ServoMechanics` next to a link hinge (same axis, same parent):
   constraint as stiff as the wishbone loop's: the gear train is rigid to within the
   constraint's softness, an assumption);
 - actuator ``link_servo`` on ``servo_gear``: force = kp (ctrl - q) - kv dq clipped to
-  +-T_s (``forcerange``). With the damping the gear sees clip(...) - (T_s / w0) dq, the
-  torque-speed line when saturated.
+  +-(T_s + T_f) (``forcerange``, T_f the gear friction, as ``hobby_servo``). With the
+  damping the gear sees clip(...) - (T_s / w0) dq, and at the output, less T_f, the
+  datasheet's torque-speed line when saturated.
 
 Sign: the tendon limit force F >= 0 pushes the play back inside; at the lower flank
 (play = -backlash/2, the gear ahead of the link) it acts on the link along +q, at the
@@ -28,7 +29,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from savgs_rig.hardware.servo_mechanics import ServoMechanics
+from savgs_rig.hardware.servo_mechanics import MIN_PLAY, ServoMechanics
 
 # The gear's friction constraint time constant in physics steps (MuJoCo's minimum is
 # 2: smaller values are clamped) and its impedance: stiff so that a stuck gear holds
@@ -84,7 +85,7 @@ def add_link_servo(spec: mujoco.MjSpec, parent, pos, axis, link_joint: str,
                    frictionloss=mech.gear_friction,
                    solref_friction=[FRICTION_SOLREF_STEPS * timestep, 1.0],
                    solimp_friction=list(FRICTION_SOLIMP))
-    half = 0.5 * mech.backlash
+    half = max(0.5 * mech.backlash, MIN_PLAY)
     play = spec.add_tendon(name="servo_play", range=[-half, half], limited=True,
                            solref_limit=[max(2.0 * timestep, mech.mesh_time_constant
                                              or 0.0), 1.0],
@@ -100,7 +101,7 @@ def add_link_servo(spec: mujoco.MjSpec, parent, pos, axis, link_joint: str,
     act.gainprm = gain
     act.biasprm = [0.0, -mech.kp, -mech.velocity_gain] + [0.0] * 7
     act.forcelimited = True
-    act.forcerange = [-mech.stall_torque, mech.stall_torque]
+    act.forcerange = [-mech.motor_torque, mech.motor_torque]
     s, o = mujoco.mjtSensor, mujoco.mjtObj
     for name, typ, objtype, objname in (
             ("servo_gear_angle", s.mjSENS_JOINTPOS, o.mjOBJ_JOINT, "servo_gear"),

@@ -125,7 +125,14 @@ class ServoPulse:
     def __init__(self, model, mech):
         self.limits = model.limits
         self.name = mech.name
+        self.mech = mech
         self.angle_range = getattr(model, "angle_range", None)
+
+    def parameters(self) -> dict:
+        """The physical servo's parameters as run (SI units; ``ServoMechanics``)."""
+        import dataclasses
+
+        return {k: v for k, v in dataclasses.asdict(self.mech).items() if v is not None}
 
     def step(self, angle_cmd: float, speed_cmd: float, load_torque: float, dt: float):
         """The pulse: the commanded angle [rad] (and its speed [rad/s], unused)."""

@@ -7,7 +7,7 @@ frozen, no unknown key)::
     name: bandwidth-c1            # optional; default the file's stem
     base: ../highway-c1.yaml      # a scenario file, relative to this file
     set:                          # fixed overrides applied to every point
-      controller.actuator: servo
+      controller.actuator: servo_ideal
     mode: grid                    # grid (every combination) or zip (axes in step)
     method: run                   # run: each point run as `savgs-rig run` does;
                                   # exact: linear highway LQR points by exact
