@@ -168,20 +168,49 @@ def _simulate_multibody(setup: Setup) -> Trace:
     from savgs_rig.sim.rig.loop import simulate_multibody
 
     scn = setup.scenario
+    servo = None if setup.passive else rig_link_servo(setup.drive_spec)
     controller = None if setup.passive else RigController(
         setup.cfg, setup.drive_spec, setup.design_spec, control_dt=scn.control_dt,
-        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, state_spec=setup.state_spec)
+        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, state_spec=setup.state_spec,
+        link_servo=servo)
     trace = simulate_multibody(setup.cfg, setup.road, duration=scn.duration_s,
                                timestep=scn.timestep_s, exciter=scn.road.exciter,
-                               controller=controller, friction=rig_friction(scn))
+                               controller=controller, friction=rig_friction(scn),
+                               link_servo=servo)
     if controller is not None:
         controller.finish(trace)
     return trace
 
 
+def rig_link_servo(drive_spec):
+    """The physical servo the rig drives its link through for ``drive_spec``
+    (``mg996r``: ``hardware.servo_mechanics`` from ``controller.servo``), or None for
+    the kinematic drive (``ideal``, ``servo_ideal``, the DC motors). The linear model
+    keeps the Python model.
+
+    Raises
+    ------
+    ScenarioError
+        A servo parameter the rig's servo cannot build (one line, the field named).
+    """
+    if drive_spec.actuator != "mg996r":
+        return None
+    from savgs_rig.errors import ScenarioError
+    from savgs_rig.hardware.servo_mechanics import mechanics_from
+
+    try:
+        return mechanics_from(drive_spec.servo)
+    except ValueError as exc:
+        raise ScenarioError(f"{exc} (model multibody)") from None
+
+
 def rig_friction(scn: Scenario):
     """The rig's friction as the scenario asks (``sim.rig.builder.RigFriction``), or
-    None for the frictionless rig."""
+    None for the frictionless rig. With ``controller.actuator: mg996r`` (its active
+    runs drive the link through the physical servo; its passive runs are their
+    reference) the friction sticks (``RigFriction.stick``); with the kinematic drives
+    it keeps MuJoCo's default softness (stiff, it opened the loop by up to 10 um
+    against the imposed link: notes/hardware-friction.md)."""
     from savgs_rig.sim.rig.builder import RigFriction
     from savgs_rig.vehicle.configuration import strut_friction_from_test
 
@@ -191,7 +220,8 @@ def rig_friction(scn: Scenario):
     strut = strut_friction_from_test() if f.strut == "table_2_2" else None
     return RigFriction(strut_coulomb_n=strut.coulomb_n if strut else 0.0,
                        strut_viscous_ns_per_m=strut.viscous_ns_per_m if strut else None,
-                       rail_coulomb_n=f.rail_coulomb_N)
+                       rail_coulomb_n=f.rail_coulomb_N,
+                       stick=scn.controller.actuator == "mg996r")
 
 
 def k_eq_form_used(scn: Scenario) -> bool:
@@ -208,7 +238,7 @@ def friction_block(scn: Scenario) -> dict | None:
         return None
     return {"strut": scn.friction.strut, "strut_coulomb_N": fr.strut_coulomb_n,
             "strut_viscous_Ns_per_m": fr.strut_viscous_ns_per_m,
-            "rail_coulomb_N": fr.rail_coulomb_n}
+            "rail_coulomb_N": fr.rail_coulomb_n, "sticks": fr.stick}
 
 
 MODELS = {"linear": _simulate_linear, "multibody": _simulate_multibody}

@@ -140,9 +140,14 @@ class LinkDrive:
         self._lo, self._hi = lo, hi
         self._filter_aware = self.kind == "filter_aware"
         self._rows: list[tuple] = []
+        self.use_actuator(self.actuator)
+
+    def use_actuator(self, act) -> None:
+        """Drive through ``act`` (the block's speed cap stays the one set at
+        construction); the rig passes its physical servo's pulse through here."""
         # What the actuator reports of each step beyond its angle: (time with the
         # motor off [s], flank in the play, supply limited) (actuator_figures).
-        act = self.actuator
+        self.actuator = act
         self._hobby = isinstance(act, HobbyServoMG996R)
         self._dc = hasattr(act, "saturated")
         if self._hobby:

@@ -26,7 +26,10 @@ chassis       chassis_z (slide, z)        sprung mass on the rails (0.46 kg with
                                           link and half of each arm)
 link          link_hinge (hinge, -x)      single link FG at G; locked (equality) or
                                           driven kinematically (its speed set at each
-                                          control instant, a huge armature keeps it)
+                                          control instant, a huge armature keeps it),
+                                          or (``link_servo``) through the physical
+                                          servo's gear body ``servo_gear`` and play
+                                          (``link_servo.py``)
 lower_arm     lower_arm_hinge (hinge, -x) D-A with the strut mount E; end stops
 upper_arm     upper_arm_hinge (hinge, -x) C-B
 knuckle       knuckle_hinge (hinge, -x)   A-B-I, closed to the upper arm at B by an
@@ -56,6 +59,7 @@ import numpy as np
 
 from savgs_rig.errors import RigBuildError
 from savgs_rig.hardware.actuators import MG996R_4V8
+from savgs_rig.hardware.servo_mechanics import ServoMechanics
 from savgs_rig.sim.rig import meshes
 from savgs_rig.sim.rig.layout import (
     CAM_DENSITY,
@@ -69,6 +73,7 @@ from savgs_rig.sim.rig.layout import (
     rig_layout,
     rig_masses,
 )
+from savgs_rig.sim.rig.link_servo import add_link_servo
 from savgs_rig.sim.rig.statics import Statics, solve_statics
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import G_ACC, Configuration
@@ -197,7 +202,8 @@ def _options(spec: mujoco.MjSpec, timestep: float, integrator: str) -> None:
 
 def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: RigMasses,
              parts: dict[str, meshes.Part], mesh_mode: str, free_length: float,
-             tyre_springref: float) -> None:
+             tyre_springref: float, link_servo: ServoMechanics | None = None,
+             timestep: float = DEFAULT_TIMESTEP) -> None:
     p = lay.points
     wb = spec.worldbody
     X_NEG = [-1.0, 0.0, 0.0]
@@ -218,9 +224,16 @@ def _add_car(spec: mujoco.MjSpec, cfg: Configuration, lay: RigLayout, masses: Ri
     link = chassis.add_body(name="link", pos=[0.0, p.G[0], p.G[1]])
     _set_inertial(link, parts["link"], masses.link)
     lo, hi = cfg.link_range_case2
-    link.add_joint(name="link_hinge", type=hinge, axis=X_NEG, armature=DRIVE_ARMATURE,
+    # The kinematic drive's armature; a link on the physical servo carries the
+    # servo's output side (the motor's inertia is on its gear, link_servo.py).
+    link.add_joint(name="link_hinge", type=hinge, axis=X_NEG,
+                   armature=(DRIVE_ARMATURE if link_servo is None
+                             else link_servo.output_inertia),
                    range=[link_qpos(cfg, lo), link_qpos(cfg, hi)],
                    default=spec.find_default("stop"))
+    if link_servo is not None:
+        add_link_servo(spec, chassis, [0.0, p.G[0], p.G[1]], X_NEG, "link_hinge",
+                       link_servo, timestep, EQ_SOLIMP)
     _add_mesh_geom(spec, link, parts["link"], mesh_mode, _RGBA["link"])
     link.add_site(name="strut_top", pos=[0.0, *(p.F - p.G)])
 
@@ -383,7 +396,8 @@ def build_spec(cfg: Configuration, exciter: str | None = "post", *,
                timestep: float = DEFAULT_TIMESTEP, mesh_mode: str = "none",
                free_length: float | None = None, tyre_springref: float = 0.0,
                car: bool = True, integrator: str = DEFAULT_INTEGRATOR,
-               cam_eccentricity: float = CAM_ECCENTRICITY) -> mujoco.MjSpec:
+               cam_eccentricity: float = CAM_ECCENTRICITY,
+               link_servo: ServoMechanics | None = None) -> mujoco.MjSpec:
     """Assemble the rig's MjSpec (not compiled).
 
     Parameters
@@ -408,6 +422,9 @@ def build_spec(cfg: Configuration, exciter: str | None = "post", *,
         Include the car (False builds the exciter alone, for the scene files).
     cam_eccentricity : float
         Eccentricity of the cam exciter [m] (its radius stays ``CAM_RADIUS``).
+    link_servo : ServoMechanics, optional
+        Drive the link through this physical servo (``link_servo.py``) instead of
+        kinematically; None (the committed models): the kinematic drive.
 
     Returns
     -------
@@ -435,7 +452,8 @@ def build_spec(cfg: Configuration, exciter: str | None = "post", *,
     _defaults(spec, timestep)
     if car:
         l0 = kin.strut_free_length(cfg) if free_length is None else free_length
-        _add_car(spec, cfg, lay, masses, parts, mesh_mode, l0, tyre_springref)
+        _add_car(spec, cfg, lay, masses, parts, mesh_mode, l0, tyre_springref,
+                 link_servo, timestep)
     if exciter is not None:
         _add_exciter(spec, lay, exciter, mesh_mode, parts)
     _add_sensors(spec, exciter, car)
@@ -466,6 +484,8 @@ class Rig:
         Position index of each named joint.
     times : dict of float
         Build, compile and statics wall times [s].
+    link_servo : ServoMechanics or None
+        The link's physical servo (None: the kinematic drive).
     """
 
     cfg: Configuration
@@ -480,6 +500,7 @@ class Rig:
     dof: dict[str, int] = field(default_factory=dict)
     qadr: dict[str, int] = field(default_factory=dict)
     times: dict[str, float] = field(default_factory=dict)
+    link_servo: ServoMechanics | None = None
 
     def id(self, objtype: mujoco.mjtObj, name: str) -> int:
         """Index of a named element; raises KeyError if it does not exist."""
@@ -510,24 +531,43 @@ class RigFriction:
         (which already lumps the dry friction in, Table 2.2's average).
     rail_coulomb_n : float
         Coulomb friction of the chassis's linear bearings [N] (joint ``frictionloss``).
+    stick : bool
+        Stiff friction constraints (:data:`STICK_SOLREF_STEPS`, :data:`STICK_SOLIMP`)
+        and the tight solver tolerance they need, so that a joint below its Coulomb
+        level sticks instead of creeping; False: MuJoCo's default softness.
     """
 
     strut_coulomb_n: float = 0.0
     strut_viscous_ns_per_m: float | None = None
     rail_coulomb_n: float = 0.0
+    stick: bool = False
+
+
+# Sticking friction: the friction rows' time constant in physics steps (2: the
+# stiffest MuJoCo resolves) and impedance, and the Newton tolerance they need (as
+# the servo's gear friction, link_servo.SOLVER_TOLERANCE: at 1e-10 a stick
+# transition leaves the light upper arm a spurious speed that opens the loop).
+# The impedance trades creep against the loop (measured, notes/hardware-friction.md):
+# 0.99 creeps 11 um/s under 1 N below 2 N of rail friction, 0.999 1.1 um/s, 0.9999
+# 0.11 um/s but then opened the wishbone loop by up to 4.6 um on the bump with
+# strut and 0.01 N rail friction (0.999: at most 0.5 um).
+STICK_SOLREF_STEPS = 2.0
+STICK_SOLIMP = (0.999, 0.999, 0.001, 0.5, 2.0)
+STICK_SOLVER_TOLERANCE = 1e-14
 
 
 def apply_friction(rig: Rig, friction: RigFriction) -> None:
     """Set ``friction`` on the compiled model (the committed models/ stay frictionless).
 
-    The friction constraints keep MuJoCo's default softness (solref 0.02 s, impedance
-    0.9-0.95), under which a "stuck" joint creeps: a chassis held by 2-5 N of rail
-    friction still moves 17 % of its free travel on the bump. Stiffer friction
-    constraints (solref 2 dt, impedance 0.99) hold it to 0.09 %, but a stuck strut or
-    chassis then over-constrains the closed wishbone loop against the kinematically
-    driven link (measured: the loop opened by 10-38 um on the active bump, the bar is
-    1 um). Real sticking needs the link driven through an actuator with its own
-    compliance (the realistic servo); notes/hardware-friction.md.
+    Without ``friction.stick`` the friction constraints keep MuJoCo's default softness
+    (solref 0.02 s, impedance 0.9-0.95), under which a "stuck" joint creeps: 1 N
+    below 2 N of rail friction moves the chassis 1.5 mm in 1 s (frictionless 2.8 mm).
+    With ``stick`` (:data:`STICK_SOLREF_STEPS`, :data:`STICK_SOLIMP`, and the solver
+    tolerance :data:`STICK_SOLVER_TOLERANCE`, without which a stick transition opens
+    the wishbone loop by tens of um) it moves 1.1 um. Against the kinematically
+    driven link the sticking friction still opened the loop by up to 9.9 um on the
+    active bump (bar 1 um); through the physical servo (``link_servo.py``) it stays
+    under 0.4 um. notes/hardware-friction.md.
     """
     m = rig.model
     strut = rig.id(mujoco.mjtObj.mjOBJ_TENDON, "strut")
@@ -535,13 +575,21 @@ def apply_friction(rig: Rig, friction: RigFriction) -> None:
     if friction.strut_viscous_ns_per_m is not None:
         m.tendon_damping[strut] = friction.strut_viscous_ns_per_m
     m.dof_frictionloss[rig.dof["chassis_z"]] = friction.rail_coulomb_n
+    if friction.stick:
+        solref = (STICK_SOLREF_STEPS * m.opt.timestep, 1.0)
+        m.tendon_solref_fri[strut] = solref
+        m.tendon_solimp_fri[strut] = STICK_SOLIMP
+        m.dof_solref[rig.dof["chassis_z"]] = solref
+        m.dof_solimp[rig.dof["chassis_z"]] = STICK_SOLIMP
+        m.opt.tolerance = min(float(m.opt.tolerance), STICK_SOLVER_TOLERANCE)
 
 
 def build_rig(cfg: Configuration, exciter: str | None = "post", *,
               timestep: float = DEFAULT_TIMESTEP, mesh_mode: str = "none",
               integrator: str = DEFAULT_INTEGRATOR,
               cam_eccentricity: float = CAM_ECCENTRICITY,
-              friction: RigFriction | None = None) -> Rig:
+              friction: RigFriction | None = None,
+              link_servo: ServoMechanics | None = None) -> Rig:
     """Build and compile the rig with the strut free length from its own statics.
 
     Parameters
@@ -559,6 +607,9 @@ def build_rig(cfg: Configuration, exciter: str | None = "post", *,
         statics (free length, equilibrium pose) are the frictionless ones: with dry
         friction any pose in the stick band is an equilibrium, and the rig starts at
         the frictionless one.
+    link_servo : ServoMechanics, optional
+        The link on this physical servo (:func:`build_spec`); the statics are those
+        of the link locked at nominal, as without it.
 
     Returns
     -------
@@ -583,12 +634,13 @@ def build_rig(cfg: Configuration, exciter: str | None = "post", *,
     t3 = time.perf_counter()
     spec = build_spec(cfg, exciter=exciter, timestep=timestep, mesh_mode=mesh_mode,
                       free_length=st.free_length, tyre_springref=st.tyre_springref,
-                      integrator=integrator, cam_eccentricity=cam_eccentricity)
+                      integrator=integrator, cam_eccentricity=cam_eccentricity,
+                      link_servo=link_servo)
     t4 = time.perf_counter()
     m = _compile(spec, cfg)
     t5 = time.perf_counter()
     rig = Rig(cfg=cfg, exciter=exciter, spec=spec, model=m, statics=st, layout=lay,
-              masses=rig_masses(cfg), timestep=timestep)
+              masses=rig_masses(cfg), timestep=timestep, link_servo=link_servo)
     for i in range(m.nsensor):
         adr, dim = int(m.sensor_adr[i]), int(m.sensor_dim[i])
         rig.sensors[mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_SENSOR, i)] = slice(adr, adr + dim)

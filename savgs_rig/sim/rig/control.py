@@ -41,6 +41,7 @@ from savgs_rig.control.design import DesignSpec, DriveSpec, design_for
 from savgs_rig.control.link_drive import ControllerFault, LinkDrive
 from savgs_rig.control.state_feed import make_state_feed
 from savgs_rig.errors import RunError
+from savgs_rig.hardware.actuator_figures import actuator_figures
 from savgs_rig.hardware.link_load import MeasuredForceTorque, link_stats
 from savgs_rig.model.linear_model import build_linear_model
 from savgs_rig.vehicle import kinematics as kin
@@ -79,6 +80,10 @@ class RigController:
         the sensors read the rig's accelerometer (MuJoCo's, at the chassis IMU
         site), its travel z_s - z_u and its link angle; the state from the exact
         measurements is kept as the truth the estimate is judged against.
+    link_servo : ServoMechanics, optional
+        The rig carries this physical servo: the drive's actuator passes the block's
+        angle on as its pulse (``servo_command.ServoPulse``) instead of integrating
+        the Python model.
 
     Attributes
     ----------
@@ -89,7 +94,8 @@ class RigController:
     """
 
     def __init__(self, cfg: Configuration, drive: DriveSpec, design: DesignSpec, *,
-                 control_dt: float, timestep: float, k_eq_form: str, state_spec=None):
+                 control_dt: float, timestep: float, k_eq_form: str, state_spec=None,
+                 link_servo=None):
         self.cfg = cfg
         self.dt = control_dt
         ratio = self.dt / timestep
@@ -106,6 +112,11 @@ class RigController:
                                load_torque=self._load.torque)
         self.feed = make_state_feed(state_spec, self.lm, self.dt, self._stroke_at,
                                     self.lm.gamma)
+        if link_servo is not None:
+            from savgs_rig.sim.rig.servo_command import ServoPulse
+
+            self.drive.use_actuator(ServoPulse(self.drive.actuator, link_servo))
+        self._physical_servo = link_servo is not None
         self._steps = 0  # control steps taken
         self.times: list[float] = []
         self.states: list[tuple] = []
@@ -171,7 +182,14 @@ class RigController:
         # Time at the block's limits: a design that leans on the link speed command's
         # cap is not represented by the linearised loop.
         stats.update(self.drive.saturation_times())
-        stats.update(self.drive.actuator_figures())
+        if self._physical_servo:
+            # The rig's own link against the block's command; the board's deadband
+            # time and the play's flanks are not reported from the rig yet.
+            stats.update(actuator_figures(
+                a["link_angle_ref"][idx], trace.link_angle, self.dt,
+                parameters=self.drive.actuator.parameters()).to_dict())
+        else:
+            stats.update(self.drive.actuator_figures())
         stats["actuator_model_torque_peak_N_m"] = float(np.max(np.abs(a["link_torque"])))
         trace.diagnostics["link"] = stats
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
