@@ -60,6 +60,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--min-improvement", type=float, default=0.0, metavar="PCT",
                    help="required body-acceleration rms improvement over passive [%%]")
 
+    p = sub.add_parser("bound", help="offline optimum over the run, the whole road known")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", help="output directory (default runs/<scenario name>)")
+    p.add_argument("--json", action="store_true", help="print bound.json")
+    p.add_argument("--step-s", type=float, default=0.004, metavar="S",
+                   help="QP step [s] (default 0.004, SPEC section 9)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a scenario field (dotted path)")
+
+    p = sub.add_parser("breakdown", help="what each piece of hardware realism costs the "
+                       "scenario's design (passive vs active per hardware setting)")
+    p.add_argument("scenario", help="scenario YAML file")
+    p.add_argument("--out", help="output directory (default runs/<scenario name>-breakdown)")
+    p.add_argument("--json", action="store_true", help="print breakdown.json")
+    p.add_argument("--table", action="append", choices=("cumulative", "without", "loop_gain"),
+                   help="only these tables (default all three)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a scenario field (dotted path)")
+
     p = sub.add_parser("kinematics", help="kinematic and linear-model quantities")
     p.add_argument("--config", default="C1",
                    help="C1, C2 or a path to a vehicle file (savgs_rig/vehicle/data/c1.yaml "
@@ -81,7 +100,8 @@ def build_parser() -> argparse.ArgumentParser:
     from savgs_rig.studies.sweep import add_arguments as add_sweep_arguments
 
     add_sweep_arguments(sub.add_parser(
-        "sweep", help="sweep weights, bandwidth or geometry (linear model, exact statistics)"))
+        "sweep", help="run a sweep file (any scenario field, either model; cached, parallel) "
+                      "or SCENARIO weights|bandwidth|geometry (linear, exact statistics)"))
     return ap
 
 
@@ -207,6 +227,45 @@ def cmd_compare(args) -> int:
     return 0 if result["passed"] else 1
 
 
+def cmd_breakdown(args) -> int:
+    from savgs_rig.studies import breakdown
+
+    scn, _, _ = load_scenario(args.scenario, args.overrides)
+    if scn.controller.type == "passive":
+        raise UsageError(f"{args.scenario}: controller.type: breakdown needs an active "
+                         "controller, found passive")
+    name = breakdown.BREAKDOWN
+    out = check_folder(args.out or default_folder(scn.name + "-breakdown", "runs"), (name,),
+                       what="output folder")
+    tables = tuple(args.table) if args.table else ("cumulative", "without", "loop_gain")
+    with RunOutputs(out) as outs:
+        result = breakdown.breakdown(scn, args.scenario, tables=tables,
+                                     progress=None if args.json else print)
+        written = outs.commit({name: result})
+    print(json_text(result) if args.json else breakdown.format_breakdown(result))
+    if not args.json:
+        print(f"wrote {written[name]}")
+    return 0
+
+
+def cmd_bound(args) -> int:
+    from savgs_rig.studies import bound
+
+    scn, _, _ = load_scenario(args.scenario, args.overrides)
+    if args.out:
+        out = check_folder(args.out, (bound.BOUND,))
+    else:
+        out = check_folder(default_folder(scn.name, "runs"), (bound.BOUND,),
+                           what="output folder")
+    with RunOutputs(out) as outs:
+        result = bound.run_bound(scn, scenario_path=args.scenario, step=args.step_s)
+        written = outs.commit({bound.BOUND: result})
+    print(json_text(result) if args.json else bound.format_bound(result))
+    if not args.json:
+        print(f"wrote {written[bound.BOUND]}")
+    return 0
+
+
 def cmd_kinematics(args) -> int:
     from savgs_rig.results import report
 
@@ -267,9 +326,10 @@ def cmd_generate(args) -> int:
     return 0
 
 
-_COMMANDS = {"run": cmd_run, "compare": cmd_compare, "kinematics": cmd_kinematics,
-             "inspect": cmd_inspect, "bench": cmd_bench, "generate": cmd_generate,
-             "sweep": cmd_sweep}
+_COMMANDS = {"run": cmd_run, "compare": cmd_compare, "bound": cmd_bound,
+             "breakdown": cmd_breakdown,
+             "kinematics": cmd_kinematics, "inspect": cmd_inspect, "bench": cmd_bench,
+             "generate": cmd_generate, "sweep": cmd_sweep}
 
 
 def _seconds(v) -> str:

@@ -14,10 +14,11 @@ from dataclasses import dataclass
 
 from savgs_rig.control.design import DesignSpec, DriveSpec
 from savgs_rig.errors import RunError
+from savgs_rig.hardware.hobby_servo import HobbyServoParameters
 from savgs_rig.model import roads
 from savgs_rig.results import metrics
 from savgs_rig.results.summary import SUMMARY_SCHEMA, to_dict
-from savgs_rig.scenario import IGNORED_BY_DESIGN, Scenario
+from savgs_rig.scenario import IGNORED_BY_DESIGN, SERVO_FIELDS_USED, Scenario
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration
 
@@ -46,13 +47,24 @@ class Setup:
         lo, hi = (math.radians(v) for v in c.link_range_deg)
         return DriveSpec(link_range=(lo, hi), cutoff_hz=c.cutoff_hz, actuator=c.actuator,
                          command_speed_limit=c.command_speed_limit_rad_s,
-                         nominal_link=self.cfg.nominal_link)
-
+                         nominal_link=self.cfg.nominal_link,
+                         servo=servo_parameters(self.scenario),
+                         encoder_counts=c.dc_encoder_counts_per_rev)
 
     @property
     def state_spec(self):
         """The controller's state source (``control.state_feed.StateSpec``)."""
         return state_spec(self.scenario, self.road)
+
+
+def servo_parameters(scn: Scenario) -> HobbyServoParameters:
+    """``controller.servo`` in SI units (``hardware.hobby_servo.HobbyServoParameters``)."""
+    s = scn.controller.servo
+    return HobbyServoParameters(
+        supply=s.supply, frame_period=1.0 / s.frame_rate_hz,
+        deadband=math.radians(s.deadband_us / s.pulse_us_per_deg),
+        loop_gain=s.loop_gain_per_s, backlash=math.radians(s.backlash_deg),
+        gear_friction=s.gear_friction_N_m, reflected_inertia=s.reflected_inertia_kg_m2)
 
 
 def sensor_set(scn: Scenario):
@@ -142,6 +154,10 @@ def road_for(scn: Scenario):
         return roads.WhiteNoiseHighway(eps_f=r.eps_f_m, speed=r.speed_m_s,
                                        dt=r.sample_dt_s or scn.timestep_s,
                                        duration=scn.duration_s, seed=scn.seed)
+    if r.type == "iso8608":
+        return roads.Iso8608Road(road_class=r.road_class, speed=r.speed_m_s,
+                                 duration=scn.duration_s, length_scale=r.length_scale,
+                                 seed=scn.seed)
     return roads.SineRoad(amplitude=r.amplitude_m, frequency=r.frequency_hz)
 
 
@@ -162,20 +178,49 @@ def _simulate_multibody(setup: Setup) -> Trace:
     from savgs_rig.sim.rig.loop import simulate_multibody
 
     scn = setup.scenario
+    servo = None if setup.passive else rig_link_servo(setup.drive_spec)
     controller = None if setup.passive else RigController(
         setup.cfg, setup.drive_spec, setup.design_spec, control_dt=scn.control_dt,
-        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, state_spec=setup.state_spec)
+        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, state_spec=setup.state_spec,
+        link_servo=servo)
     trace = simulate_multibody(setup.cfg, setup.road, duration=scn.duration_s,
                                timestep=scn.timestep_s, exciter=scn.road.exciter,
-                               controller=controller, friction=rig_friction(scn))
+                               controller=controller, friction=rig_friction(scn),
+                               link_servo=servo)
     if controller is not None:
         controller.finish(trace)
     return trace
 
 
+def rig_link_servo(drive_spec):
+    """The physical servo the rig drives its link through for ``drive_spec``
+    (``mg996r``: ``hardware.servo_mechanics`` from ``controller.servo``), or None for
+    the kinematic drive (``ideal``, ``servo_ideal``, the DC motors). The linear model
+    keeps the Python model.
+
+    Raises
+    ------
+    ScenarioError
+        A servo parameter the rig's servo cannot build (one line, the field named).
+    """
+    if drive_spec.actuator != "mg996r":
+        return None
+    from savgs_rig.errors import ScenarioError
+    from savgs_rig.hardware.servo_mechanics import mechanics_from
+
+    try:
+        return mechanics_from(drive_spec.servo)
+    except ValueError as exc:
+        raise ScenarioError(f"{exc} (model multibody)") from None
+
+
 def rig_friction(scn: Scenario):
     """The rig's friction as the scenario asks (``sim.rig.builder.RigFriction``), or
-    None for the frictionless rig."""
+    None for the frictionless rig. With ``controller.actuator: mg996r`` (its active
+    runs drive the link through the physical servo; its passive runs are their
+    reference) the friction sticks (``RigFriction.stick``); with the kinematic drives
+    it keeps MuJoCo's default softness (stiff, it opened the loop by up to 10 um
+    against the imposed link: notes/hardware-friction.md)."""
     from savgs_rig.sim.rig.builder import RigFriction
     from savgs_rig.vehicle.configuration import strut_friction_from_test
 
@@ -185,7 +230,8 @@ def rig_friction(scn: Scenario):
     strut = strut_friction_from_test() if f.strut == "table_2_2" else None
     return RigFriction(strut_coulomb_n=strut.coulomb_n if strut else 0.0,
                        strut_viscous_ns_per_m=strut.viscous_ns_per_m if strut else None,
-                       rail_coulomb_n=f.rail_coulomb_N)
+                       rail_coulomb_n=f.rail_coulomb_N,
+                       stick=scn.controller.actuator == "mg996r")
 
 
 def k_eq_form_used(scn: Scenario) -> bool:
@@ -202,7 +248,7 @@ def friction_block(scn: Scenario) -> dict | None:
         return None
     return {"strut": scn.friction.strut, "strut_coulomb_N": fr.strut_coulomb_n,
             "strut_viscous_Ns_per_m": fr.strut_viscous_ns_per_m,
-            "rail_coulomb_N": fr.rail_coulomb_n}
+            "rail_coulomb_N": fr.rail_coulomb_n, "sticks": fr.stick}
 
 
 MODELS = {"linear": _simulate_linear, "multibody": _simulate_multibody}
@@ -220,10 +266,16 @@ def road_block(scn: Scenario, road) -> dict:
     """
     import numpy as np
 
-    d = scn.road.model_dump()
+    d = scn.road.model_dump(by_alias=True)
     grid = np.arange(int(round(scn.duration_s / scn.timestep_s)) + 1) * scn.timestep_s
     if isinstance(road, roads.WhiteNoiseHighway):
         d["intensity_m2_per_s"] = road.intensity
+    if isinstance(road, roads.Iso8608Road):
+        # the PSD level and band applied (scaled), and the road's sinusoids
+        d["gd_n0_m3"] = road.gd_n0
+        d["band_cycles_per_m"] = list(road.band)
+        d["components"] = road.n_components
+        d["length_m"] = road.length
     if isinstance(road, roads.CamBump):
         d["applied_peak_m"] = (road.bump_height if road.peak_time <= scn.duration_s
                                else float(np.max(road.height(grid))))
@@ -251,7 +303,13 @@ def applied_controller_settings(scn: Scenario) -> dict:
     ignored = set(IGNORED_BY_DESIGN.get(c.type, ()))
     if c.state == "measured":
         ignored.add("estimator")  # no estimator runs (the rules refuse it when set)
-    return c.model_dump(exclude=ignored)
+    out = c.model_dump(exclude=ignored)
+    # controller.servo: only the fields the actuator used (none: no block).
+    used = SERVO_FIELDS_USED.get(c.actuator, ())
+    out["servo"] = {k: v for k, v in out["servo"].items() if k in used} or None
+    if not c.actuator.startswith("dc_"):
+        del out["dc_encoder_counts_per_rev"]
+    return out
 
 
 def _with_estimator_tuning(settings: dict, setup: Setup) -> dict:
@@ -306,6 +364,8 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "peak": to_dict(metrics.peaks(trace)),
         "link": trace.diagnostics.get("link") if not setup.passive else None,
         "constraints": to_dict(metrics.constraints(trace, cfg)),
+        "comfort": _maybe_dict(metrics.comfort_block(trace)),
+        "tyre_load": to_dict(metrics.tyre_load_block(trace)),
         "diagnostics": _scalar_diagnostics(diag),
     }
 
@@ -324,6 +384,10 @@ def sensors_block(setup: Setup) -> dict | None:
 def _estimator_block(trace: Trace) -> dict | None:
     rep = trace.diagnostics.get("estimator")
     return None if rep is None else to_dict(metrics.estimator_report(rep))
+
+
+def _maybe_dict(block) -> dict | None:
+    return None if block is None else to_dict(block)
 
 
 def _vehicle_file_record(scn: Scenario) -> dict:

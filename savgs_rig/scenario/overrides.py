@@ -18,7 +18,7 @@ from pydantic import BaseModel, ValidationError
 
 from savgs_rig.errors import ScenarioError
 from savgs_rig.scenario.messages import _format_error, _part, validate_scenario
-from savgs_rig.scenario.models import BumpRoad, HighwayRoad, Scenario, SineRoad
+from savgs_rig.scenario.models import BumpRoad, HighwayRoad, Iso8608Road, Scenario, SineRoad
 from savgs_rig.scenario.reading import (
     LOAD_ERRORS,
     load_yaml,
@@ -80,8 +80,8 @@ def _check_path(parts: list[str], shown: str, src: str) -> None:
 def _known_fields(model) -> set[str]:
     if isinstance(model, tuple):  # union of road models
         out: set[str] = set()
-        for m in model:
-            out |= set(m.model_fields)
+        for m in model:  # a field's YAML name (its alias, e.g. road.class) where it has one
+            out |= {f.alias or name for name, f in m.model_fields.items()}
         return out
     return set(model.model_fields)
 
@@ -90,29 +90,37 @@ def _sub_model(model, name):
     if isinstance(model, tuple):
         return None
     if model is Scenario and name == "road":
-        return (BumpRoad, HighwayRoad, SineRoad)
+        return (BumpRoad, HighwayRoad, SineRoad, Iso8608Road)
     ann = model.model_fields[name].annotation
     if isinstance(ann, type) and issubclass(ann, BaseModel):
         return ann
     return None
 
 
-def load_scenario(path: str | Path, overrides: list[str] | None = None
-                  ) -> tuple[Scenario, str, dict]:
+def read_base(path: str | Path) -> tuple[str, dict]:
+    """A scenario file's text and its data before overrides (read and parsed once:
+    a sweep passes it to :func:`load_scenario` for each of its points)."""
+    source = str(path)
+    text = read_scenario_text(path)
+    data = parse_yaml(text, source)
+    if not isinstance(data, dict):
+        validate_scenario(data, source)  # raises with the right message
+    return text, _vehicle_relative_to(data, Path(path).parent)
+
+
+def load_scenario(path: str | Path, overrides: list[str] | None = None, *,
+                  base: tuple[str, dict] | None = None) -> tuple[Scenario, str, dict]:
     """Load, override and validate a scenario file.
 
     Returns the scenario, the file's text and the effective raw data (after
     overrides) for logging. A vehicle file the file names (``configuration: PATH``)
     is taken relative to the scenario file's folder; one from ``--set
-    configuration=PATH`` relative to the working directory.
+    configuration=PATH`` relative to the working directory. ``base``: the file's
+    :func:`read_base`, when already read.
     """
     source = str(path)
     src = source_name(source)
-    text = read_scenario_text(path)
-    data = parse_yaml(text, source)
-    if not isinstance(data, dict):
-        validate_scenario(data, source)  # raises with the right message
-    data = _vehicle_relative_to(data, Path(path).parent)
+    text, data = base if base is not None else read_base(path)
     overrides = list(overrides or [])
     data = apply_overrides(data, overrides, source)
     try:

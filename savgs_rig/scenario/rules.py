@@ -29,6 +29,13 @@ IGNORED_BY_DESIGN = {
     "lqr_filter_aware": ("regularisation",),
 }
 
+# The fields of controller.servo each actuator uses (the others refuse a set one).
+SERVO_FIELDS_USED = {
+    "servo_ideal": ("supply",),
+    "mg996r": ("supply", "frame_rate_hz", "deadband_us", "pulse_us_per_deg", "backlash_deg",
+               "loop_gain_per_s", "gear_friction_N_m", "reflected_inertia_kg_m2"),
+}
+
 
 def _whole_multiple(big: float, small: float) -> tuple[bool, float]:
     ratio = big / small
@@ -80,6 +87,21 @@ def _check_timing(scn: Any) -> None:
         if scn.road.sample_dt_s > dur:
             raise ValueError(f"road.sample_dt_s: must not exceed duration_s "
                              f"({scn.road.sample_dt_s:g} > {dur:g})")
+    if scn.road.type == "iso8608":
+        from savgs_rig.model.roads import ISO8608_MAX_COMPONENTS, iso8608_components
+
+        r = scn.road
+        k = iso8608_components(r.speed_m_s, dur, r.length_scale)
+        if k > ISO8608_MAX_COMPONENTS:
+            raise ValueError(
+                f"road.speed_m_s: a {r.speed_m_s * dur:.4g} m road at length scale "
+                f"{r.length_scale:g} needs {k} sinusoids, more than the "
+                f"{ISO8608_MAX_COMPONENTS} allowed (shorten the run or lower the speed)")
+        if k < 1:
+            raise ValueError(
+                f"road.speed_m_s: a {r.speed_m_s * dur:.4g} m road is too short for the "
+                f"ISO 8608 band at length scale {r.length_scale:g} (no spatial frequency "
+                f"of the band fits; lengthen the run or raise the speed)")
     cdt = c.control_dt_s
     if cdt is not None:
         ok, ratio = _whole_multiple(cdt, dt)
@@ -107,6 +129,8 @@ def _check_controller(scn: Any, nominal_link_deg: float) -> None:
         if fld in c.model_fields_set and getattr(c, fld) is not None:
             raise ValueError(f"controller.{fld}: not used by controller type {c.type!r}; "
                              f"remove it (it would be recorded but not applied)")
+    if c.type != "passive":   # a passive run records no controller settings at all
+        _check_servo(c)
     if scn.model == "multibody" and c.type == "passive" and \
             "k_eq_form" in scn.model_fields_set:
         raise ValueError("k_eq_form: not used by a passive multibody run (the rig has the "
@@ -130,12 +154,10 @@ def _check_state(scn: Any) -> None:
     """Sensors and estimator settings that would not be read are refused."""
     c = scn.controller
     if c.type == "passive":
-        if c.state != "measured":
-            raise ValueError("controller.state: a passive run has no controller to feed; "
-                             "remove it")
-        if scn.sensors != "ideal":
-            raise ValueError("sensors: a passive run reads no sensor (no controller); "
-                             "remove it")
+        # A passive run reads no sensor and feeds no controller: its summary records
+        # neither (``sensors`` and the state are null there). Not refused, because
+        # ``compare`` makes its passive run from the active scenario by setting the
+        # type alone (as with the servo's fields).
         return
     if c.state == "measured":
         if scn.sensors != "ideal":
@@ -145,3 +167,18 @@ def _check_state(scn: Any) -> None:
         if "estimator" in c.model_fields_set:
             raise ValueError("controller.estimator: not used with controller.state=measured; "
                              "set controller.state=estimated or remove it")
+
+
+def _check_servo(c: Any) -> None:
+    """controller.servo's and the DC encoder's set fields against the actuator."""
+    if "dc_encoder_counts_per_rev" in c.model_fields_set and \
+            not c.actuator.startswith("dc_"):
+        raise ValueError(f"controller.dc_encoder_counts_per_rev: not used by actuator "
+                         f"{c.actuator!r} (only dc_thesis, dc_datasheet); remove it (it "
+                         f"would be recorded but not applied)")
+    used = SERVO_FIELDS_USED.get(c.actuator, ())
+    for fld in sorted(c.servo.model_fields_set):
+        if fld not in used:
+            only = f" (it uses only {', '.join(used)})" if used else ""
+            raise ValueError(f"controller.servo.{fld}: not used by actuator {c.actuator!r}"
+                             f"{only}; remove it (it would be recorded but not applied)")

@@ -19,7 +19,6 @@ SCENARIO`` prints the table; notes/hardware-design.md has the results.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import sys
@@ -137,30 +136,16 @@ def candidates(base: Scenario) -> list[tuple[str, dict]]:
     return out
 
 
-SERVO_VARIANTS = {   # HobbyServoMG996R constructor arguments (notes/hardware-design.md)
-    "as modelled": {}, "no backlash": {"backlash": 0.0}, "no deadband": {"deadband": 0.0},
-    "frames 5 ms": {"frame_period": 0.005}, "frames 1 ms": {"frame_period": 0.001},
-    "frames 1 ms, no deadband": {"frame_period": 0.001, "deadband": 0.0},
-    "loop gain 50 1/s": {"loop_gain": 50.0}, "loop gain 20 1/s": {"loop_gain": 20.0},
+SERVO_VARIANTS = {   # controller.servo overrides (notes/hardware-design.md)
+    "as modelled": {}, "no backlash": {"controller.servo.backlash_deg": 0.0},
+    "no deadband": {"controller.servo.deadband_us": 0.0},
+    "frames 5 ms": {"controller.servo.frame_rate_hz": 200.0},
+    "frames 1 ms": {"controller.servo.frame_rate_hz": 1000.0},
+    "frames 1 ms, no deadband": {"controller.servo.frame_rate_hz": 1000.0,
+                                 "controller.servo.deadband_us": 0.0},
+    "loop gain 50 1/s": {"controller.servo.loop_gain_per_s": 50.0},
+    "loop gain 20 1/s": {"controller.servo.loop_gain_per_s": 20.0},
 }
-
-
-@contextlib.contextmanager
-def servo_variant(**kwargs):
-    """Build every ``HobbyServoMG996R`` with ``kwargs`` inside the block (a study tool:
-    the servo's parameters are not scenario keys here). Restored on exit."""
-    from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
-
-    init = HobbyServoMG996R.__init__
-
-    def patched(self, *a, **k):
-        init(self, *a, **{**k, **kwargs})
-
-    HobbyServoMG996R.__init__ = patched
-    try:
-        yield
-    finally:
-        HobbyServoMG996R.__init__ = init
 
 
 def sensitivity(scenario_path: str, designs: dict[str, dict], progress=print) -> list[dict]:
@@ -170,13 +155,12 @@ def sensitivity(scenario_path: str, designs: dict[str, dict], progress=print) ->
                                + RESOLVED)
     passive = _summary(with_overrides(base, {"controller.type": "passive"}))
     rows = []
-    for name, kw in SERVO_VARIANTS.items():
-        with servo_variant(**kw):
-            for label, o in designs.items():
-                r = evaluate(base, o, passive)
-                r["label"] = f"{name}: {label}"
-                rows.append(r)
-                progress(r["label"] + " " + _line(r))
+    for name, servo in SERVO_VARIANTS.items():
+        for label, o in designs.items():
+            r = evaluate(base, {**servo, **o}, passive)
+            r["label"] = f"{name}: {label}"
+            rows.append(r)
+            progress(r["label"] + " " + _line(r))
     return rows
 
 

@@ -110,9 +110,14 @@ def _diagnostics(rig: mb.Rig, eq: Equilibrium, minimal_arm_angle: float, measure
         strut_static_force_n=rig.statics.strut_force,
         strut_extra_force_n=rig.statics.extra_strut_force,
         link_static_torque_nm=eq.link_torque,
-        link_control="kinematic" if active else "locked",
-        link_torque_source=("drive reaction -armature * qacc at the link hinge (strut, "
-                            "gravity, inertia and constraint terms)") if active else None,
+        link_control=("locked" if not active else "kinematic" if rig.link_servo is None
+                      else "physical servo"),
+        link_torque_source=(None if not active else
+                            ("drive reaction -armature * qacc at the link hinge (strut, "
+                             "gravity, inertia and constraint terms)")
+                            if rig.link_servo is None else
+                            "the servo's flank force on the link (limit force of the "
+                            "play tendon servo_play)"),
         link_clipped_samples=command.clipped if active else 0,
         meshes_match_configuration=CONFIGURATIONS.get(cfg.name) == cfg,
         cam=cam,
@@ -179,7 +184,10 @@ def _passive_signals(rig: mb.Rig, eq: Equilibrium, road, sens: np.ndarray, sampl
     tr = Trace(t=t, z_r=z_r, dz_r=dz_r, z_s=z_s, z_u=z_u, dz_s=col("chassis_vz"),
                dz_u=col("wheel_vel", 2), body_acc=body_acc, susp_defl=susp,
                strut_defl=susp.copy(), tyre_defl=z_u - z_r, tyre_force=tyre_force,
-               strut_stop=strut_stop, arm_stop=arm_stop)
+               strut_stop=strut_stop, arm_stop=arm_stop,
+               # the contact force at the settled equilibrium (the exciter at rest)
+               tyre_static_force=float(col0("tyre_touch")
+                                       * np.atleast_1d(normal_z)[0]))
     tr.series.update({"z_r_formula": np.asarray(_formula_height(road, t), float),
                       "dz_r_formula": np.asarray(_formula_velocity(road, t), float),
                       "loop_residual": loop, "contact_force": touch,
