@@ -224,13 +224,13 @@ def rig_friction(scn: Scenario):
     from savgs_rig.sim.rig.builder import RigFriction
     from savgs_rig.vehicle.configuration import strut_friction_from_test
 
-    f = scn.friction
-    if not f.active:
+    kind, rail = scn.friction.applied(scn.model, scn.controller.actuator)
+    if kind == "none" and rail == 0.0:
         return None
-    strut = strut_friction_from_test() if f.strut == "table_2_2" else None
+    strut = strut_friction_from_test() if kind == "table_2_2" else None
     return RigFriction(strut_coulomb_n=strut.coulomb_n if strut else 0.0,
                        strut_viscous_ns_per_m=strut.viscous_ns_per_m if strut else None,
-                       rail_coulomb_n=f.rail_coulomb_N,
+                       rail_coulomb_n=rail,
                        stick=scn.controller.actuator == "mg996r")
 
 
@@ -246,7 +246,8 @@ def friction_block(scn: Scenario) -> dict | None:
     fr = rig_friction(scn) if scn.model == "multibody" else None
     if fr is None:
         return None
-    return {"strut": scn.friction.strut, "strut_coulomb_N": fr.strut_coulomb_n,
+    strut, _ = scn.friction.applied(scn.model, scn.controller.actuator)
+    return {"strut": strut, "strut_coulomb_N": fr.strut_coulomb_n,
             "strut_viscous_Ns_per_m": fr.strut_viscous_ns_per_m,
             "rail_coulomb_N": fr.rail_coulomb_n, "sticks": fr.stick}
 

@@ -21,7 +21,8 @@ from savgs_rig.sim.rig.control import RigController
 from savgs_rig.vehicle import kinematics as kin
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = {"C1": ROOT / "scenarios" / "bump-c1.yaml", "C2": ROOT / "scenarios" / "bump-c2.yaml"}
+SHIPPED = {"C1": ROOT / "scenarios" / "thesis-bump-c1.yaml",
+           "C2": ROOT / "scenarios" / "thesis-bump-c2.yaml"}
 
 
 def _setup(path, *overrides):

@@ -23,7 +23,7 @@ RANGE = (math.radians(20.0), math.radians(160.0))   # link case 1 (SPEC section 
 
 @pytest.fixture(scope="module")
 def c1():
-    scn, _, _ = load_scenario("scenarios/bump-c1.yaml", ["model=linear"])
+    scn, _, _ = load_scenario("scenarios/thesis-bump-c1.yaml", ["model=linear"])
     return runner.configuration_for(scn), runner.road_for(scn)
 
 
@@ -159,7 +159,7 @@ def test_servo_bound_and_its_replay(c1):
 
 def test_cli_bound_writes_bound_json(tmp_path, capsys):
     out = tmp_path / "b"
-    assert main(["bound", "scenarios/bump-c1.yaml", "--out", str(out), "--set",
+    assert main(["bound", "scenarios/thesis-bump-c1.yaml", "--out", str(out), "--set",
                  "controller.actuator=ideal"]) == 0
     r = json.loads((out / "bound.json").read_text())
     assert r["schema"] == "savgs-rig.bound/1"
@@ -177,7 +177,7 @@ def test_cli_bound_writes_bound_json(tmp_path, capsys):
 ])
 def test_cli_bound_bad_input_is_exit_2(tmp_path, capsys, args, word):
     out = tmp_path / "b"
-    assert main(["bound", "scenarios/bump-c1.yaml", "--out", str(out), *args]) == 2
+    assert main(["bound", "scenarios/thesis-bump-c1.yaml", "--out", str(out), *args]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and word in err
     assert not (out / "bound.json").exists()

@@ -55,15 +55,15 @@ def test_default_cam_follows_eq_3_69_and_a_half_cam_does_not():
 ])
 def test_roads_the_cam_cannot_make_are_refused(override, field):
     with pytest.raises(ScenarioError, match=field.replace(".", r"\.")):
-        load_scenario("scenarios/bump-c1.yaml", ["model=multibody", override])
+        load_scenario("scenarios/thesis-bump-c1.yaml", ["model=multibody", override])
 
 
 def test_refusal_is_exit_2_and_the_post_still_takes_eq_3_69(tmp_path, capsys):
-    assert main(["run", "scenarios/bump-c1.yaml", "--out", str(tmp_path / "a"), "--no-record",
-                 "--set", "model=multibody", "--set", "road.h_cam_m=0.05"]) == 2
+    assert main(["run", "scenarios/thesis-bump-c1.yaml", "--out", str(tmp_path / "a"),
+                 "--no-record", "--set", "model=multibody", "--set", "road.h_cam_m=0.05"]) == 2
     assert "road.h_cam_m" in capsys.readouterr().err
     # The post drives eq. 3.69 at any height and takes h_e_m.
-    scn, _, _ = load_scenario("scenarios/bump-c1.yaml",
+    scn, _, _ = load_scenario("scenarios/thesis-bump-c1.yaml",
                               ["road.exciter=post", "road.h_cam_m=0.05", "road.h_e_m=0.0002"])
     road = runner.road_for(scn)
     assert road.profile == "eq_3_69" and road.h_e == 0.0002
@@ -75,7 +75,7 @@ def test_refusal_is_exit_2_and_the_post_still_takes_eq_3_69(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def half_cam_runs():
     out = {}
-    for name in ("bump-c1", "bump-c2"):
+    for name in ("thesis-bump-c1", "thesis-bump-c2"):
         for h in (5e-3, 2.5e-3):
             for model in ("multibody", "linear"):
                 scn, _, _ = load_scenario(f"scenarios/{name}.yaml", [
@@ -86,7 +86,7 @@ def half_cam_runs():
     return out
 
 
-@pytest.mark.parametrize("name", ["bump-c1", "bump-c2"])
+@pytest.mark.parametrize("name", ["thesis-bump-c1", "thesis-bump-c2"])
 def test_half_cam_reports_its_peak_scales_and_both_models_agree(half_cam_runs, name):
     runs = half_cam_runs
     rb, _, tr = runs[name, 2.5e-3, "multibody"]

@@ -14,7 +14,7 @@ RMS_KEYS = {"body_acc", "susp_defl", "strut_defl", "tyre_defl", "control_u"}
 
 def _summary(tmp_path, *args):
     out = tmp_path / "out"
-    assert main(["run", "scenarios/bump-c1.yaml", "--out", str(out), "--no-record",
+    assert main(["run", "scenarios/thesis-bump-c1.yaml", "--out", str(out), "--no-record",
                  *args]) == 0
     return json.loads((out / "summary.json").read_text())
 
@@ -23,7 +23,7 @@ def test_run_summary_contract(tmp_path):
     s = _summary(tmp_path, "--set", "model=linear")
     assert SUMMARY_KEYS <= set(s)
     assert s["schema"] == "savgs-rig.summary/2"
-    assert s["scenario"]["name"] == "bump-c1"
+    assert s["scenario"]["name"] == "thesis-bump-c1"
     assert RMS_KEYS <= set(s["rms"])
     assert s["controller"] in ("lqr", "lqr_filter_aware")
     # Measured on this scenario: link speed peak 1.39 rad/s and torque peak 0.032 N m,
@@ -60,7 +60,7 @@ def test_highway_normalised_rms_is_rms_over_sqrt_intensity(tmp_path):
 
 def test_compare_writes_json_with_improvements(tmp_path):
     out = tmp_path / "cmp"
-    code = main(["compare", "scenarios/bump-c1.yaml", "--out", str(out), "--no-record",
+    code = main(["compare", "scenarios/thesis-bump-c1.yaml", "--out", str(out), "--no-record",
                  "--set", "model=linear"])
     r = json.loads((out / "compare.json").read_text())
     assert r["schema"] == "savgs-rig.compare/2"
@@ -75,7 +75,7 @@ def test_compare_writes_json_with_improvements(tmp_path):
 
 def test_compare_fails_when_improvement_unreachable(tmp_path):
     out = tmp_path / "cmp"
-    code = main(["compare", "scenarios/bump-c1.yaml", "--out", str(out), "--no-record",
+    code = main(["compare", "scenarios/thesis-bump-c1.yaml", "--out", str(out), "--no-record",
                  "--set", "model=linear", "--min-improvement", "99.9"])
     assert code == 1
     r = json.loads((out / "compare.json").read_text())

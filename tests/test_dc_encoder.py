@@ -104,7 +104,7 @@ def _bump_body_acc(*overrides):
     from savgs_rig import runner
     from savgs_rig.scenario import load_scenario
 
-    f = Path(__file__).resolve().parents[1] / "scenarios" / "bump-c1.yaml"
+    f = Path(__file__).resolve().parents[1] / "scenarios" / "thesis-bump-c1.yaml"
     scn, _, _ = load_scenario(f, ["model=linear", *overrides])
     _, tr, _ = runner.execute(scn)
     return float(np.sqrt(np.mean(tr.body_acc**2)))

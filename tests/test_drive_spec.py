@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _setup(*overrides):
-    scn, _, _ = load_scenario(ROOT / "scenarios" / "bump-c1.yaml", list(overrides))
+    scn, _, _ = load_scenario(ROOT / "scenarios" / "thesis-bump-c1.yaml", list(overrides))
     return runner.Setup(scenario=scn, cfg=runner.configuration_for(scn), road=runner.road_for(scn))
 
 

@@ -1,4 +1,4 @@
-"""The estimator on the MuJoCo rig (scenarios/bump-c1.yaml, shipped design): bounds
+"""The estimator on the MuJoCo rig (scenarios/thesis-bump-c1.yaml, shipped design): bounds
 on its error against the rig's exact state, with the numbers measured when they
 were set (notes/hardware-sensors.md)."""
 
@@ -12,7 +12,7 @@ import pytest
 from savgs_rig import runner
 from savgs_rig.scenario import load_scenario
 
-BUMP = Path(__file__).resolve().parents[1] / "scenarios" / "bump-c1.yaml"
+BUMP = Path(__file__).resolve().parents[1] / "scenarios" / "thesis-bump-c1.yaml"
 
 
 def _run(*sets):

@@ -25,7 +25,7 @@ from savgs_rig.vehicle.configuration import (
     strut_friction_from_test,
 )
 
-BUMP = "scenarios/bump-c1.yaml"
+BUMP = "scenarios/thesis-bump-c1.yaml"
 
 
 def test_strut_fit_is_the_least_squares_line_through_table_2_2():

@@ -77,7 +77,7 @@ def test_friction_with_the_physical_servo_keeps_the_wishbone_loop_closed():
     # 10 um (notes/hardware-friction.md); driven through the physical servo the active
     # bump with strut (Table 2.2) and 0.05 N rail friction keeps it under 1 um
     # (measured 0.36 um), the friction recorded as sticking.
-    scn, _, _ = load_scenario(REPO_ROOT / "scenarios" / "bump-c1.yaml",
+    scn, _, _ = load_scenario(REPO_ROOT / "scenarios" / "thesis-bump-c1.yaml",
                               ["controller.actuator=mg996r", "friction.strut=table_2_2",
                                "friction.rail_coulomb_N=0.05", "duration_s=4"])
     _, trace, _ = runner.execute(scn)

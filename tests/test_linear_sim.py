@@ -57,7 +57,7 @@ def test_command_speed_limit_field_caps_the_link_speed_command():
     from savgs_rig.scenario import load_scenario
 
     def peak_cmd_rate(extra):
-        scn, _, _ = load_scenario("scenarios/bump-c1.yaml",
+        scn, _, _ = load_scenario("scenarios/thesis-bump-c1.yaml",
                                   ["controller.actuator=dc_thesis", "duration_s=4.0", *extra])
         _, tr, _ = runner.execute(scn)
         return np.max(np.abs(np.diff(tr.link_angle_cmd))) / scn.controller.control_dt_s

@@ -180,7 +180,7 @@ def test_an_mg996r_run_on_the_rig_drives_the_link_through_the_servo():
     from savgs_rig.paths import REPO_ROOT
     from savgs_rig.scenario import load_scenario
 
-    scn, _, _ = load_scenario(REPO_ROOT / "scenarios" / "bump-c1.yaml",
+    scn, _, _ = load_scenario(REPO_ROOT / "scenarios" / "thesis-bump-c1.yaml",
                               ["controller.actuator=mg996r", "duration_s=1.5"])
     _, trace, _ = runner.execute(scn)
     dg = trace.rig_diagnostics

@@ -19,7 +19,7 @@ RANGE = (-math.radians(70), math.radians(70))
 
 @pytest.fixture(scope="module")
 def c1():
-    scn, _, _ = load_scenario("scenarios/bump-c1.yaml", ["model=linear"])
+    scn, _, _ = load_scenario("scenarios/thesis-bump-c1.yaml", ["model=linear"])
     return runner.configuration_for(scn), runner.road_for(scn)
 
 

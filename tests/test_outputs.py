@@ -23,7 +23,7 @@ from savgs_rig.results import outputs
 from savgs_rig.results.outputs import FolderLock, OutputError, RunOutputs, safe_name
 
 REPO = Path(__file__).resolve().parents[1]
-BUMP = str(REPO / "scenarios" / "bump-c1.yaml")
+BUMP = str(REPO / "scenarios" / "thesis-bump-c1.yaml")
 QUICK = ["--set", "model=linear", "--set", "duration_s=0.5", "--set", "road.start_periods=0"]
 
 

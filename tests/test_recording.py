@@ -372,7 +372,7 @@ def test_long_arrays_in_the_summary_are_not_copied(tmp_path):
 # --------------------------------------------------------------------------- through the CLI
 
 ROOT = Path(__file__).resolve().parent.parent
-BUMP = str(ROOT / "scenarios" / "bump-c1.yaml")
+BUMP = str(ROOT / "scenarios" / "thesis-bump-c1.yaml")
 
 
 def _cli_run(tmp_path, *overrides):

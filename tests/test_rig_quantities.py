@@ -71,7 +71,7 @@ def test_rig_link_torque_on_a_slow_ramp_is_eq_3_3(cfg):
 def bump_c1_active():
     out = {}
     for model in ("multibody", "linear"):
-        scn, _, _ = load_scenario("scenarios/bump-c1.yaml", [f"model={model}"])
+        scn, _, _ = load_scenario("scenarios/thesis-bump-c1.yaml", [f"model={model}"])
         out[model] = runner.execute(scn)[:2]
     return out
 

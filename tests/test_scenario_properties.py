@@ -165,7 +165,7 @@ def test_memory_estimate_matches_a_measured_run():
     from savgs_rig import runner
     from savgs_rig.scenario import memory_estimate_bytes
 
-    path = Path(__file__).resolve().parents[1] / "scenarios" / "bump-c1.yaml"
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "thesis-bump-c1.yaml"
     scn = load_scenario(path, ["duration_s=8", "timestep_s=0.0002"])[0]
     runner.execute(load_scenario(path, ["duration_s=0.1"])[0])  # imports, tables
     gc.collect()

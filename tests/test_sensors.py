@@ -133,15 +133,17 @@ def _ctrl(**kw):
     return {**BASE["controller"], **kw}
 
 
-def test_scenario_defaults_ideal_measured():
+def test_scenario_defaults_realistic_estimated():
     s = _scn()
-    assert s.sensors == "ideal" and s.controller.state == "measured"
+    assert s.sensors == "realistic" and s.controller.state == "estimated"
 
 
 @pytest.mark.parametrize("kw, field", [
-    ({"sensors": "realistic"}, "sensors"),
-    ({"sensors": {"delay_samples": 2}}, "sensors"),
-    ({"controller": {"type": "lqr", "estimator": {"road_intensity_m2_per_s": 1e-3}}},
+    ({"controller": {"type": "lqr", "state": "measured"}}, "sensors"),
+    ({"controller": {"type": "lqr", "state": "measured"}, "sensors": {"delay_samples": 2}},
+     "sensors"),
+    ({"controller": {"type": "lqr", "state": "measured", "estimator":
+                     {"road_intensity_m2_per_s": 1e-3}}, "sensors": "ideal"},
      "controller.estimator"),
     ({"controller": {"type": "lqr", "state": "estimated"},
       "sensors": {"travel": {"adc_bits": "12"}}}, "adc_bits"),

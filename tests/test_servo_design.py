@@ -30,7 +30,7 @@ def test_evaluate_reports_the_verdict_and_the_servo_numbers():
     from savgs_rig.scenario import load_scenario
     from savgs_rig.studies.servo_design import RESOLVED
 
-    base, _, _ = load_scenario("scenarios/bump-c1.yaml",
+    base, _, _ = load_scenario("scenarios/thesis-bump-c1.yaml",
                                ["model=linear", "controller.actuator=mg996r", "duration_s=4.0"]
                                + RESOLVED)
     row = evaluate(base, {})
@@ -52,6 +52,6 @@ def test_servo_variants_are_valid_scenario_overrides():
 
     for servo in SERVO_VARIANTS.values():
         sets = ["controller.actuator=mg996r"] + [f"{k}={v}" for k, v in servo.items()]
-        scn, _, _ = load_scenario("scenarios/bump-c1.yaml", sets)
+        scn, _, _ = load_scenario("scenarios/thesis-bump-c1.yaml", sets)
         for k, v in servo.items():
             assert getattr(scn.controller.servo, k.rsplit(".", 1)[1]) == v

@@ -49,8 +49,8 @@ def test_the_old_servo_name_is_refused_naming_the_new_ones():
     assert "renamed 'servo_ideal'" in msg and "'mg996r'" in msg
 
 
-def test_the_default_actuator_is_the_idealised_servo():
-    assert _scn().controller.actuator == "servo_ideal"
+def test_the_default_actuator_is_the_realistic_servo():
+    assert _scn().controller.actuator == "mg996r"
 
 
 def test_servo_defaults_are_the_hardware_modules():
@@ -170,7 +170,7 @@ def test_actuator_figures_closed_forms():
 
 def _summary(tmp_path, *sets):
     out = tmp_path / "out"
-    code = main(["run", str(ROOT / "scenarios" / "bump-c1.yaml"), "--out", str(out),
+    code = main(["run", str(ROOT / "scenarios" / "thesis-bump-c1.yaml"), "--out", str(out),
                  "--no-record", "--set", "model=linear", "--set", "duration_s=2.0",
                  "--set", "road.start_periods=0",
                  *[a for s in sets for a in ("--set", s)]])

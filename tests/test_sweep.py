@@ -331,13 +331,13 @@ def test_sweep_judges_the_scenarios_actuator_and_has_no_other_configuration_for_
     from savgs_rig.scenario import load_scenario
     from savgs_rig.studies.sweep.settings import sweep_context
 
-    scn = load_scenario("scenarios/bump-c1.yaml", ["model=linear"])[0]
+    scn = load_scenario("scenarios/thesis-bump-c1.yaml", ["model=linear"])[0]
     ctx = sweep_context(scn, None)
     assert (ctx.max_speed, ctx.other_config) == (pytest.approx(6.16, abs=0.01), "C2")
-    dc = load_scenario("scenarios/bump-c1.yaml",
+    dc = load_scenario("scenarios/thesis-bump-c1.yaml",
                        ["model=linear", "controller.actuator=dc_thesis"])[0]
     assert sweep_context(dc, None).max_speed == pytest.approx(90.05, abs=0.01)
     shutil.copy("savgs_rig/vehicle/data/c1.yaml", tmp_path / "corner.yaml")
-    mine = load_scenario("scenarios/bump-c1.yaml",
+    mine = load_scenario("scenarios/thesis-bump-c1.yaml",
                          ["model=linear", f"configuration={tmp_path / 'corner.yaml'}"])[0]
     assert sweep_context(mine, None).other_config is None

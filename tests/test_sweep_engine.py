@@ -26,7 +26,7 @@ from savgs_rig.studies.sweep.sweep_file import read_sweep_file
 
 REPO = Path(__file__).resolve().parents[1]
 SMOKE = REPO / "scenarios" / "sweeps" / "smoke.yaml"
-BUMP = REPO / "scenarios" / "bump-c1.yaml"
+BUMP = REPO / "scenarios" / "thesis-bump-c1.yaml"
 
 
 def sweep_file(tmp_path: Path, text: str, name: str = "s.yaml") -> Path:

@@ -258,14 +258,14 @@ def test_summary_records_only_the_controller_settings_the_design_applied(tmp_pat
 
     from savgs_rig.cli import main
     out = tmp_path / "o"
-    assert main(["run", "scenarios/bump-c1.yaml", "--no-record", "--out", str(out),
+    assert main(["run", "scenarios/thesis-bump-c1.yaml", "--no-record", "--out", str(out),
                  "--set", "model=linear", "--set", "duration_s=1"]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["controller"] == "lqr_filter_aware"
     assert "regularisation" not in s["controller_settings"]
     assert s["controller_settings"]["link_stroke_weight"] == pytest.approx(1.78e-10)
     out2 = tmp_path / "o2"
-    assert main(["run", "scenarios/bump-c1.yaml", "--no-record", "--out", str(out2),
+    assert main(["run", "scenarios/thesis-bump-c1.yaml", "--no-record", "--out", str(out2),
                  "--set", "model=linear", "--set", "duration_s=1",
                  "--set", "controller.type=lqr", "--set", "controller.link_stroke_weight=null",
                  "--set", "controller.command_weight=null"]) == 0
@@ -567,13 +567,13 @@ def test_summary_records_vehicle_overrides_and_the_stiffness_form(tmp_path):
 
     from savgs_rig.cli import main
     out = tmp_path / "o"
-    assert main(["run", "scenarios/bump-c1.yaml", "--no-record", "--out", str(out),
+    assert main(["run", "scenarios/thesis-bump-c1.yaml", "--no-record", "--out", str(out),
                  "--set", "model=linear", "--set", "duration_s=1", "--set",
                  "vehicle.m_s_kg=0.6", "--set", "k_eq_form=full"]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["vehicle_overrides"] == {"m_s_kg": 0.6} and s["k_eq_form"] == "full"
     out2 = tmp_path / "o2"
-    assert main(["run", "scenarios/bump-c1.yaml", "--no-record", "--out", str(out2),
+    assert main(["run", "scenarios/thesis-bump-c1.yaml", "--no-record", "--out", str(out2),
                  "--set", "duration_s=1", "--set", "controller.type=passive"]) == 0
     s = json.loads((out2 / "summary.json").read_text())
     # A passive rig run does not use the linear stiffness form; no overrides given.
@@ -595,7 +595,7 @@ def test_link_range_fails_on_a_real_run_that_drives_the_link_into_its_stop():
     # stops, the verdict's link_range check fails, and the others are still judged.
     from savgs_rig.studies.compare import run_comparison
 
-    scn = load_scenario("scenarios/bump-c1.yaml", ["model=linear",
+    scn = load_scenario("scenarios/thesis-bump-c1.yaml", ["model=linear",
                                                    "controller.link_range_deg=[85,95]"])[0]
     r, _ = run_comparison(scn, scenario_path="x.yaml", other_configuration=False)
     checks = {c["name"]: c for c in r["checks"]}

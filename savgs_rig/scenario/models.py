@@ -231,7 +231,7 @@ class ControllerSpec(_Strict):
     link_range_deg: tuple[float, float] = (20.0, 160.0)
     # "servo" was renamed "servo_ideal" (refused with a message naming the new names).
     actuator: Literal["ideal", "servo_ideal", "dc_thesis", "dc_datasheet",
-                      "mg996r"] = "servo_ideal"
+                      "mg996r"] = "mg996r"
     # The MG996R's parameters: mg996r uses them all, servo_ideal only the supply.
     servo: ServoSpec = ServoSpec()
     # dc_* only: counts per motor turn of the encoder the DC motor's position loop
@@ -243,7 +243,7 @@ class ControllerSpec(_Strict):
     command_speed_limit_rad_s: float | None = Field(None, gt=0)
     # The controller's state: the model's exact state (measured), or the sensors'
     # readings through the steady-state Kalman filter (estimated, control.estimator).
-    state: Literal["measured", "estimated"] = "measured"
+    state: Literal["measured", "estimated"] = "estimated"
     estimator: EstimatorFields = EstimatorFields()
 
     @field_validator("actuator", mode="before")
@@ -320,22 +320,50 @@ class VehicleOverrides(_Strict):
 
 
 
+#: The rig's default rail friction [N]: an assumption (no measurement of the rig's
+#: linear bearings exists): 1 % of the chassis's weight (0.5 kg x 9.81 m/s^2), the
+#: order of a pair of sealed linear ball bushings on their rods. The breakdown
+#: (``savgs-rig breakdown``) shows what it costs.
+RAIL_COULOMB_DEFAULT_N = 0.05
+
+
 class FrictionSpec(_Strict):
-    """Friction the multibody rig adds (issue: hardware the verdict can stand on).
+    """Friction on the multibody rig (issue: hardware the verdict can stand on).
 
     ``strut``: ``none`` (the frictionless, validated rig: viscous c_sus only) or
     ``table_2_2`` (Coulomb plus viscous, fitted to Table 2.2's three drop tests:
     ``vehicle.configuration.strut_friction_from_test``, 0.425 N + 28.9 N s/m in place
     of the averaged 42.26 N s/m). ``rail_coulomb_N``: dry friction of the chassis's
-    linear bearings [N], an assumption (no measurement exists); 0 by default.
+    linear bearings [N], an assumption (no measurement exists).
+
+    Unset (None), each takes the hardware's own: on the rig with the realistic servo
+    (``controller.actuator: mg996r``, which drives the link through its physical
+    servo, so the friction can stick) the realistic friction (``table_2_2`` and
+    :data:`RAIL_COULOMB_DEFAULT_N`); with the idealised actuators (the link imposed
+    kinematically: stiff friction against it opens the wishbone loop,
+    notes/hardware-friction.md) none, as on the linear model (which has no dry
+    friction and refuses a friction set explicitly). :meth:`applied` says what a run
+    applies; the summary records that.
     """
 
-    strut: Literal["none", "table_2_2"] = "none"
-    rail_coulomb_N: float = Field(0.0, ge=0, le=10.0)
+    strut: Literal["none", "table_2_2"] | None = None
+    rail_coulomb_N: float | None = Field(None, ge=0, le=10.0)
+
+    def applied(self, model: str, actuator: str) -> tuple[str, float]:
+        """(strut, rail Coulomb force [N]) a run of ``model`` with ``actuator`` applies."""
+        if model != "multibody":
+            return "none", 0.0
+        real = actuator == "mg996r"
+        strut = ("table_2_2" if real else "none") if self.strut is None else self.strut
+        rail = ((RAIL_COULOMB_DEFAULT_N if real else 0.0) if self.rail_coulomb_N is None
+                else self.rail_coulomb_N)
+        return strut, rail
 
     @property
-    def active(self) -> bool:
-        return self.strut != "none" or self.rail_coulomb_N > 0
+    def explicit(self) -> bool:
+        """Friction set in the file (not none): the linear model refuses it."""
+        return (self.strut not in (None, "none")
+                or self.rail_coulomb_N not in (None, 0.0))
 
 
 class Scenario(_Strict):
@@ -361,7 +389,7 @@ class Scenario(_Strict):
     # wheel accelerometer), realistic_body (without), ideal_wheel, or a mapping of
     # each sensor's parameters. Read only with controller.state: estimated.
     sensors: Literal["ideal", "realistic", "realistic_body", "ideal_wheel"] | SensorsSpec = \
-        "ideal"
+        "realistic"
     # The vehicle file loaded by the last validation (None for C1/C2).
     _vehicle_file: VehicleFile | None = PrivateAttr(None)
 

@@ -135,10 +135,12 @@ def _check_controller(scn: Any, nominal_link_deg: float) -> None:
             "k_eq_form" in scn.model_fields_set:
         raise ValueError("k_eq_form: not used by a passive multibody run (the rig has the "
                          "full stiffness physically); remove it")
-    if scn.friction.strut != "none" and scn.vehicle.c_sus_Ns_per_m is not None:
-        raise ValueError("vehicle.c_sus_Ns_per_m: friction.strut replaces the strut's "
-                         "damping by Table 2.2's fit (28.9 N s/m + 0.425 N); set one of them")
-    if scn.model == "linear" and scn.friction.active:
+    strut, _ = scn.friction.applied(scn.model, scn.controller.actuator)
+    if strut != "none" and scn.vehicle.c_sus_Ns_per_m is not None:
+        raise ValueError("vehicle.c_sus_Ns_per_m: the rig's strut friction (friction.strut, "
+                         "table_2_2 by default) replaces the strut's damping by Table 2.2's "
+                         "fit (28.9 N s/m + 0.425 N); set friction.strut=none to use c_sus")
+    if scn.model == "linear" and scn.friction.explicit:
         raise ValueError("friction: the linear model has no dry friction (only the rig "
                          "models it); remove it or run --set model=multibody")
     _check_state(scn)

@@ -69,7 +69,8 @@ class Realism:
 def realisms(scn: Scenario) -> list[Realism]:
     """The realisms in the order the cumulative breakdown switches them on; "on"
     takes the scenario's own values, so the last cumulative row is what it runs."""
-    s, f = scn.controller.servo, scn.friction
+    s = scn.controller.servo
+    strut, rail = scn.friction.applied(scn.model, scn.controller.actuator)
     sensors = scn.sensors if isinstance(scn.sensors, str) else scn.sensors.model_dump()
     servo_on = {"controller.actuator": "mg996r", "sensors": "ideal",
                 "controller.state": "measured"}
@@ -92,10 +93,9 @@ def realisms(scn: Scenario) -> list[Realism]:
     ]
     if scn.model == "multibody":
         rows += [
-            Realism(f"strut friction ({f.strut})", {"friction.strut": f.strut},
+            Realism(f"strut friction ({strut})", {"friction.strut": strut},
                     {"friction.strut": "none"}),
-            Realism(f"rail friction {f.rail_coulomb_N:g} N",
-                    {"friction.rail_coulomb_N": f.rail_coulomb_N},
+            Realism(f"rail friction {rail:g} N", {"friction.rail_coulomb_N": rail},
                     {"friction.rail_coulomb_N": 0.0}),
         ]
     rows += [

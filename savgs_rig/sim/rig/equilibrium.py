@@ -102,6 +102,13 @@ def settle(rig: mb.Rig, link_d: float | None = None, duration: float | None = No
     target = link_qpos(cfg, link_d)
     saved = float(m.eq_data[lock, 0])
     m.eq_data[lock, 0] = target
+    # Dry friction off while settling: with it every pose of the stick band is an
+    # equilibrium and a soft friction constraint creeps through it (a chassis left at
+    # 1.7e-5 m/s after 1 s at a 1 ms step); the run starts from the frictionless
+    # equilibrium, a static state of the rig with friction too (builder.build_rig).
+    fric = (m.dof_frictionloss.copy(), m.tendon_frictionloss.copy())
+    m.dof_frictionloss[:] = 0.0
+    m.tendon_frictionloss[:] = 0.0
     try:
         d.qpos[rig.qadr["link_hinge"]] = target
         if duration is None:
@@ -140,6 +147,7 @@ def settle(rig: mb.Rig, link_d: float | None = None, duration: float | None = No
                          settle_s=time.perf_counter() - t0)
     finally:
         m.eq_data[lock, 0] = saved
+        m.dof_frictionloss[:], m.tendon_frictionloss[:] = fric
     return eq
 
 
