@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import time
 
+from savgs_rig.hardware.servo_mechanics import MIN_REFLECTED_INERTIA
 from savgs_rig.scenario import Scenario, with_overrides
 from savgs_rig.studies.compare import run_comparison
 
@@ -75,12 +76,18 @@ def realisms(scn: Scenario) -> list[Realism]:
     servo_on = {"controller.actuator": "mg996r", "sensors": "ideal",
                 "controller.state": "measured"}
     servo_on.update(SERVO_LOOP_ONLY)
+    # The rig's physical servo needs a gear inertia its step resolves
+    # (hardware.servo_mechanics.MIN_REFLECTED_INERTIA); the linear model takes none.
+    j_min = MIN_REFLECTED_INERTIA if scn.model == "multibody" else 0.0
+    servo_on["controller.servo.reflected_inertia_kg_m2"] = j_min
+    inertia = ("no inertia" if j_min == 0.0 else f"gear inertia {j_min:g} kg m^2, the "
+               f"least the rig resolves")
     rows = [
-        Realism("MG996R position loop (1 kHz frames; no deadband, backlash, friction, "
-                "inertia)", servo_on, {"controller.actuator": "servo_ideal"}),
+        Realism(f"MG996R position loop (1 kHz frames; no deadband, backlash, friction; "
+                f"{inertia})", servo_on, {"controller.actuator": "servo_ideal"}),
         Realism("rotor inertia", {"controller.servo.reflected_inertia_kg_m2":
                                   s.reflected_inertia_kg_m2},
-                {"controller.servo.reflected_inertia_kg_m2": 0.0}),
+                {"controller.servo.reflected_inertia_kg_m2": j_min}),
         Realism("gear friction", {"controller.servo.gear_friction_N_m": s.gear_friction_N_m},
                 {"controller.servo.gear_friction_N_m": 0.0}),
         Realism(f"{s.frame_rate_hz:g} Hz command frames",
