@@ -1,51 +1,26 @@
-# Bump, configuration 1, link case 1 (20-160 deg): the thesis's multibody study (chapter 4).
+# Bump, configuration 1, link case 1 (20-160 deg), on the realistic hardware (the
+# defaults): the MG996R hobby servo as it is driven (position commands in 20 ms frames,
+# 0.45 deg deadband, 1 deg backlash, gear friction, rotor inertia; on the rig a physical
+# servo in MuJoCo), realistic sensors (body and wheel accelerometers, travel
+# potentiometer, link encoder; noise, bias, one sample of delay) and the steady-state
+# Kalman estimator, and on the rig the strut's dry friction fitted to Table 2.2 (0.425 N
+# + 28.9 N s/m) with 0.05 N on the rails (an assumption). The thesis's idealised rig and
+# its design are scenarios/thesis-bump-c1.yaml.
 #
-# Default model: the MuJoCo rig (`savgs-rig run` runs the rig the product is named for);
-# the energy-equivalent linear model with --set model=linear. `savgs-rig compare` on
-# the case-1 files is the CI gate (.ci/gate).
+# Design: the best found for this hardware, and it does not beat passive (README,
+# "Hardware"): the filter-aware LQR of the thesis file with the command weight raised
+# 1e8 times and the link-stroke weight 10 times, so the controller's demand stays inside
+# the servo's deadband and the servo holds the link at nominal. Every design that moves
+# the link does worse: each 20 ms frame is a burst of strut-top speed that reaches the
+# body, and the strut's 0.425 N of friction, above the bump's 0.03-0.1 N of dynamic
+# strut force, holds the strut still, so a moving link moves the body directly
+# (`savgs-rig breakdown scenarios/bump-c1.yaml`: the cost of each realism). What this
+# design loses against passive (about 3 %) is the servo's compliance and backlash
+# holding the link, against the passive rig's locked link.
 #
-# Road: the eccentric-cam bump of eq. 3.69-3.71 (3.48 mm high, 6T-7T of an 8 s run, f_r
-# 1.984 Hz); on the rig the cam (eccentricity road.h_cam_m, 5 mm) drives the tyre, and the linear
-# model follows that cam's exact profile (road.exciter: post drives a plate
-# along the same height instead; both run). rms over the whole 8 s.
-#
-# Controller: the filter-aware LQR (synthesis.filter_aware_lqr: the plant with the SAVGS
-# block's 0.7 Hz, zeta 0.707 filter inside the design, input the link speed command).
-# Weights r1 (body acceleration), r2 = 1 (the thesis's suspension deflection y2 = x1 =
-# z_a - z_u, eq. 3.1), r3 (tyre deflection), link_stroke_weight on the link angle (it
-# returns the link to nominal: no neutral mode, no drift; the augmented loop's slowest
-# poles -0.80 +- 0.80j 1/s) and command_weight on the link speed command. Actuator: the
-# reduced MG996R servo (4.8 V: 6.16 rad/s, 0.922 N m). The SAVGS block limits the link
-# speed command to the actuator's no-load speed, and this design uses that limit (the
-# command sits at it 11 % of the run, during the bump): with the ideal or the DC-motor
-# actuators (no such limit at these speeds) the same gains give only about 3 %.
-#
-# Weights: savgs_rig.studies.tuning.tune_bump("scenarios/bump-c1.yaml",
-# overrides=["controller.actuator=servo_ideal"]), a time-domain grid (r1 1e-10..1e-6, r3
-# 1e-2..1e4, link_stroke_weight 1e-11..1e-6, command_weight 1e-16..1e-12, then quarter
-# decades around the best) on the linear model through the real block and servo; the six
-# best re-run on the rig and the best that passes there chosen. Feasible: strut_defl
-# (y2) and tyre_defl rms not worse than passive, link inside its range and the servo's
-# speed and torque limits, link back within 1 deg of nominal at 8 s, no limit cycle at
-# the end. Rerun (about 3 minutes on 2 cores):
-#   python -m savgs_rig.studies.tuning bump scenarios/bump-c1.yaml
-#
-# Result (passive vs active, rms over 8 s; notes/active-results.md):
-#   body acceleration    linear +20.6 %, rig +20.8 % (the thesis's rig: +6.30 %)
-#   strut deflection y2  linear +24.9 %, rig +24.0 %
-#   tyre deflection      linear +15.5 %, rig +15.7 %
-#   body-to-wheel travel z_s - z_u (susp_defl): rig -764 % (rms 0.43 mm against 0.050
-#     mm), peak 1.54 mm against the strut's 18.095 mm stroke and the arm's end stops
-#     (-0.42 to -10.52 deg, about 18 mm of wheel travel): no end stop reached.
-#   link 82..104 deg, speed peak 1.39 rad/s, torque peak 0.032 N m
-#     (static preload 0.031), inside the servo's limits.
-#
-# Steps: physics 0.5 ms (the rig's default, notes/validation-multibody.md: at 1 ms
-# the wishbone loop residual is 1.6 um, above the 1 um bar), control 4 ms (250 Hz,
-# 360 times the 0.7 Hz filter cut-off: on the rig C1 gives 21.2 % at 500 Hz and 20.8 %
-# at 250 Hz, and 250 Hz keeps the Python control call's share of a physics step
-# within the benchmark's 1.5x budget). The results above were measured at these
-# settings; the weights were searched at 1 ms / 1 kHz.
+# Searched: the filter-aware weights on the rig (command weight 1.78e-14..1.78e-4,
+# link-stroke weight 1.78e-10..1.78e-7) and, on the linear model,
+# `python -m savgs_rig.studies.servo_design` (notes/hardware-design.md).
 name: bump-c1
 configuration: C1
 model: multibody
@@ -56,9 +31,9 @@ road: {type: bump}
 controller:
   type: lqr_filter_aware
   weights: {r1: 1.0e-6, r2: 1.0, r3: 0.0316}
-  link_stroke_weight: 1.78e-10
-  command_weight: 1.78e-14
+  link_stroke_weight: 1.78e-9
+  command_weight: 1.78e-6
   cutoff_hz: 0.7
   link_range_deg: [20, 160]
-  actuator: servo_ideal
+  actuator: mg996r
   control_dt_s: 0.004
