@@ -9,12 +9,19 @@ held over ``hold`` steps)::
                |v_k| <= v_max                                            (link speed)
                torque-speed line and |T_k| <= T_stall, when the actuator has them
                delta_k inside the link's range, k = 1..N
+               lo_j - s_j,k <= y_j,k / y_ref,j <= hi_j + s_j,k,  s >= 0   (soft bounds)
 
 with y = [d2z_s, x1, x2], W = diag(r1, r2, r3). The matrices are built once with
 scipy.sparse block constructors (``kron``, ``vstack``; NOTES-libraries: per element
 is minutes); only the vectors (xi_init, the road w, the bounds) change between solves
 (:meth:`HorizonQP.vectors`). OSQP gets P as CSC upper triangle; every solve's status is
 checked by the caller (:class:`QPSolution.ok`).
+
+Soft bounds (:class:`SoftBound`, the MPC's rattle space and tyre contact): one slack
+per bound and step, appended to z after the decisions, each costing
+``weight`` (s + s^2) in the scaled cost (an exact L1 penalty plus a quadratic term
+that keeps the problem strictly convex in the slack); y_ref normalises the output so
+that a slack of 1 is a violation by the whole bound.
 """
 
 from __future__ import annotations
@@ -47,6 +54,9 @@ class QPSolution:
     v : ndarray (N,)  Link speed per step [rad/s].
     iterations : int;  solve_s : float  OSQP iterations and its solve time [s].
     objective : float  Cost in the scaled problem.
+    prim_res, dual_res : float  Residuals recomputed here from the answer (scaled
+        problem, inf-norm): ||A z - proj_[l,u](A z)|| and ||P z + q + A' y||.
+    prim_tol, dual_tol : float  OSQP's stopping tolerances for them at that answer.
     """
 
     status: str
@@ -57,6 +67,41 @@ class QPSolution:
     iterations: int
     solve_s: float
     objective: float
+    prim_res: float = math.nan
+    dual_res: float = math.nan
+    prim_tol: float = math.nan
+    dual_tol: float = math.nan
+
+    @property
+    def residuals_ok(self) -> bool:
+        """Both recomputed residuals within 10x OSQP's tolerance (the solver stops on
+        its own scaled residuals; 10x covers the unscaling)."""
+        return bool(self.prim_res <= 10 * self.prim_tol and self.dual_res <= 10 * self.dual_tol)
+
+
+@dataclass(frozen=True)
+class SoftBound:
+    """A soft bound lo <= y_output <= hi on one output (index into y = [d2z_s, x1, x2]).
+
+    Attributes
+    ----------
+    name : str
+    output : int  0, 1 or 2.
+    lo, hi : float  Bounds in the output's unit (-inf / inf for one-sided) [m/s^2 or m].
+    weight : float  Penalty on the normalised slack (scaled cost units).
+    """
+
+    name: str
+    output: int
+    lo: float
+    hi: float
+    weight: float
+
+    @property
+    def ref(self) -> float:
+        """Normalising magnitude: the largest finite bound [unit of the output]."""
+        fin = [abs(v) for v in (self.lo, self.hi) if math.isfinite(v)]
+        return max(fin) if fin else 1.0
 
 
 class HorizonQP:
@@ -73,11 +118,12 @@ class HorizonQP:
     cost_scale : float  Common factor on the cost (conditioning; the optimum is the same).
     state_weight : ndarray (5, 5) or None  Extra stage cost xi_k' Q_x xi_k, k = 0..N-1, on
         the scaled state (the MPC's regularisation).
+    soft : sequence of SoftBound  Soft output bounds over k = 0..N-1 (slack appended).
     """
 
     def __init__(self, model: PredictionModel, horizon: int, weights, delta_range,
                  input_weight: float = 0.0, terminal=None, cost_scale: float = 1.0,
-                 state_weight=None):
+                 state_weight=None, soft=()):
         self.raw = model
         m = model.scaled()
         self.model = m
@@ -85,7 +131,10 @@ class HorizonQP:
         F = -(-N // h)
         self.N, self.F, self.n = N, F, n
         nx = (N + 1) * n
-        self.nz = nx + F
+        self.soft = tuple(soft)
+        ns = N * len(self.soft)
+        self.nx, self.ns = nx, ns
+        self.nz = nx + F + ns
         # frame -> step map H (N x F) and step selectors
         H = sp.csr_matrix((np.ones(N), (np.arange(N), np.arange(N) // h)), shape=(N, F))
         self.H = H
@@ -109,7 +158,14 @@ class HorizonQP:
             Pt = sp.block_diag([sp.csr_matrix((N * n, N * n)), sp.csr_matrix(terminal),
                                 sp.csr_matrix((F, F))])
             P = P + Pt
-        self.P = sp.triu(2.0 * cost_scale * P, format="csc")
+        P = P * (2.0 * cost_scale)
+        q = np.zeros(self.nz)
+        if ns:
+            wsl = np.repeat([b.weight for b in self.soft], N)
+            P = sp.block_diag([P, sp.diags(2.0 * wsl)])
+            q[nx + F:] = wsl
+        self.q = q
+        self.P = sp.triu(P, format="csc")
         self.cost_scale = cost_scale
         # equalities: xi_0 = xi_init; xi_k+1 - Phi xi_k - G mu = E w_k
         shift = sp.hstack([sp.csr_matrix((N, 1)), sp.eye(N, format="csr")])   # xi_1..xi_N
@@ -137,6 +193,18 @@ class HorizonQP:
             np.eye(n)[4:5])), sp.csr_matrix((N, F))])
         blocks.append(Md)
         lo_hi.append((np.full(N, delta_range[0] / sd), np.full(N, delta_range[1] / sd)))
+        if ns:
+            # each block so far has no slack columns; the soft rows have +-I on theirs
+            blocks = [sp.hstack([b, sp.csr_matrix((b.shape[0], ns))]) for b in blocks]
+            for j, b in enumerate(self.soft):
+                M = rows(m.Cy[b.output], m.Dy[b.output]) * (1.0 / b.ref)
+                I_j = sp.csr_matrix((np.ones(N), (np.arange(N), j * N + np.arange(N))),
+                                    shape=(N, ns))
+                blocks += [sp.hstack([M, I_j]), sp.hstack([M, -I_j])]
+                lo_hi += [(np.full(N, b.lo / b.ref), np.full(N, np.inf)),
+                          (np.full(N, -np.inf), np.full(N, b.hi / b.ref))]
+            blocks.append(sp.hstack([sp.csr_matrix((ns, nx + F)), sp.eye(ns)]))
+            lo_hi.append((np.zeros(ns), np.full(ns, np.inf)))
         self.A = sp.vstack(blocks, format="csc")
         self.l_ineq = np.concatenate([a for a, _ in lo_hi])
         self.u_ineq = np.concatenate([b for _, b in lo_hi])
@@ -159,8 +227,11 @@ class HorizonQP:
         xi0 = np.zeros(self.n) if xi0 is None else xi0
         w = np.zeros(self.N) if w is None else w
         lo, hi = self.vectors(xi0, w)
+        self._bounds = (lo, hi)
+        settings = settings or BOUND_SETTINGS
+        self._eps = (settings.get("eps_abs", 1e-3), settings.get("eps_rel", 1e-3))
         s = osqp.OSQP()
-        s.setup(self.P, np.zeros(self.nz), self.A, lo, hi, **(settings or BOUND_SETTINGS))
+        s.setup(self.P, self.q, self.A, lo, hi, **settings)
         self._solver = s
 
     def solve(self, xi0, w, warm: np.ndarray | None = None) -> QPSolution:
@@ -169,6 +240,7 @@ class HorizonQP:
             self.setup(xi0=xi0, w=w)
         else:
             lo, hi = self.vectors(xi0, w)
+            self._bounds = (lo, hi)
             self._solver.update(l=lo, u=hi)
         if warm is not None:
             self._solver.warm_start(x=warm)
@@ -182,14 +254,35 @@ class HorizonQP:
                               math.nan)
         z = res.x
         self.last_z = z
+        res_tol = self._residuals(z, res.y)
         return QPSolution(status, ok, *self.unpack(z), int(res.info.iter), wall,
-                          float(res.info.obj_val))
+                          float(res.info.obj_val), *res_tol)
+
+    def _residuals(self, z, y) -> tuple[float, float, float, float]:
+        """Primal and dual residuals of the answer and OSQP's tolerances for them."""
+        lo, hi = self._bounds
+        Az = self.A @ z
+        prim = float(np.max(np.abs(Az - np.clip(Az, lo, hi)))) if Az.size else 0.0
+        Pz = self.P @ z + self.P.T @ z - self.P.diagonal() * z   # P is the upper triangle
+        Aty = self.A.T @ y if y is not None else np.zeros_like(z)
+        dual = float(np.max(np.abs(Pz + self.q + Aty)))
+        ea = self._eps[0]
+        er = self._eps[1]
+        prim_tol = ea + er * max(float(np.max(np.abs(Az))), float(np.max(
+            np.abs(np.where(np.isfinite(hi), hi, 0.0)))) if hi.size else 0.0)
+        dual_tol = ea + er * max(float(np.max(np.abs(Pz))), float(np.max(np.abs(Aty))),
+                                 float(np.max(np.abs(self.q))))
+        return prim, dual, prim_tol, dual_tol
 
     def unpack(self, z) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """States (N+1, 5), decision per step (N,) and link speed (N,), unscaled."""
         n, N = self.n, self.N
         xi = z[:(N + 1) * n].reshape(N + 1, n) * self.raw.scale_x
-        mu_f = z[(N + 1) * n:]
+        mu_f = z[self.nx:self.nx + self.F]
         mu = (self.H @ mu_f) * self.raw.scale_mu
-        v = self._Mv @ z
+        v = self._Mv @ z[:self.nx + self.F]
         return xi, mu, v
+
+    def slack(self, z) -> np.ndarray:
+        """The soft bounds' slacks (len(soft), N), normalised by each bound's ref."""
+        return np.asarray(z[self.nx + self.F:]).reshape(len(self.soft), self.N)

@@ -12,9 +12,17 @@ stage cost (:func:`terminal_cost`), so that without active constraints the plan'
 first move is the infinite-horizon LQR's (tested).
 
 Faults (issue 10 item 4): a solve that is not "solved" (infeasible, iteration or
-time limit, a non-finite answer) falls back to the previous plan shifted, then to
-the LQR of the same cost clipped to the speed bound; each fallback is counted with
-its reason (:attr:`MpcController.fallbacks`).
+time limit, a non-finite answer), whose residuals exceed the asked tolerance, or whose
+wall time exceeds the call period (an overrun: a real controller would not have the
+answer in time; the wall time is measured by an injectable timer) falls back to the
+previous plan shifted, then to the LQR of the same cost clipped to the link's range
+or speed bound; each fallback is counted with its reason
+(:attr:`MpcController.fallbacks`). An overrun's plan is not applied, but it warm-starts
+the next solve (the solver finished, late).
+
+Calls: every ``stride`` QP steps (the servo: once per frame, ``stride = hold``; the
+speed-commanded link: every step). The previous plan shifted is the plan moved on by
+``stride`` steps.
 
 The road ahead is not known here (w = 0 over the horizon) unless ``step`` is given
 a preview.
@@ -22,6 +30,7 @@ a preview.
 
 from __future__ import annotations
 
+import time
 from collections import Counter
 
 import numpy as np
@@ -87,11 +96,19 @@ class MpcController:
     regularisation : float  Body-velocity weight, fraction of trace(Q) (SPEC 4).
     angle_weight : float  Link-angle weight, fraction of trace(Q) (assumption).
     settings : dict  OSQP settings (default :data:`MPC_SETTINGS`).
+    soft : sequence of horizon_qp.SoftBound  Soft output bounds; their ``weight`` is
+        a multiple of trace(Q) of the scaled stage cost (times the cost's scale).
+    stride : int  QP steps between calls (default the model's hold).
+    period : float or None  Wall-time budget per call [s]: a solve longer than it is an
+        overrun (the run passes its call period, ``stride * dt``); None: no check.
+    timer : callable () -> float  Wall clock [s] (default ``time.perf_counter``;
+        tests inject a deterministic one).
     """
 
     def __init__(self, model: PredictionModel, horizon: int, weights, delta_range,
                  input_weight: float | None = None, regularisation: float = 1e-6,
-                 angle_weight: float = 1e-6, settings: dict | None = None):
+                 angle_weight: float = 1e-6, settings: dict | None = None, soft=(),
+                 stride: int | None = None, period: float | None = None, timer=None):
         scaled = model.scaled()
         Q0, _, _ = stage_cost(scaled, weights, 0.0, 0.0, 0.0)
         rw = 1e-6 * np.trace(Q0) if input_weight is None else input_weight
@@ -99,9 +116,22 @@ class MpcController:
         self.P, self.K = terminal_cost(scaled, Q, R, N)
         scale = 1.0 / max(np.trace(Q), 1e-300)   # conditioning only
         extra = Q - Q0
+        # soft weights: multiples of the scaled stage cost's trace, in the cost's scale
+        soft = [type(b)(b.name, b.output, b.lo, b.hi, b.weight * np.trace(Q) * scale)
+                for b in soft]
         self.qp = HorizonQP(model, horizon, weights, delta_range, input_weight=rw,
-                            terminal=self.P, cost_scale=scale, state_weight=extra)
-        self.qp.setup(settings or MPC_SETTINGS)
+                            terminal=self.P, cost_scale=scale, state_weight=extra,
+                            soft=soft)
+        self.settings = dict(settings or MPC_SETTINGS)
+        self.qp.setup(self.settings)
+        self.stride = int(model.hold if stride is None else stride)
+        if self.stride < 1 or self.stride % model.hold:
+            raise ValueError(f"MPC stride {self.stride} must be a whole number of servo "
+                             f"frames ({model.hold} steps)")
+        self.period = period
+        self._timer = timer or time.perf_counter
+        self.overruns = 0
+        self.soft_active = 0   # calls whose applied plan used a soft bound's slack
         self.model, self.scaled_model = model, scaled
         self.horizon = int(horizon)
         self.delta_range = delta_range
@@ -124,21 +154,32 @@ class MpcController:
         warm = None
         if self._z is not None:
             warm = self._shifted(self._z)
+        t0 = self._timer()
         sol = self.qp.solve(np.asarray(xi, dtype=float), w, warm=warm)
-        self.solve_s.append(sol.solve_s)
-        if sol.ok:
-            self._z = self.qp.last_z
-            self._plan = sol.mu[1:].copy()
-            return float(sol.mu[0])
-        return self._fallback(xi, sol.status)
+        wall = self._timer() - t0
+        self.solve_s.append(wall)
+        self.last = sol
+        if not sol.ok:
+            self._z = None
+            return self._fallback(xi, sol.status)
+        if not sol.residuals_ok:
+            self._z = None
+            return self._fallback(xi, "residual above tolerance")
+        self._z = self.qp.last_z
+        if self.period is not None and wall > self.period:
+            self.overruns += 1
+            return self._fallback(xi, "overrun")
+        if self.qp.ns and float(np.max(self.qp.slack(self._z))) > 1e-6:
+            self.soft_active += 1
+        self._plan = sol.mu[self.stride:].copy()
+        return float(sol.mu[0])
 
-    def _fallback(self, xi, status: str) -> float:
-        self._z = None
+    def _fallback(self, xi, reason: str) -> float:
         if self._plan is not None and self._plan.size:
-            self.fallbacks[f"{status}: previous plan shifted"] += 1
-            mu, self._plan = float(self._plan[0]), self._plan[1:]
+            self.fallbacks[f"{reason}: previous plan shifted"] += 1
+            mu, self._plan = float(self._plan[0]), self._plan[self.stride:]
             return mu
-        self.fallbacks[f"{status}: LQR"] += 1
+        self.fallbacks[f"{reason}: LQR"] += 1
         self._plan = None
         mu = self.lqr(xi)
         m = self.model
@@ -149,20 +190,30 @@ class MpcController:
         return float(np.clip(mu, lo, hi))
 
     def _shifted(self, z: np.ndarray) -> np.ndarray:
-        """The previous solution moved one step on (last state and decision repeated)."""
-        n, N = self.qp.n, self.qp.N
-        x = z[:(N + 1) * n].reshape(N + 1, n)
-        mu = z[(N + 1) * n:]
-        x = np.vstack([x[1:], x[-1:]])
-        if self.qp.model.hold == 1:
-            mu = np.concatenate([mu[1:], mu[-1:]])
-        return np.concatenate([x.ravel(), mu])
+        """The previous solution moved ``stride`` steps on (last state, decision and
+        slack repeated)."""
+        qp = self.qp
+        n, N, k = qp.n, qp.N, min(self.stride, qp.N)
+        x = z[:qp.nx].reshape(N + 1, n)
+        mu = z[qp.nx:qp.nx + qp.F]
+        f = min(k // qp.model.hold, qp.F)
+        x = np.vstack([x[k:], np.repeat(x[-1:], k, axis=0)])
+        mu = np.concatenate([mu[f:], np.repeat(mu[-1:], f)])
+        parts = [x.ravel(), mu]
+        if qp.ns:
+            sl = z[qp.nx + qp.F:].reshape(len(qp.soft), N)
+            parts.append(np.hstack([sl[:, k:], np.repeat(sl[:, -1:], k, axis=1)]).ravel())
+        return np.concatenate(parts)
 
     def diagnostics(self) -> dict:
         """Calls, fallbacks by reason, and the solve time per call [s]."""
         s = np.asarray(self.solve_s)
         return {"calls": self.calls, "fallbacks": dict(self.fallbacks),
                 "fallback_share": sum(self.fallbacks.values()) / max(self.calls, 1),
+                "overruns": self.overruns, "call_period_s": self.period,
+                "soft_bound_active_calls": self.soft_active,
                 "solve_s_mean": float(s.mean()) if s.size else None,
+                "solve_s_median": float(np.median(s)) if s.size else None,
                 "solve_s_max": float(s.max()) if s.size else None,
-                "solve_s_p95": float(np.percentile(s, 95)) if s.size else None}
+                "solve_s_p95": float(np.percentile(s, 95)) if s.size else None,
+                "solve_s_p99": float(np.percentile(s, 99)) if s.size else None}
