@@ -12,7 +12,7 @@ import math
 import time
 from dataclasses import dataclass
 
-from savgs_rig.control.design import DesignSpec, DriveSpec
+from savgs_rig.control.design import MPC_KINDS, DesignSpec, DriveSpec, MpcSpec
 from savgs_rig.errors import RunError
 from savgs_rig.model import roads
 from savgs_rig.results import metrics
@@ -46,7 +46,7 @@ class Setup:
         lo, hi = (math.radians(v) for v in c.link_range_deg)
         return DriveSpec(link_range=(lo, hi), cutoff_hz=c.cutoff_hz, actuator=c.actuator,
                          command_speed_limit=c.command_speed_limit_rad_s,
-                         nominal_link=self.cfg.nominal_link)
+                         nominal_link=self.cfg.nominal_link, mpc=mpc_spec(self.scenario))
 
 
     @property
@@ -96,6 +96,33 @@ def state_spec(scn: Scenario, road):
     return StateSpec(kind="estimated", sensors=sensor_set(scn), seed=scn.seed,
                      estimator=EstimatorSpec(road_intensity=intensity, road_hold_dt=hold,
                                              bias_walk=e.accel_bias_walk_m_s2_per_sqrt_s))
+
+
+def mpc_spec(scn: Scenario) -> MpcSpec | None:
+    """The scenario's MPC settings (None unless the controller is an MPC)."""
+    c = scn.controller
+    if c.type not in MPC_KINDS:
+        return None
+    m = c.mpc
+    return MpcSpec(horizon_s=m.horizon_s,
+                   step_s=m.step_s if m.step_s is not None else scn.control_dt,
+                   input_weight=m.input_weight, angle_weight=m.angle_weight,
+                   soft_weight=m.soft_weight, max_fallback_share=m.max_fallback_share,
+                   on_overrun=m.on_overrun, eps=m.eps,
+                   preview_s=c.preview_s if c.type == "mpc_preview" else None,
+                   preview_noise_m=c.preview_noise_m, seed=scn.seed)
+
+
+def check_fallbacks(trace: Trace) -> None:
+    """RunError when an MPC run fell back on more of its calls than its stated share."""
+    d = trace.diagnostics.get("mpc")
+    if d is None:
+        return
+    if d["fallback_share"] > d["max_fallback_share"]:
+        reasons = ", ".join(f"{k} x{v}" for k, v in sorted(d["fallbacks"].items()))
+        raise RunError(f"controller.mpc.max_fallback_share: {d['fallback_share']:.1%} of "
+                       f"the MPC's {d['calls']} calls fell back, more than "
+                       f"{d['max_fallback_share']:.1%} ({reasons})")
 
 
 def design_spec(scn: Scenario) -> DesignSpec:
@@ -158,7 +185,8 @@ def _simulate_multibody(setup: Setup) -> Trace:
     scn = setup.scenario
     controller = None if setup.passive else RigController(
         setup.cfg, setup.drive_spec, setup.design_spec, control_dt=scn.control_dt,
-        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, state_spec=setup.state_spec)
+        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, state_spec=setup.state_spec,
+        road=setup.road)
     trace = simulate_multibody(setup.cfg, setup.road, duration=scn.duration_s,
                                timestep=scn.timestep_s, exciter=scn.road.exciter,
                                controller=controller, friction=rig_friction(scn))
@@ -351,6 +379,7 @@ def execute(scn: Scenario) -> tuple[Setup, Trace, float]:
     setup = Setup(scenario=scn, cfg=configuration_for(scn), road=road_for(scn))
     trace = MODELS[scn.model](setup)
     _check_finite(trace)
+    check_fallbacks(trace)
     return setup, trace, time.perf_counter() - t0
 
 

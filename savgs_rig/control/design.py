@@ -15,14 +15,50 @@ if TYPE_CHECKING:
 
 
 @dataclass(frozen=True)
+class MpcSpec:
+    """The MPC's settings as the control layer sees them (``runner`` builds them;
+    ``control.mpc_link`` uses them).
+
+    Attributes
+    ----------
+    horizon_s, step_s : float  Horizon and QP step [s] (step a multiple of the control
+        period).
+    input_weight, angle_weight, soft_weight : float  Fractions of trace(Q) [-].
+    max_fallback_share : float  Share of calls past which the run fails [-].
+    on_overrun : {"fallback", "count"}
+    eps : float  OSQP eps_abs = eps_rel [-].
+    preview_s : float or None  Road seen ahead [s]; None: no preview.
+    preview_noise_m : float  Error std of each previewed height [m].
+    seed : int  The scenario's seed (the preview error's stream).
+    """
+
+    horizon_s: float
+    step_s: float
+    input_weight: float = 1e-6
+    angle_weight: float = 1e-6
+    soft_weight: float = 1e4
+    max_fallback_share: float = 0.05
+    on_overrun: str = "fallback"
+    eps: float = 1e-5
+    preview_s: float | None = None
+    preview_noise_m: float = 0.0
+    seed: int = 0
+
+
+#: Design kinds that are an MPC (``control.mpc_link``): no gain, no SAVGS block.
+MPC_KINDS = ("mpc", "mpc_preview")
+
+
+@dataclass(frozen=True)
 class DesignSpec:
     """A controller design.
 
     Attributes
     ----------
     kind : str
-        "passive", "lqr" (output-weighted LQR on the plant, SPEC section 4) or
-        "lqr_filter_aware" (the SAVGS filter and link angle inside the design).
+        "passive", "lqr" (output-weighted LQR on the plant, SPEC section 4),
+        "lqr_filter_aware" (the SAVGS filter and link angle inside the design), "mpc"
+        or "mpc_preview" (``control.mpc_link``; the drive's ``mpc`` holds its settings).
     weights : (float, float, float)
         r1, r2, r3 of J = E[r1 y1^2 + r2 y2^2 + r3 y3^2] [1/(m/s^2)^2, 1/m^2, 1/m^2].
     regularisation : float
@@ -66,6 +102,8 @@ class DriveSpec:
     nominal_link : float
         Nominal link rotation [rad]: where the link starts, and the filter-aware
         law's reference alpha_0.
+    mpc : MpcSpec or None
+        The MPC's settings (an MPC design only).
     """
 
     link_range: tuple[float, float]
@@ -73,6 +111,18 @@ class DriveSpec:
     actuator: str
     command_speed_limit: float | None
     nominal_link: float
+    mpc: MpcSpec | None = None
+
+
+@dataclass(frozen=True)
+class MpcDesign:
+    """An MPC design: its cost; the controller itself is built by the link drive, which
+    knows the actuator and the control period (``control.mpc_link.MpcLink``)."""
+
+    kind: str
+    weights: tuple[float, float, float]
+    regularisation: float
+    K: tuple = ()
 
 
 def design_for(spec: DesignSpec, lm: LinearModel):
@@ -83,6 +133,9 @@ def design_for(spec: DesignSpec, lm: LinearModel):
 
     if spec.kind == "lqr":
         return synthesis.design_lqr(lm, spec.weights, regularisation=spec.regularisation)
+    if spec.kind in MPC_KINDS:
+        return MpcDesign(kind=spec.kind, weights=spec.weights,
+                         regularisation=spec.regularisation)
     if spec.kind == "lqr_filter_aware":
         return synthesis.filter_aware_lqr(lm, spec.weights, spec.cutoff_hz,
                                           link_stroke_weight=spec.link_stroke_weight,

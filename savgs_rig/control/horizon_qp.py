@@ -18,10 +18,12 @@ is minutes); only the vectors (xi_init, the road w, the bounds) change between s
 checked by the caller (:class:`QPSolution.ok`).
 
 Soft bounds (:class:`SoftBound`, the MPC's rattle space and tyre contact): one slack
-per bound and step, appended to z after the decisions, each costing
-``weight`` (s + s^2) in the scaled cost (an exact L1 penalty plus a quadratic term
-that keeps the problem strictly convex in the slack); y_ref normalises the output so
-that a slack of 1 is a violation by the whole bound.
+per bound and step, appended to z after the decisions, each costing ``weight`` s^2 in
+the scaled cost; y_ref normalises the output so that a slack of 1 is a violation by
+the whole bound. Quadratic only, not an exact (L1) penalty: a bound can be broken
+where breaking it by s saves more than weight s^2 (measured: an L1 term of the same
+weight made OSQP take 5-10x the iterations on the C1 bump, p95 1275 against 50, and
+the MPC overran its 4 ms period).
 """
 
 from __future__ import annotations
@@ -163,7 +165,6 @@ class HorizonQP:
         if ns:
             wsl = np.repeat([b.weight for b in self.soft], N)
             P = sp.block_diag([P, sp.diags(2.0 * wsl)])
-            q[nx + F:] = wsl
         self.q = q
         self.P = sp.triu(P, format="csc")
         self.cost_scale = cost_scale

@@ -8,6 +8,11 @@ torque, and returns the link's angle and speed as the actuator achieves them.
     SAVGS block: u*/Gamma -> integrate -> clamp -> low pass -> (alpha_f, dalpha_f)
     actuator follows (alpha_f, dalpha_f) under the load torque -> (alpha, dalpha)
     u = Gamma(alpha) * dalpha   (the equivalent actuator speed actually applied)
+
+An MPC design (``controller.type: mpc``, ``mpc_preview``) replaces the controller and
+the SAVGS block: ``control.mpc_link.MpcLink`` turns the state and the link angle into
+the actuator's command directly (no filter, no command cap: the plan keeps the
+actuator's limits itself).
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ import math
 
 import numpy as np
 
-from savgs_rig.control.design import DriveSpec
+from savgs_rig.control.design import MPC_KINDS, DriveSpec
 from savgs_rig.control.savgs_block import SavgsBlock
 from savgs_rig.errors import ControllerFault
 from savgs_rig.hardware.link_load import LinearModelTorque, link_stats
@@ -87,9 +92,14 @@ class LinkDrive:
     load_torque : callable (x, angle, speed, u) -> torque [N m], optional
         The link's load; default the linear model's, T_SL = F* Gamma
         (``link_load.LinearModelTorque.torque``); the multibody rig passes its own.
+    road : roads object, optional
+        The run's road (an MPC with preview reads the road ahead from it).
+    timer : callable, optional
+        The MPC's wall clock for its overrun check (tests inject one).
     """
 
-    def __init__(self, spec: DriveSpec, cfg, design, lm, dt: float, load_torque=None):
+    def __init__(self, spec: DriveSpec, cfg, design, lm, dt: float, load_torque=None,
+                 road=None, timer=None):
         self.spec = spec
         self.cfg = cfg
         self.dt = dt
@@ -121,6 +131,15 @@ class LinkDrive:
         self._lo, self._hi = lo, hi
         self._filter_aware = self.kind == "filter_aware"
         self._rows: list[tuple] = []
+        self.mpc = None
+        if self.kind in MPC_KINDS:
+            from savgs_rig.control.mpc_link import MpcLink
+
+            self.mpc = MpcLink(spec.mpc, design.weights, design.regularisation, cfg,
+                               lm.k_eq_form, dt, self.actuator, (lo, hi), self.start,
+                               road=road, timer=timer)
+            self.K = np.asarray(self.mpc.K, dtype=float)
+            self._actuator_limited = 0
 
     @property
     def link_angle(self) -> float:
@@ -152,6 +171,8 @@ class LinkDrive:
 
     def step(self, x, step_index: int) -> float:
         """One control step (number ``step_index``); returns u = Gamma(alpha) dalpha [m/s]."""
+        if self.mpc is not None:
+            return self._mpc_step(x, step_index)
         u_star = float(self.command(x))
         if not math.isfinite(u_star):
             raise ControllerFault(f"controller returned u* = {u_star} at step {step_index} "
@@ -167,6 +188,26 @@ class LinkDrive:
         self._u = u = self._gamma_at(angle) * speed
         self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop,
                            out.speed_limited, out.range_clamped))
+        return u
+
+    def _mpc_step(self, x, step_index: int) -> float:
+        """One control step of the MPC: its command straight to the actuator."""
+        angle_cmd, speed_cmd, u_plan = self.mpc.command(x, self._angle, step_index)
+        if not (math.isfinite(angle_cmd) and math.isfinite(speed_cmd)):
+            raise ControllerFault(f"the MPC returned angle {angle_cmd}, speed {speed_cmd} at "
+                                  f"step {step_index} (t = {step_index * self.dt:.6f} s); "
+                                  f"refusing to apply it")
+        torque = self.load_torque(x, self._angle, self._speed, self._u)
+        angle, speed = self.actuator.step(angle_cmd, speed_cmd, torque, self.dt)
+        clamped = not (self._lo <= angle <= self._hi)
+        angle = min(max(angle, self._lo), self._hi)
+        self._angle, self._speed = angle, speed
+        self._u = u = self._gamma_at(angle) * speed
+        act = self.actuator
+        stop = bool(getattr(act, "at_stop", False)) or clamped
+        # no SAVGS block: never at its command cap; the actuator's own clip is counted
+        self._actuator_limited += bool(getattr(act, "speed_limited", False))
+        self._rows.append((u_plan, angle_cmd, angle, speed, torque, stop, False, False))
         return u
 
     def arrays(self) -> dict[str, np.ndarray]:
@@ -205,5 +246,15 @@ class LinkDrive:
         stats["actuator"] = getattr(self.actuator, "name", "ideal")
         if hasattr(self.actuator, "time_in_deadband"):   # the hobby servo's own state
             stats["time_in_deadband_s"] = float(self.actuator.time_in_deadband)
-        return {"link": stats, "controller_gain": self.K.tolist(),
-                "controller_kind": self.kind}
+        out = {"link": stats, "controller_gain": self.K.tolist(),
+               "controller_kind": self.kind}
+        if self.mpc is not None:
+            out["mpc"] = self.mpc_diagnostics()
+        return out
+
+    def mpc_diagnostics(self) -> dict:
+        """The MPC's report (``MpcLink.diagnostics``) and the time the actuator clipped
+        its speed at the torque-speed line [s]."""
+        d = self.mpc.diagnostics()
+        d["time_actuator_speed_limited_s"] = self._actuator_limited * self.dt
+        return d

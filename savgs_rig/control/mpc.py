@@ -14,7 +14,9 @@ first move is the infinite-horizon LQR's (tested).
 Faults (issue 10 item 4): a solve that is not "solved" (infeasible, iteration or
 time limit, a non-finite answer), whose residuals exceed the asked tolerance, or whose
 wall time exceeds the call period (an overrun: a real controller would not have the
-answer in time; the wall time is measured by an injectable timer) falls back to the
+answer in time; its time is the process's CPU time, ``time.process_time``, since
+this machine is shared and wall time counts other processes' work too; the timer is
+injectable) falls back to the
 previous plan shifted, then to the LQR of the same cost clipped to the link's range
 or speed bound; each fallback is counted with its reason
 (:attr:`MpcController.fallbacks`). An overrun's plan is not applied, but it warm-starts
@@ -101,14 +103,17 @@ class MpcController:
     stride : int  QP steps between calls (default the model's hold).
     period : float or None  Wall-time budget per call [s]: a solve longer than it is an
         overrun (the run passes its call period, ``stride * dt``); None: no check.
-    timer : callable () -> float  Wall clock [s] (default ``time.perf_counter``;
-        tests inject a deterministic one).
+    timer : callable () -> float  Clock of the overrun check [s] (default the process's
+        CPU time, ``time.process_time``; tests inject a deterministic one).
+    overrun_falls_back : bool  An overrun falls back (True) or is only counted (its plan
+        applied: the run then does not depend on the machine's load).
     """
 
     def __init__(self, model: PredictionModel, horizon: int, weights, delta_range,
                  input_weight: float | None = None, regularisation: float = 1e-6,
                  angle_weight: float = 1e-6, settings: dict | None = None, soft=(),
-                 stride: int | None = None, period: float | None = None, timer=None):
+                 stride: int | None = None, period: float | None = None, timer=None,
+                 overrun_falls_back: bool = True):
         scaled = model.scaled()
         Q0, _, _ = stage_cost(scaled, weights, 0.0, 0.0, 0.0)
         rw = 1e-6 * np.trace(Q0) if input_weight is None else input_weight
@@ -129,8 +134,10 @@ class MpcController:
             raise ValueError(f"MPC stride {self.stride} must be a whole number of servo "
                              f"frames ({model.hold} steps)")
         self.period = period
-        self._timer = timer or time.perf_counter
+        self._timer = timer or time.process_time
+        self.wall_s: list[float] = []
         self.overruns = 0
+        self._overrun_falls_back = overrun_falls_back
         self.soft_active = 0   # calls whose applied plan used a soft bound's slack
         self.model, self.scaled_model = model, scaled
         self.horizon = int(horizon)
@@ -156,8 +163,9 @@ class MpcController:
             warm = self._shifted(self._z)
         t0 = self._timer()
         sol = self.qp.solve(np.asarray(xi, dtype=float), w, warm=warm)
-        wall = self._timer() - t0
-        self.solve_s.append(wall)
+        spent = self._timer() - t0
+        self.solve_s.append(spent)
+        self.wall_s.append(sol.solve_s)
         self.last = sol
         if not sol.ok:
             self._z = None
@@ -166,9 +174,10 @@ class MpcController:
             self._z = None
             return self._fallback(xi, "residual above tolerance")
         self._z = self.qp.last_z
-        if self.period is not None and wall > self.period:
+        if self.period is not None and spent > self.period:
             self.overruns += 1
-            return self._fallback(xi, "overrun")
+            if self._overrun_falls_back:
+                return self._fallback(xi, "overrun")
         if self.qp.ns and float(np.max(self.qp.slack(self._z))) > 1e-6:
             self.soft_active += 1
         self._plan = sol.mu[self.stride:].copy()
@@ -206,8 +215,10 @@ class MpcController:
         return np.concatenate(parts)
 
     def diagnostics(self) -> dict:
-        """Calls, fallbacks by reason, and the solve time per call [s]."""
+        """Calls, fallbacks by reason, and the solve time per call [s] (``solve_s_*``: the
+        overrun clock's, CPU time by default; ``wall_s_*``: wall time of OSQP's solve)."""
         s = np.asarray(self.solve_s)
+        wl = np.asarray(self.wall_s)
         return {"calls": self.calls, "fallbacks": dict(self.fallbacks),
                 "fallback_share": sum(self.fallbacks.values()) / max(self.calls, 1),
                 "overruns": self.overruns, "call_period_s": self.period,
@@ -216,4 +227,7 @@ class MpcController:
                 "solve_s_median": float(np.median(s)) if s.size else None,
                 "solve_s_max": float(s.max()) if s.size else None,
                 "solve_s_p95": float(np.percentile(s, 95)) if s.size else None,
-                "solve_s_p99": float(np.percentile(s, 99)) if s.size else None}
+                "solve_s_p99": float(np.percentile(s, 99)) if s.size else None,
+                "wall_s_median": float(np.median(wl)) if wl.size else None,
+                "wall_s_p99": float(np.percentile(wl, 99)) if wl.size else None,
+                "wall_s_max": float(wl.max()) if wl.size else None}

@@ -173,8 +173,37 @@ class EstimatorFields(_Strict):
     accel_bias_walk_m_s2_per_sqrt_s: float = Field(1e-3, ge=0)
 
 
+class MpcFields(_Strict):
+    """The linear MPC's settings (``controller.type: mpc`` or ``mpc_preview`` only;
+    ``control.mpc``, ``control.mpc_link``).
+
+    ``horizon_s``: prediction horizon [s] (assumption: 0.4 s, with which the ideal
+    link's MPC reached +98.8 % on the C1 bump, notes/bound-mpc.md);
+    ``step_s``: the QP's step [s], None: the control period (a whole multiple of it;
+    with the mg996r a whole divisor of its 20 ms frame); ``input_weight``: weight on
+    the (scaled) decision as a fraction of trace(Q) [-]; ``angle_weight``: on the link
+    angle, same unit; ``soft_weight``: penalty on the soft bounds' normalised slack
+    (rattle space |x1| <= y2_max, tyre x2 <= y3_max; quadratic, ``control.horizon_qp``),
+    same unit; ``max_fallback_share``:
+    the run fails (exit 1) when more of its calls than this fall back;
+    ``on_overrun``: ``fallback`` (a solve whose CPU time exceeds the call period is not
+    applied, as on a real controller: the run then depends on this machine's speed) or
+    ``count`` (applied and counted: the run is deterministic); ``eps``: OSQP's
+    absolute and relative tolerance [-].
+    """
+
+    horizon_s: float = Field(0.4, gt=0, le=2.0)
+    step_s: float | None = Field(None, gt=0)
+    input_weight: float = Field(1e-6, ge=0)
+    angle_weight: float = Field(1e-6, ge=0)
+    soft_weight: float = Field(1e4, gt=0)
+    max_fallback_share: float = Field(0.05, ge=0, le=1)
+    on_overrun: Literal["fallback", "count"] = "fallback"
+    eps: float = Field(1e-5, gt=0, le=1e-2)
+
+
 class ControllerSpec(_Strict):
-    type: Literal["passive", "lqr", "lqr_filter_aware"] = "passive"
+    type: Literal["passive", "lqr", "lqr_filter_aware", "mpc", "mpc_preview"] = "passive"
     weights: Weights = Weights(r1=1.0, r2=1.0, r3=1.0)
     # Plant LQR only (synthesis.design_lqr): extra weight on the body velocity, as a
     # fraction of trace(Q): moves the cost's invariant zero at s = 0 into the left
@@ -197,6 +226,12 @@ class ControllerSpec(_Strict):
     # readings through the steady-state Kalman filter (estimated, control.estimator).
     state: Literal["measured", "estimated"] = "measured"
     estimator: EstimatorFields = EstimatorFields()
+    # MPC only (control.mpc_link): its settings; mpc_preview: the road over the next
+    # preview_s [s] enters the prediction (at most the horizon), read with a seeded
+    # Gaussian error of preview_noise_m [m] on each height (a look-ahead sensor).
+    mpc: MpcFields = MpcFields()
+    preview_s: float | None = Field(None, gt=0)
+    preview_noise_m: float = Field(0.0, ge=0)
 
     @field_validator("link_range_deg", mode="before")
     @classmethod

@@ -24,9 +24,15 @@ from savgs_rig.scenario.reading import (
 )
 
 # Controller fields a design does not use: set explicitly, they are refused.
+_MPC_ONLY = ("mpc", "preview_s", "preview_noise_m")
+#: The MPC replaces the controller and the SAVGS block: no filter, no command cap.
+_NOT_MPC = ("link_stroke_weight", "command_weight", "cutoff_hz",
+            "command_speed_limit_rad_s")
 IGNORED_BY_DESIGN = {
-    "lqr": ("link_stroke_weight", "command_weight"),
-    "lqr_filter_aware": ("regularisation",),
+    "lqr": ("link_stroke_weight", "command_weight", *_MPC_ONLY),
+    "lqr_filter_aware": ("regularisation", *_MPC_ONLY),
+    "mpc": (*_NOT_MPC, "preview_s", "preview_noise_m"),
+    "mpc_preview": _NOT_MPC,
 }
 
 
@@ -133,12 +139,53 @@ def _check_controller(scn: Any, nominal_link_deg: float) -> None:
         raise ValueError("friction: the linear model has no dry friction (only the rig "
                          "models it); remove it or run --set model=multibody")
     _check_state(scn)
+    _check_mpc(scn)
     est = memory_estimate_bytes(scn)
     if est > MEMORY_CAP_BYTES:
         raise ValueError(
             f"timestep_s: {scn.duration_s / dt:.3g} steps over duration_s {dur:g} need an "
             f"estimated {est:.3g} bytes ({est / 2**30:.3g} GiB) of per-step arrays, more "
             f"than the {MEMORY_CAP_BYTES / 2**30:g} GiB cap")
+
+
+def _check_mpc(scn: Any) -> None:
+    """The MPC's step against the control period and the servo's frame, its horizon
+    against the step, the preview against the horizon."""
+    c = scn.controller
+    if c.type not in ("mpc", "mpc_preview"):
+        if c.type == "passive":
+            for fld in _MPC_ONLY:
+                if fld in c.model_fields_set:
+                    raise ValueError(f"controller.{fld}: a passive run has no MPC; remove it")
+        return
+    if c.actuator in ("dc_thesis", "dc_datasheet"):
+        raise ValueError(f"controller.actuator: the MPC has no linear model of the DC motor "
+                         f"{c.actuator!r} (ideal, servo and mg996r only)")
+    cdt = scn.control_dt
+    step = c.mpc.step_s if c.mpc.step_s is not None else cdt
+    ok, ratio = _whole_multiple(step, cdt)
+    if not ok:
+        raise ValueError(f"controller.mpc.step_s: must be a whole multiple of the control "
+                         f"period {cdt:g} s ({step:g} / {cdt:g} = {ratio:.6g})")
+    if c.actuator == "mg996r":
+        from savgs_rig.hardware.hobby_servo import MG996R_FRAME_PERIOD
+
+        ok, ratio = _whole_multiple(MG996R_FRAME_PERIOD, step)
+        if not ok:
+            raise ValueError(f"controller.mpc.step_s: the mg996r's {MG996R_FRAME_PERIOD:g} s "
+                             f"frame must be a whole number of MPC steps ({ratio:.6g})")
+    n = c.mpc.horizon_s / step
+    if n < 2 - 1e-9 or n > 1000:
+        raise ValueError(f"controller.mpc.horizon_s: {n:.4g} steps of {step:g} s; must be "
+                         f"2 to 1000 steps")
+    if c.type == "mpc_preview":
+        if c.preview_s is None:
+            raise ValueError("controller.preview_s: required by controller type "
+                             "'mpc_preview' (the road seen ahead [s])")
+        if c.preview_s > c.mpc.horizon_s * (1 + 1e-9):
+            raise ValueError(f"controller.preview_s: {c.preview_s:g} s is longer than the "
+                             f"horizon controller.mpc.horizon_s {c.mpc.horizon_s:g} s (the "
+                             f"road past it would not be used)")
 
 
 def _check_state(scn: Any) -> None:

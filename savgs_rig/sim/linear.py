@@ -203,7 +203,7 @@ def simulate_linear(cfg, road, *, duration: float, timestep: float, k_eq_form: s
         # Control every m physics steps (Scenario.control_dt, the rig's rule too),
         # u held in between, as on the rig.
         m = max(1, int(round((control_dt or dt) / dt)))
-        drive = LinkDrive(drive_spec, cfg, design, lm, m * dt)
+        drive = LinkDrive(drive_spec, cfg, design, lm, m * dt, road=road)
         feed = make_state_feed(state_spec, lm, m * dt, kin.stroke_table(cfg).at, lm.gamma)
         if feed.estimating:
             control = _estimated_control(drive, feed, lm, kin.stroke_table(cfg).at)

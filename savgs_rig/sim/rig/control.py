@@ -89,7 +89,8 @@ class RigController:
     """
 
     def __init__(self, cfg: Configuration, drive: DriveSpec, design: DesignSpec, *,
-                 control_dt: float, timestep: float, k_eq_form: str, state_spec=None):
+                 control_dt: float, timestep: float, k_eq_form: str, state_spec=None,
+                 road=None):
         self.cfg = cfg
         self.dt = control_dt
         ratio = self.dt / timestep
@@ -103,7 +104,7 @@ class RigController:
         # The actuator model's load: the rig's measured strut force through eq. 3.3.
         self._load = MeasuredForceTorque(cfg)
         self.drive = LinkDrive(drive, cfg, self.design, self.lm, self.dt,
-                               load_torque=self._load.torque)
+                               load_torque=self._load.torque, road=road)
         self.feed = make_state_feed(state_spec, self.lm, self.dt, self._stroke_at,
                                     self.lm.gamma)
         self._steps = 0  # control steps taken
@@ -178,6 +179,8 @@ class RigController:
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
         trace.diagnostics["controller_kind"] = self.drive.kind
         trace.diagnostics["control_dt_s"] = self.dt
+        if self.drive.mpc is not None:
+            trace.diagnostics["mpc"] = self.drive.mpc_diagnostics()
         if self.feed.estimating:
             trace.diagnostics["estimator"] = self.feed.report()
         # The load the actuator model was given (T_SL = -F dl/d alpha from the measured

@@ -1,0 +1,170 @@
+"""The MPC in the run's control loop: state in, the link actuator's command out.
+
+:class:`MpcLink` replaces the controller and the SAVGS block of
+:class:`~savgs_rig.control.link_drive.LinkDrive` when the scenario asks for
+``controller.type: mpc`` or ``mpc_preview``. It builds the QP prediction model of the
+actuator the run has (``control.qp_model``; parameters read from the actuator object
+``link_drive.make_actuator`` made):
+
+* ``mg996r`` (:class:`~savgs_rig.hardware.hobby_servo.HobbyServoMG996R`): the small-signal
+  servo model (its frame, loop gain, no-load speed and stall torque). The MPC is called
+  once per frame, on the frame boundary (the servo latches a pulse only there): its first
+  decision, a position, becomes the servo's target, ``nominal + mu_0``; the QP's link
+  state is the servo's gear angle (``motor_angle``: the loop closes on it; the link sits
+  in the backlash around it).
+* ``servo`` (the reduced MG996R, speed-commanded): a speed-bounded link with the
+  torque-speed line and the stall torque; ``ideal``: a link bounded only by the MG996R's
+  no-load speed (SPEC 9's bound). Called every QP step; the first decision, a link
+  speed v, is held over the QP step: each control step commands speed v and the angle
+  the link reaches with it.
+
+The QP plans with Gamma at nominal (``qp_model``): the link angle the plan gives is
+applied as it is, so the delivered u = Gamma(alpha) dalpha differs from the plan's
+Gamma0 dalpha by Gamma's change over the link's travel (no update of the QP's matrices
+with Gamma(alpha)).
+
+State: xi = [x, alpha - alpha_nom] with x from the run's state feed (measured or
+estimated, the same as the LQR's) and the link angle the actuator reports.
+
+Preview (``mpc_preview``): the road height over the next ``preview_s`` at the QP's
+steps, ``road.height(t + k h)`` (the cam's profile on both models, a random road's
+realisation ahead), plus a seeded Gaussian error of ``preview_noise_m`` per height
+read; the mean road velocity over each step enters the prediction, zero past the
+preview.
+"""
+
+from __future__ import annotations
+
+import math
+import numpy as np
+
+from savgs_rig.control.design import MpcSpec
+from savgs_rig.control.horizon_qp import SoftBound
+from savgs_rig.control.mpc import MPC_SETTINGS, MpcController
+from savgs_rig.control.qp_model import LinkActuatorModel, prediction_model
+
+
+def actuator_model(actuator) -> LinkActuatorModel:
+    """The QP's linear model of a run's link actuator object (see the module notes)."""
+    from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
+
+    if isinstance(actuator, HobbyServoMG996R):
+        return LinkActuatorModel(
+            kind="servo", max_speed=actuator.no_load_speed,
+            stall_torque=actuator.stall_torque, loop_gain=actuator.loop_gain,
+            frame_period=actuator.frame_period,
+            name=f"{actuator.name}: small-signal (frames, P loop, torque-speed line)")
+    limits = actuator.limits
+    from savgs_rig.control.link_drive import IdealLink
+
+    if isinstance(actuator, IdealLink):
+        return LinkActuatorModel(kind="ideal", max_speed=limits.max_speed,
+                                 name=f"ideal link, |speed| <= {limits.max_speed:.4g} rad/s")
+    return LinkActuatorModel(kind="ideal", max_speed=limits.max_speed,
+                             stall_torque=limits.max_torque,
+                             name=f"{limits.name}: speed-commanded, torque-speed line")
+
+
+class MpcLink:
+    """The MPC for one run; see the module notes.
+
+    Parameters
+    ----------
+    spec : MpcSpec
+    weights : (r1, r2, r3);  regularisation : float  The cost (``DesignSpec``).
+    cfg : Configuration;  k_eq_form : str
+    control_dt : float  Control period [s].
+    actuator : object  The run's link actuator (``link_drive.make_actuator``).
+    link_range : (float, float);  nominal : float  Link rotation [rad].
+    road : object with ``height(t)`` [m], optional  Needed for the preview.
+    timer : callable, optional  Wall clock for the overrun check (tests inject one).
+    """
+
+    def __init__(self, spec: MpcSpec, weights, regularisation: float, cfg, k_eq_form: str,
+                 control_dt: float, actuator, link_range, nominal: float, road=None,
+                 timer=None):
+        self.spec = spec
+        self.act = actuator_model(actuator)
+        self.model = prediction_model(cfg, spec.step_s, self.act, k_eq_form)
+        self.per_step = int(round(spec.step_s / control_dt))      # control steps per QP step
+        self.N = int(round(spec.horizon_s / spec.step_s))
+        self.nominal = float(nominal)
+        self.servo = self.act.kind == "servo"
+        self._motor = hasattr(actuator, "motor_angle")
+        self.actuator = actuator
+        stride = self.model.hold                                  # servo: once per frame
+        self.calls_every = stride * self.per_step                 # control steps
+        self.call_period = stride * spec.step_s
+        delta_range = (link_range[0] - nominal, link_range[1] - nominal)
+        soft = (SoftBound("rattle space |y2| <= y2_max", 1, -cfg.y2_max, cfg.y2_max,
+                          spec.soft_weight),
+                SoftBound("tyre contact y3 <= y3_max", 2, -math.inf, cfg.y3_max,
+                          spec.soft_weight))
+        settings = dict(MPC_SETTINGS, eps_abs=spec.eps, eps_rel=spec.eps)
+        self.mpc = MpcController(
+            self.model, self.N, weights, delta_range,
+            input_weight=self._input_weight(weights, spec.input_weight),
+            regularisation=regularisation, angle_weight=spec.angle_weight,
+            settings=settings, soft=soft, stride=stride, period=self.call_period,
+            timer=timer, overrun_falls_back=spec.on_overrun == "fallback")
+        self.road = road
+        if spec.preview_s is not None and road is None:
+            raise ValueError("MPC preview needs the road")
+        self.preview_steps = 0 if spec.preview_s is None else \
+            min(self.N, int(round(spec.preview_s / spec.step_s)))
+        self._rng = np.random.default_rng([spec.seed, 0x4D5043])   # "MPC": its own stream
+        self._ahead = np.arange(self.preview_steps + 1) * spec.step_s
+        self._held = 0.0          # decision held between calls
+        self._dt = control_dt
+
+    def _input_weight(self, weights, frac: float) -> float:
+        from savgs_rig.control.mpc import stage_cost
+
+        Q0, _, _ = stage_cost(self.model.scaled(), weights, 0.0, 0.0, 0.0)
+        return frac * float(np.trace(Q0))
+
+    @property
+    def K(self) -> np.ndarray:
+        """The fallback LQR's gain on the scaled xi (``MpcController.K``)."""
+        return self.mpc.K
+
+    def preview(self, t: float) -> np.ndarray | None:
+        """Mean road velocity over each QP step of the horizon from ``t`` [m/s]; zero
+        past the preview (None without preview)."""
+        if not self.preview_steps:
+            return None
+        z = np.asarray(self.road.height(t + self._ahead), dtype=float)
+        if self.spec.preview_noise_m > 0:
+            z = z + self._rng.normal(0.0, self.spec.preview_noise_m, z.size)
+        w = np.zeros(self.N)
+        w[:self.preview_steps] = np.diff(z) / self.spec.step_s
+        return w
+
+    def command(self, x, angle: float, step_index: int) -> tuple[float, float, float]:
+        """The actuator's (angle, speed) command at control step ``step_index``, and
+        the plan's u over this control step, Gamma0 v [m/s].
+
+        A call step (every ``calls_every`` control steps) solves the QP; in between the
+        last decision is held (the servo's target; the link speed).
+        """
+        if step_index % self.calls_every == 0:
+            gear = self.actuator.motor_angle if self._motor else angle
+            xi = (x[0], x[1], x[2], x[3], gear - self.nominal)
+            self._held = self.mpc.step(xi, self.preview(step_index * self._dt))
+        m = self.model
+        if self.servo:
+            gear = self.actuator.motor_angle if self._motor else angle
+            v = m.Dv * (self._held - (gear - self.nominal))   # the loop's mean speed
+            return self.nominal + self._held, 0.0, m.gamma0 * v
+        v = self._held
+        return angle + v * self._dt, v, m.gamma0 * v
+
+    def diagnostics(self) -> dict:
+        """The MPC's settings as applied, calls, fallbacks and solve times."""
+        d = self.mpc.diagnostics()
+        d.update(model=self.act.name, horizon_steps=self.N, step_s=self.spec.step_s,
+                 call_period_s=self.call_period, preview_steps=self.preview_steps,
+                 max_fallback_share=self.spec.max_fallback_share,
+                 on_overrun=self.spec.on_overrun,
+                 gamma="nominal (QP matrices not updated with Gamma(alpha))")
+        return d
