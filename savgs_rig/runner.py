@@ -16,7 +16,7 @@ from savgs_rig.control.design import MPC_KINDS, DesignSpec, DriveSpec, MpcSpec
 from savgs_rig.errors import RunError
 from savgs_rig.model import roads
 from savgs_rig.results import metrics
-from savgs_rig.results.summary import SUMMARY_SCHEMA, to_dict
+from savgs_rig.results.summary import SUMMARY_SCHEMA, mpc_report, to_dict
 from savgs_rig.scenario import IGNORED_BY_DESIGN, Scenario
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration
@@ -322,6 +322,7 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "constraints": to_dict(metrics.constraints(trace, cfg)),
         "comfort": _maybe_dict(metrics.comfort_block(trace)),
         "tyre_load": to_dict(metrics.tyre_load_block(trace)),
+        "mpc": _maybe_dict(mpc_report(trace.diagnostics.get("mpc"))),
         "diagnostics": _scalar_diagnostics(diag),
     }
 
@@ -363,7 +364,7 @@ def _scalar_diagnostics(diag: dict) -> dict:
 
     out = {}
     for k, v in diag.items():
-        if k in ("link", "estimator"):  # their own sections
+        if k in ("link", "estimator", "mpc"):  # their own sections
             continue
         if isinstance(v, np.ndarray) and v.size > 16:
             continue

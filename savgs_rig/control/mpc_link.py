@@ -18,13 +18,20 @@ actuator the run has (``control.qp_model``; parameters read from the actuator ob
   speed v, is held over the QP step: each control step commands speed v and the angle
   the link reaches with it.
 
-The QP plans with Gamma at nominal (``qp_model``): the link angle the plan gives is
-applied as it is, so the delivered u = Gamma(alpha) dalpha differs from the plan's
-Gamma0 dalpha by Gamma's change over the link's travel (no update of the QP's matrices
-with Gamma(alpha)).
+Gamma(alpha) at the link: the QP plans with Gamma at nominal (``qp_model``), in the
+*equivalent* link coordinate delta = s(alpha) / Gamma0, s the actuator stroke
+int_{alpha_nom}^{alpha} Gamma (``kinematics.stroke_table``), so that the plan's stroke
+Gamma0 delta is the stroke the link makes. The plan is mapped to the link exactly:
+the servo's target is s^-1(Gamma0 mu) (a table inverse; s is monotonic over the
+range), the speed-commanded link's speed is v Gamma0 / Gamma(alpha) (clipped to the
+no-load speed, as the QP's bound is on the equivalent speed; the clip is counted).
+What stays linearised: the link torque and the servo loop's dynamics in delta (first
+order in Gamma's change); the QP's matrices are not updated with Gamma(alpha).
+Measured on the C1 bump, linear model, ideal link: the plan applied as a link angle
+(no mapping) +84.2 %, mapped +91 %; a plant with Gamma held at nominal +91.4 %.
 
-State: xi = [x, alpha - alpha_nom] with x from the run's state feed (measured or
-estimated, the same as the LQR's) and the link angle the actuator reports.
+State: xi = [x, s(alpha) / Gamma0] with x from the run's state feed (measured or
+estimated, the same as the LQR's) and the link (gear) angle the actuator reports.
 
 Preview (``mpc_preview``): the road height over the next ``preview_s`` at the QP's
 steps, ``road.height(t + k h)`` (the cam's profile on both models, a random road's
@@ -95,7 +102,19 @@ class MpcLink:
         stride = self.model.hold                                  # servo: once per frame
         self.calls_every = stride * self.per_step                 # control steps
         self.call_period = stride * spec.step_s
-        delta_range = (link_range[0] - nominal, link_range[1] - nominal)
+        from savgs_rig.vehicle import kinematics as kin
+
+        self._stroke = kin.stroke_table(cfg).at
+        self._gamma = kin.gamma_table(cfg).at
+        self._s0 = self._stroke(self.nominal)
+        g0 = self.model.gamma0
+        grid = np.linspace(link_range[0], link_range[1], 4001)
+        strokes = np.array([self._stroke(a) for a in grid]) - self._s0
+        if not np.all(np.diff(strokes) > 0):
+            raise ValueError("MPC: the actuator stroke is not monotonic over the link range")
+        self._inv = (strokes / g0, grid)      # delta_eq -> alpha
+        delta_range = (float(strokes[0] / g0), float(strokes[-1] / g0))
+        self.clipped_steps = 0
         soft = (SoftBound("rattle space |y2| <= y2_max", 1, -cfg.y2_max, cfg.y2_max,
                           spec.soft_weight),
                 SoftBound("tyre contact y3 <= y3_max", 2, -math.inf, cfg.y3_max,
@@ -149,15 +168,28 @@ class MpcLink:
         """
         if step_index % self.calls_every == 0:
             gear = self.actuator.motor_angle if self._motor else angle
-            xi = (x[0], x[1], x[2], x[3], gear - self.nominal)
+            xi = (x[0], x[1], x[2], x[3], self.equivalent(gear))
             self._held = self.mpc.step(xi, self.preview(step_index * self._dt))
         m = self.model
         if self.servo:
             gear = self.actuator.motor_angle if self._motor else angle
-            v = m.Dv * (self._held - (gear - self.nominal))   # the loop's mean speed
-            return self.nominal + self._held, 0.0, m.gamma0 * v
+            v = m.Dv * (self._held - self.equivalent(gear))   # the loop's mean speed
+            return self.link_angle(self._held), 0.0, m.gamma0 * v
         v = self._held
-        return angle + v * self._dt, v, m.gamma0 * v
+        link = v * m.gamma0 / self._gamma(angle)
+        vmax = self.act.max_speed
+        if abs(link) > vmax:
+            self.clipped_steps += 1
+            link = math.copysign(vmax, link)
+        return angle + link * self._dt, link, m.gamma0 * v
+
+    def equivalent(self, angle: float) -> float:
+        """The equivalent link coordinate s(alpha) / Gamma0 [rad]."""
+        return (self._stroke(angle) - self._s0) / self.model.gamma0
+
+    def link_angle(self, delta: float) -> float:
+        """The link angle whose equivalent coordinate is ``delta`` [rad]."""
+        return float(np.interp(delta, *self._inv))
 
     def diagnostics(self) -> dict:
         """The MPC's settings as applied, calls, fallbacks and solve times."""
@@ -166,5 +198,7 @@ class MpcLink:
                  call_period_s=self.call_period, preview_steps=self.preview_steps,
                  max_fallback_share=self.spec.max_fallback_share,
                  on_overrun=self.spec.on_overrun,
-                 gamma="nominal (QP matrices not updated with Gamma(alpha))")
+                 gamma=("planned at nominal Gamma in the equivalent coordinate s(alpha)/"
+                        "Gamma0, mapped to the link through the stroke table"),
+                 speed_clipped_steps=self.clipped_steps)
         return d

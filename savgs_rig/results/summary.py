@@ -56,6 +56,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 SUMMARY_SCHEMA = "savgs-rig.summary/2"
+# Added within schema 2 (MPC, issue 10): ``mpc`` (:class:`MpcReport`, null unless the
+# controller is ``mpc`` or ``mpc_preview``).
 COMPARE_SCHEMA = "savgs-rig.compare/2"
 
 
@@ -178,6 +180,54 @@ class EstimatorReport:
     measurement_std: list[float]
     bias_estimate_m_s2: float | None
     bias_predicted_std_m_s2: float | None
+
+
+@dataclass(frozen=True)
+class MpcReport:
+    """The MPC's calls, fallbacks and solve times over a run (``control.mpc_link``).
+
+    ``fallbacks``: count per reason (``"<cause>: previous plan shifted"`` or
+    ``"<cause>: LQR"``; cause the solver's status, ``residual above tolerance`` or
+    ``overrun``); ``fallback_share``: fallbacks / calls; the run fails past
+    ``max_fallback_share``. ``overruns``: solves whose time (``solve_s_*``: the
+    process's CPU time) exceeded ``call_period_s`` (a frame for the hobby servo, the QP
+    step otherwise), applied or not by ``on_overrun``; ``wall_s_*``: OSQP's wall time
+    on this shared machine [s]. ``soft_bound_active_calls``: calls whose plan used a
+    soft bound's slack. ``speed_clipped_steps``: control steps whose mapped link speed
+    was clipped to the no-load speed; ``time_actuator_speed_limited_s``: time the
+    actuator clipped its speed itself [s].
+    """
+
+    model: str
+    horizon_steps: int
+    step_s: float
+    call_period_s: float
+    preview_steps: int
+    calls: int
+    fallbacks: dict
+    fallback_share: float
+    max_fallback_share: float
+    on_overrun: str
+    overruns: int
+    soft_bound_active_calls: int
+    speed_clipped_steps: int
+    time_actuator_speed_limited_s: float
+    solve_s_mean: float | None
+    solve_s_median: float | None
+    solve_s_p95: float | None
+    solve_s_p99: float | None
+    solve_s_max: float | None
+    wall_s_median: float | None
+    wall_s_p99: float | None
+    wall_s_max: float | None
+    gamma: str
+
+
+def mpc_report(d: dict | None) -> MpcReport | None:
+    """The typed report from the drive's MPC diagnostics (None: no MPC)."""
+    if d is None:
+        return None
+    return MpcReport(**{k: d[k] for k in MpcReport.__dataclass_fields__})
 
 
 @dataclass(frozen=True)
