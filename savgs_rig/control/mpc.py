@@ -178,10 +178,20 @@ class MpcController:
             self.overruns += 1
             if self._overrun_falls_back:
                 return self._fallback(xi, "overrun")
-        if self.qp.ns and float(np.max(self.qp.slack(self._z))) > 1e-6:
+        if self.qp.ns and self._soft_reached(sol):
             self.soft_active += 1
         self._plan = sol.mu[self.stride:].copy()
         return float(sol.mu[0])
+
+    def _soft_reached(self, sol) -> bool:
+        """The plan at (within 0.1 % of) or past one of its soft bounds."""
+        m = self.model
+        for b in self.qp.soft:
+            y = sol.xi[:-1] @ m.Cy[b.output] + m.Dy[b.output] * sol.mu
+            margin = 1e-3 * b.ref
+            if np.any(y >= b.hi - margin) or np.any(y <= b.lo + margin):
+                return True
+        return False
 
     def _fallback(self, xi, reason: str) -> float:
         if self._plan is not None and self._plan.size:

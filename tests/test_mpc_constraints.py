@@ -1,0 +1,167 @@
+"""The MPC's constraints, each in a case built to make it bind (issue 10, item 1),
+and its fallbacks with an injected timer (item 4)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from savgs_rig.control.horizon_qp import SoftBound
+from savgs_rig.control.mpc import MpcController
+from savgs_rig.control.qp_model import LinkActuatorModel, ideal_link, prediction_model
+from savgs_rig.vehicle.configuration import CONFIGURATIONS
+
+DT = 0.004
+N = 50
+TIGHT = dict(eps_abs=1e-8, eps_rel=1e-8, max_iter=200_000, polishing=True, verbose=False)
+WIDE = (-math.radians(70), math.radians(70))
+# A road velocity pulse over the horizon: 40 mm/s for 40 ms (the C1 bump's cam peaks
+# near 30 mm/s), which the link must answer.
+PULSE = np.where(np.arange(N) < 10, 0.04, 0.0)
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return CONFIGURATIONS["C1"]
+
+
+def _plan(cfg, act, weights=(1.0, 0.0, 0.0), rng=WIDE, soft=(), w=PULSE):
+    m = prediction_model(cfg, DT, act)
+    mpc = MpcController(m, N, weights, rng, settings=TIGHT, soft=soft)
+    mpc.step(np.zeros(5), preview=w)
+    sol = mpc.last
+    assert sol.ok and sol.residuals_ok, sol.status
+    return m, mpc, sol
+
+
+def test_link_speed_bound_binds(cfg):
+    # Unbounded (1000 rad/s) the plan's speed peaks above 0.5 rad/s; bounded at 0.5 it
+    # reaches 0.5 and never exceeds it (tolerance 1e-5 rad/s, OSQP eps 1e-8).
+    _, _, free = _plan(cfg, ideal_link(1000.0))
+    assert np.max(np.abs(free.v)) > 1.0
+    _, _, sol = _plan(cfg, ideal_link(0.5))
+    assert np.max(np.abs(sol.v)) <= 0.5 + 1e-5
+    assert np.max(np.abs(sol.v)) >= 0.5 - 1e-5
+
+
+def test_link_angle_bound_binds(cfg):
+    # The link within +-0.5 mrad of nominal: the plan's angle reaches the bound and
+    # stays inside it (1e-7 rad); unbounded it goes further.
+    _, _, free = _plan(cfg, ideal_link())
+    assert np.max(np.abs(free.xi[:, 4])) > 2e-3
+    _, _, sol = _plan(cfg, ideal_link(), rng=(-5e-4, 5e-4))
+    d = sol.xi[1:, 4]
+    assert np.all(np.abs(d) <= 5e-4 + 1e-7)
+    assert np.max(np.abs(d)) >= 5e-4 - 1e-7
+
+
+def test_torque_speed_line_binds(cfg):
+    # A link with a stall torque of 0.034 N m: at the static load T0 = m_s g Gamma0
+    # (0.031 N m) the line allows w0 (1 - T/Ts) ~ 0.5 rad/s; the plan (which unbounded
+    # moves above 1 rad/s) sits on the line somewhere and never crosses it. The torque is the
+    # QP's linear link torque T0 + Ct xi + Dt mu (hardware.link_load.LinearModelTorque
+    # linearised; qp_model).
+    act = LinkActuatorModel(kind="ideal", max_speed=6.16, stall_torque=0.034)
+    m, _, sol = _plan(cfg, act)
+    T = m.T0 + sol.xi[:-1] @ m.Ct + m.Dt * sol.mu
+    assert 0.02 < m.T0 < 0.04
+    line_up = 6.16 * (1 - T / 0.034)          # v <= w0 (1 - T/Ts)
+    line_dn = -6.16 * (1 + T / 0.034)         # v >= -w0 (1 + T/Ts)
+    assert np.all(sol.v <= line_up + 1e-5) and np.all(sol.v >= line_dn - 1e-5)
+    gap = np.minimum(line_up - sol.v, sol.v - line_dn)
+    assert np.min(gap) < 1e-4                 # binds
+    _, _, free = _plan(cfg, ideal_link(6.16))
+    Tf = m.T0 + free.xi[:-1] @ m.Ct + m.Dt * free.mu
+    assert np.any(np.abs(free.v) > 6.16 * (1 - np.abs(Tf) / 0.034) + 1e-3)  # would cross
+
+
+def test_stall_torque_bound_binds(cfg):
+    # |T| <= Ts with Ts 0.1 mN m above the static load and the road falling (the strut
+    # extends, the load rises): the torque reaches Ts and never exceeds it; without the
+    # bound it would (the free plan's torque peak is above it).
+    m = prediction_model(cfg, DT, ideal_link())
+    ts = m.T0 + 1e-4
+    _, _, free = _plan(cfg, ideal_link(1000.0), w=-PULSE)
+    Tf = m.T0 + free.xi[:-1] @ m.Ct + m.Dt * free.mu
+    assert np.max(np.abs(Tf)) > ts + 1e-5
+    act = LinkActuatorModel(kind="ideal", max_speed=1000.0, stall_torque=ts)
+    m, _, sol = _plan(cfg, act, w=-PULSE)
+    T = m.T0 + sol.xi[:-1] @ m.Ct + m.Dt * sol.mu
+    assert np.max(np.abs(T)) <= ts + 1e-6
+    assert np.max(np.abs(T)) >= ts - 1e-5
+
+
+@pytest.mark.parametrize("output,name", [(1, "rattle"), (2, "tyre")])
+def test_soft_output_bounds_bind(cfg, output, name):
+    # With a bound at 30 % of the free plan's peak of x1 (output 1) or of x2 (output 2,
+    # tyre: one-sided, x2 <= y3_max as for lift-off) and a heavy weight, the plan's peak
+    # comes down to within 5 % of the bound and its slack is used; with r2 = r3 = 0 the
+    # cost alone would not do it.
+    _, _, free = _plan(cfg, ideal_link(1000.0))
+    col = {1: 0, 2: 1}[output]
+    y = free.xi[:-1, col]
+    if output == 1:
+        peak = np.max(np.abs(y))
+        bound = SoftBound(name, 1, -0.3 * peak, 0.3 * peak, 1e6)
+        vals = lambda s: np.max(np.abs(s.xi[:-1, 0]))  # noqa: E731
+    else:
+        peak = np.max(y)
+        assert peak > 0
+        bound = SoftBound(name, 2, -math.inf, 0.3 * peak, 1e6)
+        vals = lambda s: np.max(s.xi[:-1, 1])  # noqa: E731
+    _, mpc, sol = _plan(cfg, ideal_link(1000.0), soft=(bound,))
+    assert vals(sol) <= 0.3 * peak * 1.05
+    assert vals(sol) < 0.5 * peak
+    assert np.max(mpc.qp.slack(mpc.qp.last_z)) > 0.0
+    assert mpc.soft_active == 1
+
+
+class _Clock:
+    """A deterministic timer: each call advances by ``tick`` seconds."""
+
+    def __init__(self, tick):
+        self.t, self.tick = 0.0, tick
+
+    def __call__(self):
+        self.t += self.tick
+        return self.t
+
+
+def test_overrun_falls_back_deterministically(cfg):
+    # Each solve "takes" one tick (the timer is read before and after it): 10 ms
+    # against a 4 ms period is an overrun; 1 ms is not.
+    m = prediction_model(cfg, DT, ideal_link())
+    xi = np.array([1e-3, 0.0, 0.02, 0.0, 0.0])
+    slow = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, period=DT, timer=_Clock(0.010))
+    v = slow.step(xi)
+    assert v == pytest.approx(float(np.clip(slow.lqr(xi), -6.16, 6.16)))
+    assert dict(slow.fallbacks) == {"overrun: LQR": 1}
+    assert slow.overruns == 1
+    fast = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, period=DT, timer=_Clock(0.001))
+    fast.step(xi)
+    plan = fast._plan.copy()
+    fast._timer = _Clock(0.010)
+    assert fast.step(xi) == pytest.approx(plan[0])      # previous plan shifted
+    assert dict(fast.fallbacks) == {"overrun: previous plan shifted": 1}
+    d = fast.diagnostics()
+    assert d["calls"] == 2 and d["fallback_share"] == 0.5 and d["overruns"] == 1
+    counted = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, period=DT, timer=_Clock(0.010),
+                            overrun_falls_back=False)
+    assert counted.step(xi) == pytest.approx(fast.last.mu[0], rel=1e-3)
+    assert counted.overruns == 1 and not counted.fallbacks
+
+
+def test_servo_plan_is_called_per_frame_and_shifts_by_a_frame(cfg):
+    # The hobby servo's model holds a decision over 5 steps (20 ms frames at 4 ms):
+    # the MPC's stride is the frame, and the previous plan shifted is the next frame's.
+    from savgs_rig.control.qp_model import hobby_servo_link
+
+    m = prediction_model(cfg, DT, hobby_servo_link())
+    mpc = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, settings=TIGHT)
+    assert mpc.stride == 5
+    xi = np.array([1e-3, 0.0, 0.02, 0.0, 0.0])
+    mpc.step(xi)
+    nxt = mpc.last.mu[5]
+    mpc.qp._solver.update_settings(max_iter=1)
+    assert mpc.step(xi) == pytest.approx(nxt)
+    assert list(mpc.fallbacks) == ["maximum iterations reached: previous plan shifted"]
