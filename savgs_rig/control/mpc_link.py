@@ -43,6 +43,7 @@ preview.
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
 from savgs_rig.control.design import MpcSpec

@@ -1,0 +1,186 @@
+"""The MPC in the run (issue 10, items 1, 2, 4): scenario fields, both models, preview,
+the fallback share, the summary's block."""
+
+import json
+import textwrap
+
+import numpy as np
+import pytest
+
+from savgs_rig import runner
+from savgs_rig.cli import main
+from savgs_rig.results import metrics
+from savgs_rig.scenario import ScenarioError, load_scenario, validate_scenario
+from savgs_rig.scenario.models import ControllerSpec
+
+MPC = textwrap.dedent("""\
+    name: t
+    configuration: C1
+    model: linear
+    duration_s: 8.0
+    timestep_s: 0.0005
+    road: {type: bump}
+    controller:
+      type: mpc
+      weights: {r1: 1.0, r2: 0.0, r3: 0.0}
+      link_range_deg: [20, 160]
+      actuator: ideal
+      control_dt_s: 0.004
+    """)
+
+
+def _scn(tmp_path, text=MPC, overrides=()):
+    f = tmp_path / "s.yaml"
+    f.write_text(text)
+    scn, _, _ = load_scenario(str(f), list(overrides))
+    return scn
+
+
+def _gain(scn, key="body_acc"):
+    """Improvement over passive [%] of ``scn`` (same road, same model) and its trace."""
+    _, act, _ = runner.execute(scn)
+    _, pas, _ = runner.execute(scn.model_copy(update={"controller": ControllerSpec()}))
+    a, p = metrics.rms_block(act), metrics.rms_block(pas)
+    return metrics.improvement_pct(getattr(a, key), getattr(p, key)), act
+
+
+@pytest.mark.parametrize("overrides,match", [
+    (["controller.cutoff_hz=0.7"], "controller.cutoff_hz: not used by controller type 'mpc'"),
+    (["controller.command_speed_limit_rad_s=3"], "command_speed_limit_rad_s: not used"),
+    (["controller.preview_s=0.2"], "controller.preview_s: not used by controller type 'mpc'"),
+    (["controller.type=mpc_preview"], "controller.preview_s: required"),
+    (["controller.type=mpc_preview", "controller.preview_s=0.5"], "longer than the horizon"),
+    (["controller.actuator=dc_thesis"], "no linear model of the DC motor"),
+    (["controller.mpc.step_s=0.006"], "controller.mpc.step_s: must be a whole multiple"),
+    (["controller.actuator=mg996r", "controller.mpc.step_s=0.012"], "frame must be a whole"),
+    (["controller.mpc.horizon_s=0.004"], "controller.mpc.horizon_s"),
+    (["controller.mpc.bogus=1"], "bogus"),
+])
+def test_mpc_fields_are_checked(tmp_path, overrides, match):
+    with pytest.raises(ScenarioError, match=match):
+        _scn(tmp_path, overrides=overrides)
+
+
+def test_mpc_block_is_refused_by_other_designs(tmp_path):
+    text = MPC.replace("type: mpc", "type: lqr")
+    with pytest.raises(ScenarioError, match="controller.mpc: not used by controller type 'lqr'"):
+        _scn(tmp_path, text, ["controller.mpc.horizon_s=0.2"])
+    with pytest.raises(ScenarioError, match="controller.preview_s: not used"):
+        _scn(tmp_path, text, ["controller.preview_s=0.2"])
+
+
+def test_mpc_on_the_bump_linear_ideal_link(tmp_path):
+    # The ideal link (MG996R no-load speed, SPEC 9's setting): the offline bound on
+    # this bump is +100.0 % (notes/bound-mpc.md, the whole road known); the causal MPC
+    # measured +91.5 % (Gamma's change over the link's 30 deg of travel and the
+    # unknown road are what it misses). Bounds: above 85 % and not above the bound.
+    # Every call solved, no SAVGS block cap, the link inside the MG996R's limits.
+    scn = _scn(tmp_path)
+    gain, trace = _gain(scn)
+    assert 85.0 < gain <= 100.0
+    d = trace.diagnostics["mpc"]
+    assert d["calls"] == 2001 and d["fallbacks"] == {}
+    link = trace.diagnostics["link"]
+    assert link["time_at_command_speed_limit_s"] == 0.0
+    assert np.max(np.abs(trace.link_speed)) <= 6.16 + 1e-6
+
+
+def test_linear_and_rig_agree_for_the_mpc(tmp_path):
+    # Issue 10: linear model and rig within 2 points for each design (frictionless rig).
+    # The hobby servo (mg996r, deadband and backlash) with preview: linear +2.5 %, rig
+    # +2.7 % measured.
+    base = ["controller.actuator=mg996r", "controller.type=mpc_preview",
+            "controller.preview_s=0.4", "controller.mpc.on_overrun=count"]
+    lin, _ = _gain(_scn(tmp_path, overrides=base))
+    rig, trace = _gain(_scn(tmp_path, overrides=[*base, "model=multibody"]))
+    assert abs(lin - rig) <= 2.0
+    d = trace.diagnostics["mpc"]
+    assert d["calls"] == 400 and d["call_period_s"] == pytest.approx(0.02)
+
+
+def test_preview_reads_the_road_ahead(tmp_path):
+    # The preview is the road's mean velocity over each QP step ahead (the cam's
+    # profile, roads.CamBump.height), zero past preview_s; with preview_noise_m the
+    # heights carry a seeded error: the same seed gives the same preview.
+    from savgs_rig.control.design import design_for
+    from savgs_rig.control.link_drive import LinkDrive
+    from savgs_rig.model import plant
+
+    def drive(overrides):
+        scn = _scn(tmp_path, overrides=["controller.type=mpc_preview",
+                                        "controller.preview_s=0.2", *overrides])
+        setup = runner.Setup(scenario=scn, cfg=runner.configuration_for(scn),
+                             road=runner.road_for(scn))
+        lm = plant.build_linear_model(setup.cfg)
+        return LinkDrive(setup.drive_spec, setup.cfg, design_for(setup.design_spec, lm), lm,
+                         0.004, road=setup.road), setup.road
+
+    d, road = drive([])
+    t = 3.1
+    w = d.mpc.preview(t)
+    assert w.shape == (100,)
+    h = road.height(t + 0.004 * np.arange(51))
+    np.testing.assert_allclose(w[:50], np.diff(h) / 0.004, rtol=1e-12)
+    assert np.all(w[50:] == 0.0) and np.max(np.abs(w[:50])) > 1e-3
+    n1, _ = drive(["controller.preview_noise_m=1e-5"])
+    n2, _ = drive(["controller.preview_noise_m=1e-5"])
+    n3, _ = drive(["controller.preview_noise_m=1e-5", "seed=1"])
+    a, b, c = n1.mpc.preview(t), n2.mpc.preview(t), n3.mpc.preview(t)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    # the error's size: heights with std 1e-5 m differenced over 4 ms
+    assert 1e-3 < np.std(a[:50] - w[:50]) < 1e-2
+
+
+def test_past_the_fallback_share_the_run_fails_in_one_line(tmp_path, capsys, monkeypatch):
+    # OSQP capped at 5 iterations on the bump (start_periods 0: the bump at once):
+    # solves stop at the cap and fall back (deterministic: overruns only counted);
+    # past max_fallback_share the run exits 1 with one line naming the share and the
+    # reasons (no traceback); under it the run passes with the fallbacks counted.
+    from savgs_rig.control import mpc
+
+    monkeypatch.setitem(mpc.MPC_SETTINGS, "max_iter", 5)
+    f = tmp_path / "s.yaml"
+    f.write_text(MPC.replace("duration_s: 8.0", "duration_s: 0.2").replace(
+        "road: {type: bump}", "road: {type: bump, start_periods: 0}"))
+    code = main(["run", str(f), "--out", str(tmp_path / "o"), "--no-record",
+                 "--set", "controller.mpc.on_overrun=count", "--set",
+                 "controller.mpc.max_fallback_share=0.01"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert "controller.mpc.max_fallback_share" in err and "maximum iterations" in err
+    out = tmp_path / "o2"
+    assert main(["run", str(f), "--out", str(out), "--no-record", "--set",
+                 "controller.mpc.on_overrun=count", "--set",
+                 "controller.mpc.max_fallback_share=1"]) == 0
+    m = json.loads((out / "summary.json").read_text())["mpc"]
+    assert m["fallback_share"] > 0.01
+    assert all("maximum iterations reached" in k for k in m["fallbacks"])
+
+
+def test_summary_has_the_typed_mpc_block(tmp_path, capsys):
+    f = tmp_path / "s.yaml"
+    f.write_text(MPC.replace("duration_s: 8.0", "duration_s: 0.5"))
+    out = tmp_path / "o"
+    assert main(["run", str(f), "--out", str(out), "--no-record",
+                 "--set", "controller.mpc.on_overrun=count"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    m = s["mpc"]
+    assert m["calls"] == 126 and m["horizon_steps"] == 100 and m["step_s"] == 0.004
+    assert m["fallbacks"] == {} and m["fallback_share"] == 0.0
+    assert m["solve_s_p99"] > 0 and m["max_fallback_share"] == 0.05
+    assert s["controller_settings"]["mpc"]["horizon_s"] == 0.4
+    assert "cutoff_hz" not in s["controller_settings"]
+
+
+def test_passive_run_has_no_mpc_block(tmp_path):
+    scn = validate_scenario({"name": "p", "configuration": "C1", "duration_s": 0.1,
+                             "timestep_s": 0.001, "road": {"type": "bump"}}, "p")
+    setup, trace, wall = runner.execute(scn)
+    s = runner.summarise(setup, trace, scenario_path="p", total_wall_s=wall)
+    assert s["mpc"] is None
+    with pytest.raises(ScenarioError, match="controller.mpc: a passive run has no MPC"):
+        validate_scenario({"name": "p", "configuration": "C1", "duration_s": 0.1,
+                           "timestep_s": 0.001, "road": {"type": "bump"},
+                           "controller": {"mpc": {"horizon_s": 0.2}}}, "p")
