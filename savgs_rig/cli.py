@@ -59,6 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_args(p)
     p.add_argument("--min-improvement", type=float, default=0.0, metavar="PCT",
                    help="required body-acceleration rms improvement over passive [%%]")
+    p.add_argument("--bound", metavar="BOUND_JSON", default=None,
+                   help="a bound.json of this road and actuator (savgs-rig bound): report "
+                        "the design's share of it")
 
     p = sub.add_parser("bound", help="offline optimum over the run, the whole road known")
     p.add_argument("scenario", help="scenario YAML file")
@@ -201,10 +204,15 @@ def cmd_compare(args) -> int:
     out = _out_dir(args, scn.name)
     if scn.controller.type == "passive":
         raise UsageError(f"{args.scenario}: controller.type: compare needs an active "
-                         "controller (lqr or lqr_filter_aware), found passive")
+                         "controller (lqr, lqr_filter_aware, mpc or mpc_preview), found "
+                         "passive")
     with RunOutputs(out) as outs, _writer(args) as writer:
+        bound = _read_bound(args.bound) if args.bound else None
         result, traces = compare.run_comparison(scn, scenario_path=args.scenario,
                                                 min_improvement=args.min_improvement)
+        if bound is not None:
+            result["bound_share"] = compare.bound_share(result, bound, args.bound,
+                                                        scn.controller.actuator)
         files = {} if writer is None else _record(
             writer, outs, traces, text, {"passive": result["passive"], "active": result["active"]})
         result["total_wall_s"] = time.perf_counter() - t0
@@ -214,6 +222,22 @@ def cmd_compare(args) -> int:
     print("wrote " + " and ".join(str(written[n]) for n in (COMPARE, RECORDING)
                                   if n in written))
     return 0 if result["passed"] else 1
+
+
+def _read_bound(path: str) -> dict:
+    """A bound.json (``savgs-rig bound``); UsageError when unreadable or not one."""
+    import json
+
+    from savgs_rig.studies.bound import BOUND_SCHEMA
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"--bound {path}: cannot read it: {exc}") from None
+    if not isinstance(data, dict) or data.get("schema") != BOUND_SCHEMA:
+        raise UsageError(f"--bound {path}: not a bound.json (schema {BOUND_SCHEMA})")
+    return data
 
 
 def cmd_bound(args) -> int:

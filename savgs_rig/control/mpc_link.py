@@ -9,9 +9,10 @@ actuator the run has (``control.qp_model``; parameters read from the actuator ob
 * ``mg996r`` (:class:`~savgs_rig.hardware.hobby_servo.HobbyServoMG996R`): the small-signal
   servo model (its frame, loop gain, no-load speed and stall torque). The MPC is called
   once per frame, on the frame boundary (the servo latches a pulse only there): its first
-  decision, a position, becomes the servo's target, ``nominal + mu_0``; the QP's link
-  state is the servo's gear angle (``motor_angle``: the loop closes on it; the link sits
-  in the backlash around it).
+  decision, a position of the link, becomes the servo's target plus the gear's present
+  offset from the link (``motor_angle - angle``: the backlash flank the load holds the
+  link on; the loop closes on the gear), so that the link, not the gear, goes where
+  the plan says.
 * ``servo`` (the reduced MG996R, speed-commanded): a speed-bounded link with the
   torque-speed line and the stall torque; ``ideal``: a link bounded only by the MG996R's
   no-load speed (SPEC 9's bound). Called every QP step; the first decision, a link
@@ -31,7 +32,7 @@ Measured on the C1 bump, linear model, ideal link: the plan applied as a link an
 (no mapping) +84.2 %, mapped +91 %; a plant with Gamma held at nominal +91.4 %.
 
 State: xi = [x, s(alpha) / Gamma0] with x from the run's state feed (measured or
-estimated, the same as the LQR's) and the link (gear) angle the actuator reports.
+estimated, the same as the LQR's) and the link angle the actuator reports.
 
 Preview (``mpc_preview``): the road height over the next ``preview_s`` at the QP's
 steps, ``road.height(t + k h)`` (the cam's profile on both models, a random road's
@@ -168,14 +169,14 @@ class MpcLink:
         last decision is held (the servo's target; the link speed).
         """
         if step_index % self.calls_every == 0:
-            gear = self.actuator.motor_angle if self._motor else angle
-            xi = (x[0], x[1], x[2], x[3], self.equivalent(gear))
+            xi = (x[0], x[1], x[2], x[3], self.equivalent(angle))
             self._held = self.mpc.step(xi, self.preview(step_index * self._dt))
         m = self.model
         if self.servo:
-            gear = self.actuator.motor_angle if self._motor else angle
-            v = m.Dv * (self._held - self.equivalent(gear))   # the loop's mean speed
-            return self.link_angle(self._held), 0.0, m.gamma0 * v
+            v = m.Dv * (self._held - self.equivalent(angle))   # the loop's mean speed
+            # the gear's offset from the link (the backlash flank the load holds it on)
+            play = self.actuator.motor_angle - angle if self._motor else 0.0
+            return self.link_angle(self._held) + play, 0.0, m.gamma0 * v
         v = self._held
         link = v * m.gamma0 / self._gamma(angle)
         vmax = self.act.max_speed

@@ -4,6 +4,11 @@ The verdict (``verdict.checks``) sees every constraint: comfort, tyre deflection
 lift-off, end stops, rattle space, and the link's range, speed and torque. A
 design that spends time at the SAVGS block's cap on the link speed command is
 flagged with that time: its gain comes from the saturation, not from the gains.
+
+With a bound (``savgs-rig bound``'s bound.json, ``compare --bound FILE``), the active
+design's share of it: its body-acceleration improvement over the bound's, both against
+passive on the same road (:func:`bound_share`; the bound is computed on the linear
+model at its own step, the comparison on the scenario's model).
 """
 
 from __future__ import annotations
@@ -66,6 +71,38 @@ def comparison_result(scn: Scenario, scenario_path: str, passive: dict, active: 
     }
 
 
+def bound_share(result: dict, bound: dict, bound_path: str, actuator: str) -> dict:
+    """The active design's share of the bound [%] on each improvement key.
+
+    ``bound``: a bound.json of the same configuration and road; ``actuator``: the
+    scenario's ``controller.actuator``, whose QP model the bound must have used
+    (UsageError otherwise: a bound of other hardware is no judge).
+    """
+    from savgs_rig.errors import UsageError
+    from savgs_rig.studies.bound import KEYS, actuator_for
+
+    if bound.get("configuration") != result["configuration"]:
+        raise UsageError(f"--bound {bound_path}: a bound of configuration "
+                         f"{bound.get('configuration')!r}, not {result['configuration']!r}")
+    try:
+        expected = actuator_for(actuator).name
+    except UsageError:
+        expected = None
+    if bound.get("actuator") != expected:
+        raise UsageError(f"--bound {bound_path}: the bound's actuator is "
+                         f"{bound.get('actuator')!r}, not the scenario's {actuator!r} "
+                         f"({expected!r})")
+    b, a = bound["improvement_pct"], result["improvement_pct"]
+    share = {k: (None if a.get(k) is None or not b.get(k) else 100.0 * a[k] / b[k])
+             for k in KEYS}
+    return {"path": bound_path, "actuator": bound["actuator"],
+            "bound_improvement_pct": {k: b[k] for k in KEYS},
+            "share_pct": share,
+            "note": "the bound is the linear model's offline optimum at its own step "
+                    f"({bound.get('step_s')} s), the whole road known; it leaves out: "
+                    + "; ".join(bound.get("leaves_out", []))}
+
+
 def format_comparison(r: dict) -> str:
     p, a, imp = r["passive"]["rms"], r["active"]["rms"], r["improvement_pct"]
     rows = [("body_acc", "m/s^2", 1.0), ("susp_defl", "mm", 1e3), ("strut_defl", "mm", 1e3),
@@ -91,6 +128,11 @@ def format_comparison(r: dict) -> str:
     if cap:
         lines.append(f"  note: the design spent {cap:.3g} s at the SAVGS block's cap on the "
                      "link speed command (part of its gain comes from that saturation)")
+    bs = r.get("bound_share")
+    if bs:
+        sh, bi = bs["share_pct"]["body_acc"], bs["bound_improvement_pct"]["body_acc"]
+        lines.append(f"  share of the bound ({bs['path']}): body_acc {_pct(sh, 0).strip()} % "
+                     f"of the bound's {bi:.2f} % ({bs['actuator']})")
     verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
     lines.append(f"  verdict (min improvement {r['min_improvement_pct']:g} %): {verdict_line}")
     return "\n".join(lines)
