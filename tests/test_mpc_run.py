@@ -179,8 +179,61 @@ def test_passive_run_has_no_mpc_block(tmp_path):
                              "timestep_s": 0.001, "road": {"type": "bump"}}, "p")
     setup, trace, wall = runner.execute(scn)
     s = runner.summarise(setup, trace, scenario_path="p", total_wall_s=wall)
-    assert s["mpc"] is None
-    with pytest.raises(ScenarioError, match="controller.mpc: a passive run has no MPC"):
-        validate_scenario({"name": "p", "configuration": "C1", "duration_s": 0.1,
-                           "timestep_s": 0.001, "road": {"type": "bump"},
-                           "controller": {"mpc": {"horizon_s": 0.2}}}, "p")
+    assert s["mpc"] is None and s["controller_settings"] is None
+
+
+def test_the_bound_is_above_every_causal_mpc_and_preview_reaches_it(tmp_path, monkeypatch):
+    # Issue 10: the bound is at least every causal design's gain on the same road. On
+    # the bound's own terms (linear model at its 4 ms step, the MG996R's small-signal
+    # model: no deadband, no backlash; studies.bound), C1 bump: bound +7.84 %; the MPC
+    # with 0.4 s of preview measured +7.84 % (the whole bump fits in its horizon), the
+    # MPC without preview +0.54 %. Tolerances: 0.05 points above the bound (OSQP eps
+    # 1e-5 per call against the bound's 1e-7), preview within 3 % of the bound.
+    import functools
+    import math
+
+    from savgs_rig.hardware import hobby_servo
+    from savgs_rig.studies.bound import BoundProblem, hobby_servo_link
+
+    monkeypatch.setattr(hobby_servo.HobbyServoMG996R, "__init__", functools.partialmethod(
+        hobby_servo.HobbyServoMG996R.__init__, deadband=0.0, backlash=0.0))
+    base = ["controller.actuator=mg996r", "timestep_s=0.004",
+            "controller.mpc.on_overrun=count"]
+    scn = _scn(tmp_path, overrides=base)
+    cfg, road = runner.configuration_for(scn), runner.road_for(scn)
+    problem = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
+                           actuator=hobby_servo_link(),
+                           link_range=(math.radians(20), math.radians(160)))
+    bound = problem.solve(0.0)["improvement_pct"]["body_acc"]
+    assert 7.0 < bound < 9.0
+    plain, _ = _gain(scn)
+    preview, _ = _gain(_scn(tmp_path, overrides=[*base, "controller.type=mpc_preview",
+                                                 "controller.preview_s=0.4"]))
+    assert plain <= bound + 0.05 and preview <= bound + 0.05
+    assert preview >= 0.97 * bound
+    assert plain < preview
+
+
+def test_compare_reports_the_share_of_the_bound(tmp_path, capsys):
+    # compare --bound bound.json: the active design's improvement over the bound's (both
+    # against passive on the same road), key by key; a bound of other hardware is refused
+    # (exit 2, one line).
+    shipped = "scenarios/bump-c1-preview.yaml"
+    assert main(["bound", shipped, "--set", "model=linear", "--out",
+                 str(tmp_path / "b")]) == 0
+    bound_file = tmp_path / "b" / "bound.json"
+    b = json.loads(bound_file.read_text())
+    out = tmp_path / "c"
+    assert main(["compare", shipped, "--set", "model=linear", "--no-record",
+                 "--out", str(out), "--bound", str(bound_file)]) == 0
+    r = json.loads((out / "compare.json").read_text())
+    share = r["bound_share"]["share_pct"]["body_acc"]
+    assert share == pytest.approx(100.0 * r["improvement_pct"]["body_acc"]
+                                  / b["improvement_pct"]["body_acc"], rel=1e-12)
+    assert 0.0 < share < 100.0
+    assert "share of the bound" in capsys.readouterr().out
+    code = main(["compare", shipped, "--set", "model=linear", "--set",
+                 "controller.actuator=ideal", "--no-record", "--out", str(tmp_path / "d"),
+                 "--bound", str(bound_file)])
+    err = capsys.readouterr().err
+    assert code == 2 and "the bound's actuator is" in err and len(err.strip().splitlines()) == 1

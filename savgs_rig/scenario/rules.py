@@ -153,10 +153,8 @@ def _check_mpc(scn: Any) -> None:
     against the step, the preview against the horizon."""
     c = scn.controller
     if c.type not in ("mpc", "mpc_preview"):
-        if c.type == "passive":
-            for fld in _MPC_ONLY:
-                if fld in c.model_fields_set:
-                    raise ValueError(f"controller.{fld}: a passive run has no MPC; remove it")
+        # (a passive run ignores every controller field, as compare's derived passive
+        # run of an active scenario has them; its summary records no settings)
         return
     if c.actuator in ("dc_thesis", "dc_datasheet"):
         raise ValueError(f"controller.actuator: the MPC has no linear model of the DC motor "

@@ -1,0 +1,50 @@
+# Bump, configuration 1, the MPC without preview on the realistic MG996R hobby servo (issue 10).
+#
+# Result (passive vs active, rms over 8 s, `savgs-rig compare scenarios/bump-c1-mpc.yaml`):
+#   body acceleration   rig +0.10 %, linear -0.02 % (--set model=linear)
+#   strut deflection    rig +1.58 %;  tyre deflection rig +1.53 %;  susp_defl rig -3.3 %
+#   link 0.77 rad/s peak, torque peak 0.033 N m; no fallback in 400 calls; solve CPU
+#   time per call mean 1.35 ms, p99 1.75 ms (one run; it varies with load) vs the 20 ms frame.
+# This MPC barely beats passive: the servo's 0.45 deg deadband takes what the frames
+# leave. The offline bound on this hardware (savgs-rig bound scenarios/bump-c1.yaml --set
+# controller.actuator=mg996r: small-signal servo, no deadband or backlash, the whole road
+# known) is +7.84 %: this design reaches 1.2 % of it. Measured with each realism switched
+# off (rig): no deadband +1.53 %; no backlash +0.10 % (the load keeps the link on one
+# flank: backlash costs nothing here); neither +1.53 %. With the default input weight
+# (1e-6) it loses to passive: -1.95 % (rig); input_weight 1 (here) trades that for a
+# quieter link. With the sensors and the estimator (controller.state=estimated,
+# sensors=realistic): -1.28 %: the sensor noise costs more than the MPC gains.
+# The gate (.ci/gate) checks it is not worse than passive by more than 2 %.
+#
+# Controller: linear MPC (control/mpc.py, control/mpc_link.py): each call solves a sparse
+# OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the
+# link angle and the MG996R's small-signal dynamics (20 ms frame hold, 200 1/s position
+# loop; control/qp_model.py). Cost r1 y1^2 (body acceleration; r2 = r3 = 0: the tyre is
+# better than passive without them) plus the input weight below, SPEC 4's regularisation
+# and the discrete Riccati terminal cost. Hard: link speed on the torque-speed line, the
+# stall torque (linear link torque), the link inside 20-160 deg; soft (slack, weight 1e4):
+# |x1| <= y2_max, tyre x2 <= y3_max (contact). Called once per servo frame (400 calls in
+# 8 s); its first decision, a link position, is the servo's next pulse (plus the gear's
+# backlash offset). No SAVGS block: no filter, no command cap (controller.cutoff_hz and
+# command_speed_limit_rad_s are refused). The plan is made at nominal Gamma in the
+# equivalent coordinate s(alpha)/Gamma0 and mapped to the link through the stroke table.
+# Fallbacks (infeasible, solver failure, a solve whose CPU time exceeds the 20 ms frame):
+# the previous plan shifted, then the LQR of the same cost; the run fails past 5 %.
+#
+# Actuator: controller.actuator mg996r (hardware/hobby_servo.py: 20 ms frames, 0.45 deg
+# deadband, 1 deg backlash, torque-speed line). State: measured (the model's exact
+# state). The DC motors are refused (the MPC has no linear model of them).
+name: bump-c1-mpc
+configuration: C1
+model: multibody
+duration_s: 8.0
+timestep_s: 0.0005
+seed: 0
+road: {type: bump}
+controller:
+  type: mpc
+  mpc: {horizon_s: 0.4, input_weight: 1.0}
+  weights: {r1: 1.0, r2: 0.0, r3: 0.0}
+  link_range_deg: [20, 160]
+  actuator: mg996r
+  control_dt_s: 0.004

@@ -1,0 +1,55 @@
+# Bump, configuration 1, the MPC with 0.4 s of road preview on the realistic MG996R (issue 10).
+#
+# Preview (controller.type mpc_preview, preview_s 0.4): the cam's profile over the next
+# 0.4 s (model/roads.py CamBump.height ahead, what a look-ahead sensor would read; no
+# error: controller.preview_noise_m 0) enters the prediction as the known road velocity.
+#
+# Result (passive vs active, rms over 8 s, `savgs-rig compare scenarios/bump-c1-preview.yaml`):
+#   body acceleration   rig +2.69 %, linear +2.47 % (--set model=linear)
+#   strut deflection    rig +4.34 %;  tyre deflection rig +4.86 %;  susp_defl rig +11.0 %
+#   link 0.90 rad/s peak, torque peak 0.033 N m; no fallback in 400 calls; solve CPU
+#   time per call mean 0.99 ms, p99 2.25 ms (one run; it varies with load) vs the 20 ms frame.
+# The offline bound on this hardware is +7.84 % (savgs-rig bound scenarios/bump-c1.yaml
+# --set controller.actuator=mg996r): this design reaches 34 % of it (compare --bound
+# bound.json prints the share). On the bound's own terms (no deadband or backlash, linear
+# model at 4 ms steps) this MPC reaches the bound: +7.84 % (tests/test_mpc_run.py). With
+# each realism off (rig): no deadband +9.71 %, no backlash +2.69 %, neither +9.71 % (above
+# the bound's 7.84 %: the bound is computed at 4 ms steps, this run at 0.5 ms). The
+# deadband costs the gain. With the sensors and the estimator (state=estimated,
+# sensors=realistic) it fails: -93.8 %, the cost r1 y1^2 with no input weight amplifies
+# the sensor noise (with ideal sensors through the estimator: +2.68 %).
+# The gate checks +1.5 %.
+#
+# Controller: linear MPC (control/mpc.py, control/mpc_link.py): each call solves a sparse
+# OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the
+# link angle and the MG996R's small-signal dynamics (20 ms frame hold, 200 1/s position
+# loop; control/qp_model.py). Cost r1 y1^2 (body acceleration; r2 = r3 = 0: the tyre is
+# better than passive without them) plus the input weight below, SPEC 4's regularisation
+# and the discrete Riccati terminal cost. Hard: link speed on the torque-speed line, the
+# stall torque (linear link torque), the link inside 20-160 deg; soft (slack, weight 1e4):
+# |x1| <= y2_max, tyre x2 <= y3_max (contact). Called once per servo frame (400 calls in
+# 8 s); its first decision, a link position, is the servo's next pulse (plus the gear's
+# backlash offset). No SAVGS block: no filter, no command cap (controller.cutoff_hz and
+# command_speed_limit_rad_s are refused). The plan is made at nominal Gamma in the
+# equivalent coordinate s(alpha)/Gamma0 and mapped to the link through the stroke table.
+# Fallbacks (infeasible, solver failure, a solve whose CPU time exceeds the 20 ms frame):
+# the previous plan shifted, then the LQR of the same cost; the run fails past 5 %.
+#
+# Actuator: controller.actuator mg996r (hardware/hobby_servo.py: 20 ms frames, 0.45 deg
+# deadband, 1 deg backlash, torque-speed line). State: measured (the model's exact
+# state). The DC motors are refused (the MPC has no linear model of them).
+name: bump-c1-preview
+configuration: C1
+model: multibody
+duration_s: 8.0
+timestep_s: 0.0005
+seed: 0
+road: {type: bump}
+controller:
+  type: mpc_preview
+  preview_s: 0.4
+  mpc: {horizon_s: 0.4}
+  weights: {r1: 1.0, r2: 0.0, r3: 0.0}
+  link_range_deg: [20, 160]
+  actuator: mg996r
+  control_dt_s: 0.004

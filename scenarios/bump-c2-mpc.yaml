@@ -1,0 +1,45 @@
+# Bump, configuration 2, the MPC without preview on the realistic MG996R hobby servo (issue 10).
+#
+# Result (passive vs active, rms over 8 s, `savgs-rig compare scenarios/bump-c2-mpc.yaml`):
+#   body acceleration   rig +0.47 %, linear +0.36 % (--set model=linear)
+#   strut deflection    rig +2.07 %;  tyre deflection rig +1.99 %;  susp_defl rig -4.1 %
+#   link 0.79 rad/s peak, torque peak 0.036 N m; no fallback in 400 calls; solve CPU
+#   time per call mean 1.38 ms, p99 1.95 ms (one run; it varies with load) vs the 20 ms frame.
+# The offline bound on this hardware (savgs-rig bound scenarios/bump-c2.yaml --set
+# controller.actuator=mg996r) is +10.10 %: this design reaches 4.7 % of it. With each
+# realism off (rig): no deadband +1.82 %, no backlash +0.47 %, neither +1.82 %. With the
+# default input weight (1e-6) -0.91 % (rig). Sensors and estimator (state=estimated,
+# sensors=realistic): -2.36 %. The gate checks it is not worse than passive by more than 2 %.
+#
+# Controller: linear MPC (control/mpc.py, control/mpc_link.py): each call solves a sparse
+# OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the
+# link angle and the MG996R's small-signal dynamics (20 ms frame hold, 200 1/s position
+# loop; control/qp_model.py). Cost r1 y1^2 (body acceleration; r2 = r3 = 0: the tyre is
+# better than passive without them) plus the input weight below, SPEC 4's regularisation
+# and the discrete Riccati terminal cost. Hard: link speed on the torque-speed line, the
+# stall torque (linear link torque), the link inside 20-160 deg; soft (slack, weight 1e4):
+# |x1| <= y2_max, tyre x2 <= y3_max (contact). Called once per servo frame (400 calls in
+# 8 s); its first decision, a link position, is the servo's next pulse (plus the gear's
+# backlash offset). No SAVGS block: no filter, no command cap (controller.cutoff_hz and
+# command_speed_limit_rad_s are refused). The plan is made at nominal Gamma in the
+# equivalent coordinate s(alpha)/Gamma0 and mapped to the link through the stroke table.
+# Fallbacks (infeasible, solver failure, a solve whose CPU time exceeds the 20 ms frame):
+# the previous plan shifted, then the LQR of the same cost; the run fails past 5 %.
+#
+# Actuator: controller.actuator mg996r (hardware/hobby_servo.py: 20 ms frames, 0.45 deg
+# deadband, 1 deg backlash, torque-speed line). State: measured (the model's exact
+# state). The DC motors are refused (the MPC has no linear model of them).
+name: bump-c2-mpc
+configuration: C2
+model: multibody
+duration_s: 8.0
+timestep_s: 0.0005
+seed: 0
+road: {type: bump}
+controller:
+  type: mpc
+  mpc: {horizon_s: 0.4, input_weight: 1.0}
+  weights: {r1: 1.0, r2: 0.0, r3: 0.0}
+  link_range_deg: [20, 160]
+  actuator: mg996r
+  control_dt_s: 0.004
