@@ -165,3 +165,34 @@ def test_servo_plan_is_called_per_frame_and_shifts_by_a_frame(cfg):
     mpc.qp._solver.update_settings(max_iter=1)
     assert mpc.step(xi) == pytest.approx(nxt)
     assert list(mpc.fallbacks) == ["maximum iterations reached: previous plan shifted"]
+
+
+def test_hard_constraints_hold_from_random_initial_states(cfg):
+    # Issue 10: constraints hold from random initial states. The MG996R's small-signal
+    # model (torque-speed line, stall torque) with the link inside +-0.2 rad: from 20
+    # random states of typical magnitude (qp_model.STATE_SCALE, the link inside its
+    # range), every solved plan keeps |delta| <= 0.2, the speed within the line and
+    # |T| <= Ts (tolerances 1e-4 of each bound: OSQP eps 1e-5 on the scaled problem).
+    from savgs_rig.control.qp_model import hobby_servo_link
+
+    m = prediction_model(cfg, DT, hobby_servo_link())
+    act = m.actuator
+    mpc = MpcController(m, N, (1.0, 1.0, 1.0), (-0.2, 0.2))
+    rng = np.random.default_rng(7)
+    solved = 0
+    for _ in range(20):
+        xi = rng.normal(size=5) * m.scale_x
+        xi[4] = rng.uniform(-0.2, 0.2)
+        mpc._plan = mpc._z = None
+        mpc.step(xi)
+        sol = mpc.last
+        if not sol.ok:
+            continue
+        solved += 1
+        T = m.T0 + sol.xi[:-1] @ m.Ct + m.Dt * sol.mu
+        w0, ts = act.max_speed, act.stall_torque
+        assert np.all(np.abs(sol.xi[1:, 4]) <= 0.2 * (1 + 1e-4))
+        assert np.all(sol.v <= w0 * (1 - T / ts) + 1e-4 * w0)
+        assert np.all(sol.v >= -w0 * (1 + T / ts) - 1e-4 * w0)
+        assert np.all(np.abs(T) <= ts * (1 + 1e-4))
+    assert solved >= 18

@@ -87,7 +87,7 @@ CASES = {
                       ["model", "linear, multibody"]),
     "unknown_road": (_replace("{type: bump}", "{type: cobbles}"),
                      ["road.type", "bump, highway, sine"]),
-    "unknown_controller": (_replace("type: lqr", "type: mpc"),
+    "unknown_controller": (_replace("type: lqr", "type: hinf"),
                            ["controller.type", "passive, lqr"]),
     "non_positive_mass": (GOOD + "vehicle: {m_s_kg: 0}\n", "vehicle.m_s_kg"),
     "non_positive_duration": (_replace("duration_s: 1.0", "duration_s: 0"), "duration_s"),

@@ -137,7 +137,7 @@ class LinkDrive:
 
             self.mpc = MpcLink(spec.mpc, design.weights, design.regularisation, cfg,
                                lm.k_eq_form, dt, self.actuator, (lo, hi), self.start,
-                               road=road, timer=timer)
+                               road=road, timer=timer, ideal=ideal)
             self.K = np.asarray(self.mpc.K, dtype=float)
             self._actuator_limited = 0
 

@@ -53,8 +53,9 @@ from savgs_rig.control.mpc import MPC_SETTINGS, MpcController
 from savgs_rig.control.qp_model import LinkActuatorModel, prediction_model
 
 
-def actuator_model(actuator) -> LinkActuatorModel:
-    """The QP's linear model of a run's link actuator object (see the module notes)."""
+def actuator_model(actuator, ideal: bool = False) -> LinkActuatorModel:
+    """The QP's linear model of a run's link actuator object (see the module notes);
+    ``ideal``: the actuator is ``link_drive.IdealLink`` (its limits only checked)."""
     from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
 
     if isinstance(actuator, HobbyServoMG996R):
@@ -64,9 +65,7 @@ def actuator_model(actuator) -> LinkActuatorModel:
             frame_period=actuator.frame_period,
             name=f"{actuator.name}: small-signal (frames, P loop, torque-speed line)")
     limits = actuator.limits
-    from savgs_rig.control.link_drive import IdealLink
-
-    if isinstance(actuator, IdealLink):
+    if ideal:
         return LinkActuatorModel(kind="ideal", max_speed=limits.max_speed,
                                  name=f"ideal link, |speed| <= {limits.max_speed:.4g} rad/s")
     return LinkActuatorModel(kind="ideal", max_speed=limits.max_speed,
@@ -86,14 +85,15 @@ class MpcLink:
     actuator : object  The run's link actuator (``link_drive.make_actuator``).
     link_range : (float, float);  nominal : float  Link rotation [rad].
     road : object with ``height(t)`` [m], optional  Needed for the preview.
-    timer : callable, optional  Wall clock for the overrun check (tests inject one).
+    timer : callable, optional  Clock of the overrun check (tests inject one).
+    ideal : bool  The actuator is the ideal link (``link_drive.IdealLink``).
     """
 
     def __init__(self, spec: MpcSpec, weights, regularisation: float, cfg, k_eq_form: str,
                  control_dt: float, actuator, link_range, nominal: float, road=None,
-                 timer=None):
+                 timer=None, ideal: bool = False):
         self.spec = spec
-        self.act = actuator_model(actuator)
+        self.act = actuator_model(actuator, ideal)
         self.model = prediction_model(cfg, spec.step_s, self.act, k_eq_form)
         self.per_step = int(round(spec.step_s / control_dt))      # control steps per QP step
         self.N = int(round(spec.horizon_s / spec.step_s))
