@@ -351,6 +351,13 @@ def format_summary(s: dict) -> str:
                  f"tyre {c['tyre_defl_ok']}; tyre lift-off {c['tyre_liftoff_s']:.3g} s; "
                  f"end stops: strut {_seconds(c['strut_stop_s'])}, "
                  f"arm {_seconds(c['arm_stop_s'])}")
+    m = s.get("mpc")
+    if m:
+        why = ", ".join(f"{k} x{v}" for k, v in sorted(m["fallbacks"].items())) or "none"
+        lines.append(f"  mpc: {m['calls']} calls every {m['call_period_s'] * 1e3:.3g} ms, "
+                     f"solve CPU median {m['solve_s_median'] * 1e3:.3g} ms, p99 "
+                     f"{m['solve_s_p99'] * 1e3:.3g} ms, {m['overruns']} overruns; "
+                     f"fallbacks {m['fallback_share']:.1%} ({why})")
     return "\n".join(lines)
 
 
