@@ -208,6 +208,9 @@ def cmd_compare(args) -> int:
                          "passive")
     with RunOutputs(out) as outs, _writer(args) as writer:
         bound = _read_bound(args.bound) if args.bound else None
+        if bound is not None:   # refused before anything runs
+            compare.check_bound(bound, args.bound, scn.base_configuration.name,
+                                scn.controller.actuator)
         result, traces = compare.run_comparison(scn, scenario_path=args.scenario,
                                                 min_improvement=args.min_improvement)
         if bound is not None:

@@ -71,19 +71,16 @@ def comparison_result(scn: Scenario, scenario_path: str, passive: dict, active: 
     }
 
 
-def bound_share(result: dict, bound: dict, bound_path: str, actuator: str) -> dict:
-    """The active design's share of the bound [%] on each improvement key.
-
-    ``bound``: a bound.json of the same configuration and road; ``actuator``: the
-    scenario's ``controller.actuator``, whose QP model the bound must have used
-    (UsageError otherwise: a bound of other hardware is no judge).
-    """
+def check_bound(bound: dict, bound_path: str, configuration: str, actuator: str) -> None:
+    """UsageError unless ``bound`` (a bound.json) is of ``configuration`` (the vehicle's
+    name) and of the QP model of ``actuator`` (the scenario's ``controller.actuator``):
+    a bound of other hardware is no judge."""
     from savgs_rig.errors import UsageError
-    from savgs_rig.studies.bound import KEYS, actuator_for
+    from savgs_rig.studies.bound import actuator_for
 
-    if bound.get("configuration") != result["configuration"]:
+    if bound.get("configuration") != configuration:
         raise UsageError(f"--bound {bound_path}: a bound of configuration "
-                         f"{bound.get('configuration')!r}, not {result['configuration']!r}")
+                         f"{bound.get('configuration')!r}, not {configuration!r}")
     try:
         expected = actuator_for(actuator).name
     except UsageError:
@@ -92,6 +89,14 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str) -> di
         raise UsageError(f"--bound {bound_path}: the bound's actuator is "
                          f"{bound.get('actuator')!r}, not the scenario's {actuator!r} "
                          f"({expected!r})")
+
+
+def bound_share(result: dict, bound: dict, bound_path: str, actuator: str) -> dict:
+    """The active design's share of the bound [%] on each improvement key
+    (:func:`check_bound` first)."""
+    from savgs_rig.studies.bound import KEYS
+
+    check_bound(bound, bound_path, result["configuration"], actuator)
     b, a = bound["improvement_pct"], result["improvement_pct"]
     share = {k: (None if a.get(k) is None or not b.get(k) else 100.0 * a[k] / b[k])
              for k in KEYS}
