@@ -237,3 +237,17 @@ def test_compare_reports_the_share_of_the_bound(tmp_path, capsys):
                  "--bound", str(bound_file)])
     err = capsys.readouterr().err
     assert code == 2 and "the bound's actuator is" in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_mpc_reads_the_same_state_feed_as_the_lqr(tmp_path):
+    # controller.state=estimated: the sensors and the Kalman filter feed the MPC as they
+    # feed the LQR (control.state_feed). With ideal sensors the estimate follows the
+    # state, and the gain stays within 0.5 points of the measured state's (measured on
+    # the rig: +2.69 % measured, +2.68 % estimated, C1 preview on the MG996R).
+    base = ["controller.actuator=mg996r", "controller.type=mpc_preview",
+            "controller.preview_s=0.4", "controller.mpc.on_overrun=count"]
+    measured, _ = _gain(_scn(tmp_path, overrides=base))
+    estimated, trace = _gain(_scn(tmp_path, overrides=[*base, "controller.state=estimated"]))
+    assert "estimator" in trace.diagnostics
+    assert trace.diagnostics["mpc"]["calls"] == 400
+    assert abs(measured - estimated) < 0.5
