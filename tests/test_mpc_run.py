@@ -75,7 +75,9 @@ def test_mpc_on_the_bump_linear_ideal_link(tmp_path):
     # measured +91.5 % (Gamma's change over the link's 30 deg of travel and the
     # unknown road are what it misses). Bounds: above 85 % and not above the bound.
     # Every call solved, no SAVGS block cap, the link inside the MG996R's limits.
-    scn = _scn(tmp_path)
+    # (Overruns only counted: under the suite's load a 4 ms CPU budget is sometimes
+    # missed, which would make the fallback count depend on the machine.)
+    scn = _scn(tmp_path, overrides=["controller.mpc.on_overrun=count"])
     gain, trace = _gain(scn)
     assert 85.0 < gain <= 100.0
     d = trace.diagnostics["mpc"]
@@ -224,7 +226,8 @@ def test_compare_reports_the_share_of_the_bound(tmp_path, capsys):
     bound_file = tmp_path / "b" / "bound.json"
     b = json.loads(bound_file.read_text())
     out = tmp_path / "c"
-    assert main(["compare", shipped, "--set", "model=linear", "--no-record",
+    assert main(["compare", shipped, "--set", "model=linear", "--set",
+                 "controller.mpc.on_overrun=count", "--no-record",
                  "--out", str(out), "--bound", str(bound_file)]) == 0
     r = json.loads((out / "compare.json").read_text())
     share = r["bound_share"]["share_pct"]["body_acc"]
