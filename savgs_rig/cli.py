@@ -59,6 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_args(p)
     p.add_argument("--min-improvement", type=float, default=0.0, metavar="PCT",
                    help="required body-acceleration rms improvement over passive [%%]")
+    p.add_argument("--bound", metavar="BOUND_JSON", default=None,
+                   help="a bound.json of this road and actuator (savgs-rig bound): report "
+                        "the design's share of it")
 
     p = sub.add_parser("bound", help="offline optimum over the run, the whole road known")
     p.add_argument("scenario", help="scenario YAML file")
@@ -212,10 +215,18 @@ def cmd_compare(args) -> int:
     out = _out_dir(args, scn.name)
     if scn.controller.type == "passive":
         raise UsageError(f"{args.scenario}: controller.type: compare needs an active "
-                         "controller (lqr or lqr_filter_aware), found passive")
+                         "controller (lqr, lqr_filter_aware, mpc or mpc_preview), found "
+                         "passive")
     with RunOutputs(out) as outs, _writer(args) as writer:
+        bound = _read_bound(args.bound) if args.bound else None
+        if bound is not None:   # refused before anything runs
+            compare.check_bound(bound, args.bound, scn.base_configuration.name,
+                                scn.controller.actuator)
         result, traces = compare.run_comparison(scn, scenario_path=args.scenario,
                                                 min_improvement=args.min_improvement)
+        if bound is not None:
+            result["bound_share"] = compare.bound_share(result, bound, args.bound,
+                                                        scn.controller.actuator)
         files = {} if writer is None else _record(
             writer, outs, traces, text, {"passive": result["passive"], "active": result["active"]})
         result["total_wall_s"] = time.perf_counter() - t0
@@ -246,6 +257,22 @@ def cmd_breakdown(args) -> int:
     if not args.json:
         print(f"wrote {written[name]}")
     return 0
+
+
+def _read_bound(path: str) -> dict:
+    """A bound.json (``savgs-rig bound``); UsageError when unreadable or not one."""
+    import json
+
+    from savgs_rig.studies.bound import BOUND_SCHEMA
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"--bound {path}: cannot read it: {exc}") from None
+    if not isinstance(data, dict) or data.get("schema") != BOUND_SCHEMA:
+        raise UsageError(f"--bound {path}: not a bound.json (schema {BOUND_SCHEMA})")
+    return data
 
 
 def cmd_bound(args) -> int:
@@ -360,6 +387,13 @@ def format_summary(s: dict) -> str:
                  f"tyre {c['tyre_defl_ok']}; tyre lift-off {c['tyre_liftoff_s']:.3g} s; "
                  f"end stops: strut {_seconds(c['strut_stop_s'])}, "
                  f"arm {_seconds(c['arm_stop_s'])}")
+    m = s.get("mpc")
+    if m:
+        why = ", ".join(f"{k} x{v}" for k, v in sorted(m["fallbacks"].items())) or "none"
+        lines.append(f"  mpc: {m['calls']} calls every {m['call_period_s'] * 1e3:.3g} ms, "
+                     f"solve CPU median {m['solve_s_median'] * 1e3:.3g} ms, p99 "
+                     f"{m['solve_s_p99'] * 1e3:.3g} ms, {m['overruns']} overruns; "
+                     f"fallbacks {m['fallback_share']:.1%} ({why})")
     return "\n".join(lines)
 
 

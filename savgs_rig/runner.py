@@ -12,12 +12,12 @@ import math
 import time
 from dataclasses import dataclass
 
-from savgs_rig.control.design import DesignSpec, DriveSpec
+from savgs_rig.control.design import MPC_KINDS, DesignSpec, DriveSpec, MpcSpec
 from savgs_rig.errors import RunError
 from savgs_rig.hardware.hobby_servo import HobbyServoParameters
 from savgs_rig.model import roads
 from savgs_rig.results import metrics
-from savgs_rig.results.summary import SUMMARY_SCHEMA, to_dict
+from savgs_rig.results.summary import SUMMARY_SCHEMA, mpc_report, to_dict
 from savgs_rig.scenario import IGNORED_BY_DESIGN, SERVO_FIELDS_USED, Scenario
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration
@@ -49,7 +49,8 @@ class Setup:
                          command_speed_limit=c.command_speed_limit_rad_s,
                          nominal_link=self.cfg.nominal_link,
                          servo=servo_parameters(self.scenario),
-                         encoder_counts=c.dc_encoder_counts_per_rev)
+                         encoder_counts=c.dc_encoder_counts_per_rev,
+                         mpc=mpc_spec(self.scenario))
 
     @property
     def state_spec(self):
@@ -120,6 +121,33 @@ def state_spec(scn: Scenario, road):
                                                  bias_walk=walk, road_leak_time=leak))
 
 
+def mpc_spec(scn: Scenario) -> MpcSpec | None:
+    """The scenario's MPC settings (None unless the controller is an MPC)."""
+    c = scn.controller
+    if c.type not in MPC_KINDS:
+        return None
+    m = c.mpc
+    return MpcSpec(horizon_s=m.horizon_s,
+                   step_s=m.step_s if m.step_s is not None else scn.control_dt,
+                   input_weight=m.input_weight, angle_weight=m.angle_weight,
+                   soft_weight=m.soft_weight, max_fallback_share=m.max_fallback_share,
+                   on_overrun=m.on_overrun, eps=m.eps,
+                   preview_s=c.preview_s if c.type == "mpc_preview" else None,
+                   preview_noise_m=c.preview_noise_m, seed=scn.seed)
+
+
+def check_fallbacks(trace: Trace) -> None:
+    """RunError when an MPC run fell back on more of its calls than its stated share."""
+    d = trace.diagnostics.get("mpc")
+    if d is None:
+        return
+    if d["fallback_share"] > d["max_fallback_share"]:
+        reasons = ", ".join(f"{k} x{v}" for k, v in sorted(d["fallbacks"].items()))
+        raise RunError(f"controller.mpc.max_fallback_share: {d['fallback_share']:.1%} of "
+                       f"the MPC's {d['calls']} calls fell back, more than "
+                       f"{d['max_fallback_share']:.1%} ({reasons})")
+
+
 def design_spec(scn: Scenario) -> DesignSpec:
     """The scenario's controller as a :class:`~savgs_rig.control.design.DesignSpec`."""
     c = scn.controller
@@ -182,7 +210,7 @@ def _simulate_multibody(setup: Setup) -> Trace:
     controller = None if setup.passive else RigController(
         setup.cfg, setup.drive_spec, setup.design_spec, control_dt=scn.control_dt,
         timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, state_spec=setup.state_spec,
-        link_servo=servo)
+        link_servo=servo, road=setup.road)
     trace = simulate_multibody(setup.cfg, setup.road, duration=scn.duration_s,
                                timestep=scn.timestep_s, exciter=scn.road.exciter,
                                controller=controller, friction=rig_friction(scn),
@@ -367,6 +395,7 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "constraints": to_dict(metrics.constraints(trace, cfg)),
         "comfort": _maybe_dict(metrics.comfort_block(trace)),
         "tyre_load": to_dict(metrics.tyre_load_block(trace)),
+        "mpc": _maybe_dict(mpc_report(trace.diagnostics.get("mpc"))),
         "diagnostics": _scalar_diagnostics(diag),
     }
 
@@ -408,7 +437,7 @@ def _scalar_diagnostics(diag: dict) -> dict:
 
     out = {}
     for k, v in diag.items():
-        if k in ("link", "estimator"):  # their own sections
+        if k in ("link", "estimator", "mpc"):  # their own sections
             continue
         if isinstance(v, np.ndarray) and v.size > 16:
             continue
@@ -424,6 +453,7 @@ def execute(scn: Scenario) -> tuple[Setup, Trace, float]:
     setup = Setup(scenario=scn, cfg=configuration_for(scn), road=road_for(scn))
     trace = MODELS[scn.model](setup)
     _check_finite(trace)
+    check_fallbacks(trace)
     return setup, trace, time.perf_counter() - t0
 
 

@@ -96,7 +96,7 @@ class RigController:
 
     def __init__(self, cfg: Configuration, drive: DriveSpec, design: DesignSpec, *,
                  control_dt: float, timestep: float, k_eq_form: str, state_spec=None,
-                 link_servo=None):
+                 link_servo=None, road=None):
         self.cfg = cfg
         self.dt = control_dt
         ratio = self.dt / timestep
@@ -110,7 +110,7 @@ class RigController:
         # The actuator model's load: the rig's measured strut force through eq. 3.3.
         self._load = MeasuredForceTorque(cfg)
         self.drive = LinkDrive(drive, cfg, self.design, self.lm, self.dt,
-                               load_torque=self._load.torque)
+                               load_torque=self._load.torque, road=road)
         # The estimator's x1 on the rig: the travel minus the static travel at the
         # measured link angle (kinematics.static_travel_table), so that the rig at rest
         # at any link angle reads x1 = 0 as the model it predicts with does. With
@@ -209,6 +209,8 @@ class RigController:
         trace.diagnostics["controller_gain"] = self.drive.K.tolist()
         trace.diagnostics["controller_kind"] = self.drive.kind
         trace.diagnostics["control_dt_s"] = self.dt
+        if self.drive.mpc is not None:
+            trace.diagnostics["mpc"] = self.drive.mpc_diagnostics()
         if self.feed.estimating:
             trace.diagnostics["estimator"] = self.feed.report()
         # The load the actuator model was given (T_SL = -F dl/d alpha from the measured
