@@ -1,5 +1,15 @@
 # Bump, configuration 1, the MPC without preview on the realistic MG996R hobby servo (issue 10).
 #
+# NOW (the realistic defaults since the hardware issue: on the rig the strut's Table
+# 2.2 friction and 0.05 N on the rails; the MG996R with gear friction and rotor
+# inertia; measured state and ideal sensors stated below): rig body acceleration
+# -11.8 %, tyre deflection -26.7 % against passive: the verdict fails. The stuck
+# strut (0.425 N of friction against the bump's 0.03-0.1 N) turns each link move
+# into a body move, which the MPC's frictionless model does not know. The gate
+# (.ci/gate) holds it at a floor 3-4 points under. The figures below are the
+# frictionless rig's (friction.strut=none, friction.rail_coulomb_N=0) with the
+# servo before its gear friction and inertia were modelled.
+#
 # Result (passive vs active, rms over 8 s, `savgs-rig compare scenarios/bump-c1-mpc.yaml`):
 #   body acceleration   rig +0.10 %, linear -0.02 % (--set model=linear)
 #   strut deflection    rig +1.58 %;  tyre deflection rig +1.53 %;  susp_defl rig -3.3 %
@@ -14,7 +24,6 @@
 # (1e-6) it loses to passive: -1.95 % (rig); input_weight 1 (here) trades that for a
 # quieter link. With the sensors and the estimator (controller.state=estimated,
 # sensors=realistic): -1.28 %: the sensor noise costs more than the MPC gains.
-# The gate (.ci/gate) checks it is not worse than passive by more than 2 %.
 #
 # Controller: linear MPC (control/mpc.py, control/mpc_link.py): each call solves a sparse
 # OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the

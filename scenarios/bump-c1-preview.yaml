@@ -1,5 +1,15 @@
 # Bump, configuration 1, the MPC with 0.4 s of road preview on the realistic MG996R (issue 10).
 #
+# NOW (the realistic defaults since the hardware issue: on the rig the strut's Table
+# 2.2 friction and 0.05 N on the rails; the MG996R with gear friction and rotor
+# inertia; measured state and ideal sensors stated below): rig body acceleration
+# -7.6 %, tyre deflection -10.5 % against passive: the verdict fails. The stuck
+# strut (0.425 N of friction against the bump's 0.03-0.1 N) turns each link move
+# into a body move, which the MPC's frictionless model does not know. The gate
+# (.ci/gate) holds it at a floor 3-4 points under. The figures below are the
+# frictionless rig's (friction.strut=none, friction.rail_coulomb_N=0) with the
+# servo before its gear friction and inertia were modelled.
+#
 # Preview (controller.type mpc_preview, preview_s 0.4): the cam's profile over the next
 # 0.4 s (model/roads.py CamBump.height ahead, what a look-ahead sensor would read; no
 # error: controller.preview_noise_m 0) enters the prediction as the known road velocity.
@@ -18,7 +28,6 @@
 # deadband costs the gain. With the sensors and the estimator (state=estimated,
 # sensors=realistic) it fails: -93.8 %, the cost r1 y1^2 with no input weight amplifies
 # the sensor noise (with ideal sensors through the estimator: +2.68 %).
-# The gate checks +1.5 %.
 #
 # Controller: linear MPC (control/mpc.py, control/mpc_link.py): each call solves a sparse
 # OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the

@@ -1,5 +1,15 @@
 # Bump, configuration 2, the MPC without preview on the realistic MG996R hobby servo (issue 10).
 #
+# NOW (the realistic defaults since the hardware issue: on the rig the strut's Table
+# 2.2 friction and 0.05 N on the rails; the MG996R with gear friction and rotor
+# inertia; measured state and ideal sensors stated below): rig body acceleration
+# -10.5 %, tyre deflection -19.6 % against passive: the verdict fails. The stuck
+# strut (0.425 N of friction against the bump's 0.03-0.1 N) turns each link move
+# into a body move, which the MPC's frictionless model does not know. The gate
+# (.ci/gate) holds it at a floor 3-4 points under. The figures below are the
+# frictionless rig's (friction.strut=none, friction.rail_coulomb_N=0) with the
+# servo before its gear friction and inertia were modelled.
+#
 # Result (passive vs active, rms over 8 s, `savgs-rig compare scenarios/bump-c2-mpc.yaml`):
 #   body acceleration   rig +0.47 %, linear +0.36 % (--set model=linear)
 #   strut deflection    rig +2.07 %;  tyre deflection rig +1.99 %;  susp_defl rig -4.1 %

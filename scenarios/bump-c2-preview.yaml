@@ -1,5 +1,15 @@
 # Bump, configuration 2, the MPC with 0.4 s of road preview on the realistic MG996R (issue 10).
 #
+# NOW (the realistic defaults since the hardware issue: on the rig the strut's Table
+# 2.2 friction and 0.05 N on the rails; the MG996R with gear friction and rotor
+# inertia; measured state and ideal sensors stated below): rig body acceleration
+# -10.4 %, tyre deflection -1.0 % against passive: the verdict fails. The stuck
+# strut (0.425 N of friction against the bump's 0.03-0.1 N) turns each link move
+# into a body move, which the MPC's frictionless model does not know. The gate
+# (.ci/gate) holds it at a floor 3-4 points under. The figures below are the
+# frictionless rig's (friction.strut=none, friction.rail_coulomb_N=0) with the
+# servo before its gear friction and inertia were modelled.
+#
 # Preview (controller.type mpc_preview, preview_s 0.4): the cam's profile over the next
 # 0.4 s (model/roads.py CamBump.height ahead) enters the prediction as the known road.
 #
@@ -11,7 +21,6 @@
 # each realism off (rig): no deadband +12.17 %, no backlash +3.37 %, neither +12.17 %.
 # Sensors and estimator (state=estimated, sensors=realistic): -148.6 % (sensor noise
 # amplified, 18 of 400 calls overran the frame and fell back).
-# The gate checks +2.0 %.
 #
 # Controller: linear MPC (control/mpc.py, control/mpc_link.py): each call solves a sparse
 # OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the
