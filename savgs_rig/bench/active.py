@@ -35,7 +35,11 @@ from savgs_rig.sim.rig import builder as mb
 from savgs_rig.sim.rig import loop as mbody
 from savgs_rig.sim.trace import Trace
 
-SCENARIO = REPO_ROOT / "scenarios" / "bump-c1.yaml"
+# The idealised cases run the thesis's rig (servo_ideal, exact state, no friction);
+# ``mg996r_rig`` runs the shipped scenario as it is: the realistic hardware (the
+# physical MG996R, the sensors and the Kalman estimator, sticking friction).
+SCENARIO = REPO_ROOT / "scenarios" / "thesis-bump-c1.yaml"
+REALISTIC = REPO_ROOT / "scenarios" / "bump-c1.yaml"
 
 
 def _bare_step_cost(cfg, exciter: str, timestep: float, steps: int,
@@ -64,9 +68,9 @@ def _bare_step_cost(cfg, exciter: str, timestep: float, steps: int,
     return (time.perf_counter() - t0) / steps
 
 
-def _active(overrides: list[str]) -> tuple[float, float, Trace]:
+def _active(overrides: list[str], path=SCENARIO) -> tuple[float, float, Trace]:
     """(loop cost per physics step [s], end-to-end wall [s], Trace) of one run."""
-    scn, _, _ = load_scenario(SCENARIO, ["model=multibody", *overrides])
+    scn, _, _ = load_scenario(path, ["model=multibody", *overrides])
     t0 = time.perf_counter()
     _, trace, _ = runner.execute(scn)
     e2e = time.perf_counter() - t0
@@ -86,8 +90,9 @@ CASES = {
                        "road.exciter=post"],
     "dc_thesis_1ms": ["controller.actuator=dc_thesis", "timestep_s=0.001"],
     "dc_datasheet_1ms": ["controller.actuator=dc_datasheet", "timestep_s=0.001"],
-    # The shipped scenario with the link on the physical servo (0.5 ms, 2 ms control).
-    "mg996r_rig": ["controller.actuator=mg996r"],
+    # The shipped scenario, scenarios/bump-c1.yaml, as it is (0.5 ms physics, 4 ms
+    # control): the link on the physical servo, the sensors and the estimator, friction.
+    "mg996r_rig": [],
 }
 """Scenario overrides of each benchmarked case, by case name."""
 
@@ -165,7 +170,7 @@ def _best_timings(scn, cfg, repeats: int, verbose: bool) -> dict[str, dict]:
             steps = int(round(scn.duration_s / dt))
             b["bare"] = min(b["bare"], _bare_step_cost(cfg, ex, dt, steps,
                                                        physical_servo=key == "mg996r_rig"))
-            loop, e2e, trace = _active(ov)
+            loop, e2e, trace = _active(ov, REALISTIC if key == "mg996r_rig" else SCENARIO)
             b["loop"] = min(b["loop"], loop)
             b["e2e"] = min(b["e2e"], e2e)
             b["control_dt"] = trace.diagnostics["control_dt_s"]
@@ -197,6 +202,7 @@ def _targets(out: dict) -> dict:
     """``targets`` and ``targets_met`` from the per-case results in ``out``."""
     best_ratio = min(out[k]["ratio"] for k in CASES if k.startswith("servo"))
     rtf = out["servo_shipped"]["realtime_factor"]
+    rtf_real = out["mg996r_rig"]["realtime_factor"]
     return {
         "targets": {"ratio_max": RATIO_MAX, "ratio_max_servo": RATIO_MAX_SERVO,
                     "realtime_factor_min": REALTIME_FACTOR_MIN},
@@ -204,7 +210,8 @@ def _targets(out: dict) -> dict:
                             RATIO_MAX_SERVO if k == "mg996r_rig" else RATIO_MAX)
                            for k in CASES},
                         "best_servo_ratio": best_ratio <= RATIO_MAX,
-                        "realtime_factor_servo_shipped": rtf >= REALTIME_FACTOR_MIN},
+                        "realtime_factor_servo_shipped": rtf >= REALTIME_FACTOR_MIN,
+                        "realtime_factor_mg996r_rig": rtf_real >= REALTIME_FACTOR_MIN},
     }
 
 
