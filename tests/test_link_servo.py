@@ -213,3 +213,24 @@ def test_the_small_error_loop_is_the_second_order_system_of_its_parameters():
     assert overshoot == pytest.approx(math.exp(-math.pi * zeta / math.sqrt(1 - zeta ** 2)),
                                       abs=0.015)
     assert bench.gear == pytest.approx(step, abs=1e-6)
+
+
+def test_the_rigs_servo_reports_its_deadband_time_and_flanks(tmp_path):
+    """The physical servo's figures come from its board's control calls: the shipped
+    realistic bump (scenarios/bump-c1.yaml) keeps the demand inside the deadband, so
+    the motor is off nearly the whole run (the board counts it per call: a whole
+    number of 4 ms control periods), and the load keeps the link on one flank (no
+    reversal, no time in the play)."""
+    from savgs_rig import runner
+    from savgs_rig.paths import REPO_ROOT
+    from savgs_rig.scenario import load_scenario
+
+    scn, _, _ = load_scenario(REPO_ROOT / "scenarios" / "bump-c1.yaml", ["duration_s=2.0"])
+    setup, trace, _ = runner.execute(scn)
+    link = trace.diagnostics["link"]
+    calls = round(2.0 / 0.004) + 1
+    off = link["time_in_deadband_s"]
+    assert 0.9 * 2.0 <= off <= calls * 0.004
+    assert abs(off / 0.004 - round(off / 0.004)) < 1e-6
+    assert link["backlash_reversals"] == 0 and link["time_in_play_s"] == 0.0
+    assert "servo_calls" not in trace.diagnostics

@@ -75,6 +75,10 @@ def _active_signals(rig: mb.Rig, eq: Equilibrium, trace: Trace, rec: SampleRecor
     trace.link_speed = rec.sensors[:, s["link_speed"]][:, 0]
     trace.link_angle_cmd = hold(command.commands)
     trace.link_torque = rec.torque
+    if hasattr(command, "motor_off"):   # the physical servo's board, per control call
+        trace.diagnostics["servo_calls"] = {
+            "motor_off": np.asarray(command.motor_off, dtype=float),
+            "flank": np.asarray(command.flank, dtype=float)}
     # Power the drive delivers to the link (positive: the actuator drives the
     # suspension; negative: the strut drives the actuator), link_load's convention.
     trace.link_power = rec.torque * trace.link_speed

@@ -198,10 +198,14 @@ class RigController:
         stats.update(self.drive.saturation_times())
         if self._physical_servo:
             # The rig's own link against the block's command; the board's deadband
-            # time and the play's flanks are not reported from the rig yet.
+            # time and the play's flanks from its control calls (servo_command.py).
+            calls = trace.diagnostics.pop("servo_calls", {})
+            off, flank = calls.get("motor_off"), calls.get("flank")
             stats.update(actuator_figures(
                 a["link_angle_ref"][idx], trace.link_angle, self.dt,
-                parameters=self.drive.actuator.parameters()).to_dict())
+                parameters=self.drive.actuator.parameters(),
+                deadband_time=None if off is None else off * self.dt,
+                flank=flank).to_dict())
         else:
             stats.update(self.drive.actuator_figures())
         stats["actuator_model_torque_peak_N_m"] = float(np.max(np.abs(a["link_torque"])))

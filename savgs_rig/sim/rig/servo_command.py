@@ -62,6 +62,11 @@ class ServoCommand:
         self.commands = np.full(n_samples + 1, np.nan)
         self._clipped = [0]
         self.motor_on_calls = [0, 0]        # calls with the motor on, all calls
+        # Per control call: the motor off in the deadband (1) or driving (0), and the
+        # link's flank in the play after the call's latch (-1 lower, +1 upper, 0 in it):
+        # the actuator's figures (hardware.actuator_figures) from the rig.
+        self.motor_off: list[int] = []
+        self.flank: list[int] = []
         self.apply = self._control_call(rig, d, controller, measurement)
 
     @property
@@ -81,6 +86,11 @@ class ServoCommand:
         kp, kv = mech.kp, mech.velocity_gain
         qpos, ctrl, sensors = d.qpos, d.ctrl, d.sensordata
         gear_q = rig.qadr["servo_gear"]
+        link_q = rig.qadr["link_hinge"]
+        # On a flank: the play (q_link - q_gear, link_servo.py's servo_play tendon)
+        # within 10 % of its half-width of a limit (the flank contact gives a little).
+        on_flank = 0.9 * 0.5 * mech.backlash
+        motor_off, flank = self.motor_off, self.flank
         lo, hi = m.jnt_range[rig.id(mujoco.mjtObj.mjOBJ_JOINT, "link_hinge")]
         board = ServoElectronics(mech.frame_period, mech.deadband,
                                  start=float(qpos[gear_q]))
@@ -105,6 +115,9 @@ class ServoCommand:
             bias[2] = -kv if on else 0.0
             on_calls[0] += on
             on_calls[1] += 1
+            motor_off.append(0 if on else 1)
+            rel = qpos[link_q] - qpos[gear_q]
+            flank.append(-1 if rel <= -on_flank else (1 if rel >= on_flank else 0))
             commands[sample] = link_angle(cfg, target)
 
         return apply
