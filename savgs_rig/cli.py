@@ -105,6 +105,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep_arguments(sub.add_parser(
         "sweep", help="run a sweep file (any scenario field, either model; cached, parallel) "
                       "or SCENARIO weights|bandwidth|geometry (linear, exact statistics)"))
+
+    from savgs_rig.studies.optimise import add_arguments as add_optimise_arguments
+
+    add_optimise_arguments(sub.add_parser(
+        "optimise", help="search controller weights minimising rms body acceleration "
+                         "under the verdict's constraints (scipy Nelder-Mead)"))
     return ap
 
 
@@ -346,6 +352,12 @@ def cmd_sweep(args) -> int:
     return command(args)
 
 
+def cmd_optimise(args) -> int:
+    from savgs_rig.studies.optimise import command
+
+    return command(args)
+
+
 def cmd_generate(args) -> int:
     from savgs_rig.sim.rig.generate import main as generate_main
 
@@ -356,7 +368,8 @@ def cmd_generate(args) -> int:
 _COMMANDS = {"run": cmd_run, "compare": cmd_compare, "bound": cmd_bound,
              "breakdown": cmd_breakdown,
              "kinematics": cmd_kinematics, "inspect": cmd_inspect, "bench": cmd_bench,
-             "generate": cmd_generate, "sweep": cmd_sweep}
+             "generate": cmd_generate, "sweep": cmd_sweep,
+             "optimise": cmd_optimise}
 
 
 def _seconds(v) -> str:
