@@ -436,12 +436,20 @@ def trajectory_csv(result: dict) -> str:
 def best_yaml(text: str, data: dict, values: dict, *, source: str, evaluations: int) -> str:
     """best.yaml: the base file's data (with its ``--set`` overrides) and the found
     values, as YAML; the base file's leading comment block is kept, under a header
-    saying so (comments inside the body are not kept: the data is written anew)."""
+    saying so (comments inside the body are not kept: the data is written anew). A
+    vehicle file named by ``configuration`` is written as an absolute path (best.yaml
+    is read from its output folder, not the base file's)."""
     import copy
+    from pathlib import Path
 
     import yaml
 
+    from savgs_rig.vehicle.files import is_vehicle_path
+
     data = copy.deepcopy(data)
+    cfg = data.get("configuration")
+    if isinstance(cfg, str) and is_vehicle_path(cfg):  # best.yaml lives in another folder
+        data["configuration"] = str(Path(cfg).resolve())
     for key, v in values.items():
         node = data
         parts = key.split(".")
