@@ -105,6 +105,11 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep_arguments(sub.add_parser(
         "sweep", help="run a sweep file (any scenario field, either model; cached, parallel) "
                       "or SCENARIO weights|bandwidth|geometry (linear, exact statistics)"))
+
+    from savgs_rig.studies.plot.command import add_arguments as add_plot_arguments
+
+    add_plot_arguments(sub.add_parser(
+        "plot", help="PNG plots of a sweep's folder or of a run/compare folder"))
     return ap
 
 
@@ -353,10 +358,16 @@ def cmd_generate(args) -> int:
     return 0
 
 
+def cmd_plot(args) -> int:
+    from savgs_rig.studies.plot.command import command
+
+    return command(args)
+
+
 _COMMANDS = {"run": cmd_run, "compare": cmd_compare, "bound": cmd_bound,
              "breakdown": cmd_breakdown,
              "kinematics": cmd_kinematics, "inspect": cmd_inspect, "bench": cmd_bench,
-             "generate": cmd_generate, "sweep": cmd_sweep}
+             "generate": cmd_generate, "sweep": cmd_sweep, "plot": cmd_plot}
 
 
 def _seconds(v) -> str:

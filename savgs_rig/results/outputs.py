@@ -55,6 +55,7 @@ from savgs_rig.errors import OutputError
 
 __all__ = ["OutputError", "TempFile", "RunOutputs", "FolderLock", "safe_name",
            "default_folder", "check_folder", "create_temp", "open_temp", "write_json_atomic",
+           "write_files_atomic",
            "json_text", "jsonable", "sha256_file", "LOCK_NAME", "RECORDING", "SUMMARY",
            "COMPARE"]
 
@@ -287,6 +288,41 @@ def write_json_atomic(path: str | os.PathLike, data) -> None:
         with contextlib.suppress(OSError):
             os.unlink(tmp.path)
         raise
+
+
+def write_files_atomic(folder: str | os.PathLike, blobs: Mapping[str, bytes],
+                       remove: tuple[str, ...] = ()) -> list[Path]:
+    """Write a set of files into ``folder``: all or none.
+
+    Every file is written to its own unique temporary file in ``folder`` first;
+    then, with SIGINT held, the names in ``remove`` are removed (stale files of an
+    earlier set; missing ones are fine) and the temporary files renamed in, in the
+    order of ``blobs`` (put the file whose presence means "complete" last). On any
+    error before the renames the temporary files are removed and nothing changes.
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of ``blobs``.
+    """
+    folder = Path(folder)
+    temps: list[tuple[str, TempFile]] = []
+    try:
+        for name, data in blobs.items():
+            fd, t = create_temp(folder, name)
+            temps.append((name, t))
+            write_fd(fd, data, path=t.path)
+        with sigint_blocked():
+            for name in remove:
+                _unlink_quiet(folder / name)
+            for name, t in temps:
+                _replace(t.path, folder / name)
+        temps = []
+    finally:
+        for _, t in temps:
+            with contextlib.suppress(OSError):
+                os.unlink(t.path)
+    return [folder / n for n in blobs]
 
 
 def _replace(src, dst, *, dir_fd: int | None = None, where=None) -> None:

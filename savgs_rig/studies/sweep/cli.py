@@ -52,8 +52,8 @@ def add_arguments(p) -> None:
                    help="geometry: N x N weight carpet per point for the best feasible "
                         "comfort (0: off; default 12)")
     p.add_argument("--no-plots", action="store_true",
-                   help="with KIND: write JSON and CSV only (a sweep file's engine writes no "
-                        "plots yet: the table and sweep.json only)")
+                   help="write no PNG plots (a sweep file: the table and sweep.json only; "
+                        "with KIND: JSON and CSV only)")
     p.add_argument("--json", action="store_true", help="print sweep.json instead of a table")
 
 
@@ -120,7 +120,7 @@ def _engine_command(args) -> int:
     if args.carpet_points != 12:
         raise SweepError("--carpet-points: not an option of a sweep file's run")
     m = run_sweep_file(args.scenario, out=args.out, workers=args.workers,
-                       scheduler=args.scheduler, cache=args.cache)
+                       scheduler=args.scheduler, cache=args.cache, plots=not args.no_plots)
     print(format_manifest(m))
     return 0
 

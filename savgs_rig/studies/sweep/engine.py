@@ -21,7 +21,7 @@ from savgs_rig.studies.sweep.cache import Cache, code_hash, point_key
 from savgs_rig.studies.sweep.executors import make_executor
 from savgs_rig.studies.sweep.points import resolve
 from savgs_rig.studies.sweep.sweep_file import read_sweep_file
-from savgs_rig.studies.sweep.table import TABLE_FILES, rows_of, write_table
+from savgs_rig.studies.sweep.table import TABLE_FILES, csv_text, rows_of, write_table
 
 SCHEMA = "savgs-rig.sweep-table/1"
 CACHE_FOLDER = "cache"
@@ -41,7 +41,7 @@ def _progress(total: int, name: str, enabled: bool):
 def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
                    workers: int | None = None, scheduler: str | None = None,
                    cache: str | Path | None = None, progress: bool = True,
-                   code: str | None = None) -> dict:
+                   code: str | None = None, plots: bool = True) -> dict:
     """Run a sweep file; returns its manifest (also written as ``DIR/sweep.json``).
 
     Parameters
@@ -62,6 +62,9 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
     code : str, optional
         The code hash the cache keys use (default :func:`cache.code_hash`; tests
         pass another to stand for changed code).
+    plots : bool
+        Write the table's PNG plots with it (:mod:`savgs_rig.studies.plot`), as one
+        set; False writes none and removes an earlier sweep's from the folder.
 
     Returns
     -------
@@ -83,8 +86,11 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
                 raise SweepError(f"{flag}: method exact solves all points as one batch in "
                                  f"this process, uncached; remove {flag}")
     executor = make_executor(workers, scheduler)
-    folder = check_folder(out, TABLE_FILES) if out else check_folder(
-        default_folder(name, "runs"), TABLE_FILES, what="output folder")
+    from savgs_rig.studies.plot.command import SWEEP_PLOT_NAMES
+
+    names = (*TABLE_FILES, *SWEEP_PLOT_NAMES)
+    folder = check_folder(out, names) if out else check_folder(
+        default_folder(name, "runs"), names, what="output folder")
     store = Cache(Path(cache) if cache else folder / CACHE_FOLDER)
     code = code or code_hash()
     keys = {p.index: point_key(p.scenario, code) for p in points}
@@ -145,7 +151,16 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
             "columns": columns,
             "wall_s": time.perf_counter() - t0, "points_wall_s": compute_s,
         }
-        written = write_table(folder, columns, rows, manifest)
+        extra: dict[str, bytes] = {}
+        if plots:
+            from savgs_rig.studies.plot.command import sweep_plot_blobs
+
+            extra, note = sweep_plot_blobs(csv_text(columns, rows), manifest)
+            manifest["plots"] = note or "written"
+        else:
+            manifest["plots"] = "not written: --no-plots"
+        written = write_table(folder, columns, rows, manifest, extra=extra,
+                              stale=SWEEP_PLOT_NAMES)
     manifest["written"] = [str(p) for p in written]
     manifest["folder"] = str(folder)
     return manifest

@@ -96,5 +96,9 @@ def exact_results(points) -> dict[int, dict]:
                 "status": "ok" if ok else "failed",
                 "error": None if ok else f"no {ctx.design} design for these weights (the "
                                          "Riccati solution failed its checks)",
-                "metrics": {PREFIX + k: v for k, v in row.items()}}
+                # The allowed maxima y2_max, y3_max (SPEC section 5) of the point's
+                # configuration, as a run's summary carries them (constraints.*_max_m).
+                "metrics": {**{PREFIX + k: v for k, v in row.items()},
+                            PREFIX + "susp_defl_max_m": float(ctx.cfg.y2_max),
+                            PREFIX + "tyre_defl_max_m": float(ctx.cfg.y3_max)}}
     return out

@@ -12,14 +12,12 @@ interrupted sweep leaves no half-written table.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import io
 import json
-import os
 from pathlib import Path
 
-from savgs_rig.results.outputs import create_temp, json_text, sigint_blocked, write_fd
+from savgs_rig.results.outputs import json_text, write_files_atomic
 
 RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
@@ -119,37 +117,28 @@ def parquet_bytes(columns: list[str], rows: list[dict]) -> bytes | None:
     return sink.getvalue().to_pybytes()
 
 
-def write_table(out: Path, columns: list[str], rows: list[dict], manifest: dict) -> list[Path]:
-    """Write results.csv, results.parquet (if pyarrow) and sweep.json into ``out``.
+def write_table(out: Path, columns: list[str], rows: list[dict], manifest: dict,
+                extra: dict[str, bytes] | None = None, stale: tuple[str, ...] = ()
+                ) -> list[Path]:
+    """Write results.csv, results.parquet (if pyarrow), ``extra`` and sweep.json into ``out``.
 
-    All are written to unique temporary files in ``out`` first; the renames run with
-    SIGINT held, sweep.json last (its presence means the table beside it is whole).
-    Returns the paths written.
+    All go through :func:`results.outputs.write_files_atomic`: written to unique
+    temporary files in ``out`` first, renamed in with SIGINT held, sweep.json last
+    (its presence means the table beside it is whole). ``extra`` are further files
+    of the set (the plots, by name); ``stale`` names files of an earlier sweep to
+    remove in the same step (plots this one does not write). Returns the paths written.
     """
+    extra = dict(extra or {})
     blobs = {RESULTS_CSV: csv_text(columns, rows).encode()}
     pq_data = parquet_bytes(columns, rows)
-    manifest = {**manifest, "files": [RESULTS_CSV] + ([RESULTS_PARQUET] if pq_data else []),
+    manifest = {**manifest, "files": [RESULTS_CSV] + ([RESULTS_PARQUET] if pq_data else [])
+                + list(extra),
                 "parquet": "written" if pq_data else "not written: pyarrow is not installed"}
     if pq_data is not None:
         blobs[RESULTS_PARQUET] = pq_data
+    blobs.update(extra)
     blobs[MANIFEST] = (json_text(manifest) + "\n").encode()
-    temps = []
-    try:
-        for name, data in blobs.items():
-            fd, t = create_temp(out, name)
-            temps.append((name, t))
-            write_fd(fd, data, path=t.path)
-        with sigint_blocked():
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(out / MANIFEST)
-            if pq_data is None:
-                with contextlib.suppress(FileNotFoundError):
-                    os.unlink(out / RESULTS_PARQUET)  # an older sweep's, stale
-            for name, t in temps:
-                os.replace(t.path, out / name)
-        temps = []
-    finally:
-        for _, t in temps:
-            with contextlib.suppress(OSError):
-                os.unlink(t.path)
-    return [out / n for n in blobs]
+    # The old manifest goes first: a table without its sweep.json is never taken as whole.
+    remove = (MANIFEST, *(() if pq_data is not None else (RESULTS_PARQUET,)),
+              *(n for n in stale if n not in blobs))
+    return write_files_atomic(out, blobs, remove)

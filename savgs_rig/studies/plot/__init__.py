@@ -1,0 +1,15 @@
+"""``savgs-rig plot``: PNG figures of a sweep's table or of a run's recording.
+
+Owns the figures drawn from finished outputs (matplotlib, headless: figures are
+``matplotlib.figure.Figure`` objects rendered by the Agg canvas, never pyplot):
+
+``table``      a sweep's ``results.csv`` + ``sweep.json`` read back; the metric columns,
+               the passive level and the constraints' allowed maxima of either row kind
+               (a run's summary or ``method: exact``)
+``sweep``      curves (1 axis; ``bandwidth.png`` over ``controller.cutoff_hz``), carpets
+               (2 axes) and constraint plots with the allowed maxima dashed
+``history``    time histories of a ``run`` or ``compare`` folder from its recording
+``command``    which figures an input folder gives, PNG bytes, the atomic write
+
+May import: ``results``, ``studies.sweep.table`` and everything below them.
+"""
