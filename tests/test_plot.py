@@ -1,0 +1,194 @@
+"""``savgs-rig plot`` and the sweep's plots (savgs_rig.studies.plot).
+
+Each plot kind is made from a tiny sweep or run made here and checked to be a PNG
+of plausible size; the dashed lines are checked through the functions that return
+the figures before they are saved: a constraint's allowed maximum against SPEC
+section 5 (y2_max 18.1 mm, y3_max 2.19 mm for C1) and the summary's constraints
+block, the passive level against the passive point's own row.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from savgs_rig.cli import main
+from savgs_rig.studies.plot.command import folder_figures
+from savgs_rig.studies.plot.sweep import constraints_figure, curves_figure, sweep_figures
+from savgs_rig.studies.plot.table import read_sweep_table, table_from_text
+from savgs_rig.studies.sweep.engine import run_sweep_file
+
+REPO = Path(__file__).resolve().parents[1]
+SMOKE = REPO / "scenarios" / "sweeps" / "smoke.yaml"
+BUMP = REPO / "scenarios" / "thesis-bump-c1.yaml"
+HIGHWAY = REPO / "scenarios" / "highway-c1.yaml"
+#: SPEC section 5: C1's allowed maxima [m].
+Y2_MAX_C1, Y3_MAX_C1 = 18.1e-3, 2.19e-3
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+MIN_PNG_BYTES = 10_000  # a blank 90-dpi figure of these sizes is about 5-8 kB
+
+
+def _png_ok(path: Path) -> None:
+    data = path.read_bytes()
+    assert data[:8] == PNG_MAGIC, path
+    assert MIN_PNG_BYTES < len(data) < 2_000_000, (path, len(data))
+
+
+def _sweep(tmp_path: Path, name: str, text: str, **kw) -> Path:
+    f = tmp_path / f"{name}.yaml"
+    f.write_text(text)
+    out = tmp_path / name
+    run_sweep_file(f, out=out, workers=1, progress=False, **kw) if "method: exact" not in text \
+        else run_sweep_file(f, out=out, progress=False, **kw)
+    return out
+
+
+def _dashed(ax) -> list[np.ndarray]:
+    return [np.asarray(ln.get_ydata(), dtype=float) for ln in ax.get_lines()
+            if ln.get_linestyle() == "--"]
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("plot") / "smoke"
+    m = run_sweep_file(SMOKE, out=out, workers=1, progress=False)
+    assert m["failed"] == 0
+    return out
+
+
+def test_smoke_sweep_writes_carpet_and_constraints(smoke):
+    doc = json.loads((smoke / "sweep.json").read_text())
+    assert doc["plots"] == "written"
+    assert {"carpet.png", "constraints.png"} <= set(doc["files"])
+    for n in ("carpet.png", "constraints.png"):
+        _png_ok(smoke / n)
+    # Its passive differs between the models (linear against the rig): no single level.
+    table = read_sweep_table(smoke)
+    level, note = table.passive_level("body_acc")
+    assert level is None and "passive differs" in note
+
+
+def test_constraint_limits_are_dashed_at_the_allowed_maximum(smoke):
+    table = read_sweep_table(smoke)
+    # The summary's constraints block (the source the plot reads) holds SPEC's values.
+    np.testing.assert_allclose(table.column("susp_defl_max"), Y2_MAX_C1, rtol=1e-12)
+    np.testing.assert_allclose(table.column("tyre_defl_max"), Y3_MAX_C1, rtol=1e-12)
+    fig = constraints_figure(table)
+    y2_ax, y3_ax = fig.axes[:2]
+    for ax, lim in ((y2_ax, Y2_MAX_C1), (y3_ax, Y3_MAX_C1)):
+        dashed = _dashed(ax)
+        assert len(dashed) == 1, "one dashed line: the allowed maximum"
+        np.testing.assert_allclose(dashed[0], [lim, lim], rtol=1e-12)
+        dotted = [np.asarray(ln.get_ydata(), float) for ln in ax.get_lines()
+                  if ln.get_linestyle() == ":"]
+        np.testing.assert_allclose(dotted[0], [lim / 3, lim / 3], rtol=1e-12)  # 99.7 % rule
+
+
+def test_one_axis_curves_mark_the_passive_row(tmp_path):
+    out = _sweep(tmp_path, "ctl", f"base: {BUMP}\nset: {{model: linear, duration_s: 4.0}}\n"
+                 "axes: {controller.type: [passive, lqr_filter_aware]}\n")
+    _png_ok(out / "curves.png")
+    _png_ok(out / "constraints.png")
+    table = read_sweep_table(out)
+    rows = {r["controller"]: r for r in table.rows}
+    fig = curves_figure(table)
+    acc_ax = fig.axes[0]
+    dashed = _dashed(acc_ax)
+    assert len(dashed) == 1
+    np.testing.assert_allclose(dashed[0], rows["passive"]["rms.body_acc"], rtol=1e-12)
+    # The active curve is the active row alone (the passive is the line, not a point).
+    (active,) = [ln for ln in acc_ax.get_lines() if ln.get_linestyle() == "-"]
+    np.testing.assert_allclose(active.get_ydata(), [rows["lqr_filter_aware"]["rms.body_acc"]])
+
+
+def test_bandwidth_curve_and_exact_passive_level(tmp_path):
+    out = _sweep(tmp_path, "bw", f"base: {HIGHWAY}\nmethod: exact\n"
+                 "axes: {controller.cutoff_hz: [0.05, 0.5, 2.5]}\n")
+    _png_ok(out / "bandwidth.png")
+    assert not (out / "curves.png").exists()
+    table = read_sweep_table(out)
+    level, _ = table.passive_level("body_acc")
+    # Independent of the PC inversion: as f_c -> 0 the filter passes no link motion and
+    # the loop is the passive rig, so the 0.05 Hz point is within 0.01 % of passive
+    # (the exact bandwidth sweep's PC at 0.1 Hz is 8e-5 %).
+    assert table.column("body_acc")[0] == pytest.approx(level, rel=1e-4)
+    np.testing.assert_allclose(table.column("tyre_defl_max"), Y3_MAX_C1, rtol=1e-12)
+
+
+def test_carpet_without_a_passive_point_says_so(tmp_path):
+    out = _sweep(tmp_path, "carpet", f"base: {BUMP}\nset: {{model: linear, duration_s: 4.0}}\n"
+                 "axes: {controller.cutoff_hz: [0.5, 0.7], "
+                 "controller.weights.r1: [1.0e-7, 1.0e-6]}\n")
+    _png_ok(out / "carpet.png")
+    figs, note = sweep_figures(read_sweep_table(out))
+    assert note is None and set(figs) == {"carpet.png", "constraints.png"}
+    titles = [ax.get_title() for ax in figs["carpet.png"].axes if ax.get_title()]
+    assert titles and all("no passive point in this sweep" in t for t in titles)
+
+
+def test_three_axes_give_no_plot():
+    manifest = {"name": "t", "mode": "grid", "method": "run",
+                "axes": {"a": [1, 2], "b": [1, 2], "c": [1, 2]}}
+    figs, note = sweep_figures(table_from_text("point,status\n", manifest))
+    assert figs == {} and "3 axes" in note
+
+
+def test_no_plots_writes_none(tmp_path, capsys):
+    f = tmp_path / "bw.yaml"
+    f.write_text(f"base: {HIGHWAY}\nmethod: exact\naxes: {{controller.cutoff_hz: [0.5, 2.5]}}\n")
+    out = tmp_path / "out"
+    assert main(["sweep", str(f), "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.glob("*.png")) == ["bandwidth.png", "constraints.png"]
+    assert main(["sweep", str(f), "--out", str(out), "--no-plots"]) == 0
+    assert list(out.glob("*.png")) == []  # the earlier sweep's plots removed with its table
+    doc = json.loads((out / "sweep.json").read_text())
+    assert doc["plots"] == "not written: --no-plots"
+    assert not any(n.endswith(".png") for n in doc["files"])
+    # ... and `savgs-rig plot` draws them from the table afterwards.
+    assert main(["plot", str(out)]) == 0
+    assert sorted(p.name for p in out.glob("*.png")) == ["bandwidth.png", "constraints.png"]
+    capsys.readouterr()
+
+
+def test_compare_and_run_time_histories(tmp_path, capsys):
+    cmp_dir, run_dir = tmp_path / "cmp", tmp_path / "run"
+    common = ["--set", "model=linear", "--set", "duration_s=4.0"]
+    assert main(["compare", str(BUMP), "--out", str(cmp_dir), *common]) == 0
+    assert main(["run", str(BUMP), "--out", str(run_dir), *common]) == 0
+    for d in (cmp_dir, run_dir):
+        assert main(["plot", str(d)]) == 0
+        _png_ok(d / "history.png")
+    figs, _ = folder_figures(cmp_dir)
+    acc_ax = figs["history.png"].axes[0]
+    labels = [ln.get_label() for ln in acc_ax.get_lines()]
+    assert "passive: body acceleration" in labels and "active: body acceleration" in labels
+    # The plotted samples are the recording's: their rms is the summary's (to float32).
+    doc = json.loads((cmp_dir / "compare.json").read_text())
+    for run in ("passive", "active"):
+        (ln,) = [ln for ln in acc_ax.get_lines() if ln.get_label() == f"{run}: body acceleration"]
+        y = np.asarray(ln.get_ydata(), float)
+        assert math.sqrt(np.mean(y ** 2)) == pytest.approx(doc[run]["rms"]["body_acc"], rel=1e-5)
+    link_ax = figs["history.png"].axes[3]
+    assert any(ln.get_label() == "active: link angle" for ln in link_ax.get_lines())
+    capsys.readouterr()
+
+
+def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
+    assert main(["plot", str(tmp_path / "nowhere")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no such directory" in err
+    (tmp_path / "empty").mkdir()
+    assert main(["plot", str(tmp_path / "empty")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "nothing to plot" in err
+    norec = tmp_path / "norec"
+    assert main(["run", str(BUMP), "--out", str(norec), "--no-record", "--set", "model=linear",
+                 "--set", "duration_s=1.0"]) == 0
+    capsys.readouterr()
+    assert main(["plot", str(norec)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "names no recording.rrd" in err
