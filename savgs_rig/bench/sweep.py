@@ -35,6 +35,9 @@ def engine_benchmark(points: int = 64, duration_s: float = 8.0, runs: int = 8) -
       empty cache; the workers' start-up and imports included) against serially;
       ``pool2_speedup`` = serial_s / pool2_s (target >= 1.8 on two free cores);
     * ``cached_rerun_s``: the serial sweep again, every point from the cache.
+
+    The sweeps run with ``plots=False``: these are the engine's costs; the plots'
+    own cost is :func:`engine_exact_benchmark`'s ``engine_plots_s``.
     """
     import tempfile
     from pathlib import Path
@@ -66,14 +69,16 @@ def engine_benchmark(points: int = 64, duration_s: float = 8.0, runs: int = 8) -
                      f"axes: {{controller.cutoff_hz: {{lin: [0.5, 1.2, {points}]}}}}\n")
         rig_at_equilibrium.cache_clear()
         t0 = time.perf_counter()
-        m = run_sweep_file(f, out=Path(tmp) / "serial", workers=1, progress=False)
+        m = run_sweep_file(f, out=Path(tmp) / "serial", workers=1, progress=False,
+                           plots=False)
         serial_s = time.perf_counter() - t0
         after = run_times()
         t0 = time.perf_counter()
-        run_sweep_file(f, out=Path(tmp) / "serial", workers=1, progress=False)
+        run_sweep_file(f, out=Path(tmp) / "serial", workers=1, progress=False,
+                           plots=False)
         cached_s = time.perf_counter() - t0
         t0 = time.perf_counter()
-        run_sweep_file(f, out=Path(tmp) / "pool", workers=2, progress=False)
+        run_sweep_file(f, out=Path(tmp) / "pool", workers=2, progress=False, plots=False)
         pool_s = time.perf_counter() - t0
     run_s = float(np.mean(before + after))
     return {
@@ -91,7 +96,10 @@ def engine_benchmark(points: int = 64, duration_s: float = 8.0, runs: int = 8) -
 
 def engine_exact_benchmark(n: int = 50) -> dict:
     """A ``method: exact`` carpet of ``n`` x ``n`` weights through the engine (resolving
-    and validating each point, the batched statistics, the table), wall time [s]."""
+    and validating each point, the batched statistics, the table), wall time [s]
+    without its plots; ``engine_plots_s``: drawing that table's plots (carpet and
+    constraints, :func:`savgs_rig.studies.plot.command.sweep_plot_blobs`, matplotlib
+    imported first), which ``savgs-rig sweep`` adds unless ``--no-plots``."""
     import tempfile
     from pathlib import Path
 
@@ -105,9 +113,21 @@ def engine_exact_benchmark(n: int = 50) -> dict:
                      f"  controller.weights.r2: {{log: [1.0e-2, 1.0e14, {n}]}}\n"
                      f"  controller.weights.r3: {{log: [1.0e-2, 1.0e14, {n}]}}\n")
         t0 = time.perf_counter()
-        m = run_sweep_file(f, out=Path(tmp) / "o", progress=False)
+        m = run_sweep_file(f, out=Path(tmp) / "o", progress=False, plots=False)
         wall = time.perf_counter() - t0
-    return {f"engine_exact_carpet_{n}x{n}_s": wall, "engine_exact_carpet_failed": m["failed"]}
+        import json
+
+        import matplotlib.backends.backend_agg  # noqa: F401  (imported before the timing)
+
+        from savgs_rig.studies.plot.command import sweep_plot_blobs
+
+        text = (Path(tmp) / "o" / "results.csv").read_text()
+        manifest = json.loads((Path(tmp) / "o" / "sweep.json").read_text())
+        t0 = time.perf_counter()
+        sweep_plot_blobs(text, manifest)
+        plots_s = time.perf_counter() - t0
+    return {f"engine_exact_carpet_{n}x{n}_s": wall, "engine_exact_carpet_failed": m["failed"],
+            "engine_plots_s": plots_s}
 
 
 def run_benchmark(repeat: int = 3) -> dict:
