@@ -89,6 +89,8 @@ def history_figure(runs: dict[str, dict], title: str) -> Figure:
                     style["color"] = f"C{k}"
                     if key == "link_angle_cmd":
                         style.update(ls=":", lw=1.0)
+                elif k:
+                    style.update(ls=":", color="0.6")  # the panel's second passive signal
                 name = label if len(runs) == 1 else f"{run}: {label}"
                 ax.plot(t, v * scale, label=name, **style)
                 drawn = True
