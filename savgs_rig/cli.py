@@ -111,6 +111,11 @@ def build_parser() -> argparse.ArgumentParser:
     add_optimise_arguments(sub.add_parser(
         "optimise", help="search controller weights minimising rms body acceleration "
                          "under the verdict's constraints (scipy Nelder-Mead)"))
+
+    from savgs_rig.studies.plot.command import add_arguments as add_plot_arguments
+
+    add_plot_arguments(sub.add_parser(
+        "plot", help="PNG plots of a sweep's folder or of a run/compare folder"))
     return ap
 
 
@@ -365,11 +370,17 @@ def cmd_generate(args) -> int:
     return 0
 
 
+def cmd_plot(args) -> int:
+    from savgs_rig.studies.plot.command import command
+
+    return command(args)
+
+
 _COMMANDS = {"run": cmd_run, "compare": cmd_compare, "bound": cmd_bound,
              "breakdown": cmd_breakdown,
              "kinematics": cmd_kinematics, "inspect": cmd_inspect, "bench": cmd_bench,
              "generate": cmd_generate, "sweep": cmd_sweep,
-             "optimise": cmd_optimise}
+             "optimise": cmd_optimise, "plot": cmd_plot}
 
 
 def _seconds(v) -> str:
