@@ -175,13 +175,15 @@ def test_an_mg996r_run_on_the_rig_drives_the_link_through_the_servo():
     # The runner picks the physical servo for controller.actuator=mg996r on the rig:
     # the wishbone loop stays under its 1 um bar (checks.LOOP_BROKEN is the run's
     # failure level), the reported torque is the flank's (about the static holding
-    # torque, 0.031 N m on C1, within the stall torque) and the link moves.
+    # torque, 0.031 N m on C1, within the stall torque) and the link moves on the
+    # bump (it starts after 3 s: until the start transient was removed, a 1.5 s run
+    # passed on the link's fall through the play at t = 0 alone).
     from savgs_rig import runner
     from savgs_rig.paths import REPO_ROOT
     from savgs_rig.scenario import load_scenario
 
     scn, _, _ = load_scenario(REPO_ROOT / "scenarios" / "thesis-bump-c1.yaml",
-                              ["controller.actuator=mg996r", "duration_s=1.5"])
+                              ["controller.actuator=mg996r", "duration_s=4.0"])
     _, trace, _ = runner.execute(scn)
     dg = trace.rig_diagnostics
     assert dg.link_control == "physical servo"
@@ -234,3 +236,24 @@ def test_the_rigs_servo_reports_its_deadband_time_and_flanks(tmp_path):
     assert abs(off / 0.004 - round(off / 0.004)) < 1e-6
     assert link["backlash_reversals"] == 0 and link["time_in_play_s"] == 0.0
     assert "servo_calls" not in trace.diagnostics
+
+
+def test_the_held_link_starts_at_rest_as_the_locked_link_does():
+    """At t = 0 the rig's servo holds the link where the passive rig's lock held it:
+    the shipped realistic bump (scenarios/bump-c1.yaml) keeps its demand inside the
+    deadband, so before the bump (it starts after 3 s) nothing may move. Reference:
+    the passive rig at its equilibrium, whose body acceleration is 0 over the same
+    0.5 s. Before the trim and the flank preload (servo_command.py) the first frame
+    re-centred the gear on the command and the link fell through half the 1 deg play
+    (0.48 deg, rms body acceleration 0.058 m/s^2 over 0.5 s: 2.8 of the 3.4 points
+    this design lost to passive). Tolerances: the gear's creep, 0.001 deg in 0.1 s
+    measured, is far under 0.02 deg; 1e-3 m/s^2 is 2 % of the bump's rms."""
+    from savgs_rig import runner
+    from savgs_rig.paths import REPO_ROOT
+    from savgs_rig.scenario import load_scenario
+
+    scn, _, _ = load_scenario(REPO_ROOT / "scenarios" / "bump-c1.yaml", ["duration_s=0.5"])
+    _, trace, _ = runner.execute(scn)
+    nominal = CONFIGURATIONS["C1"].nominal_link
+    assert float(np.max(np.abs(trace.link_angle - nominal))) < math.radians(0.02)
+    assert float(np.sqrt(np.mean(trace.body_acc ** 2))) < 1e-3

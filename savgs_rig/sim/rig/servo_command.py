@@ -22,6 +22,9 @@ from savgs_rig.sim.rig import builder as mb
 from savgs_rig.sim.rig.feedback import Controller, Measurement
 from savgs_rig.sim.rig.layout import link_angle, link_qpos
 
+# place_gear's start past the flank, as a share of the half play (see there).
+FLANK_PRELOAD = 1e-4
+
 
 def place_gear(rig: mb.Rig, d: mujoco.MjData, holding_torque: float) -> None:
     """Put the gear on the flank that carries the static load (``d.qpos`` in place).
@@ -29,11 +32,14 @@ def place_gear(rig: mb.Rig, d: mujoco.MjData, holding_torque: float) -> None:
     ``holding_torque`` [N m, along +d] is what the servo must apply to hold the link
     (``Equilibrium.link_torque``): positive, the gear is ahead of the link by half the
     play (the link on its lower flank), as :class:`hardware.hobby_servo.
-    HobbyServoMG996R` starts; the target is latched there.
+    HobbyServoMG996R` starts; the target is latched there. The gear goes 1e-4 of the
+    half play past the flank so that the play's limit is active at t = 0 (placed
+    exactly on it, the first forward pass left the link free: body acceleration
+    -0.58 m/s^2 at t = 0 on bump-c1, where the locked link gives 0).
     """
     half = 0.5 * rig.link_servo.backlash
     link = float(d.qpos[rig.qadr["link_hinge"]])
-    gear = link + (half if holding_torque >= 0.0 else -half)
+    gear = link + (half if holding_torque >= 0.0 else -half) * (1.0 + FLANK_PRELOAD)
     d.qpos[rig.qadr["servo_gear"]] = gear
     d.qvel[rig.dof["servo_gear"]] = 0.0
     d.ctrl[rig.id(mujoco.mjtObj.mjOBJ_ACTUATOR, "link_servo")] = gear
@@ -94,6 +100,14 @@ class ServoCommand:
         lo, hi = m.jnt_range[rig.id(mujoco.mjtObj.mjOBJ_JOINT, "link_hinge")]
         board = ServoElectronics(mech.frame_period, mech.deadband,
                                  start=float(qpos[gear_q]))
+        # The servo's trim (an assumption: the horn is set on the loaded rig): the
+        # pulse for link angle q is q + trim, trim = the gear's lead over the link as
+        # :func:`place_gear` left it (+-half the play, the loaded flank), so that the
+        # link rests at its commanded angle under the static load. Without it the first
+        # latched frame re-centred the gear on the command and the link fell through
+        # half the play at t = 0 (0.48 deg on bump-c1: a start-up transient, 2.8 of the
+        # 3.4 points the held link lost to passive).
+        trim = float(qpos[gear_q] - qpos[link_q])
 
         def apply(t: float, sample: int) -> None:
             """Control at time ``t`` [s], recording the command at sample ``sample``."""
@@ -106,7 +120,7 @@ class ServoCommand:
             if target < lo or target > hi:
                 clipped[0] += 1
                 target = min(max(target, lo), hi)
-            latched, on = board.step(t, target, qpos[gear_q])
+            latched, on = board.step(t, target + trim, qpos[gear_q])
             ctrl[a] = latched
             # Motor off: no drive voltage (the back-EMF damping stays: the bridge
             # shorts the motor, an assumption).
