@@ -112,7 +112,10 @@ def test_output_lags_a_reversal_by_the_backlash(backlash_deg):
     settle(math.radians(40.0))
     from_above = settle(target)
     assert from_above - from_below == pytest.approx(b, rel=1e-6)
-    assert servo.motor_angle == pytest.approx(target, abs=1e-9)   # the loop closed on the gear
+    # The loop closed on the gear, at the command plus the trim (the gear's lead on the
+    # loaded flank, backlash/2: the horn set on the loaded rig).
+    assert servo.trim == pytest.approx(b / 2, rel=1e-12)
+    assert servo.motor_angle == pytest.approx(target + servo.trim, abs=1e-9)
     # Reversing again (up), the gear moves up to a backlash before the link follows.
     assert settle(target + 0.9 * b) == pytest.approx(from_above, abs=1e-12)
     assert settle(target + 1.5 * b) > from_above
@@ -316,10 +319,11 @@ def test_friction_stops_a_coasting_output_at_the_closed_form_time():
 def test_flank_and_deadband_time_are_reported():
     s = HobbyServoMG996R(backlash=math.radians(1.0))
     assert s.flank == -1
-    # Commanded at the gear's angle (where the loop closes): the motor stays off.
-    s.step(s.motor_angle, 0.0, -0.03, DT)
+    # Commanded at the gear's angle (where the loop closes; the command is a link angle,
+    # the gear goes to it plus the trim): the motor stays off.
+    s.step(s.motor_angle - s.trim, 0.0, -0.03, DT)
     assert s.flank == 1
-    s.step(s.motor_angle, 0.0, 0.03, DT)
+    s.step(s.motor_angle - s.trim, 0.0, 0.03, DT)
     assert s.flank == -1
     assert s.deadband_time == pytest.approx(DT, rel=1e-9)   # the motor never ran
     assert HobbyServoMG996R(backlash=0.0).flank == 0
@@ -449,18 +453,18 @@ def test_the_gear_stops_at_the_end_stop_with_the_link_off_it():
 def test_flank_in_the_play_with_no_load():
     # No load: the link stays where it is until a flank takes it along (the play
     # operator); the flank reported follows it. No deadband, friction or inertia, so
-    # the gear goes where it is told.
+    # the gear goes where it is told (a command q puts the gear at q + trim).
     b = math.radians(1.0)
     s = HobbyServoMG996R(backlash=b, deadband=0.0, gear_friction=0.0, reflected_inertia=0.0,
                          frame_period=1e-3, start=0.0)
     for _ in range(50):
-        s.step(s.motor_angle, 0.0, 0.0, DT)
+        s.step(s.motor_angle - s.trim, 0.0, 0.0, DT)
     assert s.flank == -1 and s.angle == pytest.approx(s.motor_angle - 0.5 * b)
     for _ in range(100):                                 # gear down by 0.3 b: in the play
-        s.step(0.2 * b, 0.0, 0.0, DT)
+        s.step(0.2 * b - s.trim, 0.0, 0.0, DT)
     assert s.flank == 0 and s.angle == pytest.approx(0.0, abs=1e-12)
     for _ in range(100):                                 # gear down by 2 b: upper flank
-        s.step(-2.0 * b, 0.0, 0.0, DT)
+        s.step(-2.0 * b - s.trim, 0.0, 0.0, DT)
     assert s.flank == 1 and s.angle == pytest.approx(s.motor_angle + 0.5 * b)
 
 

@@ -9,10 +9,9 @@ actuator the run has (``control.qp_model``; parameters read from the actuator ob
 * ``mg996r`` (:class:`~savgs_rig.hardware.hobby_servo.HobbyServoMG996R`): the small-signal
   servo model (its frame, loop gain, no-load speed and stall torque). The MPC is called
   once per frame, on the frame boundary (the servo latches a pulse only there): its first
-  decision, a position of the link, becomes the servo's target plus the gear's present
-  offset from the link (``motor_angle - angle``: the backlash flank the load holds the
-  link on; the loop closes on the gear), so that the link, not the gear, goes where
-  the plan says.
+  decision, a position of the link, becomes the servo's pulse; the servo's trim (the
+  gear's lead over the link on the flank the static load holds: ``hobby_servo``,
+  ``sim/rig/servo_command.py``) makes the link, not the gear, go where the plan says.
 * ``servo`` (the reduced MG996R, speed-commanded): a speed-bounded link with the
   torque-speed line and the stall torque; ``ideal``: a link bounded only by the MG996R's
   no-load speed (SPEC 9's bound). Called every QP step; the first decision, a link
@@ -174,9 +173,9 @@ class MpcLink:
         m = self.model
         if self.servo:
             v = m.Dv * (self._held - self.equivalent(angle))   # the loop's mean speed
-            # the gear's offset from the link (the backlash flank the load holds it on)
-            play = self.actuator.motor_angle - angle if self._motor else 0.0
-            return self.link_angle(self._held) + play, 0.0, m.gamma0 * v
+            # A link angle: the servo's trim takes the gear to the flank the load holds
+            # (hardware/hobby_servo.py, sim/rig/servo_command.py).
+            return self.link_angle(self._held), 0.0, m.gamma0 * v
         v = self._held
         link = v * m.gamma0 / self._gamma(angle)
         vmax = self.act.max_speed

@@ -228,7 +228,13 @@ class HobbyServoMG996R:
         self.angle = self.start if angle is None else float(angle)
         self.motor_angle = self.angle + 0.5 * self.backlash   # gear side, measured [rad]
         self.motor_speed = 0.0          # gear speed at the output [rad/s]
-        self.target = self.angle        # latched command [rad]
+        # The servo's trim, an assumption: the horn is set on the loaded rig, so that the
+        # pulse for link angle q drives the gear to q + trim, trim = the gear's lead over
+        # the link on the flank the static load holds (+backlash/2; the rig's physical
+        # servo takes the same trim: sim/rig/servo_command.py). Without it the first
+        # pulse re-centres the gear by half the play and the link falls through it.
+        self.trim = 0.5 * self.backlash
+        self.target = self.angle        # latched command: a link angle [rad]
         self.speed = 0.0
         self.speed_limited = False
         self.at_stop = False
@@ -272,7 +278,7 @@ class HobbyServoMG996R:
         half_band = 0.5 * self.deadband
         gain = self.loop_gain / self._w_m
         tau_m, slope, fric = self._tau_m, self._slope, self.gear_friction
-        target, th, w = self.target, self.motor_angle, self.motor_speed
+        target, th, w = self.target + self.trim, self.motor_angle, self.motor_speed
         rng = self.angle_range
         limited = stop = False
         off_time = 0.0
