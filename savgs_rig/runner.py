@@ -186,6 +186,12 @@ def road_for(scn: Scenario):
         return roads.Iso8608Road(road_class=r.road_class, speed=r.speed_m_s,
                                  duration=scn.duration_s, length_scale=r.length_scale,
                                  seed=scn.seed)
+    if r.type == "profile":
+        p = r.profile
+        distance = p.over == "distance"
+        return roads.ProfileRoad(abscissa=p.abscissa, heights=p.heights, over=p.over,
+                                 speed=r.speed_m_s if distance else None,
+                                 length_scale=r.length_scale if distance else 1.0)
     return roads.SineRoad(amplitude=r.amplitude_m, frequency=r.frequency_hz)
 
 
@@ -305,6 +311,16 @@ def road_block(scn: Scenario, road) -> dict:
         d["band_cycles_per_m"] = list(road.band)
         d["components"] = road.n_components
         d["length_m"] = road.length
+    if isinstance(road, roads.ProfileRoad):
+        # the file by its name and content, and how it was applied
+        p = scn.road.profile
+        d["file"] = p.name
+        d["sha256"] = p.sha256
+        d["samples"] = p.samples
+        d["over"] = p.over
+        d["interpolation"] = "linear"
+        d["start_offset_m"] = road.start_offset_m
+        d["span_s"] = road.span_s
     if isinstance(road, roads.CamBump):
         d["applied_peak_m"] = (road.bump_height if road.peak_time <= scn.duration_s
                                else float(np.max(road.height(grid))))

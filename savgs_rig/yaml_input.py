@@ -105,13 +105,15 @@ def _kind_error(mode: int, kind: str) -> str | None:
     return None if stat.S_ISREG(mode) else "is not a regular file"
 
 
-def read_text(path: str | Path, *, error: type[InputError], kind: str) -> str:
+def read_text(path: str | Path, *, error: type[InputError], kind: str,
+              max_bytes: int = MAX_FILE_BYTES) -> str:
     """Read an input file as text; ``error`` (naming the file) for anything refused.
 
     ``kind`` names the file in messages ("scenario file", "vehicle file"). Refused: a
     missing file, anything but a regular file (directory, FIFO, device, socket: named
-    as such and never opened), a file larger than :data:`MAX_FILE_BYTES` (its size
-    checked before reading), binary or non-UTF-8 content.
+    as such and never opened), a file larger than ``max_bytes`` (default
+    :data:`MAX_FILE_BYTES`; its size checked before reading), binary or non-UTF-8
+    content.
     """
     src = source_name(path)
     try:
@@ -126,8 +128,8 @@ def read_text(path: str | Path, *, error: type[InputError], kind: str) -> str:
     what = _kind_error(st.st_mode, kind)
     if what:
         raise error(f"{src}: {what}")
-    if st.st_size > MAX_FILE_BYTES:
-        raise error(f"{src}: {st.st_size} bytes, more than the {MAX_FILE_BYTES} a {kind} "
+    if st.st_size > max_bytes:
+        raise error(f"{src}: {st.st_size} bytes, more than the {max_bytes} a {kind} "
                     f"may have")
     # O_NONBLOCK: should the path be swapped for a FIFO after the stat, opening it
     # does not block; fstat then refuses it.
@@ -140,9 +142,9 @@ def read_text(path: str | Path, *, error: type[InputError], kind: str) -> str:
         what = _kind_error(os.fstat(fd).st_mode, kind)
         if what:
             raise error(f"{src}: {what}")
-        raw = f.read(MAX_FILE_BYTES + 1)
-    if len(raw) > MAX_FILE_BYTES:
-        raise error(f"{src}: more than the {MAX_FILE_BYTES} bytes a {kind} may have")
+        raw = f.read(max_bytes + 1)
+    if len(raw) > max_bytes:
+        raise error(f"{src}: more than the {max_bytes} bytes a {kind} may have")
     if b"\x00" in raw:
         raise error(f"{src}: not a text file (binary content)")
     try:

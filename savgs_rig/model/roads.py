@@ -3,7 +3,8 @@
 Sources: cam bump, thesis eq. 3.69-3.71, or the exact profile of the rig's cam;
 highway white noise, eq. 3.64-3.66 with the intensity convention of SPEC section 5;
 ISO 8608 random roads of a class (SPEC section 8), at full or reduced length scale;
-a sine for frequency checks.
+a sine for frequency checks; a measured height profile over distance or time
+(:class:`ProfileRoad`, from a CSV file read at the scenario boundary).
 """
 
 from __future__ import annotations
@@ -401,4 +402,116 @@ class Iso8608Road:
         return self._sum(t, derivative=True)
 
 
-Road = CamBump | WhiteNoiseHighway | SineRoad | Iso8608Road
+#: What a profile's samples are over: distance [m] (driven at a speed) or time [s].
+PROFILE_ABSCISSAE = ("distance", "time")
+
+
+@dataclass(frozen=True, eq=False)
+class ProfileRoad:
+    """A measured road height profile, linearly interpolated between its samples.
+
+    Over distance (``over="distance"``), the samples z_i [m] at x_i [m] are a road at
+    full scale, driven at ``speed`` [m/s] over the road scaled by ``length_scale`` =
+    lambda (as :class:`Iso8608Road`: heights and lengths times lambda, ``speed`` the
+    scaled road's own speed): z_r(t) = lambda (z(x_0 + speed t / lambda) - z(x_0)),
+    z the piecewise-linear interpolant of the samples (``numpy.interp``, exact at
+    them). Over time (``over="time"``) the samples are z_i at t_i [s]:
+    z_r(t) = z(t_0 + t) - z(t_0) (no speed, no scale). The height is offset by the
+    first sample's, so that every road starts at rest height 0 (the models start at
+    their equilibrium on z_r = 0; :attr:`start_offset_m` says by how much).
+
+    The road velocity is the interpolant's slope: constant over each segment, so the
+    mean road velocity over any step, (z_r(t + dt) - z_r(t)) / dt (what the models
+    apply on their step grid), is the integral of :meth:`velocity` over the step:
+    height and velocity are one road. Outside the samples the road is not defined:
+    the scenario boundary refuses a profile shorter than the run (and its preview),
+    and :meth:`height` and :meth:`velocity` raise beyond it.
+
+    Attributes
+    ----------
+    abscissa : ndarray  x_i [m] or t_i [s], strictly increasing, at least 2.
+    heights : ndarray  z_i [m] at full scale.
+    over : str  ``"distance"`` or ``"time"``.
+    speed : float or None  Speed over the scaled road [m/s] (distance only).
+    length_scale : float  lambda [-] (distance only; 1 over time).
+    """
+
+    abscissa: np.ndarray
+    heights: np.ndarray
+    over: str = "distance"
+    speed: float | None = None
+    length_scale: float = 1.0
+
+    def __post_init__(self):
+        x = np.asarray(self.abscissa, dtype=float)
+        z = np.asarray(self.heights, dtype=float)
+        if self.over not in PROFILE_ABSCISSAE:
+            raise ValueError(f"unknown profile abscissa {self.over!r}; valid: "
+                             f"{', '.join(PROFILE_ABSCISSAE)}")
+        if x.ndim != 1 or x.shape != z.shape or x.size < 2:
+            raise ValueError("a profile needs two 1-D arrays of the same length, >= 2")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+            raise ValueError("a profile's samples must be finite")
+        if not np.all(np.diff(x) > 0):
+            raise ValueError("a profile's abscissa must increase strictly")
+        if self.over == "distance":
+            if self.speed is None or not self.speed > 0:
+                raise ValueError("a profile over distance needs a speed > 0")
+            if not 0 < self.length_scale <= 1:
+                raise ValueError("length_scale must be in (0, 1]")
+        elif self.speed is not None or self.length_scale != 1.0:
+            raise ValueError("a profile over time takes no speed and no length scale")
+        x.flags.writeable = False
+        z.flags.writeable = False
+        object.__setattr__(self, "abscissa", x)
+        object.__setattr__(self, "heights", z)
+
+    @property
+    def samples(self) -> int:
+        """The number of samples [-]."""
+        return int(self.abscissa.size)
+
+    @property
+    def rate(self) -> float:
+        """d(abscissa)/dt: speed / lambda [m/s of the file's road] or 1 (time) [-]."""
+        return self.speed / self.length_scale if self.over == "distance" else 1.0
+
+    @property
+    def scale(self) -> float:
+        """The height factor lambda (1 over time) [-]."""
+        return self.length_scale if self.over == "distance" else 1.0
+
+    @property
+    def span_s(self) -> float:
+        """The time the profile lasts when driven [s]."""
+        return float(self.abscissa[-1] - self.abscissa[0]) / self.rate
+
+    @property
+    def start_offset_m(self) -> float:
+        """The first sample's height, taken off the road (full scale) [m]."""
+        return float(self.heights[0])
+
+    def _position(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        span = self.span_s
+        if np.any(t < -1e-9 * span) or np.any(t > span * (1 + 1e-9)):
+            raise ValueError(f"road profile asked outside its {span:g} s "
+                             f"(t in [{float(np.min(t)):g}, {float(np.max(t)):g}] s)")
+        return self.abscissa[0] + self.rate * t
+
+    def height(self, t):
+        """Road height z_r(t) [m] (linear between the samples)."""
+        s = self._position(t)
+        return self.scale * (np.interp(s, self.abscissa, self.heights) - self.heights[0])
+
+    def velocity(self, t):
+        """Road velocity dz_r/dt [m/s]: the slope of the segment t lies in (at a sample,
+        the segment that starts there; at the last sample, the last segment)."""
+        s = self._position(t)
+        x = self.abscissa
+        k = np.clip(np.searchsorted(x, s, side="right") - 1, 0, x.size - 2)
+        slope = np.diff(self.heights) / np.diff(x)
+        return self.scale * self.rate * slope[k]
+
+
+Road = CamBump | WhiteNoiseHighway | SineRoad | Iso8608Road | ProfileRoad

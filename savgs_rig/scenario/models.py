@@ -151,7 +151,61 @@ class Iso8608Road(_Strict):
     exciter: Literal["post"] = "post"
 
 
-RoadSpec = Annotated[BumpRoad | HighwayRoad | SineRoad | Iso8608Road,
+class ProfileRoad(_Strict):
+    """A measured road profile from a CSV file (``scenario.road_file``,
+    ``model.roads.ProfileRoad``): linear between its samples.
+
+    ``file``: the CSV's path (relative to the scenario file, as ``configuration``'s
+    vehicle file; one set with ``--set`` relative to the working directory), header
+    ``x_m,z_m`` (height over distance) or ``t_s,z_m`` (height over time).
+    ``speed_m_s``: the speed over the (scaled) road, required over distance and
+    refused over time; ``length_scale``: lambda (heights and lengths times lambda,
+    as the ISO 8608 road; distance only). The post exciter (the cam makes only the
+    bump). The file is read and checked when the scenario is validated
+    (:meth:`Scenario._checks`); the profile must last the run (and an MPC's preview).
+    """
+
+    type: Literal["profile"]
+    file: str = Field(min_length=1)
+    speed_m_s: float | None = Field(None, gt=0)
+    length_scale: float = Field(1.0, gt=0, le=1.0)
+    exciter: Literal["post"] = "post"
+    _profile: object = PrivateAttr(None)
+
+    @property
+    def profile(self):
+        """The file as read (``scenario.road_file.RoadProfileFile``), read again for a
+        copy made without validation."""
+        from savgs_rig.scenario.road_file import read_road_profile
+
+        loaded = self._profile
+        if loaded is None or loaded.path != self.file:
+            loaded = read_road_profile(self.file)
+            self._profile = loaded
+        return loaded
+
+    def _load(self) -> None:
+        """Read the file and check the fields against what it is over."""
+        from savgs_rig.errors import ScenarioError
+        from savgs_rig.scenario.road_file import read_road_profile
+
+        try:
+            self._profile = read_road_profile(self.file)
+        except ScenarioError as exc:
+            raise ValueError(f"road.file: {exc}") from None
+        over = self._profile.over
+        if over == "distance" and self.speed_m_s is None:
+            raise ValueError("road.speed_m_s: required for a profile over distance "
+                             "(header x_m,z_m)")
+        if over == "time":
+            for fld in ("speed_m_s", "length_scale"):
+                if fld in self.model_fields_set:
+                    raise ValueError(
+                        f"road.{fld}: a profile over time (header t_s,z_m) is played as "
+                        f"recorded; remove it (it would be recorded but not applied)")
+
+
+RoadSpec = Annotated[BumpRoad | HighwayRoad | SineRoad | Iso8608Road | ProfileRoad,
                      Field(discriminator="type")]
 
 
@@ -447,6 +501,8 @@ class Scenario(_Strict):
 
     @model_validator(mode="after")
     def _checks(self):
+        if self.road.type == "profile":
+            self.road._load()
         cfg = self.base_configuration if self.configuration in SHIPPED \
             else self._load_vehicle_file()
         check_scenario(self, math.degrees(cfg.nominal_link))

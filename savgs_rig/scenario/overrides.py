@@ -18,7 +18,14 @@ from pydantic import BaseModel, ValidationError
 
 from savgs_rig.errors import ScenarioError
 from savgs_rig.scenario.messages import _format_error, _part, validate_scenario
-from savgs_rig.scenario.models import BumpRoad, HighwayRoad, Iso8608Road, Scenario, SineRoad
+from savgs_rig.scenario.models import (
+    BumpRoad,
+    HighwayRoad,
+    Iso8608Road,
+    ProfileRoad,
+    Scenario,
+    SineRoad,
+)
 from savgs_rig.scenario.reading import (
     LOAD_ERRORS,
     load_yaml,
@@ -90,7 +97,7 @@ def _sub_model(model, name):
     if isinstance(model, tuple):
         return None
     if model is Scenario and name == "road":
-        return (BumpRoad, HighwayRoad, SineRoad, Iso8608Road)
+        return (BumpRoad, HighwayRoad, SineRoad, Iso8608Road, ProfileRoad)
     ann = model.model_fields[name].annotation
     if isinstance(ann, type) and issubclass(ann, BaseModel):
         return ann
@@ -105,7 +112,8 @@ def read_base(path: str | Path) -> tuple[str, dict]:
     data = parse_yaml(text, source)
     if not isinstance(data, dict):
         validate_scenario(data, source)  # raises with the right message
-    return text, _vehicle_relative_to(data, Path(path).parent)
+    return text, _road_file_relative_to(_vehicle_relative_to(data, Path(path).parent),
+                                        Path(path).parent)
 
 
 def load_scenario(path: str | Path, overrides: list[str] | None = None, *,
@@ -141,6 +149,17 @@ def _vehicle_relative_to(data: dict, folder: Path) -> dict:
     value = data.get("configuration")
     if isinstance(value, str) and is_vehicle_path(value) and not Path(value).is_absolute():
         data = {**data, "configuration": str(folder / value)}
+    return data
+
+
+def _road_file_relative_to(data: dict, folder: Path) -> dict:
+    """``data`` with a relative ``road.file`` (a profile road's CSV) joined to
+    ``folder``, as :func:`_vehicle_relative_to` does for a vehicle file."""
+    road = data.get("road")
+    if isinstance(road, dict) and road.get("type") == "profile":
+        value = road.get("file")
+        if isinstance(value, str) and value and not Path(value).is_absolute():
+            data = {**data, "road": {**road, "file": str(folder / value)}}
     return data
 
 

@@ -28,7 +28,7 @@ from savgs_rig.yaml_input import (  # noqa: F401 - the scenario's limits, re-exp
 from savgs_rig.yaml_input import parse_yaml as _parse_yaml
 
 MODELS = ("linear", "multibody")
-ROAD_TYPES = ("bump", "highway", "sine", "iso8608")
+ROAD_TYPES = ("bump", "highway", "sine", "iso8608", "profile")
 CONTROLLER_TYPES = ("passive", "lqr", "lqr_filter_aware")
 ACTUATORS = ("ideal", "servo_ideal", "dc_thesis", "dc_datasheet", "mg996r")
 DEFAULT_CONTROL_DT_S = 1e-3  # 1 kHz unless the scenario says otherwise

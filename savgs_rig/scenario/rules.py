@@ -108,6 +108,8 @@ def _check_timing(scn: Any) -> None:
                 f"road.speed_m_s: a {r.speed_m_s * dur:.4g} m road is too short for the "
                 f"ISO 8608 band at length scale {r.length_scale:g} (no spatial frequency "
                 f"of the band fits; lengthen the run or raise the speed)")
+    if scn.road.type == "profile":
+        _check_profile_length(scn)
     cdt = c.control_dt_s
     if cdt is not None:
         ok, ratio = _whole_multiple(cdt, dt)
@@ -119,6 +121,31 @@ def _check_timing(scn: Any) -> None:
             "controller.control_dt_s (default: the step multiple nearest 1 ms)"
         raise ValueError(f"{what}: the control period {scn.control_dt:g} s is longer "
                          f"than duration_s {dur:g}: the controller would never act")
+
+
+def _check_profile_length(scn: Any) -> None:
+    """A profile road must last the run and, for ``mpc_preview``, its preview."""
+    r, p = scn.road, scn.road.profile
+    c = scn.controller
+    preview = c.preview_s if c.type == "mpc_preview" and c.preview_s is not None else 0.0
+    need = scn.duration_s + preview
+    what = f"duration_s {scn.duration_s:g} s" + (f" + preview_s {preview:g} s" if preview
+                                                 else "")
+    if p.over == "distance":
+        span = float(p.abscissa[-1] - p.abscissa[0])
+        driven = need * r.speed_m_s / r.length_scale
+        if driven > span * (1 + 1e-9):
+            raise ValueError(
+                f"road.file: {p.name} spans {span:g} m of road; {what} at "
+                f"speed_m_s {r.speed_m_s:g} over length_scale {r.length_scale:g} drives "
+                f"{driven:g} m of it (shorten the run, lower the speed or give a longer "
+                f"profile; it is not padded)")
+    else:
+        span = float(p.abscissa[-1] - p.abscissa[0])
+        if need > span * (1 + 1e-9):
+            raise ValueError(f"road.file: {p.name} spans {span:g} s, shorter than {what} "
+                             f"(shorten the run or give a longer profile; it is not "
+                             f"padded)")
 
 
 def _check_controller(scn: Any, nominal_link_deg: float) -> None:
