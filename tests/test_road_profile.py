@@ -15,7 +15,7 @@ from savgs_rig.scenario.road_file import MAX_PROFILE_BYTES
 
 
 def _csv(path, header, xs, zs, comment="# test profile\n"):
-    rows = "".join(f"{float(x)!r},{float(z)!r}\n" for x, z in zip(xs, zs))
+    rows = "".join(f"{float(x)!r},{float(z)!r}\n" for x, z in zip(xs, zs, strict=True))
     path.write_text(f"{comment}{header}\n{rows}")
     return path
 

@@ -58,6 +58,10 @@ Added within schema 2 (standard measures, issue 11; keys added, none renamed):
   ``liftoff_share``.
 - ``road`` of an ``iso8608`` road: ``class``, ``speed_m_s``, ``length_scale`` as asked,
   and ``gd_n0_m3``, ``band_cycles_per_m``, ``components``, ``length_m`` as applied.
+- ``road`` of a ``profile`` road (a CSV file): ``file`` (the file's name), ``sha256``
+  (of its bytes), ``samples``, ``over`` (distance or time), ``interpolation``
+  (linear), ``start_offset_m`` (the first sample's height, taken off), ``span_s``
+  (the time the profile lasts when driven) and ``applied_peak_m``.
 - compare.json's ``improvement_pct``: ``body_acc_wk``, ``dynamic_tyre_load``, ``vdv``,
   ``mtvv`` (None where a summary lacks them); the printed table's rows ``acc_wk``,
   ``vdv``, ``mtvv``, ``tyre_load``.
