@@ -181,3 +181,20 @@ def test_fields_against_the_files_abscissa(tmp_path):
     with pytest.raises(ScenarioError, match="road.length_scale"):
         _scenario({"type": "profile", "file": str(p), "speed_m_s": 1.0,
                    "length_scale": 2.0})
+
+
+def test_a_sweeps_cache_key_follows_the_profiles_content(tmp_path):
+    """The sweep cache keys a point by its road file's bytes, not only its path: an
+    edited profile recomputes (studies/sweep/cache.point_key)."""
+    from savgs_rig.scenario import load_scenario
+    from savgs_rig.studies.sweep.cache import point_key
+
+    csv = tmp_path / "r.csv"
+    scn_file = tmp_path / "s.yaml"
+    scn_file.write_text("name: p\nconfiguration: C1\nmodel: linear\nduration_s: 0.5\n"
+                        "timestep_s: 0.001\nroad: {type: profile, file: r.csv}\n")
+    csv.write_text("t_s,z_m\n0,0\n1,0.001\n")
+    a = point_key(load_scenario(str(scn_file), [])[0], "code")
+    csv.write_text("t_s,z_m\n0,0\n1,0.002\n")
+    b = point_key(load_scenario(str(scn_file), [])[0], "code")
+    assert a != b

@@ -46,8 +46,13 @@ def code_hash(root: str | None = None) -> str:
 def point_key(scenario, code: str) -> str:
     """The cache key of a resolved scenario under code hash ``code``."""
     vf = scenario.vehicle_file
+    road = scenario.road
+    # A file the scenario names enters by its content, not only its path: an edited
+    # vehicle file or road profile recomputes its points.
     doc = {"scenario": scenario.model_dump(mode="json"),
-           "vehicle_sha256": vf.sha256 if vf is not None else None, "code": code}
+           "vehicle_sha256": vf.sha256 if vf is not None else None,
+           "road_sha256": road.profile.sha256 if road.type == "profile" else None,
+           "code": code}
     return hashlib.sha256(json.dumps(doc, sort_keys=True, allow_nan=False).encode()).hexdigest()
 
 
