@@ -262,7 +262,10 @@ def rig_friction(scn: Scenario):
     if kind == "none" and rail == 0.0:
         return None
     strut = strut_friction_from_test() if kind == "table_2_2" else None
-    return RigFriction(strut_coulomb_n=strut.coulomb_n if strut else 0.0,
+    coulomb = strut.coulomb_n if strut else 0.0
+    if strut and scn.friction.strut_coulomb_N is not None:
+        coulomb = scn.friction.strut_coulomb_N
+    return RigFriction(strut_coulomb_n=coulomb,
                        strut_viscous_ns_per_m=strut.viscous_ns_per_m if strut else None,
                        rail_coulomb_n=rail,
                        stick=scn.controller.actuator == "mg996r")

@@ -436,7 +436,18 @@ class FrictionSpec(_Strict):
     """
 
     strut: Literal["none", "table_2_2"] | None = None
+    # The strut's Coulomb level [N] in place of the fit's 0.425 N (``table_2_2`` only):
+    # the fit's intercept is 0.425 +- 0.099 N (one standard error, one degree of
+    # freedom), so a study of the verdict against it needs the level as a field.
+    strut_coulomb_N: float | None = Field(None, ge=0, le=10.0)
     rail_coulomb_N: float | None = Field(None, ge=0, le=10.0)
+
+    @model_validator(mode="after")
+    def _coulomb_needs_the_fit(self):
+        if self.strut_coulomb_N is not None and self.strut == "none":
+            raise ValueError("friction.strut_coulomb_N: not used with friction.strut=none "
+                             "(it sets the Coulomb level of the table_2_2 fit); remove it")
+        return self
 
     def applied(self, model: str, actuator: str) -> tuple[str, float]:
         """(strut, rail Coulomb force [N]) a run of ``model`` with ``actuator`` applies."""
@@ -451,7 +462,7 @@ class FrictionSpec(_Strict):
     @property
     def explicit(self) -> bool:
         """Friction set in the file (not none): the linear model refuses it."""
-        return (self.strut not in (None, "none")
+        return (self.strut not in (None, "none") or self.strut_coulomb_N is not None
                 or self.rail_coulomb_N not in (None, 0.0))
 
 
