@@ -16,6 +16,16 @@ The decision variable mu and the link's own dynamics, per step dt:
   v = (1 - e^(-K dt)) / dt (mu - delta), so delta_k+1 = e^(-K dt) delta + (1 - e^(-K dt)) mu.
   Deadband, backlash and the clip at the torque-speed line are left out; the line
   becomes a linear constraint instead (:meth:`PredictionModel.speed_rows`).
+  The first-order, inertia-free and load-free limit of the servo model.
+* ``servo_torque`` (the same servo with what is linear in it: the torque-driven loop of
+  :mod:`savgs_rig.hardware.hobby_servo` without deadband, backlash, gear friction and
+  duty clip): a sixth state, the gear speed w [rad/s]; per sub-step h (the servo
+  model's own, ``hobby_servo.substeps``) the duty is held and
+  J dw/dt = (T_s K / w0)(mu - delta) - (T_s / w0) w - dT is integrated exactly, dT the
+  link torque's change from the static T0 (the load droop). The torque dT = Ct xi + Dt mu
+  depends on the step's mean link speed through u = Gamma0 v, which the load slows:
+  solved in closed form. mu is the command *less the static droop*
+  T0 / (T_s K / w0) (:attr:`PredictionModel.mu_offset`): a run sends mu + mu_offset.
 
 In both, v = Cv xi + Dv mu; outputs y = Cy xi + Dy mu = [d2z_s, x1, x2]; the link
 torque T = F* Gamma (``hardware.link_load.LinearModelTorque``) linearised about the
@@ -33,7 +43,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from savgs_rig.hardware.hobby_servo import MG996R_FRAME_PERIOD, MG996R_LOOP_GAIN
+from savgs_rig.hardware.hobby_servo import (
+    MG996R_FRAME_PERIOD,
+    MG996R_LOOP_GAIN,
+    MG996R_REFLECTED_INERTIA,
+    substeps,
+)
 from savgs_rig.hardware.servo import MG996R_4V8
 from savgs_rig.model import plant
 from savgs_rig.model.lti import zoh
@@ -44,6 +59,9 @@ from savgs_rig.vehicle.configuration import G_ACC, Configuration
 #: (assumption: the C1/C2 bump's passive peaks, rounded to a decade: 1 mm strut,
 #: 0.1 mm tyre, 10 mm/s speeds, 0.1 rad link).
 STATE_SCALE = np.array([1e-3, 1e-4, 1e-2, 1e-2, 0.1])
+#: Typical gear speed [rad/s] (``servo_torque``'s sixth state; assumption: the
+#: bound's 0.84 rad/s link speed peak rounded to a decade).
+GEAR_SPEED_SCALE = 1.0
 
 
 @dataclass(frozen=True)
@@ -52,8 +70,9 @@ class LinkActuatorModel:
 
     Attributes
     ----------
-    kind : {"ideal", "servo"}
-        Speed-commanded link, or the hobby servo's position loop with framed commands.
+    kind : {"ideal", "servo", "servo_torque"}
+        Speed-commanded link, or the hobby servo's position loop with framed commands
+        (first-order, or torque-driven with inertia and load droop).
     max_speed : float
         No-load speed [rad/s] (SPEC section 10: MG996R 4.8 V 6.16 rad/s).
     stall_torque : float or None
@@ -63,6 +82,8 @@ class LinkActuatorModel:
         Servo position-loop gain [1/s] (``servo`` only).
     frame_period : float or None
         Time a position command is held [s] (``servo`` only).
+    reflected_inertia : float or None
+        Rotor inertia at the output [kg m^2] (``servo_torque`` only).
     name : str
     """
 
@@ -71,6 +92,7 @@ class LinkActuatorModel:
     stall_torque: float | None = None
     loop_gain: float | None = None
     frame_period: float | None = None
+    reflected_inertia: float | None = None
     name: str = ""
 
 
@@ -81,8 +103,24 @@ def ideal_link(max_speed: float = MG996R_4V8["no_load_speed"]) -> LinkActuatorMo
 
 
 def hobby_servo_link(supply: dict = MG996R_4V8, loop_gain: float = MG996R_LOOP_GAIN,
-                     frame_period: float = MG996R_FRAME_PERIOD) -> LinkActuatorModel:
-    """The MG996R hobby servo's small-signal model: frames, P loop, torque-speed line."""
+                     frame_period: float = MG996R_FRAME_PERIOD,
+                     reflected_inertia: float | None = MG996R_REFLECTED_INERTIA
+                     ) -> LinkActuatorModel:
+    """The MG996R hobby servo's small-signal model: frames, P loop, torque-speed line.
+
+    ``reflected_inertia`` [kg m^2] (default the servo model's 9e-4): the torque-driven
+    loop with inertia and load droop (``servo_torque``; 0 keeps the droop without
+    inertia); None: the first-order, inertia- and load-free loop (``servo``).
+    """
+    if reflected_inertia is not None:
+        return LinkActuatorModel(
+            kind="servo_torque", max_speed=float(supply["no_load_speed"]),
+            stall_torque=float(supply["stall_torque"]), loop_gain=float(loop_gain),
+            frame_period=float(frame_period), reflected_inertia=float(reflected_inertia),
+            name=(f"MG996R {supply['voltage']:g} V small-signal: {1e3 * frame_period:g} ms "
+                  f"frames, torque-driven P loop {loop_gain:g} 1/s, inertia "
+                  f"{reflected_inertia:g} kg m^2, load droop, torque-speed line; no "
+                  "deadband, backlash, friction or duty clip"))
     return LinkActuatorModel(
         kind="servo", max_speed=float(supply["no_load_speed"]),
         stall_torque=float(supply["stall_torque"]), loop_gain=float(loop_gain),
@@ -104,6 +142,8 @@ class PredictionModel:
     Cv : ndarray (5,);  Dv : float  Link speed (mean over the step) [rad/s].
     Ct : ndarray (5,);  Dt : float;  T0 : float  Linearised link torque [N m].
     hold : int  Steps a decision is held (servo frames; 1 for ideal).
+    mu_offset : float  Added to mu when it is sent [rad] (``servo_torque``: the static
+        droop T0 / (T_s K / w0); 0 otherwise).
     gamma0 : float  Gamma at nominal [m/rad].
     actuator : LinkActuatorModel
     scale_x : ndarray (5,);  scale_mu : float  Typical magnitudes (see module notes).
@@ -125,6 +165,7 @@ class PredictionModel:
     actuator: LinkActuatorModel
     scale_x: np.ndarray
     scale_mu: float
+    mu_offset: float = 0.0
 
     @property
     def n(self) -> int:
@@ -164,20 +205,32 @@ def prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
     Ad, Bd = zoh(lm.A, np.column_stack([lm.B_u, lm.B_w]), dt)
     bu, bw = Bd[:, 0], Bd[:, 1]
     g0 = lm.gamma
+    f0 = cfg.m_s * G_ACC
+    T0 = f0 * g0
+    c_u = g0 * lm.c_eq * g0                            # dT/dv through u = Gamma0 v
+    # T = F* Gamma(alpha), F* = m_s g - k x1 - c (dz_s - u - dz_u) (link_load), about
+    # the static state: T0 = m_s g Gamma0, dT = m_s g Gamma' delta + Gamma0 dF*; the
+    # part without the link speed's term c_u v:
+    t_x = np.array([-g0 * lm.k_eq, 0.0, -g0 * lm.c_eq, g0 * lm.c_eq, f0 * gamma_slope(cfg)])
+    hold = 1
+    if actuator.kind in ("servo", "servo_torque"):
+        hold = int(round(actuator.frame_period / dt))
+        if hold < 1 or abs(hold * dt - actuator.frame_period) > 1e-9 * actuator.frame_period:
+            raise ValueError(f"servo frame {actuator.frame_period} s is not a whole number "
+                             f"of QP steps of {dt} s")
+    if actuator.kind == "servo_torque":
+        return _servo_torque_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold)
     if actuator.kind == "ideal":
-        ad, bd, cv, dv, hold = 1.0, dt, 0.0, 1.0, 1
+        ad, bd, cv, dv = 1.0, dt, 0.0, 1.0
         scale_mu = 1.0                                  # [rad/s]
     elif actuator.kind == "servo":
         e = math.exp(-actuator.loop_gain * dt)
         a = (1.0 - e) / dt
         ad, bd, cv, dv = e, 1.0 - e, -a, a
-        hold = int(round(actuator.frame_period / dt))
-        if hold < 1 or abs(hold * dt - actuator.frame_period) > 1e-9 * actuator.frame_period:
-            raise ValueError(f"servo frame {actuator.frame_period} s is not a whole number "
-                             f"of QP steps of {dt} s")
         scale_mu = 0.1                                  # [rad]
     else:
-        raise ValueError(f"actuator kind must be 'ideal' or 'servo', found {actuator.kind!r}")
+        raise ValueError(f"actuator kind must be 'ideal', 'servo' or 'servo_torque', found "
+                         f"{actuator.kind!r}")
     n = 5
     Phi = np.zeros((n, n))
     Phi[:4, :4] = Ad
@@ -188,14 +241,71 @@ def prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
     Cy = np.column_stack([lm.C, lm.D * g0 * cv])
     Dy = lm.D * g0 * dv
     Cv = np.array([0.0, 0.0, 0.0, 0.0, cv])
-    # T = F* Gamma(alpha), F* = m_s g - k x1 - c (dz_s - u - dz_u) (link_load), about
-    # the static state: T0 = m_s g Gamma0, dT = m_s g Gamma' delta + Gamma0 dF*.
-    f0 = cfg.m_s * G_ACC
-    T0 = f0 * g0
-    c_u = g0 * lm.c_eq * g0                            # dT/dv through u = Gamma0 v
-    Ct = np.array([-g0 * lm.k_eq, 0.0, -g0 * lm.c_eq, g0 * lm.c_eq,
-                   f0 * gamma_slope(cfg)]) + c_u * Cv
+    Ct = t_x + c_u * Cv
     Dt = c_u * dv
     return PredictionModel(dt=float(dt), Phi=Phi, G=G, E=E, Cy=Cy, Dy=Dy, Cv=Cv, Dv=dv,
                            Ct=Ct, Dt=Dt, T0=T0, hold=hold, gamma0=g0, actuator=actuator,
                            scale_x=STATE_SCALE.copy(), scale_mu=scale_mu)
+
+
+def servo_step_map(actuator: LinkActuatorModel, dt: float,
+                   n_sub: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The torque-driven servo loop over one step ``dt`` [s] as a linear map.
+
+    z_k+1 = A z_k + B [mu, dT], z = [delta, w] (link angle [rad], gear speed [rad/s]),
+    mu the target [rad], dT the load torque [N m] held over the step: the sub-steps of
+    :func:`savgs_rig.hardware.hobby_servo.substeps` (``n_sub`` to override the count),
+    the duty K (mu - delta) / w0 held over each, J dw/dt = T_s u - (T_s / w0) w - dT
+    integrated exactly within it (as ``hobby_servo.HobbyServoMG996R.step`` with no
+    deadband, backlash, friction or duty clip).
+
+    Returns
+    -------
+    A : ndarray (2, 2);  B : ndarray (2, 2)
+    """
+    K, w0, ts = actuator.loop_gain, actuator.max_speed, actuator.stall_torque
+    n, h = substeps(dt, K) if n_sub is None else (int(n_sub), dt / int(n_sub))
+    slope = ts / w0                                      # back-EMF slope [N m s/rad]
+    tc = actuator.reflected_inertia / slope              # mechanical time constant [s]
+    dec = math.exp(-h / tc) if tc > 0.0 else 0.0
+    g = tc * (1.0 - dec)
+    # w_inf = K (mu - delta) - dT / slope; delta' = delta + w_inf (h - g) + w g;
+    # w' = w_inf (1 - dec) + w dec
+    a_sub = np.array([[1.0 - K * (h - g), g], [-K * (1.0 - dec), dec]])
+    b_sub = np.array([[K * (h - g), -(h - g) / slope], [K * (1.0 - dec), -(1.0 - dec) / slope]])
+    A, B = np.eye(2), np.zeros((2, 2))
+    for _ in range(n):
+        A, B = a_sub @ A, a_sub @ B + b_sub
+    return A, B
+
+
+def _servo_torque_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold):
+    """``prediction_model`` for ``servo_torque`` (module notes); xi = [x, delta, w]."""
+    g0 = lm.gamma
+    A, B = servo_step_map(actuator, dt)
+    n = 6
+    # dT = P + c_u v with P = t_x . xi[:5]; v = (delta_k+1 - delta_k) / dt
+    #    = (a . z + bm mu + bt dT) / dt, so v (dt - bt c_u) = a . z + bm mu + bt P.
+    P = np.concatenate([t_x, [0.0]])
+    a_row = np.zeros(n)
+    a_row[4], a_row[5] = A[0, 0] - 1.0, A[0, 1]
+    den = dt - B[0, 1] * c_u
+    Cv = (a_row + B[0, 1] * P) / den
+    Dv = float(B[0, 0] / den)
+    Ct = P + c_u * Cv
+    Dt = float(c_u * Dv)
+    Phi = np.zeros((n, n))
+    Phi[:4, :4] = Ad
+    Phi[:4] += np.outer(g0 * bu, Cv)
+    Phi[4:, 4:] = A
+    Phi[4:] += np.outer(B[:, 1], Ct)
+    G = np.concatenate([g0 * bu * Dv, B[:, 0] + B[:, 1] * Dt])
+    E = np.concatenate([bw, [0.0, 0.0]])
+    Cy = np.column_stack([lm.C, np.zeros((3, 2))]) + np.outer(lm.D * g0, Cv)
+    Dy = lm.D * g0 * Dv
+    ts, w0 = actuator.stall_torque, actuator.max_speed
+    offset = T0 / (ts * actuator.loop_gain / w0)         # static droop [rad]
+    return PredictionModel(dt=float(dt), Phi=Phi, G=G, E=E, Cy=Cy, Dy=Dy, Cv=Cv, Dv=Dv,
+                           Ct=Ct, Dt=Dt, T0=T0, hold=hold, gamma0=g0, actuator=actuator,
+                           scale_x=np.concatenate([STATE_SCALE, [GEAR_SPEED_SCALE]]),
+                           scale_mu=0.1, mu_offset=float(offset))

@@ -94,6 +94,14 @@ MG996R_GEAR_FRICTION = 0.05                      # [N m]
 MAX_SUBSTEP = 2.5e-4
 
 
+def substeps(dt: float, loop_gain: float) -> tuple[int, float]:
+    """(count, length [s]) of the servo's internal sub-steps of a step ``dt`` [s]: at
+    most :data:`MAX_SUBSTEP` and 0.05 / ``loop_gain`` [1/s] long (the QP's
+    ``servo_torque`` model uses the same)."""
+    n = max(1, math.ceil(dt / min(MAX_SUBSTEP, 0.05 / loop_gain) - 1e-9))
+    return n, dt / n
+
+
 @dataclass(frozen=True)
 class HobbyServoParameters:
     """The hobby servo's parameters, as a scenario sets them (SI units).
@@ -186,7 +194,6 @@ class HobbyServoMG996R:
         self._w_m = w0 * self._tau_m / tau_s                     # [rad/s]
         self._slope = tau_s / w0                                 # [N m s/rad]
         self.time_constant = self.reflected_inertia / self._slope   # [s]
-        self._h_max = min(MAX_SUBSTEP, 0.05 / self.loop_gain)
         self.angle_range = None if angle_range is None else tuple(float(v) for v in angle_range)
         self.start = float(start)
         self.name = (f"mg996r-hobby-{supply} ({1e3 * frame_period:g} ms frames, "
@@ -247,8 +254,7 @@ class HobbyServoMG996R:
         """(count, length [s], exp(-h / time constant)) of the sub-steps of ``dt``."""
         sub = self._subs.get(dt)
         if sub is None:
-            n = max(1, math.ceil(dt / self._h_max - 1e-9))
-            h = dt / n
+            n, h = substeps(dt, self.loop_gain)
             tc = self.time_constant
             sub = self._subs[dt] = (n, h, math.exp(-h / tc) if tc > 0.0 else 0.0)
         return sub
@@ -298,9 +304,10 @@ class HobbyServoMG996R:
             s = 1.0 if (w if w != 0.0 else drive) > 0.0 else -1.0
             w_inf = (drive - s * fric) / slope   # the speed it tends to [rad/s]
             w_end = w_inf + (w - w_inf) * decay
-            if w_end * s < 0.0:
+            if fric > 0.0 and w_end * s < 0.0:
                 # Friction stops it inside the sub-step (and holds it: from rest with
                 # |drive| <= T_f, w_inf opposes s and the stop is at once, r = 1).
+                # Without friction nothing holds it: the speed passes through zero.
                 r = w_inf / (w_inf - w)          # exp(-t0 / tc) at the stop
                 th += w_inf * (-tc * math.log(r)) + (w - w_inf) * tc * (1.0 - r)
                 w = 0.0
