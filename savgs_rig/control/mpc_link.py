@@ -30,6 +30,11 @@ order in Gamma's change); the QP's matrices are not updated with Gamma(alpha).
 Measured on the C1 bump, linear model, ideal link: the plan applied as a link angle
 (no mapping) +84.2 %, mapped +91 %; a plant with Gamma held at nominal +91.4 %.
 
+The hobby servo's model is the torque-driven loop (``servo_torque``: inertia and load
+droop, a sixth state, the gear speed, taken as the link angle's difference over the
+last control step) unless ``servo_model="first_order"``; its command is the plan's
+mu plus the static droop (``PredictionModel.mu_offset``).
+
 State: xi = [x, s(alpha) / Gamma0] with x from the run's state feed (measured or
 estimated, the same as the LQR's) and the link angle the actuator reports.
 
@@ -51,12 +56,30 @@ from savgs_rig.control.horizon_qp import SoftBound
 from savgs_rig.control.mpc import MPC_SETTINGS, MpcController
 from savgs_rig.control.qp_model import LinkActuatorModel, prediction_model
 
+#: The hobby servo's QP model in the run: ``"torque"`` (``qp_model``'s ``servo_torque``)
+#: or ``"first_order"`` (``servo``); see notes/bound-mpc.md for the comparison.
+SERVO_MODEL = "torque"
 
-def actuator_model(actuator, ideal: bool = False) -> LinkActuatorModel:
+
+def actuator_model(actuator, ideal: bool = False,
+                   servo_model: str = SERVO_MODEL) -> LinkActuatorModel:
     """The QP's linear model of a run's link actuator object (see the module notes);
-    ``ideal``: the actuator is ``link_drive.IdealLink`` (its limits only checked)."""
+    ``ideal``: the actuator is ``link_drive.IdealLink`` (its limits only checked);
+    ``servo_model``: the hobby servo's ``"torque"`` loop (inertia, load droop) or its
+    ``"first_order"`` limit."""
     from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
 
+    if servo_model not in ("torque", "first_order"):
+        raise ValueError(f"servo_model must be 'torque' or 'first_order', found "
+                         f"{servo_model!r}")
+    if isinstance(actuator, HobbyServoMG996R) and servo_model == "torque":
+        return LinkActuatorModel(
+            kind="servo_torque", max_speed=actuator.no_load_speed,
+            stall_torque=actuator.stall_torque, loop_gain=actuator.loop_gain,
+            frame_period=actuator.frame_period,
+            reflected_inertia=actuator.reflected_inertia,
+            name=f"{actuator.name}: small-signal (frames, torque-driven P loop with "
+                 "inertia and load droop, torque-speed line)")
     if isinstance(actuator, HobbyServoMG996R):
         return LinkActuatorModel(
             kind="servo", max_speed=actuator.no_load_speed,
@@ -90,14 +113,16 @@ class MpcLink:
 
     def __init__(self, spec: MpcSpec, weights, regularisation: float, cfg, k_eq_form: str,
                  control_dt: float, actuator, link_range, nominal: float, road=None,
-                 timer=None, ideal: bool = False):
+                 timer=None, ideal: bool = False, servo_model: str = SERVO_MODEL):
         self.spec = spec
-        self.act = actuator_model(actuator, ideal)
+        self.act = actuator_model(actuator, ideal, servo_model)
         self.model = prediction_model(cfg, spec.step_s, self.act, k_eq_form)
         self.per_step = int(round(spec.step_s / control_dt))      # control steps per QP step
         self.N = int(round(spec.horizon_s / spec.step_s))
         self.nominal = float(nominal)
-        self.servo = self.act.kind == "servo"
+        self.servo = self.act.kind in ("servo", "servo_torque")
+        self._torque = self.act.kind == "servo_torque"
+        self._last_delta: float | None = None     # equivalent link angle last step [rad]
         self._motor = hasattr(actuator, "motor_angle")
         self.actuator = actuator
         stride = self.model.hold                                  # servo: once per frame
@@ -167,15 +192,23 @@ class MpcLink:
         A call step (every ``calls_every`` control steps) solves the QP; in between the
         last decision is held (the servo's target; the link speed).
         """
+        delta = self.equivalent(angle)
+        xi = [x[0], x[1], x[2], x[3], delta]
+        if self._torque:
+            # the gear speed: the link angle's difference over the last control step
+            # (the servo's potentiometer; no speed sensor)
+            last = delta if self._last_delta is None else self._last_delta
+            xi.append((delta - last) / self._dt)
+        self._last_delta = delta
         if step_index % self.calls_every == 0:
-            xi = (x[0], x[1], x[2], x[3], self.equivalent(angle))
-            self._held = self.mpc.step(xi, self.preview(step_index * self._dt))
+            self._held = self.mpc.step(tuple(xi), self.preview(step_index * self._dt))
         m = self.model
         if self.servo:
-            v = m.Dv * (self._held - self.equivalent(angle))   # the loop's mean speed
-            # A link angle: the servo's trim takes the gear to the flank the load holds
-            # (hardware/hobby_servo.py, sim/rig/servo_command.py).
-            return self.link_angle(self._held), 0.0, m.gamma0 * v
+            v = float(m.Cv @ np.asarray(xi) + m.Dv * self._held)   # the loop's mean speed
+            # A link angle (plus the static droop of the torque model): the servo's trim
+            # takes the gear to the flank the load holds (hardware/hobby_servo.py,
+            # sim/rig/servo_command.py).
+            return self.link_angle(self._held + m.mu_offset), 0.0, m.gamma0 * v
         v = self._held
         link = v * m.gamma0 / self._gamma(angle)
         vmax = self.act.max_speed

@@ -2,8 +2,8 @@
 
 One sparse QP over the whole run (``control.horizon_qp``) on the linear model with the
 link's linear dynamics (``control.qp_model``: an ideal speed-bounded link, or the
-MG996R hobby servo's small-signal model: 20 ms frame hold, P position loop, the
-torque-speed line and the stall torque through the linearised link torque), the link
+MG996R hobby servo's small-signal model: 20 ms frame hold, the torque-driven P position
+loop with the rotor's inertia and the droop under the link's load, the torque-speed line and the stall torque through the linearised link torque), the link
 inside the scenario's range. Cost: sum y1^2 + r3 x2^2 (SPEC section 9; r2 = 0), r3
 chosen as the smallest value of a decade scan refined by bisection for which the tyre
 deflection rms is not worse than passive (r3 = 0 when it already is).
@@ -14,8 +14,8 @@ definitions (``results.metrics``), not from the QP's own prediction; the predict
 disagreement with that simulation is reported too, and the same input through the
 nonlinear Gamma(alpha) (what linearising Gamma at nominal costs).
 
-What the bound leaves out (:data:`LEAVES_OUT`): the servo's deadband, backlash, gear
-friction and rotor inertia (its loop is the first-order, inertia-free limit), the
+What the bound leaves out (:data:`LEAVES_OUT`): the servo's deadband, backlash and
+gear friction (nonlinear), the
 clip at the torque-speed line (the plan is constrained to stay inside it instead),
 Gamma's change with the link angle (planned at nominal Gamma), measurement noise
 and delay, and causality (the whole road is known).
@@ -49,11 +49,11 @@ BOUND = "bound.json"
 DEFAULT_STEP_S = 0.004
 KEYS = ("body_acc", "strut_defl", "tyre_defl", "susp_defl")
 LEAVES_OUT = (
-    "the servo's deadband, backlash and gear friction (hardware/hobby_servo.py models "
-    "them), and its rotor's reflected inertia: the QP's servo loop is the first-order, "
-    "inertia-free limit of hardware/hobby_servo.py, without its droop under the link's "
-    "load (load / (T_s K / w0), about 1 mrad at the 0.031 N m preload)",
-    "the clip at the torque-speed line: the plan is constrained to stay inside it",
+    "the servo's deadband, backlash and gear friction (nonlinear; hardware/hobby_servo.py "
+    "models them): the QP's servo is hardware/hobby_servo.py without them, with its "
+    "rotor's inertia and its droop under the link's (linearised) load",
+    "the clip of the servo's duty at +-1 (the torque-speed line): the plan is "
+    "constrained to stay inside the line instead",
     "Gamma(alpha)'s change with the link angle: planned with Gamma at nominal "
     "(verification.gamma_nonlinear_improvement_pct replays the plan through Gamma(alpha))",
     "measurement noise and delay; the state is known exactly",
@@ -127,7 +127,7 @@ class BoundProblem:
         qp = HorizonQP(self.model, self.N, (1.0, 0.0, r3), self.delta_range,
                        cost_scale=1.0 / (self.N * acc_ref ** 2))
         build = time.perf_counter() - t0
-        sol = qp.solve(np.zeros(5), self.w)
+        sol = qp.solve(np.zeros(self.model.n), self.w)
         if not sol.ok:
             return {"r3": r3, "status": sol.status, "ok": False, "iterations": sol.iterations,
                     "solve_s": sol.solve_s, "build_s": build}
@@ -171,7 +171,7 @@ class BoundProblem:
                     for k in KEYS},
             },
         }
-        if self.actuator.kind == "servo":
+        if self.actuator.kind in ("servo", "servo_torque"):
             out["verification"]["servo_replay_max_angle_diff_rad"] = self._replay_servo(
                 sol, nom)
         self.last = (sol, trace)
@@ -183,14 +183,16 @@ class BoundProblem:
         check of the small-signal model)."""
         a = self.actuator
         servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
-                                 reflected_inertia=0.0, loop_gain=a.loop_gain,
+                                 reflected_inertia=a.reflected_inertia or 0.0,
+                                 loop_gain=a.loop_gain,
                                  frame_period=a.frame_period, angle_range=self.link_range,
                                  start=nom)
         m = self.model
         worst = 0.0
         for k in range(self.N):
             torque = m.T0 + m.Ct @ sol.xi[k] + m.Dt * (sol.mu[k])
-            angle, _ = servo.step(nom + sol.mu[k], 0.0, float(torque), self.step)
+            angle, _ = servo.step(nom + sol.mu[k] + m.mu_offset, 0.0, float(torque),
+                                  self.step)
             worst = max(worst, abs(angle - (nom + sol.xi[k + 1, 4])))
         return worst
 
