@@ -132,6 +132,7 @@ def mpc_spec(scn: Scenario) -> MpcSpec | None:
                    input_weight=m.input_weight, angle_weight=m.angle_weight,
                    soft_weight=m.soft_weight, max_fallback_share=m.max_fallback_share,
                    on_overrun=m.on_overrun, eps=m.eps,
+                   servo_model=m.servo_model or "first_order",
                    preview_s=c.preview_s if c.type == "mpc_preview" else None,
                    preview_noise_m=c.preview_noise_m, seed=scn.seed)
 
@@ -354,6 +355,11 @@ def applied_controller_settings(scn: Scenario) -> dict:
     out["servo"] = {k: v for k, v in out["servo"].items() if k in used} or None
     if not c.actuator.startswith("dc_"):
         del out["dc_encoder_counts_per_rev"]
+    if isinstance(out.get("mpc"), dict):   # the servo's QP model as applied (mg996r only)
+        if c.actuator == "mg996r":
+            out["mpc"]["servo_model"] = c.mpc.servo_model or "first_order"
+        else:
+            del out["mpc"]["servo_model"]
     return out
 
 

@@ -52,32 +52,67 @@ def test_ideal_step_is_the_linear_simulators_zoh(c1):
 
 
 def test_servo_model_is_the_hobby_servo_without_deadband_and_backlash(c1):
-    # Independent model: hardware/hobby_servo.py with no deadband, backlash, gear friction
-    # or rotor inertia (the QP's first-order limit), fed
-    # position commands well inside the torque-speed line, follows the QP model's
-    # delta_k+1 = e delta_k + (1 - e) mu within the sub-step discretisation (below).
+    # Independent model: hardware/hobby_servo.py with no deadband, backlash or gear
+    # friction (nonlinear: bound.LEAVES_OUT) but with its rotor inertia (9e-4 kg m^2)
+    # and the link's load, fed the QP model's own load torque T0 + Ct xi + Dt mu and
+    # position commands mu + mu_offset (the static droop) well inside the torque-speed
+    # line, from a state off equilibrium and with road input: the QP's servo_torque
+    # model (the same sub-steps, integrated as the servo integrates them) follows it to
+    # rounding. Tolerance 1e-12 rad on the angle (measured 8e-16) and 1e-9 rad/s on the
+    # gear and mean link speeds (measured 2e-13; the speed is a difference over 4 ms).
     cfg, _ = c1
     dt = 0.004
     m = prediction_model(cfg, dt, hobby_servo_link())
+    assert m.actuator.kind == "servo_torque" and m.n == 6
     servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
-                             reflected_inertia=0.0, start=cfg.nominal_link)
-    xi = np.zeros(5)
-    cmds = 0.004 * np.sin(np.arange(60) * 0.3)
-    for k in range(60):
+                             start=cfg.nominal_link)
+    rng = np.random.default_rng(1)
+    xi = np.zeros(6)
+    xi[:4] = 0.3 * rng.normal(size=4) * m.scale_x[:4]
+    cmds = 0.004 * np.sin(np.arange(100) * 0.3)
+    for k in range(100):
         mu = cmds[(k // m.hold) * m.hold]   # held over 20 ms frames as the servo latches
-        # No load: the servo's proportional loop droops by load / (T_s K / w0) under
-        # one (1 mrad at the preload), which the QP's model leaves out (bound.LEAVES_OUT).
-        angle, speed = servo.step(cfg.nominal_link + mu, 0.0, 0.0, dt)
+        torque = m.T0 + m.Ct @ xi + m.Dt * mu
+        angle, speed = servo.step(cfg.nominal_link + mu + m.mu_offset, 0.0, torque, dt)
         v = m.Cv @ xi + m.Dv * mu
-        xi = m.step(xi, mu, 0.0)
-        # The servo model holds its loop's drive over 0.25 ms sub-steps (its electronics'
-        # update), the QP's model is the continuous loop: per 4 ms step the error decays
-        # by (1 - K h)^16 = 0.440 against exp(-K dt) = 0.449 (K 200 1/s, h 0.25 ms), so
-        # the two agree to 2 % of the motion's 4 mrad amplitude (1.3 % measured), not to
-        # rounding.
-        assert angle - cfg.nominal_link == pytest.approx(xi[4], abs=0.02 * 0.004)
-        # (the speed is the angle's step difference over dt: the angle check covers it)
-        del speed, v
+        xi = m.step(xi, mu, 0.01 * math.sin(0.2 * k))
+        assert angle - cfg.nominal_link == pytest.approx(xi[4], abs=1e-12)
+        assert speed == pytest.approx(v, abs=1e-9)
+        assert servo.motor_speed == pytest.approx(xi[5], abs=1e-9)
+    # The static droop: T0 / (T_s K / w0) = 0.03125 / 29.9 N m/rad = 1.04 mrad (the
+    # datasheet's 0.922 N m, 6.16 rad/s as SPEC 10 rounds them; K 200 1/s). Tolerance
+    # 1e-3 relative: the rounding of those two figures.
+    assert m.mu_offset == pytest.approx(m.T0 / (0.922 * 200.0 / 6.16), rel=1e-3)
+
+
+def test_servo_sub_steps_converge_to_the_continuous_loop(c1):
+    # Closed form: the servo's loop J w' = (T_s K / w0)(mu - delta) - (T_s / w0) w - dT is
+    # linear; its exact discretisation over 4 ms is expm of the augmented matrix. The
+    # sub-step map (duty held over each sub-step) converges to it at first order in h:
+    # the error falls by about 2 per halving of h (ratios 1.9-2.1 asserted), and the
+    # servo's own 16 sub-steps (0.25 ms) are within 5 % of the exact step's entries
+    # (measured: the error decay exp(-K dt) 0.449 against the sub-steps' 0.440 of the
+    # first-order limit is 2 %).
+    import scipy.linalg as sla
+
+    from savgs_rig.control.qp_model import servo_step_map
+
+    act = hobby_servo_link()
+    dt = 0.004
+    K, w0, ts, J = act.loop_gain, act.max_speed, act.stall_torque, act.reflected_inertia
+    c = ts / w0
+    Ac = np.array([[0.0, 1.0], [-K * c / J, -c / J]])
+    Bc = np.array([[0.0, 0.0], [K * c / J, -1.0 / J]])
+    M = sla.expm(np.block([[Ac, Bc], [np.zeros((2, 4))]]) * dt)
+    exact_A, exact_B = M[:2, :2], M[:2, 2:]
+    errs = []
+    for n in (16, 32, 64, 128, 256):
+        A, B = servo_step_map(act, dt, n_sub=n)
+        errs.append(max(np.abs(A - exact_A).max() / np.abs(exact_A).max(),
+                        np.abs(B - exact_B).max() / np.abs(exact_B).max()))
+    ratios = np.array(errs[:-1]) / np.array(errs[1:])
+    assert np.all((ratios > 1.9) & (ratios < 2.1))
+    assert errs[0] < 0.05
 
 
 def test_bound_reproduces_spec_section_9(ideal_bound):
@@ -115,7 +150,7 @@ def test_bound_respects_a_binding_speed_limit(c1):
 
 def test_osqp_optimum_equals_the_kkt_solution_when_no_bound_is_active(c1):
     # Independent solver: with the hobby servo's frames the optimum keeps far from every
-    # inequality (link 0.84 rad/s, 0.9 deg), so it is the equality-constrained least
+    # inequality (over 8 s: link 1.15 rad/s, 2.6 deg), so it is the equality-constrained least
     # squares solved by one sparse KKT system (scipy spsolve). Tolerance 1e-6 relative
     # on the cost.
     cfg, road = c1
@@ -123,11 +158,11 @@ def test_osqp_optimum_equals_the_kkt_solution_when_no_bound_is_active(c1):
                      actuator=hobby_servo_link(), link_range=RANGE)
     qp = HorizonQP(p.model, p.N, (1.0, 0.0, 0.0), p.delta_range,
                    cost_scale=1.0 / (p.N * p.passive_rms.body_acc ** 2))
-    sol = qp.solve(np.zeros(5), p.w)
+    sol = qp.solve(np.zeros(p.model.n), p.w)
     assert sol.ok
     P = qp.P + sp.triu(qp.P, 1).T
     Aeq = qp.A[:qp.n_eq]
-    b = qp.vectors(np.zeros(5), p.w)[0][:qp.n_eq]
+    b = qp.vectors(np.zeros(p.model.n), p.w)[0][:qp.n_eq]
     K = sp.bmat([[P, Aeq.T], [Aeq, None]], format="csc")
     z = spl.spsolve(K, np.concatenate([np.zeros(qp.nz), b]))[:qp.nz]
     assert sol.objective == pytest.approx(0.5 * z @ P @ z, rel=1e-6)
@@ -136,22 +171,31 @@ def test_osqp_optimum_equals_the_kkt_solution_when_no_bound_is_active(c1):
 
 
 def test_servo_bound_and_its_replay(c1):
-    # The hobby servo's 20 ms frames: the bound falls to about +8 % comfort (measured;
-    # with 4 ms frames it is +100 %: the frames' speed pulses enter the body
-    # acceleration through c_eq/m_s u). The replay through hardware/hobby_servo.py
-    # (no deadband or backlash) follows the plan but for its loop's droop under the
-    # link's load, 0.031 N m / (T_s K / w0 = 29.9 N m/rad) = 1.04 mrad, which the QP's
-    # servo model leaves out: 1.12 mrad measured, bar 1.04 mrad + 2 % of the plan's
-    # 16 mrad motion.
+    # The hobby servo's 20 ms frames: with the servo's torque-driven loop (inertia, load
+    # droop) the bound is +19.3 % comfort (measured), with the first-order loop +7.8 %;
+    # with 4 ms frames it is +100 %: each frame's position step is a pulse of link
+    # speed, which enters the body acceleration through c_eq/m_s u; the rotor's inertia
+    # rounds the pulse's leading edge (the first-order loop's speed jumps to K e at
+    # once). Tolerance +-0.5 points (OSQP eps 1e-7, r3 rule). The replay through
+    # hardware/hobby_servo.py (no deadband, backlash or friction; inertia and load)
+    # follows the plan to rounding: 9e-15 rad measured, bar 1e-12 rad; the first-order
+    # model's replay differs by its droop, 0.031 N m / (T_s K / w0 = 29.9 N m/rad) =
+    # 1.04 mrad plus its sub-step error: 1.12 mrad measured, bar 1.04 mrad + 2 % of the
+    # plan's 16 mrad motion.
     cfg, road = c1
     p = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
                      actuator=hobby_servo_link(), link_range=RANGE)
     best, tried = choose_r3(p)
     assert best["r3"] == 0.0 and len(tried) == 1
     assert best["improvement_pct"]["tyre_defl"] >= 0.0
-    assert best["improvement_pct"]["body_acc"] == pytest.approx(7.8, abs=0.5)
+    assert best["improvement_pct"]["body_acc"] == pytest.approx(19.3, abs=0.5)
+    assert best["verification"]["servo_replay_max_angle_diff_rad"] < 1e-12
+    first = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
+                         actuator=hobby_servo_link(reflected_inertia=None),
+                         link_range=RANGE).solve(0.0)
+    assert first["improvement_pct"]["body_acc"] == pytest.approx(7.8, abs=0.5)
     droop = 0.031 / (0.922 * 200.0 / 6.16)
-    assert best["verification"]["servo_replay_max_angle_diff_rad"] < droop + 0.02 * 0.016
+    assert first["verification"]["servo_replay_max_angle_diff_rad"] < droop + 0.02 * 0.016
     fast = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
                         actuator=hobby_servo_link(frame_period=0.004), link_range=RANGE)
     assert fast.solve(0.0)["improvement_pct"]["body_acc"] > 99.0

@@ -193,37 +193,46 @@ def test_passive_run_has_no_mpc_block(tmp_path):
 
 def test_the_bound_is_above_every_causal_mpc_and_preview_gains_more(tmp_path):
     # Issue 10: the bound is at least every causal design's gain on the same road. On
-    # the bound's own terms (linear model at its 4 ms step, the MG996R's small-signal
-    # model: no deadband, no backlash; studies.bound), C1 bump: bound +7.84 %; the MPC
-    # with 0.4 s of preview measured +7.84 % (the whole bump fits in its horizon), the
-    # MPC without preview +0.54 %, both with the first-order servo of the bound. The
-    # servo model (hardware/hobby_servo.py) is torque-driven: its proportional loop
-    # droops under the link's varying load (compliance w0 / (T_s K) = 0.033 rad/N m),
-    # which neither the bound nor the MPC's prediction holds; with it the preview MPC
-    # measures +1.8 % (a gap of the bound and the MPC's model: notes/bound-mpc.md).
+    # the bound's own terms (linear model at its 4 ms step, the MG996R without deadband,
+    # backlash or gear friction, with its rotor inertia and load: the QP's servo_torque
+    # model is that servo to rounding, tests/test_bound.py), C1 bump: bound +19.29 %;
+    # the MPC with 0.4 s of preview and the same model (controller.mpc.servo_model
+    # torque) measured +19.18 % (99.4 % of the bound: the whole bump fits in its
+    # horizon; the rest is OSQP's eps 1e-5 per call and the receding horizon), without
+    # preview +1.43 %. (With the first-order model and the first-order servo of the
+    # earlier bound: +7.84 % bound, preview +7.84 %, plain +0.54 %; notes/bound-mpc.md.)
     # Tolerances: 0.05 points above the bound (OSQP eps 1e-5 per call against the
-    # bound's 1e-7); preview above the MPC without it.
+    # bound's 1e-7); the preview within 1 point of it (measured 0.11); preview above
+    # the MPC without it.
     import math
 
     from savgs_rig.studies.bound import BoundProblem, hobby_servo_link
 
-    # The servo on the bound's terms: no deadband, backlash, gear friction or inertia.
     base = ["controller.actuator=mg996r", "timestep_s=0.004",
             "controller.mpc.on_overrun=count", "controller.servo.deadband_us=0",
             "controller.servo.backlash_deg=0", "controller.servo.gear_friction_N_m=0",
-            "controller.servo.reflected_inertia_kg_m2=0"]
+            "controller.mpc.servo_model=torque"]
     scn = _scn(tmp_path, overrides=base)
     cfg, road = runner.configuration_for(scn), runner.road_for(scn)
     problem = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
                            actuator=hobby_servo_link(),
                            link_range=(math.radians(20), math.radians(160)))
     bound = problem.solve(0.0)["improvement_pct"]["body_acc"]
-    assert 7.0 < bound < 9.0
+    assert 18.5 < bound < 20.0
     plain, _ = _gain(scn)
     preview, _ = _gain(_scn(tmp_path, overrides=[*base, "controller.type=mpc_preview",
                                                  "controller.preview_s=0.4"]))
     assert plain <= bound + 0.05 and preview <= bound + 0.05
+    assert preview > bound - 1.0
     assert plain < preview
+
+
+def test_servo_model_is_refused_without_the_hobby_servo(tmp_path):
+    # controller.mpc.servo_model is the mg996r's QP model: with another actuator it
+    # would be ignored, so it is refused (one line naming the field).
+    with pytest.raises(ScenarioError, match="controller.mpc.servo_model: not used by "
+                                            "actuator 'ideal'"):
+        _scn(tmp_path, overrides=["controller.mpc.servo_model=torque"])
 
 
 def test_compare_reports_the_share_of_the_bound(tmp_path, capsys):

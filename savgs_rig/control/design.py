@@ -33,6 +33,8 @@ class MpcSpec:
     preview_s : float or None  Road seen ahead [s]; None: no preview.
     preview_noise_m : float  Error std of each previewed height [m].
     seed : int  The scenario's seed (the preview error's stream).
+    servo_model : {"first_order", "torque"}  The hobby servo's QP model
+        (``control.mpc_link.actuator_model``).
     """
 
     horizon_s: float
@@ -46,6 +48,7 @@ class MpcSpec:
     preview_s: float | None = None
     preview_noise_m: float = 0.0
     seed: int = 0
+    servo_model: str = "first_order"
 
 
 #: Design kinds that are an MPC (``control.mpc_link``): no gain, no SAVGS block.

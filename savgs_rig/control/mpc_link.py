@@ -30,9 +30,10 @@ order in Gamma's change); the QP's matrices are not updated with Gamma(alpha).
 Measured on the C1 bump, linear model, ideal link: the plan applied as a link angle
 (no mapping) +84.2 %, mapped +91 %; a plant with Gamma held at nominal +91.4 %.
 
-The hobby servo's model is the torque-driven loop (``servo_torque``: inertia and load
+The hobby servo's model (``MpcSpec.servo_model``): ``first_order`` (``servo``, the
+default) or ``torque``, the torque-driven loop (``servo_torque``: inertia and load
 droop, a sixth state, the gear speed, taken as the link angle's difference over the
-last control step) unless ``servo_model="first_order"``; its command is the plan's
+last control step); the latter's command is the plan's
 mu plus the static droop (``PredictionModel.mu_offset``).
 
 State: xi = [x, s(alpha) / Gamma0] with x from the run's state feed (measured or
@@ -56,13 +57,9 @@ from savgs_rig.control.horizon_qp import SoftBound
 from savgs_rig.control.mpc import MPC_SETTINGS, MpcController
 from savgs_rig.control.qp_model import LinkActuatorModel, prediction_model
 
-#: The hobby servo's QP model in the run: ``"torque"`` (``qp_model``'s ``servo_torque``)
-#: or ``"first_order"`` (``servo``); see notes/bound-mpc.md for the comparison.
-SERVO_MODEL = "torque"
-
 
 def actuator_model(actuator, ideal: bool = False,
-                   servo_model: str = SERVO_MODEL) -> LinkActuatorModel:
+                   servo_model: str = "first_order") -> LinkActuatorModel:
     """The QP's linear model of a run's link actuator object (see the module notes);
     ``ideal``: the actuator is ``link_drive.IdealLink`` (its limits only checked);
     ``servo_model``: the hobby servo's ``"torque"`` loop (inertia, load droop) or its
@@ -113,9 +110,9 @@ class MpcLink:
 
     def __init__(self, spec: MpcSpec, weights, regularisation: float, cfg, k_eq_form: str,
                  control_dt: float, actuator, link_range, nominal: float, road=None,
-                 timer=None, ideal: bool = False, servo_model: str = SERVO_MODEL):
+                 timer=None, ideal: bool = False):
         self.spec = spec
-        self.act = actuator_model(actuator, ideal, servo_model)
+        self.act = actuator_model(actuator, ideal, spec.servo_model)
         self.model = prediction_model(cfg, spec.step_s, self.act, k_eq_form)
         self.per_step = int(round(spec.step_s / control_dt))      # control steps per QP step
         self.N = int(round(spec.horizon_s / spec.step_s))

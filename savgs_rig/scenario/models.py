@@ -284,7 +284,10 @@ class MpcFields(_Strict):
     ``on_overrun``: ``fallback`` (a solve whose CPU time exceeds the call period is not
     applied, as on a real controller: the run then depends on this machine's speed) or
     ``count`` (applied and counted: the run is deterministic); ``eps``: OSQP's
-    absolute and relative tolerance [-].
+    absolute and relative tolerance [-]; ``servo_model`` (mg996r only): the hobby
+    servo's QP model, ``first_order`` (the default: the inertia- and load-free loop,
+    better on the rig) or ``torque`` (its inertia and load droop, better on the linear
+    model; notes/bound-mpc.md).
     """
 
     horizon_s: float = Field(0.4, gt=0, le=2.0)
@@ -295,6 +298,7 @@ class MpcFields(_Strict):
     max_fallback_share: float = Field(0.05, ge=0, le=1)
     on_overrun: Literal["fallback", "count"] = "fallback"
     eps: float = Field(1e-5, gt=0, le=1e-2)
+    servo_model: Literal["first_order", "torque"] | None = None
 
 
 class ControllerSpec(_Strict):

@@ -203,6 +203,9 @@ def _check_mpc(scn: Any) -> None:
     if not ok:
         raise ValueError(f"controller.mpc.step_s: must be a whole multiple of the control "
                          f"period {cdt:g} s ({step:g} / {cdt:g} = {ratio:.6g})")
+    if c.mpc.servo_model is not None and c.actuator != "mg996r":
+        raise ValueError(f"controller.mpc.servo_model: not used by actuator {c.actuator!r} "
+                         "(the mg996r's QP model only)")
     if c.actuator == "mg996r":
         from savgs_rig.hardware.hobby_servo import MG996R_FRAME_PERIOD
 

@@ -3,8 +3,9 @@
 One sparse QP over the whole run (``control.horizon_qp``) on the linear model with the
 link's linear dynamics (``control.qp_model``: an ideal speed-bounded link, or the
 MG996R hobby servo's small-signal model: 20 ms frame hold, the torque-driven P position
-loop with the rotor's inertia and the droop under the link's load, the torque-speed line and the stall torque through the linearised link torque), the link
-inside the scenario's range. Cost: sum y1^2 + r3 x2^2 (SPEC section 9; r2 = 0), r3
+loop with the rotor's inertia and the droop under the link's load, the torque-speed
+line and the stall torque through the linearised link torque), the link inside the
+scenario's range. Cost: sum y1^2 + r3 x2^2 (SPEC section 9; r2 = 0), r3
 chosen as the smallest value of a decade scan refined by bisection for which the tyre
 deflection rms is not worse than passive (r3 = 0 when it already is).
 
