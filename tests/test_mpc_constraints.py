@@ -159,7 +159,8 @@ def test_servo_plan_is_called_per_frame_and_shifts_by_a_frame(cfg):
     m = prediction_model(cfg, DT, hobby_servo_link())
     mpc = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, settings=TIGHT)
     assert mpc.stride == 5
-    xi = np.array([1e-3, 0.0, 0.02, 0.0, 0.0])
+    xi = np.zeros(m.n)   # the torque-driven servo model: 6 states (gear speed last)
+    xi[0], xi[2] = 1e-3, 0.02
     mpc.step(xi)
     nxt = mpc.last.mu[5]
     mpc.qp._solver.update_settings(max_iter=1)
@@ -170,8 +171,9 @@ def test_servo_plan_is_called_per_frame_and_shifts_by_a_frame(cfg):
 def test_hard_constraints_hold_from_random_initial_states(cfg):
     # Issue 10: constraints hold from random initial states. The MG996R's small-signal
     # model (torque-speed line, stall torque) with the link inside +-0.2 rad: from 20
-    # random states of typical magnitude (qp_model.STATE_SCALE, the link inside its
-    # range), every solved plan keeps |delta| <= 0.2, the speed within the line and
+    # random states of typical magnitude (the model's scale_x, the link inside its
+    # range; the torque-driven servo model, whose sixth state is the gear speed), every
+    # solved plan keeps |delta| <= 0.2, the speed within the line and
     # |T| <= Ts (tolerances 1e-4 of each bound: OSQP eps 1e-5 on the scaled problem).
     from savgs_rig.control.qp_model import hobby_servo_link
 
@@ -181,7 +183,7 @@ def test_hard_constraints_hold_from_random_initial_states(cfg):
     rng = np.random.default_rng(7)
     solved = 0
     for _ in range(20):
-        xi = rng.normal(size=5) * m.scale_x
+        xi = rng.normal(size=m.n) * m.scale_x
         xi[4] = rng.uniform(-0.2, 0.2)
         mpc._plan = mpc._z = None
         mpc.step(xi)
