@@ -273,3 +273,21 @@ def test_the_mpc_reads_the_same_state_feed_as_the_lqr(tmp_path):
     assert "estimator" in trace.diagnostics
     assert trace.diagnostics["mpc"]["calls"] == 400
     assert abs(measured - estimated) < 0.5
+
+
+def test_the_servo_model_is_recorded_as_applied(tmp_path):
+    # controller.mpc.servo_model: the summary records the model the MPC planned with
+    # (first_order when unset) and the MPC's report names it.
+    for over, want, name in (([], "first_order", "(frames, P loop"),
+                             (["controller.mpc.servo_model=torque"], "torque",
+                              "torque-driven P loop")):
+        scn = _scn(tmp_path, overrides=["controller.actuator=mg996r", "duration_s=0.2",
+                                        "controller.mpc.on_overrun=count", *over])
+        setup, trace, wall = runner.execute(scn)
+        s = runner.summarise(setup, trace, scenario_path="p", total_wall_s=wall)
+        assert s["controller_settings"]["mpc"]["servo_model"] == want
+        assert name in trace.diagnostics["mpc"]["model"]
+    ideal = _scn(tmp_path)
+    setup, trace, wall = runner.execute(ideal.model_copy(update={"duration_s": 0.2}))
+    s = runner.summarise(setup, trace, scenario_path="p", total_wall_s=wall)
+    assert "servo_model" not in s["controller_settings"]["mpc"]
