@@ -137,16 +137,17 @@ class PredictionModel:
     Attributes
     ----------
     dt : float  Step [s].
-    Phi : ndarray (5, 5);  G, E : ndarray (5,)
-    Cy : ndarray (3, 5);  Dy : ndarray (3,)  Outputs [m/s^2, m, m].
-    Cv : ndarray (5,);  Dv : float  Link speed (mean over the step) [rad/s].
-    Ct : ndarray (5,);  Dt : float;  T0 : float  Linearised link torque [N m].
+    Phi : ndarray (n, n);  G, E : ndarray (n,)  n = 5, or 6 for ``servo_torque``
+        (the gear speed [rad/s] last).
+    Cy : ndarray (3, n);  Dy : ndarray (3,)  Outputs [m/s^2, m, m].
+    Cv : ndarray (n,);  Dv : float  Link speed (mean over the step) [rad/s].
+    Ct : ndarray (n,);  Dt : float;  T0 : float  Linearised link torque [N m].
     hold : int  Steps a decision is held (servo frames; 1 for ideal).
     mu_offset : float  Added to mu when it is sent [rad] (``servo_torque``: the static
         droop T0 / (T_s K / w0); 0 otherwise).
     gamma0 : float  Gamma at nominal [m/rad].
     actuator : LinkActuatorModel
-    scale_x : ndarray (5,);  scale_mu : float  Typical magnitudes (see module notes).
+    scale_x : ndarray (n,);  scale_mu : float  Typical magnitudes (see module notes).
     """
 
     dt: float
