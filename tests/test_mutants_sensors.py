@@ -74,3 +74,20 @@ def test_realistic_record_written_out():
     assert hs.REALISTIC.record() == want
     assert hs.REALISTIC_BODY.record()["wheel_accelerometer"] is None
     assert hs.REALISTIC_BODY.record()["name"] == "realistic_body"
+
+
+def test_wheel_acceleration_defaults_to_rest():
+    # Without a wheel value the noise-free wheel accelerometer reads a wheel at rest: 0.
+    bank = hs.SensorBank(hs.IDEAL_WHEEL, 1e-3, 0)
+    assert bank.sample(1.0, 0.0, 0.0) == (1.0, 0.0, 0.0, 0.0)
+    assert bank.read(1.0, 0.0, 0.0) == (1.0, 0.0, 0.0, 0.0)
+
+
+def test_delay_prefill_holds_the_first_reading_of_every_channel():
+    # Module docstring: before the first sample the buffer holds the first reading
+    # (the run starts at rest). Delay 2, noise-free: readings 3, 3, 3, then 4 (the
+    # second sample), for the wheel channel as for the body's.
+    spec = hs.SensorSet(delay_samples=2, wheel_accelerometer=hs.AccelerometerSpec())
+    bank = hs.SensorBank(spec, 1e-3, 0)
+    got = [bank.read(v, 0.0, 0.0, v) for v in (3.0, 4.0, 5.0, 6.0)]
+    assert got == [(v, 0.0, 0.0, v) for v in (3.0, 3.0, 3.0, 4.0)]
