@@ -1,0 +1,63 @@
+"""Tests that kill mutants of savgs_rig/control/estimator.py (notes/mutation-testing.md).
+
+The noise matrices against their definitions (control/estimator.py's docstrings)
+evaluated independently: the integrals by ``scipy.integrate.quad_vec`` of the
+matrix exponential (not the Van Loan block or ``lti.zoh``).
+"""
+
+import numpy as np
+import pytest
+import scipy.integrate as si
+import scipy.linalg as sla
+
+from savgs_rig.control.estimator import (EstimatorSpec, SteadyStateKalman,
+                                         measurement_road_noise, process_noise)
+from savgs_rig.model.plant import build_linear_model
+from savgs_rig.vehicle.configuration import CONFIGURATIONS
+
+LM = build_linear_model(CONFIGURATIONS["C1"])
+A, BW = np.asarray(LM.A, float), np.asarray(LM.B_w, float)
+DT, V = 1e-3, 4.6e-5     # V: an intensity of the highway's order [m^2/s]
+
+
+def _held(h):
+    """(e^(A h), int_0^h e^(A s) ds B_w) by quadrature (epsabs 1e-14)."""
+    Bh = si.quad_vec(lambda s: sla.expm(A * s) @ BW, 0.0, h, epsabs=1e-14, epsrel=1e-12)[0]
+    return sla.expm(A * h), Bh
+
+
+@pytest.mark.parametrize("hold", [None, DT, DT / 4])
+def test_measurement_road_noise_against_its_definition(hold):
+    # S = Ah^(m-1) Bwh B_w[3] V/h, r = B_w[3]^2 V/h, h = hold (None: the period),
+    # m = dt/h. B_w[3] = c_t/m_u = 26.84 1/s here, so a division would show.
+    h = DT if hold is None else hold
+    m = round(DT / h)
+    Ah, Bh = _held(h)
+    S_want = np.linalg.matrix_power(Ah, m - 1) @ Bh * BW[3] * V / h
+    S, r = measurement_road_noise(LM, DT, V, hold)
+    np.testing.assert_allclose(S, S_want, rtol=1e-9, atol=1e-9 * np.max(np.abs(S_want)))
+    assert r == pytest.approx(BW[3] ** 2 * V / h, rel=1e-14)
+
+
+def test_continuous_process_noise_in_the_filter_without_a_wheel_accelerometer():
+    # road_hold_dt None and two measurements: the filter's Qd is the continuous white
+    # noise's, int_0^dt e^(As) Bw V Bw^T e^(A^T s) ds (quadrature), not a held road's
+    # (which differs by 1e-3 relative at 1 ms).
+    q = si.quad_vec(lambda s: (lambda v: np.outer(v, v))(sla.expm(A * s) @ BW) * V,
+                    0.0, DT, epsabs=1e-18, epsrel=1e-12)[0]
+    k = SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V), (1e-5, 1e-2))
+    np.testing.assert_allclose(k.Qd[:4, :4], q, rtol=1e-8, atol=1e-8 * np.max(np.abs(q)))
+    held = process_noise(LM, DT, V, DT)
+    assert np.max(np.abs(held - q)) > 1e-4 * np.max(np.abs(q))
+    # and a stated hold is kept: the held road's Qd over sub-steps of dt/2
+    k2 = SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V, road_hold_dt=DT / 2),
+                           (1e-5, 1e-2))
+    np.testing.assert_allclose(k2.Qd[:4, :4], process_noise(LM, DT, V, DT / 2), rtol=1e-12)
+
+
+def test_bias_state_starts_at_zero_by_default():
+    # bias0 default 0 m/s^2 (no zeroing reading given), for body and wheel bias states.
+    spec = EstimatorSpec(road_intensity=V, road_hold_dt=DT, bias_walk=1e-3)
+    assert SteadyStateKalman(LM, DT, spec, (1e-5, 1e-2)).bias_estimate == 0.0
+    k = SteadyStateKalman(LM, DT, spec, (1e-5, 1e-2, 1e-2))
+    assert (k.bias_estimate, k.wheel_bias_estimate) == (0.0, 0.0)
