@@ -61,3 +61,17 @@ def test_bias_state_starts_at_zero_by_default():
     assert SteadyStateKalman(LM, DT, spec, (1e-5, 1e-2)).bias_estimate == 0.0
     k = SteadyStateKalman(LM, DT, spec, (1e-5, 1e-2, 1e-2))
     assert (k.bias_estimate, k.wheel_bias_estimate) == (0.0, 0.0)
+
+
+def test_with_a_wheel_accelerometer_a_continuous_road_is_taken_as_held():
+    # SteadyStateKalman docstring: with three measurements and road_hold_dt None the
+    # road is taken as held over the period (Qd and S both of h = dt); a stated hold
+    # is kept (h = dt/2). Against the held road's Qd and S of their definitions.
+    for hold, h in ((None, DT), (DT / 2, DT / 2)):
+        k = SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V, road_hold_dt=hold),
+                              (1e-5, 1e-2, 1e-2))
+        np.testing.assert_allclose(k.Qd[:4, :4], process_noise(LM, DT, V, h), rtol=1e-12)
+        Ah, Bh = _held(h)
+        S_want = np.linalg.matrix_power(Ah, round(DT / h) - 1) @ Bh * BW[3] * V / h
+        np.testing.assert_allclose(k.S[:4, 2], S_want, rtol=1e-9,
+                                   atol=1e-9 * np.max(np.abs(S_want)))
