@@ -1,0 +1,1 @@
+"""Tests that kill mutants (notes/mutation-testing.md)."""

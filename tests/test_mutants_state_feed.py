@@ -1,0 +1,102 @@
+"""Tests that kill mutants of savgs_rig/control/state_feed.py (notes/mutation-testing.md).
+
+The feed's measurement stds against their closed forms (white noise plus uniform
+quantisation noise of variance step^2/12, the angle's through Gamma), and its
+estimates against a SteadyStateKalman built and fed by hand.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from savgs_rig.control.estimator import R_FLOOR_STD, EstimatorSpec, SteadyStateKalman
+from savgs_rig.control.state_feed import (EstimatedState, MeasuredState, StateSpec,
+                                          make_state_feed)
+from savgs_rig.hardware import sensors as hs
+from savgs_rig.model.plant import build_linear_model
+from savgs_rig.vehicle.configuration import CONFIGURATIONS
+
+LM = build_linear_model(CONFIGURATIONS["C1"])
+DT = 1e-3
+GAMMA = 0.012                     # [m/rad], an assumption of this test
+EST = EstimatorSpec(road_intensity=4.6e-5, road_hold_dt=DT, bias_walk=1e-3)
+
+
+def _stroke(a):
+    return GAMMA * (a - 1.0)
+
+
+def test_measurement_stds_are_the_sensors_noise_and_quantisation():
+    s = hs.SensorSet(name="custom",
+                     accelerometer=hs.AccelerometerSpec(noise_density=3e-3),
+                     travel=hs.TravelSensorSpec(noise_std=1e-5, range_m=0.04, adc_bits=12),
+                     link_angle=hs.LinkAngleSensorSpec(encoder_bits=12, noise_std=1e-4),
+                     wheel_accelerometer=hs.AccelerometerSpec(noise_density=2e-3))
+    feed = EstimatedState(StateSpec(kind="estimated", sensors=s, estimator=EST), LM, DT,
+                          _stroke, GAMMA)
+    q_t, q_a = 0.04 / 4096, 2 * math.pi / 4096
+    x1 = math.sqrt(1e-10 + q_t ** 2 / 12 + GAMMA ** 2 * (1e-8 + q_a ** 2 / 12))
+    want = (x1, 3e-3 * math.sqrt(0.5 / DT), 2e-3 * math.sqrt(0.5 / DT))
+    feed.state((0.0,) * 4, 0.0, 0.0, 1.0, 0.0)
+    assert feed.report()["measurement_std"] == pytest.approx(want, rel=1e-14)
+    # without a wheel accelerometer: two stds
+    s2 = hs.SensorSet(name="custom", accelerometer=s.accelerometer, travel=s.travel,
+                      link_angle=s.link_angle)
+    f2 = EstimatedState(StateSpec(kind="estimated", sensors=s2, estimator=EST), LM, DT,
+                        _stroke, GAMMA)
+    f2.state((0.0,) * 4, 0.0, 0.0, 1.0)
+    assert f2.report()["measurement_std"] == pytest.approx(want[:2], rel=1e-14)
+
+
+def test_estimates_are_the_filter_fed_with_travel_minus_stroke():
+    # Ideal sensors read the true values; the feed's filter starts with the first body
+    # acceleration as the bias, its floor stds, and x1 = travel - stroke(angle).
+    feed = make_state_feed(StateSpec(kind="estimated", sensors=hs.IDEAL, estimator=EST),
+                           LM, DT, _stroke, GAMMA)
+    assert isinstance(feed, EstimatedState) and feed.estimating
+    rng = np.random.default_rng(2)
+    meas = [(0.3 * rng.standard_normal(), 1e-3 * rng.standard_normal(),
+             1.0 + 0.1 * rng.standard_normal(), 0.01 * rng.standard_normal())
+            for _ in range(6)]
+    ref = SteadyStateKalman(LM, DT, EST, R_FLOOR_STD[:2], bias0=meas[0][0])
+    truth, want = [], []
+    for k, (acc, tr, ang, u) in enumerate(meas):
+        x_true = (k, 2 * k, 3 * k, 4 * k)
+        got = feed.state(x_true, acc, tr, ang)
+        feed.applied(u)
+        want.append(ref.estimate(tr - _stroke(ang), acc))
+        ref.applied(u)
+        truth.append(x_true)
+        assert got == pytest.approx(want[-1], rel=1e-12, abs=1e-15)
+    rep = feed.report()
+    np.testing.assert_array_equal(rep["state_true"], np.array(truth, float))
+    np.testing.assert_allclose(rep["state_estimate"], np.array(want), rtol=1e-12, atol=1e-15)
+    assert rep["predicted_std"] == pytest.approx(ref.predicted_std[:4].tolist(), rel=1e-12)
+    assert rep["bias_estimate_m_s2"] == pytest.approx(ref.bias_estimate, rel=1e-12)
+    assert rep["bias_predicted_std_m_s2"] == pytest.approx(float(ref.predicted_std[4]),
+                                                           rel=1e-12)
+    assert rep["wheel_bias_estimate_m_s2"] is None
+    np.testing.assert_allclose(rep["kalman_gain"], ref.L, rtol=1e-12)
+    assert rep["measurement_std"] == [0.0, 0.0]
+
+
+def test_without_a_bias_state_the_report_has_no_bias_std():
+    spec = EstimatorSpec(road_intensity=4.6e-5, road_hold_dt=DT)
+    feed = EstimatedState(StateSpec(kind="estimated", estimator=spec), LM, DT, _stroke, GAMMA)
+    feed.state((0.0,) * 4, 0.0, 0.0, 1.0)
+    rep = feed.report()
+    assert rep["bias_estimate_m_s2"] is None and rep["bias_predicted_std_m_s2"] is None
+
+
+def test_measured_feed_and_the_defaults():
+    assert StateSpec() == StateSpec(kind="measured", sensors=hs.IDEAL, estimator=None, seed=0)
+    for spec in (None, StateSpec()):
+        feed = make_state_feed(spec, LM, DT, _stroke, GAMMA)
+        assert isinstance(feed, MeasuredState) and not feed.estimating
+        x = (1.0, 2.0, 3.0, 4.0)
+        assert feed.state(x, 9.0, 9.0, 9.0) is x
+        assert feed.applied(0.1) is None and feed.report() is None
+    with pytest.raises(ValueError, match=r"unknown state source 'kalman'; valid: measured, "
+                                         r"estimated"):
+        make_state_feed(StateSpec(kind="kalman"), LM, DT, _stroke, GAMMA)
