@@ -75,3 +75,20 @@ def test_with_a_wheel_accelerometer_a_continuous_road_is_taken_as_held():
         S_want = np.linalg.matrix_power(Ah, round(DT / h) - 1) @ Bh * BW[3] * V / h
         np.testing.assert_allclose(k.S[:4, 2], S_want, rtol=1e-9,
                                    atol=1e-9 * np.max(np.abs(S_want)))
+
+
+def test_bias_random_walk_variance_per_period():
+    # A random walk of intensity q [m/s^2/sqrt(s)] gains variance q^2 dt per period
+    # (module docstring), for the body and the wheel bias state; nothing couples them.
+    q = 0.3
+    spec = EstimatorSpec(road_intensity=V, road_hold_dt=DT, bias_walk=q)
+    k = SteadyStateKalman(LM, DT, spec, (1e-5, 1e-2, 1e-2))
+    np.testing.assert_allclose(k.Qd[4:, 4:], np.eye(2) * q ** 2 * DT, rtol=1e-15, atol=0.0)
+    assert not np.any(k.Qd[:4, 4:])
+
+
+def test_noise_std_of_another_length_is_refused():
+    # Two stds (x1, body) or three (with the wheel's); four are not silently cut to two.
+    with pytest.raises(ValueError):
+        SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V, road_hold_dt=DT),
+                          (1e-5, 1e-2, 1e-2, 1e-2))
