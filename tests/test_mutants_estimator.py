@@ -10,7 +10,7 @@ import pytest
 import scipy.integrate as si
 import scipy.linalg as sla
 
-from savgs_rig.control.estimator import (EstimatorSpec, SteadyStateKalman,
+from savgs_rig.control.estimator import (EstimatorError, EstimatorSpec, SteadyStateKalman,
                                          measurement_road_noise, process_noise)
 from savgs_rig.model.plant import build_linear_model
 from savgs_rig.vehicle.configuration import CONFIGURATIONS
@@ -92,3 +92,12 @@ def test_noise_std_of_another_length_is_refused():
     with pytest.raises(ValueError):
         SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V, road_hold_dt=DT),
                           (1e-5, 1e-2, 1e-2, 1e-2))
+
+
+def test_a_riccati_failure_is_one_line_naming_the_stds_and_the_intensity():
+    # A non-finite std leaves the DARE without a solution: an EstimatorError (exit 1)
+    # that names what was asked.
+    with pytest.raises(EstimatorError, match=r"no stabilising solution at measurement std "
+                                             r"\[nan, 0.01\] and road intensity 4.6e-05 m\^2/s"):
+        SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V, road_hold_dt=DT),
+                          (float("nan"), 1e-2))
