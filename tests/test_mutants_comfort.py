@@ -59,7 +59,7 @@ def test_wk_response_of_an_array_is_a_complex_array_equal_to_the_scalar_values()
     f = np.array([0.5, 1.0, 6.3, 40.0])
     h = comfort.wk_response(f)
     assert h.dtype == np.complex128
-    for fi, hi in zip(f, h):
+    for fi, hi in zip(f, h, strict=True):
         assert hi == pytest.approx(complex(comfort.wk_response(float(fi))), rel=1e-14)
     # np.angle of a complex array is a float array (an object array would not be)
     assert np.angle(h).dtype == np.float64

@@ -10,8 +10,13 @@ import pytest
 import scipy.integrate as si
 import scipy.linalg as sla
 
-from savgs_rig.control.estimator import (EstimatorError, EstimatorSpec, SteadyStateKalman,
-                                         measurement_road_noise, process_noise)
+from savgs_rig.control.estimator import (
+    EstimatorError,
+    EstimatorSpec,
+    SteadyStateKalman,
+    measurement_road_noise,
+    process_noise,
+)
 from savgs_rig.model.plant import build_linear_model
 from savgs_rig.vehicle.configuration import CONFIGURATIONS
 

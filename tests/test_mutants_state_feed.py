@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 
 from savgs_rig.control.estimator import R_FLOOR_STD, EstimatorSpec, SteadyStateKalman
-from savgs_rig.control.state_feed import (EstimatedState, MeasuredState, StateSpec,
-                                          make_state_feed)
+from savgs_rig.control.state_feed import EstimatedState, MeasuredState, StateSpec, make_state_feed
 from savgs_rig.hardware import sensors as hs
 from savgs_rig.model.plant import build_linear_model
 from savgs_rig.vehicle.configuration import CONFIGURATIONS
