@@ -106,3 +106,22 @@ def test_a_riccati_failure_is_one_line_naming_the_stds_and_the_intensity():
                                              r"\[nan, 0.01\] and road intensity 4.6e-05 m\^2/s"):
         SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V, road_hold_dt=DT),
                           (float("nan"), 1e-2))
+
+
+@pytest.mark.parametrize("delay", [1, 2, 3])
+def test_delayed_estimate_covariance_is_the_prediction_sum(delay):
+    # Module docstring: P_out = Ad^(d-1) P Ad^(d-1)T + sum_{j<d-1} Ad^j Qd Ad^jT for
+    # d >= 1 (P the DARE's prior), written as the sum, not the recursion.
+    k = SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V, road_hold_dt=DT),
+                          (1e-5, 1e-2), delay=delay)
+    Ad, Qd = k.Ad, k.Qd
+    pw = np.linalg.matrix_power
+    want = pw(Ad, delay - 1) @ k.P @ pw(Ad, delay - 1).T
+    want = want + sum((pw(Ad, j) @ Qd @ pw(Ad, j).T for j in range(delay - 1)),
+                      np.zeros_like(Qd))
+    np.testing.assert_allclose(k.P_out, want, rtol=1e-10, atol=1e-12 * np.max(np.abs(want)))
+    # the prediction adds: each state's predicted std grows with the delay
+    if delay > 1:
+        k1 = SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V, road_hold_dt=DT),
+                               (1e-5, 1e-2), delay=delay - 1)
+        assert np.all(k.predicted_std > k1.predicted_std)
