@@ -125,3 +125,22 @@ def test_delayed_estimate_covariance_is_the_prediction_sum(delay):
         k1 = SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V, road_hold_dt=DT),
                                (1e-5, 1e-2), delay=delay - 1)
         assert np.all(k.predicted_std > k1.predicted_std)
+
+
+@pytest.mark.parametrize("hold", [3e-4, 3 * DT, DT / 4 * (1 + 1e-6)])
+def test_a_hold_that_does_not_divide_the_period_is_refused(hold):
+    # 3e-4 s: 3 holds make 0.9 ms; 3 ms: longer than the period; dt/4 (1 + 1e-6): off
+    # by 1e-6 relative, far above the 1e-9 relative rounding allowance.
+    with pytest.raises(ValueError, match=f"road_hold_dt {hold} must divide the period {DT}"):
+        process_noise(LM, DT, V, hold)
+
+
+def test_a_hold_that_divides_the_period_to_rounding_is_accepted():
+    # dt/3 is not exact in binary; 3 * (dt/3) differs from dt by rounding only. The
+    # held Qd is a covariance (positive semi-definite to rounding) and the filter keeps it.
+    q3 = process_noise(LM, DT, V, DT / 3)
+    assert np.all(np.linalg.eigvalsh(q3) > -1e-12 * np.max(np.abs(q3)))
+    k = SteadyStateKalman(LM, DT, EstimatorSpec(road_intensity=V, road_hold_dt=DT / 3),
+                          (1e-5, 1e-2))
+    assert k.spec.road_hold_dt == DT / 3
+    np.testing.assert_allclose(k.Qd[:4, :4], q3, rtol=1e-12)
