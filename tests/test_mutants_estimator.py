@@ -16,6 +16,7 @@ from savgs_rig.control.estimator import (
     SteadyStateKalman,
     measurement_road_noise,
     process_noise,
+    road_model,
 )
 from savgs_rig.model.plant import build_linear_model
 from savgs_rig.vehicle.configuration import CONFIGURATIONS
@@ -144,3 +145,23 @@ def test_a_hold_that_divides_the_period_to_rounding_is_accepted():
                           (1e-5, 1e-2))
     assert k.spec.road_hold_dt == DT / 3
     np.testing.assert_allclose(k.Qd[:4, :4], q3, rtol=1e-12)
+
+
+def test_leaky_road_model_matrices_as_stated():
+    # road_model docstring: A5[:4, :4] = A + B_w [0, 1/tau, 0, 0], A5[:4, 4] = -B_w/tau,
+    # A5[4, 3] = 1 (dz_u/dt = x4), the rest 0; u and w do not drive z_u directly.
+    tau = 0.3
+    rm = road_model(LM, tau)
+    want = np.zeros((5, 5))
+    want[:4, :4] = A + np.outer(BW, [0.0, 1.0 / tau, 0.0, 0.0])
+    want[:4, 4] = -BW / tau
+    want[4, 3] = 1.0
+    np.testing.assert_array_equal(rm.A, want)
+    np.testing.assert_array_equal(rm.B_u, [*np.asarray(LM.B_u, float), 0.0])
+    np.testing.assert_array_equal(rm.B_w, [*BW, 0.0])
+
+
+@pytest.mark.parametrize("tau", [0.0, -0.1])
+def test_a_leak_time_that_is_not_positive_is_refused(tau):
+    with pytest.raises(ValueError, match=f"road_leak_time must be > 0 s, got {tau}"):
+        road_model(LM, tau)
