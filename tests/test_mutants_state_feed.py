@@ -70,6 +70,8 @@ def test_estimates_are_the_filter_fed_with_travel_minus_stroke():
         assert got == pytest.approx(want[-1], rel=1e-12, abs=1e-15)
     rep = feed.report()
     np.testing.assert_array_equal(rep["state_true"], np.array(truth, float))
+    # float arrays even for integer states given
+    assert rep["state_true"].dtype == rep["state_estimate"].dtype == np.float64
     np.testing.assert_allclose(rep["state_estimate"], np.array(want), rtol=1e-12, atol=1e-15)
     assert rep["predicted_std"] == pytest.approx(ref.predicted_std[:4].tolist(), rel=1e-12)
     assert rep["bias_estimate_m_s2"] == pytest.approx(ref.bias_estimate, rel=1e-12)
@@ -99,3 +101,27 @@ def test_measured_feed_and_the_defaults():
     with pytest.raises(ValueError, match=r"unknown state source 'kalman'; valid: measured, "
                                          r"estimated"):
         make_state_feed(StateSpec(kind="kalman"), LM, DT, _stroke, GAMMA)
+
+
+def test_the_feed_reads_its_sensors_on_the_scenario_seed():
+    # The bank's noise is the scenario seed's sensor stream: the feed's next reading
+    # equals that of a SensorBank built by hand on the same seed after one reading.
+    s = hs.SensorSet(name="custom", accelerometer=hs.AccelerometerSpec(noise_density=3e-3),
+                     travel=hs.TravelSensorSpec(noise_std=1e-5))
+    feed = EstimatedState(StateSpec(kind="estimated", sensors=s, estimator=EST, seed=13),
+                          LM, DT, _stroke, GAMMA)
+    feed.state((0.0,) * 4, 0.0, 0.0, 1.0)
+    ref = hs.SensorBank(s, DT, 13)
+    ref.read(0.0, 0.0, 1.0)
+    assert feed.bank.read(0.2, 1e-3, 1.0) == ref.read(0.2, 1e-3, 1.0)
+
+
+def test_wheel_acceleration_defaults_to_rest():
+    # state() without a wheel value: the wheel at rest, 0 m/s^2.
+    spec = StateSpec(kind="estimated", sensors=hs.IDEAL_WHEEL, estimator=EST)
+    a = EstimatedState(spec, LM, DT, _stroke, GAMMA)
+    b = EstimatedState(spec, LM, DT, _stroke, GAMMA)
+    for acc, tr in ((0.5, 1e-3), (0.2, -2e-3)):
+        assert a.state((0.0,) * 4, acc, tr, 1.0) == b.state((0.0,) * 4, acc, tr, 1.0, 0.0)
+        a.applied(0.0)
+        b.applied(0.0)
