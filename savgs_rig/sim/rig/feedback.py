@@ -102,6 +102,23 @@ class Measurement:
         }
 
 
+def hinge_target(cfg, cmd: float, t: float, lo: float, hi: float, clipped: list) -> float:
+    """The link hinge's coordinate for the controller's link angle ``cmd`` [rad from the
+    minimal state] at time ``t`` [s], put back into the hinge's range [lo, hi]
+    (``clipped[0]`` counts those); ControllerError for a non-finite command. Shared by
+    the kinematic drive (:class:`LinkCommand`) and the physical servo's board
+    (``servo_command.ServoCommand``)."""
+    if not math.isfinite(cmd):
+        raise ControllerError(
+            f"the controller returned link angle {cmd} at t = {t:.4f} s; "
+            f"expected a finite angle [rad] from the link's minimal state")
+    target = link_qpos(cfg, cmd)
+    if target < lo or target > hi:
+        clipped[0] += 1
+        target = min(max(target, lo), hi)
+    return target
+
+
 class LinkCommand:
     """The control call: measure, ask the controller, move the link toward its answer.
 
@@ -145,15 +162,7 @@ class LinkCommand:
 
         def apply(t: float, sample: int) -> None:
             """Control at time ``t`` [s], recording the command at sample ``sample``."""
-            cmd = float(update(t, measure(sensors)))
-            if not math.isfinite(cmd):
-                raise ControllerError(
-                    f"the controller returned link angle {cmd} at t = {t:.4f} s; "
-                    f"expected a finite angle [rad] from the link's minimal state")
-            target = link_qpos(cfg, cmd)
-            if target < lo or target > hi:
-                clipped[0] += 1
-                target = min(max(target, lo), hi)
+            target = hinge_target(cfg, float(update(t, measure(sensors))), t, lo, hi, clipped)
             # Constant speed to the command over one control period (from now, one
             # physics step after t: the chunk's first step has been taken).
             qvel[v] = (target - qpos[q]) / dt

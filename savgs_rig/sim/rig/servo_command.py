@@ -11,16 +11,13 @@ then moves under the servo's torque, the strut's load and its own inertia
 
 from __future__ import annotations
 
-import math
-
 import mujoco
 import numpy as np
 
-from savgs_rig.errors import ControllerError
 from savgs_rig.hardware.servo_mechanics import ServoElectronics
 from savgs_rig.sim.rig import builder as mb
-from savgs_rig.sim.rig.feedback import Controller, Measurement
-from savgs_rig.sim.rig.layout import link_angle, link_qpos
+from savgs_rig.sim.rig.feedback import Controller, Measurement, hinge_target
+from savgs_rig.sim.rig.layout import link_angle
 
 # place_gear's start past the flank, as a share of the half play (see there).
 FLANK_PRELOAD = 1e-4
@@ -111,15 +108,7 @@ class ServoCommand:
 
         def apply(t: float, sample: int) -> None:
             """Control at time ``t`` [s], recording the command at sample ``sample``."""
-            cmd = float(update(t, measure(sensors)))
-            if not math.isfinite(cmd):
-                raise ControllerError(
-                    f"the controller returned link angle {cmd} at t = {t:.4f} s; "
-                    f"expected a finite angle [rad] from the link's minimal state")
-            target = link_qpos(cfg, cmd)
-            if target < lo or target > hi:
-                clipped[0] += 1
-                target = min(max(target, lo), hi)
+            target = hinge_target(cfg, float(update(t, measure(sensors))), t, lo, hi, clipped)
             latched, on = board.step(t, target + trim, qpos[gear_q])
             ctrl[a] = latched
             # Motor off: no drive voltage (the back-EMF damping stays: the bridge
