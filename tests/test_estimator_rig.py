@@ -57,15 +57,19 @@ def test_ideal_sensors_estimate_gives_the_measured_state_result(runs):
 
 def test_realistic_sensors_error_bounded_against_signal_and_prediction(runs):
     """Realistic sensors (wheel accelerometer included), seed 0. Error rms over
-    signal rms, measured: x1 11.3 %, x2 53 %, dz_s 16.1 %, dz_u 18.5 %; bounds 15 %,
-    70 %, 25 %, 25 %. The errors of the speeds against the filter's predicted std
-    (the bump tuning's, DARE): measured 1.21 and 1.18, bound 1.5 either way. The
-    link stays off its stops and the run keeps at least 15 % of the passive body
-    acceleration rms (measured 17.7 %; ideal + measured 20.8 %)."""
+    signal rms, measured: x1 13.4 %, x2 80 %, dz_s 16.7 %, dz_u 20.4 %; bounds 18 %,
+    90 %, 25 %, 25 %. (Measured with the accelerometers' noise per sample from their
+    filter's noise bandwidth, 0.052 m/s^2; with the Nyquist-band-limited 0.033 m/s^2
+    before a review corrected it the tyre deflection's error was 53 %: it is the least
+    observed state, seen only through the accelerations.) The errors of the speeds
+    against the filter's predicted std (the bump tuning's, DARE): measured 1.15 and
+    1.12, bound 1.5 either way. The link stays off its stops and the run keeps at
+    least 15 % of the passive body acceleration rms (measured 17.6 %; ideal + measured
+    20.8 %)."""
     _, tr = runs["realistic"]
     err, sig, pred = _errors(tr)
     frac = err / sig
-    assert np.all(frac < [0.15, 0.70, 0.25, 0.25]), frac
+    assert np.all(frac < [0.18, 0.90, 0.25, 0.25]), frac
     ratio = err[2:] / pred[2:]
     assert np.all((ratio > 1 / 1.5) & (ratio < 1.5)), ratio
     setup = runs["realistic"][0]

@@ -45,7 +45,8 @@ def test_wheel_zero_reading_is_its_own_stream():
     dt, seed = 4e-3, 5
     bank = hs.SensorBank(hs.REALISTIC, dt, seed)
     w = hs.REALISTIC.wheel_accelerometer
-    want = w.bias + w.noise_density * math.sqrt(0.5 / dt) * _stream(seed, 1, 1).standard_normal()
+    std = w.noise_density * math.sqrt(math.pi / 2 * w.bandwidth_hz)   # its filter's ENBW
+    want = w.bias + std * _stream(seed, 1, 1).standard_normal()
     assert bank.wheel_zero_reading() == pytest.approx(want, rel=1e-15)
     # and another seed gives another zero reading
     assert hs.SensorBank(hs.REALISTIC, dt, seed + 1).wheel_zero_reading() != pytest.approx(

@@ -181,7 +181,8 @@ def test_scenario_sensor_mapping_takes_realistic_defaults():
 
 def test_wheel_accelerometer_reading_noise_bias_and_independence():
     """The realistic set's wheel accelerometer: a fourth reading with the body part's
-    noise (std density sqrt(f_s/2), to 4 standard errors of a sample std), its bias
+    noise (std density sqrt(pi/2 x 200 Hz): its filter's noise bandwidth, to 4
+    standard errors of a sample std), its bias
     (20 mg) and the first-order 200 Hz filter's steady state at rest; its noise is a
     separate draw (uncorrelated with the body's to 4/sqrt(N)). Without one the
     reading is the three-tuple of before."""
@@ -189,7 +190,7 @@ def test_wheel_accelerometer_reading_noise_bias_and_independence():
     bank = _bank(hs.REALISTIC, dt)
     r = np.array([bank.read(0.0, 0.0, 0.0, 0.0) for _ in range(N)])
     assert r.shape == (N, 4)
-    want = 300e-6 * hs.G0 * math.sqrt(0.5 / dt)
+    want = 300e-6 * hs.G0 * math.sqrt(math.pi / 2 * 200.0)
     assert np.std(r[:, 3]) == pytest.approx(want, rel=4 / math.sqrt(2 * N))
     assert np.mean(r[:, 3]) == pytest.approx(20e-3 * hs.G0, abs=4 * want / math.sqrt(N))
     assert abs(np.corrcoef(r[:, 0], r[:, 3])[0, 1]) < 4 / math.sqrt(N)
@@ -198,3 +199,21 @@ def test_wheel_accelerometer_reading_noise_bias_and_independence():
     # A constant acceleration at rest reads through the filter's steady state.
     b = _bank(hs.SensorSet(wheel_accelerometer=hs.AccelerometerSpec(bandwidth_hz=200.0)), dt)
     assert b.read(0.0, 0.0, 0.0, 2.5)[3] == pytest.approx(2.5, rel=1e-12)
+
+
+def test_a_filtered_part_folds_its_noise_bandwidth_into_each_sample():
+    """A part with its own first-order 200 Hz low pass sampled at 250 Hz (below twice
+    its bandwidth): each sample holds the filter's whole noise power, density^2 x
+    pi/2 x 200 Hz (the equivalent noise bandwidth of a first-order low pass), 1.58x
+    the std of an ideal Nyquist-band-limited sample; second order (zeta 0.707):
+    pi f_c / (4 zeta). Closed forms; the realistic part: 0.0522 m/s^2."""
+    dens, dt = 300e-6 * hs.G0, 4e-3
+    first = hs.AccelerometerSpec(noise_density=dens, bandwidth_hz=200.0, filter_order=1)
+    second = hs.AccelerometerSpec(noise_density=dens, bandwidth_hz=200.0, filter_order=2)
+    assert hs.accelerometer_noise_std(first, dt) == pytest.approx(
+        dens * math.sqrt(math.pi / 2 * 200.0), rel=1e-12)
+    assert hs.accelerometer_noise_std(first, dt) == pytest.approx(0.0522, rel=2e-3)
+    assert hs.accelerometer_noise_std(second, dt) == pytest.approx(
+        dens * math.sqrt(math.pi * 200.0 / (4 * 0.707)), rel=1e-12)
+    assert hs.accelerometer_noise_std(hs.REALISTIC.accelerometer, 1e-3) == \
+        hs.accelerometer_noise_std(hs.REALISTIC.accelerometer, 4e-3)

@@ -202,9 +202,28 @@ SENSOR_SETS = {"ideal": IDEAL, "realistic": REALISTIC, "realistic_body": REALIST
                "ideal_wheel": IDEAL_WHEEL}
 
 
+def noise_bandwidth_hz(spec: AccelerometerSpec, dt: float) -> float:
+    """The bandwidth [Hz] the accelerometer's white noise density fills in a sample.
+
+    With its own low pass of cut-off f_c, the part's noise is that filter's output: a
+    sample holds its whole power, density^2 x the filter's equivalent noise bandwidth,
+    pi/2 f_c (first order) or pi f_c / (4 zeta) (second order, zeta 0.707), whatever
+    the sampling rate (sampled without a further anti-alias filter, the power above the
+    Nyquist rate folds into the samples). Without a filter: an ideal anti-alias filter
+    at the Nyquist rate, f_s / 2 (f_s = 1/dt).
+    """
+    if spec.bandwidth_hz is None:
+        return 0.5 / dt
+    if spec.filter_order == 1:
+        return 0.5 * math.pi * spec.bandwidth_hz
+    return math.pi * spec.bandwidth_hz / (4.0 * 0.707)
+
+
 def accelerometer_noise_std(spec: AccelerometerSpec, dt: float) -> float:
-    """Std of one accelerometer sample [m/s^2]: density * sqrt(f_s / 2), f_s = 1/dt [s]."""
-    return spec.noise_density * math.sqrt(0.5 / dt)
+    """Std of one accelerometer sample [m/s^2]: density * sqrt(noise bandwidth)
+    (:func:`noise_bandwidth_hz`). The realistic part (300 ug/sqrt(Hz), first order at
+    200 Hz): 0.0522 m/s^2 at any rate; without its filter at 250 Hz it would be 0.0329."""
+    return spec.noise_density * math.sqrt(noise_bandwidth_hz(spec, dt))
 
 
 def quantise(value: float, step: float) -> float:
