@@ -11,7 +11,12 @@ import scipy.sparse.linalg as spl
 from savgs_rig import runner
 from savgs_rig.cli import main
 from savgs_rig.control.horizon_qp import HorizonQP
-from savgs_rig.control.qp_model import hobby_servo_link, ideal_link, prediction_model
+from savgs_rig.control.qp_model import (
+    dc_motor_link,
+    hobby_servo_link,
+    ideal_link,
+    prediction_model,
+)
 from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
 from savgs_rig.model import plant
 from savgs_rig.scenario import load_scenario
@@ -215,7 +220,7 @@ def test_cli_bound_writes_bound_json(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("args, word", [
-    (["--set", "controller.actuator=dc_thesis"], "controller.actuator"),
+    (["--set", "controller.actuator=servo"], "controller.actuator"),
     (["--step-s", "0.003"], "--step-s"),
     (["--step-s", "nan"], "--step-s"),
 ])
@@ -225,3 +230,38 @@ def test_cli_bound_bad_input_is_exit_2(tmp_path, capsys, args, word):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and word in err
     assert not (out / "bound.json").exists()
+
+
+@pytest.mark.parametrize("name", ["thesis", "datasheet"])
+def test_dc_speed_model_is_the_motors_step(c1, name):
+    # The QP's DC motor (static gain, droop under the load) against the motor model's
+    # exact integration (hardware/dc_motor.py, matrix exponential, no encoder): after a
+    # 4 ms step with the command and the load torque held, the link speed is
+    # g v_ref - d T (the loop's poles are ~1e4 1/s: its transient is e^-70 gone).
+    # Closed form of the droop (dc_motor module notes): (r + K_1) / (N^2 k_t n_bar)
+    # with T(0), 28.6 rad/s per N m for the thesis set. Tolerance 1e-9 relative.
+    from savgs_rig.hardware.dc_motor import DC_MOTORS, SPEED_LOOPS, DcMotorServo
+
+    cfg, _ = c1
+    motor = DcMotorServo(DC_MOTORS[name], position_bandwidth=0.0, start=cfg.nominal_link)
+    act = dc_motor_link(motor)
+    p, k = DC_MOTORS[name], SPEED_LOOPS[name]
+    if name == "thesis":
+        assert act.load_droop == pytest.approx((p.r + k.K[0]) / (p.k_t * k.n_bar)
+                                               * act.speed_gain, rel=1e-9)
+        assert act.load_droop == pytest.approx(28.63, abs=0.01)
+    assert act.max_speed == pytest.approx(p.no_load_speed(12.0), rel=1e-12)
+    assert act.stall_torque == pytest.approx(p.stall_torque(12.0), rel=1e-12)
+    for cmd, torque in ((1.5, 0.031), (-2.0, 0.05), (0.3, -0.02)):
+        motor.reset(cfg.nominal_link)
+        _, v = motor.step(cfg.nominal_link, cmd, torque, 0.004)
+        assert v == pytest.approx(act.speed_gain * cmd - act.load_droop * torque, rel=1e-9)
+    # In the QP's model: the static state with mu = 0 holds the link (the offset is
+    # the static droop), and delta follows v = Cv xi + Dv mu.
+    m = prediction_model(cfg, 0.004, act)
+    assert m.mu_offset == pytest.approx(act.load_droop * m.T0 / act.speed_gain, rel=1e-12)
+    xi = np.zeros(5)
+    assert np.allclose(m.step(xi, 0.0, 0.0), 0.0, atol=1e-15)
+    xi = np.array([1e-3, 1e-4, 1e-2, -1e-2, 0.05])
+    v = m.Cv @ xi + m.Dv * 0.7
+    assert m.step(xi, 0.7, 0.0)[4] == pytest.approx(xi[4] + 0.004 * v, rel=1e-12)

@@ -52,7 +52,6 @@ def _gain(scn, key="body_acc"):
     (["controller.preview_s=0.2"], "controller.preview_s: not used by controller type 'mpc'"),
     (["controller.type=mpc_preview"], "controller.preview_s: required"),
     (["controller.type=mpc_preview", "controller.preview_s=0.5"], "longer than the horizon"),
-    (["controller.actuator=dc_thesis"], "no linear model of the DC motor"),
     (["controller.mpc.step_s=0.006"], "controller.mpc.step_s: must be a whole multiple"),
     (["controller.actuator=mg996r", "controller.mpc.step_s=0.012"], "frame must be a whole"),
     (["controller.mpc.horizon_s=0.004"], "controller.mpc.horizon_s"),
@@ -291,3 +290,27 @@ def test_the_servo_model_is_recorded_as_applied(tmp_path):
     setup, trace, wall = runner.execute(ideal.model_copy(update={"duration_s": 0.2}))
     s = runner.summarise(setup, trace, scenario_path="p", total_wall_s=wall)
     assert "servo_model" not in s["controller_settings"]["mpc"]
+
+
+def test_mpc_and_bound_with_the_thesis_dc_motor(tmp_path):
+    # The DC motor of Table 3.2 (thesis set, 12 V: 90.05 rad/s no-load, 2.02 N m stall)
+    # under the MPC, C1 bump, linear model, r = (1, 0, 0). The earlier QP model (a
+    # speed follower, no droop) let the link run into its end stop (6.6 s at the stop,
+    # 12.5 % of the calls falling back); with the loop's droop modelled and fed forward
+    # measured +91.5 %, no fallback, no overrun (notes/bound-mpc.md). Bars: more than
+    # 85 % (the ideal link's bar above), fallbacks within the stated 5 % share, no time
+    # at the stop, the motor's limits held; the bound (whole road known, same actuator
+    # model) at least the MPC's gain.
+    from savgs_rig.studies.bound import run_bound
+
+    scn = _scn(tmp_path, overrides=["controller.actuator=dc_thesis",
+                                    "controller.mpc.on_overrun=count"])
+    gain, trace = _gain(scn)
+    d = trace.diagnostics["mpc"]
+    assert d["fallback_share"] <= scn.controller.mpc.max_fallback_share
+    assert 85.0 < gain
+    link = trace.diagnostics["link"]
+    assert link["time_at_link_stop_s"] == 0.0 and link["within_limits"]
+    assert np.max(np.abs(trace.link_speed)) <= link["limits"]["max_speed_rad_per_s"]
+    bound = run_bound(scn, scenario_path="t")
+    assert bound["improvement_pct"]["body_acc"] >= gain

@@ -227,12 +227,12 @@ class LinkDrive:
 
     def _mpc_step(self, x, step_index: int) -> float:
         """One control step of the MPC: its command straight to the actuator."""
-        angle_cmd, speed_cmd, u_plan = self.mpc.command(x, self._angle, step_index)
+        torque = self.load_torque(x, self._angle, self._speed, self._u)
+        angle_cmd, speed_cmd, u_plan = self.mpc.command(x, self._angle, step_index, torque)
         if not (math.isfinite(angle_cmd) and math.isfinite(speed_cmd)):
             raise ControllerFault(f"the MPC returned angle {angle_cmd}, speed {speed_cmd} at "
                                   f"step {step_index} (t = {step_index * self.dt:.6f} s); "
                                   f"refusing to apply it")
-        torque = self.load_torque(x, self._angle, self._speed, self._u)
         angle, speed = self.actuator.step(angle_cmd, speed_cmd, torque, self.dt)
         clamped = not (self._lo <= angle <= self._hi)
         angle = min(max(angle, self._lo), self._hi)

@@ -202,7 +202,7 @@ class MpcController:
         self._plan = None
         mu = self.lqr(xi)
         m = self.model
-        if m.actuator.kind == "ideal":
+        if m.actuator.kind in ("ideal", "dc_speed"):
             v = m.actuator.max_speed
             return float(np.clip(mu, -v, v))
         lo, hi = self.delta_range

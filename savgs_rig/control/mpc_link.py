@@ -12,6 +12,12 @@ actuator the run has (``control.qp_model``; parameters read from the actuator ob
   decision, a position of the link, becomes the servo's pulse; the servo's trim (the
   gear's lead over the link on the flank the static load holds: ``hobby_servo``,
   ``sim/rig/servo_command.py``) makes the link, not the gear, go where the plan says.
+* ``dc_thesis`` / ``dc_datasheet`` (:class:`~savgs_rig.hardware.dc_motor.DcMotorServo`):
+  the speed loop as its steady state with its droop under the link's load
+  (``qp_model.dc_motor_link``), called every QP step; the command is the plan's link
+  speed plus the droop under the link torque the drive passes (the motor's current
+  reads it), sent with the encoder's angle as the position loop's reference (so that
+  loop adds nothing to the speed command).
 * ``servo`` (the reduced MG996R, speed-commanded): a speed-bounded link with the
   torque-speed line and the stall torque; ``ideal``: a link bounded only by the MG996R's
   no-load speed (SPEC 9's bound). Called every QP step; the first decision, a link
@@ -55,7 +61,7 @@ import numpy as np
 from savgs_rig.control.design import MpcSpec
 from savgs_rig.control.horizon_qp import SoftBound
 from savgs_rig.control.mpc import MPC_SETTINGS, MpcController
-from savgs_rig.control.qp_model import LinkActuatorModel, prediction_model
+from savgs_rig.control.qp_model import LinkActuatorModel, dc_motor_link, prediction_model
 
 
 def actuator_model(actuator, ideal: bool = False,
@@ -64,8 +70,11 @@ def actuator_model(actuator, ideal: bool = False,
     ``ideal``: the actuator is ``link_drive.IdealLink`` (its limits only checked);
     ``servo_model``: the hobby servo's ``"torque"`` loop (inertia, load droop) or its
     ``"first_order"`` limit."""
+    from savgs_rig.hardware.dc_motor import DcMotorServo
     from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
 
+    if isinstance(actuator, DcMotorServo):
+        return dc_motor_link(actuator)
     if servo_model not in ("torque", "first_order"):
         raise ValueError(f"servo_model must be 'torque' or 'first_order', found "
                          f"{servo_model!r}")
@@ -119,6 +128,7 @@ class MpcLink:
         self.nominal = float(nominal)
         self.servo = self.act.kind in ("servo", "servo_torque")
         self._torque = self.act.kind == "servo_torque"
+        self._dc = self.act.kind == "dc_speed"
         self._last_delta: float | None = None     # equivalent link angle last step [rad]
         self._motor = hasattr(actuator, "motor_angle")
         self.actuator = actuator
@@ -182,9 +192,12 @@ class MpcLink:
         w[:self.preview_steps] = np.diff(z) / self.spec.step_s
         return w
 
-    def command(self, x, angle: float, step_index: int) -> tuple[float, float, float]:
+    def command(self, x, angle: float, step_index: int,
+                torque: float | None = None) -> tuple[float, float, float]:
         """The actuator's (angle, speed) command at control step ``step_index``, and
-        the plan's u over this control step, Gamma0 v [m/s].
+        the plan's u over this control step, Gamma0 v [m/s]. ``torque``: the link
+        torque the actuator supplies now [N m] (the DC motor's droop is fed forward
+        from it; default the QP's linearised torque).
 
         A call step (every ``calls_every`` control steps) solves the QP; in between the
         last decision is held (the servo's target; the link speed).
@@ -206,12 +219,28 @@ class MpcLink:
             # takes the gear to the flank the load holds (hardware/hobby_servo.py,
             # sim/rig/servo_command.py).
             return self.link_angle(self._held + m.mu_offset), 0.0, m.gamma0 * v
-        v = self._held
-        link = v * m.gamma0 / self._gamma(angle)
+        if self._dc:
+            # the planned (equivalent) speed v, at the link v Gamma0 / Gamma(alpha); the
+            # loop gives g cmd - d T under the link torque T (the motor's current reads
+            # it): cmd adds the droop back. With the QP's linearised T instead, the
+            # link ran to its end stop after the bump (Gamma' far from nominal).
+            xa = np.asarray(xi)
+            v = float(m.Cv @ xa + m.Dv * self._held)
+            if torque is None:
+                torque = m.T0 + float(m.Ct @ xa) + m.Dt * self._held
+            act = self.act
+            link = (v * m.gamma0 / self._gamma(angle) + act.load_droop * torque) / act.speed_gain
+        else:
+            v = self._held
+            link = v * m.gamma0 / self._gamma(angle)
         vmax = self.act.max_speed
         if abs(link) > vmax:
             self.clipped_steps += 1
             link = math.copysign(vmax, link)
+        if self._dc:
+            # the motor's position loop adds (1 - e)(angle_cmd - encoder angle) / dt to
+            # the speed command: measured from the encoder's angle it adds nothing
+            return self.actuator.measured_angle() + link * self._dt, link, m.gamma0 * v
         return angle + link * self._dt, link, m.gamma0 * v
 
     def equivalent(self, angle: float) -> float:

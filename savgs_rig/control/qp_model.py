@@ -27,7 +27,18 @@ The decision variable mu and the link's own dynamics, per step dt:
   solved in closed form. mu is the command *less the static droop*
   T0 / (T_s K / w0) (:attr:`PredictionModel.mu_offset`): a run sends mu + mu_offset.
 
-In both, v = Cv xi + Dv mu; outputs y = Cy xi + Dy mu = [d2z_s, x1, x2]; the link
+* ``dc_speed`` (the DC motor of :mod:`savgs_rig.hardware.dc_motor` with its speed loop,
+  speed-commanded): the loop's poles are microseconds (thesis set T(s) = 7.937e8 /
+  (s^2 + 3.979e4 s + 7.937e8)), so over a step of milliseconds the link speed is the
+  loop's steady state v = g v_ref - d T (``DcMotorServo.static_response``: gain g = T(0),
+  droop d [rad/s per N m] of the proportional loop under the link torque T, 28.6 for
+  the thesis set: 0.89 rad/s at the static 0.031 N m). T = T0 + t_x xi + c_u v depends
+  on v: v (1 + d c_u) = g mu - d t_x xi with mu the speed command *less the static
+  droop* d T0 / g (:attr:`PredictionModel.mu_offset`), the torque held at the step's
+  start. Limits: the motor's no-load speed and stall torque at its supply (its
+  torque-speed line, exact for the motor in steady state).
+
+In all, v = Cv xi + Dv mu; outputs y = Cy xi + Dy mu = [d2z_s, x1, x2]; the link
 torque T = F* Gamma (``hardware.link_load.LinearModelTorque``) linearised about the
 static state, T = T0 + Ct xi + Dt mu.
 
@@ -70,9 +81,10 @@ class LinkActuatorModel:
 
     Attributes
     ----------
-    kind : {"ideal", "servo", "servo_torque"}
+    kind : {"ideal", "servo", "servo_torque", "dc_speed"}
         Speed-commanded link, or the hobby servo's position loop with framed commands
-        (first-order, or torque-driven with inertia and load droop).
+        (first-order, or torque-driven with inertia and load droop), or the DC motor's
+        speed loop (static gain and load droop).
     max_speed : float
         No-load speed [rad/s] (SPEC section 10: MG996R 4.8 V 6.16 rad/s).
     stall_torque : float or None
@@ -84,6 +96,9 @@ class LinkActuatorModel:
         Time a position command is held [s] (``servo`` only).
     reflected_inertia : float or None
         Rotor inertia at the output [kg m^2] (``servo_torque`` only).
+    speed_gain, load_droop : float or None
+        The DC speed loop's static gain [-] and droop under the link torque
+        [rad/s per N m] (``dc_speed`` only).
     name : str
     """
 
@@ -93,6 +108,8 @@ class LinkActuatorModel:
     loop_gain: float | None = None
     frame_period: float | None = None
     reflected_inertia: float | None = None
+    speed_gain: float | None = None
+    load_droop: float | None = None
     name: str = ""
 
 
@@ -128,6 +145,20 @@ def hobby_servo_link(supply: dict = MG996R_4V8, loop_gain: float = MG996R_LOOP_G
         name=(f"MG996R {supply['voltage']:g} V small-signal: {1e3 * frame_period:g} ms "
               f"frames, P loop {loop_gain:g} 1/s, torque-speed line; no deadband, "
               "backlash or friction"))
+
+
+def dc_motor_link(actuator) -> LinkActuatorModel:
+    """The QP's model of a :class:`~savgs_rig.hardware.dc_motor.DcMotorServo` (its speed
+    loop's static gain and load droop, its no-load speed and stall torque at its supply:
+    ``DcMotorServo.limits``)."""
+    g, d = actuator.static_response()
+    lim = actuator.limits
+    return LinkActuatorModel(
+        kind="dc_speed", max_speed=float(lim.max_speed), stall_torque=float(lim.max_torque),
+        speed_gain=g, load_droop=d,
+        name=(f"{actuator.name} ({actuator.params.v_max:g} V): speed loop as its steady "
+              f"state (gain {g:.7g}, droop {d:.4g} rad/s per N m), |v| <= "
+              f"{lim.max_speed:.4g} rad/s, torque-speed line to {lim.max_torque:.4g} N m"))
 
 
 @dataclass(frozen=True)
@@ -221,6 +252,8 @@ def prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
                              f"of QP steps of {dt} s")
     if actuator.kind == "servo_torque":
         return _servo_torque_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold)
+    if actuator.kind == "dc_speed":
+        return _dc_speed_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0)
     if actuator.kind == "ideal":
         ad, bd, cv, dv = 1.0, dt, 0.0, 1.0
         scale_mu = 1.0                                  # [rad/s]
@@ -230,7 +263,8 @@ def prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
         ad, bd, cv, dv = e, 1.0 - e, -a, a
         scale_mu = 0.1                                  # [rad]
     else:
-        raise ValueError(f"actuator kind must be 'ideal', 'servo' or 'servo_torque', found "
+        raise ValueError(f"actuator kind must be 'ideal', 'servo', 'servo_torque' or "
+                         f"'dc_speed', found "
                          f"{actuator.kind!r}")
     n = 5
     Phi = np.zeros((n, n))
@@ -310,3 +344,25 @@ def _servo_torque_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold):
                            Ct=Ct, Dt=Dt, T0=T0, hold=hold, gamma0=g0, actuator=actuator,
                            scale_x=np.concatenate([STATE_SCALE, [GEAR_SPEED_SCALE]]),
                            scale_mu=0.1, mu_offset=float(offset))
+
+
+def _dc_speed_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0):
+    """``prediction_model`` for ``dc_speed`` (module notes); xi = [x, delta]."""
+    g0 = lm.gamma
+    g, d = actuator.speed_gain, actuator.load_droop
+    den = 1.0 + d * c_u
+    Cv = -d * t_x / den
+    Dv = g / den
+    n = 5
+    Phi = np.zeros((n, n))
+    Phi[:4, :4] = Ad
+    Phi[:4] += np.outer(g0 * bu, Cv)
+    Phi[4] = np.eye(n)[4] + dt * Cv
+    G = np.concatenate([g0 * bu * Dv, [dt * Dv]])
+    E = np.concatenate([bw, [0.0]])
+    Cy = np.column_stack([lm.C, np.zeros(3)]) + np.outer(lm.D * g0, Cv)
+    Dy = lm.D * g0 * Dv
+    return PredictionModel(dt=float(dt), Phi=Phi, G=G, E=E, Cy=Cy, Dy=Dy, Cv=Cv,
+                           Dv=float(Dv), Ct=t_x + c_u * Cv, Dt=float(c_u * Dv), T0=T0,
+                           hold=1, gamma0=g0, actuator=actuator, scale_x=STATE_SCALE.copy(),
+                           scale_mu=1.0, mu_offset=float(d * T0 / g))

@@ -388,6 +388,27 @@ class DcMotorServo:
                 "position_bandwidth_rad_s": self.position_bandwidth,
                 "encoder_counts_per_rev": self.encoder_counts}
 
+    def static_response(self) -> tuple[float, float]:
+        """The speed loop's steady state at the link: v = g v_ref - d T_L.
+
+        From A_cl x + B_cl w_ref + E T_m = 0 (eq. 3.59 with the load), w_ref = N v_ref,
+        T_m = T_L / N, v = w / N. The loop's poles are microseconds (thesis set: w_n
+        2.8e4 rad/s), so at a control step of milliseconds this is the link's speed
+        (the voltage inside the supply).
+
+        Returns
+        -------
+        g : float
+            Speed gain T(0) [-] (thesis set 1 + 1.35e-6).
+        d : float
+            Load droop [rad/s per N m] at the link (thesis set 28.6).
+        """
+        n = self.gear_ratio
+        inv = np.linalg.inv(self._a_cl)
+        g = float(-(inv @ self._bw)[1])
+        d = float((inv @ self._bt)[1]) / n**2
+        return g, d
+
     def _matrices(self, dt: float):
         m = self._cache.get(dt)
         if m is None:

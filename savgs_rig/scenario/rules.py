@@ -194,9 +194,6 @@ def _check_mpc(scn: Any) -> None:
         # (a passive run ignores every controller field, as compare's derived passive
         # run of an active scenario has them; its summary records no settings)
         return
-    if c.actuator in ("dc_thesis", "dc_datasheet"):
-        raise ValueError(f"controller.actuator: the MPC has no linear model of the DC motor "
-                         f"{c.actuator!r} (ideal, servo and mg996r only)")
     cdt = scn.control_dt
     step = c.mpc.step_s if c.mpc.step_s is not None else cdt
     ok, ratio = _whole_multiple(step, cdt)

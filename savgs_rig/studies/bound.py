@@ -32,6 +32,7 @@ import numpy as np
 from savgs_rig.control.horizon_qp import HorizonQP
 from savgs_rig.control.qp_model import (
     LinkActuatorModel,
+    dc_motor_link,
     hobby_servo_link,
     ideal_link,
     prediction_model,
@@ -70,14 +71,20 @@ def actuator_for(actuator: str) -> LinkActuatorModel:
 
     ``ideal`` and ``servo_ideal`` (the reduced servo, speed-commanded): a speed-bounded link at
     the MG996R's 4.8 V no-load speed (SPEC section 9's bound); ``mg996r``: the hobby
-    servo's small-signal model. The DC motors have no linear model here: UsageError.
+    servo's small-signal model; ``dc_thesis`` / ``dc_datasheet``: the DC motor's speed
+    loop as its steady state with its load droop, limited by its no-load speed and stall
+    torque at 12 V (``qp_model.dc_motor_link``; the run's motor at gear ratio 1).
     """
     if actuator in ("ideal", "servo_ideal"):
         return ideal_link()
     if actuator == "mg996r":
         return hobby_servo_link()
-    raise UsageError(f"controller.actuator: the bound has a linear model of ideal, servo_ideal "
-                     f"and mg996r only, found {actuator!r}")
+    if actuator in ("dc_thesis", "dc_datasheet"):
+        from savgs_rig.hardware.dc_motor import DC_MOTORS, DcMotorServo
+
+        return dc_motor_link(DcMotorServo(DC_MOTORS[actuator.removeprefix("dc_")]))
+    raise UsageError(f"controller.actuator: the bound has a linear model of ideal, servo_ideal, "
+                     f"mg996r, dc_thesis and dc_datasheet only, found {actuator!r}")
 
 
 class BoundProblem:
