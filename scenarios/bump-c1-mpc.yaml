@@ -44,7 +44,8 @@
 #
 # Actuator: controller.actuator mg996r (hardware/hobby_servo.py: 20 ms frames, 0.45 deg
 # deadband, 1 deg backlash, torque-speed line). State: measured (the model's exact
-# state). The DC motors are refused (the MPC has no linear model of them).
+# state). The DC motors run too (`--set controller.actuator=dc_thesis`: README, "MPC in
+# the run").
 name: bump-c1-mpc
 configuration: C1
 model: multibody

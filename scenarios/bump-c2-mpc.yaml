@@ -40,7 +40,8 @@
 #
 # Actuator: controller.actuator mg996r (hardware/hobby_servo.py: 20 ms frames, 0.45 deg
 # deadband, 1 deg backlash, torque-speed line). State: measured (the model's exact
-# state). The DC motors are refused (the MPC has no linear model of them).
+# state). The DC motors run too (`--set controller.actuator=dc_thesis`: README, "MPC in
+# the run").
 name: bump-c2-mpc
 configuration: C2
 model: multibody
