@@ -9,18 +9,7 @@ import tempfile
 from pathlib import Path
 
 from savgs_rig.studies.sweep.plots import PLOT_FILES, write_plots
-
-
-def _csv_value(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, (list, tuple)):
-        return " ".join(_csv_value(x) for x in v)
-    return str(v)
+from savgs_rig.studies.sweep.table import csv_value
 
 
 def _write_csv(path: Path, columns: list[str], points: list[dict]) -> None:
@@ -28,7 +17,7 @@ def _write_csv(path: Path, columns: list[str], points: list[dict]) -> None:
         w = csv.writer(f)
         w.writerow(columns)
         for p in points:
-            w.writerow([_csv_value(p.get(c)) for c in columns])
+            w.writerow([csv_value(p.get(c)) for c in columns])
 
 
 def write_outputs(result: dict, out_dir: str | Path, plots: bool = True) -> list[Path]:

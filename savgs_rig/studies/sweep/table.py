@@ -77,13 +77,18 @@ def rows_of(points, results: dict[int, dict]) -> tuple[list[str], list[dict]]:
     return [*LEAD, *axis_cols, *sorted(metric_cols)], rows
 
 
-def _csv_value(v) -> str:
+def csv_value(v) -> str:
+    """One CSV cell: empty for None, true/false, floats exactly (repr), a sequence as
+    its values joined by spaces. The one cell format of every sweep table (the
+    engine's and ``outputs``' of the older kinds)."""
     if v is None:
         return ""
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, float):
         return repr(v)
+    if isinstance(v, (list, tuple)):
+        return " ".join(csv_value(x) for x in v)
     return str(v)
 
 
@@ -92,7 +97,7 @@ def csv_text(columns: list[str], rows: list[dict]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(columns)
     for r in rows:
-        w.writerow([_csv_value(r.get(c)) for c in columns])
+        w.writerow([csv_value(r.get(c)) for c in columns])
     return buf.getvalue()
 
 
@@ -110,7 +115,7 @@ def parquet_bytes(columns: list[str], rows: list[dict]) -> bytes | None:
         if kinds <= {int, float} and kinds != {int} and kinds:
             vals = [None if v is None else float(v) for v in vals]
         elif len(kinds) > 1:
-            vals = [None if v is None else _csv_value(v) for v in vals]
+            vals = [None if v is None else csv_value(v) for v in vals]
         arrays[c] = pa.array(vals) if kinds else pa.array(vals, type=pa.null())
     sink = pa.BufferOutputStream()
     pq.write_table(pa.table(arrays), sink)
