@@ -12,11 +12,10 @@ then moves under the servo's torque, the strut's load and its own inertia
 from __future__ import annotations
 
 import mujoco
-import numpy as np
 
 from savgs_rig.hardware.servo_mechanics import ServoElectronics
 from savgs_rig.sim.rig import builder as mb
-from savgs_rig.sim.rig.feedback import Controller, Measurement, hinge_target
+from savgs_rig.sim.rig.feedback import Controller, LinkCommand, Measurement, hinge_target
 from savgs_rig.sim.rig.layout import link_angle
 
 # place_gear's start past the flank, as a share of the half play (see there).
@@ -42,8 +41,10 @@ def place_gear(rig: mb.Rig, d: mujoco.MjData, holding_torque: float) -> None:
     d.ctrl[rig.id(mujoco.mjtObj.mjOBJ_ACTUATOR, "link_servo")] = gear
 
 
-class ServoCommand:
-    """The control call on a physically driven link; same interface as ``LinkCommand``.
+class ServoCommand(LinkCommand):
+    """The control call on a physically driven link: ``LinkCommand`` (its link unlock,
+    command record and clip count) with the servo's board in place of the imposed
+    hinge speed.
 
     Parameters
     ----------
@@ -61,21 +62,13 @@ class ServoCommand:
                  measurement: Measurement, n_samples: int):
         if rig.link_servo is None:
             raise ValueError("ServoCommand needs a rig built with link_servo")
-        d.eq_active[rig.id(mujoco.mjtObj.mjOBJ_EQUALITY, "link_lock")] = 0
-        self.commands = np.full(n_samples + 1, np.nan)
-        self._clipped = [0]
         self.motor_on_calls = [0, 0]        # calls with the motor on, all calls
         # Per control call: the motor off in the deadband (1) or driving (0), and the
         # link's flank in the play after the call's latch (-1 lower, +1 upper, 0 in it):
         # the actuator's figures (hardware.actuator_figures) from the rig.
         self.motor_off: list[int] = []
         self.flank: list[int] = []
-        self.apply = self._control_call(rig, d, controller, measurement)
-
-    @property
-    def clipped(self) -> int:
-        """Commands clipped to the link hinge's range so far."""
-        return self._clipped[0]
+        super().__init__(rig, d, controller, measurement, n_samples)
 
     def _control_call(self, rig: mb.Rig, d: mujoco.MjData, controller: Controller,
                       measurement: Measurement):
