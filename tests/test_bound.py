@@ -199,7 +199,15 @@ def test_servo_bound_and_its_replay(c1):
                          actuator=hobby_servo_link(reflected_inertia=None),
                          link_range=RANGE).solve(0.0)
     assert first["improvement_pct"]["body_acc"] == pytest.approx(7.8, abs=0.5)
-    droop = 0.031 / (0.922 * 200.0 / 6.16)
+    # The loop's droop under the static load: preload / (T_s K / w0) (link_load's
+    # eq. 3.3 preload; the servo's 4.8 V line and loop gain, hardware.hobby_servo).
+    from savgs_rig.hardware.hobby_servo import MG996R_LOOP_GAIN
+    from savgs_rig.hardware.link_load import static_link_torque
+    from savgs_rig.hardware.servo import MG996R_4V8
+
+    stiffness = MG996R_4V8["stall_torque"] * MG996R_LOOP_GAIN / MG996R_4V8["no_load_speed"]
+    droop = static_link_torque(cfg) / stiffness
+    assert droop == pytest.approx(0.031 / (0.922 * 200.0 / 6.16), rel=0.01)
     assert first["verification"]["servo_replay_max_angle_diff_rad"] < droop + 0.02 * 0.016
     fast = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
                         actuator=hobby_servo_link(frame_period=0.004), link_range=RANGE)

@@ -230,10 +230,11 @@ def test_the_rigs_servo_reports_its_deadband_time_and_flanks(tmp_path):
     scn, _, _ = load_scenario(REPO_ROOT / "scenarios" / "bump-c1.yaml", ["duration_s=2.0"])
     setup, trace, _ = runner.execute(scn)
     link = trace.diagnostics["link"]
-    calls = round(2.0 / 0.004) + 1
+    dt = scn.control_dt                     # the scenario's 4 ms
+    calls = round(scn.duration_s / dt) + 1
     off = link["time_in_deadband_s"]
-    assert 0.9 * 2.0 <= off <= calls * 0.004
-    assert abs(off / 0.004 - round(off / 0.004)) < 1e-6
+    assert 0.9 * scn.duration_s <= off <= calls * dt
+    assert abs(off / dt - round(off / dt)) < 1e-6
     assert link["backlash_reversals"] == 0 and link["time_in_play_s"] == 0.0
     assert "servo_calls" not in trace.diagnostics
 
