@@ -130,7 +130,6 @@ class MpcLink:
         self._torque = self.act.kind == "servo_torque"
         self._dc = self.act.kind == "dc_speed"
         self._last_delta: float | None = None     # equivalent link angle last step [rad]
-        self._motor = hasattr(actuator, "motor_angle")
         self.actuator = actuator
         stride = self.model.hold                                  # servo: once per frame
         self.calls_every = stride * self.per_step                 # control steps
