@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from savgs_rig.control.link_drive import make_actuator
@@ -472,3 +473,27 @@ def test_no_backlash_has_no_flank():
     s = HobbyServoMG996R(backlash=0.0)
     s.step(s.angle, 0.0, 0.03, DT)
     assert s.flank == 0 and s.angle == s.motor_angle
+
+
+def test_without_friction_the_servo_is_linear_through_its_reversals():
+    """With no gear friction, deadband or backlash and errors inside the loop's linear
+    range (|K e / w_m| < 1: e < w_0/K = 31 mrad here), the servo with its rotor
+    inertia is a linear system: its response to the sum of two command sequences is
+    the sum of the responses (superposition, to rounding). The gear's speed reverses
+    many times on these sines; a friction stop at a speed zero crossing (friction 0:
+    there is none to stop it) would break it."""
+    def response(cmds):
+        s = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
+                             frame_period=DT, start=0.0)
+        out = []
+        for c in cmds:
+            angle, _ = s.step(c, 0.0, 0.0, DT)
+            out.append(angle)
+        return np.array(out)
+
+    k = np.arange(400)
+    a = 0.008 * np.sin(2 * np.pi * k * DT * 7.0)
+    b = 0.006 * np.sin(2 * np.pi * k * DT * 19.0 + 0.3)
+    ra, rb, rab = response(a), response(b), response(a + b)
+    assert np.max(np.abs(np.diff(np.sign(np.diff(ra))))) > 0      # it does reverse
+    assert np.max(np.abs(rab - ra - rb)) < 1e-12 * max(1.0, np.max(np.abs(rab)))

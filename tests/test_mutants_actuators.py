@@ -429,3 +429,46 @@ def test_a_zero_volt_supply_reports_zero_limits_not_infinite_ones():
     motor = DcMotorServo(replace(DATASHEET_DC_MOTOR, v_max=0.0))
     assert motor.limits.max_speed == 0.0 and motor.limits.max_torque == 0.0
     assert math.isinf(DcMotorServo(replace(DATASHEET_DC_MOTOR, v_max=None)).limits.max_speed)
+
+
+@pytest.mark.parametrize("which", ["thesis", "datasheet"])
+def test_the_supply_fast_path_is_a_true_bound_on_the_voltage(which):
+    """DcMotorServo._within_supply (the step's fast path: no sub-stepping when the
+    terminal voltage cannot reach the supply) against the voltage of the closed loop
+    computed independently: x(t) = x_e + expm(A_cl t) (x_0 - x_e), V = n_bar w_ref -
+    K x on a fine grid over ten slowest time constants (scipy.linalg.expm). Where it
+    says "within", the whole trajectory is within v_max; at the equilibrium it says
+    "within" exactly when the steady voltage V(inf) is, on both sides of the limit."""
+    import scipy.linalg as sla
+
+    from savgs_rig.hardware.dc_motor import DC_MOTORS, DcMotorServo
+
+    m = DcMotorServo(DC_MOTORS[which], position_bandwidth=0.0)
+    a_cl, bw, bt = np.asarray(m._a_cl), np.asarray(m._bw), np.asarray(m._bt)
+    k, nb, vmax = np.asarray(m.gain.K), m.gain.n_bar, m.params.v_max
+    slow = np.min(np.abs(np.linalg.eigvals(a_cl)))
+    ts = np.linspace(0.0, 10.0 / slow, 400)
+    steps = [sla.expm(a_cl * t) for t in ts]
+
+    def volts(i, w, w_ref, t_m):
+        xe = -np.linalg.solve(a_cl, bw * w_ref + bt * t_m)
+        x0 = np.array([i, w])
+        return np.array([nb * w_ref - k @ (xe + e @ (x0 - xe)) for e in steps]), xe
+
+    rng = np.random.default_rng(3)
+    said_within = 0
+    for _ in range(60):
+        w_ref = rng.uniform(-1.0, 1.0) * 3.0 * vmax / nb
+        i, w, t_m = rng.normal(0.0, 1.0), rng.normal(0.0, 30.0), rng.normal(0.0, 0.01)
+        v, _ = volts(i, w, w_ref, t_m)
+        if m._within_supply(i, w, w_ref, t_m):
+            said_within += 1
+            assert np.max(np.abs(v)) <= vmax * (1 + 1e-9)
+    assert said_within > 0                      # the fast path is taken at all
+    # At equilibrium: within iff the steady voltage is (found by bisection-free scan).
+    for scale in (0.9, 1.1):
+        w_ref_lim = 1.0
+        v_inf = volts(0.0, 0.0, w_ref_lim, 0.0)[0][-1]     # linear in w_ref
+        w_ref = scale * vmax / abs(v_inf) * w_ref_lim
+        _, xe = volts(0.0, 0.0, w_ref, 0.0)
+        assert m._within_supply(xe[0], xe[1], w_ref, 0.0) == (scale < 1.0)
