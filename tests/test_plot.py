@@ -192,3 +192,104 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys):
     assert main(["plot", str(norec)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "names no recording.rrd" in err
+
+
+# --- bands (a sweep file's `band:` axes: the strut's measured spread) ----------------
+
+def _csv_rows(folder: Path) -> list[dict]:
+    import csv
+
+    with open(folder / "results.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def _poly_edges(coll) -> dict[float, tuple[float, float]]:
+    """The lower and upper y of a fill_between polygon at each of its x."""
+    v = np.concatenate([p.vertices for p in coll.get_paths()])
+    return {float(x): (float(v[v[:, 0] == x, 1].min()), float(v[v[:, 0] == x, 1].max()))
+            for x in np.unique(v[:, 0])}
+
+
+def test_band_edges_are_the_rows_min_and_max(tmp_path):
+    # Thesis Tables 2.1-2.2's extremes (k 759.61-823.15 N/m, c 35.408-50.29 N s/m), null
+    # the average: the band drawn at each cut-off must be the min and max over the
+    # struts of the rows in results.csv (read here with the csv module, not through
+    # the plot's table reader), the curve the null row's value, and the passive band
+    # each strut's passive N / (1 - PC/100) (eq. 3.67).
+    out = _sweep(tmp_path, "band", f"base: {HIGHWAY}\nmethod: exact\n"
+                 "band: [vehicle.k_sus_N_per_m, vehicle.c_sus_Ns_per_m]\n"
+                 "axes: {controller.cutoff_hz: [0.5, 2.5], "
+                 "vehicle.k_sus_N_per_m: [759.61, null, 823.15], "
+                 "vehicle.c_sus_Ns_per_m: [35.408, null]}\n")
+    _png_ok(out / "bandwidth.png")
+    rows = _csv_rows(out)
+    assert len(rows) == 12 and all(r["status"] == "ok" for r in rows)
+    figs, note = sweep_figures(read_sweep_table(out))
+    assert note is None and set(figs) == {"bandwidth.png", "constraints.png"}
+    fig = figs["bandwidth.png"]
+    for ax, col in ((fig.axes[0], "exact.rms_body_acc"), (fig.axes[2], "exact.rms_tyre_defl")):
+        (band,) = [c for c in ax.collections if c.get_gid() == "band"]
+        edges = _poly_edges(band)
+        (curve,) = [ln for ln in ax.get_lines() if ln.get_linestyle() == "-"]
+        for fc in (0.5, 2.5):
+            vals = [float(r[col]) for r in rows if float(r["param.controller.cutoff_hz"]) == fc]
+            nominal = [float(r[col]) for r in rows
+                       if float(r["param.controller.cutoff_hz"]) == fc
+                       and r["param.vehicle.k_sus_N_per_m"] == ""
+                       and r["param.vehicle.c_sus_Ns_per_m"] == ""]
+            assert len(vals) == 6 and len(nominal) == 1
+            assert edges[fc] == pytest.approx((min(vals), max(vals)), rel=1e-12)
+            i = list(curve.get_xdata()).index(fc)
+            assert curve.get_ydata()[i] == pytest.approx(nominal[0], rel=1e-12)
+            assert min(vals) < nominal[0] < max(vals)  # the strut's spread moves it
+    # The passive band: each strut's own passive, from its row's PC.
+    acc_ax = fig.axes[0]
+    (pband,) = [c for c in acc_ax.patches if c.get_gid() == "passive band"]
+    y = pband.get_path().transformed(pband.get_patch_transform()).vertices[:, 1]
+    ref = [float(r["exact.rms_body_acc"]) / (1 - float(r["exact.pc_body_acc"]) / 100)
+           for r in rows]
+    assert (y.min(), y.max()) == pytest.approx((min(ref), max(ref)), rel=1e-9)
+
+
+def test_band_over_a_categorical_axis_is_drawn_as_error_bars(tmp_path):
+    # Passive and active, two struts (Table 2.1's softest and the average): the active
+    # point's error bar spans the active rows' min..max, the passive band the passive rows'.
+    out = _sweep(tmp_path, "cat", f"base: {BUMP}\nset: {{model: linear, duration_s: 4.0}}\n"
+                 "band: [vehicle.k_sus_N_per_m]\n"
+                 "axes: {controller.type: [passive, lqr_filter_aware], "
+                 "vehicle.k_sus_N_per_m: [759.61, null]}\n")
+    _png_ok(out / "sensitivity.png")
+    rows = _csv_rows(out)
+    figs, _ = sweep_figures(read_sweep_table(out))
+    acc_ax = figs["sensitivity.png"].axes[0]
+    active = [float(r["rms.body_acc"]) for r in rows if r["controller"] != "passive"]
+    passive = [float(r["rms.body_acc"]) for r in rows if r["controller"] == "passive"]
+    (bars,) = [c for c in acc_ax.collections if c.get_gid() == "band"]
+    seg = bars.get_segments()[0]
+    assert (seg[:, 1].min(), seg[:, 1].max()) == pytest.approx((min(active), max(active)),
+                                                                 rel=1e-12)
+    (pband,) = [c for c in acc_ax.patches if c.get_gid() == "passive band"]
+    y = pband.get_path().transformed(pband.get_patch_transform()).vertices[:, 1]
+    assert (y.min(), y.max()) == pytest.approx((min(passive), max(passive)), rel=1e-12)
+    nominal_passive = [float(r["rms.body_acc"]) for r in rows if r["controller"] == "passive"
+                       and r["param.vehicle.k_sus_N_per_m"] == ""]
+    np.testing.assert_allclose(_dashed(acc_ax)[0], nominal_passive * 2, rtol=1e-12)
+
+
+def test_a_categorical_second_axis_gives_one_curve_per_value(tmp_path):
+    # cut-off x configuration: a bandwidth curve per configuration, each its own rows,
+    # each with its own passive level (C1 and C2's passives differ).
+    out = _sweep(tmp_path, "series", f"base: {HIGHWAY}\nmethod: exact\n"
+                 "axes: {controller.cutoff_hz: [0.5, 2.5], configuration: [C1, C2]}\n")
+    rows = _csv_rows(out)
+    figs, _ = sweep_figures(read_sweep_table(out))
+    assert set(figs) == {"bandwidth.png", "constraints.png"}
+    acc_ax = figs["bandwidth.png"].axes[0]
+    curves = [ln for ln in acc_ax.get_lines() if ln.get_linestyle() == "-"]
+    assert [ln.get_label() for ln in curves] == ["exact statistics, configuration = C1",
+                                                 "exact statistics, configuration = C2"]
+    for ln, cfg in zip(curves, ("C1", "C2"), strict=True):
+        want = [float(r["exact.rms_body_acc"]) for r in rows if r["param.configuration"] == cfg]
+        np.testing.assert_allclose(ln.get_ydata(), want, rtol=1e-12)
+    levels = [d[0] for d in _dashed(acc_ax)]
+    assert len(levels) == 2 and levels[0] != pytest.approx(levels[1], rel=1e-3)

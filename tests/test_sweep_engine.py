@@ -61,6 +61,13 @@ def rows(folder: Path) -> list[dict]:
     ("mode: stack\naxes: {model: [linear]}\n", "mode"),
     ("axes: {}\n", "axes"),
     ("axes: {model: [linear]}\naxes: {model: [linear]}\n", "duplicate key"),
+    # band: axes drawn as a spread (the strut's measured k, c): named axes, grid only
+    ("band: [seed]\naxes: {model: [linear], controller.cutoff_hz: [0.7]}\n",
+     "band: 'seed' is not one of the axes"),
+    ("mode: zip\nband: [seed]\naxes: {model: [linear], seed: [1]}\n", "band: needs mode grid"),
+    ("band: [seed, seed]\naxes: {model: [linear], seed: [1]}\n", "named twice"),
+    ("band: [seed]\naxes: {seed: [1, 2]}\n", "every axis is a band axis"),
+    ("band: seed\naxes: {model: [linear], seed: [1]}\n", "band"),
 ])
 def test_bad_sweep_file_is_exit_2_one_line_nothing_written(tmp_path, capsys, body, where):
     p = sweep_file(tmp_path, body)
@@ -335,6 +342,27 @@ def test_shipped_sweep_files_resolve(path):
     for v in sf.axis_values().values():
         n *= len(v)
     assert len(pts) == n and n > 0
+    # Each file's header says what it gives, with numbers filled in (no placeholder).
+    text = path.read_text()
+    assert text.startswith("# ") and "MEASURED" not in text
+    if sf.method == "exact":
+        from savgs_rig.studies.sweep.exact import check_exact
+
+        check_exact(sf, pts, path)
+
+
+def test_band_null_is_the_configurations_own_strut(tmp_path):
+    # A band axis's null leaves the field unset: the point's strut is Table 2.1-2.2's
+    # average (SPEC section 2: k 782.94 N/m, c 42.26 N s/m), the others the override.
+    from savgs_rig.runner import configuration_for
+
+    p = tmp_path / "b.yaml"
+    p.write_text(f"base: {HIGHWAY}\nmethod: exact\nband: [vehicle.k_sus_N_per_m]\n"
+                 "axes: {controller.cutoff_hz: [1.0], vehicle.k_sus_N_per_m: [759.61, null]}\n")
+    sf, base = read_sweep_file(p)
+    ks = [configuration_for(pt.scenario).k_sus for pt in resolve(sf, base, p)]
+    assert ks[0] == 759.61
+    assert ks[1] == pytest.approx(782.94, abs=0.005)
 
 
 # --- method: exact (linear highway points by exact statistics) ----------------------

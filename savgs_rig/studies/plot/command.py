@@ -21,19 +21,21 @@ from savgs_rig.errors import UsageError
 from savgs_rig.results.outputs import FolderLock, check_folder, write_files_atomic
 
 #: the file names of a sweep's plots (a sweep removes those it does not write).
-SWEEP_PLOT_NAMES = ("curves.png", "bandwidth.png", "carpet.png", "constraints.png")
+SWEEP_PLOT_NAMES = ("curves.png", "bandwidth.png", "sensitivity.png", "carpet.png",
+                    "constraints.png")
 #: every file name ``plot`` may write.
 PLOT_NAMES = (*SWEEP_PLOT_NAMES, "history.png")
 PNG_DPI = 90
 
 
-def png_bytes(fig) -> bytes:
-    """A figure rendered by the Agg canvas as PNG bytes (headless; no pyplot state)."""
+def png_bytes(fig, dpi: int = PNG_DPI) -> bytes:
+    """A figure rendered by the Agg canvas as PNG bytes (headless; no pyplot state),
+    at ``dpi`` dots per inch."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=PNG_DPI)
+    fig.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()
 
 

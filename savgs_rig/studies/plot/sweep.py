@@ -85,39 +85,118 @@ def _note(ax, text: str) -> None:
             bbox={"fc": "w", "ec": "0.7", "alpha": 0.85})
 
 
+def series_groups(table: SweepTable) -> list[tuple[str | None, np.ndarray]]:
+    """The curves of a curves figure: (label, row mask) per value of the second plotted
+    axis (a categorical series axis of a grid), or one unlabelled group of all rows."""
+    plotted = table.plotted
+    if len(plotted) < 2 or table.mode != "grid":
+        return [(None, np.ones(len(table.rows), dtype=bool))]
+    second = plotted[1]
+    labels = [str(v) for v in table.params(second)]
+    return [(f"{second.name} = {v}", np.array([lab == str(v) for lab in labels], dtype=bool))
+            for v in second.values]
+
+
+def band_curve(table: SweepTable, mask: np.ndarray, quantity: str
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A curve and its band over the first plotted axis: x, nominal, minimum, maximum.
+
+    The rows in ``mask`` are grouped by the plotted axes' values; each group is one x
+    (:meth:`SweepTable.band_of`: the nominal row's value and the minimum and maximum
+    over the band axes). Sorted by x. Without band axes each row is its own group,
+    and nominal = minimum = maximum = its value.
+    """
+    sub = table.subset(mask)
+    xs = _positions(sub, table.plotted[0])
+    if not table.band:
+        y = sub.column(quantity)
+        order = np.argsort(xs, kind="stable")
+        order = order[np.isfinite(xs[order])]
+        return xs[order], y[order], y[order], y[order]
+    x_of = dict(zip(sub.group_keys(), xs, strict=True))
+    items = sorted(((x_of[k], *b) for k, b in sub.band_of(sub.column(quantity)).items()
+                    if np.isfinite(x_of[k])), key=lambda t: t[0])
+    if not items:
+        return (np.array([]),) * 4
+    x, nom, lo, hi = (np.array(c, dtype=float) for c in zip(*items, strict=True))
+    return x, nom, lo, hi
+
+
+def _band_label(table: SweepTable) -> str:
+    return "min-max over " + ", ".join(b.rsplit(".", 1)[-1] for b in table.band)
+
+
 def curves_figure(table: SweepTable) -> Figure:
-    """A curve per metric over the first axis, the passive level dashed."""
-    axis = table.axes[0]
-    x = _positions(table, axis)
-    order = np.argsort(x, kind="stable")
+    """A curve per metric over the first plotted axis, the passive level dashed.
+
+    A categorical second axis of a grid gives one curve per value (``series_groups``).
+    With ``band`` axes, each curve is the nominal rows' value and a shaded band from
+    the minimum to the maximum over the band axes (error bars on a categorical x);
+    the passive level is the nominal passive's, its spread a grey band.
+    """
+    axis = table.plotted[0]
+    groups = series_groups(table)
     shown = [q for q in CURVE_METRICS if np.any(np.isfinite(table.column(q)))]
     fig = Figure(figsize=(8, 2.3 * max(len(shown), 1) + 0.8))
     axs = fig.subplots(max(len(shown), 1), 1, sharex=True, squeeze=False)[:, 0]
     fig.subplots_adjust(left=0.13, right=0.97, bottom=0.08, top=0.93, hspace=0.15)
     active = ~table.is_passive()
+    nominal = table.is_nominal() if table.band else np.ones(len(table.rows), dtype=bool)
+    colours = [f"C{i}" for i in range(len(groups))]
     for ax, q in zip(axs, shown, strict=False):
-        y = table.column(q)
-        sel = order[active[order]]
-        ax.plot(x[sel], y[sel], "o-", ms=3,
-                label="exact statistics" if table.exact else "active")
-        level, note = table.passive_level(q)
-        if level is not None:
-            ax.axhline(level, color="0.4", ls="--", label="passive")
-            ax.legend(fontsize=7, loc="best")
-        elif q in ("body_acc", "susp_defl", "tyre_defl"):
-            _note(ax, note)
+        for (label, sel), colour in zip(groups, colours, strict=True):
+            if not np.any(sel & active):
+                continue  # a series of passive rows only: drawn as the passive level
+            x, nom, lo, hi = band_curve(table, sel & active, q)
+            name = "exact statistics" if table.exact else "active"
+            name = f"{name}, {label}" if label else name
+            ax.plot(x, nom, "o-", ms=3, color=colour, label=name)
+            if table.band and x.size:
+                if axis.numeric:
+                    ax.fill_between(x, lo, hi, color=colour, alpha=0.25, lw=0,
+                                    label=_band_label(table), gid="band")
+                else:
+                    ax.errorbar(x, nom, yerr=[np.abs(nom - lo), np.abs(hi - nom)], fmt="none",
+                                ecolor=colour, capsize=4, gid="band")
+            # The series' own passive (a configuration's), else the sweep's (a
+            # controller.type series: the passive rows are a series of their own).
+            own = np.any(sel & ~active)
+            _passive(ax, table.subset(sel) if own else table, q,
+                     nominal[sel] if own else nominal, colour if label and own else "0.4")
+        handles = ax.get_legend_handles_labels()[0]
+        if len(handles) > 1 or table.band:
+            ax.legend(fontsize=6, loc="best")
         ax.set_ylabel(_label(q), fontsize=8)
+        y = table.column(q)
         if q in ("link_speed_peak", "link_power_rms") and np.all(y[np.isfinite(y)] > 0):
             ax.set_yscale("log")
     _set_axis(axs[-1], axis, "x")
     kind = "bandwidth" if axis.name == BANDWIDTH_AXIS else "sweep"
-    fig.suptitle(f"{table.name}: {kind} over {axis.name}", fontsize=9)
+    spread = f", band: {', '.join(table.band)}" if table.band else ""
+    fig.suptitle(f"{table.name}: {kind} over {axis.name}{spread}", fontsize=9)
     return fig
+
+
+def _passive(ax, table: SweepTable, q: str, nominal: np.ndarray, colour) -> None:
+    """The passive level of ``table`` dashed (its nominal rows' with a band), its spread
+    over the band axes a grey band, or a note where there is no single level."""
+    level, note = table.subset(nominal).passive_level(q) if table.band \
+        else table.passive_level(q)
+    if level is not None:
+        ax.axhline(level, color=colour, ls="--", label="passive")
+        if table.band:
+            ref = table.passive_values(q)
+            ref = ref[np.isfinite(ref)]
+            if ref.size and np.ptp(ref) > 0:
+                ax.axhspan(ref.min(), ref.max(), color=colour, alpha=0.15, lw=0,
+                           label="passive, " + _band_label(table), gid="passive band")
+    elif q in ("body_acc", "susp_defl", "tyre_defl"):
+        _note(ax, note)
 
 
 def carpet_figure(table: SweepTable) -> Figure:
     """rms body acceleration and tyre deflection over two axes, the passive level marked."""
-    ax_x, ax_y = table.axes[0], table.axes[1]
+    ax_x, ax_y = table.plotted[0], table.plotted[1]
     gx, gy = _grid_values(ax_x), _grid_values(ax_y)
     ix = _index_on(gx, _positions(table, ax_x))
     iy = _index_on(gy, _positions(table, ax_y))
@@ -162,9 +241,9 @@ def constraints_figure(table: SweepTable) -> Figure:
     one at a third of it (the 99.7 % rule); a panel whose rows disagree on the
     limit (a ``configuration`` axis) draws no single limit and says so.
     """
-    ax_x = table.axes[0]
+    ax_x = table.plotted[0]
     x = _positions(table, ax_x)
-    second = table.axes[1] if len(table.axes) > 1 and table.mode == "grid" else None
+    second = table.plotted[1] if len(table.plotted) > 1 and table.mode == "grid" else None
     groups: list[tuple[str | None, np.ndarray]]
     if second is None:
         groups = [(None, np.ones(len(table.rows), dtype=bool))]
@@ -230,17 +309,29 @@ def _cmap(n: int):
 
 
 def sweep_figures(table: SweepTable) -> tuple[dict[str, Figure], str | None]:
-    """The figures a table gives, by file name, and a note when it gives none."""
-    n = len(table.axes)
+    """The figures a table gives, by file name, and a note when it gives none.
+
+    The layout follows the plotted axes (all but the ``band`` axes): one axis (or
+    ``mode: zip``), or a numeric axis and a categorical one (a grid), give curves
+    (``bandwidth.png`` over the cut-off; with band axes ``sensitivity.png`` over any
+    other axis; else ``curves.png``); two other axes a carpet (with band axes, of the
+    nominal rows); three or more none.
+    """
+    plotted = table.plotted
+    n = len(plotted)
     if n == 0:
         return {}, "the sweep has no axes: nothing to plot"
     if n >= 3 and table.mode == "grid":
         return {}, f"{n} axes: no plot (a carpet takes 2 axes; sweep 1 or 2 at a time)"
     figs: dict[str, Figure] = {}
-    if n == 1 or table.mode == "zip":
-        name = "bandwidth.png" if table.axes[0].name == BANDWIDTH_AXIS else "curves.png"
+    series = n == 2 and plotted[0].numeric and not plotted[1].numeric
+    if n == 1 or table.mode == "zip" or series:
+        name = "bandwidth.png" if plotted[0].name == BANDWIDTH_AXIS else \
+            "sensitivity.png" if table.band else "curves.png"
         figs[name] = curves_figure(table)
     else:
-        figs["carpet.png"] = carpet_figure(table)
-    figs["constraints.png"] = constraints_figure(table)
+        figs["carpet.png"] = carpet_figure(table.subset(table.is_nominal()) if table.band
+                                           else table)
+    figs["constraints.png"] = constraints_figure(table.subset(table.is_nominal())
+                                                 if table.band else table)
     return figs, None

@@ -16,6 +16,12 @@ The passive level (the reference a carpet marks) comes from
   single level exists and :attr:`SweepTable.passive_note` says so;
 * exact rows: their ``pc_*`` against the passive of the same configuration,
   N_ref = N / (1 - PC/100) (eq. 3.67 inverted; the same for every row to rounding).
+
+A sweep file's ``band`` axes (a spread, such as the strut's measured stiffness and
+damping) are not drawn as axes: :attr:`SweepTable.plotted` leaves them out, and
+:meth:`SweepTable.band_of` gives, for each group of rows that share the plotted axes'
+values, the nominal value (the row whose band values are all unset, ``null``) and the
+minimum and maximum over the band axes.
 """
 
 from __future__ import annotations
@@ -91,6 +97,57 @@ class SweepTable:
     axes: tuple[Axis, ...]
     rows: tuple[dict, ...]
     exact: bool
+    band: tuple[str, ...] = ()
+
+    @property
+    def plotted(self) -> tuple[Axis, ...]:
+        """The axes drawn as axes: all but the ``band`` axes."""
+        return tuple(a for a in self.axes if a.name not in self.band)
+
+    def subset(self, mask) -> SweepTable:
+        """The same table with only the rows where ``mask`` is true."""
+        rows = tuple(r for r, m in zip(self.rows, mask, strict=True) if m)
+        return SweepTable(name=self.name, mode=self.mode, axes=self.axes, rows=rows,
+                          exact=self.exact, band=self.band)
+
+    def is_nominal(self) -> np.ndarray:
+        """Rows whose band axes are all unset (``null``: the configuration's own value)."""
+        return np.array([all(r.get(param_column(b)) is None for b in self.band)
+                         for r in self.rows], dtype=bool)
+
+    def group_keys(self) -> list[tuple]:
+        """Each row's values of the plotted axes (its group under the band)."""
+        return [tuple(str(r.get(param_column(a.name))) for a in self.plotted)
+                for r in self.rows]
+
+    def band_of(self, values: np.ndarray) -> dict[tuple, tuple[float, float, float]]:
+        """Per group of the plotted axes: (nominal, minimum, maximum) of ``values``.
+
+        ``values`` has one entry per row (NaN for a failed point: left out of the
+        minimum and maximum). The nominal is the group's nominal row's value (NaN when
+        the group has none or it failed); a group without a finite value is absent.
+        """
+        nominal = self.is_nominal()
+        out: dict[tuple, list] = {}
+        for key, v, nom in zip(self.group_keys(), values, nominal, strict=True):
+            g = out.setdefault(key, [math.nan, math.inf, -math.inf])
+            if np.isfinite(v):
+                g[1], g[2] = min(g[1], float(v)), max(g[2], float(v))
+                if nom:
+                    g[0] = float(v)
+        return {k: (g[0], g[1], g[2]) for k, g in out.items() if g[1] <= g[2]}
+
+    def passive_values(self, quantity: str) -> np.ndarray:
+        """Each row's passive reference of ``quantity`` (exact rows: N / (1 - PC/100),
+        eq. 3.67 inverted; simulated rows: the row's own value where it is passive,
+        else NaN)."""
+        v = self.column(quantity)
+        if self.exact:
+            if quantity not in _EXACT_PC:
+                return np.full(v.shape, math.nan)
+            pc = np.array([_number(r.get(_EXACT_PC[quantity])) for r in self.rows])
+            return v / (1.0 - pc / 100.0)
+        return np.where(self.is_passive(), v, math.nan)
 
     def column(self, quantity: str) -> np.ndarray:
         """A quantity of :data:`METRICS` for every row (NaN where absent or failed)."""
@@ -110,8 +167,7 @@ class SweepTable:
         if self.exact:
             if quantity not in _EXACT_PC:
                 return None, "no passive level for this quantity"
-            pc = np.array([_number(r.get(_EXACT_PC[quantity])) for r in self.rows])
-            ref = v / (1.0 - pc / 100.0)
+            ref = self.passive_values(quantity)
             ref = ref[np.isfinite(ref)]
             if ref.size == 0:
                 return None, "no passive level: no solved point"
@@ -153,8 +209,9 @@ def table_from_text(csv_data: str, manifest: dict) -> SweepTable:
         numeric = all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals)
         axes.append(Axis(name, vals, numeric))
     exact = manifest.get("method") == "exact"
+    band = tuple(str(b) for b in manifest.get("band") or ())
     return SweepTable(name=str(manifest.get("name", "")), mode=str(manifest.get("mode", "grid")),
-                      axes=tuple(axes), rows=rows, exact=exact)
+                      axes=tuple(axes), rows=rows, exact=exact, band=band)
 
 
 def read_sweep_table(folder: Path) -> SweepTable:

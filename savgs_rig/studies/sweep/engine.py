@@ -138,7 +138,7 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
         columns, rows = rows_of(points, results)
         manifest = {
             "schema": SCHEMA, "name": name, "sweep_file": str(path), "base": sf.base,
-            "mode": sf.mode, "axes": sf.axis_values(), "set": sf.set,
+            "mode": sf.mode, "axes": sf.axis_values(), "band": sf.band, "set": sf.set,
             "points": len(points),
             "computed": len(points) if sf.method == "exact" else computed,
             "cached": 0 if sf.method == "exact" else len(points) - len(todo),

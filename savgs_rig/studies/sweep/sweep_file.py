@@ -16,6 +16,13 @@ frozen, no unknown key)::
       controller.cutoff_hz: {log: [0.1, 5, 25]}   # 25 log-spaced values
       controller.weights.r2: {lin: [1, 10, 10]}   # 10 linear values
       configuration: [C1, C2]                     # a list of values
+    band: [vehicle.k_sus_N_per_m]   # optional: axes drawn as a spread, not as axes
+
+``band`` names axes (grid mode only) whose values are a spread to be drawn as a band
+around the nominal result rather than as axes of their own (the strut's measured
+spread, say): the plots group the rows by the other axes and draw, for each group,
+the minimum and maximum over the band axes, and the nominal curve from the rows whose
+band values are all ``null`` (the field unset: the configuration's own value).
 
 An axis is a dotted scenario field (as ``--set`` takes) and its values: a list, or
 ``{lin: [lo, hi, n]}`` / ``{log: [lo, hi, n]}`` (n points, both ends included; a log
@@ -31,7 +38,15 @@ import math
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictFloat, StrictInt, field_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictFloat,
+    StrictInt,
+    field_validator,
+    model_validator,
+)
 
 from savgs_rig.errors import SweepError
 from savgs_rig.yaml_input import (
@@ -113,11 +128,30 @@ class SweepFile(_Strict):
     mode: Literal["grid", "zip"] = "grid"
     method: Literal["run", "exact"] = "run"
     axes: dict[str, Any] = Field(min_length=1)
+    band: list[str] = Field(default_factory=list)
 
     @field_validator("axes")
     @classmethod
     def _axes(cls, v):
         return {key: _axis(key, spec) for key, spec in v.items()}
+
+    @model_validator(mode="after")
+    def _band(self):
+        if not self.band:
+            return self
+        if self.mode != "grid":
+            raise ValueError("band: needs mode grid (each group of the other axes spans "
+                             "every combination of the band axes)")
+        for key in self.band:
+            if key not in self.axes:
+                raise ValueError(f"band: {quote(key)} is not one of the axes "
+                                 f"({', '.join(self.axes)})")
+        if len(set(self.band)) != len(self.band):
+            raise ValueError("band: an axis is named twice")
+        if len(self.band) == len(self.axes):
+            raise ValueError("band: every axis is a band axis; leave at least one to "
+                             "draw the band over")
+        return self
 
     def axis_values(self) -> dict[str, list]:
         """Each axis's values, in the file's order."""
