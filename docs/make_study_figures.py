@@ -30,6 +30,13 @@ ROOT = Path(__file__).resolve().parent.parent
 SWEEPS = ROOT / "scenarios" / "sweeps"
 FIGURES = ROOT / "docs" / "figures"
 DEFAULT_DPI = 60
+#: The MG996R's no-load speed at 4.8 V [rad/s] (SPEC section 10), the exact rows' limit.
+MG996R_SPEED = 6.16
+#: A simulated design whose link speed command sits at the SAVGS block's cap longer than
+#: this share of the run is a relay loop (its gain is the saturation's, not the
+#: design's): the report names the best cut-off without those too. A threshold
+#: chosen here (the shipped bump designs sit there 12 % of the run), not a standard.
+CAP_SHARE = 0.25
 
 #: The sweep files the README's "The thesis's studies" shows, in its order.
 STUDIES = (
@@ -90,18 +97,23 @@ def report(table) -> list[str]:
         return lines
     if len(plotted) == 1 or (len(plotted) == 2 and not plotted[1].numeric):
         for label, sel in series_groups(table):
+            if not np.any(sel & active):
+                continue  # the passive series: the reference below
             sub = table.subset(sel)
-            ref, _ = sub.passive_level("body_acc")
+            own = table.exact or np.any(sel & ~active)  # as plot.sweep.curves_figure
+            ref, _ = (sub if own else table).passive_level("body_acc")
             b = sub.column("body_acc")
             x = np.array([float(r.get(f"param.{plotted[0].name}")) for r in sub.rows])
             if table.exact:
-                inside = _col(sub, "exact.link_speed_peak") <= 6.16
+                inside = _col(sub, "exact.link_speed_peak") <= MG996R_SPEED
                 extra = _col(sub, "exact.link_speed_peak")
                 what = "link speed 3-sigma [rad/s]"
+                within = "inside the MG996R's speed"
             else:
-                inside = np.array([r.get("link.within_limits") is True for r in sub.rows])
                 extra = _col(sub, "link.time_at_command_speed_limit_s")
+                inside = extra <= CAP_SHARE * _col(sub, "duration_s")
                 what = "time at the command speed cap [s]"
+                within = f"with the command at its cap under {CAP_SHARE:.0%} of the run"
             fin = np.isfinite(b)
             if not fin.any():
                 lines.append(f"  {label or ''}: no solved point")
@@ -112,7 +124,7 @@ def report(table) -> list[str]:
             ins = fin & inside
             if ins.any():
                 j = int(np.nanargmin(np.where(ins, b, np.inf)))
-                lines.append(f"  {label or ''} best inside the MG996R's speed: f_c {x[j]:.3g} "
+                lines.append(f"  {label or ''} best {within}: f_c {x[j]:.3g} "
                              f"Hz, body_acc {b[j]:.4g} ({_pc(b[j], ref)}), {what} "
                              f"{extra[j]:.3g}")
             for k in range(len(x)):

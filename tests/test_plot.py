@@ -293,3 +293,7 @@ def test_a_categorical_second_axis_gives_one_curve_per_value(tmp_path):
         np.testing.assert_allclose(ln.get_ydata(), want, rtol=1e-12)
     levels = [d[0] for d in _dashed(acc_ax)]
     assert len(levels) == 2 and levels[0] != pytest.approx(levels[1], rel=1e-3)
+    for level, cfg in zip(levels, ("C1", "C2"), strict=True):
+        r = next(r for r in rows if r["param.configuration"] == cfg)
+        ref = float(r["exact.rms_body_acc"]) / (1 - float(r["exact.pc_body_acc"]) / 100)
+        assert level == pytest.approx(ref, rel=1e-9)  # each configuration's own passive

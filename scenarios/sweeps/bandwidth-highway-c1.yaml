@@ -8,6 +8,11 @@
 # covariance of the continuous loop, batched; the numbers of
 # `savgs-rig sweep scenarios/highway-c1.yaml bandwidth`), in well under a second.
 # Remove it (method: run) to simulate each point as `savgs-rig run` does (6 s, seed 1).
+# Measured (ideal actuator, the exact state: the thesis's idealised hardware): body
+# acceleration improves with the cut-off over the whole range, +0.70 % at 1.36 Hz (the last
+# cut-off whose 3-sigma link speed, 4.8 rad/s, is inside the MG996R's 6.16 rad/s), +1.71 /
+# +2.07 % at 2.2 / 2.6 Hz (the thesis's 2.3-2.9 Hz band; link 9.5-11 rad/s), +3.44 % at 5 Hz
+# (15 rad/s) (README, "The thesis's studies").
 name: bandwidth-highway-c1
 base: ../highway-c1.yaml
 method: exact

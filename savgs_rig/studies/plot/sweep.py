@@ -3,7 +3,8 @@
 What a table gives (:func:`sweep_figures`):
 
 * **1 axis** (or ``mode: zip``, drawn over its first axis): ``curves.png``, a curve
-  per metric (rms body acceleration, y2, y3, link speed peak, rms link power) over
+  per metric (rms body acceleration, y2, y3, link speed peak, rms link power, and for
+  simulated rows the time at the SAVGS block's command speed cap) over
   the axis, the passive level a dashed grey line where the table gives one
   (:meth:`table.SweepTable.passive_level`), else a note; over
   ``controller.cutoff_hz`` the same figure is ``bandwidth.png`` (Figures 4.2, 4.19).
@@ -31,7 +32,8 @@ from matplotlib.figure import Figure
 from savgs_rig.studies.plot.table import METRICS, Axis, SweepTable
 
 BANDWIDTH_AXIS = "controller.cutoff_hz"
-CURVE_METRICS = ("body_acc", "susp_defl", "tyre_defl", "link_speed_peak", "link_power_rms")
+CURVE_METRICS = ("body_acc", "susp_defl", "tyre_defl", "link_speed_peak", "link_power_rms",
+                 "command_cap_s")
 CARPET_METRICS = ("body_acc", "tyre_defl")
 #: constraint quantity -> its allowed maximum.
 CONSTRAINTS = {"susp_defl": "susp_defl_max", "tyre_defl": "tyre_defl_max"}
@@ -158,9 +160,10 @@ def curves_figure(table: SweepTable) -> Figure:
                 else:
                     ax.errorbar(x, nom, yerr=[np.abs(nom - lo), np.abs(hi - nom)], fmt="none",
                                 ecolor=colour, capsize=4, gid="band")
-            # The series' own passive (a configuration's), else the sweep's (a
-            # controller.type series: the passive rows are a series of their own).
-            own = np.any(sel & ~active)
+            # The series' own passive (a configuration's; exact rows carry theirs in
+            # their PC), else the sweep's (a controller.type series: the passive rows
+            # are a series of their own).
+            own = table.exact or np.any(sel & ~active)
             _passive(ax, table.subset(sel) if own else table, q,
                      nominal[sel] if own else nominal, colour if label and own else "0.4")
         handles = ax.get_legend_handles_labels()[0]

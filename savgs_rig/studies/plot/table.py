@@ -48,6 +48,10 @@ METRICS = {
     "link_speed_peak": ("link.speed_peak_rad_per_s", "exact.link_speed_peak",
                         "link speed peak", "rad/s"),
     "link_power_rms": ("link.power_rms_W", "exact.link_power_rms", "rms link power", "W"),
+    # The SAVGS block's cap on the link speed command (a run's; the exact statistics'
+    # linear loop has no cap, so exact rows have no such column and draw no panel).
+    "command_cap_s": ("link.time_at_command_speed_limit_s", "exact.command_cap_s",
+                      "time at the command speed cap", "s"),
     "susp_defl_max": ("constraints.susp_defl_max_m", "exact.susp_defl_max_m",
                       "allowed y2_max", "m"),
     "tyre_defl_max": ("constraints.tyre_defl_max_m", "exact.tyre_defl_max_m",

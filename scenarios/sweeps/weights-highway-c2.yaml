@@ -1,0 +1,21 @@
+# The linear carpet (SPEC section 7, the thesis's Figures 4.3-4.4, 4.13-4.14) as a sweep file:
+# r2 (strut deflection) and r3 (tyre deflection), 33 log-spaced values each from
+# 1e-2 to 1e14, at the shipped highway design's r1 and filter settings
+# (scenarios/highway-c2.yaml: filter-aware LQR, 2.5 Hz, linear model), on C2.
+#
+#   savgs-rig sweep scenarios/sweeps/weights-highway-c2.yaml --out runs/weights-c2
+#
+# method: exact gives each point's exact white-noise statistics, all 1089 designs
+# solved as one batch (the numbers of `savgs-rig sweep scenarios/highway-c2.yaml
+# weights`). method: run would simulate 1089 6 s runs instead.
+# Measured: best cell +91.8 % (r2 1e14, r3 1e-2), 724 of 1089 cells better than passive,
+# 148 feasible (the exact judge: stable, tyre not worse, the link's 3-sigma angle in range
+# and speed and torque inside the MG996R's), the best feasible +1.05 % (r2 3.2e4, r3
+# 3.2e5, link 5.1 rad/s).
+name: weights-highway-c2
+base: ../highway-c2.yaml
+method: exact
+mode: grid
+axes:
+  controller.weights.r2: {log: [1.0e-2, 1.0e14, 33]}
+  controller.weights.r3: {log: [1.0e-2, 1.0e14, 33]}
