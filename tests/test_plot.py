@@ -297,3 +297,24 @@ def test_a_categorical_second_axis_gives_one_curve_per_value(tmp_path):
         r = next(r for r in rows if r["param.configuration"] == cfg)
         ref = float(r["exact.rms_body_acc"]) / (1 - float(r["exact.pc_body_acc"]) / 100)
         assert level == pytest.approx(ref, rel=1e-9)  # each configuration's own passive
+
+
+def test_study_figure_script_names_shipped_files_and_reports_the_rows(tmp_path):
+    # docs/make_study_figures.py runs minutes of sweeps (not here): its list must name
+    # shipped sweep files, and its report's best cut-off must be the rows' own argmin.
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_study_figures",
+                                                  REPO / "docs" / "make_study_figures.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    for name in mod.STUDIES:
+        assert (REPO / "scenarios" / "sweeps" / f"{name}.yaml").is_file(), name
+    out = _sweep(tmp_path, "bw", f"base: {HIGHWAY}\nmethod: exact\n"
+                 "axes: {controller.cutoff_hz: [0.5, 1.0, 2.5]}\n")
+    rows = _csv_rows(out)
+    best = min(rows, key=lambda r: float(r["exact.rms_body_acc"]))
+    lines = mod.report(read_sweep_table(out))
+    assert lines[0].strip().startswith(
+        f"best: f_c {float(best['param.controller.cutoff_hz']):.3g} Hz")
+    assert f"({float(best['exact.pc_body_acc']):+.2f} %)" in lines[0]
