@@ -46,6 +46,7 @@ STUDIES = (
     "bandwidth-bump-lqr-c1-rig", "bandwidth-bump-lqr-c2-rig",
     "weights-highway-c1", "weights-highway-c2",
     "weights-highway-c1-case2", "weights-highway-c2-case2",
+    "weights-highway-lqr-c1", "weights-highway-lqr-c2",
     "weights-bump-c1-rig", "weights-bump-c2-rig",
     "weights-bump-c1-case2-rig", "weights-bump-c2-case2-rig",
     "sensitivity-highway-c1", "sensitivity-highway-c2",

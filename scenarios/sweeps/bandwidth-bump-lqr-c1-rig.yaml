@@ -9,12 +9,11 @@
 #
 #   savgs-rig sweep scenarios/sweeps/bandwidth-bump-lqr-c1-rig.yaml --out runs/bandwidth-lqr-c1
 #
-# Measured: 34 runs in 8-14 s on 2 workers. Passive 0.05925 m/s^2. The plant
+# Measured: 34 runs in 8-17 s on 2 workers. Passive 0.05925 m/s^2. The plant
 # LQR: +0.3 % at 0.1 Hz, +17.2 % at 0.70 Hz, best +37.6 % at 1.52 Hz (the command at the
 # speed cap 0.08 s), +30.8 % at 2.24 Hz, +20.5 % at 3.3 Hz, then worse than passive from 4.9
-# Hz (-129 % to -1555 %). The rows cannot show whether the link returns to nominal after the
-# bump: at 0.7 Hz this design's does not on the rig (-2.0 deg at 8 s,
-# notes/active-results.md).
+# Hz (-129 % to -1555 %). The link does not return to nominal (no summary field says so:
+# its last sample on the rig): 2.0 deg below at 8 s at 0.7 Hz, 4.0 deg at 1.52 Hz.
 name: bandwidth-bump-lqr-c1-rig
 base: ../thesis-bump-c1.yaml
 set:

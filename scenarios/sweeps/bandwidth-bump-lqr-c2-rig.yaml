@@ -12,8 +12,8 @@
 # Measured: 34 runs in 10-18 s on 2 workers. Passive 0.06005 m/s^2. The plant
 # LQR: +0.4 % at 0.1 Hz, +16.9 % at 0.70 Hz, best +29.7 % at 1.52 Hz (the command never at
 # the speed cap), +19.9 % at 2.24 Hz, +4.6 % at 3.3 Hz, then worse than passive from 4.9 Hz
-# (-11 % to -279 %). The rows cannot show whether the link returns to nominal: at 0.7 Hz
-# this design's does not on the rig (-5.6 deg at 8 s, notes/active-results.md).
+# (-11 % to -279 %). The link does not return to nominal (no summary field says so: its
+# last sample on the rig): 5.7 deg below at 8 s at 0.7 Hz, 4.6 deg at 1.52 Hz.
 name: bandwidth-bump-lqr-c2-rig
 base: ../thesis-bump-c2.yaml
 set:

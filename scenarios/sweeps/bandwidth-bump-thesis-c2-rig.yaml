@@ -8,7 +8,7 @@
 #
 #   savgs-rig sweep scenarios/sweeps/bandwidth-bump-thesis-c2-rig.yaml --out runs/bandwidth-thesis-c2
 #
-# Measured: 34 runs in 9-15 s on 2 workers. The passive rig 0.06005 m/s^2
+# Measured: 34 runs in 9-17 s on 2 workers. The passive rig 0.06005 m/s^2
 # (rms body acceleration) at every cut-off. The design: +0.6 % at 0.1 Hz, +11.7 % at 0.47 Hz,
 # +22.9 % at 0.70 Hz (the command at the SAVGS block's speed cap 0.95 s of the 8 s), +34.4 %
 # / +34.3 % at 1.03 / 1.52 Hz with the command at the cap 4.9 s / 7.5 s (a relay loop),

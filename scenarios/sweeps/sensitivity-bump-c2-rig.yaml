@@ -11,7 +11,7 @@
 #
 #   savgs-rig sweep scenarios/sweeps/sensitivity-bump-c2-rig.yaml --out runs/sensitivity-bump-c2
 #
-# Measured: 18 runs in 7 s on 2 workers. rms body acceleration: passive
+# Measured: 18 runs in 7-8 s on 2 workers. rms body acceleration: passive
 # 0.06005 m/s^2 nominal, 0.05849..0.06189 over the 9 struts; active 0.04622, 0.04491..0.04822
 # (-2.8 / +4.3 %); improvement over each strut's own passive +23.04 % nominal,
 # +22.09..+23.21 %.

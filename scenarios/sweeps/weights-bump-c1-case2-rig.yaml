@@ -8,7 +8,7 @@
 #
 #   savgs-rig sweep scenarios/sweeps/weights-bump-c1-case2-rig.yaml --out runs/weights-bump-c1-case2-rig
 #
-# Measured: 72 runs in 23-25 s on 2 workers. The case-1 carpet's numbers
+# Measured: 72 runs in 23-26 s on 2 workers. The case-1 carpet's numbers
 # (weights-bump-c1-rig.yaml) except in the 21 cells where case 1's range clamp acts (none
 # here): those move by up to 3.0 % of their rms; the best cell is the same (+20.8 %, r1
 # 1e-6, r3 1e-1; passive 0.05925 m/s^2).

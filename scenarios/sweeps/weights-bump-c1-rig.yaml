@@ -8,7 +8,7 @@
 #
 #   savgs-rig sweep scenarios/sweeps/weights-bump-c1-rig.yaml --out runs/weights-bump-c1-rig
 #
-# Measured: 72 runs in 28-31 s on 2 workers. Every cell beats the passive rig's
+# Measured: 72 runs in 28-35 s on 2 workers. Every cell beats the passive rig's
 # 0.05925 m/s^2 (its passive: bandwidth-bump-thesis-c1-rig.yaml): +9.5 % (r1 1e-3, r3 1e-1)
 # to +20.8 % (r1 1e-6, r3 1e-1, the command at the speed cap 0.98 s); 47 cells hold the
 # command at the cap more than 2 s, 21 touch the 20/160 deg range clamp.

@@ -8,7 +8,7 @@
 #
 #   savgs-rig sweep scenarios/sweeps/weights-bump-c2-case2-rig.yaml --out runs/weights-bump-c2-case2-rig
 #
-# Measured: 72 runs in 25-26 s on 2 workers. The case-1 carpet's numbers
+# Measured: 72 runs in 25-32 s on 2 workers. The case-1 carpet's numbers
 # (weights-bump-c2-rig.yaml) except in the 30 cells where case 1's range clamp acts (none
 # here): those move by up to 3.4 % of their rms; the best cell is the same (+23.2 %, r1
 # 1e-5, r3 100; passive 0.06005 m/s^2).

@@ -8,7 +8,7 @@
 #
 #   savgs-rig sweep scenarios/sweeps/weights-bump-c2-rig.yaml --out runs/weights-bump-c2-rig
 #
-# Measured: 72 runs in 21-26 s on 2 workers. Every cell beats the passive rig's
+# Measured: 72 runs in 21-38 s on 2 workers. Every cell beats the passive rig's
 # 0.06005 m/s^2 (its passive: bandwidth-bump-thesis-c2-rig.yaml): +11.1 % (r1 1e-3, r3 10)
 # to +23.2 % (r1 1e-5, r3 100, but with the command at the speed cap 4.9 s); the best with
 # the command at the cap under 2 s +22.7 % (r1 1e-6, r3 1, 1.06 s); 47 cells hold the cap
