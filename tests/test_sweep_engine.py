@@ -398,3 +398,50 @@ def test_exact_refuses_points_and_fields_it_cannot_honour(tmp_path, capsys, axes
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and where in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_points_on_the_physical_servo_reuse_the_compiled_rig():
+    # bump-c1 drives the link through the MG996R in MuJoCo, whose board writes the
+    # servo actuator's gain and bias during a run (motor off in the deadband): the
+    # compiled rig is reused, the drive reset to as built before each run, and the
+    # second run equals the run on a freshly built rig. (Stale gains would not show in
+    # the numbers: the board writes them at the first control call, and the one step
+    # before it starts with the gear at its target at rest, zero force either way; so
+    # the reset is checked against a freshly built model's parameters.)
+    import mujoco
+    import numpy as np
+
+    from savgs_rig.runner import Setup, configuration_for, rig_friction, rig_link_servo, road_for
+    from savgs_rig.scenario import load_scenario
+    from savgs_rig.sim.rig.builder import build_rig
+    from savgs_rig.sim.rig.control import static_travel_table
+    from savgs_rig.sim.rig.exciter import cam_eccentricity
+    from savgs_rig.sim.rig.link_servo import restore_drive
+    from savgs_rig.sim.rig.loop import rig_at_equilibrium
+
+    scn = load_scenario(REPO / "scenarios" / "bump-c1.yaml", ["duration_s=2.0"])[0]
+    rig_at_equilibrium.cache_clear()
+    static_travel_table.cache_clear()
+    fresh = point_run.run_point(0, scn, "x")
+    assert fresh["status"] == "ok", fresh["error"]
+    setup = Setup(scenario=scn, cfg=configuration_for(scn), road=road_for(scn))
+    rig, _ = rig_at_equilibrium(setup.cfg, scn.road.exciter, scn.timestep_s,
+                                cam_eccentricity(scn.road.exciter, setup.road),
+                                rig_friction(scn), rig_link_servo(setup.drive_spec))
+    assert rig_at_equilibrium.cache_info().misses == 1   # the run's rig, not a new one
+    m = rig.model
+    a = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, "link_servo")
+    m.actuator_gainprm[a, 0] = 0.0      # as a run that ended with the motor off
+    m.actuator_biasprm[a, :3] = 0.0
+    again = point_run.run_point(0, scn, "x")
+    info = rig_at_equilibrium.cache_info()
+    assert (info.misses, info.hits) == (1, 2)
+    assert static_travel_table.cache_info().hits == 1
+    assert again["metrics"] == fresh["metrics"]
+    m.actuator_gainprm[a, 0] = 0.0
+    m.actuator_biasprm[a, :3] = 0.0
+    restore_drive(m, rig.link_servo)
+    built = build_rig(setup.cfg, exciter=scn.road.exciter, timestep=scn.timestep_s,
+                      link_servo=rig.link_servo).model
+    np.testing.assert_array_equal(m.actuator_gainprm[a], built.actuator_gainprm[a])
+    np.testing.assert_array_equal(m.actuator_biasprm[a], built.actuator_biasprm[a])

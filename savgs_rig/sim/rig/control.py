@@ -34,6 +34,7 @@ the control call has to cost less than a physics step (``bench_active``).
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
@@ -46,6 +47,17 @@ from savgs_rig.hardware.link_load import MeasuredForceTorque, link_stats
 from savgs_rig.model.linear_model import build_linear_model
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import Configuration
+
+
+@lru_cache(maxsize=8)
+def static_travel_table(cfg: Configuration) -> kin.UniformSpline:
+    """:func:`kinematics.static_travel_table` of ``cfg``, made once per process.
+
+    257 root solves, about 0.1 s: a third of an 8 s rig bump run when made per run
+    (``savgs-rig bench sweep``). The table is only read (``UniformSpline.at``), so
+    every controller of the process shares it.
+    """
+    return kin.static_travel_table(cfg)
 
 
 def measured_state(meas: dict, stroke_at) -> tuple[float, float, float, float]:
@@ -120,7 +132,7 @@ class RigController:
         self._static_at = None
         feed_stroke = self._stroke_at
         if state_spec is not None and state_spec.kind == "estimated":
-            self._static_at = feed_stroke = kin.static_travel_table(cfg).at
+            self._static_at = feed_stroke = static_travel_table(cfg).at
         self.feed = make_state_feed(state_spec, self.lm, self.dt, feed_stroke,
                                     self.lm.gamma)
         if link_servo is not None:

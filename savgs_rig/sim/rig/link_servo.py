@@ -55,6 +55,27 @@ SENSORS = ("servo_gear_angle", "servo_gear_speed", "servo_flank_force", "servo_p
            "servo_force")
 
 
+def drive_parameters(mech: ServoMechanics) -> tuple[list[float], list[float]]:
+    """The ``link_servo`` actuator's ``gainprm`` and ``biasprm`` with the motor on.
+
+    The voltage loop's force kp (ctrl - q) - kv dq: gain [kp, 0, ...], bias
+    [0, -kp, -kv, 0, ...] (kp [N m/rad], kv [N m s/rad]). The servo's board
+    (``servo_command.ServoCommand``) zeroes them while the motor is off and
+    :func:`restore_drive` puts them back before a run on a reused model.
+    """
+    gain = [0.0] * 10
+    gain[0] = mech.kp
+    return gain, [0.0, -mech.kp, -mech.velocity_gain] + [0.0] * 7
+
+
+def restore_drive(model: mujoco.MjModel, mech: ServoMechanics) -> None:
+    """Write :func:`drive_parameters` into ``model``'s ``link_servo`` actuator (as built)."""
+    a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "link_servo")
+    gain, bias = drive_parameters(mech)
+    model.actuator_gainprm[a] = gain
+    model.actuator_biasprm[a] = bias
+
+
 def add_link_servo(spec: mujoco.MjSpec, parent, pos, axis, link_joint: str,
                    mech: ServoMechanics, timestep: float, limit_solimp) -> None:
     """Add the servo of ``mech`` on the axis of ``link_joint`` (a hinge in ``parent``).
@@ -96,10 +117,7 @@ def add_link_servo(spec: mujoco.MjSpec, parent, pos, axis, link_joint: str,
                             trntype=mujoco.mjtTrn.mjTRN_JOINT)
     act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
     act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
-    gain = [0.0] * 10
-    gain[0] = mech.kp
-    act.gainprm = gain
-    act.biasprm = [0.0, -mech.kp, -mech.velocity_gain] + [0.0] * 7
+    act.gainprm, act.biasprm = drive_parameters(mech)
     act.forcelimited = True
     act.forcerange = [-mech.motor_torque, mech.motor_torque]
     s, o = mujoco.mjtSensor, mujoco.mjtObj

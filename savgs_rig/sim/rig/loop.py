@@ -12,7 +12,7 @@ measurement and applies its command; :mod:`checks` stops a run that diverges;
 
 Reuse: the compiled rig at its static equilibrium is kept per process
 (:func:`rig_at_equilibrium`, the last :data:`RIG_CACHE_SIZE` of (configuration,
-exciter, step, cam, friction)); each run gets a fresh ``MjData`` set to that
+exciter, step, cam, friction, physical servo)); each run gets a fresh ``MjData`` set to that
 equilibrium, so a run's numbers do not depend on what ran before it in the process
 (a sweep's worker runs many points; ``tests/test_sweep_engine.py`` checks the rows
 equal). The rig diagnostics' build and settle times are then those of the build.
@@ -54,6 +54,7 @@ from savgs_rig.sim.rig.equilibrium import (
 )
 from savgs_rig.sim.rig.exciter import Exciter, cam_eccentricity, check_exciter
 from savgs_rig.sim.rig.feedback import Controller, LinkCommand, Measurement
+from savgs_rig.sim.rig.link_servo import restore_drive
 from savgs_rig.sim.rig.sampling import SampleRecorder
 from savgs_rig.sim.rig.servo_command import ServoCommand, place_gear
 from savgs_rig.sim.trace import Trace
@@ -191,16 +192,12 @@ def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exc
     if link_servo is not None and controller is None:
         raise ValueError("a link on the physical servo needs a controller")
     g = _grids(duration, timestep, sample_dt, controller, record_poses, pose_dt)
-    if link_servo is None:
-        rig, eq = rig_at_equilibrium(cfg, exciter, timestep, cam_eccentricity(exciter, road),
-                                     friction)
-    else:
-        # Built for this run, not shared: the servo's board writes its actuator's
-        # gain and bias at the control instants (servo_command.py).
-        rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep,
-                           cam_eccentricity=cam_eccentricity(exciter, road),
-                           friction=friction, link_servo=link_servo)
-        eq = settle(rig)
+    rig, eq = rig_at_equilibrium(cfg, exciter, timestep, cam_eccentricity(exciter, road),
+                                 friction, link_servo)
+    if link_servo is not None:
+        # The servo's board writes its actuator's gain and bias at the control
+        # instants (servo_command.py): a run on the reused model starts as built.
+        restore_drive(rig.model, link_servo)
     eq_min = minimal_state_equilibrium(cfg)
     m = rig.model
     d = new_data(rig)
@@ -241,15 +238,19 @@ def _simulate(cfg: Configuration, road, *, duration: float, timestep: float, exc
 
 @lru_cache(maxsize=RIG_CACHE_SIZE)
 def rig_at_equilibrium(cfg: Configuration, exciter: str, timestep: float,
-                       cam_ecc: float, friction: mb.RigFriction | None):
+                       cam_ecc: float, friction: mb.RigFriction | None,
+                       link_servo=None):
     """The compiled rig and its static equilibrium, built once per process and key.
 
     Parameters are those of :func:`builder.build_rig` (``cam_ecc``: the cam's
-    eccentricity [m]). The model is only read by a run (each run steps its own
-    ``MjData``); :func:`settle` restores what it changes.
+    eccentricity [m]; ``link_servo``: a ``ServoMechanics`` or None). The model is
+    only read by a run (each run steps its own ``MjData``), except the physical
+    servo's actuator gain and bias, which the servo's board writes during a run and
+    :func:`link_servo.restore_drive` resets before the next; :func:`settle`
+    restores what it changes.
     """
     rig = mb.build_rig(cfg, exciter=exciter, timestep=timestep, cam_eccentricity=cam_ecc,
-                       friction=friction)
+                       friction=friction, link_servo=link_servo)
     eq = settle(rig)
     for a in (eq.qpos, eq.sensordata):  # shared by every run of this rig: read-only
         a.flags.writeable = False
