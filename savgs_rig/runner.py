@@ -489,3 +489,52 @@ def _check_finite(trace: Trace) -> None:
         if not np.all(np.isfinite(x)):
             k = int(np.argmax(~np.isfinite(x)))
             raise RunError(f"signal {name} became non-finite at t = {trace.t[k]:.6f} s")
+
+
+def lockstep_key(scn: Scenario) -> tuple | None:
+    """What passive rig runs must share to be stepped together, or None.
+
+    Passive multibody scenarios with equal keys run on one compiled rig over the
+    same grids (:func:`execute_lockstep`); their roads may differ. None for any
+    other scenario.
+    """
+    if scn.model != "multibody" or scn.controller.type != "passive":
+        return None
+    from savgs_rig.sim.rig.exciter import cam_eccentricity
+
+    return (configuration_for(scn), scn.road.exciter, scn.timestep_s, scn.duration_s,
+            cam_eccentricity(scn.road.exciter, road_for(scn)), rig_friction(scn))
+
+
+def execute_lockstep(scns: list[Scenario], nthread: int = 1) -> list[tuple | None]:
+    """Passive rig runs of scenarios of one :func:`lockstep_key`, stepped together.
+
+    As :func:`execute` on each (the same setup, model call and checks), through
+    ``sim.rig.lockstep.simulate_passive_lockstep``. Returns per scenario its
+    ``(setup, trace, wall time [s], this run's share of the batch)`` or None for a
+    run the batch hands back (a MuJoCo warning, divergence, a failed check): run
+    that one with :func:`execute`, which reports it as it always does.
+    """
+    from savgs_rig.sim.rig.lockstep import simulate_passive_lockstep
+
+    t0 = time.perf_counter()
+    keys = {lockstep_key(s) for s in scns}
+    if len(keys) != 1 or None in keys:
+        raise ValueError("execute_lockstep: the scenarios need one lockstep key")
+    setups = [Setup(scenario=s, cfg=configuration_for(s), road=road_for(s)) for s in scns]
+    s0 = scns[0]
+    traces = simulate_passive_lockstep(
+        setups[0].cfg, [st.road for st in setups], duration=s0.duration_s,
+        timestep=s0.timestep_s, exciter=s0.road.exciter, friction=rig_friction(s0),
+        nthread=nthread)
+    share = (time.perf_counter() - t0) / len(scns)
+    out: list[tuple | None] = []
+    for setup, trace in zip(setups, traces, strict=True):
+        if trace is not None:
+            try:
+                _check_finite(trace)
+                check_fallbacks(trace)
+            except RunError:
+                trace = None
+        out.append(None if trace is None else (setup, trace, share))
+    return out

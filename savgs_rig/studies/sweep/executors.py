@@ -5,7 +5,8 @@ results of :func:`~savgs_rig.studies.sweep.point_run.run_point` as they complete
 (in any order; the table sorts them). The rows do not depend on the executor: each
 point runs the same function on the same resolved scenario.
 
-* :class:`SerialExecutor` (``--workers 1``): in this process.
+* :class:`SerialExecutor` (``--workers 1``): in this process, passive rig points
+  that share a compiled rig stepped together (``sim.rig.lockstep``, bit-identical).
 * :class:`PoolExecutor` (``--workers N``, default the number of cores): a
   ``concurrent.futures`` process pool forked from a fork server that has imported
   the simulation modules once (:data:`PRELOAD`: about 2 s of imports a worker would
@@ -26,7 +27,7 @@ import os
 from collections.abc import Iterator
 
 from savgs_rig.errors import UsageError
-from savgs_rig.studies.sweep.point_run import run_point
+from savgs_rig.studies.sweep.point_run import lockstep_groups, run_lockstep, run_point
 
 
 def default_workers() -> int:
@@ -38,9 +39,13 @@ def default_workers() -> int:
 
 
 class SerialExecutor:
-    """Points one after another in this process."""
+    """Points one after another in this process; passive rig points that share a
+    compiled rig stepped together (``point_run.run_points``) unless ``lockstep`` is
+    False."""
 
-    name = "serial"
+    def __init__(self, lockstep: bool = True):
+        self.lockstep = lockstep
+        self.name = "serial" + (", passive rig points in lockstep" if lockstep else "")
 
     def __enter__(self):
         return self
@@ -49,8 +54,11 @@ class SerialExecutor:
         pass
 
     def results(self, tasks: list[tuple]) -> Iterator[dict]:
-        for t in tasks:
+        alone, groups = lockstep_groups(tasks) if self.lockstep else (tasks, [])
+        for t in alone:
             yield run_point(*t)
+        for g in groups:
+            yield from run_lockstep(g)
 
 
 #: Modules the pool's fork server imports before forking its workers.

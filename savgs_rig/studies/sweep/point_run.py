@@ -12,6 +12,7 @@ unexpected error) is recomputed on the next resume.
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 
 from savgs_rig import errors
 
@@ -22,7 +23,8 @@ RUN_FAILURES = (errors.RunError, errors.SimulationDiverged, errors.ControllerErr
 
 
 def run_point(index: int, scenario, scenario_path: str) -> dict:
-    """Run one point; ``{"index", "status": ok|failed, "error", "metrics", "cacheable"}``.
+    """Run one point; ``{"index", "status": ok|failed, "error", "metrics", "cacheable",
+    "wall_s", "cpu_s"}`` (the point's wall and this process's CPU time [s]).
 
     Parameters
     ----------
@@ -37,7 +39,7 @@ def run_point(index: int, scenario, scenario_path: str) -> dict:
     from savgs_rig.results.outputs import jsonable
     from savgs_rig.studies.sweep.table import flatten
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         setup, trace, _ = runner.execute(scenario)
         summary = runner.summarise(setup, trace, scenario_path=scenario_path,
@@ -48,6 +50,91 @@ def run_point(index: int, scenario, scenario_path: str) -> dict:
         return {"index": index, "status": "failed",
                 "error": errors.one_line(f"{type(exc).__name__}: {exc}"), "metrics": {},
                 "cacheable": isinstance(exc, RUN_FAILURES),
-                "wall_s": time.perf_counter() - t0}
+                "wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0}
     return {"index": index, "status": "ok", "error": None, "metrics": flatten(jsonable(summary)),
-            "cacheable": True, "wall_s": time.perf_counter() - t0}
+            "cacheable": True, "wall_s": time.perf_counter() - t0,
+            "cpu_s": time.process_time() - c0}
+
+
+#: Runs stepped together at most (their samples are held at once: 16 runs of an 8 s
+#: bump at 1 ms are about 40 MB).
+LOCKSTEP_MAX = 16
+
+
+def run_points(tasks: list[tuple], lockstep: bool = True) -> Iterator[dict]:
+    """The results of :func:`run_point` for each task ``(index, scenario, path)``.
+
+    With ``lockstep``, passive rig points that share a compiled rig and grids
+    (``runner.lockstep_key``) are stepped together (:func:`run_lockstep`); every
+    other point runs alone, first.
+    """
+    alone, groups = lockstep_groups(tasks) if lockstep else (tasks, [])
+    for t in alone:
+        yield run_point(*t)
+    for g in groups:
+        yield from run_lockstep(g)
+
+
+def lockstep_groups(tasks: list[tuple]) -> tuple[list[tuple], list[list[tuple]]]:
+    """``(alone, groups)``: the tasks to run alone, and groups of at least 2 and at
+    most :data:`LOCKSTEP_MAX` tasks of one ``runner.lockstep_key``."""
+    from savgs_rig import runner
+
+    keyed: dict[tuple, list[tuple]] = {}
+    alone = []
+    for t in tasks:
+        try:
+            key = runner.lockstep_key(t[1])
+        except Exception:  # the point alone reports it
+            key = None
+        if key is None:
+            alone.append(t)
+        else:
+            keyed.setdefault(key, []).append(t)
+    groups = []
+    for same in keyed.values():
+        for i in range(0, len(same), LOCKSTEP_MAX):
+            part = same[i:i + LOCKSTEP_MAX]
+            if len(part) == 1:
+                alone.extend(part)
+            else:
+                groups.append(part)
+    return alone, groups
+
+
+def run_lockstep(group: list[tuple]) -> Iterator[dict]:
+    """The results of :func:`run_point` for a group of :func:`lockstep_groups`, stepped
+    together (``runner.execute_lockstep``: bit-identical samples, so the same rows);
+    a point the batch hands back runs alone. The results come when the batch is
+    done; ``wall_s`` and ``cpu_s`` of its points are their shares of the batch's.
+    """
+    from savgs_rig import runner
+    from savgs_rig.results.outputs import jsonable
+    from savgs_rig.studies.sweep.table import flatten
+
+    c0 = time.process_time()
+    try:
+        runs = runner.execute_lockstep([t[1] for t in group])
+    except KeyboardInterrupt:
+        raise
+    except Exception:  # each point alone reports its own error
+        runs = [None] * len(group)
+    cpu = (time.process_time() - c0) / len(group)
+    for task, run in zip(group, runs, strict=True):
+        if run is None:
+            yield run_point(*task)
+            continue
+        index, _, path = task
+        setup, trace, share = run
+        t0, c1 = time.perf_counter(), time.process_time()
+        try:
+            summary = runner.summarise(setup, trace, scenario_path=path, total_wall_s=share)
+        except KeyboardInterrupt:
+            raise
+        except Exception:  # alone, the point reports its own error
+            yield run_point(*task)
+            continue
+        yield {"index": index, "status": "ok", "error": None,
+               "metrics": flatten(jsonable(summary)), "cacheable": True,
+               "wall_s": share + time.perf_counter() - t0,
+               "cpu_s": cpu + time.process_time() - c1}
