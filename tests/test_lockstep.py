@@ -101,3 +101,18 @@ def test_lockstep_refuses_roads_needing_two_rigs():
                                   timestep=5e-4, exciter="cam")
     with pytest.raises(ValueError, match="one lockstep key"):
         runner.execute_lockstep([scenario(), scenario("duration_s=3.0")])
+
+
+def test_lockstep_groups_split_a_key_over_the_workers():
+    from savgs_rig.studies.sweep.point_run import LOCKSTEP_MAX, lockstep_groups
+
+    passive = [(i, scenario(f"road.f_r_hz={1.5 + 0.01 * i}"), "x") for i in range(5)]
+    active = [(9, load_scenario(BUMP, ["duration_s=2.0"])[0], "x")]
+    alone, groups = lockstep_groups(passive + active, parts=2)
+    assert [t[0] for t in alone] == [9]
+    assert [[t[0] for t in g] for g in groups] == [[0, 1], [2, 3, 4]]
+    alone, groups = lockstep_groups(passive[:3], parts=2)      # a part of one runs alone
+    assert [t[0] for t in alone] == [0] and [[t[0] for t in g] for g in groups] == [[1, 2]]
+    many = [(i, passive[0][1], "x") for i in range(LOCKSTEP_MAX + 2)]
+    _, groups = lockstep_groups(many)
+    assert sorted(len(g) for g in groups) == [9, 9]

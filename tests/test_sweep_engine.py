@@ -161,20 +161,24 @@ def test_smoke_rows_identical_serial_pool_and_dask(tmp_path):
 
 
 def test_passive_rig_rows_identical_in_lockstep_and_one_at_a_time(tmp_path):
-    # The serial executor steps passive rig points of one rig together
-    # (sim.rig.lockstep); the pool runs them one at a time: the same bytes.
+    # The local executors step passive rig points of one rig together
+    # (sim.rig.lockstep; the pool of 2 as a group of 2 and a point alone);
+    # lockstep=False runs each alone: the same bytes.
     p = sweep_file(tmp_path, "set: {duration_s: 2.0, controller.type: passive, "
                              "road.start_periods: 1.0}\n"
                              "axes: {road.f_r_hz: [1.6, 1.984, 2.3]}\n")
     outs = {}
-    for name, workers in (("serial", 1), ("pool", 2)):
+    for name, workers, lockstep in (("serial", 1, True), ("pool", 2, True),
+                                    ("alone", 1, False)):
         m = run_sweep_file(p, out=tmp_path / name, workers=workers, progress=False,
-                           plots=False)
+                           plots=False, lockstep=lockstep)
         assert (m["computed"], m["failed"]) == (3, 0), name
         outs[name] = (tmp_path / name / "results.csv").read_bytes()
     assert "lockstep" in json.loads((tmp_path / "serial" / "sweep.json").read_text())[
         "executor"]
-    assert outs["serial"] == outs["pool"]
+    assert "lockstep" not in json.loads((tmp_path / "alone" / "sweep.json").read_text())[
+        "executor"]
+    assert outs["serial"] == outs["pool"] == outs["alone"]
     acc = [float(x["rms.body_acc"]) for x in rows(tmp_path / "serial")]
     assert len(set(acc)) == 3          # three different roads, three different runs
 

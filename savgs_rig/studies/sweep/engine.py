@@ -41,7 +41,8 @@ def _progress(total: int, name: str, enabled: bool):
 def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
                    workers: int | None = None, scheduler: str | None = None,
                    cache: str | Path | None = None, progress: bool = True,
-                   code: str | None = None, plots: bool = True) -> dict:
+                   code: str | None = None, plots: bool = True,
+                   lockstep: bool = True) -> dict:
     """Run a sweep file; returns its manifest (also written as ``DIR/sweep.json``).
 
     Parameters
@@ -65,6 +66,10 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
     plots : bool
         Write the table's PNG plots with it (:mod:`savgs_rig.studies.plot`), as one
         set; False writes none and removes an earlier sweep's from the folder.
+    lockstep : bool
+        On the local executors, step passive rig points that share a compiled rig
+        together (``sim.rig.lockstep``: the same rows); False runs each alone (the
+        benchmark's reference).
 
     Returns
     -------
@@ -85,7 +90,7 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
             if v is not None:
                 raise SweepError(f"{flag}: method exact solves all points as one batch in "
                                  f"this process, uncached; remove {flag}")
-    executor = make_executor(workers, scheduler)
+    executor = make_executor(workers, scheduler, lockstep)
     from savgs_rig.studies.plot.command import SWEEP_PLOT_NAMES
 
     names = (*TABLE_FILES, *SWEEP_PLOT_NAMES)

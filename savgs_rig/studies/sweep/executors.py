@@ -7,7 +7,8 @@ point runs the same function on the same resolved scenario.
 
 * :class:`SerialExecutor` (``--workers 1``): in this process, passive rig points
   that share a compiled rig stepped together (``sim.rig.lockstep``, bit-identical).
-* :class:`PoolExecutor` (``--workers N``, default the number of cores): a
+* :class:`PoolExecutor` (``--workers N``, default the number of cores; passive rig
+  points of one compiled rig sent as lockstep groups, one or more a worker): a
   ``concurrent.futures`` process pool forked from a fork server that has imported
   the simulation modules once (:data:`PRELOAD`: about 2 s of imports a worker would
   otherwise pay), never forked from this process (it may hold threads, e.g. the
@@ -27,7 +28,12 @@ import os
 from collections.abc import Iterator
 
 from savgs_rig.errors import UsageError
-from savgs_rig.studies.sweep.point_run import lockstep_groups, run_lockstep, run_point
+from savgs_rig.studies.sweep.point_run import (
+    lockstep_groups,
+    run_lockstep,
+    run_lockstep_list,
+    run_point,
+)
 
 
 def default_workers() -> int:
@@ -78,11 +84,15 @@ def _pool_context():
 
 
 class PoolExecutor:
-    """A local pool of ``workers`` spawned processes."""
+    """A local pool of ``workers`` processes; passive rig points that share a compiled
+    rig go to the workers as groups stepped together (at least one group a worker)
+    unless ``lockstep`` is False."""
 
-    def __init__(self, workers: int):
+    def __init__(self, workers: int, lockstep: bool = True):
         self.workers = workers
-        self.name = f"process pool ({workers} workers)"
+        self.lockstep = lockstep
+        self.name = f"process pool ({workers} workers" + (
+            ", passive rig points in lockstep)" if lockstep else ")")
         self._pool = None
 
     def __enter__(self):
@@ -99,10 +109,14 @@ class PoolExecutor:
     def results(self, tasks: list[tuple]) -> Iterator[dict]:
         from concurrent.futures import as_completed
 
-        futures = [self._pool.submit(run_point, *t) for t in tasks]
+        alone, groups = (lockstep_groups(tasks, self.workers) if self.lockstep
+                         else (tasks, []))
+        futures = [self._pool.submit(run_lockstep_list, g) for g in groups]
+        futures += [self._pool.submit(run_point, *t) for t in alone]
         try:
             for f in as_completed(futures):
-                yield f.result()
+                r = f.result()
+                yield from (r if isinstance(r, list) else [r])
         finally:
             for f in futures:
                 f.cancel()
@@ -159,8 +173,9 @@ class DaskExecutor:
             self._client.cancel(futures)
 
 
-def make_executor(workers: int | None, scheduler: str | None):
-    """The executor the command line asks for."""
+def make_executor(workers: int | None, scheduler: str | None, lockstep: bool = True):
+    """The executor the command line asks for (``lockstep``: the local executors step
+    passive rig points of one compiled rig together; Dask runs every point alone)."""
     n = default_workers() if workers is None else workers
     if n < 1:
         raise UsageError(f"--workers: must be >= 1, found {n}")
@@ -169,4 +184,4 @@ def make_executor(workers: int | None, scheduler: str | None):
             raise UsageError(f"--scheduler: expected tcp://HOST:PORT or local, found "
                              f"{scheduler!r}")
         return DaskExecutor(scheduler, n)
-    return SerialExecutor() if n == 1 else PoolExecutor(n)
+    return SerialExecutor(lockstep) if n == 1 else PoolExecutor(n, lockstep)

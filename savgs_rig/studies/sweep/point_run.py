@@ -75,9 +75,11 @@ def run_points(tasks: list[tuple], lockstep: bool = True) -> Iterator[dict]:
         yield from run_lockstep(g)
 
 
-def lockstep_groups(tasks: list[tuple]) -> tuple[list[tuple], list[list[tuple]]]:
+def lockstep_groups(tasks: list[tuple], parts: int = 1
+                    ) -> tuple[list[tuple], list[list[tuple]]]:
     """``(alone, groups)``: the tasks to run alone, and groups of at least 2 and at
-    most :data:`LOCKSTEP_MAX` tasks of one ``runner.lockstep_key``."""
+    most :data:`LOCKSTEP_MAX` tasks of one ``runner.lockstep_key``, the tasks of a
+    key split into at least ``parts`` groups of near-equal size (one per worker)."""
     from savgs_rig import runner
 
     keyed: dict[tuple, list[tuple]] = {}
@@ -93,13 +95,19 @@ def lockstep_groups(tasks: list[tuple]) -> tuple[list[tuple], list[list[tuple]]]
             keyed.setdefault(key, []).append(t)
     groups = []
     for same in keyed.values():
-        for i in range(0, len(same), LOCKSTEP_MAX):
-            part = same[i:i + LOCKSTEP_MAX]
+        n = max(parts, -(-len(same) // LOCKSTEP_MAX))
+        for i in range(n):
+            part = same[i * len(same) // n:(i + 1) * len(same) // n]
             if len(part) == 1:
                 alone.extend(part)
-            else:
+            elif part:
                 groups.append(part)
     return alone, groups
+
+
+def run_lockstep_list(group: list[tuple]) -> list[dict]:
+    """:func:`run_lockstep` as a list (a pool worker's task)."""
+    return list(run_lockstep(group))
 
 
 def run_lockstep(group: list[tuple]) -> Iterator[dict]:
