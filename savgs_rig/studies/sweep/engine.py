@@ -18,7 +18,7 @@ from pathlib import Path
 from savgs_rig.errors import SweepError
 from savgs_rig.results.outputs import FolderLock, OutputError, check_folder, default_folder
 from savgs_rig.studies.sweep.cache import Cache, code_hash, point_key
-from savgs_rig.studies.sweep.executors import make_executor
+from savgs_rig.studies.sweep.executors import make_executor, start_pool_early
 from savgs_rig.studies.sweep.points import resolve
 from savgs_rig.studies.sweep.sweep_file import read_sweep_file
 from savgs_rig.studies.sweep.table import TABLE_FILES, csv_text, rows_of, write_table
@@ -76,11 +76,14 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
     dict
         The manifest: the sweep, its points' counts (``computed``, ``cached``,
         ``failed``), the columns and the files written; ``wall_s`` the sweep's wall
-        time, ``points_wall_s`` the sum of the computed points' own wall times.
+        time, ``points_wall_s`` and ``points_cpu_s`` the sums of the computed points'
+        own wall and CPU times (the CPU of the process that ran each).
     """
     t0 = time.perf_counter()
     sf, base = read_sweep_file(path)
     name = sf.name or Path(path).stem
+    if sf.method == "run":
+        start_pool_early(workers, scheduler)
     points = resolve(sf, base, path)
     if sf.method == "exact":
         from savgs_rig.studies.sweep.exact import check_exact
@@ -119,7 +122,7 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
         todo = [(p.index, p.scenario, sf.base) for p in points if p.index not in results]
         bar = _progress(len(points), name, progress)
         failed = sum(r["status"] != "ok" for r in results.values())
-        computed, compute_s = 0, 0.0
+        computed, compute_s, compute_cpu = 0, 0.0, 0.0
         try:
             if bar is not None:
                 bar.update(len(results))
@@ -129,6 +132,7 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
                     for r in executor.results(todo):
                         computed += 1
                         compute_s += r["wall_s"]
+                        compute_cpu += r.get("cpu_s", 0.0)
                         entry = {k: r[k] for k in ("status", "error", "metrics")}
                         if r["cacheable"]:
                             store.put(keys[r["index"]], entry)
@@ -155,6 +159,7 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
             "code_sha256": code, "cache": str(store.folder) if sf.method == "run" else None,
             "columns": columns,
             "wall_s": time.perf_counter() - t0, "points_wall_s": compute_s,
+            "points_cpu_s": compute_cpu,
         }
         extra: dict[str, bytes] = {}
         if plots:

@@ -83,6 +83,22 @@ def _pool_context():
     return ctx
 
 
+def start_pool_early(workers: int | None, scheduler: str | None) -> None:
+    """Start the pool's fork server now if the sweep will use one: it imports
+    :data:`PRELOAD` (about 1.6 s of CPU) in the background while this process
+    resolves and validates the points and reads the cache."""
+    n = default_workers() if workers is None else workers
+    if scheduler is not None or n < 2:
+        return
+    import multiprocessing
+
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        import multiprocessing.forkserver
+
+        _pool_context()
+        multiprocessing.forkserver.ensure_running()
+
+
 class PoolExecutor:
     """A local pool of ``workers`` processes; passive rig points that share a compiled
     rig go to the workers as groups stepped together (at least one group a worker)
