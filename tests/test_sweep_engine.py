@@ -468,3 +468,23 @@ def test_points_on_the_physical_servo_reuse_the_compiled_rig():
                       link_servo=rig.link_servo).model
     np.testing.assert_array_equal(m.actuator_gainprm[a], built.actuator_gainprm[a])
     np.testing.assert_array_equal(m.actuator_biasprm[a], built.actuator_biasprm[a])
+
+
+def test_pool_workers_start_with_one_thread_per_numerical_library(monkeypatch):
+    # OpenBLAS's thread per core made a rig point cost 0.30 s of CPU instead of 0.20 s
+    # and two workers ran four threads on two cores: the fork server (whose
+    # environment every worker inherits) starts with the limits; ours is unchanged,
+    # and a limit the user set is kept.
+    import multiprocessing.forkserver
+    import os
+
+    seen = {}
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.delenv("MKL_NUM_THREADS", raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    monkeypatch.setattr(multiprocessing.forkserver, "ensure_running",
+                        lambda: seen.update(os.environ))
+    executors._pool_context()
+    assert (seen["OPENBLAS_NUM_THREADS"], seen["MKL_NUM_THREADS"],
+            seen["OMP_NUM_THREADS"]) == ("1", "1", "3")
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and "MKL_NUM_THREADS" not in os.environ
