@@ -5,8 +5,10 @@ results of :func:`~savgs_rig.studies.sweep.point_run.run_point` as they complete
 (in any order; the table sorts them). The rows do not depend on the executor: each
 point runs the same function on the same resolved scenario.
 
-* :class:`SerialExecutor` (``--workers 1``): in this process.
-* :class:`PoolExecutor` (``--workers N``, default the number of cores): a
+* :class:`SerialExecutor` (``--workers 1``): in this process, passive rig points
+  that share a compiled rig stepped together (``sim.rig.lockstep``, bit-identical).
+* :class:`PoolExecutor` (``--workers N``, default the number of cores; passive rig
+  points of one compiled rig sent as lockstep groups, one or more a worker): a
   ``concurrent.futures`` process pool forked from a fork server that has imported
   the simulation modules once (:data:`PRELOAD`: about 2 s of imports a worker would
   otherwise pay), never forked from this process (it may hold threads, e.g. the
@@ -26,7 +28,12 @@ import os
 from collections.abc import Iterator
 
 from savgs_rig.errors import UsageError
-from savgs_rig.studies.sweep.point_run import run_point
+from savgs_rig.studies.sweep.point_run import (
+    lockstep_groups,
+    run_lockstep,
+    run_lockstep_list,
+    run_point,
+)
 
 
 def default_workers() -> int:
@@ -38,9 +45,13 @@ def default_workers() -> int:
 
 
 class SerialExecutor:
-    """Points one after another in this process."""
+    """Points one after another in this process; passive rig points that share a
+    compiled rig stepped together (``point_run.run_points``) unless ``lockstep`` is
+    False."""
 
-    name = "serial"
+    def __init__(self, lockstep: bool = True):
+        self.lockstep = lockstep
+        self.name = "serial" + (", passive rig points in lockstep" if lockstep else "")
 
     def __enter__(self):
         return self
@@ -49,8 +60,11 @@ class SerialExecutor:
         pass
 
     def results(self, tasks: list[tuple]) -> Iterator[dict]:
-        for t in tasks:
+        alone, groups = lockstep_groups(tasks) if self.lockstep else (tasks, [])
+        for t in alone:
             yield run_point(*t)
+        for g in groups:
+            yield from run_lockstep(g)
 
 
 #: Modules the pool's fork server imports before forking its workers.
@@ -59,22 +73,60 @@ PRELOAD = ["savgs_rig.studies.sweep.point_run", "savgs_rig.runner",
            "savgs_rig.sim.rig.loop", "savgs_rig.sim.rig.control", "savgs_rig.results.metrics"]
 
 
+#: Thread pools of the numerical libraries in a worker: one thread each (unless the
+#: environment sets them). With OpenBLAS's default of a thread per core, a rig point
+#: cost 0.30 s of CPU instead of 0.20 s (the LQR design's small matrices gain nothing
+#: from threads that spin), and two workers ran four threads on two cores. Dask's
+#: nanny sets the same variables for its workers.
+WORKER_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+                  "MKL_NUM_THREADS": "1"}
+
+
 def _pool_context():
+    """The pool's start method: the fork server (started here, with :data:`PRELOAD`
+    and :data:`WORKER_THREADS` in its environment, inherited by every worker), or
+    ``spawn`` where there is none."""
     import multiprocessing
 
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return multiprocessing.get_context("spawn")
+    import multiprocessing.forkserver
+
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload(PRELOAD)
+    added = {k: v for k, v in WORKER_THREADS.items() if k not in os.environ}
+    os.environ.update(added)          # read when the server starts; ours unchanged after
+    try:
+        multiprocessing.forkserver.ensure_running()
+    finally:
+        for k in added:
+            del os.environ[k]
     return ctx
 
 
-class PoolExecutor:
-    """A local pool of ``workers`` spawned processes."""
+def start_pool_early(workers: int | None, scheduler: str | None) -> None:
+    """Start the pool's fork server now if the sweep will use one: it imports
+    :data:`PRELOAD` (about 1.6 s of CPU) in the background while this process
+    resolves and validates the points and reads the cache."""
+    n = default_workers() if workers is None else workers
+    if scheduler is not None or n < 2:
+        return
+    import multiprocessing
 
-    def __init__(self, workers: int):
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        _pool_context()
+
+
+class PoolExecutor:
+    """A local pool of ``workers`` processes; passive rig points that share a compiled
+    rig go to the workers as groups stepped together (at least one group a worker)
+    unless ``lockstep`` is False."""
+
+    def __init__(self, workers: int, lockstep: bool = True):
         self.workers = workers
-        self.name = f"process pool ({workers} workers)"
+        self.lockstep = lockstep
+        self.name = f"process pool ({workers} workers" + (
+            ", passive rig points in lockstep)" if lockstep else ")")
         self._pool = None
 
     def __enter__(self):
@@ -91,10 +143,14 @@ class PoolExecutor:
     def results(self, tasks: list[tuple]) -> Iterator[dict]:
         from concurrent.futures import as_completed
 
-        futures = [self._pool.submit(run_point, *t) for t in tasks]
+        alone, groups = (lockstep_groups(tasks, self.workers) if self.lockstep
+                         else (tasks, []))
+        futures = [self._pool.submit(run_lockstep_list, g) for g in groups]
+        futures += [self._pool.submit(run_point, *t) for t in alone]
         try:
             for f in as_completed(futures):
-                yield f.result()
+                r = f.result()
+                yield from (r if isinstance(r, list) else [r])
         finally:
             for f in futures:
                 f.cancel()
@@ -151,8 +207,9 @@ class DaskExecutor:
             self._client.cancel(futures)
 
 
-def make_executor(workers: int | None, scheduler: str | None):
-    """The executor the command line asks for."""
+def make_executor(workers: int | None, scheduler: str | None, lockstep: bool = True):
+    """The executor the command line asks for (``lockstep``: the local executors step
+    passive rig points of one compiled rig together; Dask runs every point alone)."""
     n = default_workers() if workers is None else workers
     if n < 1:
         raise UsageError(f"--workers: must be >= 1, found {n}")
@@ -161,4 +218,4 @@ def make_executor(workers: int | None, scheduler: str | None):
             raise UsageError(f"--scheduler: expected tcp://HOST:PORT or local, found "
                              f"{scheduler!r}")
         return DaskExecutor(scheduler, n)
-    return SerialExecutor() if n == 1 else PoolExecutor(n)
+    return SerialExecutor(lockstep) if n == 1 else PoolExecutor(n, lockstep)
