@@ -15,7 +15,7 @@ import sys
 import time
 from pathlib import Path
 
-from savgs_rig import errors
+from savgs_rig import errors, threads
 from savgs_rig.errors import UsageError
 from savgs_rig.results.outputs import (
     COMPARE,
@@ -27,7 +27,6 @@ from savgs_rig.results.outputs import (
     default_folder,
     json_text,
 )
-from savgs_rig.scenario import load_scenario
 
 
 def _add_run_args(p: argparse.ArgumentParser) -> None:
@@ -119,7 +118,16 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def load_scenario(path: str, overrides: list[str]):
+    """The scenario package's loader, imported when first used: the numerical
+    libraries load after :func:`main` has limited their threads."""
+    from savgs_rig.scenario import load_scenario as load
+
+    return load(path, overrides)
+
+
 def main(argv: list[str] | None = None) -> int:
+    threads.limit_unless_set()   # before numpy loads (savgs_rig/threads.py)
     try:
         args = build_parser().parse_args(argv)
     except errors.InputError as exc:

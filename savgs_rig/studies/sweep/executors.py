@@ -34,6 +34,7 @@ from savgs_rig.studies.sweep.point_run import (
     run_lockstep_list,
     run_point,
 )
+from savgs_rig.threads import limit_unless_set
 
 
 def default_workers() -> int:
@@ -73,18 +74,9 @@ PRELOAD = ["savgs_rig.studies.sweep.point_run", "savgs_rig.runner",
            "savgs_rig.sim.rig.loop", "savgs_rig.sim.rig.control", "savgs_rig.results.metrics"]
 
 
-#: Thread pools of the numerical libraries in a worker: one thread each (unless the
-#: environment sets them). With OpenBLAS's default of a thread per core, a rig point
-#: cost 0.30 s of CPU instead of 0.20 s (the LQR design's small matrices gain nothing
-#: from threads that spin), and two workers ran four threads on two cores. Dask's
-#: nanny sets the same variables for its workers.
-WORKER_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
-                  "MKL_NUM_THREADS": "1"}
-
-
 def _pool_context():
     """The pool's start method: the fork server (started here, with :data:`PRELOAD`
-    and :data:`WORKER_THREADS` in its environment, inherited by every worker), or
+    and :data:`savgs_rig.threads.SINGLE_THREAD` in its environment, inherited by every worker), or
     ``spawn`` where there is none."""
     import multiprocessing
 
@@ -94,8 +86,7 @@ def _pool_context():
 
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload(PRELOAD)
-    added = {k: v for k, v in WORKER_THREADS.items() if k not in os.environ}
-    os.environ.update(added)          # read when the server starts; ours unchanged after
+    added = limit_unless_set()        # read when the server starts; ours unchanged after
     try:
         multiprocessing.forkserver.ensure_running()
     finally:
