@@ -112,6 +112,12 @@ def build_parser() -> argparse.ArgumentParser:
         "optimise", help="search controller weights minimising rms body acceleration "
                          "under the verdict's constraints (scipy Nelder-Mead)"))
 
+    from savgs_rig.studies.pareto_command import add_arguments as add_pareto_arguments
+
+    add_pareto_arguments(sub.add_parser(
+        "pareto", help="comfort against the link actuator's speed limit on a highway: "
+                       "LQR designs (exact), MPC, preview MPC and the bound"))
+
     from savgs_rig.studies.plot.command import add_arguments as add_plot_arguments
 
     add_plot_arguments(sub.add_parser(
@@ -232,12 +238,14 @@ def cmd_compare(args) -> int:
         bound = _read_bound(args.bound) if args.bound else None
         if bound is not None:   # refused before anything runs
             compare.check_bound(bound, args.bound, scn.base_configuration.name,
-                                scn.controller.actuator)
+                                scn.controller.actuator,
+                                scn.controller.ideal_speed_limit_rad_s)
         result, traces = compare.run_comparison(scn, scenario_path=args.scenario,
                                                 min_improvement=args.min_improvement)
         if bound is not None:
             result["bound_share"] = compare.bound_share(result, bound, args.bound,
-                                                        scn.controller.actuator)
+                                                        scn.controller.actuator,
+                                                        scn.controller.ideal_speed_limit_rad_s)
         files = {} if writer is None else _record(
             writer, outs, traces, text, {"passive": result["passive"], "active": result["active"]})
         result["total_wall_s"] = time.perf_counter() - t0
@@ -376,11 +384,17 @@ def cmd_plot(args) -> int:
     return command(args)
 
 
+def cmd_pareto(args) -> int:
+    from savgs_rig.studies.pareto_command import command
+
+    return command(args)
+
+
 _COMMANDS = {"run": cmd_run, "compare": cmd_compare, "bound": cmd_bound,
              "breakdown": cmd_breakdown,
              "kinematics": cmd_kinematics, "inspect": cmd_inspect, "bench": cmd_bench,
              "generate": cmd_generate, "sweep": cmd_sweep,
-             "optimise": cmd_optimise, "plot": cmd_plot}
+             "optimise": cmd_optimise, "plot": cmd_plot, "pareto": cmd_pareto}
 
 
 def _seconds(v) -> str:

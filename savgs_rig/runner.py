@@ -50,7 +50,8 @@ class Setup:
                          nominal_link=self.cfg.nominal_link,
                          servo=servo_parameters(self.scenario),
                          encoder_counts=c.dc_encoder_counts_per_rev,
-                         mpc=mpc_spec(self.scenario))
+                         mpc=mpc_spec(self.scenario),
+                         ideal_speed_limit=c.ideal_speed_limit_rad_s)
 
     @property
     def state_spec(self):
@@ -358,6 +359,8 @@ def applied_controller_settings(scn: Scenario) -> dict:
     out["servo"] = {k: v for k, v in out["servo"].items() if k in used} or None
     if not c.actuator.startswith("dc_"):
         del out["dc_encoder_counts_per_rev"]
+    if c.actuator != "ideal":
+        del out["ideal_speed_limit_rad_s"]
     if isinstance(out.get("mpc"), dict):   # the servo's QP model as applied (mg996r only)
         if c.actuator == "mg996r":
             out["mpc"]["servo_model"] = c.mpc.servo_model or "first_order"

@@ -116,6 +116,9 @@ class DriveSpec:
         exact angle.
     mpc : MpcSpec or None
         The MPC's settings (an MPC design only).
+    ideal_speed_limit : float or None
+        The ideal actuator's speed limit [rad/s] (``ideal`` only): what its run is
+        checked against and the MPC plans within; None: the MG996R's no-load speed.
     """
 
     link_range: tuple[float, float]
@@ -126,6 +129,7 @@ class DriveSpec:
     servo: HobbyServoParameters = field(default_factory=HobbyServoParameters)
     encoder_counts: int | None = DC_ENCODER_COUNTS
     mpc: MpcSpec | None = None
+    ideal_speed_limit: float | None = None
 
 
 @dataclass(frozen=True)

@@ -40,10 +40,19 @@ class IdealLink:
 
     name = "ideal (checked against MG996R limits)"
 
-    def __init__(self):
+    def __init__(self, max_speed: float | None = None):
+        """``max_speed`` [rad/s]: the speed limit it is checked against (and an MPC
+        plans within) instead of the MG996R's no-load speed; the torque stays the
+        MG996R's stall torque."""
+        from dataclasses import replace
+
         from savgs_rig.hardware.actuators import ServoMG996R
 
         self.limits = ServoMG996R().limits
+        if max_speed is not None:
+            self.limits = replace(self.limits, max_speed=float(max_speed),
+                                  name=f"ideal link, speed limit {max_speed:.4g} rad/s")
+            self.name = f"ideal (checked against {max_speed:.4g} rad/s and the MG996R's torque)"
 
     def step(self, angle_cmd: float, speed_cmd: float, load_torque: float, dt: float):
         return angle_cmd, speed_cmd
@@ -58,7 +67,8 @@ class IdealLink:
 
 def make_actuator(kind: str, start: float, link_range: tuple[float, float],
                   servo: HobbyServoParameters | None = None,
-                  encoder_counts: int | None = DC_ENCODER_COUNTS):
+                  encoder_counts: int | None = DC_ENCODER_COUNTS,
+                  ideal_speed_limit: float | None = None):
     """Link actuator by scenario name.
 
     ``ideal`` (the filtered command, exactly), ``servo_ideal`` (the reduced MG996R on
@@ -70,10 +80,11 @@ def make_actuator(kind: str, start: float, link_range: tuple[float, float],
     ``hardware.hobby_servo``; ignores the speed command). ``servo`` defaults to
     :class:`~savgs_rig.hardware.hobby_servo.HobbyServoParameters` (); ``encoder_counts``
     (the DC motor's, counts per motor turn; None: the exact angle) to
-    ``dc_motor.DC_ENCODER_COUNTS``.
+    ``dc_motor.DC_ENCODER_COUNTS``; ``ideal_speed_limit`` (``ideal`` only) the ideal
+    link's speed limit [rad/s] (None: the MG996R's).
     """
     if kind == "ideal":
-        return IdealLink()
+        return IdealLink(ideal_speed_limit)
     from savgs_rig.hardware import actuators
 
     servo = HobbyServoParameters() if servo is None else servo
@@ -129,7 +140,7 @@ class LinkDrive:
         self._gamma_at = self.gamma_table.at
         lo, hi = (float(v) for v in spec.link_range)
         self.actuator = make_actuator(spec.actuator, self.start, (lo, hi), spec.servo,
-                                      spec.encoder_counts)
+                                      spec.encoder_counts, spec.ideal_speed_limit)
         limits = getattr(self.actuator, "limits", None)
         # A real actuator's no-load speed caps the link speed command; the ideal one
         # follows any command (its limits are only checked, not enforced); the

@@ -328,6 +328,11 @@ class ControllerSpec(_Strict):
     # Limit on the SAVGS block's link speed command [rad/s]; None: the actuator's
     # no-load speed (no limit for the ideal actuator).
     command_speed_limit_rad_s: float | None = Field(None, gt=0)
+    # actuator: ideal only: the ideal link's speed limit [rad/s], the limit a run is
+    # judged against and the MPC's and the bound's plans stay within (the ideal link
+    # follows any command; the SAVGS block is not capped by it); None: the MG996R's
+    # 6.16 rad/s at 4.8 V (SPEC section 10), against which an ideal run is checked.
+    ideal_speed_limit_rad_s: float | None = Field(None, gt=0)
     # The controller's state: the model's exact state (measured), or the sensors'
     # readings through the steady-state Kalman filter (estimated, control.estimator).
     state: Literal["measured", "estimated"] = "estimated"

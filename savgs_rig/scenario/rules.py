@@ -164,6 +164,10 @@ def _check_controller(scn: Any, nominal_link_deg: float) -> None:
                              f"remove it (it would be recorded but not applied)")
     if c.type != "passive":   # a passive run records no controller settings at all
         _check_servo(c)
+        if c.ideal_speed_limit_rad_s is not None and c.actuator != "ideal":
+            raise ValueError(f"controller.ideal_speed_limit_rad_s: not used by actuator "
+                             f"{c.actuator!r} (the ideal link's limit only); remove it (it "
+                             f"would be recorded but not applied)")
     if scn.model == "multibody" and c.type == "passive" and \
             "k_eq_form" in scn.model_fields_set:
         raise ValueError("k_eq_form: not used by a passive multibody run (the rig has the "

@@ -66,15 +66,18 @@ LEAVES_OUT = (
 R3_SCAN = (0.0, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12)
 
 
-def actuator_for(actuator: str) -> LinkActuatorModel:
+def actuator_for(actuator: str, ideal_speed_limit: float | None = None) -> LinkActuatorModel:
     """The QP's link actuator for a scenario's ``controller.actuator``.
 
     ``ideal`` and ``servo_ideal`` (the reduced servo, speed-commanded): a speed-bounded link at
-    the MG996R's 4.8 V no-load speed (SPEC section 9's bound); ``mg996r``: the hobby
+    the MG996R's 4.8 V no-load speed (SPEC section 9's bound), or for ``ideal`` at
+    ``ideal_speed_limit`` [rad/s] (``controller.ideal_speed_limit_rad_s``); ``mg996r``: the hobby
     servo's small-signal model; ``dc_thesis`` / ``dc_datasheet``: the DC motor's speed
     loop as its steady state with its load droop, limited by its no-load speed and stall
     torque at 12 V (``qp_model.dc_motor_link``; the run's motor at gear ratio 1).
     """
+    if actuator == "ideal" and ideal_speed_limit is not None:
+        return ideal_link(ideal_speed_limit)
     if actuator in ("ideal", "servo_ideal"):
         return ideal_link()
     if actuator == "mg996r":
@@ -239,7 +242,7 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
     from savgs_rig import runner
 
     c = scn.controller
-    actuator = actuator_for(c.actuator)
+    actuator = actuator_for(c.actuator, c.ideal_speed_limit_rad_s)
     cfg = runner.configuration_for(scn)
     road = runner.road_for(scn)
     rng = tuple(math.radians(v) for v in c.link_range_deg)

@@ -71,7 +71,8 @@ def comparison_result(scn: Scenario, scenario_path: str, passive: dict, active: 
     }
 
 
-def check_bound(bound: dict, bound_path: str, configuration: str, actuator: str) -> None:
+def check_bound(bound: dict, bound_path: str, configuration: str, actuator: str,
+                ideal_speed_limit: float | None = None) -> None:
     """UsageError unless ``bound`` (a bound.json) is of ``configuration`` (the vehicle's
     name) and of the QP model of ``actuator`` (the scenario's ``controller.actuator``):
     a bound of other hardware is no judge."""
@@ -82,7 +83,7 @@ def check_bound(bound: dict, bound_path: str, configuration: str, actuator: str)
         raise UsageError(f"--bound {bound_path}: a bound of configuration "
                          f"{bound.get('configuration')!r}, not {configuration!r}")
     try:
-        expected = actuator_for(actuator).name
+        expected = actuator_for(actuator, ideal_speed_limit).name
     except UsageError:
         expected = None
     if bound.get("actuator") != expected:
@@ -91,12 +92,13 @@ def check_bound(bound: dict, bound_path: str, configuration: str, actuator: str)
                          f"({expected!r})")
 
 
-def bound_share(result: dict, bound: dict, bound_path: str, actuator: str) -> dict:
+def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
+                ideal_speed_limit: float | None = None) -> dict:
     """The active design's share of the bound [%] on each improvement key
     (:func:`check_bound` first)."""
     from savgs_rig.studies.bound import KEYS
 
-    check_bound(bound, bound_path, result["configuration"], actuator)
+    check_bound(bound, bound_path, result["configuration"], actuator, ideal_speed_limit)
     b, a = bound["improvement_pct"], result["improvement_pct"]
     share = {k: (None if a.get(k) is None or not b.get(k) else 100.0 * a[k] / b[k])
              for k in KEYS}

@@ -159,7 +159,8 @@ def sweep_context(scn, design: str | None) -> SweepContext:
     V = road.intensity if isinstance(road, WhiteNoiseHighway) else None
     # The scenario's actuator's limits (the ideal actuator has none: inf).
     link_range = tuple(math.radians(v) for v in c.link_range_deg)
-    lim = getattr(make_actuator(c.actuator, math.pi / 2, link_range), "limits", None)
+    lim = getattr(make_actuator(c.actuator, math.pi / 2, link_range,
+                                ideal_speed_limit=c.ideal_speed_limit_rad_s), "limits", None)
     return SweepContext(
         scn=scn, cfg=configuration_for(scn), road_type=road_type, road=road, V=V,
         design=design, cutoff_hz=float(c.cutoff_hz), zeta=DEFAULT_ZETA,
