@@ -167,8 +167,13 @@ def exact_designs(scn, design: str) -> dict[str, np.ndarray]:
     from savgs_rig.studies.sweep.judge import design_stats, judge, passive_stats
     from savgs_rig.studies.sweep.settings import sweep_context
 
-    # The ideal actuator: no speed limit in the judge (the limit is applied per row).
-    ctx = sweep_context(with_overrides(scn, {"controller.actuator": "ideal"}), design)
+    # The ideal actuator: no speed limit in the judge (the limit is applied per row);
+    # the filter-aware design's own default link-stroke and command weights (they scale
+    # with r2 and r1), not the scenario's.
+    ctx = sweep_context(with_overrides(scn, {"controller.actuator": "ideal",
+                                             "controller.type": design,
+                                             "controller.link_stroke_weight": None,
+                                             "controller.command_weight": None}), design)
     ctx = type(ctx)(**{**ctx.__dict__, "max_speed": math.inf, "max_torque": math.inf})
     lm = lmod.build_linear_model(ctx.cfg, k_eq_form=ctx.scn.k_eq_form)
     W, fc, Kz, solved = _lqr_designs(ctx, lm, design)
