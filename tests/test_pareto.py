@@ -111,7 +111,8 @@ def test_exact_link_speed_matches_a_simulated_realisation(scn, fa):
     # 10 s rms of this 50 Hz loop: about 1 %; measured 14.10 and 14.02 rad/s
     # against 14.06).
     W, fc = (1e-5, 100.0, 1000.0), 50.0
-    g = np.flatnonzero(np.all(np.isclose(fa["W"], W), axis=1) & (fa["cutoff_hz"] == fc))[0]
+    g = np.flatnonzero(np.all(np.isclose(fa["W"], W), axis=1) & (fa["cutoff_hz"] == fc)
+                       & np.all(np.isnan(fa["fa_weights"]), axis=1))[0]  # default weights
     exact_rms = fa["link_speed_3sigma"][g] / 3.0
     sims = []
     for seed in (1, 2):
@@ -142,10 +143,12 @@ def test_the_bound_is_at_least_every_causal_design_on_the_same_road(scn):
     assert prob.passive_rms.body_acc == pytest.approx(real.passive[real.seeds[0]].body_acc,
                                                       rel=1e-9)
     assert any(c["feasible"] for c in causal)   # not vacuous
+    # seed by seed (the same road); 0.05 points: OSQP's tolerance on the bound's QP
     for c in causal:
         if c["feasible"]:
-            assert bound["body_acc_pct"] >= c["body_acc_pct"] - 0.05
-            assert bound["body_acc_pct_min"] >= c["body_acc_pct_min"] - 0.05
+            for b, a in zip(bound["body_acc_pct_seeds"], c["body_acc_pct_seeds"],
+                            strict=True):
+                assert b >= a - 0.05
     assert bound["feasible"]
     assert bound["link_speed_rad_s"] <= limit * (1 + pareto.BOUND_SPEED_TOL)
 

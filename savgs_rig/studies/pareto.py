@@ -10,10 +10,10 @@ worse than passive and the link inside the scenario's range:
   ``studies.sweep``: :func:`designs.design_gains`, :func:`judge.design_stats`,
   :func:`judge.judge`): the plant LQR (``lqr``, eq. 2.7-2.11, through the SAVGS block's
   low pass) over a grid of r1, r3 (r2 = 1; the cost is invariant to a common scale) and
-  cut-offs, and the filter-aware LQR (``lqr_filter_aware``, its design defaults for the
-  link-stroke and command weights) over r1, r2, r3 and cut-offs. At each limit the best
-  design whose 3-sigma link speed is within it, whose 3-sigma link excursion stays
-  inside the range (``judge``: the stationary angle, or the plant LQR's random walk
+  cut-offs, and the filter-aware LQR (``lqr_filter_aware``) over r1, r2, r3, cut-offs
+  and its link-stroke and command weights (:data:`FA_STROKE`, :data:`FA_COMMAND`). At
+  each limit the best design whose 3-sigma link speed is within it, whose 3-sigma link
+  excursion stays inside the range (``judge``: the stationary angle, or the plant LQR's random walk
   with the road height over the scenario's duration) and whose tyre deflection rms is
   not worse than passive. The ideal actuator follows any command, so the linear loop
   is exact (no clip); a design is feasible or not by its statistics.
@@ -22,10 +22,9 @@ worse than passive and the link inside the scenario's range:
   on this machine's speed; the overruns are counted in the table): on seeded
   realisations of the road (``seed``, ``seed + 1``, ...), each against the passive
   run on the same realisation. The MPC clips its link speed command at the limit, so
-  the simulated peak is within it by construction; r3 is the smallest of
-  :data:`R3_SCAN` whose mean tyre improvement over the seeds is >= 0 (scanned from the
-  previous limit's choice: the tyre's need for r3 grows with the speed the link may
-  use, an assumption that saves runs). The soft bounds are off in effect
+  the simulated peak is within it by construction; r3 is the smallest found by a
+  scan and bisection (:func:`mpc_row`) that keeps the tyre not worse than passive on
+  every seed (the bound's rule, per realisation). The soft bounds are off in effect
   (:data:`SOFT_WEIGHT`): on this road the passive tyre already breaks y3_max (SPEC
   section 5), so a soft tyre bound would turn the MPC into a tyre controller.
 * **The bound** (``studies.bound``: one QP over the whole realisation, the road known,
@@ -73,7 +72,14 @@ SIM_DURATION_S = 1.0
 SIM_SEEDS = 3
 #: r3 scan of the MPCs [1/m^2] (the bound's decades, SPEC 9: x2^2 ~ 5e-6 m^2 against
 #: y1^2 ~ 1e2 (m/s^2)^2 on this road, so r3 ~ 1e7 weighs them alike).
-R3_SCAN = (0.0, 1e6, 3e6, 1e7, 3e7, 1e8, 1e9)
+R3_SCAN = (0.0, 1e6, 1e7, 1e8, 1e9)
+#: Geometric bisections of the MPCs' r3 (a factor 1.33 at the end of a decade).
+R3_BISECTIONS = 3
+#: Step up of r3 while another seed's tyre is worse, and how many steps at most.
+R3_STEP = 10 ** 0.125
+R3_STEPS = 4
+#: The first step up from r3 = 0 [1/m^2] (a decade below the scan's first non-zero).
+R3_FIRST_STEP = 1e5
 #: MPC soft-bound weight (fraction of trace(Q); the schema needs > 0): assumption,
 #: small enough that the slack on |x1| <= y2_max, x2 <= y3_max costs nothing here.
 SOFT_WEIGHT = 1e-6
@@ -87,18 +93,24 @@ BOUND_SPEED_TOL = 1e-3
 
 #: LQR grids: (r1, r2, r3) values and cut-offs [Hz] (assumptions; the issue's point
 #: r = (0.0316, 1, 1e6) at 50 Hz lies on the plant-LQR grid).
-LQR_R1 = tuple(float(v) for v in np.logspace(-4, 2, 25))
-LQR_R3 = tuple(float(v) for v in np.logspace(0, 10, 41))
+LQR_R1 = tuple(float(v) for v in np.logspace(-4, 2, 13))
+LQR_R3 = tuple(float(v) for v in np.logspace(0, 10, 21))
 LQR_CUTOFFS = (1.0, 2.5, 5.0, 10.0, 25.0, 50.0, 100.0)
 FA_R1 = tuple(float(v) for v in np.logspace(-6, 0, 7))
 FA_R2 = tuple(float(v) for v in np.logspace(0, 8, 5))
 FA_R3 = tuple(float(v) for v in np.logspace(2, 10, 9))
-FA_CUTOFFS = (1.0, 2.5, 5.0, 10.0, 25.0, 50.0)
+FA_CUTOFFS = (2.5, 25.0, 50.0)
+#: The filter-aware design's link-stroke [1/rad^2] and command [s^2/rad^2] weights;
+#: None: its defaults r2 Gamma^2 and r1 (c_eq Gamma / m_s)^2 (assumption: decades
+#: around the shipped highway files' 0.048..0.57 and 9e-6..1.1e-5).
+FA_STROKE = (None, 1e-3, 1e-2, 1e-1, 1.0)
+FA_COMMAND = (None, 1e-6, 1e-5, 1e-4)
 
 COLUMNS = ("design", "method", "speed_limit_rad_s", "body_acc_pct", "body_acc_pct_min",
            "body_acc_pct_max", "tyre_defl_pct", "tyre_defl_pct_min", "tyre_defl_pct_max",
            "feasible", "link_speed_rad_s", "link_angle_dev_deg", "seeds", "r1", "r2", "r3",
-           "cutoff_hz", "preview_s", "horizon_s", "overruns", "fallbacks", "note")
+           "cutoff_hz", "link_stroke_weight", "command_weight", "preview_s", "horizon_s",
+           "overruns", "fallbacks", "body_acc_pct_seeds", "tyre_defl_pct_seeds", "note")
 
 
 def actuator_limits() -> dict[str, float]:
@@ -122,8 +134,12 @@ def exact_limits(n: int = EXACT_LIMITS) -> np.ndarray:
 
 
 def default_sim_limits() -> tuple[float, ...]:
-    """The simulated designs' limits: the range's ends and the actuators' limits."""
-    return tuple(sorted({SPEED_RANGE[0], *actuator_limits().values(), SPEED_RANGE[1]}))
+    """The simulated designs' limits: the range's ends, the MG996R's and the thesis DC
+    motor's (the datasheet motor's 618 rad/s is left out for time: above about 100
+    rad/s the MPCs' link speed no longer reaches the limit, measured on C1 and C2, so
+    its row would repeat the 1000 rad/s one)."""
+    lim = actuator_limits()
+    return tuple(sorted({SPEED_RANGE[0], lim["mg996r"], lim["dc_thesis"], SPEED_RANGE[1]}))
 
 
 def check_scenario(scn, source: str) -> None:
@@ -139,7 +155,8 @@ def check_scenario(scn, source: str) -> None:
 # --------------------------------------------------------------------------- exact LQR
 
 def _lqr_designs(ctx, lm, design: str):
-    """Every design of ``design``'s grid: weights W (G, 3), cut-offs (G,), Kz, solved."""
+    """Every design of ``design``'s grid: weights W (G, 3), cut-offs (G,), Kz, solved,
+    and the filter-aware stroke and command weights (G, 2) (NaN: the design's default)."""
     from savgs_rig.studies.sweep.designs import design_gains
 
     if design == "lqr":
@@ -147,11 +164,17 @@ def _lqr_designs(ctx, lm, design: str):
         Kz, ok = design_gains(ctx, lm, W, ctx.cutoff_hz, lm.gamma)  # no cut-off in the gain
         nc = len(LQR_CUTOFFS)
         return (np.tile(W, (nc, 1)), np.repeat(LQR_CUTOFFS, W.shape[0]), np.tile(Kz, (nc, 1)),
-                np.tile(ok, nc))
+                np.tile(ok, nc), np.full((nc * W.shape[0], 2), np.nan))
     W = np.array([(r1, r2, r3) for r1 in FA_R1 for r2 in FA_R2 for r3 in FA_R3])
-    parts = [(W, np.full(W.shape[0], fc), *design_gains(ctx, lm, W, fc, lm.gamma))
-             for fc in FA_CUTOFFS]
-    return tuple(np.concatenate([p[i] for p in parts]) for i in range(4))
+    parts = []
+    for qa in FA_STROKE:
+        for rv in FA_COMMAND:
+            c = type(ctx)(**{**ctx.__dict__, "link_stroke_weight": qa, "command_weight": rv})
+            extra = np.tile([np.nan if qa is None else qa, np.nan if rv is None else rv],
+                            (W.shape[0], 1))
+            parts += [(W, np.full(W.shape[0], fc), *design_gains(c, lm, W, fc, lm.gamma),
+                       extra) for fc in FA_CUTOFFS]
+    return tuple(np.concatenate([p[i] for p in parts]) for i in range(5))
 
 
 def exact_designs(scn, design: str) -> dict[str, np.ndarray]:
@@ -176,13 +199,14 @@ def exact_designs(scn, design: str) -> dict[str, np.ndarray]:
                                              "controller.command_weight": None}), design)
     ctx = type(ctx)(**{**ctx.__dict__, "max_speed": math.inf, "max_torque": math.inf})
     lm = lmod.build_linear_model(ctx.cfg, k_eq_form=ctx.scn.k_eq_form)
-    W, fc, Kz, solved = _lqr_designs(ctx, lm, design)
+    W, fc, Kz, solved, fa_w = _lqr_designs(ctx, lm, design)
     st = design_stats(ctx, lm, Kz, solved, fc, lm.gamma)
     passive = passive_stats(ctx, lm)
     jd = judge(ctx, st, passive, None)
     with np.errstate(invalid="ignore"):
         tyre_ok = st["nrms_tyre_defl"] <= passive["nrms_tyre_defl"]
-    return {"W": W, "cutoff_hz": fc, "stable": np.asarray(st["stable"], dtype=bool),
+    return {"W": W, "cutoff_hz": fc, "fa_weights": fa_w,
+            "stable": np.asarray(st["stable"], dtype=bool),
             "body_acc_pct": jd["pc_body_acc"], "tyre_defl_pct": jd["pc_tyre_defl"],
             "link_speed_3sigma": st["link_speed_peak"],
             "link_angle_3sigma": st["link_angle_3sigma"],
@@ -218,6 +242,9 @@ def best_exact(d: dict, limit: float, design: str) -> dict:
                 "link_speed_rad_s": float(d["link_speed_3sigma"][g]),
                 "link_angle_dev_deg": math.degrees(float(d["link_angle_3sigma"][g])),
                 "r1": r1, "r2": r2, "r3": r3, "cutoff_hz": float(d["cutoff_hz"][g]),
+                **{k: (None if not np.isfinite(v) else float(v)) for k, v in
+                   zip(("link_stroke_weight", "command_weight"), d["fa_weights"][g],
+                       strict=True)},
                 "note": note + "; link speed and angle are 3 sigma"})
     return row
 
@@ -301,45 +328,86 @@ def _aggregate(row: dict, per_seed: list[dict], limit: float, tol: float = 1e-9)
                 "link_speed_rad_s": speed,
                 "link_angle_dev_deg": math.degrees(max(r["angle_dev"] for r in per_seed)),
                 "seeds": len(per_seed),
+                "body_acc_pct_seeds": acc.tolist(), "tyre_defl_pct_seeds": tyre.tolist(),
                 "feasible": bool(speed <= limit * (1 + tol) and in_range
-                                 and tyre.mean() >= 0.0)})
+                                 and tyre.min() >= 0.0)})
     return row
 
 
 def mpc_row(real: Realisations, limit: float, preview: float | None,
-            start: int = 0) -> tuple[dict, int]:
-    """The MPC (or preview MPC) at ``limit``: r3 scanned from ``R3_SCAN[start]``; the row
-    and the index of the r3 chosen (for the next limit)."""
+            bracket: tuple[float, float] | None = None) -> tuple[dict, tuple | None]:
+    """The MPC (``preview`` None) or preview MPC at ``limit`` [rad/s], and its r3 bracket.
+
+    r3, as ``bound.choose_r3`` chooses the bound's, with the tyre not worse than passive
+    on *every* seed (the bound's rule holds per realisation): on the first seed, the
+    first of :data:`R3_SCAN` that keeps the tyre not worse, refined by
+    :data:`R3_BISECTIONS` geometric bisections towards the last one that did not; then
+    the other seeds at that r3, stepping r3 up by :data:`R3_STEP` (at most
+    :data:`R3_STEPS` times) while a seed's tyre is worse. ``bracket`` (the previous,
+    lower limit's (worse, not worse) pair) is tried first: if its upper end passes
+    and its lower end does not, no scan is needed (measured on C1 and C2: the r3 the
+    tyre needs grows with the speed the link may use). Returns the row and the bracket
+    found (None without one).
+    """
     design = "mpc" if preview is None else f"mpc_preview_{preview:g}s"
-    tried: list[float] = []
-    last = None
-    for i in range(start, len(R3_SCAN)):
-        r3 = R3_SCAN[i]
-        ov = mpc_overrides(limit, r3, preview)
-        first = _mpc_seed(real, real.seeds[0], ov, limit)
-        tried.append(r3)
-        per_seed = [first]
-        if first["tyre_defl_pct"] >= 0.0 or i == len(R3_SCAN) - 1:
-            per_seed += [_mpc_seed(real, s, ov, limit) for s in real.seeds[1:]]
-        last = (i, r3, ov, per_seed)
-        if len(per_seed) == len(real.seeds) and \
-                np.mean([r["tyre_defl_pct"] for r in per_seed]) >= 0.0:
-            break
-    i, r3, ov, per_seed = last
+    seed0 = real.seeds[0]
+    first: dict[float, dict] = {}
+
+    def ok0(r3: float) -> bool:
+        if r3 not in first:
+            first[r3] = _mpc_seed(real, seed0, mpc_overrides(limit, r3, preview), limit)
+        return first[r3]["tyre_defl_pct"] >= 0.0
+
+    lo = hi = None
+    if bracket is not None and ok0(bracket[1]) and not ok0(bracket[0]):
+        lo, hi = bracket
+    else:
+        prev = None
+        for r3 in R3_SCAN:
+            if ok0(r3):
+                hi = r3
+                break
+            prev = r3
+        if hi is not None and prev is not None:
+            lo = prev
+            for _ in range(R3_BISECTIONS):
+                mid = math.sqrt(max(lo, hi * 1e-2) * hi)   # lo = 0: a decade below hi
+                if ok0(mid):
+                    hi = mid
+                else:
+                    lo = mid
+    ov = mpc_overrides(limit, 0.0, preview)
     row = {"design": design, "method": "simulated", "speed_limit_rad_s": float(limit),
-           "r1": 1.0, "r2": 0.0, "r3": r3, "preview_s": preview,
-           "horizon_s": ov["controller.mpc"]["horizon_s"],
-           "overruns": sum(r["overruns"] for r in per_seed),
-           "fallbacks": sum(r["fallbacks"] for r in per_seed),
-           "note": (f"simulated, {real.duration:g} s x {len(real.seeds)} seeds (mean, min, max); "
-                    f"link speed and angle are peaks; r3 tried "
-                    + ", ".join(f"{v:g}" for v in tried))}
-    if len(per_seed) < len(real.seeds):   # the scan ran out with the tyre worse on seed 0
-        row.update({"body_acc_pct": per_seed[0]["body_acc_pct"],
-                    "tyre_defl_pct": per_seed[0]["tyre_defl_pct"], "seeds": 1,
-                    "feasible": False})
-        return row, i
-    return _aggregate(row, per_seed, limit), i
+           "r1": 1.0, "r2": 0.0, "preview_s": preview,
+           "horizon_s": ov["controller.mpc"]["horizon_s"]}
+    row["note"] = (f"simulated, {real.duration:g} s x {len(real.seeds)} seeds (mean, min, "
+                   f"max); link speed and angle are peaks; r3 tried on seed {seed0}: "
+                   + ", ".join(f"{v:.3g}" for v in first))
+    if hi is None:   # no r3 of the scan keeps the first seed's tyre not worse
+        r3 = max(first)
+        r = first[r3]
+        row.update({"r3": r3, "body_acc_pct": r["body_acc_pct"],
+                    "tyre_defl_pct": r["tyre_defl_pct"], "seeds": 1, "feasible": False,
+                    "overruns": r["overruns"], "fallbacks": r["fallbacks"]})
+        row["note"] += f"; no r3 keeps the tyre not worse than passive on seed {seed0}"
+        return row, None
+    r3 = hi
+    for step in range(R3_STEPS + 1):
+        per_seed = [first[r3] if r3 in first else
+                    _mpc_seed(real, seed0, mpc_overrides(limit, r3, preview), limit)]
+        per_seed += [_mpc_seed(real, s, mpc_overrides(limit, r3, preview), limit)
+                     for s in real.seeds[1:]]
+        if min(r["tyre_defl_pct"] for r in per_seed) >= 0.0 or step == R3_STEPS:
+            break
+        r3 = r3 * R3_STEP if r3 > 0 else R3_FIRST_STEP
+    row.update({"r3": r3, "overruns": sum(r["overruns"] for r in per_seed),
+                "fallbacks": sum(r["fallbacks"] for r in per_seed)})
+    row = _aggregate(row, per_seed, limit)
+    if not row["feasible"]:
+        row["note"] += (f"; at the last r3 tried a seed's tyre is still worse than passive "
+                        f"({R3_STEPS} steps of x{R3_STEP:.3g} above seed {seed0}'s choice)")
+        return row, None
+    return row, (None if lo is None else (lo, r3))
 
 
 def bound_row(real: Realisations, limit: float) -> dict:
@@ -416,11 +484,17 @@ def run_pareto(scn, *, scenario_path: str, seeds: int = SIM_SEEDS,
     if sim_limits:
         t = time.perf_counter()
         real = Realisations(scn, seeds, duration)
+        shared: dict[float, tuple] = {}   # a preview MPC's r3 bracket per limit
         for preview in (None, *PREVIEWS):
             t1 = time.perf_counter()
-            start = 0
+            bracket = None
             for lim in sim_limits:
-                row, start = mpc_row(real, lim, preview, start)
+                # the previous preview's bracket at this limit (the previews differ little
+                # in the tyre's need of r3), else this design's at the previous limit
+                start = shared.get(lim) if preview is not None else None
+                row, bracket = mpc_row(real, lim, preview, start or bracket)
+                if preview is not None and bracket is not None:
+                    shared[lim] = bracket
                 rows.append(row)
             name = rows[-1]["design"]
             timing[name] = time.perf_counter() - t1
@@ -446,7 +520,7 @@ def run_pareto(scn, *, scenario_path: str, seeds: int = SIM_SEEDS,
         "feasible_rule": "3-sigma link speed (exact) or simulated peak within the limit; "
                          "link inside link_range_deg (exact: 3 sigma, the plant LQR's "
                          "random walk over duration_s); tyre deflection rms not worse than "
-                         "passive (simulated: the mean over the seeds)",
+                         "passive (simulated: on every seed)",
         "simulated": {"seeds": [int(scn.seed) + i for i in range(seeds)] if sim_limits
                       else [], "duration_s": duration, "step_s": SIM_STEP_S,
                       "speed_limits_rad_s": list(sim_limits), "horizon_s": HORIZON_S,
@@ -457,7 +531,10 @@ def run_pareto(scn, *, scenario_path: str, seeds: int = SIM_SEEDS,
                           "r3": [min(LQR_R3), max(LQR_R3), len(LQR_R3)],
                           "cutoff_hz": list(LQR_CUTOFFS)},
                   "lqr_filter_aware": {"r1": list(FA_R1), "r2": list(FA_R2),
-                                       "r3": list(FA_R3), "cutoff_hz": list(FA_CUTOFFS)}},
+                                       "r3": list(FA_R3), "cutoff_hz": list(FA_CUTOFFS),
+                                       "link_stroke_weight": list(FA_STROKE),
+                                       "command_weight": list(FA_COMMAND),
+                                       "none_means": "the design's default"}},
         "scenario_fields_used": ["configuration", "road", "duration_s (exact: the plant "
                                  "LQR's link walk)", "seed (the first realisation)",
                                  "k_eq_form", "controller.link_range_deg",

@@ -25,7 +25,7 @@ _ACTUATOR_LABELS = {"mg996r": "MG996R 4.8 V", "dc_thesis": "DC motor (thesis set
 
 def pareto_figure(r: dict) -> Figure:
     """The figure of one pareto result (see the module notes)."""
-    fig = Figure(figsize=(9.5, 6.0))
+    fig = Figure(figsize=(13.0, 6.5))
     ax = fig.add_subplot(1, 1, 1)
     designs = list(dict.fromkeys(row["design"] for row in r["rows"]))
     for d in designs:
@@ -65,8 +65,8 @@ def pareto_figure(r: dict) -> Figure:
     ax.grid(True, which="both", alpha=0.3)
     ax.set_title(f"{r['scenario']['name']} ({r['configuration']}): comfort against link speed, "
                  "tyre not worse than passive, link inside its range", fontsize=10)
-    ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.subplots_adjust(left=0.06, right=0.66, top=0.93, bottom=0.09)
     return fig
 
 
