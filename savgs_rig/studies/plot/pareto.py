@@ -78,8 +78,8 @@ def _claims(ax, r: dict) -> None:
     if hit is not None:
         ax.plot([hit["speed_limit_rad_s"]], [claim], marker="*", ms=16, color="gold",
                 mec="black", ls="none", zorder=5,
-                label=f"thesis {r['configuration']} {claim:+.2f} % (no speed given), "
-                      f"drawn where {hit['design']} first reaches it")
+                label=f"thesis {r['configuration']} {claim:+.2f} % (no speed given)\n"
+                      f"at the limit where {hit['design']} first reaches it")
     else:
         ax.plot([1000.0], [claim], marker="*", ms=16, mfc="none", mec="black", ls="none",
                 label=f"thesis {r['configuration']} {claim:+.2f} %: no feasible design "
