@@ -95,7 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="speed benchmarks (ratios measured in one run)")
     p.add_argument("what", nargs="*", default=["linear"],
-                   help="linear, multibody, active, recording (default linear)")
+                   help="linear, multibody, active, recording, sweep, mpc, all (default linear)")
     p.add_argument("--json", action="store_true")
 
     sub.add_parser("generate", help="regenerate models/ and meshes/ from the tables")

@@ -60,3 +60,24 @@ def test_format_has_one_table_per_table(scn_and_result):
     _, result = scn_and_result
     text = bd.format_breakdown(result)
     assert text.count("| hardware |") == 2 and "cumulative:" in text and "without:" in text
+
+
+def test_an_mpc_breakdown_drops_the_frames_to_one_per_qp_step():
+    # The MPC holds each servo decision over whole QP steps (4 ms here: the control
+    # period), so its rows without the frames run the servo at 250 Hz, not the LQR's
+    # 1 kHz (a 1 ms frame is refused for an MPC at the boundary). The row is the
+    # compare run it names (same call, independent of the breakdown).
+    scn, _, _ = load_scenario("scenarios/bump-c1-mpc.yaml", ["model=linear", "duration_s=4.0"])
+    assert bd.fast_frame_rate(scn) == 250.0
+    steps = bd.realisms(scn)
+    assert steps[0].on["controller.servo.frame_rate_hz"] == 250.0
+    frames = next(r for r in steps if "command frames" in r.label)
+    assert frames.off == {"controller.servo.frame_rate_hz": 250.0}
+    acc = {**bd.IDEAL, **steps[0].on}
+    row = bd._row(scn, "s.yaml", "cumulative", "x", acc)
+    direct, _ = run_comparison(with_overrides(scn, acc), scenario_path="s.yaml",
+                               other_configuration=False)
+    assert row.error is None
+    assert row.body_acc_pct == pytest.approx(direct["improvement_pct"]["body_acc"], rel=1e-12)
+    lqr, _, _ = load_scenario("scenarios/thesis-bump-c1.yaml", ["model=linear"])
+    assert bd.fast_frame_rate(lqr) == 1000.0

@@ -54,6 +54,9 @@ def _gain(scn, key="body_acc"):
     (["controller.type=mpc_preview", "controller.preview_s=0.5"], "longer than the horizon"),
     (["controller.mpc.step_s=0.006"], "controller.mpc.step_s: must be a whole multiple"),
     (["controller.actuator=mg996r", "controller.mpc.step_s=0.012"], "frame must be a whole"),
+    # the servo's own frame (controller.servo.frame_rate_hz), not the MG996R's 20 ms
+    (["controller.actuator=mg996r", "controller.servo.frame_rate_hz=1000"],
+     "0.001 s frame must be a whole number of MPC steps"),
     (["controller.mpc.horizon_s=0.004"], "controller.mpc.horizon_s"),
     (["controller.mpc.bogus=1"], "bogus"),
 ])

@@ -17,6 +17,7 @@ BENCHMARKS = {
     "active": "savgs_rig.bench.active",
     "recording": "savgs_rig.bench.recording",
     "sweep": "savgs_rig.bench.sweep",
+    "mpc": "savgs_rig.bench.mpc",
 }
 
 

@@ -204,11 +204,12 @@ def _check_mpc(scn: Any) -> None:
         raise ValueError(f"controller.mpc.servo_model: not used by actuator {c.actuator!r} "
                          "(the mg996r's QP model only)")
     if c.actuator == "mg996r":
-        from savgs_rig.hardware.hobby_servo import MG996R_FRAME_PERIOD
-
-        ok, ratio = _whole_multiple(MG996R_FRAME_PERIOD, step)
+        # the frame the run's servo has (controller.servo.frame_rate_hz), which the QP
+        # model holds each decision over
+        frame = 1.0 / c.servo.frame_rate_hz
+        ok, ratio = _whole_multiple(frame, step)
         if not ok:
-            raise ValueError(f"controller.mpc.step_s: the mg996r's {MG996R_FRAME_PERIOD:g} s "
+            raise ValueError(f"controller.mpc.step_s: the mg996r's {frame:g} s "
                              f"frame must be a whole number of MPC steps ({ratio:.6g})")
     n = c.mpc.horizon_s / step
     if n < 2 - 1e-9 or n > 1000:

@@ -7,7 +7,8 @@ of hardware settings:
 - ``cumulative``: from the thesis's idealised hardware (:data:`IDEAL`: the
   continuous servo with speed feed-forward, the exact state, no friction) the
   realisms of :func:`realisms` are switched on one after another; the last row is
-  the realistic hardware the scenario runs;
+  the realistic hardware the scenario runs (the servo's frames off: 1 kHz, or for an
+  MPC one frame per QP step, :func:`fast_frame_rate`);
 - ``without``: the realistic hardware with one realism switched off (what removing
   that one piece would give back);
 - ``loop_gain``: the realistic hardware with the servo's internal loop gain (an
@@ -67,6 +68,17 @@ class Realism:
     off_label: str | None = None   # the "without" row's label, when not "- label"
 
 
+def fast_frame_rate(scn: Scenario) -> float:
+    """The servo's frame rate [Hz] of the rows without the frames: 1 kHz (the schema's
+    fastest), or for an MPC one frame per QP step (its decisions are held over whole
+    steps: ``controller.mpc.step_s``, default the control period)."""
+    c = scn.controller
+    if c.type not in ("mpc", "mpc_preview"):
+        return SERVO_LOOP_ONLY["controller.servo.frame_rate_hz"]
+    step = c.mpc.step_s if c.mpc.step_s is not None else scn.control_dt
+    return 1.0 / step
+
+
 def realisms(scn: Scenario) -> list[Realism]:
     """The realisms in the order the cumulative breakdown switches them on; "on"
     takes the scenario's own values, so the last cumulative row is what it runs."""
@@ -76,6 +88,8 @@ def realisms(scn: Scenario) -> list[Realism]:
     servo_on = {"controller.actuator": "mg996r", "sensors": "ideal",
                 "controller.state": "measured"}
     servo_on.update(SERVO_LOOP_ONLY)
+    fast = fast_frame_rate(scn)
+    servo_on["controller.servo.frame_rate_hz"] = fast
     # The rig's physical servo needs a gear inertia its step resolves
     # (hardware.servo_mechanics.MIN_REFLECTED_INERTIA); the linear model takes none.
     j_min = MIN_REFLECTED_INERTIA if scn.model == "multibody" else 0.0
@@ -83,8 +97,8 @@ def realisms(scn: Scenario) -> list[Realism]:
     inertia = ("no inertia" if j_min == 0.0 else f"gear inertia {j_min:g} kg m^2, the "
                f"least the rig resolves")
     rows = [
-        Realism(f"MG996R position loop (1 kHz frames; no deadband, backlash, friction; "
-                f"{inertia})", servo_on, {"controller.actuator": "servo_ideal"}),
+        Realism(f"MG996R position loop ({fast:g} Hz frames; no deadband, backlash, "
+                f"friction; {inertia})", servo_on, {"controller.actuator": "servo_ideal"}),
         Realism("rotor inertia", {"controller.servo.reflected_inertia_kg_m2":
                                   s.reflected_inertia_kg_m2},
                 {"controller.servo.reflected_inertia_kg_m2": j_min}),
@@ -92,7 +106,7 @@ def realisms(scn: Scenario) -> list[Realism]:
                 {"controller.servo.gear_friction_N_m": 0.0}),
         Realism(f"{s.frame_rate_hz:g} Hz command frames",
                 {"controller.servo.frame_rate_hz": s.frame_rate_hz},
-                {"controller.servo.frame_rate_hz": 1000.0}),
+                {"controller.servo.frame_rate_hz": fast}),
         Realism("deadband", {"controller.servo.deadband_us": s.deadband_us},
                 {"controller.servo.deadband_us": 0.0}),
         Realism("backlash", {"controller.servo.backlash_deg": s.backlash_deg},
