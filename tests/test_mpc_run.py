@@ -109,6 +109,26 @@ def test_linear_and_rig_agree_for_the_mpc(tmp_path):
     assert d["calls"] == 400 and d["call_period_s"] == pytest.approx(0.02)
 
 
+@pytest.mark.parametrize("name", ["bump-c1-mpc", "bump-c2-mpc", "bump-c1-preview",
+                                  "bump-c2-preview"])
+def test_linear_and_rig_agree_within_2_points_for_the_shipped_mpc(name):
+    # Issue 10: "Linear model and rig agree within 2 points for each design (with the
+    # rig's friction off)": the shipped files as they are (the MG996R, the exact state,
+    # the frictionless rig they state), body-acceleration improvement over passive on
+    # each model. Measured (rig / linear): C1 mpc +1.61 / +1.40, C2 mpc +1.88 / +1.90,
+    # C1 preview +6.69 / +4.70 (1.99 points: the closest), C2 preview +9.06 / +8.41.
+    # Overruns only counted, so the runs do not depend on the machine's load. Bar: the
+    # issue's 2 points.
+    path = f"scenarios/{name}.yaml"
+    gains = {}
+    for model in ("linear", "multibody"):
+        scn, _, _ = load_scenario(path, [f"model={model}", "controller.mpc.on_overrun=count"])
+        assert scn.friction.applied(scn.model, scn.controller.actuator) == ("none", 0.0)
+        gains[model], trace = _gain(scn)
+        assert trace.diagnostics["mpc"]["fallbacks"] == {}
+    assert abs(gains["linear"] - gains["multibody"]) <= 2.0
+
+
 def test_preview_reads_the_road_ahead(tmp_path):
     # The preview is the road's mean velocity over each QP step ahead (the cam's
     # profile, roads.CamBump.height), zero past preview_s; with preview_noise_m the
