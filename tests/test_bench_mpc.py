@@ -14,8 +14,9 @@ def test_bench_mpc_on_a_short_run_returns_its_keys():
     # speed-commanded one (call per 4 ms QP step).
     designs = {k: bm.DESIGNS[k] for k in ("bump-c1-preview", "bump-c1-mpc.ideal")}
     bounds = {"bump-c1.mg996r": bm.BOUNDS["bump-c1.mg996r"]}
-    out = bm.run_benchmark(duration_s=3.6, designs=designs, bounds=bounds)
+    out = bm.run_benchmark(duration_s=3.6, designs=designs, bounds=bounds, realistic={})
     assert set(out["designs"]) == set(designs) and set(out["bounds"]) == set(bounds)
+    assert out["realistic"] == {}
     for key, r in out["designs"].items():
         assert KEYS <= set(r)
         assert r["duration_s"] == 3.6 and r["model"] == "multibody"

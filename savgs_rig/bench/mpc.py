@@ -39,6 +39,17 @@ DESIGNS: dict[str, tuple[str, list[str]]] = {
     "bump-c1-mpc.ideal": ("bump-c1-mpc.yaml", ["controller.actuator=ideal"]),
 }
 
+#: The realistic hardware (the defaults: the strut's and rails' friction, the realistic
+#: sensors and the Kalman estimator), where the shipped files keep the frictionless rig
+#: and the exact state: reported beside the designs, not judged by the targets (the
+#: issue states them at the shipped settings).
+REALISTIC = ["friction.strut=table_2_2", "friction.rail_coulomb_N=0.05",
+             "sensors=realistic", "controller.state=estimated"]
+REALISTIC_DESIGNS: dict[str, tuple[str, list[str]]] = {
+    "bump-c1-preview.realistic": ("bump-c1-preview.yaml", REALISTIC),
+    "bump-c2-preview.realistic": ("bump-c2-preview.yaml", REALISTIC),
+}
+
 #: Bounds timed: (scenario file, overrides); the C1 bump with the MG996R (the shipped
 #: MPC files' actuator) and with the thesis's DC motor.
 BOUNDS: dict[str, tuple[str, list[str]]] = {
@@ -126,7 +137,8 @@ def run_bound_timed(name: str, overrides: list[str], duration_s: float | None = 
 
 
 def run_benchmark(verbose: bool = False, duration_s: float | None = None,
-                  designs: dict | None = None, bounds: dict | None = None) -> dict:
+                  designs: dict | None = None, bounds: dict | None = None,
+                  realistic: dict | None = None) -> dict:
     """Run every design once and time every bound once.
 
     Parameters
@@ -136,27 +148,32 @@ def run_benchmark(verbose: bool = False, duration_s: float | None = None,
     duration_s : float, optional
         Run length of every design and bound [s] (default the scenarios' 8 s; the
         targets are stated for 8 s).
-    designs, bounds : dict, optional
-        Subsets of :data:`DESIGNS` and :data:`BOUNDS` (default all).
+    designs, bounds, realistic : dict, optional
+        Subsets of :data:`DESIGNS`, :data:`BOUNDS` and :data:`REALISTIC_DESIGNS`
+        (default all).
 
     Returns
     -------
     dict
-        ``designs`` (per design :func:`run_design`'s dict), ``bounds`` (per bound
+        ``designs`` (per design :func:`run_design`'s dict), ``realistic`` (the same
+        for :data:`REALISTIC_DESIGNS`, not judged), ``bounds`` (per bound
         :func:`run_bound_timed`'s dict), ``targets``, ``targets_met`` (every design's
         p99 under its period, every rig run's real-time factor, every bound's wall
         time), and flat ``"<design>.<field>"`` copies of the headline numbers.
     """
     designs = DESIGNS if designs is None else designs
     bounds = BOUNDS if bounds is None else bounds
+    realistic = REALISTIC_DESIGNS if realistic is None else realistic
     # Warm up: imports, the rig's model and equilibrium caches, the Kalman/LQR designs.
     first = next(iter(designs.values()), None)
     if first is not None:
         runner.execute(_scenario(first[0], first[1], 0.2))
-    out: dict = {"designs": {}, "bounds": {}}
-    for key, (name, ov) in designs.items():
+    out: dict = {"designs": {}, "realistic": {}, "bounds": {}}
+    runs = [("designs", k, v) for k, v in designs.items()]
+    runs += [("realistic", k, v) for k, v in realistic.items()]
+    for group, key, (name, ov) in runs:
         r = run_design(name, ov, duration_s)
-        out["designs"][key] = r
+        out[group][key] = r
         if verbose:
             print(f"{key}: solve median {r['solve_median_s'] * 1e3:.2f} ms, p99 "
                   f"{r['solve_p99_s'] * 1e3:.2f} ms (period {r['control_dt_s'] * 1e3:g} ms), "
@@ -177,7 +194,7 @@ def run_benchmark(verbose: bool = False, duration_s: float | None = None,
                                    for r in rig.values()),
         "bound_wall": all(r["under_target"] for r in out["bounds"].values()),
     }
-    for key, r in out["designs"].items():
+    for key, r in {**out["designs"], **out["realistic"]}.items():
         for f in ("solve_median_s", "solve_p99_s", "control_dt_s", "realtime_factor"):
             out[f"{key}.{f}"] = r[f]
     for key, r in out["bounds"].items():
