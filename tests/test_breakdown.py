@@ -66,8 +66,10 @@ def test_an_mpc_breakdown_drops_the_frames_to_one_per_qp_step():
     # The MPC holds each servo decision over whole QP steps (4 ms here: the control
     # period), so its rows without the frames run the servo at 250 Hz, not the LQR's
     # 1 kHz (a 1 ms frame is refused for an MPC at the boundary). The row is the
-    # compare run it names (same call, independent of the breakdown).
-    scn, _, _ = load_scenario("scenarios/bump-c1-mpc.yaml", ["model=linear", "duration_s=4.0"])
+    # compare run it names (same call, independent of the breakdown; overruns of the
+    # 4 ms calls only counted, so the two runs do not depend on the machine's load).
+    scn, _, _ = load_scenario("scenarios/bump-c1-mpc.yaml", ["model=linear", "duration_s=4.0",
+                                                             "controller.mpc.on_overrun=count"])
     assert bd.fast_frame_rate(scn) == 250.0
     steps = bd.realisms(scn)
     assert steps[0].on["controller.servo.frame_rate_hz"] == 250.0
