@@ -1,0 +1,308 @@
+"""The QP prediction model, the horizon QP, the MPC and its link against numbers from
+outside them (the tests that kill the mutants ``notes/mutation-testing.md`` lists for
+``control/qp_model``, ``horizon_qp``, ``mpc``, ``mpc_link`` and ``link_drive``'s MPC path).
+
+Independent sources used here: the linear simulator's exact ZOH
+(``sim.linear.discretise_extended``), the link load T = F* Gamma(alpha) of
+``hardware.link_load.LinearModelTorque`` with the tabulated Gamma (differentiated by a
+central difference, so its second-order terms cancel), the first-order servo loop's
+closed form e^(-K dt), the hobby servo's own simulation (``hardware.hobby_servo``), the
+DC motor's steady speed law g cmd - d T, the SPEC section 10 datasheet figures.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from savgs_rig.control.qp_model import (
+    STATE_SCALE,
+    dc_motor_link,
+    gamma_slope,
+    hobby_servo_link,
+    ideal_link,
+    prediction_model,
+    servo_step_map,
+)
+from savgs_rig.hardware.dc_motor import DC_MOTORS, DcMotorServo
+from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
+from savgs_rig.hardware.link_load import LinearModelTorque
+from savgs_rig.hardware.servo import MG996R_4V8, MG996R_6V
+from savgs_rig.model import plant
+from savgs_rig.sim.linear import discretise_extended
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import C1, C2
+
+DT = 0.004
+RNG = np.random.default_rng(7)
+XI = RNG.normal(size=6) * np.concatenate([STATE_SCALE, [1.0]])   # a state off equilibrium
+MU = 0.37
+
+
+def _models(cfg=C1, form="simple"):
+    motor = DcMotorServo(DC_MOTORS["thesis"], position_bandwidth=0.0, start=cfg.nominal_link)
+    acts = {"ideal": ideal_link(), "servo": hobby_servo_link(reflected_inertia=None),
+            "servo_torque": hobby_servo_link(), "dc_speed": dc_motor_link(motor)}
+    return {k: prediction_model(cfg, DT, a, k_eq_form=form) for k, a in acts.items()}
+
+
+def _speed(m, xi, mu):
+    return float(m.Cv @ xi[:m.n] + m.Dv * mu)
+
+
+# ---- the prediction model ---------------------------------------------------------
+
+@pytest.mark.parametrize("cfg", [C1, C2], ids=["C1", "C2"])
+@pytest.mark.parametrize("form", ["simple", "full"])
+def test_every_kinds_plant_rows_and_outputs_are_the_zoh_with_u_gamma0_v(cfg, form):
+    # Independent: sim.linear's exact ZOH of the plant with u = Gamma0 v held over the
+    # step (v the model's own mean link speed, checked against each actuator below),
+    # and the plant's outputs y = C x + D u (plant.build_linear_model of the same
+    # k_eq form). Tolerance 1e-11 relative (one matrix exponential, rounding).
+    lm = plant.build_linear_model(cfg, k_eq_form=form)
+    Ad, Bu, Bw = discretise_extended(lm, DT)
+    for kind, m in _models(cfg, form).items():
+        xi, w = XI[:m.n], 0.013
+        v = _speed(m, xi, MU)
+        x_next = Ad[:4, :4] @ xi[:4] + Bu[:4] * lm.gamma * v + Bw[:4] * w
+        assert np.allclose(m.step(xi, MU, w)[:4], x_next, rtol=1e-11, atol=0.0), kind
+        y = lm.C @ xi[:4] + lm.D * lm.gamma * v
+        assert np.allclose(m.Cy @ xi + m.Dy * MU, y, rtol=1e-11, atol=1e-14), kind
+        assert m.dt == DT and m.gamma0 == pytest.approx(
+            float(kin.gamma(cfg, cfg.alpha_la_eq, cfg.nominal_link)), rel=1e-12), kind
+        assert m.T0 == pytest.approx(cfg.m_s * 9.81 * m.gamma0, rel=1e-12), kind
+        assert m.E[4:].tolist() == [0.0] * (m.n - 4), kind   # the road moves no link
+
+
+def _true_torque(cfg, lm, xi, v):
+    """LinearModelTorque at x = xi[:4], the link at nominal + xi[4], u = Gamma(alpha) v."""
+    load = LinearModelTorque(cfg, lm.k_eq, lm.c_eq, kin.gamma_table(cfg))
+    angle = cfg.nominal_link + xi[4]
+    return load.torque(xi[:4], angle, v, kin.gamma_table(cfg).at(angle) * v)
+
+
+@pytest.mark.parametrize("cfg", [C1, C2], ids=["C1", "C2"])
+def test_every_kinds_torque_rows_are_the_link_loads_first_order_term(cfg):
+    # Independent: T = F* Gamma(alpha) (hardware.link_load.LinearModelTorque, tabulated
+    # Gamma) at the state s xi, s mu, with the model's link speed; its central
+    # difference in s is the first-order term Ct xi + Dt mu (the even terms, Gamma'' and
+    # the dF* dGamma product, cancel). s = 1e-2 on xi of typical size: measured at most
+    # 2e-7 relative (third-order terms and the Gamma table's spline against the exact
+    # Gamma's slope); tolerance 1e-6 relative. The even part is T0 to 1e-3 (measured
+    # 1.5e-6).
+    lm = plant.build_linear_model(cfg)
+    s = 1e-2
+    for kind, m in _models(cfg).items():
+        xi = XI[:m.n]
+        hi = _true_torque(cfg, lm, s * xi, s * _speed(m, xi, MU))
+        lo = _true_torque(cfg, lm, -s * xi, -s * _speed(m, xi, MU))
+        first = (hi - lo) / (2 * s)
+        assert m.Ct @ xi + m.Dt * MU == pytest.approx(first, rel=1e-6), kind
+        assert (hi + lo) / 2 == pytest.approx(m.T0, rel=1e-3), kind
+
+
+def test_ideal_link_speed_is_the_decision_and_the_angle_integrates_it():
+    # Closed form of the ideal link: v = mu whatever the state; delta' = delta + dt mu.
+    m = _models()["ideal"]
+    assert m.Cv.tolist() == [0.0] * 5 and m.Dv == 1.0
+    assert m.step(XI[:5], MU, 0.0)[4] == pytest.approx(XI[4] + DT * MU, rel=1e-14)
+    assert m.hold == 1 and m.mu_offset == 0.0
+
+
+def test_first_order_servo_is_the_closed_form_loop():
+    # Closed form of delta' = K (mu - delta), mu held over the step: delta_k+1 =
+    # e^(-K dt) delta + (1 - e^(-K dt)) mu, and the mean speed over the step
+    # (delta_k+1 - delta_k) / dt. K = 200 1/s, dt 4 ms: e^-0.8 = 0.449329. 1e-13.
+    m = _models()["servo"]
+    assert m.n == 5 and m.actuator.kind == "servo"
+    e = math.exp(-200.0 * DT)
+    d1 = e * XI[4] + (1.0 - e) * MU
+    assert m.step(XI[:5], MU, 0.0)[4] == pytest.approx(d1, rel=1e-13)
+    assert _speed(m, XI, MU) == pytest.approx((d1 - XI[4]) / DT, rel=1e-13)
+    assert m.Cv[:4].tolist() == [0.0] * 4
+    # frames: 20 ms = 5 steps of 4 ms; no droop offset in the first-order model
+    assert m.hold == 5 and m.mu_offset == 0.0
+
+
+def test_dc_speed_model_speed_is_the_motor_law_under_the_true_link_torque():
+    # Independent: the loop's steady state v = g cmd - d T (hardware.dc_motor's static
+    # response, tests/test_bound.py), cmd = mu + mu_offset, T the link load
+    # (LinearModelTorque) at that speed: solved exactly, since T is affine in v,
+    # T = a + c_eq Gamma^2 v. The model's v is its first-order term (central difference,
+    # s = 1e-2; tolerance 1e-6 relative).
+    cfg = C1
+    lm = plant.build_linear_model(cfg)
+    m = _models(cfg)["dc_speed"]
+    g, d = m.actuator.speed_gain, m.actuator.load_droop
+
+    def v_true(s):
+        xi = s * XI[:5]
+        a = _true_torque(cfg, lm, xi, 0.0)
+        c = lm.c_eq * kin.gamma_table(cfg).at(cfg.nominal_link + xi[4]) ** 2
+        return (g * (s * MU + m.mu_offset) - d * a) / (1.0 + d * c)
+
+    s = 1e-2
+    assert _speed(m, XI, MU) == pytest.approx((v_true(s) - v_true(-s)) / (2 * s), rel=1e-6)
+    assert v_true(0.0) == pytest.approx(0.0, abs=1e-12)   # the offset holds the link
+    assert m.step(XI[:5], MU, 0.0)[4] == pytest.approx(XI[4] + DT * _speed(m, XI, MU),
+                                                        rel=1e-13)
+    assert m.hold == 1 and m.n == 5
+
+
+@pytest.mark.parametrize("inertia", [None, 0.0, 9e-4])
+def test_hobby_servo_models_follow_the_servo_simulation(inertia):
+    # Independent: hardware/hobby_servo.py without deadband, backlash and friction, as
+    # tests/test_bound.py, here also without inertia (the servo's inertia-free loop,
+    # tc = 0 in the sub-step map): loaded with the QP's torque T0 + Ct xi + Dt mu (its
+    # rows are checked against the link load above) and commanded mu + the static droop,
+    # the torque-driven model follows the servo's angle to 1e-12 rad (measured 1e-16).
+    # The first-order model (None) is the inertia- and load-free limit: against the
+    # servo with neither, within 1 % of the commanded move (the servo's 16 sub-steps
+    # against the exact e^(-K dt); measured 6e-6 rad of 2e-3, 0.3 %).
+    cfg = C1
+    act = hobby_servo_link(reflected_inertia=inertia)
+    m = prediction_model(cfg, DT, act)
+    servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
+                             reflected_inertia=0.0 if inertia is None else inertia,
+                             start=cfg.nominal_link)
+    xi = np.zeros(m.n)
+    worst = 0.0
+    for k in range(40):
+        mu = 2e-3 * math.sin(0.35 * (k // m.hold))
+        torque = 0.0 if inertia is None else m.T0 + m.Ct @ xi + m.Dt * mu
+        angle, _ = servo.step(cfg.nominal_link + mu + m.mu_offset, 0.0, torque, DT)
+        xi = m.step(xi, mu, 0.0)
+        worst = max(worst, abs(angle - cfg.nominal_link - xi[4]))
+    if inertia is None:
+        assert worst < 0.01 * 2e-3
+    else:
+        assert worst < 1e-12
+
+
+def test_inertia_free_servo_step_map_is_the_sub_stepped_loop():
+    # Closed form without inertia (tc = 0): the gear speed is the loop's
+    # w = K (mu - delta) - dT / slope at once, delta advances by h w per sub-step:
+    # A = [[(1 - K h)^n, 0], ...]; over n sub-steps delta_n = (1-Kh)^n delta_0 +
+    # (1 - (1-Kh)^n)(mu - dT / (K slope)). 1e-13.
+    act = hobby_servo_link(reflected_inertia=0.0)
+    n = 16
+    A, B = servo_step_map(act, DT, n_sub=n)
+    h = DT / n
+    r = (1.0 - act.loop_gain * h) ** n
+    slope = act.stall_torque / act.max_speed
+    assert A[0, 0] == pytest.approx(r, rel=1e-13) and A[0, 1] == 0.0
+    assert B[0, 0] == pytest.approx(1.0 - r, rel=1e-13)
+    assert B[0, 1] == pytest.approx(-(1.0 - r) / (act.loop_gain * slope), rel=1e-13)
+
+
+def test_scaled_model_is_the_same_model_in_scaled_variables():
+    # Identity: with xi = S xs and mu = s ms, the scaled model's step, outputs, speed
+    # and torque are the unscaled ones (states divided by S). On the servo models
+    # (scale_mu 0.1 rad) so that the decision's scale shows. 1e-12 relative.
+    for kind in ("servo", "servo_torque", "dc_speed"):
+        m = _models()[kind]
+        sm = m.scaled()
+        S, s = m.scale_x, m.scale_mu
+        xi, w = XI[:m.n], 0.01
+        xs, ms = xi / S, MU / s
+        assert np.allclose(sm.step(xs, ms, w), m.step(xi, MU, w) / S, rtol=1e-12, atol=0)
+        assert np.allclose(sm.Cy @ xs + sm.Dy * ms, m.Cy @ xi + m.Dy * MU, rtol=1e-12)
+        assert sm.Cv @ xs + sm.Dv * ms == pytest.approx(_speed(m, xi, MU), rel=1e-12)
+        assert sm.Ct @ xs + sm.Dt * ms == pytest.approx(m.Ct @ xi + m.Dt * MU, rel=1e-12)
+        assert sm.scale_x.tolist() == [1.0] * m.n and sm.scale_mu == 1.0
+        assert sm.T0 == m.T0 and sm.hold == m.hold and sm.mu_offset == m.mu_offset
+    assert _models()["servo"].scale_mu != 1.0
+
+
+def test_model_scales_are_the_stated_magnitudes():
+    # The module's stated typical magnitudes (assumption, qp_model.STATE_SCALE notes):
+    # 1 mm, 0.1 mm, 10 mm/s, 10 mm/s, 0.1 rad; decisions 1 rad/s (speed) or 0.1 rad
+    # (servo position); the gear speed 1 rad/s.
+    ms = _models()
+    for kind, m in ms.items():
+        assert m.scale_x[:5].tolist() == [1e-3, 1e-4, 1e-2, 1e-2, 0.1], kind
+    assert ms["servo_torque"].scale_x[5] == 1.0
+    assert {k: m.scale_mu for k, m in ms.items()} == {
+        "ideal": 1.0, "servo": 0.1, "servo_torque": 0.1, "dc_speed": 1.0}
+
+
+def test_gamma_slope_is_the_derivative_of_gamma_at_any_link_angle():
+    # Independent: Richardson extrapolation of central differences of kinematics.gamma
+    # at steps 1e-3 and 5e-4 rad (error O(h^4), below 1e-9 relative); at nominal and
+    # at 40 and 120 deg. Tolerance 1e-6 relative (the default step 1e-4: O(h^2) 1e-8).
+    cfg = C1
+    a = cfg.alpha_la_eq
+    for d in (None, math.radians(40), math.radians(120)):
+        x = cfg.nominal_link if d is None else d
+
+        def cd(h, x=x):
+            return (float(kin.gamma(cfg, a, x + h)) - float(kin.gamma(cfg, a, x - h))) / (2 * h)
+
+        ref = (4 * cd(5e-4) - cd(1e-3)) / 3
+        got = gamma_slope(cfg) if d is None else gamma_slope(cfg, d)
+        assert got == pytest.approx(ref, rel=1e-6)
+
+
+@pytest.mark.parametrize("dt", [0.0, -0.004, math.nan, math.inf])
+def test_a_step_that_is_not_a_finite_positive_time_is_refused(dt):
+    with pytest.raises(ValueError, match=r"QP step must be a finite time > 0 \[s\]"):
+        prediction_model(C1, dt, ideal_link())
+
+
+@pytest.mark.parametrize("inertia", [None, 9e-4])
+def test_servo_frames_must_be_whole_steps(inertia):
+    # 20 ms frames: 4 ms and 20 ms steps are whole (hold 5 and 1); 3 ms (6.67 steps),
+    # 30 ms (0.67 steps, rounds to 1), 4 ms off by 1e-8 relative (2e-10 s a frame,
+    # above the 1e-9 relative tolerance) are not.
+    act = hobby_servo_link(reflected_inertia=inertia)
+    assert prediction_model(C1, 0.004, act).hold == 5
+    assert prediction_model(C1, 0.020, act).hold == 1
+    for dt in (0.003, 0.030, 0.004 * (1 + 1e-8)):
+        with pytest.raises(ValueError, match="servo frame 0.02 s is not a whole number"):
+            prediction_model(C1, dt, act)
+
+
+def test_an_unknown_actuator_kind_is_refused():
+    from savgs_rig.control.qp_model import LinkActuatorModel
+
+    with pytest.raises(ValueError, match="actuator kind must be 'ideal', 'servo'.*found 'x'"):
+        prediction_model(C1, DT, LinkActuatorModel(kind="x", max_speed=1.0))
+
+
+@pytest.mark.parametrize("supply", [MG996R_4V8, MG996R_6V], ids=["4.8V", "6V"])
+def test_actuator_models_carry_the_datasheet_figures_and_name_them(supply):
+    # SPEC section 10: MG996R 6.16 rad/s, 0.922 N m at 4.8 V; 7.48 rad/s, 1.079 N m at
+    # 6 V; the servo model's 200 1/s loop and 20 ms frames. The names are what a run's
+    # summary records as the MPC's model: they must state what was applied.
+    w0, ts = supply["no_load_speed"], supply["stall_torque"]
+    v = supply["voltage"]
+    first = hobby_servo_link(supply, reflected_inertia=None)
+    torque = hobby_servo_link(supply)
+    for a in (first, torque):
+        assert (a.max_speed, a.stall_torque, a.loop_gain, a.frame_period) == (
+            pytest.approx(w0, rel=1e-12), pytest.approx(ts, rel=1e-12), 200.0, 0.02)
+    assert first.kind == "servo" and first.reflected_inertia is None
+    assert torque.kind == "servo_torque" and torque.reflected_inertia == 9e-4
+    assert first.name == (f"MG996R {v:g} V small-signal: 20 ms frames, P loop 200 1/s, "
+                          "torque-speed line; no deadband, backlash or friction")
+    assert torque.name == (f"MG996R {v:g} V small-signal: 20 ms frames, torque-driven P "
+                           "loop 200 1/s, inertia 0.0009 kg m^2, load droop, torque-speed "
+                           "line; no deadband, backlash, friction or duty clip")
+    ideal = ideal_link(w0)
+    assert ideal.kind == "ideal" and ideal.max_speed == w0 and ideal.stall_torque is None
+    assert ideal.name == f"ideal link, |speed| <= {w0:.4g} rad/s"
+
+
+def test_dc_motor_model_names_its_supply_gain_and_droop():
+    motor = DcMotorServo(DC_MOTORS["thesis"], position_bandwidth=0.0, start=1.0)
+    a = dc_motor_link(motor)
+    g, d = motor.static_response()
+    lim = motor.limits
+    assert (a.speed_gain, a.load_droop) == (g, d)
+    assert a.name == (f"{motor.name} ({motor.params.v_max:g} V): speed loop as its steady "
+                      f"state (gain {g:.7g}, droop {d:.4g} rad/s per N m), |v| <= "
+                      f"{lim.max_speed:.4g} rad/s, torque-speed line to "
+                      f"{lim.max_torque:.4g} N m")
+    assert "12 V" in a.name and "droop 28.63" in a.name
