@@ -306,3 +306,138 @@ def test_dc_motor_model_names_its_supply_gain_and_droop():
                       f"{lim.max_speed:.4g} rad/s, torque-speed line to "
                       f"{lim.max_torque:.4g} N m")
     assert "12 V" in a.name and "droop 28.63" in a.name
+
+
+# ---- the horizon QP ----------------------------------------------------------------
+
+def _plan_vector(qp, m, rng, soft_slack=True):
+    """A plan that satisfies the model: random start, decisions (held per frame), road;
+    states from the unscaled model's own step; slacks random >= 0. Returns z (scaled),
+    the unscaled states, decisions per step, road, and the slacks."""
+    N, h = qp.N, m.hold
+    xi = np.empty((N + 1, m.n))
+    xi[0] = rng.normal(size=m.n) * m.scale_x
+    mu_f = rng.normal(size=qp.F) * m.scale_mu
+    mu = mu_f[np.arange(N) // h]
+    w = rng.normal(size=N) * 0.02
+    for k in range(N):
+        xi[k + 1] = m.step(xi[k], mu[k], w[k])
+    sl = rng.uniform(0.0, 0.3, size=qp.ns) if soft_slack else np.zeros(qp.ns)
+    z = np.concatenate([(xi / m.scale_x).ravel(), mu_f / m.scale_mu, sl])
+    return z, xi, mu, w, sl
+
+
+def _servo_qp(N=12, soft=True):
+    from savgs_rig.control.horizon_qp import HorizonQP, SoftBound
+
+    m = prediction_model(C1, DT, hobby_servo_link())
+    bounds = (SoftBound("rattle", 1, -2e-3, 1e-3, 3.0),
+              SoftBound("tyre", 2, -math.inf, 5e-4, 7.0)) if soft else ()
+    term = np.diag(np.arange(1.0, m.n + 1))
+    Qx = np.diag(np.linspace(0.5, 1.5, m.n))
+    qp = HorizonQP(m, N, (2.0, 3.0, 5.0), (-0.3, 0.2), input_weight=0.25, terminal=term,
+                   cost_scale=0.125, state_weight=Qx, soft=bounds)
+    return m, qp, bounds, term, Qx
+
+
+def test_horizon_qp_rows_are_the_models_equalities_and_the_stated_bounds():
+    # Independent: a plan built by stepping the model itself (qp_model's step, checked
+    # above) satisfies the equality rows exactly (1e-12 of the scale); each inequality
+    # row's margins to its bounds are the module notes' constraints written out from
+    # the model's v and T = T0 + Ct xi + Dt mu: w0 -+ v; the motor's torque-speed line
+    # at full forward and reverse drive, -Ts (1 + v/w0) <= T <= Ts (1 - v/w0) (the
+    # margins w0 (1 - T/Ts) - v and v + w0 (1 + T/Ts), as tests/test_mpc_constraints.py
+    # asserts them); Ts -+ T, the link range on delta_1..N, the soft bounds
+    # y/ref - lo/ref + s and hi/ref - y/ref + s, s >= 0. The torque-driven servo model
+    # (6 states, 5-step frames, N = 12: 3 decisions, the last held 2 steps).
+    m, qp, bounds, _, _ = _servo_qp()
+    rng = np.random.default_rng(3)
+    z, xi, mu, w, sl = _plan_vector(qp, m, rng)
+    lo, hi = qp.vectors(xi[0], w)
+    Az = qp.A @ z
+    ne = qp.n_eq
+    assert ne == m.n * (qp.N + 1) and qp.F == 3 and qp.nz == z.size
+    assert np.allclose(Az[:ne], lo[:ne], rtol=0, atol=1e-10)
+    assert np.array_equal(lo[:ne], hi[:ne])
+    act = m.actuator
+    w0, ts = act.max_speed, act.stall_torque
+    v = xi[:-1] @ m.Cv + m.Dv * mu
+    T = m.T0 + xi[:-1] @ m.Ct + m.Dt * mu
+    N = qp.N
+    r = Az[ne:]
+    L, U = lo[ne:], hi[ne:]
+    blocks = [r[i * N:(i + 1) * N] for i in range(len(r) // N)]
+    Ls = [L[i * N:(i + 1) * N] for i in range(len(r) // N)]
+    Us = [U[i * N:(i + 1) * N] for i in range(len(r) // N)]
+    tol = dict(rel=1e-9, abs=1e-12)
+    # speed, the torque-speed line (both drive directions), stall, angle, then per
+    # soft bound two rows, then the slacks' s >= 0
+    assert Us[0] - blocks[0] == pytest.approx(w0 - v, **tol)
+    assert blocks[0] - Ls[0] == pytest.approx(v + w0, **tol)
+    assert Us[1] - blocks[1] == pytest.approx(w0 * (1 - T / ts) - v, **tol)
+    assert blocks[1] - Ls[1] == pytest.approx(v + w0 * (1 + T / ts), **tol)
+    assert Us[2] - blocks[2] == pytest.approx(ts - T, **tol)
+    assert blocks[2] - Ls[2] == pytest.approx(ts + T, **tol)
+    sd = m.scale_x[4]
+    assert (Us[3] - blocks[3]) * sd == pytest.approx(0.2 - xi[1:, 4], **tol)
+    assert (blocks[3] - Ls[3]) * sd == pytest.approx(xi[1:, 4] + 0.3, **tol)
+    for j, b in enumerate(bounds):
+        y = xi[:-1] @ m.Cy[b.output] + m.Dy[b.output] * mu
+        s = sl[j * N:(j + 1) * N]
+        ref = {"rattle": 2e-3, "tyre": 5e-4}[b.name]
+        assert b.ref == ref
+        lower, upper = blocks[4 + 2 * j], blocks[5 + 2 * j]
+        if math.isfinite(b.lo):
+            assert lower - Ls[4 + 2 * j] == pytest.approx((y - b.lo) / ref + s, **tol)
+        else:
+            assert np.all(np.isneginf(Ls[4 + 2 * j]))
+        assert Us[5 + 2 * j] - upper == pytest.approx((b.hi - y) / ref + s, **tol)
+        assert np.all(np.isposinf(Us[4 + 2 * j])) and np.all(np.isneginf(Ls[5 + 2 * j]))
+    assert r[8 * N:] == pytest.approx(sl, rel=1e-15) and np.all(L[8 * N:] == 0.0)
+    assert np.all(np.isposinf(U[8 * N:])) and r.size == 8 * N + qp.ns
+    # the plan unpacked: states, decision per step, link speed, slacks (unscaled)
+    xs, mus, vs = qp.unpack(z)
+    assert xs == pytest.approx(xi, rel=1e-12) and mus == pytest.approx(mu, rel=1e-12)
+    assert vs == pytest.approx(v, rel=1e-9, abs=1e-12)
+    assert qp.slack(z) == pytest.approx(sl.reshape(2, N), rel=0, abs=0)
+
+
+def test_horizon_qp_cost_is_the_stated_sum():
+    # The module notes' cost written out from the plan: cost_scale (sum_k y_k' W y_k +
+    # r_mu sum_f mu_f^2 + sum_k xs_k' Q_x xs_k + xs_N' P_N xs_N) + sum weight s^2 (xs,
+    # mu_f the scaled variables, y in its own units), against 0.5 z' P z + q' z of the
+    # QP's matrices (P is stored as its upper triangle, CSC, for OSQP). 1e-10 relative.
+    import scipy.sparse as sp
+
+    m, qp, bounds, term, Qx = _servo_qp()
+    rng = np.random.default_rng(4)
+    z, xi, mu, w, sl = _plan_vector(qp, m, rng)
+    assert qp.P.format == "csc" and sp.tril(qp.P, -1).nnz == 0
+    P = qp.P + sp.triu(qp.P, 1).T
+    y = xi[:-1] @ m.Cy.T + np.outer(mu, m.Dy)
+    xs = xi / m.scale_x
+    mu_f = z[qp.nx:qp.nx + qp.F]
+    J = (np.sum(y ** 2 @ np.array([2.0, 3.0, 5.0])) + 0.25 * np.sum(mu_f ** 2)
+         + np.einsum("ki,ij,kj->", xs[:-1], Qx, xs[:-1]) + xs[-1] @ term @ xs[-1])
+    slack_cost = 3.0 * np.sum(sl[:qp.N] ** 2) + 7.0 * np.sum(sl[qp.N:] ** 2)
+    assert 0.5 * z @ P @ z + qp.q @ z == pytest.approx(0.125 * J + slack_cost, rel=1e-10)
+
+
+def test_horizon_qp_defaults_are_no_input_weight_and_no_scale():
+    # Defaults: input weight 0, cost scale 1, no terminal or state cost, no slacks:
+    # the cost is sum_k y_k' W y_k alone (ideal link, N = 7).
+    import scipy.sparse as sp
+
+    from savgs_rig.control.horizon_qp import HorizonQP
+
+    m = prediction_model(C1, DT, ideal_link())
+    qp = HorizonQP(m, 7, (2.0, 3.0, 5.0), (-0.3, 0.2))
+    assert qp.ns == 0 and qp.nz == 8 * 5 + 7
+    z, xi, mu, w, _ = _plan_vector(qp, m, np.random.default_rng(5))
+    P = qp.P + sp.triu(qp.P, 1).T
+    y = xi[:-1] @ m.Cy.T + np.outer(mu, m.Dy)
+    assert 0.5 * z @ P @ z == pytest.approx(np.sum(y ** 2 @ np.array([2.0, 3.0, 5.0])),
+                                            rel=1e-10)
+    assert qp.cost_scale == 1.0
+    # no stall torque: only the speed and the angle rows follow the equalities
+    assert qp.A.shape[0] == qp.n_eq + 2 * 7

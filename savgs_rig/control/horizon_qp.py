@@ -184,9 +184,10 @@ class HorizonQP:
         if act.stall_torque is not None:
             w0, ts, t0 = act.max_speed, act.stall_torque, m.T0
             Mt = rows(m.Ct, m.Dt)
-            blocks += [Mv + (w0 / ts) * Mt, Mv - (w0 / ts) * Mt, Mt]
-            lo_hi += [(np.full(N, -np.inf), np.full(N, w0 * (1 - t0 / ts))),
-                      (np.full(N, -w0 * (1 + t0 / ts)), np.full(N, np.inf)),
+            # the motor's line at full forward and full reverse drive, T = T0 + dT:
+            # -Ts (1 + v/w0) <= T <= Ts (1 - v/w0), i.e. -w0 <= v + (w0/Ts) T <= w0
+            blocks += [Mv + (w0 / ts) * Mt, Mt]
+            lo_hi += [(np.full(N, -w0 * (1 + t0 / ts)), np.full(N, w0 * (1 - t0 / ts))),
                       (np.full(N, -ts - t0), np.full(N, ts - t0))]
         # link angle, k = 1..N (scaled)
         sd = model.scale_x[4]
