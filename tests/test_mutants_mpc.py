@@ -441,3 +441,58 @@ def test_horizon_qp_defaults_are_no_input_weight_and_no_scale():
     assert qp.cost_scale == 1.0
     # no stall torque: only the speed and the angle rows follow the equalities
     assert qp.A.shape[0] == qp.n_eq + 2 * 7
+
+
+def test_horizon_qp_solves_from_the_state_it_is_given_and_rests_by_default():
+    # solve() without setup() sets the solver up at the given state: the plan starts
+    # there (the equality xi_0 = xi_init, to OSQP's 1e-8); setup() without a state is
+    # the problem at rest (zero state, no road), whose optimum is z = 0.
+    from savgs_rig.control.horizon_qp import BOUND_SETTINGS, HorizonQP
+
+    m = prediction_model(C1, DT, ideal_link())
+    qp = HorizonQP(m, 10, (1.0, 1.0, 1.0), (-0.3, 0.3), input_weight=1e-3)
+    xi0 = np.array([1e-3, -2e-4, 1e-2, 5e-3, 0.05])
+    sol = qp.solve(xi0, np.zeros(10))
+    assert sol.ok and sol.xi[0] == pytest.approx(xi0, rel=1e-6, abs=1e-10)
+    rest = HorizonQP(m, 10, (1.0, 1.0, 1.0), (-0.3, 0.3), input_weight=1e-3)
+    rest.setup(BOUND_SETTINGS)
+    res = rest._solver.solve(raise_error=False)
+    assert str(res.info.status) == "solved" and np.max(np.abs(res.x)) < 1e-9
+
+
+def test_residual_tolerances_default_to_osqps_own_eps():
+    # Settings without eps: OSQP's defaults eps_abs = eps_rel = 1e-3 (osqp 1.1.3, read
+    # from a solver set up without them). The recomputed tolerances are
+    # eps_abs + eps_rel max(|A z|, |u finite|) and eps_abs + eps_rel max(|P z|, |A' y|,
+    # |q|) (inf-norms), written out here from the answer.
+    import osqp
+    import scipy.sparse as sp
+
+    from savgs_rig.control.horizon_qp import HorizonQP
+
+    probe = osqp.OSQP()
+    probe.setup(sp.csc_matrix(np.eye(1)), np.zeros(1), sp.csc_matrix(np.eye(1)),
+                np.array([1.0]), np.array([2.0]), verbose=False)
+    ea, er = probe.settings.eps_abs, probe.settings.eps_rel
+    assert (ea, er) == (1e-3, 1e-3)
+    m = prediction_model(C1, DT, ideal_link(0.5))
+    qp = HorizonQP(m, 10, (1.0, 1.0, 1.0), (-0.3, 0.3), input_weight=1e-3)
+    qp.setup({"verbose": False, "polishing": True})
+    xi0 = np.array([1e-3, 0.0, 5e-2, 0.0, 0.0])
+    sol = qp.solve(xi0, np.zeros(10))
+    assert sol.ok
+    z = qp.last_z
+    lo, hi = qp.vectors(xi0, np.zeros(10))
+    Az = qp.A @ z
+    assert sol.prim_tol == pytest.approx(
+        ea + er * max(np.max(np.abs(Az)), np.max(np.abs(hi[np.isfinite(hi)]))), rel=1e-12)
+    assert sol.prim_res == pytest.approx(np.max(np.abs(Az - np.clip(Az, lo, hi))), abs=1e-15)
+    assert sol.dual_tol > ea
+    # given eps (1e-9 abs, 1e-8 rel) are the ones the tolerances use
+    qp.setup({"verbose": False, "polishing": True, "eps_abs": 1e-9, "eps_rel": 1e-8,
+              "max_iter": 100_000})
+    sol = qp.solve(xi0, np.zeros(10))
+    Az = qp.A @ qp.last_z
+    assert sol.ok and sol.prim_tol == pytest.approx(
+        1e-9 + 1e-8 * max(np.max(np.abs(Az)), np.max(np.abs(hi[np.isfinite(hi)]))),
+        rel=1e-12)
