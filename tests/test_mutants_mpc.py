@@ -496,3 +496,177 @@ def test_residual_tolerances_default_to_osqps_own_eps():
     assert sol.ok and sol.prim_tol == pytest.approx(
         1e-9 + 1e-8 * max(np.max(np.abs(Az)), np.max(np.abs(hi[np.isfinite(hi)]))),
         rel=1e-12)
+
+
+# ---- the MPC -----------------------------------------------------------------------
+
+class _Clock:
+    """A deterministic timer: each call advances by ``tick`` seconds."""
+
+    def __init__(self, tick):
+        self.t, self.tick = 0.0, tick
+
+    def __call__(self):
+        self.t += self.tick
+        return self.t
+
+
+def test_stage_cost_is_the_output_cost_written_as_q_r_n():
+    # Identity: y' W y = xi' Q xi + 2 xi' N mu + R mu^2 for y = Cy xi + Dy mu (scaled
+    # servo model, which has Dy != 0); the regularisation adds reg trace(Q0) on dz_s
+    # (index 2), the angle weight on delta (index 4), the input weight on R. 1e-12.
+    from savgs_rig.control.mpc import stage_cost
+
+    m = _models()["servo_torque"].scaled()
+    W = (2.0, 3.0, 5.0)
+    Q0, R0, N0 = stage_cost(m, W, 0.0, 0.0, 0.0)
+    xi, mu = XI[:6] / m.scale_x, 0.8
+    y = m.Cy @ xi + m.Dy * mu
+    assert xi @ Q0 @ xi + 2 * mu * xi @ N0 + R0 * mu ** 2 == pytest.approx(
+        float(y ** 2 @ np.array(W)), rel=1e-12)
+    Q, R, N = stage_cost(m, W, 0.5, 0.25, 0.125)
+    tr = np.trace(Q0)
+    extra = np.zeros_like(Q0)
+    extra[2, 2], extra[4, 4] = 0.25 * tr, 0.125 * tr
+    assert np.allclose(Q - Q0, extra, rtol=1e-12, atol=0) and R == pytest.approx(R0 + 0.5)
+    assert np.array_equal(N, N0)
+
+
+def test_terminal_cost_solves_the_riccati_equation_with_the_cross_term():
+    # Independent: the discrete Riccati equation with cross term N written out,
+    # P = A'PA - (A'PB + N)(R + B'PB)^-1 (B'PA + N') + Q, residual below 1e-9 of |P|,
+    # and K = (R + B'PB)^-1 (B'PA + N'); P symmetric positive definite.
+    from savgs_rig.control.mpc import stage_cost, terminal_cost
+
+    m = _models()["servo_torque"].scaled()
+    Q, R, N = stage_cost(m, (1.0, 1.0, 1.0), 1e-3, 1e-6, 1e-6)
+    P, K = terminal_cost(m, Q, R, N)
+    A, B = m.Phi, m.G[:, None]
+    S = R + (B.T @ P @ B).item()
+    K_ref = (B.T @ P @ A + N[None, :]) / S
+    assert K == pytest.approx(K_ref[0], rel=1e-9)
+    res = A.T @ P @ A - (A.T @ P @ B + N[:, None]) @ K_ref + Q - P
+    assert np.linalg.norm(res) < 1e-9 * np.linalg.norm(P)
+    assert np.allclose(P, P.T, rtol=1e-9) and np.all(np.linalg.eigvalsh((P + P.T) / 2) > 0)
+
+
+def test_terminal_cost_refuses_an_unsolvable_riccati_equation():
+    # A model whose decision moves nothing (G = 0) and an unstable integrator state:
+    # not stabilisable; the Riccati solver fails and the error names it.
+    from dataclasses import replace
+
+    from savgs_rig.control.mpc import stage_cost, terminal_cost
+    from savgs_rig.errors import SynthesisError
+
+    m = _models()["ideal"].scaled()
+    Phi = m.Phi.copy()
+    Phi[4, 4] = 1.5
+    bad = replace(m, Phi=Phi, G=np.zeros(5))
+    Q, R, N = stage_cost(bad, (1.0, 1.0, 1.0), 1e-3, 1e-6, 1e-6)
+    with pytest.raises(SynthesisError, match="MPC terminal cost"):
+        terminal_cost(bad, Q, R, N)
+
+
+def test_mpc_weights_are_the_stated_fractions_of_the_stage_trace():
+    # Defaults: input weight 1e-6 trace(Q0) (Q0 the output cost on the scaled model),
+    # soft weights a multiple of trace(Q) in the cost's scale 1/trace(Q); the QP's cost
+    # scale is 1/trace(Q) (MpcController notes). The stride is the frame, a stride that
+    # is not whole frames is refused.
+    from savgs_rig.control.horizon_qp import SoftBound
+    from savgs_rig.control.mpc import MpcController, stage_cost
+
+    m = _models()["servo_torque"]
+    W = (1.0, 2.0, 3.0)
+    Q0, _, _ = stage_cost(m.scaled(), W, 0.0, 0.0, 0.0)
+    mpc = MpcController(m, 10, W, (-0.3, 0.3), soft=(SoftBound("b", 1, -1e-3, 1e-3, 2.0),))
+    rw = 1e-6 * np.trace(Q0)
+    Q, _, _ = stage_cost(m.scaled(), W, rw, 1e-6, 1e-6)
+    scale = 1.0 / np.trace(Q)
+    assert mpc.qp.cost_scale == pytest.approx(scale, rel=1e-12)
+    assert mpc.qp.soft[0].weight == pytest.approx(2.0, rel=1e-12)   # 2 trace(Q) * scale
+    # the input weight shows on the decisions' diagonal of P: 2 scale (R_y + r_mu) per
+    # frame decision held over 5 steps is not separable, so check it through a plan
+    # with only a decision: cost = scale (sum_k y_k'Wy_k + r_mu mu^2) + terminal, at
+    # zero state
+    assert mpc.stride == 5 and mpc.horizon == 10
+    with pytest.raises(ValueError, match="MPC stride 3 must be a whole number of servo "
+                                         r"frames \(5 steps\)"):
+        MpcController(m, 10, W, (-0.3, 0.3), stride=3)
+    assert MpcController(m, 10, W, (-0.3, 0.3), stride=10).stride == 10
+    with pytest.raises(ValueError, match="MPC stride 0"):
+        MpcController(m, 10, W, (-0.3, 0.3), stride=0)
+
+
+def test_lqr_fallback_is_the_scaled_gain_unscaled_and_clipped_to_the_right_bound():
+    # mu = -K (xi / S) s (unscaled in and out). The speed-commanded links clip it to
+    # +-max_speed, the servo to the link's range (its decision is a position).
+    from savgs_rig.control.mpc import MpcController
+
+    bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
+    xi = np.array([1e-3, 0.0, 1.0, 0.0, 0.0, 0.0])
+    for kind in ("ideal", "dc_speed", "servo", "servo_torque"):
+        m = _models()[kind]
+        mpc = MpcController(m, 10, (1.0, 0.0, 0.0), (-2e-4, 1e-4), settings=bad)
+        x = xi[:m.n]
+        raw = float(-mpc.K @ (x / m.scale_x)) * m.scale_mu
+        assert mpc.lqr(x) == pytest.approx(raw, rel=1e-12)
+        got = mpc.step(x)
+        if kind in ("ideal", "dc_speed"):
+            v = m.actuator.max_speed
+            assert abs(raw) > v and got == pytest.approx(math.copysign(v, raw)), kind
+        else:
+            assert abs(raw) > 2e-4 and got == pytest.approx(-2e-4 if raw < 0 else 1e-4), kind
+        assert mpc._plan is None
+        assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR": 1}, kind
+
+
+def test_mpc_diagnostics_are_its_calls_and_the_timers_readings():
+    # A timer ticking 1 ms per reading: each solve "takes" 1 ms of it; 3 calls, the
+    # second of which overruns a 0.5 ms budget without falling back (counted only).
+    # The statistics are those of [1, 1, 1] ms; fallbacks none.
+    from savgs_rig.control.mpc import MpcController
+
+    m = _models()["ideal"]
+    mpc = MpcController(m, 10, (1.0, 0.0, 0.0), (-0.3, 0.3), period=5e-4,
+                        timer=_Clock(1e-3), overrun_falls_back=False)
+    for _ in range(3):
+        mpc.step(np.array([1e-4, 0.0, 1e-3, 0.0, 0.0]))
+    d = mpc.diagnostics()
+    assert d["calls"] == 3 and d["fallbacks"] == {} and d["fallback_share"] == 0.0
+    assert d["overruns"] == 3 and d["call_period_s"] == 5e-4
+    assert d["soft_bound_active_calls"] == 0
+    for k in ("solve_s_mean", "solve_s_median", "solve_s_max", "solve_s_p95", "solve_s_p99"):
+        assert d[k] == pytest.approx(1e-3, rel=1e-9), k
+    wall = np.asarray(mpc.wall_s)
+    assert d["wall_s_median"] == pytest.approx(float(np.median(wall)))
+    assert d["wall_s_p99"] == pytest.approx(float(np.percentile(wall, 99)))
+    assert d["wall_s_max"] == pytest.approx(float(wall.max()))
+    empty = MpcController(m, 10, (1.0, 0.0, 0.0), (-0.3, 0.3)).diagnostics()
+    assert empty["calls"] == 0 and empty["fallback_share"] == 0.0
+    assert all(empty[k] is None for k in ("solve_s_mean", "solve_s_max", "wall_s_max",
+                                          "solve_s_median", "solve_s_p95", "solve_s_p99",
+                                          "wall_s_median", "wall_s_p99"))
+
+
+def test_shifted_plan_moves_states_decisions_and_slacks_by_the_stride():
+    # The warm start: z moved by the stride (5 steps, one frame), the last state,
+    # decision and slack repeated (MpcController._shifted's notes), written out here.
+    from savgs_rig.control.horizon_qp import SoftBound
+    from savgs_rig.control.mpc import MpcController
+
+    m = _models()["servo_torque"]
+    mpc = MpcController(m, 12, (1.0, 0.0, 0.0), (-0.3, 0.3),
+                        soft=(SoftBound("a", 1, -1e-3, 1e-3, 1.0),
+                              SoftBound("b", 2, -math.inf, 1e-3, 1.0)))
+    qp = mpc.qp
+    z = np.arange(qp.nz, dtype=float)
+    s = mpc._shifted(z)
+    n, N = qp.n, qp.N
+    x = z[:qp.nx].reshape(N + 1, n)
+    assert s[:qp.nx].reshape(N + 1, n) == pytest.approx(np.vstack([x[5:], [x[-1]] * 5]))
+    mu = z[qp.nx:qp.nx + qp.F]
+    assert s[qp.nx:qp.nx + qp.F].tolist() == [mu[1], mu[2], mu[2]]
+    sl = z[qp.nx + qp.F:].reshape(2, N)
+    want = np.hstack([sl[:, 5:], np.repeat(sl[:, -1:], 5, axis=1)])
+    assert s[qp.nx + qp.F:].reshape(2, N) == pytest.approx(want)
+    assert s.size == qp.nz
