@@ -670,3 +670,30 @@ def test_shifted_plan_moves_states_decisions_and_slacks_by_the_stride():
     want = np.hstack([sl[:, 5:], np.repeat(sl[:, -1:], 5, axis=1)])
     assert s[qp.nx + qp.F:].reshape(2, N) == pytest.approx(want)
     assert s.size == qp.nz
+
+
+def test_an_infeasible_or_non_finite_horizon_qp_is_not_ok_and_the_mpc_falls_back():
+    # The link must reach +0.1 rad from nominal at the first step with |v| <= 0.5 rad/s
+    # (0.002 rad in 4 ms): primal infeasible; not ok (OSQP's objective is its 1e30
+    # marker), and the MPC falls back to the LQR clipped to the speed bound, naming the
+    # status. A non-finite start state: OSQP's answer is not finite, so no plan (no
+    # states, decisions, speeds; nan objective), stopped at the iteration limit (50).
+    from savgs_rig.control.horizon_qp import HorizonQP
+    from savgs_rig.control.mpc import MpcController
+
+    m = prediction_model(C1, DT, ideal_link(0.5))
+    qp = HorizonQP(m, 8, (1.0, 1.0, 1.0), (0.1, 0.2), input_weight=1e-3)
+    sol = qp.solve(np.zeros(5), np.zeros(8))
+    assert sol.status == "primal infeasible" and not sol.ok and sol.objective == 1e30
+    mpc = MpcController(m, 8, (1.0, 1.0, 1.0), (0.1, 0.2))
+    xi = np.array([1e-3, 0.0, 5e-2, 0.0, 0.0])
+    assert mpc.step(xi) == pytest.approx(float(np.clip(mpc.lqr(xi), -0.5, 0.5)))
+    assert dict(mpc.fallbacks) == {"primal infeasible: LQR": 1}
+    assert mpc.last.status == "primal infeasible" and mpc._z is None
+    qp = HorizonQP(m, 8, (1.0, 1.0, 1.0), (-0.1, 0.2), input_weight=1e-3)
+    qp.setup(dict(max_iter=50, verbose=False))
+    sol = qp.solve(np.array([math.nan, 0.0, 0.0, 0.0, 0.0]), np.zeros(8))
+    assert sol.status == "maximum iterations reached" and not sol.ok
+    assert sol.xi is None and sol.mu is None and sol.v is None
+    assert math.isnan(sol.objective) and sol.iterations == 50 and sol.solve_s >= 0.0
+    assert not sol.residuals_ok     # nan residuals are never within tolerance
