@@ -697,3 +697,71 @@ def test_an_infeasible_or_non_finite_horizon_qp_is_not_ok_and_the_mpc_falls_back
     assert sol.xi is None and sol.mu is None and sol.v is None
     assert math.isnan(sol.objective) and sol.iterations == 50 and sol.solve_s >= 0.0
     assert not sol.residuals_ok     # nan residuals are never within tolerance
+
+
+# ---- link_drive's MPC path -----------------------------------------------------------
+
+def _mpc_drive(actuator, horizon=0.04):
+    from savgs_rig.control.design import DesignSpec, DriveSpec, MpcSpec, design_for
+    from savgs_rig.control.link_drive import LinkDrive
+
+    lm = plant.build_linear_model(C1)
+    spec = DesignSpec(kind="mpc", weights=(1.0, 1e4, 1e4), regularisation=1e-6,
+                      cutoff_hz=0.7)
+    design = design_for(spec, lm)
+    drive = DriveSpec(link_range=(math.radians(20), math.radians(160)), cutoff_hz=0.7,
+                      actuator=actuator, command_speed_limit=None,
+                      nominal_link=C1.nominal_link,
+                      mpc=MpcSpec(horizon_s=horizon, step_s=DT))
+    return LinkDrive(drive, C1, design, lm, DT), lm
+
+
+@pytest.mark.parametrize("actuator", ["mg996r", "servo_ideal"])
+def test_mpc_drive_steps_are_the_actuators_own_and_recorded_as_run(actuator):
+    # Independent: a second actuator of the same kind (link_drive.make_actuator), fed
+    # the recorded command (angle; the speed command of a speed-commanded actuator is
+    # the plan's, recovered as (angle_cmd - angle) / dt) and the recorded load, reaches
+    # the recorded angle and speed; the load is the linear model's T = F* Gamma
+    # (LinearModelTorque) at the previous step's angle, speed and u; u = Gamma(angle)
+    # speed; the rows name the plan's u, the command and the actuator's stop; the MPC's
+    # report adds the time the actuator clipped its speed (count x dt).
+    from savgs_rig.control.link_drive import make_actuator
+
+    d, lm = _mpc_drive(actuator)
+    twin = make_actuator(actuator, C1.nominal_link, d.link_range)
+    load = LinearModelTorque(C1, lm.k_eq, lm.c_eq, kin.gamma_table(C1))
+    gamma = kin.gamma_table(C1).at
+    rng = np.random.default_rng(11)
+    angle, speed, u_prev = C1.nominal_link, 0.0, 0.0
+    limited = 0
+    for k in range(30):
+        x = np.array([2e-3, 1e-4, 0.05, -0.02]) * math.cos(0.2 * k) + rng.normal(size=4) * 1e-5
+        u = d.step(x, k)
+        row = d._rows[-1]
+        torque = load.torque(x, angle, speed, u_prev)
+        assert row[4] == pytest.approx(torque, rel=1e-12, abs=1e-15)
+        angle_cmd = row[1]
+        speed_cmd = 0.0 if actuator == "mg996r" else (angle_cmd - angle) / DT
+        a2, s2 = twin.step(angle_cmd, speed_cmd, torque, DT)
+        assert (row[2], row[3]) == (pytest.approx(a2, abs=1e-12), pytest.approx(s2, abs=1e-9))
+        assert u == pytest.approx(gamma(row[2]) * row[3], rel=1e-12, abs=1e-15)
+        assert row[5] == bool(getattr(twin, "at_stop", False)) and row[6] is False
+        assert row[7] is False and row[8] == angle_cmd
+        limited += bool(getattr(twin, "speed_limited", False))
+        angle, speed, u_prev = row[2], row[3], u
+    assert limited > 0   # the case clips (measured: mg996r 10 steps, servo_ideal 4)
+    rep = d.diagnostics()["mpc"]
+    assert rep["time_actuator_speed_limited_s"] == pytest.approx(limited * DT, abs=1e-15)
+    assert rep["calls"] == (6 if actuator == "mg996r" else 30)
+    assert d.arrays()["u_star"].size == 30
+
+
+def test_mpc_drive_refuses_a_non_finite_command():
+    # A state with a nan: the MPC's solve is not finite and its LQR fallback is nan; the
+    # drive refuses to apply it and names the step and time.
+    from savgs_rig.errors import ControllerFault
+
+    d, _ = _mpc_drive("servo_ideal")
+    with pytest.raises(ControllerFault, match=r"the MPC returned angle nan, speed nan at "
+                                              r"step 3 \(t = 0\.012000 s\); refusing"):
+        d.step(np.array([math.nan, 0.0, 0.0, 0.0]), 3)
