@@ -157,7 +157,8 @@ def test_hobby_servo_models_follow_the_servo_simulation(inertia):
     # tests/test_bound.py, here also without inertia (the servo's inertia-free loop,
     # tc = 0 in the sub-step map): loaded with the QP's torque T0 + Ct xi + Dt mu (its
     # rows are checked against the link load above) and commanded mu + the static droop,
-    # the torque-driven model follows the servo's angle to 1e-12 rad (measured 1e-16).
+    # the torque-driven model follows the servo's angle to 1e-12 rad (measured 1e-16)
+    # and its gear speed to 1e-9 rad/s.
     # The first-order model (None) is the inertia- and load-free limit: against the
     # servo with neither, within 1 % of the commanded move (the servo's 16 sub-steps
     # against the exact e^(-K dt); measured 6e-6 rad of 2e-3, 0.3 %).
@@ -175,6 +176,8 @@ def test_hobby_servo_models_follow_the_servo_simulation(inertia):
         angle, _ = servo.step(cfg.nominal_link + mu + m.mu_offset, 0.0, torque, DT)
         xi = m.step(xi, mu, 0.0)
         worst = max(worst, abs(angle - cfg.nominal_link - xi[4]))
+        if inertia is not None:   # the gear speed, the torque model's sixth state
+            worst = max(worst, 1e-3 * abs(servo.motor_speed - xi[5]))
     if inertia is None:
         assert worst < 0.01 * 2e-3
     else:
