@@ -455,8 +455,15 @@ def test_horizon_qp_solves_from_the_state_it_is_given_and_rests_by_default():
     m = prediction_model(C1, DT, ideal_link())
     qp = HorizonQP(m, 10, (1.0, 1.0, 1.0), (-0.3, 0.3), input_weight=1e-3)
     xi0 = np.array([1e-3, -2e-4, 1e-2, 5e-3, 0.05])
+    import time
+
+    t0 = time.perf_counter()
     sol = qp.solve(xi0, np.zeros(10))
+    spent = time.perf_counter() - t0
     assert sol.ok and sol.xi[0] == pytest.approx(xi0, rel=1e-6, abs=1e-10)
+    # OSQP's iterations and the solve's wall time (inside the call's own)
+    assert isinstance(sol.iterations, int) and sol.iterations > 0
+    assert 0.0 <= sol.solve_s <= spent
     rest = HorizonQP(m, 10, (1.0, 1.0, 1.0), (-0.3, 0.3), input_weight=1e-3)
     rest.setup(BOUND_SETTINGS)
     res = rest._solver.solve(raise_error=False)
@@ -696,7 +703,7 @@ def test_an_infeasible_or_non_finite_horizon_qp_is_not_ok_and_the_mpc_falls_back
     qp = HorizonQP(m, 8, (1.0, 1.0, 1.0), (-0.1, 0.2), input_weight=1e-3)
     qp.setup(dict(max_iter=50, verbose=False))
     sol = qp.solve(np.array([math.nan, 0.0, 0.0, 0.0, 0.0]), np.zeros(8))
-    assert sol.status == "maximum iterations reached" and not sol.ok
+    assert sol.status == "maximum iterations reached" and sol.ok is False
     assert sol.xi is None and sol.mu is None and sol.v is None
     assert math.isnan(sol.objective) and sol.iterations == 50 and sol.solve_s >= 0.0
     assert not sol.residuals_ok     # nan residuals are never within tolerance
