@@ -775,3 +775,46 @@ def test_mpc_drive_refuses_a_non_finite_command():
     with pytest.raises(ControllerFault, match=r"the MPC returned angle nan, speed nan at "
                                               r"step 3 \(t = 0\.012000 s\); refusing"):
         d.step(np.array([math.nan, 0.0, 0.0, 0.0]), 3)
+
+
+def test_recomputed_residuals_are_their_definitions():
+    # The primal residual ||A z - proj_[l,u](A z)||_inf and the dual ||P z + q + A' y||_inf
+    # (P symmetric from its stored upper triangle), and OSQP's tolerances
+    # eps_abs + eps_rel max(...) (horizon_qp._residuals' notes), written out here for a
+    # plan that satisfies the model (tests above) against bounds moved so that it breaks
+    # one upper bound only (by 0.9), then one lower bound only (by 1.3); duals y = 0 and
+    # large (so that each term of the dual tolerance is the largest once).
+    import scipy.sparse as sp
+
+    from savgs_rig.control.horizon_qp import HorizonQP
+
+    m = prediction_model(C1, DT, ideal_link(0.5))
+    qp = HorizonQP(m, 6, (1.0, 1.0, 1.0), (-0.3, 0.9), input_weight=1e-3)
+    z, xi, _, w, _ = _plan_vector(qp, m, np.random.default_rng(9))
+    qp.setup(dict(verbose=False, eps_abs=1e-4, eps_rel=1e-3), xi0=xi[0], w=w)
+    lo, hi = qp.vectors(xi[0], w)
+    P = qp.P + sp.triu(qp.P, 1).T
+    Az = qp.A @ z
+    k = qp.n_eq                                  # the first speed row, v_0 [rad/s]
+    assert np.max(np.abs(Az)) < 9.0 == np.max(np.abs(hi[np.isfinite(hi)]))  # 0.9 / 0.1
+    rng = np.random.default_rng(10)
+    for side, y in ((+0.9, np.zeros(qp.A.shape[0])), (-1.3, rng.normal(size=qp.A.shape[0]) * 50)):
+        lo2, hi2 = lo.copy(), hi.copy()
+        lo2[:k], hi2[:k] = Az[:k], Az[:k]        # the equalities exactly as the plan has them
+        if side > 0:
+            lo2[k], hi2[k] = Az[k] - 2.0, Az[k] - side
+        else:
+            lo2[k], hi2[k] = Az[k] - side, Az[k] + 2.0
+        lo2[k + 1:] = np.minimum(lo2[k + 1:], Az[k + 1:])
+        hi2[k + 1:] = np.maximum(hi2[k + 1:], Az[k + 1:])
+        qp._bounds = (lo2, hi2)
+        prim, dual, ptol, dtol = qp._residuals(z, y)
+        assert prim == pytest.approx(abs(side), rel=1e-12)
+        Pz, Aty = P @ z, qp.A.T @ y
+        assert dual == pytest.approx(np.max(np.abs(Pz + Aty)), rel=1e-12)
+        assert ptol == pytest.approx(1e-4 + 1e-3 * max(np.max(np.abs(Az)),
+                                                       np.max(np.abs(hi2[np.isfinite(hi2)]))),
+                                     rel=1e-12)
+        assert dtol == pytest.approx(1e-4 + 1e-3 * max(np.max(np.abs(Pz)), np.max(np.abs(Aty))),
+                                     rel=1e-12)
+    assert np.max(np.abs(Aty)) > np.max(np.abs(Pz)) > 0.0
