@@ -818,3 +818,153 @@ def test_recomputed_residuals_are_their_definitions():
         assert dtol == pytest.approx(1e-4 + 1e-3 * max(np.max(np.abs(Pz)), np.max(np.abs(Aty))),
                                      rel=1e-12)
     assert np.max(np.abs(Aty)) > np.max(np.abs(Pz)) > 0.0
+
+
+def test_terminal_cost_refuses_a_riccati_solution_that_does_not_solve_it(monkeypatch):
+    # The residual check: the solver's P scaled by 1.01 leaves a residual far above
+    # 1e-8 |P|; the exact one passes. The message names the residual.
+    import scipy.linalg as sla
+
+    from savgs_rig.control import mpc as mpc_mod
+    from savgs_rig.errors import SynthesisError
+
+    m = _models()["ideal"].scaled()
+    Q, R, N = mpc_mod.stage_cost(m, (1.0, 1.0, 1.0), 1e-3, 1e-6, 1e-6)
+    P, _ = mpc_mod.terminal_cost(m, Q, R, N)
+    exact = sla.solve_discrete_are
+    monkeypatch.setattr(mpc_mod.sla, "solve_discrete_are",
+                        lambda *a, **k: 1.01 * exact(*a, **k))
+    with pytest.raises(SynthesisError, match=r"MPC terminal cost: Riccati residual \d"):
+        mpc_mod.terminal_cost(m, Q, R, N)
+
+
+def test_mpc_cost_is_the_stage_cost_with_its_weights_and_terminal_riccati():
+    # The controller's QP cost written out (as test_horizon_qp_cost_is_the_stated_sum):
+    # scale (sum y'Wy + r_mu sum mu_f^2 + sum xs'(Q - Q0) xs + xs_N' P xs_N) + soft
+    # weight trace(Q) scale s^2, with r_mu the given input weight or by default
+    # 1e-6 trace(Q0), scale 1/trace(Q); the soft bounds keep their names.
+    import scipy.sparse as sp
+
+    from savgs_rig.control.horizon_qp import SoftBound
+    from savgs_rig.control.mpc import MpcController, stage_cost
+
+    m = _models()["servo_torque"]
+    W = (1.0, 2.0, 3.0)
+    sm = m.scaled()
+    Q0, _, _ = stage_cost(sm, W, 0.0, 0.0, 0.0)
+    for rw_given in (None, 0.5):
+        mpc = MpcController(m, 12, W, (-0.3, 0.3), input_weight=rw_given,
+                            regularisation=1e-3, angle_weight=1e-4,
+                            soft=(SoftBound("kept", 1, -2e-3, 2e-3, 3.0),))
+        rw = 1e-6 * np.trace(Q0) if rw_given is None else rw_given
+        Q, _, _ = stage_cost(sm, W, rw, 1e-3, 1e-4)
+        scale = 1.0 / np.trace(Q)
+        qp = mpc.qp
+        assert qp.soft[0].name == "kept"
+        z, xi, mu, _, sl = _plan_vector(qp, m, np.random.default_rng(12))
+        P = qp.P + sp.triu(qp.P, 1).T
+        y = xi[:-1] @ m.Cy.T + np.outer(mu, m.Dy)
+        xs = xi / m.scale_x
+        mu_f = z[qp.nx:qp.nx + qp.F]
+        J = (np.sum(y ** 2 @ np.array(W)) + rw * np.sum(mu_f ** 2)
+             + np.einsum("ki,ij,kj->", xs[:-1], Q - Q0, xs[:-1]) + xs[-1] @ mpc.P @ xs[-1])
+        want = scale * J + 3.0 * np.trace(Q) * scale * np.sum(sl ** 2)
+        assert 0.5 * z @ P @ z == pytest.approx(want, rel=1e-9), rw_given
+
+
+def test_lqr_fallbacks_clip_both_ways_and_count_each():
+    # Both signs of the LQR's move beyond the bound, clipped to that side; two
+    # fallbacks are counted as two.
+    from savgs_rig.control.mpc import MpcController
+
+    bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
+    for kind, lo, hi in (("ideal", -0.5, 0.5), ("servo", -2e-4, 1e-4)):
+        m = prediction_model(C1, DT, ideal_link(0.5)) if kind == "ideal" else _models()["servo"]
+        mpc = MpcController(m, 10, (1.0, 0.0, 0.0), (-2e-4, 1e-4), settings=bad)
+        x = np.array([1e-3, 0.0, 1.0, 0.0, 0.0])
+        got = sorted([mpc.step(x), mpc.step(-x)])
+        assert got == [pytest.approx(lo), pytest.approx(hi)], kind
+        assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR": 2}
+
+
+def test_soft_bound_reached_means_within_a_thousandth_of_its_reference():
+    # _soft_reached on plans written by hand: y = Cy xi + Dy mu on output 0 (d2z_s, which
+    # the decision moves: Dy != 0), bound [-2, 1] m/s^2 (ref 2): y 5e-3 inside either
+    # bound is not reached; 1e-3 inside the upper or the lower one is (margin 2e-3).
+    from types import SimpleNamespace
+
+    from savgs_rig.control.horizon_qp import SoftBound
+    from savgs_rig.control.mpc import MpcController
+
+    m = _models()["servo_torque"]
+    assert m.Dy[0] != 0.0
+    mpc = MpcController(m, 5, (1.0, 0.0, 0.0), (-0.3, 0.3),
+                        soft=(SoftBound("acc", 0, -2.0, 1.0, 1.0),))
+    xi = np.zeros((6, m.n))
+    xi[:, 2] = 1e-2                      # a body speed: Cy xi != 0
+    mu = np.full(5, 0.01)
+    base = xi[:-1] @ m.Cy[0] + m.Dy[0] * mu
+
+    def reached(target):
+        # move mu so that y = target at the middle step (the others at 0)
+        mu2 = mu.copy()
+        mu2[:] = -(xi[:-1] @ m.Cy[0]) / m.Dy[0]
+        mu2[2] = (target - xi[2] @ m.Cy[0]) / m.Dy[0]
+        return mpc._soft_reached(SimpleNamespace(xi=xi, mu=mu2))
+
+    assert np.all(np.abs(base) > 0)
+    assert not reached(1.0 - 5e-3) and not reached(-2.0 + 5e-3)
+    assert reached(1.0 - 1e-3) and reached(-2.0 + 1e-3)
+    assert not reached(0.0)
+
+
+def test_residuals_above_tolerance_fall_back_and_the_next_solve_starts_cold(monkeypatch):
+    # A "solved" answer whose recomputed residuals are 1e3 above tolerance is not used:
+    # the LQR (no plan yet), counted as "residual above tolerance"; the warm start is
+    # dropped, so the next (good) solve works from scratch.
+    from savgs_rig.control.mpc import MpcController
+
+    m = prediction_model(C1, DT, ideal_link(0.5))
+    mpc = MpcController(m, 10, (1.0, 0.0, 0.0), (-0.3, 0.3))
+    x = np.array([1e-4, 0.0, 1e-3, 0.0, 0.0])
+    good = mpc.qp._residuals
+    monkeypatch.setattr(mpc.qp, "_residuals", lambda z, y: (1.0, 1.0, 1e-3, 1e-3))
+    assert mpc.step(x) == pytest.approx(float(np.clip(mpc.lqr(x), -0.5, 0.5)))
+    assert dict(mpc.fallbacks) == {"residual above tolerance: LQR": 1}
+    assert mpc._z is None
+    monkeypatch.setattr(mpc.qp, "_residuals", good)
+    mpc.step(x)
+    assert mpc.last.ok and mpc.last.residuals_ok and mpc._z is not None
+
+
+def test_fallback_share_and_percentiles_of_varying_solve_times():
+    # One call that falls back: share 1 (1 of 1). Then a timer whose k-th solve takes
+    # k ms (k = 1..10): mean 5.5 ms, p95 and p99 of 1..10 ms by numpy's linear rule
+    # (9.55 and 9.91 ms), max 10 ms.
+    from savgs_rig.control.mpc import MpcController
+
+    m = prediction_model(C1, DT, ideal_link(0.5))
+    bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
+    one = MpcController(m, 10, (1.0, 0.0, 0.0), (-0.3, 0.3), settings=bad)
+    one.step(np.array([1e-3, 0.0, 1.0, 0.0, 0.0]))
+    assert one.diagnostics()["fallback_share"] == 1.0
+
+    class Growing:
+        def __init__(self):
+            self.t, self.n = 0.0, 0
+
+        def __call__(self):       # read before and after each solve
+            self.n += 1
+            if self.n % 2 == 0:
+                self.t += 1e-3 * (self.n // 2)
+            return self.t
+
+    mpc = MpcController(m, 10, (1.0, 0.0, 0.0), (-0.3, 0.3), timer=Growing())
+    for _ in range(10):
+        mpc.step(np.array([1e-4, 0.0, 1e-3, 0.0, 0.0]))
+    d = mpc.diagnostics()
+    assert d["solve_s_mean"] == pytest.approx(5.5e-3, rel=1e-9)
+    assert d["solve_s_p95"] == pytest.approx(9.55e-3, rel=1e-9)
+    assert d["solve_s_p99"] == pytest.approx(9.91e-3, rel=1e-9)
+    assert d["solve_s_max"] == pytest.approx(10e-3, rel=1e-9)
+    assert d["solve_s_median"] == pytest.approx(5.5e-3, rel=1e-9)
