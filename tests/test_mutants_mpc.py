@@ -968,3 +968,113 @@ def test_fallback_share_and_percentiles_of_varying_solve_times():
     assert d["solve_s_p99"] == pytest.approx(9.91e-3, rel=1e-9)
     assert d["solve_s_max"] == pytest.approx(10e-3, rel=1e-9)
     assert d["solve_s_median"] == pytest.approx(5.5e-3, rel=1e-9)
+
+
+# ---- mpc_link ----------------------------------------------------------------------
+
+def test_actuator_model_of_each_run_actuator():
+    # The QP's model of each actuator object, with the object's own figures: the DC motor
+    # (its static response), the hobby servo (first-order or torque loop: its frame,
+    # gain, inertia, line), the reduced servo (speed-commanded with its line), the ideal
+    # link (its speed bound only); an unknown servo model is refused.
+    from savgs_rig.control.link_drive import make_actuator
+    from savgs_rig.control.mpc_link import actuator_model
+
+    rng_ = (math.radians(20), math.radians(160))
+    dc = make_actuator("dc_thesis", 1.5, rng_)
+    a = actuator_model(dc)
+    assert a.kind == "dc_speed" and (a.speed_gain, a.load_droop) == dc.static_response()
+    hs = make_actuator("mg996r", 1.5, rng_)
+    t = actuator_model(hs, servo_model="torque")
+    f = actuator_model(hs)
+    for x in (t, f):
+        assert (x.max_speed, x.stall_torque, x.loop_gain, x.frame_period) == (
+            hs.no_load_speed, hs.stall_torque, hs.loop_gain, hs.frame_period)
+        assert x.name.startswith(hs.name + ": small-signal (frames, ")
+    assert t.kind == "servo_torque" and t.reflected_inertia == hs.reflected_inertia
+    assert "inertia and load droop" in t.name
+    assert f.kind == "servo" and f.reflected_inertia is None
+    sv = make_actuator("servo_ideal", 1.5, rng_)
+    s = actuator_model(sv)
+    assert (s.kind, s.max_speed, s.stall_torque) == ("ideal", sv.limits.max_speed,
+                                                     sv.limits.max_torque)
+    assert s.name == f"{sv.limits.name}: speed-commanded, torque-speed line"
+    i = actuator_model(sv, ideal=True)
+    assert (i.kind, i.max_speed, i.stall_torque) == ("ideal", sv.limits.max_speed, None)
+    assert i.name == f"ideal link, |speed| <= {sv.limits.max_speed:.4g} rad/s"
+    with pytest.raises(ValueError, match="servo_model must be 'torque' or 'first_order', "
+                                         "found 'x'"):
+        actuator_model(hs, servo_model="x")
+
+
+class _Ramp:
+    """A road rising 10 mm/s: height(t) = 0.01 t [m]."""
+
+    def height(self, t):
+        return 0.01 * np.asarray(t, dtype=float)
+
+
+def _mpc_link(actuator="mg996r", **mpc):
+    from savgs_rig.control.design import MpcSpec
+    from savgs_rig.control.link_drive import make_actuator
+    from savgs_rig.control.mpc_link import MpcLink
+
+    rng_ = (math.radians(20), math.radians(160))
+    act = make_actuator(actuator, C1.nominal_link, rng_)
+    spec = MpcSpec(horizon_s=0.04, step_s=DT, **mpc)
+    return MpcLink(spec, (1.0, 1e4, 1e4), 1e-6, C1, "simple", DT, act, rng_,
+                   C1.nominal_link, road=_Ramp()), spec
+
+
+def test_mpc_link_preview_is_the_roads_mean_speed_ahead_with_its_seeded_error():
+    # Preview 20 ms at 4 ms steps over a 40 ms horizon: 5 steps of the ramp's 10 mm/s
+    # then zeros; with an error of 1e-4 m per height read, the draws of
+    # default_rng([seed, 0x4D5043]) (6 heights) enter as their differences / step.
+    link, _ = _mpc_link(preview_s=0.02)
+    assert link.preview_steps == 5 and link.N == 10
+    w = link.preview(0.3)
+    assert w == pytest.approx([0.01] * 5 + [0.0] * 5, rel=1e-9, abs=1e-15)
+    noisy, spec = _mpc_link(preview_s=0.02, preview_noise_m=1e-4, seed=3)
+    e = np.random.default_rng([3, 0x4D5043]).normal(0.0, 1e-4, 6)
+    assert noisy.preview(0.3) == pytest.approx(
+        np.concatenate([0.01 + np.diff(e) / DT, np.zeros(5)]), rel=1e-9)
+    assert _mpc_link()[0].preview(0.3) is None
+    long, _ = _mpc_link(preview_s=1.0)
+    assert long.preview_steps == 10      # no more than the horizon
+
+
+def test_mpc_link_reports_its_settings_as_applied():
+    link, spec = _mpc_link(preview_s=0.02)
+    d = link.diagnostics()
+    assert d["model"] == link.act.name and d["horizon_steps"] == 10
+    assert d["step_s"] == DT and d["call_period_s"] == pytest.approx(0.02)
+    assert d["preview_steps"] == 5 and d["max_fallback_share"] == spec.max_fallback_share
+    assert d["on_overrun"] == "fallback" and d["speed_clipped_steps"] == 0
+    assert d["gamma"].startswith("planned at nominal Gamma in the equivalent coordinate")
+    assert d["calls"] == 0
+    assert link.calls_every == 5 and link.per_step == 1
+    assert link.mpc.period == pytest.approx(0.02) and link.mpc.stride == 5
+    assert link.mpc.settings["eps_abs"] == spec.eps == link.mpc.settings["eps_rel"]
+    names = [b.name for b in link.mpc.qp.soft]
+    assert names == ["rattle space |y2| <= y2_max", "tyre contact y3 <= y3_max"]
+    r, t = link.mpc.qp.soft
+    assert (r.output, r.lo, r.hi) == (1, -C1.y2_max, C1.y2_max)
+    assert (t.output, t.lo, t.hi) == (2, -math.inf, C1.y3_max)
+    with pytest.raises(ValueError, match="MPC preview needs the road"):
+        from savgs_rig.control.design import MpcSpec
+        from savgs_rig.control.mpc_link import MpcLink
+
+        MpcLink(MpcSpec(horizon_s=0.04, step_s=DT, preview_s=0.02), (1.0, 1.0, 1.0), 1e-6,
+                C1, "simple", DT, link.actuator, (0.4, 2.7), C1.nominal_link)
+
+
+def test_equivalent_link_coordinate_is_the_stroke_over_gamma0_and_inverts():
+    # delta = s(alpha) / Gamma0 with s the stroke from nominal (kinematics.stroke_table);
+    # link_angle inverts it (the 4001-point table inverse: measured 2e-8 rad; 1e-6).
+    link, _ = _mpc_link()
+    st = kin.stroke_table(C1).at
+    g0 = link.model.gamma0
+    for a in (1.2, C1.nominal_link, 2.0):
+        d = link.equivalent(a)
+        assert d == pytest.approx((st(a) - st(C1.nominal_link)) / g0, rel=1e-12, abs=1e-15)
+        assert link.link_angle(d) == pytest.approx(a, abs=1e-6)
