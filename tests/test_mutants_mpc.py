@@ -1078,3 +1078,49 @@ def test_equivalent_link_coordinate_is_the_stroke_over_gamma0_and_inverts():
         d = link.equivalent(a)
         assert d == pytest.approx((st(a) - st(C1.nominal_link)) / g0, rel=1e-12, abs=1e-15)
         assert link.link_angle(d) == pytest.approx(a, abs=1e-6)
+
+
+def test_mpc_drive_passes_the_link_load_and_flags_the_stops():
+    # The drive hands the MPC link the load torque it computed (the DC motor's droop is
+    # fed forward from it); an actuator without stop or speed-clip flags (the ideal
+    # link) is never at a stop or clipped; a link range of +-1 mrad makes the reduced
+    # servo sit at its stop, which the rows flag.
+    d, lm = _mpc_drive("dc_thesis")
+    seen = []
+    real = d.mpc.command
+    d.mpc.command = lambda x, a, k, t: (seen.append(t), real(x, a, k, t))[1]
+    load = LinearModelTorque(C1, lm.k_eq, lm.c_eq, kin.gamma_table(C1))
+    x = np.array([2e-3, 1e-4, 0.05, -0.02])
+    for k in range(3):
+        want = load.torque(x, d.link_angle, d.link_speed, d._u)
+        d.step(x, k)
+        assert seen[-1] == pytest.approx(want, rel=1e-12)
+    ideal, _ = _mpc_drive("ideal")
+    for k in range(5):
+        ideal.step(x, k)
+    assert not ideal.arrays()["at_stop"].any()
+    assert ideal.mpc_diagnostics()["time_actuator_speed_limited_s"] == 0.0
+    from savgs_rig.control.design import DesignSpec, DriveSpec, MpcSpec, design_for
+    from savgs_rig.control.link_drive import LinkDrive
+
+    spec = DesignSpec(kind="mpc", weights=(1.0, 1e4, 1e4), regularisation=1e-6, cutoff_hz=0.7)
+    nom = C1.nominal_link
+    narrow = LinkDrive(DriveSpec(link_range=(nom - 1e-3, nom + 1e-3), cutoff_hz=0.7,
+                                 actuator="servo_ideal", command_speed_limit=None,
+                                 nominal_link=nom, mpc=MpcSpec(horizon_s=0.04, step_s=DT)),
+                       C1, design_for(spec, lm), lm, DT)
+    for k in range(20):
+        narrow.step(x * 5, k)
+    a = narrow.arrays()
+    assert a["at_stop"].any()
+    assert np.all(a["at_stop"][np.abs(a["link_angle"] - nom) < 1e-3 - 1e-9] == 0.0)
+
+
+def test_mpc_drive_refuses_a_non_finite_servo_target():
+    # The hobby servo's command is an angle with speed 0: a nan angle alone is refused.
+    from savgs_rig.errors import ControllerFault
+
+    d, _ = _mpc_drive("mg996r")
+    with pytest.raises(ControllerFault, match=r"the MPC returned angle nan, speed 0.0 at "
+                                              r"step 0 "):
+        d.step(np.array([math.nan, 0.0, 0.0, 0.0]), 0)
