@@ -1124,3 +1124,23 @@ def test_mpc_drive_refuses_a_non_finite_servo_target():
     with pytest.raises(ControllerFault, match=r"the MPC returned angle nan, speed 0.0 at "
                                               r"step 0 "):
         d.step(np.array([math.nan, 0.0, 0.0, 0.0]), 0)
+
+
+def test_mpc_link_passes_its_settings_to_the_controller():
+    # OSQP settings: MPC_SETTINGS with the spec's eps for both; the overrun rule
+    # ("count": only counted) and the injected timer reach the controller; the
+    # controller's stride is the servo's frame in QP steps.
+    from savgs_rig.control.mpc import MPC_SETTINGS
+
+    link, spec = _mpc_link(eps=3e-6, on_overrun="count")
+    assert link.mpc.settings == dict(MPC_SETTINGS, eps_abs=3e-6, eps_rel=3e-6)
+    assert link.mpc._overrun_falls_back is False
+    assert _mpc_link()[0].mpc._overrun_falls_back is True
+    clock = _Clock(1e-3)
+    from savgs_rig.control.design import MpcSpec
+    from savgs_rig.control.mpc_link import MpcLink
+
+    timed = MpcLink(MpcSpec(horizon_s=0.04, step_s=DT), (1.0, 1e4, 1e4), 1e-6, C1, "simple",
+                    DT, link.actuator, (0.4, 2.7), C1.nominal_link, timer=clock)
+    assert timed.mpc._timer is clock and timed.mpc.stride == 5 and timed.servo
+    assert not timed._torque and not timed._dc
