@@ -711,7 +711,7 @@ def test_an_infeasible_or_non_finite_horizon_qp_is_not_ok_and_the_mpc_falls_back
 
 # ---- link_drive's MPC path -----------------------------------------------------------
 
-def _mpc_drive(actuator, horizon=0.04):
+def _mpc_drive(actuator, horizon=0.04, **drive_fields):
     from savgs_rig.control.design import DesignSpec, DriveSpec, MpcSpec, design_for
     from savgs_rig.control.link_drive import LinkDrive
 
@@ -722,7 +722,7 @@ def _mpc_drive(actuator, horizon=0.04):
     drive = DriveSpec(link_range=(math.radians(20), math.radians(160)), cutoff_hz=0.7,
                       actuator=actuator, command_speed_limit=None,
                       nominal_link=C1.nominal_link,
-                      mpc=MpcSpec(horizon_s=horizon, step_s=DT))
+                      mpc=MpcSpec(horizon_s=horizon, step_s=DT), **drive_fields)
     return LinkDrive(drive, C1, design, lm, DT), lm
 
 
@@ -1144,3 +1144,22 @@ def test_mpc_link_passes_its_settings_to_the_controller():
                     DT, link.actuator, (0.4, 2.7), C1.nominal_link, timer=clock)
     assert timed.mpc._timer is clock and timed.mpc.stride == 5 and timed.servo
     assert not timed._torque and not timed._dc
+
+
+def test_mpc_drive_dc_motor_moves_the_link_at_the_planned_stroke_speed():
+    # The DC motor's command is the plan's equivalent speed mapped to the link,
+    # v Gamma0 / Gamma(alpha), plus the droop under the load the drive passes, divided
+    # by the loop's gain: the motor (hardware/dc_motor.py, its own simulation, loop poles
+    # ~1e4 1/s) then moves the link at Gamma(alpha) speed = Gamma0 v, the plan's u, with
+    # alpha the angle at the step's start. Measured 4e-14 relative; tolerance 1e-10.
+    # (Gamma at the step's end differs by its change over the step, up to 1.2 % here.)
+    gamma = kin.gamma_table(C1).at
+    d, _ = _mpc_drive("dc_thesis")
+    prev = d.link_angle
+    for k in range(30):
+        x = np.array([2e-3, 1e-4, 0.05, -0.02]) * math.cos(0.2 * k)
+        d.step(x, k)
+        row = d._rows[-1]
+        assert gamma(prev) * row[3] == pytest.approx(row[0], rel=1e-10)
+        prev = row[2]
+    assert d.mpc.clipped_steps == 0 and d.mpc.diagnostics()["calls"] == 30
