@@ -160,13 +160,25 @@ def design_spec(scn: Scenario) -> DesignSpec:
 
 def configuration_for(scn: Scenario) -> Configuration:
     """The scenario's configuration (``C1``, ``C2`` or its vehicle file's, as loaded
-    when the scenario was validated) with its vehicle overrides applied."""
-    cfg = scn.base_configuration
+    when the scenario was validated) with its vehicle overrides applied: the
+    geometry's (``vehicle.geometry``, the corner revalidated and converted to SI by
+    ``Scenario.vehicle_configuration``), then the masses', strut's and tyre's.
+    Everything below (kinematics, Gamma tables, the linear model, the rig's MJCF and
+    its per-process caches, keyed by the configuration) follows from it."""
+    cfg = scn.vehicle_configuration
     v = scn.vehicle
     changes = {k: val for k, val in {
         "m_s": v.m_s_kg, "m_u": v.m_u_kg, "k_sus": v.k_sus_N_per_m, "c_sus": v.c_sus_Ns_per_m,
         "k_t": v.k_t_N_per_m, "c_t": v.c_t_Ns_per_m}.items() if val is not None}
     return cfg.with_changes(**changes) if changes else cfg
+
+
+def _vehicle_overrides_record(scn: Scenario) -> dict | None:
+    """The ``vehicle.*`` fields applied (``geometry`` only when one is set); None if none."""
+    out = scn.vehicle.model_dump(exclude_none=True)
+    if not out.get("geometry"):
+        out.pop("geometry", None)
+    return out or None
 
 
 def road_for(scn: Scenario):
@@ -408,7 +420,7 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "controller_settings": None if setup.passive else _with_estimator_tuning(
             applied_controller_settings(scn), setup),
         "road": road_block(scn, setup.road),
-        "vehicle_overrides": scn.vehicle.model_dump(exclude_none=True) or None,
+        "vehicle_overrides": _vehicle_overrides_record(scn),
         "k_eq_form": scn.k_eq_form if k_eq_form_used(scn) else None,
         "friction": friction_block(scn),
         "sensors": sensors_block(setup),

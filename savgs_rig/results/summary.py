@@ -18,7 +18,8 @@ Schema 2, what changed from 1 (keys are added, none renamed):
   fields stay (``bump_height_m`` is gone: ``applied_peak_m`` replaces it).
 - ``recording``, ``recording_sha256``: the recording's file name and digest (null
   without one); the summary is committed after it.
-- ``vehicle_overrides`` (the ``vehicle.*`` fields applied, null if none), ``k_eq_form``
+- ``vehicle_overrides`` (the ``vehicle.*`` fields applied, ``geometry`` among them
+  when one is set; null if none), ``k_eq_form``
   (null where no model used it: a passive rig run), ``friction`` (what the rig applied,
   null when frictionless), ``vehicle_file`` (name, path, SHA-256; only when the
   configuration is a file).

@@ -44,6 +44,7 @@ from savgs_rig.scenario.models import (
     SensorsSpec,
     ServoSpec,
     SineRoad,
+    VehicleGeometry,
     VehicleOverrides,
     Weights,
 )
@@ -80,7 +81,7 @@ __all__ = [
     "ScenarioError",
     "SensorsSpec", "ServoSpec",
     "SineRoad",
-    "FrictionSpec", "VehicleOverrides", "Weights", "apply_overrides", "load_scenario",
+    "FrictionSpec", "VehicleGeometry", "VehicleOverrides", "Weights", "apply_overrides", "load_scenario",
     "memory_breakdown",
     "memory_estimate_bytes", "parse_yaml", "read_scenario_text", "validate_scenario",
     "with_overrides",

@@ -11,6 +11,7 @@ scenario is validated; the loaded vehicle stays with the scenario
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
@@ -22,14 +23,27 @@ from savgs_rig.hardware.sensors import REALISTIC as _REAL
 from savgs_rig.hardware.servo import SUPPLIES as SERVO_SUPPLIES
 from savgs_rig.scenario.reading import DEFAULT_CONTROL_DT_S, MAX_NAME_CHARS, MAX_SEED
 from savgs_rig.scenario.rules import check_scenario
-from savgs_rig.vehicle.configuration import CONFIGURATIONS, SHIPPED, Configuration
+from savgs_rig.vehicle.configuration import (
+    CONFIGURATIONS,
+    SHIPPED,
+    SHIPPED_DATA,
+    Configuration,
+)
 from savgs_rig.vehicle.files import (
     VEHICLE_SUFFIXES,
     VehicleFile,
     is_vehicle_path,
     load_vehicle_file,
+    vehicle_with_geometry,
 )
-from savgs_rig.vehicle.schema import check_link_range_deg
+from savgs_rig.vehicle.schema import VehicleData, check_link_range_deg
+
+@lru_cache(maxsize=64)
+def _with_geometry(data: VehicleData, changes: tuple[tuple[str, float], ...]) -> Configuration:
+    """``files.vehicle_with_geometry`` once per (corner, changes): a sweep's points
+    validate the same corner again as each is resolved."""
+    return vehicle_with_geometry(data, dict(changes), "vehicle.geometry.")
+
 
 #: What ``configuration`` takes, as the messages list it.
 CONFIGURATION_CHOICES = (*SHIPPED, f"a path to a vehicle file ({', '.join(VEHICLE_SUFFIXES)})")
@@ -406,8 +420,44 @@ class SensorsSpec(_Strict):
     wheel_accelerometer: AccelerometerFields | None = AccelerometerFields()
 
 
+class VehicleGeometry(_Strict):
+    """Optional overrides of the corner's geometry, in the vehicle file's fields and
+    units (mm, deg; ``vehicle/data/c1.yaml``, ``vehicle.schema.GEOMETRY_FIELDS``).
+
+    Set ones replace the configuration's values and the whole corner is revalidated
+    as a vehicle file with those values would be (``files.vehicle_with_geometry``: the
+    schema's rules, the wishbone loop closing over the arm's travel, a static
+    equilibrium at the link's minimal state, the stroke rising over the link's case-1
+    range); a refusal names ``vehicle.geometry.<field>``. The static pose stays the
+    file's alpha_la_eq_deg (the strut's free length follows the geometry), so the
+    kinematics, Gamma tables, linear model and the rig all follow from the changed
+    corner (``runner.configuration_for``).
+    """
+
+    l_sl_mm: float | None = None           # single-link length |FG| [mm]
+    alpha_sl_min_deg: float | None = None  # link's minimal-state angle to horizontal [deg]
+    dg_y_mm: float | None = None           # link pivot G relative to D, y [mm]
+    dg_z_mm: float | None = None           # link pivot G relative to D, z [mm]
+    bc_mm: float | None = None             # upper arm C->B [mm]
+    ad_mm: float | None = None             # lower arm D->A [mm]
+    ab_mm: float | None = None             # knuckle A->B [mm]
+    theta_f_deg: float | None = None       # angle of AB to the knuckle axis [deg]
+    dj_mm: float | None = None             # strut mount E along the lower arm [mm]
+    ej_mm: float | None = None             # strut mount E below the lower arm [mm]
+    ai_y_mm: float | None = None           # wheel centre I in the knuckle frame, y [mm]
+    ai_z_mm: float | None = None           # wheel centre I in the knuckle frame, z [mm]
+    cd_y_mm: float | None = None           # upper-arm pivot C relative to D, y [mm]
+    cd_z_mm: float | None = None           # upper-arm pivot C relative to D, z [mm]
+    nominal_link_deg: float | None = None  # nominal link rotation from minimal state [deg]
+
+    def changes(self) -> dict[str, float]:
+        """The set fields (vehicle-file field -> value), in declaration order."""
+        return {k: v for k, v in self.model_dump().items() if v is not None}
+
+
 class VehicleOverrides(_Strict):
-    """Optional overrides of Table 3.1 values (SI units)."""
+    """Optional overrides of Table 3.1 values (SI units) and of the geometry
+    (``geometry``: the vehicle file's units)."""
 
     m_s_kg: float | None = Field(None, gt=0)
     m_u_kg: float | None = Field(None, gt=0)
@@ -415,6 +465,7 @@ class VehicleOverrides(_Strict):
     c_sus_Ns_per_m: float | None = Field(None, ge=0)
     k_t_N_per_m: float | None = Field(None, gt=0)
     c_t_Ns_per_m: float | None = Field(None, ge=0)
+    geometry: VehicleGeometry = VehicleGeometry()
 
 
 
@@ -525,6 +576,8 @@ class Scenario(_Strict):
             self.road._load()
         cfg = self.base_configuration if self.configuration in SHIPPED \
             else self._load_vehicle_file()
+        if self.vehicle.geometry.changes():
+            cfg = self.vehicle_configuration
         check_scenario(self, math.degrees(cfg.nominal_link))
         return self
 
@@ -554,6 +607,18 @@ class Scenario(_Strict):
         if self.configuration in SHIPPED:
             return CONFIGURATIONS[self.configuration]
         return self.vehicle_file.configuration
+
+    @property
+    def vehicle_configuration(self) -> Configuration:
+        """The vehicle with its ``vehicle.geometry`` overrides applied (SI; the base
+        configuration when none is set). ValueError naming ``vehicle.geometry.<field>``
+        for a corner that cannot be built (raised when the scenario is validated)."""
+        changes = self.vehicle.geometry.changes()
+        if not changes:
+            return self.base_configuration
+        data = (SHIPPED_DATA[self.configuration] if self.configuration in SHIPPED
+                else self.vehicle_file.data)
+        return _with_geometry(data, tuple(changes.items()))
 
     @property
     def control_dt(self) -> float:

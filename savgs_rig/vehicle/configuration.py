@@ -229,15 +229,19 @@ def shipped_file(name: str) -> Path:
     return DATA_DIR / f"{name.lower()}.yaml"
 
 
-def _shipped(name: str) -> Configuration:
+def _shipped(name: str) -> VehicleData:
     data, _ = read_vehicle_data(shipped_file(name))
     if data.name != name:
         raise VehicleFileError(f"{shipped_file(name).name}: name: {data.name!r}, expected "
                                f"{name!r}")
-    return from_vehicle_data(data)
+    return data
 
 
-CONFIGURATIONS: dict[str, Configuration] = {k: _shipped(k) for k in SHIPPED}
+#: The shipped files' validated fields (their units): what a scenario's
+#: ``vehicle.geometry`` overrides are revalidated with (``files.vehicle_with_geometry``).
+SHIPPED_DATA: dict[str, VehicleData] = {k: _shipped(k) for k in SHIPPED}
+CONFIGURATIONS: dict[str, Configuration] = {k: from_vehicle_data(v)
+                                            for k, v in SHIPPED_DATA.items()}
 C1 = CONFIGURATIONS["C1"]
 C2 = CONFIGURATIONS["C2"]
 

@@ -34,6 +34,19 @@ MAX_NAME_CHARS = 40  # a vehicle's name (it names the rig's MJCF files too)
 
 _Length = Field(gt=0)
 
+#: The geometry fields (SPEC section 2's hard points, the link's length, minimal-state
+#: and nominal angles): the vehicle file's field -> the ``Configuration`` field it
+#: becomes. A scenario overrides them as ``vehicle.geometry.<file field>`` (same units,
+#: same rules: the whole corner revalidated by :class:`VehicleData` and
+#: ``files.geometry_problem``); ``savgs-rig sweep SCENARIO geometry`` names them by
+#: their ``Configuration`` field, in SI.
+GEOMETRY_FIELDS = {
+    "l_sl_mm": "l_sl", "alpha_sl_min_deg": "alpha_sl_min", "dg_y_mm": "dg_y",
+    "dg_z_mm": "dg_z", "bc_mm": "bc", "ad_mm": "ad", "ab_mm": "ab", "theta_f_deg": "theta_f",
+    "dj_mm": "dj", "ej_mm": "ej", "ai_y_mm": "ai_y", "ai_z_mm": "ai_z", "cd_y_mm": "cd_y",
+    "cd_z_mm": "cd_z", "nominal_link_deg": "nominal_link",
+}
+
 
 def check_link_range_deg(v: tuple[float, float]) -> tuple[float, float]:
     """A link range [deg from the minimal state]: 0 <= low < high <= 180 (SPEC section 4's

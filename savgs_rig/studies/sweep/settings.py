@@ -17,18 +17,18 @@ from savgs_rig.errors import SweepError
 from savgs_rig.model.roads import WhiteNoiseHighway
 from savgs_rig.model.savgs_filter import DEFAULT_ZETA
 from savgs_rig.vehicle.configuration import Configuration
+from savgs_rig.vehicle.schema import GEOMETRY_FIELDS as VEHICLE_GEOMETRY_FIELDS
 
 SCHEMA = "savgs-rig.sweep/1"
 KINDS = ("weights", "bandwidth", "geometry")
 WEIGHT_NAMES = ("r1", "r2", "r3")
 DESIGNS = ("lqr", "lqr_filter_aware")
 
-#: Geometry fields a sweep may vary, with their unit (SI, as in Configuration).
-GEOMETRY_FIELDS = {
-    "l_sl": "m", "alpha_sl_min": "rad", "dg_y": "m", "dg_z": "m", "bc": "m", "ad": "m",
-    "ab": "m", "theta_f": "rad", "dj": "m", "ej": "m", "ai_y": "m", "ai_z": "m",
-    "cd_y": "m", "cd_z": "m", "nominal_link": "rad",
-}
+#: Geometry fields a sweep may vary, with their unit (SI, as in Configuration): the
+#: vehicle file's geometry fields (``vehicle.schema.GEOMETRY_FIELDS``; a sweep file
+#: varies them as ``vehicle.geometry.<file field>`` in the file's mm and deg).
+GEOMETRY_FIELDS = {cfg_field: "rad" if file_field.endswith("_deg") else "m"
+                   for file_field, cfg_field in VEHICLE_GEOMETRY_FIELDS.items()}
 
 #: Default bandwidth sweep (SPEC section 7: f_c 0.1..5 Hz).
 DEFAULT_CUTOFFS_HZ = (0.1, 5.0, 25)
@@ -175,6 +175,13 @@ def sweep_context(scn, design: str | None) -> SweepContext:
 
 
 def other_configuration(ctx: SweepContext) -> Configuration:
+    """The other shipped configuration with the scenario's mass, strut and tyre
+    overrides but its own geometry: ``vehicle.geometry`` names one corner's hard
+    points (in the geometry study, as in ``sweep SCENARIO geometry``, the reference
+    is the other corner as shipped)."""
     from savgs_rig.runner import configuration_for
+    from savgs_rig.scenario.models import VehicleGeometry
 
-    return configuration_for(ctx.scn.model_copy(update={"configuration": ctx.other_config}))
+    vehicle = ctx.scn.vehicle.model_copy(update={"geometry": VehicleGeometry()})
+    return configuration_for(ctx.scn.model_copy(update={"configuration": ctx.other_config,
+                                                        "vehicle": vehicle}))
