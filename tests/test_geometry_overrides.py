@@ -205,6 +205,25 @@ def test_the_geometry_sweep_file_gives_the_geometry_study_rows(tmp_path):
     # The geometry moved the result (so the comparison can fail).
     body = [float(r["exact.pc_body_acc"]) for r in rows]
     assert max(body) - min(body) > 1.0
+    # The plots: the passive moves with the geometry, so there is no single passive
+    # level; each point's (N / (1 - PC/100)) is its own corner's passive loop (the
+    # linear model's Lyapunov statistics at the scenario's road intensity, 1e-9).
+    from savgs_rig.model import linear_model as lmod
+    from savgs_rig.studies.plot.sweep import curves_figure
+    from savgs_rig.studies.plot.table import read_sweep_table
+
+    table = read_sweep_table(tmp_path / "o")
+    level, note = table.passive_level("body_acc")
+    assert level is None and "passive differs across the sweep" in note
+    scn = load_scenario(HIGHWAY)[0]
+    V = 2 * math.pi * scn.road.eps_f_m * scn.road.speed_m_s  # eq. 3.66
+    for x, ref in zip(mm, table.passive_values("body_acc"), strict=True):
+        s = load_scenario(HIGHWAY, [f"vehicle.geometry.l_sl_mm={x!r}"])[0]
+        lm = build_linear_model(configuration_for(s), k_eq_form=s.k_eq_form)
+        n = lmod.normalised_rms(lmod.passive_loop(lm))["body_acc"]
+        assert ref == pytest.approx(float(n) * math.sqrt(V), rel=1e-9)
+    ax = curves_figure(table).axes[0]
+    assert "passive (each point's)" in [ln.get_label() for ln in ax.get_lines()]
 
 
 def test_a_rig_run_holds_the_changed_links_static_torque(tmp_path):

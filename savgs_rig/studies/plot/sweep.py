@@ -193,6 +193,13 @@ def _passive(ax, table: SweepTable, q: str, nominal: np.ndarray, colour) -> None
             if ref.size and np.ptp(ref) > 0:
                 ax.axhspan(ref.min(), ref.max(), color=colour, alpha=0.15, lw=0,
                            label="passive, " + _band_label(table), gid="passive band")
+    elif table.exact and not table.band and table.plotted[0].numeric \
+            and np.any(np.isfinite(ref := table.passive_values(q))):
+        # The passive moves along the axis (a geometry): each point's own, dashed.
+        xs = _positions(table, table.plotted[0])
+        order = np.argsort(xs, kind="stable")
+        order = order[np.isfinite(xs[order]) & np.isfinite(ref[order])]
+        ax.plot(xs[order], ref[order], color=colour, ls="--", label="passive (each point's)")
     elif q in ("body_acc", "susp_defl", "tyre_defl"):
         _note(ax, note)
 

@@ -15,7 +15,9 @@ The passive level (the reference a carpet marks) comes from
   they differ (the passive itself varies across the sweep, e.g. over ``model``) no
   single level exists and :attr:`SweepTable.passive_note` says so;
 * exact rows: their ``pc_*`` against the passive of the same configuration,
-  N_ref = N / (1 - PC/100) (eq. 3.67 inverted; the same for every row to rounding).
+  N_ref = N / (1 - PC/100) (eq. 3.67 inverted; the same for every row to rounding,
+  unless an axis changes the passive itself, a geometry or a strut field: then no
+  single level, and the curves draw each point's passive).
 
 A sweep file's ``band`` axes (a spread, such as the strut's measured stiffness and
 damping) are not drawn as axes: :attr:`SweepTable.plotted` leaves them out, and
@@ -61,6 +63,8 @@ METRICS = {
 _EXACT_PC = {"body_acc": "exact.pc_body_acc", "susp_defl": "exact.pc_susp_defl",
              "strut_defl": "exact.pc_strut_defl", "tyre_defl": "exact.pc_tyre_defl"}
 _AGREE_REL = 1e-9
+#: Exact rows' passive references agree to this (N / (1 - PC/100) rounds PC's digits).
+_EXACT_AGREE_REL = 1e-6
 
 
 def _value(text: str):
@@ -175,6 +179,10 @@ class SweepTable:
             ref = ref[np.isfinite(ref)]
             if ref.size == 0:
                 return None, "no passive level: no solved point"
+            if np.ptp(ref) > _EXACT_AGREE_REL * np.max(np.abs(ref)):
+                # An axis that changes the passive itself (a geometry, a strut field).
+                return None, (f"passive differs across the sweep ({ref.min():.4g}.."
+                              f"{ref.max():.4g}; each point's from its PC, eq. 3.67)")
             return float(np.median(ref)), "passive from the points' PC (eq. 3.67)"
         sel = self.is_passive() & np.isfinite(v)
         if not np.any(sel):
