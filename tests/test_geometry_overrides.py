@@ -247,3 +247,48 @@ def test_a_rig_run_holds_the_changed_links_static_torque(tmp_path):
     assert s["link"]["torque_mean_N_m"] == pytest.approx(preload, rel=0.01)
     shipped = C1.m_s * 9.81 * kin.gamma(C1, C1.alpha_la_eq, C1.nominal_link)
     assert abs(s["link"]["torque_mean_N_m"] / shipped - 1.0) > 0.3
+
+
+def test_the_rig_geometry_sweep_file_resolves_each_corner():
+    # scenarios/sweeps/geometry-bump-c1-rig.yaml (run by hand: 8 rig points, 4 s on 2
+    # workers; its header has the numbers): every point a multibody scenario whose
+    # configuration has that link length, and the rig's lockstep key (the compiled
+    # rig a passive point shares) differs between lengths.
+    from savgs_rig.runner import lockstep_key
+    from savgs_rig.studies.sweep.points import resolve
+    from savgs_rig.studies.sweep.sweep_file import read_sweep_file
+
+    path = REPO / "scenarios" / "sweeps" / "geometry-bump-c1-rig.yaml"
+    sf, base = read_sweep_file(path)
+    pts = resolve(sf, base, path)
+    assert len(pts) == 8
+    keys = set()
+    for p in pts:
+        s = p.scenario
+        assert s.model == "multibody"
+        assert configuration_for(s).l_sl == pytest.approx(
+            p.params["vehicle.geometry.l_sl_mm"] * 1e-3, rel=1e-12)
+        if s.controller.type == "passive":
+            keys.add(lockstep_key(s))
+    assert len(keys) == 4
+
+
+def test_simulated_rows_whose_passive_moves_draw_it_per_point():
+    # A numeric axis x controller.type grid whose passive rows differ (as over a
+    # geometry on the rig): no single level, the passive rows' values drawn dashed at
+    # their x, in order.
+    from savgs_rig.studies.plot.sweep import curves_figure
+    from savgs_rig.studies.plot.table import table_from_text
+
+    text = ("point,status,param.vehicle.geometry.l_sl_mm,param.controller.type,controller,"
+            "rms.body_acc\n"
+            "0,ok,3.0,passive,passive,0.0593\n1,ok,3.0,lqr,lqr,0.0514\n"
+            "2,ok,10.0,passive,passive,0.0591\n3,ok,10.0,lqr,lqr,0.0404\n")
+    table = table_from_text(text, {"name": "g", "mode": "grid", "axes": {
+        "vehicle.geometry.l_sl_mm": [3.0, 10.0], "controller.type": ["passive", "lqr"]}})
+    level, note = table.passive_level("body_acc")
+    assert level is None and "differs" in note
+    line, = [ln for ln in curves_figure(table).axes[0].get_lines()
+             if ln.get_label() == "passive (each point's)"]
+    np.testing.assert_array_equal(line.get_xdata(), [3.0, 10.0])
+    np.testing.assert_array_equal(line.get_ydata(), [0.0593, 0.0591])

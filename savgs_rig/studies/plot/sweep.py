@@ -193,9 +193,10 @@ def _passive(ax, table: SweepTable, q: str, nominal: np.ndarray, colour) -> None
             if ref.size and np.ptp(ref) > 0:
                 ax.axhspan(ref.min(), ref.max(), color=colour, alpha=0.15, lw=0,
                            label="passive, " + _band_label(table), gid="passive band")
-    elif table.exact and not table.band and table.plotted[0].numeric \
+    elif not table.band and table.plotted[0].numeric \
             and np.any(np.isfinite(ref := table.passive_values(q))):
-        # The passive moves along the axis (a geometry): each point's own, dashed.
+        # The passive moves along the axis (a geometry): each point's own, dashed (exact
+        # rows: from their PC; simulated: the passive rows').
         xs = _positions(table, table.plotted[0])
         order = np.argsort(xs, kind="stable")
         order = order[np.isfinite(xs[order]) & np.isfinite(ref[order])]
