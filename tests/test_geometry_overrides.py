@@ -292,3 +292,15 @@ def test_simulated_rows_whose_passive_moves_draw_it_per_point():
              if ln.get_label() == "passive (each point's)"]
     np.testing.assert_array_equal(line.get_xdata(), [3.0, 10.0])
     np.testing.assert_array_equal(line.get_ydata(), [0.0593, 0.0591])
+
+
+def test_a_vehicle_files_geometry_is_overridden_as_a_shipped_one(tmp_path):
+    # configuration: a copy of c1.yaml with the same override gives the same corner
+    # (the override revalidates the file's own fields, not C1's).
+    (tmp_path / "c1-copy.yaml").write_text(shipped_file("C1").read_text())
+    text = HIGHWAY.read_text().replace("configuration: C1", "configuration: c1-copy.yaml")
+    (tmp_path / "s.yaml").write_text(text)
+    over = ["vehicle.geometry.l_sl_mm=8", "vehicle.geometry.dj_mm=75"]
+    from_file = configuration_for(load_scenario(tmp_path / "s.yaml", over)[0])
+    shipped = configuration_for(load_scenario(HIGHWAY, over)[0])
+    assert from_file == shipped and from_file != C1

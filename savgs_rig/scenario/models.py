@@ -38,6 +38,7 @@ from savgs_rig.vehicle.files import (
 )
 from savgs_rig.vehicle.schema import VehicleData, check_link_range_deg
 
+
 @lru_cache(maxsize=64)
 def _with_geometry(data: VehicleData, changes: tuple[tuple[str, float], ...]) -> Configuration:
     """``files.vehicle_with_geometry`` once per (corner, changes): a sweep's points
