@@ -121,12 +121,20 @@ class HorizonQP:
     state_weight : ndarray (5, 5) or None  Extra stage cost xi_k' Q_x xi_k, k = 0..N-1, on
         the scaled state (the MPC's regularisation).
     soft : sequence of SoftBound  Soft output bounds over k = 0..N-1 (slack appended).
+    link_gamma : (gamma, slope, delta) or None  The link's limits built at these link
+        angles (:meth:`set_link_gamma`); None: at nominal Gamma.
+    speed_margin : (float, float)  The speed bound tightened to
+        w0 r_k (1 - rel) - abs, (abs [rad/s], rel [-]): room for the solver's
+        tolerance, so that an answer within it keeps the link's real limit; the
+        torque-speed line by m = w0 rel + abs [rad/s], the stall torque by m Ts / w0
+        (the line's slope) [N m].
     """
 
     def __init__(self, model: PredictionModel, horizon: int, weights, delta_range,
                  input_weight: float = 0.0, terminal=None, cost_scale: float = 1.0,
-                 state_weight=None, soft=()):
+                 state_weight=None, soft=(), link_gamma=None, speed_margin=(0.0, 0.0)):
         self.raw = model
+        self.speed_margin = (float(speed_margin[0]), float(speed_margin[1]))
         m = model.scaled()
         self.model = m
         N, n, h = int(horizon), m.n, m.hold
@@ -176,19 +184,37 @@ class HorizonQP:
         blocks = [sp.hstack([Aeq_x, Aeq_u])]
         lo_hi: list[tuple[np.ndarray, np.ndarray]] = []
         self.n_eq = n * (N + 1)
-        # link speed
+        # the link's limits at Gamma(alpha_k) along the plan (:meth:`set_link_gamma`;
+        # nominal Gamma until it is called): speed, torque-speed line, stall torque
         act = m.actuator
         Mv = rows(m.Cv, m.Dv)
+        self._Mv = Mv
+        self._torque_rows = act.stall_torque is not None
+        self._ineq0 = self.n_eq                 # first row of the speed bounds in A
+        if self._torque_rows and not math.isfinite(m.Tv):
+            raise ValueError("the prediction model has no torque slope Tv")
+        # the torque's coefficients without Gamma' (the spring and damper through F*,
+        # Gamma's part on delta replaced by the speed's): T = T0_k + r_k base xi +
+        # b_k delta + r_k Dt mu (set_link_gamma's notes)
+        base = np.array(m.Ct, dtype=float)
+        if self._torque_rows:
+            base[4] = m.Tv * m.Cv[4]
+        self._base = base
+        cols = np.flatnonzero((np.abs(m.Cv) + np.abs(base)) > 0)
+        self._pat = np.union1d(cols, [4]).astype(np.intp)    # columns of xi_k in a row
+        if link_gamma is None:
+            link_gamma = self.nominal_gamma()
+        lim = self._link_limits(*link_gamma)
+        self.link_gamma = tuple(np.asarray(a, dtype=float).copy() for a in link_gamma)
         blocks.append(Mv)
-        lo_hi.append((np.full(N, -act.max_speed), np.full(N, act.max_speed)))
-        if act.stall_torque is not None:
-            w0, ts, t0 = act.max_speed, act.stall_torque, m.T0
-            Mt = rows(m.Ct, m.Dt)
-            # the motor's line at full forward and full reverse drive, T = T0 + dT:
-            # -Ts (1 + v/w0) <= T <= Ts (1 - v/w0), i.e. -w0 <= v + (w0/Ts) T <= w0
-            blocks += [Mv + (w0 / ts) * Mt, Mt]
-            lo_hi += [(np.full(N, -w0 * (1 + t0 / ts)), np.full(N, w0 * (1 - t0 / ts))),
-                      (np.full(N, -ts - t0), np.full(N, ts - t0))]
+        lo_hi.append(lim["speed"])
+        if self._torque_rows:
+            # the motor's line at full forward and full reverse drive (link speed
+            # v / r_k): -w0 <= v / r_k + (w0/Ts) T <= w0; and -Ts <= T <= Ts
+            ik, jk = self._pattern_ij()
+            for vals in (lim["line_A"], lim["torque_A"]):
+                blocks.append(sp.csr_matrix((vals.ravel(), (ik, jk)), shape=(N, nx + F)))
+            lo_hi += [lim["line"], lim["torque"]]
         # link angle, k = 1..N (scaled)
         sd = model.scale_x[4]
         Md = sp.hstack([sp.csr_matrix((N, n)), sp.kron(sp.eye(N), sp.csr_matrix(
@@ -208,10 +234,131 @@ class HorizonQP:
             blocks.append(sp.hstack([sp.csr_matrix((ns, nx + F)), sp.eye(ns)]))
             lo_hi.append((np.zeros(ns), np.full(ns, np.inf)))
         self.A = sp.vstack(blocks, format="csc")
+        self.A.sort_indices()                   # OSQP's order of A's values (Ax_idx)
         self.l_ineq = np.concatenate([a for a, _ in lo_hi])
         self.u_ineq = np.concatenate([b for _, b in lo_hi])
-        self._Mv = Mv
         self._solver = None
+        self._Ax_idx = self._gamma_positions() if self._torque_rows else None
+
+    def nominal_gamma(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(gamma, slope, delta) of the nominal link over the N steps: Gamma0, its
+        slope dGamma/dalpha there (from the model's torque, Ct - Tv Cv on delta =
+        m_s g Gamma'), delta 0."""
+        raw, N = self.raw, self.N
+        slope = 0.0
+        if self._torque_rows:
+            slope = (raw.Ct[4] - raw.Tv * raw.Cv[4]) * raw.gamma0 / raw.T0
+        return np.full(N, raw.gamma0), np.full(N, slope), np.zeros(N)
+
+    def _pattern_ij(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rows and columns (within one N-row block) of the Gamma-dependent rows'
+        values, in the order :meth:`_link_limits` gives them: per step k the columns
+        of xi_k in ``_pat``, then mu_f(k)."""
+        N, n, p = self.N, self.n, self._pat
+        ik = np.repeat(np.arange(N), p.size + 1)
+        jk = np.column_stack([np.arange(N)[:, None] * n + p[None, :],
+                              self.nx + np.arange(N) // self.model.hold]).ravel()
+        return ik, jk
+
+    def _link_limits(self, gamma, slope, delta) -> dict:
+        """The link's limits at the link angles of the N steps, in the scaled QP.
+
+        Parameters
+        ----------
+        gamma : array (N,)  Gamma(alpha_k) [m/rad].
+        slope : array (N,)  dGamma/dalpha at alpha_k [m/rad^2].
+        delta : array (N,)  The equivalent link angle s(alpha_k)/Gamma0 the torque is
+            linearised about [rad].
+
+        Returns
+        -------
+        dict  ``speed``, ``line``, ``torque``: (lower, upper) bounds (N,) of the rows;
+            ``line_A``, ``torque_A``: their values (N, len(_pat) + 1) on the columns of
+            :meth:`_pattern_ij`.
+
+        Notes
+        -----
+        The QP's v is the equivalent speed d(s/Gamma0)/dt; the link turns at
+        v / r_k, r_k = Gamma(alpha_k) / Gamma0, so |dalpha/dt| <= w0 is |v| <= w0 r_k.
+        The link torque T = F* Gamma(alpha) (``hardware.link_load``), F* = m_s g + dF*
+        with dF* linear in x and u = Gamma0 v (exact in the equivalent coordinate), is
+        linearised about alpha_k and dF* = 0, with dalpha/d delta = 1 / r_k:
+        T = T0_k + r_k (dT0 xi + Dt mu) + b_k delta, b_k = m_s g Gamma'(alpha_k) / r_k,
+        T0_k = m_s g Gamma(alpha_k) - b_k delta_k, dT0 the nominal torque's part
+        without Gamma' (``_base``). At nominal (r = 1, delta_k = 0) the rows are
+        the nominal model's Ct, Dt and T0.
+        """
+        m, raw = self.model, self.raw
+        gamma, slope, delta = (np.asarray(a, dtype=float) for a in (gamma, slope, delta))
+        if gamma.shape != (self.N,) or slope.shape != (self.N,) or delta.shape != (self.N,):
+            raise ValueError(f"link gamma, slope and delta need {self.N} values each")
+        if not np.all(gamma > 0):
+            raise ValueError("Gamma along the plan must be > 0")
+        r = gamma / raw.gamma0
+        w0 = m.actuator.max_speed
+        vb = w0 * r * (1.0 - self.speed_margin[1]) - self.speed_margin[0]
+        out = {"speed": (-vb, vb)}
+        if not self._torque_rows:
+            return out
+        ts = m.actuator.stall_torque
+        f0 = raw.T0 / raw.gamma0                              # m_s g [N]
+        b = f0 * slope / r                                    # [N m/rad]
+        T0k = f0 * gamma - b * delta
+        p = self._pat
+        ct = r[:, None] * self._base[None, p]
+        ct[:, p == 4] += (b * raw.scale_x[4])[:, None]        # scaled delta
+        tq = np.column_stack([ct, r * m.Dt])
+        cv = np.concatenate([m.Cv[p], [m.Dv]])
+        line = cv[None, :] / r[:, None] + (w0 / ts) * tq
+        mg = w0 * self.speed_margin[1] + self.speed_margin[0]   # the speed's margin
+        out.update(line=(-w0 + mg - (w0 / ts) * T0k, w0 - mg - (w0 / ts) * T0k),
+                   torque=(-ts + mg * ts / w0 - T0k, ts - mg * ts / w0 - T0k),
+                   line_A=line, torque_A=tq)
+        return out
+
+    def _gamma_positions(self) -> np.ndarray:
+        """Positions in ``A.data`` (CSC, sorted: OSQP's order) of the line's and the
+        torque's values, in :meth:`_link_limits`' order (Ax_idx)."""
+        A, N = self.A, self.N
+        ik, jk = self._pattern_ij()
+        r_line = self._ineq0 + N
+        rows = np.concatenate([r_line + ik, r_line + N + ik])
+        cols = np.concatenate([jk, jk])
+        colof = np.repeat(np.arange(A.shape[1]), np.diff(A.indptr))
+        keys = colof.astype(np.int64) * A.shape[0] + A.indices
+        want = cols.astype(np.int64) * A.shape[0] + rows
+        pos = np.searchsorted(keys, want)
+        if not (np.all(pos < keys.size) and np.array_equal(keys[np.minimum(pos, keys.size - 1)],
+                                                           want)):
+            raise RuntimeError("the Gamma rows' pattern is not in A (explicit zeros lost)")
+        return pos
+
+    def set_link_gamma(self, gamma, slope, delta, rows: bool = True) -> None:
+        """The link's limits at the link angles alpha_k of the N steps (see
+        :meth:`_link_limits`): the speed bounds (vectors) and, with a torque-speed
+        line and ``rows``, the line's and the torque's rows (matrix values, same
+        sparsity: OSQP ``update(Ax=, Ax_idx=)``, which refactors the KKT matrix) and
+        their bounds; ``rows`` False keeps those rows at their last angles
+        (:attr:`link_gamma`)."""
+        lim = self._link_limits(gamma, slope, delta)
+        N = self.N
+        self.l_ineq[:N], self.u_ineq[:N] = lim["speed"]
+        if not (self._torque_rows and rows):
+            return
+        self.link_gamma = tuple(np.asarray(a, dtype=float).copy()
+                                for a in (gamma, slope, delta))
+        self.l_ineq[N:2 * N], self.u_ineq[N:2 * N] = lim["line"]
+        self.l_ineq[2 * N:3 * N], self.u_ineq[2 * N:3 * N] = lim["torque"]
+        ax = np.concatenate([lim["line_A"].ravel(), lim["torque_A"].ravel()])
+        self.A.data[self._Ax_idx] = ax
+        if self._solver is not None:
+            self._solver.update(Ax=ax, Ax_idx=self._Ax_idx)
+
+    @property
+    def has_torque_rows(self) -> bool:
+        """The QP has the torque-speed line and the stall torque (Gamma-dependent
+        matrix values)."""
+        return self._torque_rows
 
     def vectors(self, xi0, w) -> tuple[np.ndarray, np.ndarray]:
         """Bounds l, u for the initial state ``xi0`` (unscaled) and the road velocity

@@ -44,6 +44,21 @@ from savgs_rig.errors import SynthesisError
 
 #: OSQP settings per call (assumption, measured on the C1 bump with a 0.4 s
 #: horizon: eps 1e-5 keeps the applied move within 1e-4 relative of a tight solve).
+#: Relative change of Gamma(alpha_k) at any step of the plan, since the QP's torque rows
+#: were last set, past which they are set again (assumption: 0.1 % of Gamma against
+#: its -12 % / +6 % over +-25 deg; a matrix update refactors OSQP's KKT matrix, 0.4 ms
+#: of CPU per call on a 0.4 s horizon here, against 0.9 ms for the solve). The speed
+#: bounds (vectors only) follow Gamma exactly every call.
+GAMMA_ROW_TOL = 1e-3
+
+#: The speed bound is tightened by this many times OSQP's primal tolerance,
+#: eps_abs + eps_rel max(|A z|, |u|) as recomputed at the last solve
+#: (``QPSolution.prim_tol``; before the first, eps_abs + eps_rel v_max): an answer
+#: within the tolerance then keeps the link's real limit (assumption; measured: a plan
+#: exceeds its speed bound by up to 0.8 of that tolerance, 0.046 rad/s at eps 1e-3 on the
+#: highway with the tyre's soft bound reached, whose rows make max |A z| large).
+SPEED_MARGIN_TOLS = 2.0
+
 MPC_SETTINGS = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=4000, polishing=False,
                     warm_starting=True, verbose=False)
 
@@ -107,13 +122,20 @@ class MpcController:
         CPU time, ``time.process_time``; tests inject a deterministic one).
     overrun_falls_back : bool  An overrun falls back (True) or is only counted (its plan
         applied: the run then does not depend on the machine's load).
+    link_gamma : callable or None  delta (N,) [rad] -> (Gamma, dGamma/dalpha) (N,) at
+        the link angles of those equivalent angles: each call sets the QP's link limits
+        (``HorizonQP.set_link_gamma``) along the previous plan's predicted angles,
+        shifted to this call (the measured angle at step 0; the measured angle
+        throughout before the first plan). None: the limits stay at nominal Gamma.
+    gamma_row_tol : float  :data:`GAMMA_ROW_TOL` (0: the torque rows every call).
     """
 
     def __init__(self, model: PredictionModel, horizon: int, weights, delta_range,
                  input_weight: float | None = None, regularisation: float = 1e-6,
                  angle_weight: float = 1e-6, settings: dict | None = None, soft=(),
                  stride: int | None = None, period: float | None = None, timer=None,
-                 overrun_falls_back: bool = True):
+                 overrun_falls_back: bool = True, link_gamma=None,
+                 gamma_row_tol: float = GAMMA_ROW_TOL):
         scaled = model.scaled()
         Q0, _, _ = stage_cost(scaled, weights, 0.0, 0.0, 0.0)
         rw = 1e-6 * np.trace(Q0) if input_weight is None else input_weight
@@ -124,10 +146,12 @@ class MpcController:
         # soft weights: multiples of the scaled stage cost's trace, in the cost's scale
         soft = [type(b)(b.name, b.output, b.lo, b.hi, b.weight * np.trace(Q) * scale)
                 for b in soft]
+        self.settings = dict(settings or MPC_SETTINGS)
+        ea, er = (self.settings.get(k, 1e-3) for k in ("eps_abs", "eps_rel"))
         self.qp = HorizonQP(model, horizon, weights, delta_range, input_weight=rw,
                             terminal=self.P, cost_scale=scale, state_weight=extra,
-                            soft=soft)
-        self.settings = dict(settings or MPC_SETTINGS)
+                            soft=soft, speed_margin=(SPEED_MARGIN_TOLS * ea,
+                                                     SPEED_MARGIN_TOLS * er))
         self.qp.setup(self.settings)
         self.stride = int(model.hold if stride is None else stride)
         if self.stride < 1 or self.stride % model.hold:
@@ -147,6 +171,10 @@ class MpcController:
         self.solve_s: list[float] = []
         self._plan: np.ndarray | None = None   # remaining decisions (unscaled)
         self._z: np.ndarray | None = None
+        self._link_gamma = link_gamma
+        self._angles: np.ndarray | None = None  # the last plan's delta, moved to this call
+        self.gamma_row_tol = float(gamma_row_tol)
+        self.gamma_row_updates = 0   # calls that set the torque rows' matrix values
 
     def lqr(self, xi) -> float:
         """The infinite-horizon LQR of the same cost, mu = -K xi (unscaled in and out)."""
@@ -162,6 +190,15 @@ class MpcController:
         if self._z is not None:
             warm = self._shifted(self._z)
         t0 = self._timer()
+        if self._link_gamma is not None:
+            d = self._plan_angles(xi[4])
+            gam, slope = self._link_gamma(d)
+            rows = False
+            if self.qp.has_torque_rows:
+                last = self.qp.link_gamma[0]
+                rows = bool(np.max(np.abs(gam - last)) > self.gamma_row_tol * self.model.gamma0)
+                self.gamma_row_updates += rows
+            self.qp.set_link_gamma(gam, slope, d, rows=rows)
         sol = self.qp.solve(np.asarray(xi, dtype=float), w, warm=warm)
         spent = self._timer() - t0
         self.solve_s.append(spent)
@@ -174,6 +211,8 @@ class MpcController:
             self._z = None
             return self._fallback(xi, "residual above tolerance")
         self._z = self.qp.last_z
+        self._angles = sol.xi[:, 4].copy()
+        self.qp.speed_margin = (SPEED_MARGIN_TOLS * sol.prim_tol, 0.0)
         if self.period is not None and spent > self.period:
             self.overruns += 1
             if self._overrun_falls_back:
@@ -182,6 +221,19 @@ class MpcController:
             self.soft_active += 1
         self._plan = sol.mu[self.stride:].copy()
         return float(sol.mu[0])
+
+    def _plan_angles(self, delta0: float) -> np.ndarray:
+        """The equivalent link angle delta_k [rad], k = 0..N-1, the link's limits are
+        taken at this call: the last solved plan moved on by ``stride`` steps per call
+        since (its last angle repeated), ``delta0`` (measured) at k = 0. Called once
+        per call (it moves the plan on)."""
+        N = self.horizon
+        if self._angles is not None:
+            k = min(self.stride, self._angles.size - 1)
+            self._angles = np.concatenate([self._angles[k:], np.repeat(self._angles[-1], k)])
+        d = np.full(N, float(delta0)) if self._angles is None else self._angles[:N].copy()
+        d[0] = float(delta0)
+        return d
 
     def _soft_reached(self, sol) -> bool:
         """The plan at (within 0.1 % of) or past one of its soft bounds."""
@@ -233,6 +285,7 @@ class MpcController:
                 "fallback_share": sum(self.fallbacks.values()) / max(self.calls, 1),
                 "overruns": self.overruns, "call_period_s": self.period,
                 "soft_bound_active_calls": self.soft_active,
+                "gamma_row_updates": self.gamma_row_updates,
                 "solve_s_mean": float(s.mean()) if s.size else None,
                 "solve_s_median": float(np.median(s)) if s.size else None,
                 "solve_s_max": float(s.max()) if s.size else None,

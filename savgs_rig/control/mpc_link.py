@@ -115,11 +115,14 @@ class MpcLink:
     road : object with ``height(t)`` [m], optional  Needed for the preview.
     timer : callable, optional  Clock of the overrun check (tests inject one).
     ideal : bool  The actuator is the ideal link (``link_drive.IdealLink``).
+    gamma_update : bool  The QP's link limits follow Gamma(alpha) along the plan (each
+        call; ``MpcController(link_gamma=)``); False: at nominal Gamma (kept to measure
+        what the update does).
     """
 
     def __init__(self, spec: MpcSpec, weights, regularisation: float, cfg, k_eq_form: str,
                  control_dt: float, actuator, link_range, nominal: float, road=None,
-                 timer=None, ideal: bool = False):
+                 timer=None, ideal: bool = False, gamma_update: bool = True):
         self.spec = spec
         self.act = actuator_model(actuator, ideal, spec.servo_model)
         self.model = prediction_model(cfg, spec.step_s, self.act, k_eq_form)
@@ -137,7 +140,8 @@ class MpcLink:
         from savgs_rig.vehicle import kinematics as kin
 
         self._stroke = kin.stroke_table(cfg).at
-        self._gamma = kin.gamma_table(cfg).at
+        self._gamma_table = kin.gamma_table(cfg)
+        self._gamma = self._gamma_table.at
         self._s0 = self._stroke(self.nominal)
         g0 = self.model.gamma0
         grid = np.linspace(link_range[0], link_range[1], 4001)
@@ -147,6 +151,8 @@ class MpcLink:
         self._inv = (strokes / g0, grid)      # delta_eq -> alpha
         delta_range = (float(strokes[0] / g0), float(strokes[-1] / g0))
         self.clipped_steps = 0
+        self.clip_max_excess = 0.0        # largest |link speed| - v_max the clip removed
+        self.gamma_update = bool(gamma_update)
         soft = (SoftBound("rattle space |y2| <= y2_max", 1, -cfg.y2_max, cfg.y2_max,
                           spec.soft_weight),
                 SoftBound("tyre contact y3 <= y3_max", 2, -math.inf, cfg.y3_max,
@@ -157,7 +163,8 @@ class MpcLink:
             input_weight=self._input_weight(weights, spec.input_weight),
             regularisation=regularisation, angle_weight=spec.angle_weight,
             settings=settings, soft=soft, stride=stride, period=self.call_period,
-            timer=timer, overrun_falls_back=spec.on_overrun == "fallback")
+            timer=timer, overrun_falls_back=spec.on_overrun == "fallback",
+            link_gamma=self.link_gamma if self.gamma_update else None)
         self.road = road
         if spec.preview_s is not None and road is None:
             raise ValueError("MPC preview needs the road")
@@ -235,12 +242,21 @@ class MpcLink:
         vmax = self.act.max_speed
         if abs(link) > vmax:
             self.clipped_steps += 1
+            self.clip_max_excess = max(self.clip_max_excess, abs(link) - vmax)
             link = math.copysign(vmax, link)
         if self._dc:
             # the motor's position loop adds (1 - e)(angle_cmd - encoder angle) / dt to
             # the speed command: measured from the encoder's angle it adds nothing
             return self.actuator.measured_angle() + link * self._dt, link, m.gamma0 * v
         return angle + link * self._dt, link, m.gamma0 * v
+
+    def link_gamma(self, delta) -> tuple[np.ndarray, np.ndarray]:
+        """Gamma [m/rad] and dGamma/dalpha [m/rad^2] at the link angles of the
+        equivalent angles ``delta`` [rad] (the stroke table's inverse; the Gamma table
+        and its derivative, ``kinematics.gamma_table``)."""
+        alpha = np.interp(np.asarray(delta, dtype=float), *self._inv)
+        t = self._gamma_table
+        return np.asarray(t(alpha), dtype=float), np.asarray(t.derivative(alpha), dtype=float)
 
     def equivalent(self, angle: float) -> float:
         """The equivalent link coordinate s(alpha) / Gamma0 [rad]."""
@@ -257,7 +273,13 @@ class MpcLink:
                  call_period_s=self.call_period, preview_steps=self.preview_steps,
                  max_fallback_share=self.spec.max_fallback_share,
                  on_overrun=self.spec.on_overrun,
-                 gamma=("planned at nominal Gamma in the equivalent coordinate s(alpha)/"
-                        "Gamma0, mapped to the link through the stroke table"),
-                 speed_clipped_steps=self.clipped_steps)
+                 gamma=(("planned in the equivalent coordinate s(alpha)/Gamma0, mapped to "
+                         "the link through the stroke table; the link's speed, torque-speed "
+                         "and torque limits at Gamma(alpha) along the previous plan, "
+                         "updated each call") if self.gamma_update else
+                        ("planned at nominal Gamma in the equivalent coordinate s(alpha)/"
+                         "Gamma0, mapped to the link through the stroke table; the limits "
+                         "at nominal Gamma")),
+                 speed_clipped_steps=self.clipped_steps,
+                 speed_clip_max_excess_rad_s=self.clip_max_excess)
         return d

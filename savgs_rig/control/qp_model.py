@@ -173,6 +173,10 @@ class PredictionModel:
     Cy : ndarray (3, n);  Dy : ndarray (3,)  Outputs [m/s^2, m, m].
     Cv : ndarray (n,);  Dv : float  Link speed (mean over the step) [rad/s].
     Ct : ndarray (n,);  Dt : float;  T0 : float  Linearised link torque [N m].
+    Tv : float  The torque's slope on the (equivalent) link speed, dT/dv = Gamma0 c_eq
+        Gamma0 [N m s/rad]: Ct - Tv Cv is the torque's part without the speed (the
+        strut's spring and damper on x and Gamma' on delta), which
+        :meth:`HorizonQP.set_link_gamma` rescales along the plan.
     hold : int  Steps a decision is held (servo frames; 1 for ideal).
     mu_offset : float  Added to mu when it is sent [rad] (``servo_torque``: the static
         droop T0 / (T_s K / w0); 0 otherwise).
@@ -198,6 +202,7 @@ class PredictionModel:
     scale_x: np.ndarray
     scale_mu: float
     mu_offset: float = 0.0
+    Tv: float = math.nan
 
     @property
     def n(self) -> int:
@@ -280,7 +285,7 @@ def prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
     Dt = c_u * dv
     return PredictionModel(dt=float(dt), Phi=Phi, G=G, E=E, Cy=Cy, Dy=Dy, Cv=Cv, Dv=dv,
                            Ct=Ct, Dt=Dt, T0=T0, hold=hold, gamma0=g0, actuator=actuator,
-                           scale_x=STATE_SCALE.copy(), scale_mu=scale_mu)
+                           scale_x=STATE_SCALE.copy(), scale_mu=scale_mu, Tv=float(c_u))
 
 
 def servo_step_map(actuator: LinkActuatorModel, dt: float,
@@ -343,7 +348,7 @@ def _servo_torque_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold):
     return PredictionModel(dt=float(dt), Phi=Phi, G=G, E=E, Cy=Cy, Dy=Dy, Cv=Cv, Dv=Dv,
                            Ct=Ct, Dt=Dt, T0=T0, hold=hold, gamma0=g0, actuator=actuator,
                            scale_x=np.concatenate([STATE_SCALE, [GEAR_SPEED_SCALE]]),
-                           scale_mu=0.1, mu_offset=float(offset))
+                           scale_mu=0.1, mu_offset=float(offset), Tv=float(c_u))
 
 
 def _dc_speed_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0):
@@ -365,4 +370,4 @@ def _dc_speed_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0):
     return PredictionModel(dt=float(dt), Phi=Phi, G=G, E=E, Cy=Cy, Dy=Dy, Cv=Cv,
                            Dv=float(Dv), Ct=t_x + c_u * Cv, Dt=float(c_u * Dv), T0=T0,
                            hold=1, gamma0=g0, actuator=actuator, scale_x=STATE_SCALE.copy(),
-                           scale_mu=1.0, mu_offset=float(d * T0 / g))
+                           scale_mu=1.0, mu_offset=float(d * T0 / g), Tv=float(c_u))

@@ -211,7 +211,9 @@ class MpcReport:
     step otherwise), applied or not by ``on_overrun``; ``wall_s_*``: OSQP's wall time
     on this shared machine [s]. ``soft_bound_active_calls``: calls whose plan used a
     soft bound's slack. ``speed_clipped_steps``: control steps whose mapped link speed
-    was clipped to the no-load speed; ``time_actuator_speed_limited_s``: time the
+    was clipped to the no-load speed, ``speed_clip_max_excess_rad_s`` the most the clip
+    removed [rad/s]; ``gamma_row_updates``: calls that re-set the QP's torque-speed and
+    torque rows at Gamma(alpha) along the plan; ``time_actuator_speed_limited_s``: time the
     actuator clipped its speed itself [s].
     """
 
@@ -228,6 +230,8 @@ class MpcReport:
     overruns: int
     soft_bound_active_calls: int
     speed_clipped_steps: int
+    speed_clip_max_excess_rad_s: float
+    gamma_row_updates: int
     time_actuator_speed_limited_s: float
     solve_s_mean: float | None
     solve_s_median: float | None
