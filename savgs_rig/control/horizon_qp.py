@@ -6,16 +6,19 @@ held over ``hold`` steps)::
 
     minimise   sum_k y_k' W y_k + r_mu sum_f mu_f^2 + xi_N' P_N xi_N
     subject to xi_0 = xi_init,  xi_k+1 = Phi xi_k + G mu_f(k) + E w_k     (equalities)
-               |v_k| <= v_max                                            (link speed)
+               |v_k| <= v_max Gamma(alpha_k) / Gamma0                    (link speed)
                torque-speed line and |T_k| <= T_stall, when the actuator has them
                delta_k inside the link's range, k = 1..N
                lo_j - s_j,k <= y_j,k / y_ref,j <= hi_j + s_j,k,  s >= 0   (soft bounds)
 
 with y = [d2z_s, x1, x2], W = diag(r1, r2, r3). The matrices are built once with
 scipy.sparse block constructors (``kron``, ``vstack``; NOTES-libraries: per element
-is minutes); only the vectors (xi_init, the road w, the bounds) change between solves
-(:meth:`HorizonQP.vectors`). OSQP gets P as CSC upper triangle; every solve's status is
-checked by the caller (:class:`QPSolution.ok`).
+is minutes); between solves the vectors change (xi_init, the road w, the bounds:
+:meth:`HorizonQP.vectors`) and, with a torque-speed line, the values (not the sparsity)
+of its rows and of the stall torque's, re-linearised where Gamma(alpha) moves along the
+plan (:meth:`HorizonQP.set_link_gamma`: OSQP ``update(Ax=, Ax_idx=)``). OSQP gets P as
+CSC upper triangle; every solve's status is checked by the caller
+(:class:`QPSolution.ok`).
 
 Soft bounds (:class:`SoftBound`, the MPC's rattle space and tyre contact): one slack
 per bound and step, appended to z after the decisions, each costing ``weight`` s^2 in

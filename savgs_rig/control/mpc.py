@@ -1,7 +1,9 @@
 """Receding-horizon (linear MPC) link controller on the QP prediction model.
 
 Each call: the measured state xi = [x1, x2, dz_s, dz_u, delta] enters the QP's
-equality vector (``HorizonQP.vectors``; the matrices are set up once), OSQP is
+equality vector (``HorizonQP.vectors``; the problem is set up once), the link's limits
+are set at Gamma(alpha) along the previous plan (``link_gamma``: vectors every call, the
+torque rows' matrix values where Gamma moved, :data:`GAMMA_ROW_TOL`), OSQP is
 warm-started from the previous plan shifted by one step, and the first decision is
 returned. Cost (issue 10): the thesis's outputs r1 y1^2 + r2 y2^2 + r3 y3^2, a small
 input weight, the body-velocity regularisation of SPEC section 4 (a fraction of the

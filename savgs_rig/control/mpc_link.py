@@ -30,9 +30,14 @@ int_{alpha_nom}^{alpha} Gamma (``kinematics.stroke_table``), so that the plan's 
 Gamma0 delta is the stroke the link makes. The plan is mapped to the link exactly:
 the servo's target is s^-1(Gamma0 mu) (a table inverse; s is monotonic over the
 range), the speed-commanded link's speed is v Gamma0 / Gamma(alpha) (clipped to the
-no-load speed, as the QP's bound is on the equivalent speed; the clip is counted).
-What stays linearised: the link torque and the servo loop's dynamics in delta (first
-order in Gamma's change); the QP's matrices are not updated with Gamma(alpha).
+no-load speed as a guard; the clip is counted, with the most it removed). The link's
+limits follow Gamma along the plan (``MpcController(link_gamma=)``, this class's
+:meth:`MpcLink.link_gamma`): each call the speed bound of step k is the link's limit
+at alpha_k, |v_k| <= w0 Gamma(alpha_k) / Gamma0, and the torque-speed line's and the
+stall torque's rows are re-linearised at alpha_k (T = F* Gamma(alpha)), alpha_k from the
+previous plan shifted, the measured angle at step 0 (``HorizonQP.set_link_gamma``).
+What stays linearised: the servo loop's dynamics in delta and the prediction model's
+own link torque (the servo's load droop, the DC motor's), first order in Gamma's change.
 Measured on the C1 bump, linear model, ideal link: the plan applied as a link angle
 (no mapping) +84.2 %, mapped +91 %; a plant with Gamma held at nominal +91.4 %.
 
