@@ -759,7 +759,9 @@ def test_mpc_drive_steps_are_the_actuators_own_and_recorded_as_run(actuator):
         assert row[7] is False and row[8] == angle_cmd
         limited += bool(getattr(twin, "speed_limited", False))
         angle, speed, u_prev = row[2], row[3], u
-    assert limited > 0   # the case clips (measured: mg996r 10 steps, servo_ideal 4)
+    # mg996r: its own loop clips (10 steps); servo_ideal clipped 4 steps with the QP's
+    # limits at nominal Gamma, none with them at Gamma(alpha) (tests/test_mpc_gamma.py)
+    assert limited > 0 if actuator == "mg996r" else limited == 0
     rep = d.diagnostics()["mpc"]
     assert rep["time_actuator_speed_limited_s"] == pytest.approx(limited * DT, abs=1e-15)
     assert rep["calls"] == (6 if actuator == "mg996r" else 30)
@@ -1050,7 +1052,8 @@ def test_mpc_link_reports_its_settings_as_applied():
     assert d["step_s"] == DT and d["call_period_s"] == pytest.approx(0.02)
     assert d["preview_steps"] == 5 and d["max_fallback_share"] == spec.max_fallback_share
     assert d["on_overrun"] == "fallback" and d["speed_clipped_steps"] == 0
-    assert d["gamma"].startswith("planned at nominal Gamma in the equivalent coordinate")
+    assert d["gamma"].startswith("planned in the equivalent coordinate")
+    assert "at Gamma(alpha) along the previous plan" in d["gamma"]
     assert d["calls"] == 0
     assert link.calls_every == 5 and link.per_step == 1
     assert link.mpc.period == pytest.approx(0.02) and link.mpc.stride == 5
