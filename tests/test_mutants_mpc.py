@@ -711,7 +711,7 @@ def test_an_infeasible_or_non_finite_horizon_qp_is_not_ok_and_the_mpc_falls_back
 
 # ---- link_drive's MPC path -----------------------------------------------------------
 
-def _mpc_drive(actuator, horizon=0.04, **drive_fields):
+def _mpc_drive(actuator, horizon=0.04, mpc_fields=None, **drive_fields):
     from savgs_rig.control.design import DesignSpec, DriveSpec, MpcSpec, design_for
     from savgs_rig.control.link_drive import LinkDrive
 
@@ -722,7 +722,8 @@ def _mpc_drive(actuator, horizon=0.04, **drive_fields):
     drive = DriveSpec(link_range=(math.radians(20), math.radians(160)), cutoff_hz=0.7,
                       actuator=actuator, command_speed_limit=None,
                       nominal_link=C1.nominal_link,
-                      mpc=MpcSpec(horizon_s=horizon, step_s=DT), **drive_fields)
+                      mpc=MpcSpec(horizon_s=horizon, step_s=DT, **(mpc_fields or {})),
+                      **drive_fields)
     return LinkDrive(drive, C1, design, lm, DT), lm
 
 
@@ -737,7 +738,10 @@ def test_mpc_drive_steps_are_the_actuators_own_and_recorded_as_run(actuator):
     # report adds the time the actuator clipped its speed (count x dt).
     from savgs_rig.control.link_drive import make_actuator
 
-    d, lm = _mpc_drive(actuator)
+    # overruns only counted: a solve past the period (CPU time, which depends on what
+    # ran before in the process) would fall back to the LQR, whose clip is at nominal
+    # Gamma, and the count of the servo's own speed limit would depend on the timing
+    d, lm = _mpc_drive(actuator, mpc_fields={"on_overrun": "count"})
     twin = make_actuator(actuator, C1.nominal_link, d.link_range)
     load = LinearModelTorque(C1, lm.k_eq, lm.c_eq, kin.gamma_table(C1))
     gamma = kin.gamma_table(C1).at
