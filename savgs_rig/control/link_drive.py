@@ -187,9 +187,24 @@ class LinkDrive:
         else:
             self._extra = lambda: (0.0, 0, False)
 
+    def observe_link(self, angle: float, speed: float) -> None:
+        """The link's measured rotation [rad] and speed [rad/s] now, before a step.
+
+        For a physical actuator whose link the drive does not move itself (the rig's
+        servo: its actuator object only passes the pulse on, ``sim/rig/
+        servo_command.ServoPulse``): the MPC's link state and the load torque's
+        angle are then the link's, not the last pulse. Without it the MPC read its
+        own last pulse as the link angle, which a servo reaches within a 20 ms frame
+        but not within a 4 ms one (notes/hardware-servo.md: C1 preview, 250 Hz
+        frames, rig -307 % against the linear model's +72 %).
+        """
+        self._angle, self._speed = float(angle), float(speed)
+        self._u = self._gamma_at(self._angle) * self._speed
+
     @property
     def link_angle(self) -> float:
-        """The link rotation the actuator reached at the last step [rad]."""
+        """The link rotation the actuator reached at the last step [rad] (on the rig's
+        physical servo: the pulse the step sent, ``ServoPulse``)."""
         return self._angle
 
     @property

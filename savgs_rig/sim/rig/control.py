@@ -167,6 +167,9 @@ class RigController:
                                   f"t = {t:.6f} s; refusing to control on it")
         self._load.strut_force = meas["strut_force"]
         drive = self.drive
+        if self._physical_servo:
+            # The link is the rig's, not the pulse the drive sent last step.
+            drive.observe_link(meas["link_angle"], meas["link_speed"])
         if self.feed.estimating:
             # The truth the estimate is judged against, in the estimator's x1.
             travel = meas["z_s"] - meas["z_u"]
