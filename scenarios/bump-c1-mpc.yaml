@@ -3,11 +3,12 @@
 # NOW (measured after the hardware issue: the MG996R with gear friction and rotor
 # inertia, the servo's trim; the exact state and ideal sensors; the frictionless rig,
 # stated below): rig body acceleration +1.6 % (linear model +1.4 %), tyre
-# deflection +2.2 % (rig); every verdict check passes; the offline bound on this
+# deflection +1.3 % (rig; after the MPC's link-angle read-back fix,
+# notes/hardware-servo.md); every verdict check passes; the offline bound on this
 # hardware is +19.3 % (the QP's servo with its assumed rotor inertia, `savgs-rig
 # bound`; +7.84 % with the first-order servo this MPC predicts with). With the rig's
 # realistic friction (the strut's Table 2.2
-# 0.425 N and 0.05 N on the rails, the defaults) it loses: -20.2 %: the strut sticks and
+# 0.425 N and 0.05 N on the rails, the defaults) it loses: -13.6 %: the strut sticks and
 # every link move then moves the body, which the MPC's frictionless model does not
 # know. The gate (.ci/gate) holds it a few points under what it measures. The
 # figures below were measured before those changes (kept for the record).

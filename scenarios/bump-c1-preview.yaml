@@ -2,12 +2,13 @@
 #
 # NOW (measured after the hardware issue: the MG996R with gear friction and rotor
 # inertia, the servo's trim; the exact state and ideal sensors; the frictionless rig,
-# stated below): rig body acceleration +6.7 % (linear model +4.7 %), tyre
-# deflection +7.6 % (rig); every verdict check passes; the offline bound on this
+# stated below): rig body acceleration +3.5 % (linear model +4.7 %), tyre
+# deflection +4.9 % (rig; measured after the rig's MPC was made to read the servo's
+# link angle instead of its own last pulse: notes/hardware-servo.md "Fast frames"); every verdict check passes; the offline bound on this
 # hardware is +19.3 % (the QP's servo with its assumed rotor inertia, `savgs-rig
 # bound`; +7.84 % with the first-order servo this MPC predicts with). With the rig's
 # realistic friction (the strut's Table 2.2
-# 0.425 N and 0.05 N on the rails, the defaults) it loses: -237 %: the strut sticks and
+# 0.425 N and 0.05 N on the rails, the defaults) it loses: -21 %: the strut sticks and
 # every link move then moves the body, which the MPC's frictionless model does not
 # know. The gate (.ci/gate) holds it a few points under what it measures. The
 # figures below were measured before those changes (kept for the record).

@@ -115,8 +115,9 @@ def test_linear_and_rig_agree_within_2_points_for_the_shipped_mpc(name):
     # Issue 10: "Linear model and rig agree within 2 points for each design (with the
     # rig's friction off)": the shipped files as they are (the MG996R, the exact state,
     # the frictionless rig they state), body-acceleration improvement over passive on
-    # each model. Measured (rig / linear): C1 mpc +1.61 / +1.40, C2 mpc +1.88 / +1.90,
-    # C1 preview +6.69 / +4.70 (1.99 points: the closest), C2 preview +9.06 / +8.41.
+    # each model. Measured (rig / linear): C1 mpc +1.63 / +1.40, C2 mpc +1.93 / +1.90,
+    # C1 preview +3.51 / +4.70 (1.19 points: the closest; +5.80 on the rig at a 0.125 ms
+    # step, notes/hardware-servo.md "Fast frames"), C2 preview +8.18 / +8.41.
     # Overruns only counted, so the runs do not depend on the machine's load. Bar: the
     # issue's 2 points.
     path = f"scenarios/{name}.yaml"

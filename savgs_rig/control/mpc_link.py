@@ -43,7 +43,11 @@ last control step); the latter's command is the plan's
 mu plus the static droop (``PredictionModel.mu_offset``).
 
 State: xi = [x, s(alpha) / Gamma0] with x from the run's state feed (measured or
-estimated, the same as the LQR's) and the link angle the actuator reports.
+estimated, the same as the LQR's) and the link angle the actuator reports: the Python
+servo's on the linear model, the rig's measured link angle on the rig's physical servo
+(``LinkDrive.observe_link``; its drive object only passes the pulse on, and reading that
+pulse back as the link angle made the fast-frame rig runs diverge:
+notes/hardware-servo.md, "Fast frames").
 
 Preview (``mpc_preview``): the road height over the next ``preview_s`` at the QP's
 steps, ``road.height(t + k h)`` (the cam's profile on both models, a random road's

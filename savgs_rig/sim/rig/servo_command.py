@@ -122,7 +122,9 @@ class ServoCommand(LinkCommand):
 class ServoPulse:
     """The link drive's actuator when the rig carries the physical servo: it passes
     the SAVGS block's filtered angle on as the servo's pulse (the servo's own dynamics
-    are the rig's), keeping the Python model's ``limits`` and ``name``.
+    are the rig's), keeping the Python model's ``limits`` and ``name``. The angle its
+    :meth:`step` returns is that pulse, not the link's: the rig's controller gives the
+    drive the measured link (``LinkDrive.observe_link``) before each step.
 
     Parameters
     ----------
