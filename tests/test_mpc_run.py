@@ -93,11 +93,12 @@ def test_mpc_on_the_bump_linear_ideal_link(tmp_path):
 
 def test_linear_and_rig_agree_for_the_mpc(tmp_path):
     # The same MPC on both models (frictionless rig). The hobby servo (mg996r) with
-    # preview: linear +4.7 %, rig +0.8 % measured. They differ by more than the 0.2
+    # preview: linear +4.7 %, rig +3.5 % measured. They differ by more than the 0.2
     # points of the two models' passive runs because the rig drives the link through
-    # its physical servo in MuJoCo (gear inertia, back-EMF, the play as a constraint,
-    # the link's own inertia between the flanks: sim/rig/link_servo.py) where the
-    # linear model has the Python servo (hardware/hobby_servo.py, a massless play).
+    # its physical servo in MuJoCo (sim/rig/link_servo.py) where the linear model has
+    # the Python servo (hardware/hobby_servo.py, a massless play); at the rig's 0.5 ms
+    # step its flank contact adds a link-speed jitter (at 0.125 ms the rig gives +5.8 %:
+    # notes/hardware-servo.md, "Fast frames").
     # Bar: 5 points, the size of the whole preview gain.
     base = ["controller.actuator=mg996r", "controller.type=mpc_preview",
             "controller.preview_s=0.4", "controller.mpc.on_overrun=count"]
