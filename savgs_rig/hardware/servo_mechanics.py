@@ -46,7 +46,9 @@ MG996R_VELOCITY_GAIN = 0.0                       # [N m s/rad]
 MIN_PLAY = 1e-6
 # Below this reflected inertia [kg m^2] the gear (a 6 ms time constant at 9e-4)
 # is not resolved by the rig's step: refused (the Python model's quasi-static J = 0
-# has no rig counterpart).
+# has no rig counterpart). At it (67 us) it is not resolved at 0.5 ms either
+# (notes/hardware-servo.md, "Fast frames": C1 preview -89 % at 0.5 ms, +2.5 % at
+# 0.125 ms).
 MIN_REFLECTED_INERTIA = 1e-5
 
 
