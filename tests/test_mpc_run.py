@@ -93,11 +93,12 @@ def test_mpc_on_the_bump_linear_ideal_link(tmp_path):
 
 def test_linear_and_rig_agree_for_the_mpc(tmp_path):
     # The same MPC on both models (frictionless rig). The hobby servo (mg996r) with
-    # preview: linear +4.7 %, rig +0.8 % measured. They differ by more than the 0.2
+    # preview: linear +4.7 %, rig +3.5 % measured. They differ by more than the 0.2
     # points of the two models' passive runs because the rig drives the link through
-    # its physical servo in MuJoCo (gear inertia, back-EMF, the play as a constraint,
-    # the link's own inertia between the flanks: sim/rig/link_servo.py) where the
-    # linear model has the Python servo (hardware/hobby_servo.py, a massless play).
+    # its physical servo in MuJoCo (sim/rig/link_servo.py) where the linear model has
+    # the Python servo (hardware/hobby_servo.py, a massless play); at the rig's 0.5 ms
+    # step its flank contact adds a link-speed jitter (at 0.125 ms the rig gives +5.8 %:
+    # notes/hardware-servo.md, "Fast frames").
     # Bar: 5 points, the size of the whole preview gain.
     base = ["controller.actuator=mg996r", "controller.type=mpc_preview",
             "controller.preview_s=0.4", "controller.mpc.on_overrun=count"]
@@ -115,8 +116,9 @@ def test_linear_and_rig_agree_within_2_points_for_the_shipped_mpc(name):
     # Issue 10: "Linear model and rig agree within 2 points for each design (with the
     # rig's friction off)": the shipped files as they are (the MG996R, the exact state,
     # the frictionless rig they state), body-acceleration improvement over passive on
-    # each model. Measured (rig / linear): C1 mpc +1.61 / +1.40, C2 mpc +1.88 / +1.90,
-    # C1 preview +6.69 / +4.70 (1.99 points: the closest), C2 preview +9.06 / +8.41.
+    # each model. Measured (rig / linear): C1 mpc +1.63 / +1.40, C2 mpc +1.93 / +1.90,
+    # C1 preview +3.51 / +4.70 (1.19 points: the closest; +5.80 on the rig at a 0.125 ms
+    # step, notes/hardware-servo.md "Fast frames"), C2 preview +8.18 / +8.41.
     # Overruns only counted, so the runs do not depend on the machine's load. Bar: the
     # issue's 2 points.
     path = f"scenarios/{name}.yaml"
