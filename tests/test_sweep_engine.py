@@ -68,6 +68,11 @@ def rows(folder: Path) -> list[dict]:
     ("band: [seed, seed]\naxes: {model: [linear], seed: [1]}\n", "named twice"),
     ("band: [seed]\naxes: {seed: [1, 2]}\n", "every axis is a band axis"),
     ("band: seed\naxes: {model: [linear], seed: [1]}\n", "band"),
+    # a band axis without null has no nominal row: no nominal curve, no passive level
+    ("band: [vehicle.k_sus_N_per_m]\naxes: {controller.cutoff_hz: [0.7], "
+     "vehicle.k_sus_N_per_m: [760.0, 823.0]}\n", "band: axis 'vehicle.k_sus_N_per_m' has no null"),
+    ("band: [vehicle.k_sus_N_per_m]\naxes: {controller.cutoff_hz: [0.7], "
+     "vehicle.k_sus_N_per_m: {lin: [760, 823, 3]}}\n", "has no null"),
 ])
 def test_bad_sweep_file_is_exit_2_one_line_nothing_written(tmp_path, capsys, body, where):
     p = sweep_file(tmp_path, body)

@@ -167,7 +167,7 @@ class SweepTable:
         return [r.get(param_column(axis.name)) for r in self.rows]
 
     def is_passive(self) -> np.ndarray:
-        return np.array([r.get("controller") == "passive" for r in self.rows])
+        return np.array([r.get("controller") == "passive" for r in self.rows], dtype=bool)
 
     def passive_level(self, quantity: str) -> tuple[float | None, str]:
         """The passive level of ``quantity`` and a note saying where it came from."""

@@ -22,7 +22,8 @@ frozen, no unknown key)::
 around the nominal result rather than as axes of their own (the strut's measured
 spread, say): the plots group the rows by the other axes and draw, for each group,
 the minimum and maximum over the band axes, and the nominal curve from the rows whose
-band values are all ``null`` (the field unset: the configuration's own value).
+band values are all ``null`` (the field unset: the configuration's own value;
+each band axis lists ``null``, or the file is refused).
 
 An axis is a dotted scenario field (as ``--set`` takes) and its values: a list, or
 ``{lin: [lo, hi, n]}`` / ``{log: [lo, hi, n]}`` (n points, both ends included; a log
@@ -151,6 +152,12 @@ class SweepFile(_Strict):
         if len(self.band) == len(self.axes):
             raise ValueError("band: every axis is a band axis; leave at least one to "
                              "draw the band over")
+        for key in self.band:   # the nominal rows: every band axis unset
+            spec = self.axes[key]
+            if not (isinstance(spec, list) and None in spec):
+                raise ValueError(f"band: axis {quote(key)} has no null value (the nominal "
+                                 f"row: the field unset, the configuration's own value); "
+                                 f"add null to its values")
         return self
 
     def axis_values(self) -> dict[str, list]:
