@@ -90,6 +90,11 @@ def test_lockstep_key_groups_only_passive_rig_runs_of_one_rig():
     assert runner.lockstep_key(scenario("road.f_r_hz=1.8")) == base      # the road only
     assert runner.lockstep_key(scenario("duration_s=3.0")) != base       # other grids
     assert runner.lockstep_key(scenario("road.h_cam_m=0.004")) != base   # another cam
+    # another compiled rig: the strut, the corner's geometry, the friction, the step
+    for other in ("vehicle.k_sus_N_per_m=800.0", "vehicle.m_s_kg=2.0",
+                  "vehicle.geometry.l_sl_mm=6.0", "friction.rail_coulomb_N=0.05",
+                  "timestep_s=0.00025"):
+        assert runner.lockstep_key(scenario(other)) != base, other
     assert runner.lockstep_key(scenario("model=linear")) is None
     assert runner.lockstep_key(load_scenario(BUMP, ["duration_s=2.0"])[0]) is None  # active
 
