@@ -231,6 +231,9 @@ def test_cli_bound_writes_bound_json(tmp_path, capsys):
     (["--set", "controller.actuator=servo"], "controller.actuator"),
     (["--step-s", "0.003"], "--step-s"),
     (["--step-s", "nan"], "--step-s"),
+    # the cam's bump comes after 2 s: a passive run of zero body acceleration (the
+    # cost is scaled by its rms; it was a ZeroDivisionError)
+    (["--set", "duration_s=2.0"], "duration_s: the passive run's body acceleration is 0"),
 ])
 def test_cli_bound_bad_input_is_exit_2(tmp_path, capsys, args, word):
     out = tmp_path / "b"

@@ -123,6 +123,11 @@ class BoundProblem:
         self.delta_range = (link_range[0] - nom, link_range[1] - nom)
         self.passive = self._simulate(np.zeros(n), None, None)
         self.passive_rms = metrics.rms_block(self.passive)
+        if not self.passive_rms.body_acc > 0.0:   # the cost is scaled by it
+            raise UsageError(f"duration_s: the passive run's body acceleration is "
+                             f"{self.passive_rms.body_acc:g} m/s^2 over the {duration:g} s "
+                             f"(the road does not move the car within the run): no bound "
+                             f"to compute")
         self._gamma = kin.gamma_table(cfg)
         self.lm = plant.build_linear_model(cfg, k_eq_form=k_eq_form)
 
