@@ -248,6 +248,7 @@ def cmd_compare(args) -> int:
             compare.check_bound(bound, args.bound, scn.base_configuration.name,
                                 scn.controller.actuator,
                                 scn.controller.ideal_speed_limit_rad_s)
+            compare.check_bound_problem(bound, args.bound, scn)
         result, traces = compare.run_comparison(scn, scenario_path=args.scenario,
                                                 min_improvement=args.min_improvement)
         if bound is not None:

@@ -173,7 +173,7 @@ def configuration_for(scn: Scenario) -> Configuration:
     return cfg.with_changes(**changes) if changes else cfg
 
 
-def _vehicle_overrides_record(scn: Scenario) -> dict | None:
+def vehicle_overrides_record(scn: Scenario) -> dict | None:
     """The ``vehicle.*`` fields applied (``geometry`` only when one is set); None if none."""
     out = scn.vehicle.model_dump(exclude_none=True)
     if not out.get("geometry"):
@@ -420,7 +420,7 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "controller_settings": None if setup.passive else _with_estimator_tuning(
             applied_controller_settings(scn), setup),
         "road": road_block(scn, setup.road),
-        "vehicle_overrides": _vehicle_overrides_record(scn),
+        "vehicle_overrides": vehicle_overrides_record(scn),
         "k_eq_form": scn.k_eq_form if k_eq_form_used(scn) else None,
         "friction": friction_block(scn),
         "sensors": sensors_block(setup),

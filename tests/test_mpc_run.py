@@ -337,3 +337,25 @@ def test_mpc_and_bound_with_the_thesis_dc_motor(tmp_path):
     assert np.max(np.abs(trace.link_speed)) <= link["limits"]["max_speed_rad_per_s"]
     bound = run_bound(scn, scenario_path="t")
     assert bound["improvement_pct"]["body_acc"] >= gain
+
+
+@pytest.mark.parametrize("other", ["vehicle.geometry.l_sl_mm=6.0", "vehicle.m_s_kg=2.0",
+                                   "road.h_cam_m=0.004", "duration_s=6.0",
+                                   "controller.link_range_deg=[60, 120]"])
+def test_compare_refuses_a_bound_of_another_problem(tmp_path, capsys, other):
+    # The bound is the judge only of the problem it solved: another corner (geometry,
+    # masses), road, run length or link range would give a share of a stale bound.
+    # Refused before anything runs (exit 2, one line naming the field).
+    shipped = "scenarios/bump-c1-preview.yaml"
+    assert main(["bound", shipped, "--set", "model=linear", "--set", "duration_s=4.0",
+                 "--out", str(tmp_path / "b")]) == 0
+    capsys.readouterr()
+    bound_file = tmp_path / "b" / "bound.json"
+    sets = ["--set", "model=linear", "--set", "duration_s=4.0", "--set", other]
+    code = main(["compare", shipped, *sets, "--no-record", "--out", str(tmp_path / "c"),
+                 "--bound", str(bound_file)])
+    err = capsys.readouterr().err
+    field = other.split("=")[0].split(".")[0]
+    assert code == 2 and "--bound" in err and field in err, err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "c" / "compare.json").exists()

@@ -242,6 +242,28 @@ def choose_r3(problem: BoundProblem, scan=R3_SCAN, bisections: int = 4) -> tuple
                    + ", ".join(sorted({r['status'] for r in tried})) + ")")
 
 
+#: The road types whose realisation depends on the scenario's seed (runner.road_for).
+SEEDED_ROADS = ("highway", "iso8608")
+
+
+def problem_record(scn) -> dict:
+    """What of ``scn`` the bound's problem depends on beyond its configuration's name and
+    actuator (JSON values, as bound.json holds them): the vehicle overrides, the road
+    (and its seed for a random road), the run length, the link range and the equivalent
+    stiffness form. ``compare --bound`` refuses a bound whose record differs."""
+    import json
+
+    from savgs_rig import runner
+
+    rec = {"vehicle_overrides": runner.vehicle_overrides_record(scn),
+           "road": scn.road.model_dump(mode="json"),
+           "seed": int(scn.seed) if scn.road.type in SEEDED_ROADS else None,
+           "duration_s": scn.duration_s,
+           "link_range_deg": list(scn.controller.link_range_deg),
+           "k_eq_form": scn.k_eq_form}
+    return json.loads(json.dumps(rec))
+
+
 def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
     """bound.json for a validated scenario (runner's configuration and road)."""
     from savgs_rig import runner
@@ -261,8 +283,7 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
         "model": "linear (the bound is computed on the linear model whatever the "
                  "scenario's model)",
         "configuration": cfg.name,
-        "k_eq_form": scn.k_eq_form,
-        "duration_s": scn.duration_s,
+        **problem_record(scn),
         "step_s": step,
         "actuator": actuator.name,
         "cost": "sum over the steps of y1^2 + r3 x2^2 (body acceleration [m/s^2], tyre "

@@ -92,6 +92,29 @@ def check_bound(bound: dict, bound_path: str, configuration: str, actuator: str,
                          f"({expected!r})")
 
 
+#: bound.json's problem keys (``bound.problem_record``) -> the scenario field named.
+BOUND_PROBLEM_FIELDS = {"vehicle_overrides": "vehicle", "road": "road", "seed": "seed",
+                        "duration_s": "duration_s",
+                        "link_range_deg": "controller.link_range_deg",
+                        "k_eq_form": "k_eq_form"}
+
+
+def check_bound_problem(bound: dict, bound_path: str, scn) -> None:
+    """UsageError unless ``bound`` solved the problem of ``scn`` (``bound.problem_record``:
+    its vehicle overrides, road, seed, run length, link range, stiffness form): a bound
+    of another corner or road is no judge. One line naming the first field that differs."""
+    from savgs_rig.errors import UsageError
+    from savgs_rig.studies.bound import problem_record
+
+    mine = problem_record(scn)
+    for key, field in BOUND_PROBLEM_FIELDS.items():
+        if key not in bound or bound[key] != mine[key]:
+            theirs = repr(bound.get(key, "(not recorded)"))
+            raise UsageError(f"--bound {bound_path}: the bound's {field} is {theirs[:100]}, "
+                             f"not the scenario's {repr(mine[key])[:100]} (run savgs-rig "
+                             f"bound on this scenario)")
+
+
 def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
                 ideal_speed_limit: float | None = None) -> dict:
     """The active design's share of the bound [%] on each improvement key
