@@ -165,3 +165,18 @@ def test_ideal_speed_limit_is_refused_off_the_ideal_link_and_honoured_on_it(scn)
     summ = runner.summarise(setup, tr, scenario_path=HIGHWAY, total_wall_s=0.0)
     assert summ["controller_settings"]["ideal_speed_limit_rad_s"] == 2.0
     assert summ["link"]["limits"]["max_speed_rad_per_s"] == 2.0
+
+
+def test_simulated_link_excursion_is_from_the_overridden_nominal():
+    # vehicle.geometry.nominal_link_deg moves the link's nominal: the simulated rows'
+    # link_angle_dev_deg is the excursion from the run's own nominal (runner's
+    # configuration), not the shipped corner's 90 deg (it read base_configuration).
+    scn = load_scenario(HIGHWAY, ["vehicle.geometry.nominal_link_deg=100"])[0]
+    real = pareto.Realisations(scn, 1, 0.04)
+    ov = pareto.mpc_overrides(90.0, 1.0, None)
+    got = pareto._mpc_seed(real, real.seeds[0], ov, 90.0)["angle_dev"]
+    _, trace = pareto._run(real.scenario(real.seeds[0], ov))
+    nominal = runner.configuration_for(scn).nominal_link
+    assert nominal == pytest.approx(np.radians(100.0), abs=1e-12)
+    want = float(np.max(np.abs(np.asarray(trace.link_angle) - nominal)))
+    assert got == pytest.approx(want, rel=1e-12)

@@ -306,12 +306,15 @@ def _mpc_seed(real: Realisations, seed: int, ov: dict, limit: float) -> dict:
     rms, tr = _run(real.scenario(seed, ov))
     p = real.passive[seed]
     d = tr.diagnostics.get("mpc") or {}
+    from savgs_rig import runner
+
     lo, hi = (math.radians(v) for v in real.scn.controller.link_range_deg)
     ang = np.asarray(tr.link_angle, dtype=float)
+    nominal = runner.configuration_for(real.scn).nominal_link   # vehicle.geometry's
     return {"body_acc_pct": _pct(rms.body_acc, p.body_acc),
             "tyre_defl_pct": _pct(rms.tyre_defl, p.tyre_defl),
             "speed_peak": float(np.max(np.abs(tr.link_speed))),
-            "angle_dev": float(np.max(np.abs(ang - real.scn.base_configuration.nominal_link))),
+            "angle_dev": float(np.max(np.abs(ang - nominal))),
             "in_range": bool(ang.min() >= lo - 1e-9 and ang.max() <= hi + 1e-9),
             "overruns": int(d.get("overruns") or 0),
             "fallbacks": int(sum((d.get("fallbacks") or {}).values()))}
