@@ -180,3 +180,16 @@ def test_simulated_link_excursion_is_from_the_overridden_nominal():
     assert nominal == pytest.approx(np.radians(100.0), abs=1e-12)
     want = float(np.max(np.abs(np.asarray(trace.link_angle) - nominal)))
     assert got == pytest.approx(want, rel=1e-12)
+
+
+def test_pareto_json_records_the_vehicle_overrides_it_applied(tmp_path):
+    # pareto honours vehicle.* (the exact rows' and the simulations' configuration):
+    # pareto.json says which, as a run's summary does.
+    out = tmp_path / "p"
+    assert main(["pareto", HIGHWAY, "--out", str(out), "--sim-limits", "none",
+                 "--exact-limits", "2", "--set", "vehicle.m_s_kg=2.0",
+                 "--set", "vehicle.geometry.l_sl_mm=6.0"]) == 0
+    import json
+
+    r = json.loads((out / "pareto.json").read_text())
+    assert r["vehicle_overrides"] == {"m_s_kg": 2.0, "geometry": {"l_sl_mm": 6.0}}

@@ -341,3 +341,18 @@ def test_sweep_judges_the_scenarios_actuator_and_has_no_other_configuration_for_
     mine = load_scenario("scenarios/thesis-bump-c1.yaml",
                          ["model=linear", f"configuration={tmp_path / 'corner.yaml'}"])[0]
     assert sweep_context(mine, None).other_config is None
+
+
+def test_sweep_kinds_record_the_vehicle_overrides_they_applied(tmp_path):
+    # `sweep SCENARIO KIND` honours vehicle.* (runner.configuration_for): sweep.json
+    # says which, as a run's summary does.
+    import json
+
+    from savgs_rig.cli import main
+
+    out = tmp_path / "s"
+    assert main(["sweep", "scenarios/highway-c1.yaml", "bandwidth", "--cutoffs", "0.5,0.7",
+                 "--set", "vehicle.geometry.l_sl_mm=6.0", "--no-plots",
+                 "--out", str(out)]) == 0
+    r = json.loads((out / "sweep.json").read_text())
+    assert r["scenario"]["vehicle_overrides"] == {"geometry": {"l_sl_mm": 6.0}}

@@ -507,12 +507,15 @@ def run_pareto(scn, *, scenario_path: str, seeds: int = SIM_SEEDS,
         timing["bound"] = time.perf_counter() - t1
         say(f"bound: {len(sim_limits)} limits x {seeds} seeds, {timing['bound']:.1f} s")
         timing["simulated"] = time.perf_counter() - t
+    from savgs_rig.runner import vehicle_overrides_record
+
     cfg_name = scn.base_configuration.name
     limits = actuator_limits()
     result = {
         "schema": SCHEMA,
         "scenario": {"name": scn.name, "path": scenario_path},
         "configuration": cfg_name,
+        "vehicle_overrides": vehicle_overrides_record(scn),
         "road": scn.road.model_dump(mode="json"),
         "link_range_deg": list(scn.controller.link_range_deg),
         "actuator": "ideal link with a speed limit (controller.ideal_speed_limit_rad_s)",

@@ -81,12 +81,15 @@ def column_units(ctx: SweepContext) -> dict[str, str]:
 
 
 def result_header(ctx: SweepContext, kind: str) -> dict:
+    from savgs_rig.runner import vehicle_overrides_record
+
     scn = ctx.scn
     d = {
         "schema": SCHEMA,
         "kind": kind,
         "scenario": {"name": scn.name, "configuration": scn.configuration,
-                     "scenario_model": scn.model, "k_eq_form": scn.k_eq_form},
+                     "scenario_model": scn.model, "k_eq_form": scn.k_eq_form,
+                     "vehicle_overrides": vehicle_overrides_record(scn)},
         "model": "linear equivalent model through the linearised SAVGS block",
         "road": {"type": ctx.road_type, **scn.road.model_dump()},
         "statistics": ("exact stationary (Lyapunov); nrms = rms / sqrt(V); link peaks are "
