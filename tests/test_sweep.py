@@ -356,3 +356,21 @@ def test_sweep_kinds_record_the_vehicle_overrides_they_applied(tmp_path):
                  "--out", str(out)]) == 0
     r = json.loads((out / "sweep.json").read_text())
     assert r["scenario"]["vehicle_overrides"] == {"geometry": {"l_sl_mm": 6.0}}
+
+
+def test_geometry_kind_refuses_an_override_of_the_swept_field(tmp_path, capsys):
+    # The kind replaces the swept field at every value: the scenario's override of it
+    # would be recorded (sweep.json's vehicle_overrides) but not applied.
+    from savgs_rig.cli import main
+
+    out = tmp_path / "s"
+    assert main(["sweep", "scenarios/highway-c1.yaml", "geometry", "--field", "l_sl",
+                 "--values", "0.004,0.006", "--set", "vehicle.geometry.l_sl_mm=6.0",
+                 "--no-plots", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "vehicle.geometry.l_sl_mm" in err, err
+    assert not out.exists()
+    # another field's override is applied and recorded
+    assert main(["sweep", "scenarios/highway-c1.yaml", "geometry", "--field", "l_sl",
+                 "--values", "0.004,0.006", "--set", "vehicle.geometry.dj_mm=74.0",
+                 "--carpet-points", "0", "--no-plots", "--out", str(out)]) == 0

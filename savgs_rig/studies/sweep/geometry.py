@@ -71,6 +71,13 @@ def sweep_geometry(scn, field: str, values, *, design: str | None = None,
     if field not in GEOMETRY_FIELDS:
         raise SweepError(f"field: unknown geometry field {field!r}; valid: "
                          f"{', '.join(GEOMETRY_FIELDS)}")
+    from savgs_rig.vehicle.schema import GEOMETRY_FIELDS as FILE_FIELDS
+
+    file_field = next(k for k, v in FILE_FIELDS.items() if v == field)
+    if file_field in scn.vehicle.geometry.changes():
+        raise SweepError(f"field: {field} is set by the scenario's vehicle.geometry."
+                         f"{file_field}, which the sweep replaces at every value; remove "
+                         f"the override")
     if isinstance(values, str):
         values = parse_values(values, "values", log=False)
     vals = checked_axis(values, "values", positive=field in _POSITIVE_FIELDS,
