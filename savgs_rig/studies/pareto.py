@@ -306,12 +306,15 @@ def _mpc_seed(real: Realisations, seed: int, ov: dict, limit: float) -> dict:
     rms, tr = _run(real.scenario(seed, ov))
     p = real.passive[seed]
     d = tr.diagnostics.get("mpc") or {}
+    from savgs_rig import runner
+
     lo, hi = (math.radians(v) for v in real.scn.controller.link_range_deg)
     ang = np.asarray(tr.link_angle, dtype=float)
+    nominal = runner.configuration_for(real.scn).nominal_link   # vehicle.geometry's
     return {"body_acc_pct": _pct(rms.body_acc, p.body_acc),
             "tyre_defl_pct": _pct(rms.tyre_defl, p.tyre_defl),
             "speed_peak": float(np.max(np.abs(tr.link_speed))),
-            "angle_dev": float(np.max(np.abs(ang - real.scn.base_configuration.nominal_link))),
+            "angle_dev": float(np.max(np.abs(ang - nominal))),
             "in_range": bool(ang.min() >= lo - 1e-9 and ang.max() <= hi + 1e-9),
             "overruns": int(d.get("overruns") or 0),
             "fallbacks": int(sum((d.get("fallbacks") or {}).values()))}
@@ -504,12 +507,15 @@ def run_pareto(scn, *, scenario_path: str, seeds: int = SIM_SEEDS,
         timing["bound"] = time.perf_counter() - t1
         say(f"bound: {len(sim_limits)} limits x {seeds} seeds, {timing['bound']:.1f} s")
         timing["simulated"] = time.perf_counter() - t
+    from savgs_rig.runner import vehicle_overrides_record
+
     cfg_name = scn.base_configuration.name
     limits = actuator_limits()
     result = {
         "schema": SCHEMA,
         "scenario": {"name": scn.name, "path": scenario_path},
         "configuration": cfg_name,
+        "vehicle_overrides": vehicle_overrides_record(scn),
         "road": scn.road.model_dump(mode="json"),
         "link_range_deg": list(scn.controller.link_range_deg),
         "actuator": "ideal link with a speed limit (controller.ideal_speed_limit_rad_s)",
