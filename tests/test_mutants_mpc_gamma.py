@@ -157,3 +157,94 @@ def test_observe_link_sets_the_load_s_u_to_gamma_times_the_measured_speed():
     a, s, u = calls[-1]
     assert (a, s) == (angle, speed)
     assert u == pytest.approx(kin.gamma(C1, C1.alpha_la_eq, angle) * speed, rel=1e-9)
+
+
+def test_a_torque_line_without_the_torque_s_speed_slope_is_refused():
+    # The torque rows need Tv (Ct - Tv Cv is the torque without the speed's part).
+    import dataclasses
+
+    m = dataclasses.replace(prediction_model(C1, DT, ACT), Tv=math.nan)
+    with pytest.raises(ValueError, match="^the prediction model has no torque slope Tv$"):
+        HorizonQP(m, N, (1.0, 0.0, 0.0), WIDE)
+
+
+@pytest.mark.parametrize("settings, eps", [
+    (dict(eps_abs=1e-4, eps_rel=3e-5, verbose=False), (1e-4, 3e-5)),
+    # without eps: OSQP's defaults, eps_abs = eps_rel = 1e-3 (osqp 1.1.3;
+    # tests/test_mutants_mpc.py reads them from a solver)
+    (dict(verbose=False), (1e-3, 1e-3)),
+])
+def test_the_mpc_s_first_qp_keeps_its_speed_margin_from_the_settings(settings, eps):
+    # MpcController's QP, before any solve: the speed bound w0 (1 - rel) - abs at
+    # nominal Gamma (r = 1), abs, rel = SPEED_MARGIN_TOLS x (eps_abs, eps_rel).
+    from savgs_rig.control.mpc import SPEED_MARGIN_TOLS
+
+    m = prediction_model(C1, DT, ACT)
+    mpc = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, settings=settings)
+    ab, rel = SPEED_MARGIN_TOLS * eps[0], SPEED_MARGIN_TOLS * eps[1]
+    assert mpc.qp.speed_margin == pytest.approx((ab, rel), rel=1e-15)
+    w0 = mpc.qp.model.actuator.max_speed
+    assert mpc.qp.u_ineq[:N] == pytest.approx(np.full(N, w0 * (1 - rel) - ab), rel=1e-12)
+
+
+def _gamma_mpc(factors, tol=None):
+    """An MPC with torque rows whose link hook returns Gamma0 x factors[call] at every
+    step (slope 0.01 m/rad^2, an assumption: any value; the hook's answer is what the
+    QP must hold)."""
+    m = prediction_model(C1, DT, ACT)
+    calls = []
+
+    def hook(deltas):
+        gam = np.full(len(deltas), m.gamma0 * factors[len(calls)])
+        calls.append((gam, np.full(len(deltas), 0.01), np.array(deltas)))
+        return calls[-1][0], calls[-1][1]
+
+    kw = {} if tol is None else dict(gamma_row_tol=tol)
+    mpc = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, settings=TIGHT, link_gamma=hook, **kw)
+    return m, mpc, calls
+
+
+def _fresh(m, mpc, gam, slope, delta):
+    """A QP built from scratch at these limits with the MPC's current margin."""
+    return HorizonQP(m, N, (1.0, 0.0, 0.0), WIDE, link_gamma=(gam, slope, delta),
+                     speed_margin=mpc.qp.speed_margin)
+
+
+def test_the_torque_rows_move_only_when_gamma_moved_by_more_than_the_tolerance():
+    # MpcController.step with the default GAMMA_ROW_TOL = 1e-3 of Gamma0: Gamma at
+    # nominal (0 moved: rows kept), 0.5e-3 off (speed bounds moved, the rows kept at
+    # nominal), 2e-3 off (rows re-set). Against a QP built from scratch at those limits
+    # (speed bounds always; the rows' matrix and bounds when re-set) and at nominal
+    # (the rows while kept).
+    m, mpc, calls = _gamma_mpc([1.0, 1.0005, 1.002])
+    nominal = HorizonQP(m, N, (1.0, 0.0, 0.0), WIDE)
+    xi = np.zeros(5)
+    rows = slice(N, 3 * N)
+    mpc.step(xi, preview=PULSE)
+    assert mpc.gamma_row_updates == 0
+    assert np.array_equal(mpc.qp.link_gamma[0], np.full(N, m.gamma0))
+    assert (mpc.qp.A != nominal.A).nnz == 0
+    mpc.step(xi, preview=PULSE)
+    assert mpc.gamma_row_updates == 0
+    assert np.array_equal(mpc.qp.link_gamma[0], np.full(N, m.gamma0))
+    fresh = _fresh(m, mpc, *calls[1])
+    assert np.array_equal(mpc.qp.u_ineq[:N], fresh.u_ineq[:N])
+    assert not np.array_equal(mpc.qp.u_ineq[:N], nominal.u_ineq[:N])
+    assert (mpc.qp.A != nominal.A).nnz == 0
+    mpc.step(xi, preview=PULSE)
+    assert mpc.gamma_row_updates == 1
+    fresh = _fresh(m, mpc, *calls[2])
+    assert np.array_equal(mpc.qp.link_gamma[0], calls[2][0])
+    assert (mpc.qp.A != fresh.A).nnz == 0
+    assert np.array_equal(mpc.qp.u_ineq[rows], fresh.u_ineq[rows])
+    assert np.array_equal(mpc.qp.l_ineq[rows], fresh.l_ineq[rows])
+
+
+def test_a_zero_tolerance_re_sets_the_rows_whenever_gamma_moved():
+    # gamma_row_tol 0: an unmoved Gamma keeps the rows, a move of 1e-12 re-sets them.
+    m, mpc, calls = _gamma_mpc([1.0, 1.0 + 1e-12], tol=0.0)
+    mpc.step(np.zeros(5), preview=PULSE)
+    assert mpc.gamma_row_updates == 0
+    mpc.step(np.zeros(5), preview=PULSE)
+    assert mpc.gamma_row_updates == 1
+    assert np.array_equal(mpc.qp.link_gamma[0], calls[1][0])

@@ -129,7 +129,7 @@ class MpcController:
         (``HorizonQP.set_link_gamma``) along the previous plan's predicted angles,
         shifted to this call (the measured angle at step 0; the measured angle
         throughout before the first plan). None: the limits stay at nominal Gamma.
-    gamma_row_tol : float  :data:`GAMMA_ROW_TOL` (0: the torque rows every call).
+    gamma_row_tol : float  :data:`GAMMA_ROW_TOL` (0: the torque rows whenever Gamma moved).
     """
 
     def __init__(self, model: PredictionModel, horizon: int, weights, delta_range,
