@@ -248,3 +248,26 @@ def test_a_zero_tolerance_re_sets_the_rows_whenever_gamma_moved():
     mpc.step(np.zeros(5), preview=PULSE)
     assert mpc.gamma_row_updates == 1
     assert np.array_equal(mpc.qp.link_gamma[0], calls[1][0])
+
+
+def test_every_call_that_uses_a_soft_bound_s_slack_is_counted():
+    # MpcController.soft_active counts calls (tests/test_mpc_constraints.py makes one):
+    # a rattle bound at 30 % of the free plan's peak of x1 binds on both of two calls
+    # (its slack used each time), so the count is 2; a bound at 10 times the peak on
+    # neither.
+    from savgs_rig.control.horizon_qp import SoftBound
+
+    m = prediction_model(C1, DT, ideal_link(1000.0))
+    free = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, settings=TIGHT)
+    free.step(np.zeros(5), preview=PULSE)
+    peak = np.max(np.abs(free.last.xi[:-1, 0]))
+    assert peak > 0
+    for frac, count in ((0.3, 2), (10.0, 0)):
+        bound = SoftBound("rattle", 1, -frac * peak, frac * peak, 1e6)
+        mpc = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, settings=TIGHT, soft=(bound,))
+        for _ in range(2):
+            mpc.step(np.zeros(5), preview=PULSE)
+            assert mpc.last.ok and mpc.last.residuals_ok
+            used = np.max(mpc.qp.slack(mpc.qp.last_z)) > 1e-9
+            assert used == (count > 0)
+        assert mpc.soft_active == count
