@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from fake_clock import Clock
 
 from savgs_rig.control.horizon_qp import SoftBound
 from savgs_rig.control.mpc import MpcController
@@ -116,36 +117,25 @@ def test_soft_output_bounds_bind(cfg, output, name):
     assert mpc.soft_active == 1
 
 
-class _Clock:
-    """A deterministic timer: each call advances by ``tick`` seconds."""
-
-    def __init__(self, tick):
-        self.t, self.tick = 0.0, tick
-
-    def __call__(self):
-        self.t += self.tick
-        return self.t
-
-
 def test_overrun_falls_back_deterministically(cfg):
     # Each solve "takes" one tick (the timer is read before and after it): 10 ms
     # against a 4 ms period is an overrun; 1 ms is not.
     m = prediction_model(cfg, DT, ideal_link())
     xi = np.array([1e-3, 0.0, 0.02, 0.0, 0.0])
-    slow = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, period=DT, timer=_Clock(0.010))
+    slow = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, period=DT, timer=Clock(0.010))
     v = slow.step(xi)
     assert v == pytest.approx(float(np.clip(slow.lqr(xi), -6.16, 6.16)))
     assert dict(slow.fallbacks) == {"overrun: LQR": 1}
     assert slow.overruns == 1
-    fast = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, period=DT, timer=_Clock(0.001))
+    fast = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, period=DT, timer=Clock(0.001))
     fast.step(xi)
     plan = fast._plan.copy()
-    fast._timer = _Clock(0.010)
+    fast._timer = Clock(0.010)
     assert fast.step(xi) == pytest.approx(plan[0])      # previous plan shifted
     assert dict(fast.fallbacks) == {"overrun: previous plan shifted": 1}
     d = fast.diagnostics()
     assert d["calls"] == 2 and d["fallback_share"] == 0.5 and d["overruns"] == 1
-    counted = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, period=DT, timer=_Clock(0.010),
+    counted = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, period=DT, timer=Clock(0.010),
                             overrun_falls_back=False)
     assert counted.step(xi) == pytest.approx(fast.last.mu[0], rel=1e-3)
     assert counted.overruns == 1 and not counted.fallbacks

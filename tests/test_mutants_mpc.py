@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 import pytest
+from fake_clock import Clock
 
 from savgs_rig.control.qp_model import (
     STATE_SCALE,
@@ -510,17 +511,6 @@ def test_residual_tolerances_default_to_osqps_own_eps():
 
 # ---- the MPC -----------------------------------------------------------------------
 
-class _Clock:
-    """A deterministic timer: each call advances by ``tick`` seconds."""
-
-    def __init__(self, tick):
-        self.t, self.tick = 0.0, tick
-
-    def __call__(self):
-        self.t += self.tick
-        return self.t
-
-
 def test_stage_cost_is_the_output_cost_written_as_q_r_n():
     # Identity: y' W y = xi' Q xi + 2 xi' N mu + R mu^2 for y = Cy xi + Dy mu (scaled
     # servo model, which has Dy != 0); the regularisation adds reg trace(Q0) on dz_s
@@ -638,7 +628,7 @@ def test_mpc_diagnostics_are_its_calls_and_the_timers_readings():
 
     m = _models()["ideal"]
     mpc = MpcController(m, 10, (1.0, 0.0, 0.0), (-0.3, 0.3), period=5e-4,
-                        timer=_Clock(1e-3), overrun_falls_back=False)
+                        timer=Clock(1e-3), overrun_falls_back=False)
     for _ in range(3):
         mpc.step(np.array([1e-4, 0.0, 1e-3, 0.0, 0.0]))
     d = mpc.diagnostics()
@@ -772,15 +762,20 @@ def test_mpc_drive_steps_are_the_actuators_own_and_recorded_as_run(actuator):
     assert d.arrays()["u_star"].size == 30
 
 
-def test_mpc_drive_refuses_a_non_finite_command():
+@pytest.mark.parametrize("actuator, step, match", [
     # A state with a nan: the MPC's solve is not finite and its LQR fallback is nan; the
     # drive refuses to apply it and names the step and time.
+    ("servo_ideal", 3, r"the MPC returned angle nan, speed nan at "
+                       r"step 3 \(t = 0\.012000 s\); refusing"),
+    # The hobby servo's command is an angle with speed 0: a nan angle alone is refused.
+    ("mg996r", 0, r"the MPC returned angle nan, speed 0.0 at step 0 "),
+])
+def test_mpc_drive_refuses_a_non_finite_command(actuator, step, match):
     from savgs_rig.errors import ControllerFault
 
-    d, _ = _mpc_drive("servo_ideal")
-    with pytest.raises(ControllerFault, match=r"the MPC returned angle nan, speed nan at "
-                                              r"step 3 \(t = 0\.012000 s\); refusing"):
-        d.step(np.array([math.nan, 0.0, 0.0, 0.0]), 3)
+    d, _ = _mpc_drive(actuator)
+    with pytest.raises(ControllerFault, match=match):
+        d.step(np.array([math.nan, 0.0, 0.0, 0.0]), step)
 
 
 def test_recomputed_residuals_are_their_definitions():
@@ -1123,14 +1118,6 @@ def test_mpc_drive_passes_the_link_load_and_flags_the_stops():
     assert np.all(a["at_stop"][np.abs(a["link_angle"] - nom) < 1e-3 - 1e-9] == 0.0)
 
 
-def test_mpc_drive_refuses_a_non_finite_servo_target():
-    # The hobby servo's command is an angle with speed 0: a nan angle alone is refused.
-    from savgs_rig.errors import ControllerFault
-
-    d, _ = _mpc_drive("mg996r")
-    with pytest.raises(ControllerFault, match=r"the MPC returned angle nan, speed 0.0 at "
-                                              r"step 0 "):
-        d.step(np.array([math.nan, 0.0, 0.0, 0.0]), 0)
 
 
 def test_mpc_link_passes_its_settings_to_the_controller():
@@ -1143,7 +1130,7 @@ def test_mpc_link_passes_its_settings_to_the_controller():
     assert link.mpc.settings == dict(MPC_SETTINGS, eps_abs=3e-6, eps_rel=3e-6)
     assert link.mpc._overrun_falls_back is False
     assert _mpc_link()[0].mpc._overrun_falls_back is True
-    clock = _Clock(1e-3)
+    clock = Clock(1e-3)
     from savgs_rig.control.design import MpcSpec
     from savgs_rig.control.mpc_link import MpcLink
 
