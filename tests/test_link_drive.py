@@ -84,6 +84,58 @@ def test_make_actuator_builds_each_kind_at_its_start_inside_the_range(kind, cls)
         make_actuator("stepper", 1.2, RANGE)
 
 
+def test_ideal_link_limits_and_the_servos_supply_line():
+    # SPEC section 10 (TowerPro MG996R datasheet): 4.8 V 0.17 s per 60 deg no-load
+    # (6.16 rad/s), stall 9.4 kg cm (0.922 N m); 6 V 0.14 s per 60 deg (7.48 rad/s),
+    # 11 kg cm (1.079 N m); kg cm -> N m by 9.80665e-2. Tolerance 0.2 % (rounding).
+    kgcm = 9.80665e-2
+    w48, w6 = (math.pi / 3) / 0.17, (math.pi / 3) / 0.14
+    plain = make_actuator("ideal", 1.2, RANGE)
+    assert plain.limits.max_speed == pytest.approx(w48, rel=2e-3)
+    assert plain.limits.max_torque == pytest.approx(9.4 * kgcm, rel=2e-3)
+    assert plain.parameters() == {"model": "ideal"}
+    # the ideal link with a speed limit (controller.ideal_speed_limit_rad_s): that
+    # speed, the MG996R's stall torque, and names that say so
+    lim = make_actuator("ideal", 1.2, RANGE, ideal_speed_limit=2.5)
+    assert lim.limits.max_speed == 2.5
+    assert lim.limits.max_torque == plain.limits.max_torque
+    assert lim.limits.name == "ideal link, speed limit 2.5 rad/s"
+    assert lim.name == "ideal (checked against 2.5 rad/s and the MG996R's torque)"
+    assert lim.parameters() == {"model": "ideal"}
+    assert lim.step(0.3, -1.0, 0.1, 0.004) == (0.3, -1.0)
+    # servo_ideal on the line of the scenario's supply
+    from savgs_rig.hardware.hobby_servo import HobbyServoParameters
+
+    for supply, w, t in (("4.8V", w48, 9.4 * kgcm), ("6V", w6, 11.0 * kgcm)):
+        a = make_actuator("servo_ideal", 1.2, RANGE, servo=HobbyServoParameters(supply=supply))
+        assert a.name == f"mg996r-{supply}" and a.limits.name == a.name
+        assert a.limits.max_speed == pytest.approx(w, rel=2e-3)
+        assert a.limits.max_torque == pytest.approx(t, rel=2e-3)
+
+
+def test_design_for_passes_the_specs_regularisation_and_stroke_weight():
+    # The spec's values reach the synthesis: the gain of design_for equals the
+    # synthesis called with them, and differs from the one with the defaults (so a
+    # dropped argument shows). Tolerance: rounding (1e-12 relative).
+    from savgs_rig.control import synthesis
+
+    lm = build_linear_model(C1)
+    w = (1.0, 1e4, 1e4)
+    got = design_for(DesignSpec(kind="lqr", weights=w, regularisation=1e-2, cutoff_hz=0.7),
+                     lm).K
+    want = synthesis.design_lqr(lm, w, regularisation=1e-2).K
+    assert np.allclose(got, want, rtol=1e-12, atol=0.0)
+    assert not np.allclose(got, synthesis.design_lqr(lm, w).K, rtol=1e-6)
+    fa = DesignSpec(kind="lqr_filter_aware", weights=w, regularisation=0.0, cutoff_hz=0.7,
+                    link_stroke_weight=1e3, command_weight=1e-3)
+    got = design_for(fa, lm).K
+    want = synthesis.filter_aware_lqr(lm, w, 0.7, link_stroke_weight=1e3,
+                                      command_weight=1e-3).K
+    assert np.allclose(got, want, rtol=1e-12, atol=0.0)
+    default = synthesis.filter_aware_lqr(lm, w, 0.7, command_weight=1e-3).K
+    assert not np.allclose(got, default, rtol=1e-6)
+
+
 def test_speed_cap_is_the_actuators_unless_ideal_or_set():
     assert _drive("lqr", "servo_ideal")[0].block.speed_limit == pytest.approx(6.16, abs=0.01)
     assert _drive("lqr", "ideal")[0].block.speed_limit is None

@@ -256,9 +256,9 @@ def prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
             raise ValueError(f"servo frame {actuator.frame_period} s is not a whole number "
                              f"of QP steps of {dt} s")
     if actuator.kind == "servo_torque":
-        return _servo_torque_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold)
+        return _servo_torque_model(dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold)
     if actuator.kind == "dc_speed":
-        return _dc_speed_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0)
+        return _dc_speed_model(dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0)
     if actuator.kind == "ideal":
         ad, bd, cv, dv = 1.0, dt, 0.0, 1.0
         scale_mu = 1.0                                  # [rad/s]
@@ -319,7 +319,7 @@ def servo_step_map(actuator: LinkActuatorModel, dt: float,
     return A, B
 
 
-def _servo_torque_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold):
+def _servo_torque_model(dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold):
     """``prediction_model`` for ``servo_torque`` (module notes); xi = [x, delta, w]."""
     g0 = lm.gamma
     A, B = servo_step_map(actuator, dt)
@@ -351,7 +351,7 @@ def _servo_torque_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold):
                            scale_mu=0.1, mu_offset=float(offset), Tv=float(c_u))
 
 
-def _dc_speed_model(cfg, dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0):
+def _dc_speed_model(dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0):
     """``prediction_model`` for ``dc_speed`` (module notes); xi = [x, delta]."""
     g0 = lm.gamma
     g, d = actuator.speed_gain, actuator.load_droop
