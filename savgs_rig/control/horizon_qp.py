@@ -357,6 +357,15 @@ class HorizonQP:
         if self._solver is not None:
             self._solver.update(Ax=ax, Ax_idx=self._Ax_idx)
 
+    def link_limit_slack(self, z) -> np.ndarray:
+        """The plan ``z``'s (scaled) slack to the link's limits as last set
+        (:meth:`set_link_gamma`), per row: the speed rows [rad/s], the torque-speed line
+        [rad/s] and the stall torque [N m], N each; min(upper - A z, A z - lower),
+        negative where a limit is exceeded."""
+        n_rows = self.N * (3 if self._torque_rows else 1)
+        Az = self.A[self._ineq0:self._ineq0 + n_rows] @ np.asarray(z, dtype=float)
+        return np.minimum(self.u_ineq[:n_rows] - Az, Az - self.l_ineq[:n_rows])
+
     @property
     def has_torque_rows(self) -> bool:
         """The QP has the torque-speed line and the stall torque (Gamma-dependent

@@ -146,19 +146,14 @@ class MpcLink:
         stride = self.model.hold                                  # servo: once per frame
         self.calls_every = stride * self.per_step                 # control steps
         self.call_period = stride * spec.step_s
-        from savgs_rig.vehicle import kinematics as kin
+        from savgs_rig.control.equivalent_link import EquivalentLink
 
-        self._stroke = kin.stroke_table(cfg).at
-        self._gamma_table = kin.gamma_table(cfg)
-        self._gamma = self._gamma_table.at
-        self._s0 = self._stroke(self.nominal)
-        g0 = self.model.gamma0
-        grid = np.linspace(link_range[0], link_range[1], 4001)
-        strokes = np.array([self._stroke(a) for a in grid]) - self._s0
-        if not np.all(np.diff(strokes) > 0):
-            raise ValueError("MPC: the actuator stroke is not monotonic over the link range")
-        self._inv = (strokes / g0, grid)      # delta_eq -> alpha
-        delta_range = (float(strokes[0] / g0), float(strokes[-1] / g0))
+        try:
+            self.link = EquivalentLink(cfg, link_range, self.model.gamma0, self.nominal)
+        except ValueError as exc:
+            raise ValueError(f"MPC: {exc}") from None
+        self._gamma = self.link.gamma_table.at
+        delta_range = self.link.delta_range
         self.clipped_steps = 0
         self.clip_max_excess = 0.0        # largest |link speed| - v_max the clip removed
         self.gamma_update = bool(gamma_update)
@@ -261,19 +256,16 @@ class MpcLink:
 
     def link_gamma(self, delta) -> tuple[np.ndarray, np.ndarray]:
         """Gamma [m/rad] and dGamma/dalpha [m/rad^2] at the link angles of the
-        equivalent angles ``delta`` [rad] (the stroke table's inverse; the Gamma table
-        and its derivative, ``kinematics.gamma_table``)."""
-        alpha = np.interp(np.asarray(delta, dtype=float), *self._inv)
-        t = self._gamma_table
-        return np.asarray(t(alpha), dtype=float), np.asarray(t.derivative(alpha), dtype=float)
+        equivalent angles ``delta`` [rad] (``EquivalentLink.gamma``)."""
+        return self.link.gamma(delta)
 
     def equivalent(self, angle: float) -> float:
         """The equivalent link coordinate s(alpha) / Gamma0 [rad]."""
-        return (self._stroke(angle) - self._s0) / self.model.gamma0
+        return self.link.equivalent(angle)
 
     def link_angle(self, delta: float) -> float:
         """The link angle whose equivalent coordinate is ``delta`` [rad]."""
-        return float(np.interp(delta, *self._inv))
+        return float(self.link.angle(delta))
 
     def diagnostics(self) -> dict:
         """The MPC's settings as applied, calls, fallbacks and solve times."""

@@ -9,17 +9,21 @@ scenario's range. Cost: sum y1^2 + r3 x2^2 (SPEC section 9; r2 = 0), r3
 chosen as the smallest value of a decade scan refined by bisection for which the tyre
 deflection rms is not worse than passive (r3 = 0 when it already is).
 
+Gamma(alpha): the QP plans in the equivalent link coordinate delta = s(alpha)/Gamma0
+(``control.equivalent_link``, as the MPC does), so the plant's input u = Gamma0 v is
+the link's stroke rate exactly and the range is exact; the link's speed limit
+|dalpha/dt| <= w0, i.e. |v| <= w0 Gamma(alpha)/Gamma0, and its torque F* Gamma(alpha)
+depend on the plan's angles. They are iterated (:meth:`BoundProblem.plan`): plan at
+nominal Gamma, set the limits at the plan's angles (``HorizonQP.set_link_gamma``),
+re-plan warm-started, until the angles stop moving. The plan at nominal Gamma is
+reported as ``verification.nominal_gamma``.
+
 Every number reported comes from simulating the optimal input through the linear
 simulator's exact discretisation (``sim.linear.simulate_input``) and the one metric
 definitions (``results.metrics``), not from the QP's own prediction; the prediction's
-disagreement with that simulation is reported too, and the same input through the
-nonlinear Gamma(alpha) (what linearising Gamma at nominal costs).
+disagreement with that simulation is reported too.
 
-What the bound leaves out (:data:`LEAVES_OUT`): the servo's deadband, backlash and
-gear friction (nonlinear), the
-clip at the torque-speed line (the plan is constrained to stay inside it instead),
-Gamma's change with the link angle (planned at nominal Gamma), measurement noise
-and delay, and causality (the whole road is known).
+What the bound leaves out: :data:`LEAVES_OUT`.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ import time
 
 import numpy as np
 
+from savgs_rig.control.equivalent_link import EquivalentLink
 from savgs_rig.control.horizon_qp import HorizonQP
 from savgs_rig.control.qp_model import (
     LinkActuatorModel,
@@ -45,7 +50,7 @@ from savgs_rig.results import metrics
 from savgs_rig.sim.linear import simulate_input
 from savgs_rig.vehicle import kinematics as kin
 
-BOUND_SCHEMA = "savgs-rig.bound/1"
+BOUND_SCHEMA = "savgs-rig.bound/2"
 BOUND = "bound.json"
 #: SPEC section 9's step [s].
 DEFAULT_STEP_S = 0.004
@@ -56,11 +61,27 @@ LEAVES_OUT = (
     "rotor's inertia and its droop under the link's (linearised) load",
     "the clip of the servo's duty at +-1 (the torque-speed line): the plan is "
     "constrained to stay inside the line instead",
-    "Gamma(alpha)'s change with the link angle: planned with Gamma at nominal "
-    "(verification.gamma_nonlinear_improvement_pct replays the plan through Gamma(alpha))",
+    "global optimality over Gamma(alpha): the plan is in the equivalent coordinate "
+    "s(alpha)/Gamma0 (the plant's input exact), with the link's limits at Gamma(alpha) "
+    "along it by a fixed-point iteration (gamma_iteration); the converged plan is "
+    "feasible for the nonlinear link at each step's start angle (its excess at the "
+    "step's end: verification.link_speed_excess_rad_s) and optimal for the limits "
+    "frozen at its own angles, not a certified global optimum of the nonconvex problem",
+    "Gamma's change inside the servo's and the DC motor's own load droop (their models "
+    "in the prediction take the link torque at nominal Gamma; the servo's loop acts on "
+    "the equivalent coordinate: verification.servo_replay_* is the servo on the link angle)",
     "measurement noise and delay; the state is known exactly",
     "causality: the whole road is known in advance",
 )
+#: Gamma(alpha) iteration (:meth:`BoundProblem.plan`): converged when the plan keeps
+#: the link's limits at its own angles to this, and its slack on the rows active in its
+#: QP moved by no more [rad/s on the speed rows and the line, N m on the stall torque]
+#: (assumption: 1e-5, a hundred times OSQP's eps 1e-7 on rows of order 0.1-10); a row
+#: is active at a slack up to GAMMA_ACTIVE_TOL (assumption: 1e-4, ten times that);
+#: within GAMMA_MAX_PASSES passes (assumption; measured 1-6 on the bumps).
+GAMMA_LIMIT_TOL = 1e-5
+GAMMA_ACTIVE_TOL = 1e-4
+GAMMA_MAX_PASSES = 20
 #: r3 scan [1/m^2] (assumption: decades past SPEC 9's 0..1e6, since the tyre term
 #: x2^2 ~ 1e-10 m^2 needs r3 ~ 1e8 to weigh like y1^2 ~ 1e-2).
 R3_SCAN = (0.0, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12)
@@ -119,8 +140,11 @@ class BoundProblem:
             self.model = prediction_model(cfg, step, actuator, k_eq_form)
         except ValueError as exc:
             raise UsageError(f"--step-s: {exc}") from None
-        nom = cfg.nominal_link
-        self.delta_range = (link_range[0] - nom, link_range[1] - nom)
+        try:
+            self.link = EquivalentLink(cfg, link_range, self.model.gamma0)
+        except ValueError as exc:
+            raise UsageError(f"controller.link_range_deg: {exc}") from None
+        self.delta_range = self.link.delta_range
         self.passive = self._simulate(np.zeros(n), None, None)
         self.passive_rms = metrics.rms_block(self.passive)
         if not self.passive_rms.body_acc > 0.0:   # the cost is scaled by it
@@ -137,80 +161,196 @@ class BoundProblem:
                               link_angle=angle, link_speed=speed)
 
     def solve(self, r3: float) -> dict:
-        """Solve for ``r3``; the plan, its simulated metrics and the checks."""
-        acc_ref = self.passive_rms.body_acc
+        """Solve for ``r3`` with Gamma(alpha) along the plan (:meth:`plan`); the plan, its
+        simulated metrics and the checks."""
         t0 = time.perf_counter()
         qp = HorizonQP(self.model, self.N, (1.0, 0.0, r3), self.delta_range,
-                       cost_scale=1.0 / (self.N * acc_ref ** 2))
+                       cost_scale=1.0 / (self.N * self.passive_rms.body_acc ** 2))
         build = time.perf_counter() - t0
-        sol = qp.solve(np.zeros(self.model.n), self.w)
-        if not sol.ok:
-            return {"r3": r3, "status": sol.status, "ok": False, "iterations": sol.iterations,
-                    "solve_s": sol.solve_s, "build_s": build}
-        nom = self.cfg.nominal_link
-        angle = nom + sol.xi[:, 4]
-        speed = np.concatenate([sol.v, sol.v[-1:]])
+        nominal, sol, scp = self.plan(qp)
+        base = {"r3": r3, "status": sol.status, "ok": False,
+                "iterations": sum(scp["osqp_iterations"]), "solve_s": scp["solve_s"],
+                "build_s": build, "gamma_iteration": scp}
+        if not (sol.ok and nominal.ok and scp["converged"]):
+            if sol.ok and not scp["converged"]:
+                base["status"] = (f"Gamma(alpha) iteration not converged in "
+                                  f"{scp['passes'] - 1} passes")
+            return base
+        out = {**base, "ok": True, **self._report(sol)}
+        nom = self._report(nominal, keep=False)
+        out["verification"]["nominal_gamma"] = {
+            "improvement_pct": nom["improvement_pct"],
+            "link_speed_peak_rad_s": nom["link"]["speed_peak_rad_s"],
+            "angle_peak_from_nominal_deg": nom["link"]["angle_peak_from_nominal_deg"],
+            "replay_as_link_angle_improvement_pct": self._replay_as_link_angle(nominal),
+            "note": ("the plan with the link's limits at nominal Gamma (the first pass); its "
+                     "link speed at Gamma(alpha); and the same plan read with delta as the "
+                     "link angle and v as its speed, u = Gamma(alpha) v (what planning with "
+                     "Gamma held at nominal gave before this iteration)")}
+        return out
+
+    def plan(self, qp: HorizonQP):
+        """The plan with the link's limits at Gamma(alpha) along it (sequential convex
+        programming, the limits' fixed point).
+
+        Pass 1 plans with the limits at nominal Gamma. After each pass the limits are
+        set (``HorizonQP.set_link_gamma``: the speed bound |v_k| <= w0 Gamma(alpha_k) /
+        Gamma0, the torque-speed line and the stall torque re-linearised at alpha_k) at
+        the plan's own link angles alpha_k = s^-1(Gamma0 delta_k), and the plan's slack
+        to each limit row is compared with its slack to the limits it was planned with.
+        Converged when the plan keeps the new limits (every slack >= -:data:`GAMMA_LIMIT_TOL`)
+        and on every row it was planned against as active (slack <= :data:`GAMMA_ACTIVE_TOL`)
+        the slack moved by at most :data:`GAMMA_LIMIT_TOL`: the plan is then the QP's
+        optimum for limits equal, where they bind, to the link's at its own angles;
+        where no row binds it is the optimum without them, so the global optimum.
+        Otherwise it is re-solved warm-started, up to :data:`GAMMA_MAX_PASSES` passes.
+        (The link angles themselves are no test: where no limit binds the cost hardly
+        fixes them, and OSQP's answers differed by up to 2 deg between passes.)
+
+        Returns
+        -------
+        (QPSolution, QPSolution, dict)  The first pass's plan (nominal Gamma), the last
+            pass's, and the iteration's record (passes, converged; per pass: the
+            largest excess over the limits at its own angles, the largest slack change
+            on its active rows [rad/s or N m], the rows active; per pass after the
+            first the largest link-angle change [rad]; OSQP iterations; solve time [s]).
+        """
+        xi0 = np.zeros(self.model.n)
+        sol = qp.solve(xi0, self.w)
+        first = sol
+        iters, excess, moved, active, dangle = [sol.iterations], [], [], [], []
+        solve_s = sol.solve_s
+        converged = False
+        prev_angle = None
+        while sol.ok:
+            used = qp.link_limit_slack(qp.last_z)
+            d = sol.xi[:-1, 4]
+            g, slope = self.link.gamma(d)
+            qp.set_link_gamma(g, slope, d)
+            own = qp.link_limit_slack(qp.last_z)
+            act = used <= GAMMA_ACTIVE_TOL
+            excess.append(float(-own.min()))
+            moved.append(float(np.max(np.abs(own - used)[act])) if act.any() else 0.0)
+            active.append(int(act.sum()))
+            angle = self.link.angle(d)
+            if prev_angle is not None:
+                dangle.append(float(np.max(np.abs(angle - prev_angle))))
+            if excess[-1] <= GAMMA_LIMIT_TOL and moved[-1] <= GAMMA_LIMIT_TOL:
+                converged = True
+                break
+            if len(iters) >= GAMMA_MAX_PASSES:
+                break
+            prev_angle = angle
+            sol = qp.solve(xi0, self.w, warm=qp.last_z)
+            iters.append(sol.iterations)
+            solve_s += sol.solve_s
+        return first, sol, {"passes": len(iters), "converged": converged,
+                            "limit_tol": GAMMA_LIMIT_TOL, "active_tol": GAMMA_ACTIVE_TOL,
+                            "max_passes": GAMMA_MAX_PASSES,
+                            "limit_excess": excess, "active_slack_change": moved,
+                            "active_rows": active, "angle_change_rad": dangle,
+                            "osqp_iterations": iters, "solve_s": solve_s}
+
+    def _report(self, sol, keep: bool = True) -> dict:
+        """The plan ``sol`` through the link: its angles s^-1(Gamma0 delta), its link speed
+        Gamma0 v / Gamma(alpha_k) and the plant's input u = Gamma(alpha_k) times it,
+        simulated by ``sim.linear.simulate_input``; metrics, link peaks and checks."""
         g0 = self.model.gamma0
-        trace = self._simulate(g0 * sol.v, angle, speed)
+        angle = self.link.angle(sol.xi[:, 4])
+        gam = np.asarray(self._gamma(angle), dtype=float)
+        link_speed = g0 * sol.v / gam[:-1]          # at each step's start angle
+        trace = self._simulate(gam[:-1] * link_speed, angle,
+                               np.concatenate([link_speed, link_speed[-1:]]))
         trace.link_torque = link_torque_linear(self.cfg, np.column_stack([
             trace.strut_defl, trace.tyre_defl, trace.dz_s, trace.dz_u]), trace.u, angle,
             self._gamma, self.lm.k_eq, self.lm.c_eq)
         rms = metrics.rms_block(trace)
         imp = {k: metrics.improvement_pct(getattr(rms, k), getattr(self.passive_rms, k))
                for k in KEYS}
-        # the plan through the nonlinear Gamma(alpha)
-        g_true = np.asarray(self._gamma(angle[:-1]), dtype=float)
-        nl = metrics.rms_block(self._simulate(g_true * sol.v, angle, speed))
         states = np.column_stack([trace.strut_defl, trace.tyre_defl, trace.dz_s, trace.dz_u])
         pred_err = np.abs(sol.xi[:, :4] - states).max(axis=0) / np.maximum(
             np.abs(states).max(axis=0), 1e-300)
+        # the link's speed at both ends of each step (the equivalent speed is held)
+        ends = np.maximum(np.abs(g0 * sol.v / gam[:-1]), np.abs(g0 * sol.v / gam[1:]))
+        lim = self.actuator.max_speed
         out = {
-            "r3": r3, "status": sol.status, "ok": True, "iterations": sol.iterations,
-            "solve_s": sol.solve_s, "build_s": build,
             "improvement_pct": imp,
             "rms": {k: getattr(rms, k) for k in KEYS},
             "link": {
-                "speed_peak_rad_s": float(np.max(np.abs(sol.v))),
-                "speed_limit_rad_s": self.actuator.max_speed,
+                "speed_peak_rad_s": float(np.max(ends)),
+                "speed_limit_rad_s": lim,
                 "angle_min_deg": math.degrees(float(angle.min())),
                 "angle_max_deg": math.degrees(float(angle.max())),
-                "angle_peak_from_nominal_deg": math.degrees(float(np.abs(sol.xi[:, 4]).max())),
+                "angle_peak_from_nominal_deg": math.degrees(
+                    float(np.abs(angle - self.cfg.nominal_link).max())),
                 "range_deg": [math.degrees(v) for v in self.link_range],
                 "torque_peak_N_m": float(np.max(np.abs(trace.link_torque))),
+                "gamma_range_rel": [float(gam.min() / g0), float(gam.max() / g0)],
             },
             "verification": {
                 "prediction_vs_simulation_max_rel_error": {
                     k: float(e) for k, e in zip(("strut_defl", "tyre_defl", "body_vel",
                                                  "wheel_vel"), pred_err, strict=True)},
-                "gamma_nonlinear_improvement_pct": {
-                    k: metrics.improvement_pct(getattr(nl, k), getattr(self.passive_rms, k))
-                    for k in KEYS},
+                "link_speed_excess_rad_s": float(np.max(ends) - lim),
             },
         }
-        if self.actuator.kind in ("servo", "servo_torque"):
-            out["verification"]["servo_replay_max_angle_diff_rad"] = self._replay_servo(
-                sol, nom)
-        self.last = (sol, trace)
+        if keep:
+            if self.actuator.kind in ("servo", "servo_torque"):
+                out["verification"].update(self._replay_servo(sol))
+            self.last = (sol, trace)
         return out
 
-    def _replay_servo(self, sol, nom: float) -> float:
-        """The plan's commands through ``hardware.hobby_servo`` with no deadband and no
-        backlash: its largest link-angle difference from the plan [rad] (an independent
-        check of the small-signal model)."""
-        a = self.actuator
+    def _replay_as_link_angle(self, sol) -> dict:
+        """``sol`` read with delta as the link angle from nominal and v as its speed,
+        through u = Gamma(alpha) v: improvement over passive [%] (the reading of a plan
+        made at nominal Gamma that ignores the stroke map)."""
+        angle = self.cfg.nominal_link + sol.xi[:, 4]
+        g_true = np.asarray(self._gamma(angle[:-1]), dtype=float)
+        nl = metrics.rms_block(self._simulate(g_true * sol.v, angle,
+                                              np.concatenate([sol.v, sol.v[-1:]])))
+        return {k: metrics.improvement_pct(getattr(nl, k), getattr(self.passive_rms, k))
+                for k in KEYS}
+
+    def _replay_servo(self, sol) -> dict:
+        """The plan's commands through ``hardware.hobby_servo`` with no deadband, no
+        backlash and no gear friction, the targets mapped to the link through the stroke
+        (s^-1(Gamma0 (mu + mu_offset)), as the MPC sends them) and the load the plan's
+        link torque F* Gamma(alpha) (``link_torque_linear`` on the plan's trace): its
+        largest link-angle difference from the plan [rad] (an independent check of the
+        small-signal model, whose loop acts on the equivalent coordinate), and the
+        replayed link's stroke rate (s(alpha_k+1) - s(alpha_k)) / dt simulated
+        (improvement over passive [%])."""
+        a, m, link = self.actuator, self.model, self.link
+        nom = self.cfg.nominal_link
         servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
                                  reflected_inertia=a.reflected_inertia or 0.0,
                                  loop_gain=a.loop_gain,
                                  frame_period=a.frame_period, angle_range=self.link_range,
                                  start=nom)
-        m = self.model
+        plan_angle = link.angle(sol.xi[:, 4])
+        torque = np.asarray(self._torque_of(sol, plan_angle), dtype=float)
         worst = 0.0
+        eq = np.zeros(self.N + 1)
         for k in range(self.N):
-            torque = m.T0 + m.Ct @ sol.xi[k] + m.Dt * (sol.mu[k])
-            angle, _ = servo.step(nom + sol.mu[k] + m.mu_offset, 0.0, float(torque),
-                                  self.step)
-            worst = max(worst, abs(angle - (nom + sol.xi[k + 1, 4])))
-        return worst
+            angle, _ = servo.step(link.angle(sol.mu[k] + m.mu_offset), 0.0,
+                                  float(torque[k]), self.step)
+            worst = max(worst, abs(angle - plan_angle[k + 1]))
+            eq[k + 1] = link.equivalent(angle)
+        angles = link.angle(eq)
+        u = m.gamma0 * np.diff(eq) / self.step
+        rms = metrics.rms_block(self._simulate(u, angles, np.concatenate(
+            [u / m.gamma0, [0.0]])))
+        return {"servo_replay_max_angle_diff_rad": worst,
+                "servo_replay_improvement_pct": {
+                    k: metrics.improvement_pct(getattr(rms, k), getattr(self.passive_rms, k))
+                    for k in KEYS}}
+
+    def _torque_of(self, sol, angle):
+        """The link torque F* Gamma(alpha) along the plan [N m] (``link_torque_linear``)."""
+        g0 = self.model.gamma0
+        u = g0 * sol.v
+        return link_torque_linear(self.cfg, sol.xi[:-1, :4], u, angle[:-1], self._gamma,
+                                  self.lm.k_eq, self.lm.c_eq)
 
 
 def choose_r3(problem: BoundProblem, scan=R3_SCAN, bisections: int = 4) -> tuple[dict, list]:
@@ -296,6 +436,7 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
         "bound_rms": best["rms"],
         "link": best["link"],
         "solver": {k: best[k] for k in ("status", "iterations", "solve_s", "build_s")},
+        "gamma_iteration": best["gamma_iteration"],
         "verification": best["verification"],
         "r3_scan": [{k: r.get(k) for k in ("r3", "status", "ok", "iterations", "solve_s",
                                            "improvement_pct")} for r in tried],
@@ -311,11 +452,14 @@ def format_bound(r: dict) -> str:
              f"{r['step_s'] * 1e3:g} ms steps over {r['duration_s']:g} s",
              f"  actuator: {r['actuator']}",
              f"  r3 = {r['r3']:g} ({r['solver']['status']}, {r['solver']['iterations']} "
-             f"iterations, {r['solver']['solve_s']:.2f} s)"]
+             f"iterations, {r['solver']['solve_s']:.2f} s; Gamma(alpha) in "
+             f"{r['gamma_iteration']['passes']} passes)"]
     for k in KEYS:
         lines.append(f"  {k:<11} {imp[k]:>8.2f} % better than passive")
     lines.append(f"  link: speed peak {link['speed_peak_rad_s']:.3g} rad/s (limit "
                  f"{link['speed_limit_rad_s']:.3g}), {link['angle_min_deg']:.1f}.."
                  f"{link['angle_max_deg']:.1f} deg, torque peak {link['torque_peak_N_m']:.3g} N m")
+    nomg = r["verification"]["nominal_gamma"]["improvement_pct"]["body_acc"]
+    lines.append(f"  planned at nominal Gamma: body_acc {nomg:.2f} %")
     lines.append("  leaves out: " + "; ".join(r["leaves_out"]))
     return "\n".join(lines)
