@@ -168,6 +168,7 @@ class BoundProblem:
                        cost_scale=1.0 / (self.N * self.passive_rms.body_acc ** 2))
         build = time.perf_counter() - t0
         nominal, sol, scp = self.plan(qp)
+        self.last_qp = qp
         base = {"r3": r3, "status": sol.status, "ok": False,
                 "iterations": sum(scp["osqp_iterations"]), "solve_s": scp["solve_s"],
                 "build_s": build, "gamma_iteration": scp}
@@ -200,9 +201,13 @@ class BoundProblem:
         to each limit row is compared with its slack to the limits it was planned with.
         Converged when the plan keeps the new limits (every slack >= -:data:`GAMMA_LIMIT_TOL`)
         and on every row it was planned against as active (slack <= :data:`GAMMA_ACTIVE_TOL`)
-        the slack moved by at most :data:`GAMMA_LIMIT_TOL`: the plan is then the QP's
-        optimum for limits equal, where they bind, to the link's at its own angles;
-        where no row binds it is the optimum without them, so the global optimum.
+        the slack moved by at most :data:`GAMMA_LIMIT_TOL`: the plan then keeps the
+        link's limits and is the optimum of the QP with the limits frozen at its own
+        angles (a fixed point, not in general an optimum of the problem with
+        Gamma(alpha): the frozen limits leave out how a limit grows where the link moves
+        toward nominal); where no row binds it is the optimum without them, so the global
+        optimum. (A first-order version, the speed rows' tangents in delta, diverged
+        without a trust region: the link ran along the tangent, 1 rad between passes.)
         Otherwise it is re-solved warm-started, up to :data:`GAMMA_MAX_PASSES` passes.
         (The link angles themselves are no test: where no limit binds the cost hardly
         fixes them, and OSQP's answers differed by up to 2 deg between passes.)
