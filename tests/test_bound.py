@@ -182,8 +182,14 @@ def test_servo_bound_and_its_replay(c1):
     # speed, which enters the body acceleration through c_eq/m_s u; the rotor's inertia
     # rounds the pulse's leading edge (the first-order loop's speed jumps to K e at
     # once). Tolerance +-0.5 points (OSQP eps 1e-7, r3 rule). The replay through
-    # hardware/hobby_servo.py (no deadband, backlash or friction; inertia and load)
-    # follows the plan to rounding: 9e-15 rad measured, bar 1e-12 rad; the first-order
+    # hardware/hobby_servo.py (no deadband, backlash or friction; inertia; the load
+    # F* Gamma(alpha) along the plan; targets through the stroke map as the MPC sends
+    # them) follows the plan to 5.6e-6 rad (bar 1e-5 rad, 0.06 % of the plan's 16 mrad
+    # motion): the servo's loop turns the link angle, the QP's the equivalent
+    # coordinate s(alpha)/Gamma0, and the load differs from the QP's linearised one by
+    # Gamma's change (with the QP's own load and no stroke map it was 9e-15 rad; the
+    # model itself is checked to 8e-16 above); its stroke simulated gives the plan's
+    # body acceleration within 0.05 points (measured 0.0003). The first-order
     # model's replay differs by its droop, 0.031 N m / (T_s K / w0 = 29.9 N m/rad) =
     # 1.04 mrad plus its sub-step error: 1.12 mrad measured, bar 1.04 mrad + 2 % of the
     # plan's 16 mrad motion.
@@ -194,7 +200,9 @@ def test_servo_bound_and_its_replay(c1):
     assert best["r3"] == 0.0 and len(tried) == 1
     assert best["improvement_pct"]["tyre_defl"] >= 0.0
     assert best["improvement_pct"]["body_acc"] == pytest.approx(19.3, abs=0.5)
-    assert best["verification"]["servo_replay_max_angle_diff_rad"] < 1e-12
+    assert best["verification"]["servo_replay_max_angle_diff_rad"] < 1e-5
+    assert best["verification"]["servo_replay_improvement_pct"]["body_acc"] == pytest.approx(
+        best["improvement_pct"]["body_acc"], abs=0.05)
     first = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
                          actuator=hobby_servo_link(reflected_inertia=None),
                          link_range=RANGE).solve(0.0)
@@ -219,12 +227,16 @@ def test_cli_bound_writes_bound_json(tmp_path, capsys):
     assert main(["bound", "scenarios/thesis-bump-c1.yaml", "--out", str(out), "--set",
                  "controller.actuator=ideal"]) == 0
     r = json.loads((out / "bound.json").read_text())
-    assert r["schema"] == "savgs-rig.bound/1"
+    assert r["schema"] == "savgs-rig.bound/2"
     assert set(r["improvement_pct"]) == {"body_acc", "strut_defl", "tyre_defl", "susp_defl"}
     assert {"speed_peak_rad_s", "angle_min_deg", "angle_max_deg",
             "torque_peak_N_m"} <= set(r["link"])
     assert r["leaves_out"] and r["r3_scan"][0]["r3"] == 0.0
     assert r["improvement_pct"]["tyre_defl"] >= 0.0
+    # schema 2: the Gamma(alpha) iteration and the plan at nominal Gamma
+    assert r["gamma_iteration"]["converged"] and r["gamma_iteration"]["passes"] >= 1
+    assert set(r["verification"]["nominal_gamma"]["improvement_pct"]) == set(
+        r["improvement_pct"])
 
 
 @pytest.mark.parametrize("args, word", [

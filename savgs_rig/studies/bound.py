@@ -64,8 +64,8 @@ LEAVES_OUT = (
     "global optimality over Gamma(alpha): the plan is in the equivalent coordinate "
     "s(alpha)/Gamma0 (the plant's input exact), with the link's limits at Gamma(alpha) "
     "along it by a fixed-point iteration (gamma_iteration); the converged plan is "
-    "feasible for the nonlinear link at each step's start angle (its excess at the "
-    "step's end: verification.link_speed_excess_rad_s) and optimal for the limits "
+    "feasible for the nonlinear link at each step's start angle (its speed at the "
+    "step's end: verification.link_speed_step_end_peak_rad_s) and optimal for the limits "
     "frozen at its own angles, not a certified global optimum of the nonconvex problem",
     "Gamma's change inside the servo's and the DC motor's own load droop (their models "
     "in the prediction take the link torque at nominal Gamma; the servo's loop acts on "
@@ -275,14 +275,16 @@ class BoundProblem:
         states = np.column_stack([trace.strut_defl, trace.tyre_defl, trace.dz_s, trace.dz_u])
         pred_err = np.abs(sol.xi[:, :4] - states).max(axis=0) / np.maximum(
             np.abs(states).max(axis=0), 1e-300)
-        # the link's speed at both ends of each step (the equivalent speed is held)
-        ends = np.maximum(np.abs(g0 * sol.v / gam[:-1]), np.abs(g0 * sol.v / gam[1:]))
+        # the link's speed at each step's start angle (what the limits hold; the MPC's
+        # link speed), and at its end (the equivalent speed is held over the step)
+        start = float(np.max(np.abs(link_speed)))
+        end = float(np.max(np.abs(g0 * sol.v / gam[1:])))
         lim = self.actuator.max_speed
         out = {
             "improvement_pct": imp,
             "rms": {k: getattr(rms, k) for k in KEYS},
             "link": {
-                "speed_peak_rad_s": float(np.max(ends)),
+                "speed_peak_rad_s": start,
                 "speed_limit_rad_s": lim,
                 "angle_min_deg": math.degrees(float(angle.min())),
                 "angle_max_deg": math.degrees(float(angle.max())),
@@ -296,7 +298,8 @@ class BoundProblem:
                 "prediction_vs_simulation_max_rel_error": {
                     k: float(e) for k, e in zip(("strut_defl", "tyre_defl", "body_vel",
                                                  "wheel_vel"), pred_err, strict=True)},
-                "link_speed_excess_rad_s": float(np.max(ends) - lim),
+                "link_speed_excess_rad_s": start - lim,
+                "link_speed_step_end_peak_rad_s": end,
             },
         }
         if keep:
