@@ -61,12 +61,16 @@ LEAVES_OUT = (
     "rotor's inertia and its droop under the link's (linearised) load",
     "the clip of the servo's duty at +-1 (the torque-speed line): the plan is "
     "constrained to stay inside the line instead",
-    "global optimality over Gamma(alpha): the plan is in the equivalent coordinate "
-    "s(alpha)/Gamma0 (the plant's input exact), with the link's limits at Gamma(alpha) "
-    "along it by a fixed-point iteration (gamma_iteration); the converged plan is "
-    "feasible for the nonlinear link at each step's start angle (its speed at the "
-    "step's end: verification.link_speed_step_end_peak_rad_s) and optimal for the limits "
-    "frozen at its own angles, not a certified global optimum of the nonconvex problem",
+    "optimality where a Gamma-dependent limit binds: the plan is in the equivalent "
+    "coordinate s(alpha)/Gamma0 (the plant's input exact), with the link's limits at "
+    "Gamma(alpha) along it by a fixed-point iteration (gamma_iteration); the converged plan "
+    "keeps the nonlinear link's limits at each step's start angle (its speed at the step's "
+    "end: verification.link_speed_step_end_peak_rad_s) and is optimal for the limits "
+    "frozen at its own angles; where none binds (gamma_iteration.active_rows 0) that is "
+    "the global optimum, where one binds it is a feasible plan, not the optimum (causal "
+    "designs measured above it: notes/bound-mpc.md); verification.nominal_gamma, with the "
+    "limits at nominal Gamma, is then an upper estimate for the ideal link (to the 0.3 % "
+    "by which Gamma exceeds nominal near +5 deg)",
     "Gamma's change inside the servo's and the DC motor's own load droop (their models "
     "in the prediction take the link torque at nominal Gamma; the servo's loop acts on "
     "the equivalent coordinate: verification.servo_replay_* is the servo on the link angle)",
