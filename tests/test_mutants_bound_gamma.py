@@ -65,7 +65,13 @@ def test_equivalent_link_is_the_stroke_over_gamma0(c1):
     assert link.equivalent(nom) == 0.0
     assert link.delta_range == pytest.approx((link.equivalent(RANGE[0]),
                                               link.equivalent(RANGE[1])), abs=1e-12)
-    with pytest.raises(ValueError, match="not monotonic"):
+    assert isinstance(link.angle(0.1), float)          # a scalar in, a float out
+    # another nominal angle: its own equivalent coordinate is 0 there (s from it)
+    other = EquivalentLink(cfg, RANGE, g0, nominal=nom + 0.1)
+    assert other.nominal == nom + 0.1
+    assert other.equivalent(nom + 0.1) == pytest.approx(0.0, abs=1e-15)
+    assert other.angle(0.0) == pytest.approx(nom + 0.1, abs=1e-6)
+    with pytest.raises(ValueError, match="^the actuator stroke is not monotonic"):
         EquivalentLink(cfg, (math.radians(20.0), math.radians(200.0)), g0)
 
 
@@ -87,3 +93,24 @@ def test_link_limit_slack_is_the_rows_distance_to_their_bounds(c1):
     slack = qp.link_limit_slack(z)
     assert slack == pytest.approx(2.0 * g / m.gamma0 - np.abs(v), abs=1e-12)
     assert slack[-1] < 0 < slack[0]
+
+
+def test_link_limit_slack_covers_the_torque_rows(c1):
+    # With a torque-speed line (the DC motor's QP) the slack covers the speed rows,
+    # the line and the stall torque: 3 N rows, each min(u - A z, A z - l) of its row
+    # (recomputed here from A and the bounds; tolerance 1e-12).
+    from savgs_rig.control.horizon_qp import HorizonQP
+    from savgs_rig.control.qp_model import dc_motor_link, prediction_model
+    from savgs_rig.hardware.dc_motor import DC_MOTORS, DcMotorServo
+
+    cfg, _ = c1
+    m = prediction_model(cfg, 0.004, dc_motor_link(DcMotorServo(DC_MOTORS["thesis"])))
+    N = 4
+    qp = HorizonQP(m, N, (1.0, 0.0, 0.0), (-1.0, 1.0))
+    assert qp.has_torque_rows
+    z = np.random.default_rng(2).normal(size=qp.nz)
+    slack = qp.link_limit_slack(z)
+    assert slack.shape == (3 * N,)
+    rows = qp.A[qp.n_eq:qp.n_eq + 3 * N] @ z
+    want = np.minimum(qp.u_ineq[:3 * N] - rows, rows - qp.l_ineq[:3 * N])
+    assert slack == pytest.approx(want, abs=1e-12)
