@@ -17,6 +17,7 @@ from savgs_rig.errors import RunError
 from savgs_rig.hardware.hobby_servo import HobbyServoParameters
 from savgs_rig.model import roads
 from savgs_rig.results import metrics
+from savgs_rig.results.comfort import FrequencyScaling
 from savgs_rig.results.summary import SUMMARY_SCHEMA, mpc_report, to_dict
 from savgs_rig.scenario import IGNORED_BY_DESIGN, SERVO_FIELDS_USED, Scenario
 from savgs_rig.sim.trace import Trace
@@ -52,6 +53,13 @@ class Setup:
                          encoder_counts=c.dc_encoder_counts_per_rev,
                          mpc=mpc_spec(self.scenario),
                          ideal_speed_limit=c.ideal_speed_limit_rad_s)
+
+    @property
+    def comfort_scaling(self) -> FrequencyScaling | None:
+        """The scaled comfort measure's frequency scaling (None unless the scenario
+        states a length scale: ``Scenario.comfort_length_scale``)."""
+        stated = self.scenario.comfort_length_scale
+        return None if stated is None else FrequencyScaling(*stated)
 
     @property
     def state_spec(self):
@@ -403,7 +411,7 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
     SHA-256).
     """
     scn, cfg = setup.scenario, setup.cfg
-    r = to_dict(metrics.rms_block(trace))
+    r = to_dict(metrics.rms_block(trace, setup.comfort_scaling))
     intensity = setup.road.intensity if isinstance(setup.road, roads.WhiteNoiseHighway) \
         else None
     # The rig's typed report first, then what the controller or the linear model added.
@@ -433,7 +441,7 @@ def summarise(setup: Setup, trace: Trace, *, scenario_path: str, total_wall_s: f
         "peak": to_dict(metrics.peaks(trace)),
         "link": trace.diagnostics.get("link") if not setup.passive else None,
         "constraints": to_dict(metrics.constraints(trace, cfg)),
-        "comfort": _maybe_dict(metrics.comfort_block(trace)),
+        "comfort": _maybe_dict(metrics.comfort_block(trace, setup.comfort_scaling)),
         "tyre_load": to_dict(metrics.tyre_load_block(trace)),
         "mpc": _maybe_dict(mpc_report(trace.diagnostics.get("mpc"))),
         "diagnostics": _scalar_diagnostics(diag),

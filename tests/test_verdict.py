@@ -358,7 +358,8 @@ def test_improvement_against_the_other_configuration():
         "configuration": "C2", "body_acc": pytest.approx(75.0), "susp_defl": pytest.approx(50.0),
         "strut_defl": pytest.approx(50.0), "tyre_defl": pytest.approx(75.0),
         # the standard measures: None where the summaries do not carry them
-        "body_acc_wk": None, "dynamic_tyre_load": None, "vdv": None, "mtvv": None}
+        "body_acc_wk": None, "body_acc_wk_scaled": None, "dynamic_tyre_load": None,
+        "vdv": None, "mtvv": None}
 
 
 def test_equal_runs_are_not_worse_and_exactly_the_required_gain_passes():

@@ -27,14 +27,25 @@ acceleration over the run (eq. 1); the vibration dose value
 VDV = (integral a_w(t)^4 dt)^(1/4) [m/s^1.75] (eq. 5); the maximum transient
 vibration value MTVV = max over t0 of the running rms with integration time
 tau = 1 s, sqrt(1/tau integral_{t0-tau}^{t0} a_w^2 dt) (eq. 3 and 4, linear
-integration). No frequency scaling is applied: the mini rig's acceleration is
-weighted as a full-size occupant would feel it (the thesis scales neither time
+integration). These apply Wk unscaled: the mini rig's acceleration weighted as
+a full-size occupant would feel that very signal (the thesis scales neither time
 nor frequency: its bump is a mini-scale road at 1 km/h, section 3.3.2).
+
+Frequency-scaled variant (:class:`FrequencyScaling`, :func:`wk_filter_scaled`): the
+mini rig read as a model of a full-size car at length scale lambda under Froude
+similarity (the same g, so the same accelerations: time and 1/frequency scale by
+sqrt(lambda), lengths by lambda). A rig frequency f is a full-size f sqrt(lambda), so
+the scaled a_w weights the rig's signal by |Wk(f sqrt(lambda))|: the same samples,
+read as full-size samples dt / sqrt(lambda) apart, through :func:`wk_filter`.
+lambda is the one the mini rig's scaled roads state (``road.length_scale``, 1/15 in
+the shipped scenarios: the rig's 20 mm tyre radius against a car's 0.3 m, and its
+body mode 4.7 Hz against a car's 1.2 Hz, ratio 3.9 = sqrt(15)).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
@@ -139,6 +150,44 @@ def wk_filter(a, dt: float) -> np.ndarray:
     taken every ``dt`` [s], the filter starting at rest."""
     a = np.asarray(a, dtype=float)
     return ss.sosfilt(wk_sos(dt), a)
+
+
+#: The scaling law of :class:`FrequencyScaling`, as the summary states it.
+FROUDE_LAW = ("Froude similarity (same g): full-size time = rig time / sqrt(lambda), "
+              "full-size frequency = rig frequency x sqrt(lambda), acceleration "
+              "unchanged; the rig's f weighted by |Wk(f sqrt(lambda))|")
+
+
+@dataclass(frozen=True)
+class FrequencyScaling:
+    """The mini rig read as a full-size car at length scale lambda (Froude similarity).
+
+    Attributes
+    ----------
+    length_scale : float  lambda [-], 0 < lambda <= 1 (rig lengths over a car's).
+    source : str  The scenario field lambda came from (``road.length_scale`` or
+        ``comfort.length_scale``).
+    """
+
+    length_scale: float
+    source: str
+
+    def __post_init__(self):
+        if not 0.0 < self.length_scale <= 1.0:
+            raise ValueError(f"length_scale must be in (0, 1], got {self.length_scale!r}")
+
+    @property
+    def frequency_factor(self) -> float:
+        """sqrt(lambda) [-]: a rig frequency f is the full-size frequency f sqrt(lambda)."""
+        return math.sqrt(self.length_scale)
+
+
+def wk_filter_scaled(a, dt: float, scaling: FrequencyScaling) -> np.ndarray:
+    """Wk-weighted acceleration [m/s^2] of the rig's samples ``a`` [m/s^2], ``dt`` [s]
+    apart, weighted as the full-size car of ``scaling`` would feel them: the same
+    samples taken as full-size ones dt / sqrt(lambda) apart (:func:`wk_filter`), so a
+    rig sine of frequency f comes out with gain |Wk(f sqrt(lambda))| sinc^2(f dt)."""
+    return wk_filter(a, dt / scaling.frequency_factor)
 
 
 def weighted_rms(a_w) -> float:

@@ -20,6 +20,7 @@ from savgs_rig.results.summary import (
     EstimatorReport,
     Peaks,
     Rms,
+    ScaledWeighting,
     TyreLoad,
 )
 from savgs_rig.signals import rms  # the one rms (re-exported: metrics.rms)
@@ -52,17 +53,20 @@ def estimator_report(rep: dict) -> EstimatorReport:
         bias_predicted_std_m_s2=rep["bias_predicted_std_m_s2"])
 
 
-def rms_block(trace: Trace) -> Rms:
+def rms_block(trace: Trace, scaling: comfort.FrequencyScaling | None = None) -> Rms:
     """The ``rms`` block of summary.json (None where a signal does not exist):
     the signals of :data:`RMS_SIGNALS`, the ISO 2631-1 Wk-weighted body acceleration
-    (``body_acc_wk``, :func:`weighted_body_acc`) and the dynamic tyre load
-    (:func:`dynamic_tyre_load`)."""
+    (``body_acc_wk``, :func:`weighted_body_acc`), its frequency-scaled variant
+    (``body_acc_wk_scaled``, :func:`weighted_body_acc_scaled`; only with a
+    ``scaling``) and the dynamic tyre load (:func:`dynamic_tyre_load`)."""
     out = {}
     for key, attr in RMS_SIGNALS.items():
         x = getattr(trace, attr)
         out[key] = None if x is None else rms(x)
     a_w = weighted_body_acc(trace)
     out["body_acc_wk"] = None if a_w is None else comfort.weighted_rms(a_w)
+    a_ws = None if scaling is None else weighted_body_acc_scaled(trace, scaling)
+    out["body_acc_wk_scaled"] = None if a_ws is None else comfort.weighted_rms(a_ws)
     load = dynamic_tyre_load(trace)
     out["dynamic_tyre_load"] = None if load is None else rms(load)
     return Rms(**out)
@@ -87,8 +91,28 @@ def weighted_body_acc(trace: Trace) -> np.ndarray | None:
     return None if dt is None else comfort.wk_filter(trace.body_acc, dt)
 
 
-def comfort_block(trace: Trace) -> Comfort | None:
-    """ISO 2631-1's measures of the body acceleration (see :class:`Comfort`)."""
+def weighted_body_acc_scaled(trace: Trace, scaling: comfort.FrequencyScaling
+                             ) -> np.ndarray | None:
+    """The body acceleration weighted by Wk frequency-scaled for the mini rig
+    (``comfort.wk_filter_scaled``: the rig's f weighted at f sqrt(lambda)) [m/s^2];
+    None when the samples are not uniform."""
+    dt = sample_dt(trace)
+    return None if dt is None else comfort.wk_filter_scaled(trace.body_acc, dt, scaling)
+
+
+def scaled_weighting(scaling: comfort.FrequencyScaling | None) -> ScaledWeighting | None:
+    """The summary's statement of the frequency scaling used (None without one)."""
+    if scaling is None:
+        return None
+    return ScaledWeighting(key="rms.body_acc_wk_scaled", length_scale=scaling.length_scale,
+                           frequency_factor=scaling.frequency_factor, source=scaling.source,
+                           law=comfort.FROUDE_LAW)
+
+
+def comfort_block(trace: Trace, scaling: comfort.FrequencyScaling | None = None
+                  ) -> Comfort | None:
+    """ISO 2631-1's measures of the body acceleration (see :class:`Comfort`); with a
+    ``scaling``, the statement of the scaled a_w's frequency scaling."""
     a_w = weighted_body_acc(trace)
     if a_w is None:
         return None
@@ -100,6 +124,7 @@ def comfort_block(trace: Trace) -> Comfort | None:
     vdv_ratio = v / (a_rms * duration ** 0.25) if a_rms > 0 else None
     return Comfort(
         weighting="ISO 2631-1 Wk", frequency_scaling=None, vdv=v, mtvv=m,
+        scaled_weighting=scaled_weighting(scaling),
         mtvv_window_s=comfort.MTVV_WINDOW_S, mtvv_ratio=mtvv_ratio, vdv_ratio=vdv_ratio,
         basic_method_ok=(None if mtvv_ratio is None else
                          bool(mtvv_ratio <= MTVV_RATIO_LIMIT and
@@ -221,7 +246,7 @@ def constraints(trace: Trace, cfg: Configuration) -> Constraints:
 def compare_block(passive: dict, active: dict, other_passive: dict | None = None) -> dict:
     """Improvement of ``active`` over ``passive`` summaries (and another passive)."""
     keys = ("body_acc", "susp_defl", "strut_defl", "tyre_defl", "body_acc_wk",
-            "dynamic_tyre_load")
+            "body_acc_wk_scaled", "dynamic_tyre_load")
     out = {k: improvement_pct(active["rms"].get(k), passive["rms"].get(k)) for k in keys}
     if other_passive is not None:
         out["vs_other_configuration"] = {

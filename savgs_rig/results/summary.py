@@ -63,6 +63,12 @@ Added within schema 2 (standard measures, issue 11; keys added, none renamed):
   (of its bytes), ``samples``, ``over`` (distance or time), ``interpolation``
   (linear), ``start_offset_m`` (the first sample's height, taken off), ``span_s``
   (the time the profile lasts when driven) and ``applied_peak_m``.
+- ``rms.body_acc_wk_scaled``: a_w with Wk frequency-scaled for the mini rig read as a
+  full-size car at length scale lambda (Froude: the rig's f weighted at f sqrt(lambda),
+  ``comfort.FrequencyScaling``); only when the scenario states lambda
+  (``road.length_scale`` set on a scaled road, or ``comfort.length_scale``), else
+  absent (null). ``comfort.scaled_weighting`` (:class:`ScaledWeighting`) states the
+  scaling used.
 - compare.json's ``improvement_pct``: ``body_acc_wk``, ``dynamic_tyre_load``, ``vdv``,
   ``mtvv`` (None where a summary lacks them); the printed table's rows ``acc_wk``,
   ``vdv``, ``mtvv``, ``tyre_load``.
@@ -93,6 +99,26 @@ class Rms:
     # (F_t - F_static) / F_static of the tyre-road force [-]; None when the model does
     # not state its static tyre load.
     dynamic_tyre_load: float | None = None
+    # a_w with Wk frequency-scaled (Froude, length scale lambda: the rig's f weighted
+    # at f sqrt(lambda)) [m/s^2]; None unless the scenario states lambda.
+    body_acc_wk_scaled: float | None = None
+
+
+@dataclass(frozen=True)
+class ScaledWeighting:
+    """The frequency scaling behind ``rms.body_acc_wk_scaled`` (``comfort.FrequencyScaling``).
+
+    ``key``: the summary key it applies to; ``length_scale``: lambda [-];
+    ``frequency_factor``: sqrt(lambda) [-] (a rig frequency f is weighted at
+    f sqrt(lambda)); ``source``: the scenario field lambda came from; ``law``: the
+    scaling law in words.
+    """
+
+    key: str
+    length_scale: float
+    frequency_factor: float
+    source: str
+    law: str
 
 
 @dataclass(frozen=True)
@@ -100,7 +126,9 @@ class Comfort:
     """ISO 2631-1:1997 measures of the body acceleration (``results/comfort.py``).
 
     ``weighting``: the frequency weighting applied to the acceleration (Wk, vertical);
-    ``frequency_scaling``: None (the mini rig's signal weighted as it is).
+    ``frequency_scaling``: None (the mini rig's signal weighted as it is: a_w, VDV
+    and MTVV here are unscaled); ``scaled_weighting``: the scaling of
+    ``rms.body_acc_wk_scaled`` (:class:`ScaledWeighting`), None without one.
     ``vdv``: vibration dose value (integral a_w^4 dt)^(1/4) [m/s^1.75] (eq. 5);
     ``mtvv``: maximum transient vibration value, the largest running rms over
     ``mtvv_window_s`` [m/s^2] (eq. 3-4). ``mtvv_ratio`` = MTVV / a_w and
@@ -117,6 +145,7 @@ class Comfort:
     mtvv_ratio: float | None
     vdv_ratio: float | None
     basic_method_ok: bool | None
+    scaled_weighting: ScaledWeighting | None = None
 
 
 @dataclass(frozen=True)

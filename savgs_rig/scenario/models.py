@@ -527,6 +527,20 @@ class FrictionSpec(_Strict):
                 or self.rail_coulomb_N not in (None, 0.0))
 
 
+class ComfortSpec(_Strict):
+    """How the comfort measures read the mini rig (``results/comfort.py``).
+
+    ``length_scale``: lambda [-], the rig as a model of a full-size car (rig lengths
+    over a car's): with it the summary adds ``rms.body_acc_wk_scaled``, Wk weighting
+    the rig's frequency f at f sqrt(lambda) (Froude similarity). For a road that has
+    no length scale of its own (bump, highway, sine, a profile over time); a scaled
+    road's stated ``road.length_scale`` is the one source where there is one, and
+    giving both is refused. Unset, and no road scale stated: no scaled key.
+    """
+
+    length_scale: float | None = Field(None, gt=0, le=1.0)
+
+
 class Scenario(_Strict):
     name: str = Field(min_length=1)
     description: str = ""
@@ -551,6 +565,8 @@ class Scenario(_Strict):
     # each sensor's parameters. Read only with controller.state: estimated.
     sensors: Literal["ideal", "realistic", "realistic_body", "ideal_wheel"] | SensorsSpec = \
         "realistic"
+    # The comfort measures' frequency scaling (ComfortSpec).
+    comfort: ComfortSpec = ComfortSpec()
     # The vehicle file loaded by the last validation (None for C1/C2).
     _vehicle_file: VehicleFile | None = PrivateAttr(None)
 
@@ -580,7 +596,31 @@ class Scenario(_Strict):
         if self.vehicle.geometry.changes():
             cfg = self.vehicle_configuration
         check_scenario(self, math.degrees(cfg.nominal_link))
+        if self.comfort.length_scale is not None and self._road_length_scale() is not None:
+            raise ValueError(
+                f"comfort.length_scale: the road states its own length_scale "
+                f"({self.road.length_scale:g}), which the scaled comfort measure uses "
+                f"(one source); remove comfort.length_scale")
         return self
+
+    def _road_length_scale(self) -> float | None:
+        """``road.length_scale`` where the scenario states one (None if left default)."""
+        r = self.road
+        if r.type in ("iso8608", "profile") and "length_scale" in r.model_fields_set:
+            return r.length_scale
+        return None
+
+    @property
+    def comfort_length_scale(self) -> tuple[float, str] | None:
+        """(lambda, the field it came from) of the scaled comfort measure: the road's
+        stated ``length_scale``, else ``comfort.length_scale``; None when neither is
+        stated (then no scaled key: none guessed)."""
+        lam = self._road_length_scale()
+        if lam is not None:
+            return lam, "road.length_scale"
+        if self.comfort.length_scale is not None:
+            return self.comfort.length_scale, "comfort.length_scale"
+        return None
 
     def _load_vehicle_file(self) -> Configuration:
         try:

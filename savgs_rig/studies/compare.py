@@ -171,6 +171,7 @@ def format_comparison(r: dict) -> str:
 #: The standard measures' rows: (label, where in a summary, key, unit, factor).
 STANDARD_ROWS = (
     ("acc_wk", "rms", "body_acc_wk", "m/s^2", 1.0),          # ISO 2631-1 a_w, rms
+    ("acc_wk_scl", "rms", "body_acc_wk_scaled", "m/s^2", 1.0),  # a_w, Wk Froude-scaled
     ("vdv", "comfort", "vdv", "m/s^1.75", 1.0),              # ISO 2631-1 eq. 5
     ("mtvv", "comfort", "mtvv", "m/s^2", 1.0),               # ISO 2631-1 eq. 3-4
     ("tyre_load", "rms", "dynamic_tyre_load", "%", 100.0),   # rms (F - F0) / F0
