@@ -9,6 +9,7 @@ block, the passive level against the passive point's own row.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -18,7 +19,12 @@ import pytest
 
 from savgs_rig.cli import main
 from savgs_rig.studies.plot.command import folder_figures
-from savgs_rig.studies.plot.sweep import constraints_figure, curves_figure, sweep_figures
+from savgs_rig.studies.plot.sweep import (
+    constraints_figure,
+    curves_figure,
+    panel_layout,
+    sweep_figures,
+)
 from savgs_rig.studies.plot.table import read_sweep_table, table_from_text
 from savgs_rig.studies.sweep.engine import run_sweep_file
 
@@ -130,11 +136,170 @@ def test_carpet_without_a_passive_point_says_so(tmp_path):
     assert titles and all("no passive point in this sweep" in t for t in titles)
 
 
-def test_three_axes_give_no_plot():
-    manifest = {"name": "t", "mode": "grid", "method": "run",
-                "axes": {"a": [1, 2], "b": [1, 2], "c": [1, 2]}}
-    figs, note = sweep_figures(table_from_text("point,status\n", manifest))
-    assert figs == {} and "3 axes" in note
+# --- 3 and 4 axes: small multiples, curves per combination --------------------------
+
+def _synthetic(axes: dict, passive: dict | None = None):
+    """A table of every grid point of ``axes``: rms.body_acc = 1 + the point's index /
+    100 (so each value is known), rms.tyre_defl = 1e-4 times that; ``passive``: an
+    axis and its value whose rows are passive."""
+    import csv
+    import io
+    import itertools
+
+    cols = ["point", "status", "controller", *(f"param.{a}" for a in axes),
+            "rms.body_acc", "rms.tyre_defl", "rms.susp_defl",
+            "constraints.susp_defl_max_m", "constraints.tyre_defl_max_m"]
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(cols)
+    for i, combo in enumerate(itertools.product(*axes.values())):
+        row = dict(zip(axes, combo, strict=True))
+        ctl = "passive" if passive and all(row[k] == v for k, v in passive.items()) else "lqr"
+        w.writerow([i, "ok", ctl, *combo, 1 + i / 100, 1e-4 * (1 + i / 100), 1e-3,
+                    Y2_MAX_C1, Y3_MAX_C1])
+    return table_from_text(buf.getvalue(), {"name": "syn", "mode": "grid", "method": "run",
+                                            "axes": axes})
+
+
+def _panels(fig):
+    """The carpet panels of a small-multiples figure (not its colour bar)."""
+    return [ax for ax in fig.axes if ax.collections and ax.get_label() != "<colorbar>"]
+
+
+def test_three_axes_give_a_carpet_per_value_of_the_third():
+    t = _synthetic({"a": [1.0, 2.0, 3.0], "b": [10.0, 20.0], "c": [5.0, 6.0, 7.0]})
+    figs, note = sweep_figures(t)
+    assert note is None
+    assert set(figs) == {"carpet.png", "carpet_tyre_defl.png", "constraints.png"}
+    layout, _ = panel_layout(t)
+    assert (layout.x.name, layout.y.name, layout.nrows, layout.ncols) == ("a", "b", 1, 3)
+    assert layout.describe() == "3 carpets of a x b in 1 x 3 panels, one per c (3)"
+    for name, scale in (("carpet.png", 1.0), ("carpet_tyre_defl.png", 1e-4)):
+        panels = _panels(figs[name])
+        assert len(panels) == 3
+        assert [ax.get_title().splitlines()[0] for ax in panels] == ["c = 5", "c = 6", "c = 7"]
+        # one shared colour scale: every panel's mesh spans the whole table's range
+        # (values 1 + i/100, i = 0..17)
+        for ax in panels:
+            mesh = ax.collections[0]
+            assert (mesh.norm.vmin, mesh.norm.vmax) == pytest.approx((scale, 1.17 * scale))
+        # each panel holds its own rows: c = 6 is every third point from 1
+        z = np.ma.filled(panels[1].collections[0].get_array(), np.nan).ravel()
+        np.testing.assert_allclose(np.sort(z), scale * (1 + np.arange(1, 18, 3) / 100))
+    # constraints: one curve per combination of b and c over a
+    y2 = figs["constraints.png"].axes[0]
+    assert len([ln for ln in y2.get_lines() if ln.get_linestyle() == "-"]) == 6
+
+
+def test_four_axes_give_rows_of_panels_and_the_passive_marked():
+    axes = {"a": [1.0, 2.0], "b": [10.0, 20.0], "c": [5.0, 6.0, 7.0],
+            "controller.type": ["passive", "lqr"]}
+    t = _synthetic(axes, passive={"controller.type": "passive", "c": 5.0})
+    layout, _ = panel_layout(t)
+    assert (layout.nrows, layout.ncols, len(layout.panels)) == (2, 3, 6)
+    figs, note = sweep_figures(t)
+    assert note is None
+    panels = _panels(figs["carpet.png"])
+    assert len(panels) == 6
+    assert panels[0].get_title().splitlines()[0] == "c = 5, type = passive"
+    assert panels[5].get_title().splitlines()[0] == "c = 7, type = lqr"
+    # The passive rows (c = 5, controller.type = passive: points 0, 2, 4, 6 by the
+    # grid's order, the last axis fastest) differ, so the passive panel has no single
+    # level and the others none of their own: no level is drawn anywhere.
+    assert all("no passive level" in ax.get_title() for ax in panels)
+    # One passive value: every panel marks it, and the colour bar carries it dashed.
+    t1 = _synthetic({"a": [1.0, 2.0], "b": [10.0, 20.0], "c": [5.0, 6.0, 7.0],
+                     "d": ["x", "y"]})
+    rows = [dict(r, controller="passive", **{"rms.body_acc": 1.05})
+            if r["param.c"] == 6.0 and r["param.d"] == "y" else r for r in t1.rows]
+    t1 = dataclasses.replace(t1, rows=tuple(rows))
+    figs, _ = sweep_figures(t1)
+    panels = _panels(figs["carpet.png"])
+    assert len(panels) == 6
+    assert all("passive 1.05 (dashed)" in ax.get_title() for ax in panels)
+    (cbar,) = [ax for ax in figs["carpet.png"].axes if ax.get_label() == "<colorbar>"]
+    np.testing.assert_allclose(_dashed(cbar)[0], [1.05, 1.05])
+
+
+def test_three_axes_wrap_past_six_columns():
+    t = _synthetic({"a": [1.0, 2.0], "b": [10.0, 20.0], "c": [float(v) for v in range(8)]})
+    layout, _ = panel_layout(t)
+    assert (layout.nrows, layout.ncols, len(layout.panels)) == (2, 6, 8)
+    figs, _ = sweep_figures(t)
+    assert len(_panels(figs["carpet.png"])) == 8
+
+
+@pytest.mark.parametrize("axes, why", [
+    ({"a": [1.0, 2.0], "b": [1.0, 2.0], "c": [float(v) for v in range(7)], "d": ["x", "y"]},
+     "carpet skipped: 7 x 2 panels (c x d), more than 6 x 4"),
+    ({"a": [1.0, 2.0], "b": [1.0, 2.0], "c": [float(v) for v in range(25)]},
+     "carpet skipped: 25 panels (c), more than 6 x 4"),
+    ({"a": [1.0, 2.0], "b": [1.0, 2.0], "c": [1.0, 2.0], "d": [1.0, 2.0], "e": [1.0, 2.0]},
+     "5 axes: carpet skipped"),
+])
+def test_too_many_panels_are_refused_not_drawn(axes, why):
+    figs, note = sweep_figures(_synthetic(axes))
+    assert figs == {} and note.startswith(why)
+
+
+def test_one_numeric_and_two_categorical_axes_give_a_curve_per_combination():
+    axes = {"configuration": ["C1", "C2"], "controller.cutoff_hz": [0.5, 1.0, 2.0],
+            "controller.type": ["passive", "lqr", "mpc"]}
+    t = _synthetic(axes, passive={"controller.type": "passive"})
+    figs, note = sweep_figures(t)
+    assert note is None and set(figs) == {"bandwidth.png", "constraints.png"}
+    acc = figs["bandwidth.png"].axes[0]
+    solid = [ln for ln in acc.get_lines() if ln.get_linestyle() == "-"]
+    assert sorted(ln.get_label() for ln in solid) == [
+        f"active, configuration = {c}, controller.type = {k}"
+        for c in ("C1", "C2") for k in ("lqr", "mpc")]
+    # Each curve over the cut-off: the rows of its combination in cut-off order.
+    (c2_mpc,) = [ln for ln in solid if ln.get_label().endswith("C2, controller.type = mpc")]
+    np.testing.assert_allclose(c2_mpc.get_xdata(), [0.5, 1.0, 2.0])
+    np.testing.assert_allclose(c2_mpc.get_ydata(), 1 + np.array([11, 14, 17]) / 100)
+    # Its passive: the passive rows of its configuration (C2: points 9, 12, 15), which
+    # move along the cut-off here: drawn dashed point by point.
+    dashed = [ln for ln in acc.get_lines() if ln.get_linestyle() == "--"]
+    assert any(np.allclose(ln.get_ydata(), 1 + np.array([9, 12, 15]) / 100) for ln in dashed)
+
+
+# --- a real 3-axis sweep through the command ----------------------------------------
+
+def test_three_axis_sweep_writes_small_multiples_and_no_plots_writes_none(tmp_path, capsys):
+    f = tmp_path / "s3.yaml"
+    f.write_text(f"base: {BUMP}\nset: {{model: linear, duration_s: 4.0}}\n"
+                 "axes: {controller.cutoff_hz: [0.5, 0.7], "
+                 "controller.weights.r1: [1.0e-7, 1.0e-6], "
+                 "controller.type: [passive, lqr_filter_aware]}\n")
+    out = tmp_path / "out"
+    assert main(["sweep", str(f), "--out", str(out), "--workers", "1"]) == 0
+    assert capsys.readouterr().err == ""
+    for n in ("carpet.png", "carpet_tyre_defl.png", "constraints.png"):
+        _png_ok(out / n)
+    table = read_sweep_table(out)
+    passive = [r["rms.body_acc"] for r in table.rows if r["controller"] == "passive"]
+    assert len(passive) == 4 and np.ptp(passive) <= 1e-9 * passive[0]
+    figs, _ = sweep_figures(table)
+    titles = [ax.get_title() for ax in _panels(figs["carpet.png"])]
+    assert [t.splitlines()[0] for t in titles] == ["type = passive", "type = lqr_filter_aware"]
+    assert all(f"passive {passive[0]:.4g} (dashed)" in t for t in titles)
+    assert main(["sweep", str(f), "--out", str(out), "--no-plots", "--workers", "1"]) == 0
+    assert list(out.glob("*.png")) == []
+    capsys.readouterr()
+
+
+def test_refused_small_multiples_say_so_on_stderr(tmp_path, capsys):
+    f = tmp_path / "wide.yaml"
+    f.write_text(f"base: {HIGHWAY}\nmethod: exact\n"
+                 "axes: {controller.weights.r1: [1.0e-7, 1.0e-6], "
+                 "controller.weights.r2: [1.0, 10.0], "
+                 "controller.cutoff_hz: {lin: [0.5, 3.0, 25]}}\n")
+    out = tmp_path / "out"
+    assert main(["sweep", str(f), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "carpet skipped: 25 panels (controller.cutoff_hz)" in err
+    assert list(out.glob("*.png")) == [] and (out / "results.csv").is_file()
+    assert json.loads((out / "sweep.json").read_text())["plots"].startswith("carpet skipped")
 
 
 def test_no_plots_writes_none(tmp_path, capsys):

@@ -15,6 +15,7 @@ plot never lands half-written nor beside a sweep that is rewriting its table.
 from __future__ import annotations
 
 import io
+import sys
 from pathlib import Path
 
 from savgs_rig.errors import UsageError
@@ -22,7 +23,7 @@ from savgs_rig.results.outputs import FolderLock, check_folder, write_files_atom
 
 #: the file names of a sweep's plots (a sweep removes those it does not write).
 SWEEP_PLOT_NAMES = ("curves.png", "bandwidth.png", "sensitivity.png", "carpet.png",
-                    "constraints.png")
+                    "carpet_tyre_defl.png", "constraints.png")
 #: every file name ``plot`` may write.
 PLOT_NAMES = (*SWEEP_PLOT_NAMES, "history.png")
 PNG_DPI = 90
@@ -40,7 +41,8 @@ def png_bytes(fig, dpi: int = PNG_DPI) -> bytes:
 
 
 def sweep_plot_blobs(csv_data: str, manifest: dict) -> tuple[dict[str, bytes], str | None]:
-    """A sweep's PNGs (by name) from its table's text and manifest, and a note if none."""
+    """A sweep's PNGs (by name) from its table's text and manifest, and a note naming
+    what was not drawn (``sweep_figures``)."""
     from savgs_rig.studies.plot.sweep import sweep_figures
     from savgs_rig.studies.plot.table import table_from_text
 
@@ -91,7 +93,7 @@ def add_arguments(p) -> None:
 def command(args) -> int:
     written, note = plot_folder(args.folder, args.out)
     if note:
-        print(note)
+        print(f"savgs-rig plot: {note}", file=sys.stderr)
     if written:
         print("wrote " + ", ".join(str(p) for p in written))
     return 0

@@ -122,6 +122,10 @@ def _engine_command(args) -> int:
     m = run_sweep_file(args.scenario, out=args.out, workers=args.workers,
                        scheduler=args.scheduler, cache=args.cache, plots=not args.no_plots)
     print(format_manifest(m))
+    if not args.no_plots and m["plots"] != "written":
+        import sys
+
+        print(f"savgs-rig sweep: plots: {m['plots']}", file=sys.stderr)
     return 0
 
 

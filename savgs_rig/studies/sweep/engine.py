@@ -166,7 +166,8 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
             from savgs_rig.studies.plot.command import sweep_plot_blobs
 
             extra, note = sweep_plot_blobs(csv_text(columns, rows), manifest)
-            manifest["plots"] = note or "written"
+            manifest["plots"] = (f"written; {note}" if note else "written") if extra \
+                else note
         else:
             manifest["plots"] = "not written: --no-plots"
         written = write_table(folder, columns, rows, manifest, extra=extra,
