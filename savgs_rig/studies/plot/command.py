@@ -2,7 +2,8 @@
 
 * a sweep's folder (``results.csv`` + ``sweep.json``): the figures of
   :func:`savgs_rig.studies.plot.sweep.sweep_figures` (curves or ``bandwidth.png``,
-  ``carpet.png``, ``constraints.png``);
+  ``carpet.png``, for 3 or 4 axes also ``carpet_tyre_defl.png``, ``constraints.png``;
+  a plot it skips is named in one line on stderr);
 * a ``run`` or ``compare`` folder (``summary.json`` or ``compare.json`` naming its
   ``recording.rrd``): ``history.png`` (:mod:`.history`);
 * anything else (no such folder, neither a table nor a summary): exit 2, one line.

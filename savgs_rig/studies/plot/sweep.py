@@ -78,12 +78,16 @@ def _grid_values(axis: Axis) -> np.ndarray:
 
 def _index_on(grid: np.ndarray, pos: np.ndarray) -> np.ndarray:
     """Index of each position in the axis grid (nearest; -1 if none within 1e-9 rel.)."""
+    pos = np.asarray(pos, dtype=float)
     out = np.full(pos.shape, -1)
-    for i, p in enumerate(pos):
-        if np.isfinite(p):
-            j = int(np.argmin(np.abs(grid - p)))
-            if abs(grid[j] - p) <= 1e-9 * max(abs(p), 1e-300):
-                out[i] = j
+    fin = np.isfinite(pos)
+    if grid.size == 0 or not np.any(fin):
+        return out
+    p = pos[fin]
+    dist = np.abs(grid[None, :] - p[:, None])
+    j = np.argmin(dist, axis=1)          # the first of equally near values, as argmin
+    near = dist[np.arange(p.size), j] <= 1e-9 * np.maximum(np.abs(p), 1e-300)
+    out[fin] = np.where(near, j, -1)
     return out
 
 
@@ -112,20 +116,16 @@ def _value_text(axis: Axis, v) -> str:
     return f"{v:.3g}" if axis.numeric else str(v)
 
 
-def _on_value(table: SweepTable, axis: Axis, j: int) -> np.ndarray:
-    """Rows whose ``axis`` value is its ``j``-th (numeric: within 1e-9 relative)."""
-    return _index_on(_grid_values(axis), _positions(table, axis)) == j
-
-
 def combinations(table: SweepTable, axes: tuple[Axis, ...]
                  ) -> list[tuple[str, np.ndarray, tuple[tuple[Axis, int], ...]]]:
     """(label, row mask, ((axis, value index), ...)) per combination of ``axes``' values
     that has rows, in sweep order (the last axis fastest)."""
     out = []
+    on = [_index_on(_grid_values(a), _positions(table, a)) for a in axes]
     for idx in itertools.product(*(range(len(a.values)) for a in axes)):
         mask = np.ones(len(table.rows), dtype=bool)
-        for a, j in zip(axes, idx, strict=True):
-            mask &= _on_value(table, a, j)
+        for where, j in zip(on, idx, strict=True):
+            mask &= where == j
         if np.any(mask):
             label = ", ".join(f"{a.name} = {_value_text(a, a.values[j])}"
                               for a, j in zip(axes, idx, strict=True))
@@ -381,11 +381,16 @@ def panel_layout(table: SweepTable) -> tuple[PanelLayout | None, str | None]:
     return PanelLayout(x, y, rest, len(r.values), len(c.values), panels), None
 
 
-def _panel_mask(table: SweepTable, layout: PanelLayout, k: int) -> np.ndarray:
-    mask = np.ones(len(table.rows), dtype=bool)
-    for a, (_, v) in zip(layout.panel_axes, layout.panels[k], strict=True):
-        mask &= _on_value(table, a, list(a.values).index(v))
-    return mask
+def _panel_masks(table: SweepTable, layout: PanelLayout) -> list[np.ndarray]:
+    """Each panel's rows (its fixed values), in the order of ``layout.panels``."""
+    on = [_index_on(_grid_values(a), _positions(table, a)) for a in layout.panel_axes]
+    masks = []
+    for fixed in layout.panels:
+        mask = np.ones(len(table.rows), dtype=bool)
+        for a, where, (_, v) in zip(layout.panel_axes, on, fixed, strict=True):
+            mask &= where == list(a.values).index(v)
+        masks.append(mask)
+    return masks
 
 
 def small_multiples_figure(table: SweepTable, layout: PanelLayout, q: str) -> Figure:
@@ -403,8 +408,8 @@ def small_multiples_figure(table: SweepTable, layout: PanelLayout, q: str) -> Fi
     # Fixed margins in inches (the titles of two lines, the suptitle of two).
     fig.subplots_adjust(left=0.75 / width, right=0.86, bottom=0.55 / height,
                         top=1.0 - 1.05 / height, wspace=0.4, hspace=0.75)
-    grids = [_carpet_z(table.subset(_panel_mask(table, layout, k)), layout.x, layout.y, q)
-             for k in range(len(layout.panels))]
+    subs = [table.subset(m) for m in _panel_masks(table, layout)]
+    grids = [_carpet_z(sub, layout.x, layout.y, q) for sub in subs]
     fin = np.concatenate([z[np.isfinite(z)] for _, _, z in grids])
     norm = Normalize(fin.min(), fin.max()) if fin.size else Normalize(0.0, 1.0)
     whole, _ = table.passive_level(q)
@@ -412,7 +417,7 @@ def small_multiples_figure(table: SweepTable, layout: PanelLayout, q: str) -> Fi
     flat = axs.ravel()
     for k, (gx, gy, z) in enumerate(grids):
         ax = flat[k]
-        level, _ = table.subset(_panel_mask(table, layout, k)).passive_level(q)
+        level, _ = subs[k].passive_level(q)
         level = whole if level is None else level
         mesh = _draw_carpet(ax, gx, gy, z, level, norm=norm, annotate=16, fontsize=5)
         fixed = ", ".join(f"{n.rsplit('.', 1)[-1]} = {_value_text(a, v)}" for a, (n, v)
