@@ -151,3 +151,66 @@ def test_compare_reports_the_scaled_row(tmp_path, capsys):
     assert r["improvement_pct"]["body_acc_wk_scaled"] == pytest.approx((1 - a / p) * 100,
                                                                        rel=1e-12)
     assert any(line.strip().startswith("acc_wk_scl") for line in printed.splitlines())
+
+
+def test_non_uniform_samples_give_no_weighted_values():
+    # Wk needs a sample period: a trace whose samples are not uniform gives None for
+    # both weighted keys (and no comfort block), not a filter over a wrong dt.
+    import dataclasses
+
+    scn = _scenario({"type": "sine", "amplitude_m": 1e-4, "frequency_hz": 4.0},
+                    duration_s=1.0, comfort={"length_scale": LAMBDA})
+    setup, trace, _ = runner.execute(scn)
+    t = trace.t.copy()
+    t[1:] += 1e-4                     # one uneven step
+    bad = dataclasses.replace(trace, t=t, tyre_static_force=None)
+    sc = setup.comfort_scaling
+    r = metrics.rms_block(bad, sc)
+    assert r.body_acc_wk is None and r.body_acc_wk_scaled is None
+    assert r.dynamic_tyre_load is None  # no static load stated: no dynamic load either
+    assert r.body_acc == metrics.rms(trace.body_acc)
+    assert metrics.weighted_body_acc_scaled(bad, sc) is None
+    assert metrics.comfort_block(bad, sc) is None
+
+
+def test_comfort_block_of_a_steady_sine():
+    # A sine of amplitude A: a_w = |Wk| A / sqrt 2, VDV^4 = (3/8) (|Wk| A)^4 T, so
+    # VDV / (a_w T^(1/4)) = (3/8)^(1/4) sqrt 2 = 1.107 and MTVV / a_w ~ 1: inside
+    # ISO 2631-1 6.3.3's 1.75 and 1.5, the basic method applies. The 1 s window.
+    scn = _scenario({"type": "sine", "amplitude_m": 1e-4, "frequency_hz": 6.3},
+                    duration_s=8.0, comfort={"length_scale": LAMBDA})
+    _, s = _run(scn)
+    c = s["comfort"]
+    assert c["mtvv_window_s"] == 1.0 and c["basic_method_ok"] is True
+    assert c["vdv_ratio"] == pytest.approx((3 / 8) ** 0.25 * math.sqrt(2), rel=0.03)
+
+
+def test_compare_block_against_the_other_configuration_has_the_comfort_measures():
+    p = {"rms": {"body_acc_wk_scaled": 0.2}, "comfort": {"vdv": 0.4, "mtvv": 0.2}}
+    a = {"rms": {"body_acc_wk_scaled": 0.1}, "comfort": {"vdv": 0.3, "mtvv": 0.1}}
+    o = {"configuration": "C2", "rms": {"body_acc_wk_scaled": 0.4},
+         "comfort": {"vdv": 0.6, "mtvv": 0.4}}
+    imp = metrics.compare_block(p, a, o)
+    assert imp["body_acc_wk_scaled"] == pytest.approx(50.0)
+    other = imp["vs_other_configuration"]
+    assert other["body_acc_wk_scaled"] == pytest.approx(75.0)
+    assert other["vdv"] == pytest.approx(50.0) and other["mtvv"] == pytest.approx(75.0)
+
+
+def test_a_burst_exceeds_the_mtvv_ratio_alone():
+    # A 2 s sine burst of amplitude A in a T = 10 s run (closed form, before the
+    # weighting's gain, which both ratios cancel): a_w = A / sqrt(T),
+    # MTVV = A / sqrt 2 (a full 1 s window of the burst), so MTVV / a_w = sqrt(T / 2)
+    # = 2.24 > 1.5; VDV = (3/8 A^4 2)^(1/4), VDV / (a_w T^(1/4)) = 0.75^(1/4) T^(1/4)
+    # = 1.65 < 1.75. One ratio out is enough: the basic method does not apply.
+    import dataclasses
+
+    scn = _scenario({"type": "sine", "amplitude_m": 1e-4, "frequency_hz": 6.3},
+                    duration_s=10.0, timestep_s=5e-4)
+    _, trace, _ = runner.execute(scn)
+    burst = np.where((trace.t >= 4.0) & (trace.t < 6.0),
+                     np.sin(2 * np.pi * 6.3 * trace.t), 0.0)
+    c = metrics.comfort_block(dataclasses.replace(trace, body_acc=burst))
+    assert c.mtvv_ratio == pytest.approx(math.sqrt(5.0), rel=0.03)
+    assert c.vdv_ratio == pytest.approx(0.75 ** 0.25 * 10 ** 0.25, rel=0.03)
+    assert c.basic_method_ok is False
