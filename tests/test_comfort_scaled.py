@@ -214,3 +214,17 @@ def test_a_burst_exceeds_the_mtvv_ratio_alone():
     assert c.mtvv_ratio == pytest.approx(math.sqrt(5.0), rel=0.03)
     assert c.vdv_ratio == pytest.approx(0.75 ** 0.25 * 10 ** 0.25, rel=0.03)
     assert c.basic_method_ok is False
+
+
+def test_an_exact_sweep_refuses_the_comfort_scale(tmp_path, capsys):
+    # method: exact rows carry no weighted acceleration: an axis over the scale would
+    # be recorded as applied, so it is refused (exit 2, file and field named).
+    from pathlib import Path
+
+    highway = Path(__file__).resolve().parents[1] / "scenarios" / "highway-c1.yaml"
+    f = tmp_path / "ex.yaml"
+    f.write_text(f"base: {highway}\nmethod: exact\n"
+                 "axes: {comfort.length_scale: [0.0667, 1.0]}\n")
+    assert main(["sweep", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "ex.yaml" in err and "axes.comfort.length_scale" in err

@@ -27,7 +27,9 @@ from savgs_rig.yaml_input import quote, source_name
 
 #: Scenario fields the exact statistics do not depend on.
 NOT_USED = ("seed", "timestep_s", "road.sample_dt_s", "controller.control_dt_s",
-            "controller.command_speed_limit_rad_s", "name", "description")
+            "controller.command_speed_limit_rad_s", "name", "description",
+            # the exact rows carry no weighted acceleration, scaled or not
+            "comfort.length_scale")
 PREFIX = "exact."
 
 
