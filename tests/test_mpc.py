@@ -75,14 +75,19 @@ def test_closed_loop_respects_an_active_speed_bound(c1):
 
 
 def test_solver_faults_fall_back_and_are_counted(c1):
-    # A solve that stops at the iteration limit is not used: the previous plan shifted
-    # when there is one, else the LQR clipped to the speed bound; each counted.
+    # A solve that stops at the iteration limit is not used. The LQR's move here is
+    # beyond the 0.5 rad/s bound (the state is large), so the previous plan shifted
+    # is applied while there is one (its moves keep the bound); without a plan, the LQR
+    # clipped to the bound. Each counted with its reason. (The LQR comes first when it
+    # keeps the limits: control/mpc.py's notes; the order changed for the measured
+    # overrun cascade, notes/bound-mpc.md.)
     cfg, _ = c1
     m = prediction_model(cfg, DT, ideal_link(0.5))
     mpc = MpcController(m, 50, (1.0, 0.0, 0.0), RANGE, settings=TIGHT)
     xi = np.array([1e-3, 0.0, 0.05, 0.0, 0.0])    # large enough to hit the bound
     first = mpc.step(xi)
     plan = mpc._plan.copy()
+    assert abs(mpc.lqr(xi)) > 0.5
     mpc.qp._solver.update_settings(max_iter=1)
     assert mpc.step(xi) == pytest.approx(plan[0])
     assert mpc.step(xi) == pytest.approx(plan[1])
@@ -92,6 +97,7 @@ def test_solver_faults_fall_back_and_are_counted(c1):
     fresh = MpcController(m, 50, (1.0, 0.0, 0.0), RANGE,
                           settings=dict(TIGHT, max_iter=1))
     v = fresh.step(xi)
-    assert v == pytest.approx(np.clip(fresh.lqr(xi), -0.5, 0.5))
-    assert list(fresh.fallbacks) == ["maximum iterations reached: LQR"]
+    # the bound less the QP's speed margin (2 x eps 1e-10, abs and rel): 1e-9 relative
+    assert v == pytest.approx(np.clip(fresh.lqr(xi), -0.5, 0.5), rel=1e-9)
+    assert list(fresh.fallbacks) == ["maximum iterations reached: LQR clipped"]
     assert abs(first) <= 0.5 + 1e-6

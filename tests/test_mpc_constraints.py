@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from fake_clock import Clock
+from fake_clock import Clock, SlowCalls
 
 from savgs_rig.control.horizon_qp import SoftBound
 from savgs_rig.control.mpc import MpcController
@@ -131,8 +131,12 @@ def test_overrun_falls_back_deterministically(cfg):
     fast.step(xi)
     plan = fast._plan.copy()
     fast._timer = Clock(0.010)
-    assert fast.step(xi) == pytest.approx(plan[0])      # previous plan shifted
-    assert dict(fast.fallbacks) == {"overrun: previous plan shifted": 1}
+    # the LQR's move keeps the limits here (the link far from 6.16 rad/s and its
+    # range), so it is applied before the previous plan shifted (control/mpc.py)
+    assert fast.step(xi) == pytest.approx(fast.lqr(xi), rel=1e-12)
+    assert fast.lqr(xi) != pytest.approx(plan[0], rel=1e-3)
+    assert dict(fast.fallbacks) == {"overrun: LQR": 1}
+    assert fast._plan.tolist() == plan[1:].tolist()   # the plan moved on by the call
     d = fast.diagnostics()
     assert d["calls"] == 2 and d["fallback_share"] == 0.5 and d["overruns"] == 1
     counted = MpcController(m, N, (1.0, 0.0, 0.0), WIDE, period=DT, timer=Clock(0.010),
@@ -152,10 +156,14 @@ def test_servo_plan_is_called_per_frame_and_shifts_by_a_frame(cfg):
     xi = np.zeros(m.n)   # the torque-driven servo model: 6 states (gear speed last)
     xi[0], xi[2] = 1e-3, 0.02
     mpc.step(xi)
-    nxt = mpc.last.mu[5]
+    mu, x5 = mpc.last.mu.copy(), mpc.last.xi[5].copy()
+    assert mpc._plan.tolist() == mu[5:].tolist()
     mpc.qp._solver.update_settings(max_iter=1)
-    assert mpc.step(xi) == pytest.approx(nxt)
-    assert list(mpc.fallbacks) == ["maximum iterations reached: previous plan shifted"]
+    # at the state the plan predicts one frame on, the LQR keeps the limits, so it is
+    # applied (control/mpc.py's order); the previous plan moves on by one frame (5 steps)
+    assert mpc.step(x5) == pytest.approx(mpc.lqr(x5), rel=1e-12)
+    assert list(mpc.fallbacks) == ["maximum iterations reached: LQR"]
+    assert mpc._plan.tolist() == mu[10:].tolist()
 
 
 def test_hard_constraints_hold_from_random_initial_states(cfg):
@@ -188,3 +196,61 @@ def test_hard_constraints_hold_from_random_initial_states(cfg):
         assert np.all(sol.v >= -w0 * (1 + T / ts) - 1e-4 * w0)
         assert np.all(np.abs(T) <= ts * (1 + 1e-4))
     assert solved >= 18
+
+
+def test_fallback_order_lqr_then_previous_plan_then_clipped_lqr(cfg):
+    # control/mpc.py's order on a fault (each a solve stopped at one iteration), for the
+    # ideal link |v| <= 0.5 rad/s, link inside +-0.3 rad; limits by hand: the speed
+    # bound 0.5 (less the QP's margin, 2 x eps 1e-8), the angle after one step
+    # delta + dt v inside the range.
+    m = prediction_model(cfg, DT, ideal_link(0.5))
+    rng = (-0.3, 0.3)
+    mpc = MpcController(m, N, (1.0, 0.0, 0.0), rng, settings=TIGHT)
+    # 1. a small state: the LQR's move keeps both limits and is applied (no plan yet)
+    small = np.array([1e-5, 0.0, 1e-4, 0.0, 0.0])
+    mpc.qp._solver.update_settings(max_iter=1)
+    lqr = mpc.lqr(small)
+    assert 0 < abs(lqr) < 0.5
+    assert mpc.step(small) == pytest.approx(lqr, rel=1e-12)
+    assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR": 1}
+    # 2. a large state: the LQR's move is past 0.5 rad/s; the previous plan (solved,
+    # held at the bound) keeps it and is applied
+    big = np.array([1e-3, 0.0, 0.05, 0.0, 0.0])
+    mpc.qp._solver.update_settings(max_iter=200_000)
+    mpc.step(big)
+    plan = mpc._plan.copy()
+    assert mpc.lqr(big) > 0.5 and 0 < plan[0] <= 0.5
+    mpc.qp._solver.update_settings(max_iter=1)
+    assert mpc.step(big) == plan[0]
+    assert mpc.fallbacks["maximum iterations reached: previous plan shifted"] == 1
+    # 3. the same state with the link 1e-5 rad under the range's top: the next planned
+    # move (positive) and the LQR's would both take it past; the LQR clipped to the
+    # largest speed that keeps it inside, 1e-5 / dt = 2.5e-3 rad/s
+    top = big.copy()
+    top[4] = 0.3 - 1e-5
+    assert mpc.lqr(top) > 0.5 and top[4] + DT * plan[1] > 0.3
+    assert mpc.step(top) == pytest.approx(1e-5 / DT, rel=1e-6)
+    assert mpc.fallbacks["maximum iterations reached: LQR clipped"] == 1
+    assert sum(mpc.fallbacks.values()) == 3
+
+
+def test_an_injected_overrun_applies_the_lqr_and_the_next_call_is_the_mpcs(cfg):
+    # Deterministic timer: each solve "takes" 1 ms, the third 10 ms (over the 4 ms
+    # period). The third call applies the LQR's move (no constraint active: it keeps
+    # the limits), the fourth the MPC's own solve again, which from the same state is
+    # the LQR's move to OSQP's tolerance (tests/test_mpc.py's closed form; 1e-4 here
+    # at eps 1e-8 with the speed bound far): the fallback stays closed-loop.
+    m = prediction_model(cfg, DT, ideal_link())
+    mpc = MpcController(m, N, (1.0, 1.0, 1.0), WIDE, settings=TIGHT, period=DT,
+                        timer=SlowCalls(1e-3, 1e-2, [3]))
+    x = np.array([1e-5, 0.0, 1e-4, 0.0, 0.0])
+    for _ in range(2):
+        mpc.step(x)
+    assert not mpc.fallbacks
+    third = mpc.step(x)
+    assert third == pytest.approx(mpc.lqr(x), rel=1e-12)
+    assert dict(mpc.fallbacks) == {"overrun: LQR": 1} and mpc.overruns == 1
+    fourth = mpc.step(x)
+    assert fourth == float(mpc.last.mu[0]) and mpc.last.ok
+    assert dict(mpc.fallbacks) == {"overrun: LQR": 1} and mpc.calls == 4
+    assert fourth == pytest.approx(third, rel=1e-4)

@@ -597,27 +597,63 @@ def test_mpc_weights_are_the_stated_fractions_of_the_stage_trace():
         MpcController(m, 10, W, (-0.3, 0.3), stride=0)
 
 
-def test_lqr_fallback_is_the_scaled_gain_unscaled_and_clipped_to_the_right_bound():
-    # mu = -K (xi / S) s (unscaled in and out). The speed-commanded links clip it to
-    # +-max_speed, the servo to the link's range (its decision is a position).
+def _violation(m, xi, mu, steps, drange, w=None):
+    """The largest normalised excess over the hard limits of a decision ``mu`` held
+    over ``steps`` steps from ``xi`` (unscaled), computed from the model's own step, not
+    from the QP's rows: |v_k| <= w0 (per w0), with a stall torque the torque-speed line
+    -w0 <= v_k + (w0/Ts) T_k <= w0 (per w0) and |T_k| <= Ts (per Ts), T = T0 + Ct xi +
+    Dt mu, k = 0..steps-1; delta_k in ``drange``, k = 1..steps (per the range's width);
+    nominal Gamma. <= 0: every limit kept."""
+    act = m.actuator
+    w0, ts = act.max_speed, act.stall_torque
+    x = np.asarray(xi, dtype=float)
+    worst = -math.inf
+    for k in range(steps):
+        v = float(m.Cv @ x + m.Dv * mu)
+        worst = max(worst, (abs(v) - w0) / w0)
+        if ts is not None:
+            T = m.T0 + float(m.Ct @ x + m.Dt * mu)
+            worst = max(worst, (abs(v + w0 / ts * T) - w0) / w0, (abs(T) - ts) / ts)
+        x = m.step(x, mu, 0.0 if w is None else w[k])
+        d = x[4]
+        worst = max(worst, (drange[0] - d) / (drange[1] - drange[0]),
+                    (d - drange[1]) / (drange[1] - drange[0]))
+    return worst
+
+
+def test_lqr_fallback_is_the_scaled_gain_unscaled_and_clipped_to_the_limits():
+    # mu = -K (xi / S) s (unscaled in and out). From a state whose body speed (5 cm/s)
+    # the LQR's move breaks the limits, no plan exists yet, so the LQR is clipped to
+    # the decisions that keep them over the call (control/mpc.py: link speed, the
+    # torque-speed line and stall torque, the link angle over the steps it is held).
+    # Checked independently of the QP's rows (_violation: the model's own step): the
+    # clipped move keeps every limit (1e-6 of each: the QP's speed margin is 2e-5
+    # inside), and 0.1 % of it further towards the LQR breaks one (the nearest such
+    # move). The first-order servo's is the closed form: its link angle after one frame
+    # (1 - e^(-5 K dt)) mu from delta 0 at the range's top, 1e-4 / (1 - e^-4).
+    # (The old rule clipped the speed-commanded links to +-max_speed and the servo to
+    # the range regardless of the link's angle and torque.)
     from savgs_rig.control.mpc import MpcController
 
     bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
-    xi = np.array([1e-3, 0.0, 1.0, 0.0, 0.0, 0.0])
+    xi = np.array([1e-3, 0.0, 5e-2, 0.0, 0.0, 0.0])
+    drange = (-2e-4, 1e-4)
     for kind in ("ideal", "dc_speed", "servo", "servo_torque"):
         m = _models()[kind]
-        mpc = MpcController(m, 10, (1.0, 0.0, 0.0), (-2e-4, 1e-4), settings=bad)
+        mpc = MpcController(m, 10, (1.0, 0.0, 0.0), drange, settings=bad)
         x = xi[:m.n]
         raw = float(-mpc.K @ (x / m.scale_x)) * m.scale_mu
         assert mpc.lqr(x) == pytest.approx(raw, rel=1e-12)
         got = mpc.step(x)
-        if kind in ("ideal", "dc_speed"):
-            v = m.actuator.max_speed
-            assert abs(raw) > v and got == pytest.approx(math.copysign(v, raw)), kind
-        else:
-            assert abs(raw) > 2e-4 and got == pytest.approx(-2e-4 if raw < 0 else 1e-4), kind
+        steps = mpc.stride
+        assert _violation(m, x, raw, steps, drange) > 1e-2, kind
+        assert _violation(m, x, got, steps, drange) <= 1e-6, kind
+        further = got + math.copysign(1e-3 * abs(got), raw - got)
+        assert _violation(m, x, further, steps, drange) > 1e-6, kind
+        if kind == "servo":
+            assert got == pytest.approx(1e-4 / (1 - math.exp(-4.0)), rel=1e-9)
         assert mpc._plan is None
-        assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR": 1}, kind
+        assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR clipped": 1}, kind
 
 
 def test_mpc_diagnostics_are_its_calls_and_the_timers_readings():
@@ -687,8 +723,12 @@ def test_an_infeasible_or_non_finite_horizon_qp_is_not_ok_and_the_mpc_falls_back
     assert sol.status == "primal infeasible" and not sol.ok and sol.objective == 1e30
     mpc = MpcController(m, 8, (1.0, 1.0, 1.0), (0.1, 0.2))
     xi = np.array([1e-3, 0.0, 5e-2, 0.0, 0.0])
-    assert mpc.step(xi) == pytest.approx(float(np.clip(mpc.lqr(xi), -0.5, 0.5)))
-    assert dict(mpc.fallbacks) == {"primal infeasible: LQR": 1}
+    # the range cannot be reached in one step (0.002 of 0.1 rad): the clip keeps the
+    # speed bound and goes as far towards the range as it lets, +0.5 rad/s less the
+    # QP's speed margin (2e-5 abs and rel); the LQR's own move is past it
+    assert mpc.lqr(xi) > 0.5
+    assert mpc.step(xi) == pytest.approx(0.5 * (1 - 2e-5) - 2e-5, rel=1e-12)
+    assert dict(mpc.fallbacks) == {"primal infeasible: LQR clipped": 1}
     assert mpc.last.status == "primal infeasible" and mpc._z is None
     qp = HorizonQP(m, 8, (1.0, 1.0, 1.0), (-0.1, 0.2), input_weight=1e-3)
     qp.setup(dict(max_iter=50, verbose=False))
@@ -874,18 +914,22 @@ def test_mpc_cost_is_the_stage_cost_with_its_weights_and_terminal_riccati():
 
 
 def test_lqr_fallbacks_clip_both_ways_and_count_each():
-    # Both signs of the LQR's move beyond the bound, clipped to that side; two
-    # fallbacks are counted as two.
+    # Both signs of the LQR's move beyond the limits, clipped to that side; two
+    # fallbacks are counted as two. Closed forms from delta 0 with the range
+    # (-2e-4, 1e-4): the ideal link's angle after one step dt v (v = -0.05, +0.025
+    # rad/s, inside its 0.5 rad/s); the first-order servo's after its 5-step frame
+    # (1 - e^-4) mu (the old rule clipped the ideal link to +-0.5 rad/s, past its range).
     from savgs_rig.control.mpc import MpcController
 
     bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
-    for kind, lo, hi in (("ideal", -0.5, 0.5), ("servo", -2e-4, 1e-4)):
+    f = 1 - math.exp(-4.0)
+    for kind, lo, hi in (("ideal", -2e-4 / DT, 1e-4 / DT), ("servo", -2e-4 / f, 1e-4 / f)):
         m = prediction_model(C1, DT, ideal_link(0.5)) if kind == "ideal" else _models()["servo"]
         mpc = MpcController(m, 10, (1.0, 0.0, 0.0), (-2e-4, 1e-4), settings=bad)
         x = np.array([1e-3, 0.0, 1.0, 0.0, 0.0])
         got = sorted([mpc.step(x), mpc.step(-x)])
-        assert got == [pytest.approx(lo), pytest.approx(hi)], kind
-        assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR": 2}
+        assert got == [pytest.approx(lo, rel=1e-9), pytest.approx(hi, rel=1e-9)], kind
+        assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR clipped": 2}
 
 
 def test_soft_bound_reached_means_within_a_thousandth_of_its_reference():

@@ -363,6 +363,64 @@ class HorizonQP:
         matrix values)."""
         return self._torque_rows
 
+    def rollout(self, xi0, w, policy, steps: int | None = None) -> np.ndarray:
+        """A z of this QP (scaled) from the model's own step: xi_0 = ``xi0`` (unscaled),
+        xi_k+1 = Phi xi_k + G mu_f(k) + E w_k over the first ``steps`` steps (default
+        N; later states and decisions 0, slacks 0), with mu_f = ``policy(f, xi)`` (scaled
+        decision of frame f from the scaled state at its first step).
+
+        Parameters
+        ----------
+        xi0 : array (n,)  Start state (unscaled).
+        w : array (N,)  Road velocity per step [m/s].
+        policy : callable (int, ndarray) -> float  The scaled decision of each frame.
+        steps : int, optional  Steps rolled out (1..N).
+        """
+        m, n, h = self.model, self.n, self.model.hold
+        steps = self.N if steps is None else int(steps)
+        if not 1 <= steps <= self.N:
+            raise ValueError(f"rollout steps must be 1..{self.N}, found {steps}")
+        w = np.asarray(w, dtype=float)
+        z = np.zeros(self.nz)
+        x = np.asarray(xi0, dtype=float) / self.raw.scale_x
+        z[:n] = x
+        mu = 0.0
+        for k in range(steps):
+            if k % h == 0:
+                mu = float(policy(k // h, x))
+                z[self.nx + k // h] = mu
+            x = m.Phi @ x + m.G * mu + m.E * w[k]
+            z[(k + 1) * n:(k + 2) * n] = x
+        return z
+
+    def hard_rows(self, steps: int) -> np.ndarray:
+        """Indices in A of the hard inequality rows on the first ``steps`` steps: the
+        link speed, the torque-speed line and the stall torque at k = 0..steps-1 and
+        the link angle at k = 1..steps (the rows a decision held over those steps
+        moves; soft rows left out)."""
+        N, k = self.N, np.arange(int(steps))
+        blocks = 3 if self._torque_rows else 1          # speed (line, torque)
+        rows = [self._ineq0 + b * N + k for b in range(blocks)]
+        rows.append(self._ineq0 + blocks * N + k)        # delta_k+1, k = 0..steps-1
+        return np.concatenate(rows)
+
+    def first_move_limits(self, xi0, w, steps: int):
+        """The hard rows on the first ``steps`` steps as affine functions of one
+        decision mu held over them: row values a + b mu (scaled mu), with their
+        bounds as the QP has them now (the speed margin, Gamma along the plan).
+
+        Returns
+        -------
+        a, b, lo, hi : ndarray  Per row of :meth:`hard_rows` (scaled rows).
+        """
+        rows = self.hard_rows(steps)
+        w = np.asarray(w, dtype=float)
+        z0 = self.rollout(xi0, w, lambda f, x: 0.0, steps)
+        z1 = self.rollout(np.zeros(self.n), np.zeros(self.N), lambda f, x: 1.0, steps)
+        Ar = self.A[rows]
+        r = rows - self.n_eq
+        return Ar @ z0, Ar @ z1, self.l_ineq[r].copy(), self.u_ineq[r].copy()
+
     def vectors(self, xi0, w) -> tuple[np.ndarray, np.ndarray]:
         """Bounds l, u for the initial state ``xi0`` (unscaled) and the road velocity
         ``w`` over the N steps [m/s]."""

@@ -18,11 +18,26 @@ time limit, a non-finite answer), whose residuals exceed the asked tolerance, or
 wall time exceeds the call period (an overrun: a real controller would not have the
 answer in time; its time is the process's CPU time, ``time.process_time``, since
 this machine is shared and wall time counts other processes' work too; the timer is
-injectable) falls back to the
-previous plan shifted, then to the LQR of the same cost clipped to the link's range
-or speed bound; each fallback is counted with its reason
-(:attr:`MpcController.fallbacks`). An overrun's plan is not applied, but it warm-starts
-the next solve (the solver finished, late).
+injectable) falls back (:meth:`MpcController._fallback`), in this order:
+
+1. the LQR of the same cost (``K``, the terminal Riccati gain) when its move, held
+   over the call, keeps the QP's own hard rows at this call
+   (``HorizonQP.first_move_limits``: the link speed at Gamma(alpha), the torque-speed
+   line and the stall torque through the linear torque model, the link angle inside
+   its range at the steps the move is held to; the bounds as the QP has them now);
+2. else the previous plan shifted, when its move keeps them;
+3. else the LQR clipped to them (:func:`clip_to_rows`).
+
+Each is counted with its reason (:attr:`MpcController.fallbacks`: ``"<reason>: LQR"``,
+``": previous plan shifted"``, ``": LQR clipped"``). The issue states the previous plan
+first; the LQR is tried first here on purpose, because of the cascade measured on the
+C2 bump (rig, ``dc_thesis``, input weight 1e-6, no preview; notes/bound-mpc.md): one
+overrun at call 800, on the bump, applied the previous plan shifted, an open-loop move
+made before the bump was seen and 21 % off the fresh solve; the state left the warm
+start, OSQP's iterations rose from 25 to 70-90 per call and 17 real overruns followed
+(+91 % -> +52 %). Where no constraint is active the LQR of the same cost *is* the MPC's
+first move (tested), a closed-loop move on the measured state. An overrun's plan is
+not applied, but it warm-starts the next solve (the solver finished, late).
 
 Calls: every ``stride`` QP steps (the servo: once per frame, ``stride = hold``; the
 speed-commanded link: every step). The previous plan shifted is the plan moved on by
@@ -34,6 +49,7 @@ a preview.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter
 
@@ -100,6 +116,40 @@ def terminal_cost(model: PredictionModel, Q, R, N) -> tuple[np.ndarray, np.ndarr
     if np.linalg.norm(res) > 1e-8 * max(np.linalg.norm(P), 1e-300):
         raise SynthesisError(f"MPC terminal cost: Riccati residual {np.linalg.norm(res):.3g}")
     return P, K[0]
+
+
+def inside_rows(mu: float, a, b, lo, hi) -> bool:
+    """Rows a + b mu all within [lo, hi] (a non-finite mu or row is not inside)."""
+    r = np.asarray(a) + np.asarray(b) * mu
+    return bool(np.isfinite(mu) and np.all(np.isfinite(r)) and np.all(r >= lo)
+                and np.all(r <= hi))
+
+
+def clip_to_rows(mu: float, a, b, lo, hi) -> float:
+    """``mu`` clipped to the decisions whose rows a + b mu lie within [lo, hi].
+
+    The rows are taken in order (the QP's: speed, line, torque, then the link angle):
+    each narrows the interval of admissible mu to its own slab where they overlap; a
+    row that cannot be met within the interval so far (its slab outside it, or b = 0
+    with a outside [lo, hi]) leaves the interval at its end nearest the slab (a row
+    met by no mu: left unchanged), so the actuator's limits come before the link's
+    range when both cannot hold. A non-finite mu or row gives nan (nothing to apply).
+    """
+    a, b, lo, hi = (np.asarray(v, dtype=float) for v in (a, b, lo, hi))
+    if not (np.isfinite(mu) and np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
+        return math.nan
+    left, right = -math.inf, math.inf
+    for ai, bi, li, ui in zip(a, b, lo, hi, strict=True):
+        if bi == 0.0:
+            continue
+        s_lo, s_hi = sorted(((li - ai) / bi, (ui - ai) / bi))
+        if s_hi < left:
+            right = left
+        elif s_lo > right:
+            left = right
+        else:
+            left, right = max(left, s_lo), min(right, s_hi)
+    return float(min(max(mu, left), right))
 
 
 class MpcController:
@@ -208,17 +258,17 @@ class MpcController:
         self.last = sol
         if not sol.ok:
             self._z = None
-            return self._fallback(xi, sol.status)
+            return self._fallback(xi, sol.status, w)
         if not sol.residuals_ok:
             self._z = None
-            return self._fallback(xi, "residual above tolerance")
+            return self._fallback(xi, "residual above tolerance", w)
         self._z = self.qp.last_z
         self._angles = sol.xi[:, 4].copy()
         self.qp.speed_margin = (SPEED_MARGIN_TOLS * sol.prim_tol, 0.0)
         if self.period is not None and spent > self.period:
             self.overruns += 1
             if self._overrun_falls_back:
-                return self._fallback(xi, "overrun")
+                return self._fallback(xi, "overrun", w)
         if self.qp.ns and self._soft_reached(sol):
             self.soft_active += 1
         self._plan = sol.mu[self.stride:].copy()
@@ -247,20 +297,29 @@ class MpcController:
                 return True
         return False
 
-    def _fallback(self, xi, reason: str) -> float:
-        if self._plan is not None and self._plan.size:
-            self.fallbacks[f"{reason}: previous plan shifted"] += 1
-            mu, self._plan = float(self._plan[0]), self._plan[self.stride:]
-            return mu
-        self.fallbacks[f"{reason}: LQR"] += 1
-        self._plan = None
-        mu = self.lqr(xi)
+    def _fallback(self, xi, reason: str, w) -> float:
+        """The move of a call whose solve is not used (module notes: the LQR when
+        inside the hard rows, else the previous plan shifted when inside them, else the
+        LQR clipped to them), counted as ``"<reason>: <which>"``; the previous plan moves
+        on by a call whichever is applied. ``w``: the road velocity over the horizon
+        [m/s] the solve had (the rows' rollout)."""
         m = self.model
-        if m.actuator.kind in ("ideal", "dc_speed"):
-            v = m.actuator.max_speed
-            return float(np.clip(mu, -v, v))
-        lo, hi = self.delta_range
-        return float(np.clip(mu, lo, hi))
+        shifted = None
+        if self._plan is not None and self._plan.size:
+            shifted, self._plan = float(self._plan[0]), self._plan[self.stride:]
+        steps = min(self.stride, self.horizon)
+        a, b, lo, hi = self.qp.first_move_limits(np.asarray(xi, dtype=float), w, steps)
+        lqr = self.lqr(xi)
+        if inside_rows(lqr / m.scale_mu, a, b, lo, hi):
+            self.fallbacks[f"{reason}: LQR"] += 1
+            mu = lqr
+        elif shifted is not None and inside_rows(shifted / m.scale_mu, a, b, lo, hi):
+            self.fallbacks[f"{reason}: previous plan shifted"] += 1
+            mu = shifted
+        else:
+            self.fallbacks[f"{reason}: LQR clipped"] += 1
+            mu = clip_to_rows(lqr / m.scale_mu, a, b, lo, hi) * m.scale_mu
+        return mu
 
     def _shifted(self, z: np.ndarray) -> np.ndarray:
         """The previous solution moved ``stride`` steps on (last state, decision and
