@@ -1201,3 +1201,151 @@ def test_mpc_drive_dc_motor_moves_the_link_at_the_planned_stroke_speed():
         assert gamma(prev) * row[3] == pytest.approx(row[0], rel=1e-10)
         prev = row[2]
     assert d.mpc.clipped_steps == 0 and d.mpc.diagnostics()["calls"] == 30
+
+
+# ---- the fallback's limits (control/mpc.py _fallback, HorizonQP.first_move_limits) ----
+
+def test_first_move_rows_are_the_models_own_step_and_limits():
+    # HorizonQP.first_move_limits against the model stepped by hand (unscaled; a road
+    # velocity per step): with mu held over the call's steps, row values a + b mu/s
+    # are the link speed v_k (k = 0..steps-1), with a stall torque the line
+    # v_k + (w0/Ts)(T_k - T0) and the torque T_k - T0 (T = T0 + Ct xi + Dt mu), and the
+    # link angle delta_k+1 / scale (k = 0..steps-1), in that order; bounds: speed
+    # +-(w0 (1 - 2e-5) - 2e-5) (the QP's margin before a first solve, eps 1e-5), the
+    # line +-(w0 - m) - (w0/Ts) T0 with m = 2e-5 w0 + 2e-5, the torque
+    # +-(Ts - m Ts/w0) - T0, the angle the range / scale. Tolerance 1e-12 relative.
+    from savgs_rig.control.mpc import MpcController
+
+    drange = (-0.2, 0.3)
+    w = np.linspace(-0.02, 0.03, 10)
+    for kind, m in _models().items():
+        mpc = MpcController(m, 10, (1.0, 0.0, 0.0), drange)
+        steps = mpc.stride
+        xi = XI[:m.n]
+        a, b, lo, hi = mpc.qp.first_move_limits(xi, w, steps)
+        act, sd = m.actuator, m.scale_x[4]
+        w0, ts = act.max_speed, act.stall_torque
+        mg = 2e-5 * w0 + 2e-5
+        for mu in (MU * m.scale_mu, -0.4 * m.scale_mu):
+            x = xi.copy()
+            v, T, d = [], [], []
+            for k in range(steps):
+                v.append(float(m.Cv @ x + m.Dv * mu))
+                T.append(float(m.Ct @ x + m.Dt * mu))
+                x = m.step(x, mu, w[k])
+                d.append(x[4] / sd)
+            v, T = np.array(v), np.array(T)
+            want = [v]
+            if ts is not None:
+                want += [v + w0 / ts * T, T]
+            want.append(np.array(d))
+            want = np.concatenate(want)
+            assert np.allclose(a + b * mu / m.scale_mu, want, rtol=1e-12, atol=1e-15), kind
+        vb = w0 * (1 - 2e-5) - 2e-5
+        want_lo, want_hi = [np.full(steps, -vb)], [np.full(steps, vb)]
+        if ts is not None:
+            want_lo += [np.full(steps, -w0 + mg - w0 / ts * m.T0),
+                        np.full(steps, -ts + mg * ts / w0 - m.T0)]
+            want_hi += [np.full(steps, w0 - mg - w0 / ts * m.T0),
+                        np.full(steps, ts - mg * ts / w0 - m.T0)]
+        want_lo.append(np.full(steps, drange[0] / sd))
+        want_hi.append(np.full(steps, drange[1] / sd))
+        assert np.allclose(lo, np.concatenate(want_lo), rtol=1e-12, atol=0), kind
+        assert np.allclose(hi, np.concatenate(want_hi), rtol=1e-12, atol=0), kind
+        assert a.size == steps * (4 if ts is not None else 2), kind
+
+
+def test_rollout_steps_the_model_with_the_policys_frame_decisions():
+    # HorizonQP.rollout, the servo's 5-step frames over 7 steps: states by the scaled
+    # model's own step with mu_f(k) held, the policy asked once per frame (f = 0, 1)
+    # with the state at the frame's first step; later states, decisions and slacks 0;
+    # steps outside 1..N refused.
+    from savgs_rig.control.horizon_qp import HorizonQP, SoftBound
+
+    m = _models()["servo_torque"]
+    qp = HorizonQP(m, 12, (1.0, 0.0, 0.0), (-0.3, 0.3),
+                   soft=(SoftBound("a", 1, -1e-3, 1e-3, 1.0),))
+    sm, n = qp.model, qp.n
+    w = np.linspace(0.01, -0.02, 12)
+    asked = []
+
+    def policy(f, x):
+        asked.append((f, x.copy()))
+        return 0.3 + f
+
+    z = qp.rollout(XI, w, policy, steps=7)
+    x = XI / m.scale_x
+    states = [x]
+    for k in range(7):
+        x = sm.Phi @ x + sm.G * (0.3 + k // 5) + sm.E * w[k]
+        states.append(x)
+    got = z[:qp.nx].reshape(13, n)
+    assert np.allclose(got[:8], np.array(states), rtol=1e-13, atol=1e-15)
+    assert not np.any(got[8:])
+    assert z[qp.nx:qp.nx + qp.F].tolist() == [0.3, 1.3, 0.0]
+    assert not np.any(z[qp.nx + qp.F:]) and z.size == qp.nz
+    assert [f for f, _ in asked] == [0, 1]
+    assert np.allclose(asked[1][1], states[5], rtol=1e-13, atol=1e-15)
+    assert np.allclose(asked[0][1], states[0], rtol=0, atol=0)
+    full = qp.rollout(XI, w, lambda f, x: 0.0)
+    assert np.any(full[12 * n:13 * n])               # default: all N steps
+    for bad in (0, 13):
+        with pytest.raises(ValueError, match=r"rollout steps must be 1\.\.12, found"):
+            qp.rollout(XI, w, policy, steps=bad)
+
+
+def test_clip_to_rows_and_inside_rows_by_hand():
+    # Rows a + b mu in [lo, hi] written out: the interval of each row (b of either sign),
+    # their intersection in order, a row that cannot be met within the interval so far
+    # leaving it at its end nearest that row, b = 0 rows (met or not) no part of the
+    # clip, non-finite input giving nan and never "inside".
+    from savgs_rig.control.mpc import clip_to_rows, inside_rows
+
+    one = ([0.0, 0.0], [1.0, 2.0], [-1.0, -1.0], [1.0, 1.0])      # mu in [-0.5, 0.5]
+    assert [clip_to_rows(v, *one) for v in (3.0, -3.0, 0.2)] == [0.5, -0.5, 0.2]
+    assert inside_rows(0.5, *one) and inside_rows(-0.5, *one) and inside_rows(0.0, *one)
+    assert not inside_rows(0.5000001, *one) and not inside_rows(-0.5000001, *one)
+    neg = ([1.0], [-2.0], [-1.0], [0.0])                            # mu in [0.5, 1]
+    assert clip_to_rows(0.0, *neg) == 0.5 and clip_to_rows(2.0, *neg) == 1.0
+    assert not inside_rows(0.4, *neg) and inside_rows(0.7, *neg)
+    up = ([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [-1.0, 2.0, 5.0], [1.0, 3.0, 6.0])
+    assert clip_to_rows(2.5, *up) == 1.0 and clip_to_rows(-5.0, *up) == 1.0
+    down = ([0.0, 0.0], [1.0, 1.0], [-1.0, -3.0], [1.0, -2.0])
+    assert clip_to_rows(-2.5, *down) == -1.0 and clip_to_rows(4.0, *down) == -1.0
+    assert not inside_rows(1.0, *up) and not inside_rows(-1.0, *down)
+    flat_out = ([0.0, 5.0], [1.0, 0.0], [-1.0, 0.0], [1.0, 1.0])
+    assert clip_to_rows(3.0, *flat_out) == 1.0 and clip_to_rows(0.3, *flat_out) == 0.3
+    assert not inside_rows(0.3, *flat_out)
+    flat_in = ([0.0, 0.5], [1.0, 0.0], [-1.0, 0.0], [1.0, 1.0])
+    assert inside_rows(0.3, *flat_in) and not inside_rows(1.5, *flat_in)
+    free = ([0.0], [1.0], [-math.inf], [math.inf])
+    assert clip_to_rows(7.0, *free) == 7.0 and inside_rows(7.0, *free)
+    assert math.isnan(clip_to_rows(math.nan, *one)) and not inside_rows(math.nan, *one)
+    for bad in (([math.nan, 0.0], one[1]), (one[0], [1.0, math.inf])):
+        rows = (*bad, one[2], one[3])
+        assert math.isnan(clip_to_rows(0.1, *rows)) and not inside_rows(0.1, *rows)
+    assert not inside_rows(math.inf, *free)
+
+
+def test_the_fallbacks_limits_see_the_preview():
+    # The torque-driven servo's link speed depends on the body's motion (its load
+    # droop), which the road ahead moves within the 5-step frame: the LQR clipped to
+    # the limits differs with and without a preview, and with it keeps the limits of
+    # the model stepped with that road (_violation), 0.1 % further towards the LQR not.
+    from savgs_rig.control.mpc import MpcController
+
+    bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
+    m = _models()["servo_torque"]
+    drange = (-2e-4, 1e-4)
+    x = np.array([1e-3, 0.0, 5e-2, 0.0, 0.0, 0.0])
+    w = np.full(10, 0.05)             # road rising at 5 cm/s
+    got = {}
+    for key, pv in (("blind", None), ("preview", w)):
+        mpc = MpcController(m, 10, (1.0, 0.0, 0.0), drange, settings=bad)
+        got[key] = mpc.step(x, pv)
+        assert list(mpc.fallbacks) == ["maximum iterations reached: LQR clipped"]
+    raw = mpc.lqr(x)
+    assert got["preview"] != pytest.approx(got["blind"], rel=1e-3)
+    assert _violation(m, x, got["preview"], 5, drange, w) <= 1e-6
+    further = got["preview"] + math.copysign(1e-3 * abs(got["preview"]), raw - got["preview"])
+    assert _violation(m, x, further, 5, drange, w) > 1e-6
