@@ -38,7 +38,8 @@
 # command_speed_limit_rad_s are refused). The plan is made at nominal Gamma in the
 # equivalent coordinate s(alpha)/Gamma0 and mapped to the link through the stroke table.
 # Fallbacks (infeasible, solver failure, a solve whose CPU time exceeds the 20 ms frame):
-# the previous plan shifted, then the LQR of the same cost; the run fails past 5 %.
+# the LQR of the same cost when its move keeps the hard limits, else the previous plan
+# shifted, else the LQR clipped to the limits (control/mpc.py); the run fails past 5 %.
 #
 # Actuator: controller.actuator mg996r (hardware/hobby_servo.py: 20 ms frames, 0.45 deg
 # deadband, 1 deg backlash, torque-speed line). State: measured (the model's exact

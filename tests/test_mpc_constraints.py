@@ -254,3 +254,22 @@ def test_an_injected_overrun_applies_the_lqr_and_the_next_call_is_the_mpcs(cfg):
     assert fourth == float(mpc.last.mu[0]) and mpc.last.ok
     assert dict(mpc.fallbacks) == {"overrun: LQR": 1} and mpc.calls == 4
     assert fourth == pytest.approx(third, rel=1e-4)
+
+
+def test_with_a_road_ahead_the_previous_plan_comes_before_the_lqr(cfg):
+    # A preview with a non-zero road: the plan saw it, the LQR (no road in it) does
+    # not, so the previous plan shifted is tried first; with the road ahead zero the
+    # LQR again (it is then the unconstrained MPC's move). Both keep the limits here
+    # (small state, the ideal link far from 6.16 rad/s). Calls 2 and 3 overrun.
+    m = prediction_model(cfg, DT, ideal_link())
+    mpc = MpcController(m, N, (1.0, 1.0, 1.0), WIDE, settings=TIGHT, period=DT,
+                        timer=SlowCalls(1e-3, 1e-2, [2, 3]))
+    x = np.array([1e-5, 0.0, 1e-4, 0.0, 0.0])
+    road = np.full(N, 0.01)                      # 10 mm/s rise ahead
+    mpc.step(x, road)
+    plan = mpc._plan.copy()
+    assert mpc.lqr(x) != pytest.approx(plan[0], rel=1e-2)
+    assert mpc.step(x, road) == plan[0]
+    assert dict(mpc.fallbacks) == {"overrun: previous plan shifted": 1}
+    assert mpc.step(x, np.zeros(N)) == pytest.approx(mpc.lqr(x), rel=1e-12)
+    assert dict(mpc.fallbacks) == {"overrun: previous plan shifted": 1, "overrun: LQR": 1}

@@ -28,16 +28,26 @@ injectable) falls back (:meth:`MpcController._fallback`), in this order:
 2. else the previous plan shifted, when its move keeps them;
 3. else the LQR clipped to them (:func:`clip_to_rows`).
 
-Each is counted with its reason (:attr:`MpcController.fallbacks`: ``"<reason>: LQR"``,
-``": previous plan shifted"``, ``": LQR clipped"``). The issue states the previous plan
-first; the LQR is tried first here on purpose, because of the cascade measured on the
-C2 bump (rig, ``dc_thesis``, input weight 1e-6, no preview; notes/bound-mpc.md): one
-overrun at call 800, on the bump, applied the previous plan shifted, an open-loop move
-made before the bump was seen and 21 % off the fresh solve; the state left the warm
-start, OSQP's iterations rose from 25 to 70-90 per call and 17 real overruns followed
-(+91 % -> +52 %). Where no constraint is active the LQR of the same cost *is* the MPC's
-first move (tested), a closed-loop move on the measured state. An overrun's plan is
-not applied, but it warm-starts the next solve (the solver finished, late).
+With a road ahead in the prediction (a preview with any non-zero road velocity) 1 and
+2 swap: the previous plan saw that road, the LQR does not. Each is counted with its
+reason (:attr:`MpcController.fallbacks`: ``"<reason>: LQR"``, ``": previous plan
+shifted"``, ``": LQR clipped"``); the previous plan moves on by the call whichever is
+applied.
+
+The issue states the previous plan first; the LQR is tried first here on purpose,
+because of the cascade measured on the C2 bump (rig, ``dc_thesis``, input weight 1e-6,
+no preview; notes/bound-mpc.md): one overrun at call 800, on the bump, applied the
+previous plan shifted, an open-loop move made before the bump was seen (w = 0 ahead)
+and 21 % off the fresh solve; the state left the warm start, OSQP's iterations rose
+from 25 to 70-90 per call and 16-17 real overruns followed (+91 % -> +50-52 %). With no
+constraint active and no road ahead the LQR of the same cost *is* the MPC's first
+move (tested), a closed-loop move on the measured state; with the LQR first the same
+overrun costs nothing (+91.3 %). With a preview the MPC's move has the road's
+feed-forward the LQR lacks (measured: one overrun at call 160 of the C2 preview file
+costs 0.5 points with the LQR first, none with the plan first), hence the swap. An
+overrun's plan is not applied, but it warm-starts the next solve (the solver
+finished, late; measured as good as or better than a warm start from the applied
+move and the LQR after it).
 
 Calls: every ``stride`` QP steps (the servo: once per frame, ``stride = hold``; the
 speed-commanded link: every step). The previous plan shifted is the plan moved on by
@@ -299,10 +309,11 @@ class MpcController:
 
     def _fallback(self, xi, reason: str, w) -> float:
         """The move of a call whose solve is not used (module notes: the LQR when
-        inside the hard rows, else the previous plan shifted when inside them, else the
-        LQR clipped to them), counted as ``"<reason>: <which>"``; the previous plan moves
-        on by a call whichever is applied. ``w``: the road velocity over the horizon
-        [m/s] the solve had (the rows' rollout)."""
+        inside the hard rows, else the previous plan shifted when inside them, those two
+        swapped when ``w`` has a road ahead, else the LQR clipped to the rows), counted
+        as ``"<reason>: <which>"``; the previous plan moves on by a call whichever is
+        applied. ``w``: the road velocity over the horizon [m/s] the solve had (the
+        rows' rollout)."""
         m = self.model
         shifted = None
         if self._plan is not None and self._plan.size:
@@ -310,16 +321,15 @@ class MpcController:
         steps = min(self.stride, self.horizon)
         a, b, lo, hi = self.qp.first_move_limits(np.asarray(xi, dtype=float), w, steps)
         lqr = self.lqr(xi)
-        if inside_rows(lqr / m.scale_mu, a, b, lo, hi):
-            self.fallbacks[f"{reason}: LQR"] += 1
-            mu = lqr
-        elif shifted is not None and inside_rows(shifted / m.scale_mu, a, b, lo, hi):
-            self.fallbacks[f"{reason}: previous plan shifted"] += 1
-            mu = shifted
-        else:
-            self.fallbacks[f"{reason}: LQR clipped"] += 1
-            mu = clip_to_rows(lqr / m.scale_mu, a, b, lo, hi) * m.scale_mu
-        return mu
+        order = [("LQR", lqr), ("previous plan shifted", shifted)]
+        if np.any(np.asarray(w) != 0.0):
+            order.reverse()          # a road ahead: the plan saw it, the LQR does not
+        for name, cand in order:
+            if cand is not None and inside_rows(cand / m.scale_mu, a, b, lo, hi):
+                self.fallbacks[f"{reason}: {name}"] += 1
+                return cand
+        self.fallbacks[f"{reason}: LQR clipped"] += 1
+        return clip_to_rows(lqr / m.scale_mu, a, b, lo, hi) * m.scale_mu
 
     def _shifted(self, z: np.ndarray) -> np.ndarray:
         """The previous solution moved ``stride`` steps on (last state, decision and

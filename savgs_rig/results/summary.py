@@ -203,9 +203,10 @@ class EstimatorReport:
 class MpcReport:
     """The MPC's calls, fallbacks and solve times over a run (``control.mpc_link``).
 
-    ``fallbacks``: count per reason (``"<cause>: previous plan shifted"`` or
-    ``"<cause>: LQR"``; cause the solver's status, ``residual above tolerance`` or
-    ``overrun``); ``fallback_share``: fallbacks / calls; the run fails past
+    ``fallbacks``: count per reason (``"<cause>: LQR"``, ``"<cause>: previous plan
+    shifted"`` or ``"<cause>: LQR clipped"``, in the order ``control.mpc`` tries them;
+    cause the solver's status, ``residual above tolerance`` or ``overrun``);
+    ``fallback_share``: fallbacks / calls; the run fails past
     ``max_fallback_share``. ``overruns``: solves whose time (``solve_s_*``: the
     process's CPU time) exceeded ``call_period_s`` (a frame for the hobby servo, the QP
     step otherwise), applied or not by ``on_overrun``; ``wall_s_*``: OSQP's wall time
