@@ -273,3 +273,21 @@ def test_with_a_road_ahead_the_previous_plan_comes_before_the_lqr(cfg):
     assert dict(mpc.fallbacks) == {"overrun: previous plan shifted": 1}
     assert mpc.step(x, np.zeros(N)) == pytest.approx(mpc.lqr(x), rel=1e-12)
     assert dict(mpc.fallbacks) == {"overrun: previous plan shifted": 1, "overrun: LQR": 1}
+
+
+def test_a_solve_that_takes_exactly_the_period_is_in_time():
+    # The overrun rule is "longer than the period": a timer whose solve takes exactly
+    # 4 ms (0.008 - 0.004 in binary is exactly 0.004) is no overrun; 4 ms plus one tick
+    # of the next representable time is.
+    from savgs_rig.vehicle.configuration import C1
+
+    m = prediction_model(C1, DT, ideal_link())
+    x = np.array([1e-5, 0.0, 1e-4, 0.0, 0.0])
+    assert 0.008 - 0.004 == DT
+    exact = MpcController(m, 10, (1.0, 0.0, 0.0), WIDE, period=DT, timer=Clock(DT))
+    exact.step(x)
+    assert exact.overruns == 0 and not exact.fallbacks
+    late = MpcController(m, 10, (1.0, 0.0, 0.0), WIDE, period=DT,
+                         timer=SlowCalls(DT, math.nextafter(DT, 1.0), [1]))
+    late.step(x)
+    assert late.overruns == 1 and dict(late.fallbacks) == {"overrun: LQR": 1}

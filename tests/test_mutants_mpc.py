@@ -1349,3 +1349,34 @@ def test_the_fallbacks_limits_see_the_preview():
     assert _violation(m, x, got["preview"], 5, drange, w) <= 1e-6
     further = got["preview"] + math.copysign(1e-3 * abs(got["preview"]), raw - got["preview"])
     assert _violation(m, x, further, 5, drange, w) > 1e-6
+
+
+def test_a_flat_row_first_does_not_end_the_clip():
+    # A row with b = 0 (met or not) before the others: the rows after it still clip
+    # (mu in [-0.5, 0.5] from the second and third rows).
+    from savgs_rig.control.mpc import clip_to_rows
+
+    rows = ([5.0, 0.0, 0.0], [0.0, 1.0, 2.0], [0.0, -1.0, -1.0], [1.0, 1.0, 1.0])
+    assert clip_to_rows(3.0, *rows) == 0.5 and clip_to_rows(-3.0, *rows) == -0.5
+
+
+def test_the_servos_fallback_judges_and_clips_its_decision_in_the_qps_scale():
+    # The first-order servo's decision is a position (scale_mu 0.1 rad, not 1): with
+    # the link's range top at 0.7 of where the LQR's move takes the link in one frame,
+    # (1 - e^-4) mu from delta 0, the LQR's move is past it (by 1/0.7, not by 100x
+    # in either direction), so it is clipped to 0.7 of the LQR's move exactly.
+    from savgs_rig.control.mpc import MpcController
+
+    bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
+    m = _models()["servo"]
+    assert m.scale_mu == 0.1
+    x = np.array([1e-5, 0.0, 1e-4, 0.0, 0.0])
+    f = 1 - math.exp(-4.0)
+    probe = MpcController(m, 10, (1.0, 0.0, 0.0), (-0.3, 0.3), settings=bad)
+    lqr = probe.lqr(x)
+    assert lqr > 0
+    drange = (-0.3, 0.7 * lqr * f)
+    mpc = MpcController(m, 10, (1.0, 0.0, 0.0), drange, settings=bad)
+    assert mpc.lqr(x) == lqr
+    assert mpc.step(x) == pytest.approx(0.7 * lqr, rel=1e-9)
+    assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR clipped": 1}
