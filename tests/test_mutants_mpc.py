@@ -597,27 +597,63 @@ def test_mpc_weights_are_the_stated_fractions_of_the_stage_trace():
         MpcController(m, 10, W, (-0.3, 0.3), stride=0)
 
 
-def test_lqr_fallback_is_the_scaled_gain_unscaled_and_clipped_to_the_right_bound():
-    # mu = -K (xi / S) s (unscaled in and out). The speed-commanded links clip it to
-    # +-max_speed, the servo to the link's range (its decision is a position).
+def _violation(m, xi, mu, steps, drange, w=None):
+    """The largest normalised excess over the hard limits of a decision ``mu`` held
+    over ``steps`` steps from ``xi`` (unscaled), computed from the model's own step, not
+    from the QP's rows: |v_k| <= w0 (per w0), with a stall torque the torque-speed line
+    -w0 <= v_k + (w0/Ts) T_k <= w0 (per w0) and |T_k| <= Ts (per Ts), T = T0 + Ct xi +
+    Dt mu, k = 0..steps-1; delta_k in ``drange``, k = 1..steps (per the range's width);
+    nominal Gamma. <= 0: every limit kept."""
+    act = m.actuator
+    w0, ts = act.max_speed, act.stall_torque
+    x = np.asarray(xi, dtype=float)
+    worst = -math.inf
+    for k in range(steps):
+        v = float(m.Cv @ x + m.Dv * mu)
+        worst = max(worst, (abs(v) - w0) / w0)
+        if ts is not None:
+            T = m.T0 + float(m.Ct @ x + m.Dt * mu)
+            worst = max(worst, (abs(v + w0 / ts * T) - w0) / w0, (abs(T) - ts) / ts)
+        x = m.step(x, mu, 0.0 if w is None else w[k])
+        d = x[4]
+        worst = max(worst, (drange[0] - d) / (drange[1] - drange[0]),
+                    (d - drange[1]) / (drange[1] - drange[0]))
+    return worst
+
+
+def test_lqr_fallback_is_the_scaled_gain_unscaled_and_clipped_to_the_limits():
+    # mu = -K (xi / S) s (unscaled in and out). From a state whose body speed (5 cm/s)
+    # the LQR's move breaks the limits, no plan exists yet, so the LQR is clipped to
+    # the decisions that keep them over the call (control/mpc.py: link speed, the
+    # torque-speed line and stall torque, the link angle over the steps it is held).
+    # Checked independently of the QP's rows (_violation: the model's own step): the
+    # clipped move keeps every limit (1e-6 of each: the QP's speed margin is 2e-5
+    # inside), and 0.1 % of it further towards the LQR breaks one (the nearest such
+    # move). The first-order servo's is the closed form: its link angle after one frame
+    # (1 - e^(-5 K dt)) mu from delta 0 at the range's top, 1e-4 / (1 - e^-4).
+    # (The old rule clipped the speed-commanded links to +-max_speed and the servo to
+    # the range regardless of the link's angle and torque.)
     from savgs_rig.control.mpc import MpcController
 
     bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
-    xi = np.array([1e-3, 0.0, 1.0, 0.0, 0.0, 0.0])
+    xi = np.array([1e-3, 0.0, 5e-2, 0.0, 0.0, 0.0])
+    drange = (-2e-4, 1e-4)
     for kind in ("ideal", "dc_speed", "servo", "servo_torque"):
         m = _models()[kind]
-        mpc = MpcController(m, 10, (1.0, 0.0, 0.0), (-2e-4, 1e-4), settings=bad)
+        mpc = MpcController(m, 10, (1.0, 0.0, 0.0), drange, settings=bad)
         x = xi[:m.n]
         raw = float(-mpc.K @ (x / m.scale_x)) * m.scale_mu
         assert mpc.lqr(x) == pytest.approx(raw, rel=1e-12)
         got = mpc.step(x)
-        if kind in ("ideal", "dc_speed"):
-            v = m.actuator.max_speed
-            assert abs(raw) > v and got == pytest.approx(math.copysign(v, raw)), kind
-        else:
-            assert abs(raw) > 2e-4 and got == pytest.approx(-2e-4 if raw < 0 else 1e-4), kind
+        steps = mpc.stride
+        assert _violation(m, x, raw, steps, drange) > 1e-2, kind
+        assert _violation(m, x, got, steps, drange) <= 1e-6, kind
+        further = got + math.copysign(1e-3 * abs(got), raw - got)
+        assert _violation(m, x, further, steps, drange) > 1e-6, kind
+        if kind == "servo":
+            assert got == pytest.approx(1e-4 / (1 - math.exp(-4.0)), rel=1e-9)
         assert mpc._plan is None
-        assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR": 1}, kind
+        assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR clipped": 1}, kind
 
 
 def test_mpc_diagnostics_are_its_calls_and_the_timers_readings():
@@ -687,8 +723,12 @@ def test_an_infeasible_or_non_finite_horizon_qp_is_not_ok_and_the_mpc_falls_back
     assert sol.status == "primal infeasible" and not sol.ok and sol.objective == 1e30
     mpc = MpcController(m, 8, (1.0, 1.0, 1.0), (0.1, 0.2))
     xi = np.array([1e-3, 0.0, 5e-2, 0.0, 0.0])
-    assert mpc.step(xi) == pytest.approx(float(np.clip(mpc.lqr(xi), -0.5, 0.5)))
-    assert dict(mpc.fallbacks) == {"primal infeasible: LQR": 1}
+    # the range cannot be reached in one step (0.002 of 0.1 rad): the clip keeps the
+    # speed bound and goes as far towards the range as it lets, +0.5 rad/s less the
+    # QP's speed margin (2e-5 abs and rel); the LQR's own move is past it
+    assert mpc.lqr(xi) > 0.5
+    assert mpc.step(xi) == pytest.approx(0.5 * (1 - 2e-5) - 2e-5, rel=1e-12)
+    assert dict(mpc.fallbacks) == {"primal infeasible: LQR clipped": 1}
     assert mpc.last.status == "primal infeasible" and mpc._z is None
     qp = HorizonQP(m, 8, (1.0, 1.0, 1.0), (-0.1, 0.2), input_weight=1e-3)
     qp.setup(dict(max_iter=50, verbose=False))
@@ -874,18 +914,22 @@ def test_mpc_cost_is_the_stage_cost_with_its_weights_and_terminal_riccati():
 
 
 def test_lqr_fallbacks_clip_both_ways_and_count_each():
-    # Both signs of the LQR's move beyond the bound, clipped to that side; two
-    # fallbacks are counted as two.
+    # Both signs of the LQR's move beyond the limits, clipped to that side; two
+    # fallbacks are counted as two. Closed forms from delta 0 with the range
+    # (-2e-4, 1e-4): the ideal link's angle after one step dt v (v = -0.05, +0.025
+    # rad/s, inside its 0.5 rad/s); the first-order servo's after its 5-step frame
+    # (1 - e^-4) mu (the old rule clipped the ideal link to +-0.5 rad/s, past its range).
     from savgs_rig.control.mpc import MpcController
 
     bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
-    for kind, lo, hi in (("ideal", -0.5, 0.5), ("servo", -2e-4, 1e-4)):
+    f = 1 - math.exp(-4.0)
+    for kind, lo, hi in (("ideal", -2e-4 / DT, 1e-4 / DT), ("servo", -2e-4 / f, 1e-4 / f)):
         m = prediction_model(C1, DT, ideal_link(0.5)) if kind == "ideal" else _models()["servo"]
         mpc = MpcController(m, 10, (1.0, 0.0, 0.0), (-2e-4, 1e-4), settings=bad)
         x = np.array([1e-3, 0.0, 1.0, 0.0, 0.0])
         got = sorted([mpc.step(x), mpc.step(-x)])
-        assert got == [pytest.approx(lo), pytest.approx(hi)], kind
-        assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR": 2}
+        assert got == [pytest.approx(lo, rel=1e-9), pytest.approx(hi, rel=1e-9)], kind
+        assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR clipped": 2}
 
 
 def test_soft_bound_reached_means_within_a_thousandth_of_its_reference():
@@ -1157,3 +1201,182 @@ def test_mpc_drive_dc_motor_moves_the_link_at_the_planned_stroke_speed():
         assert gamma(prev) * row[3] == pytest.approx(row[0], rel=1e-10)
         prev = row[2]
     assert d.mpc.clipped_steps == 0 and d.mpc.diagnostics()["calls"] == 30
+
+
+# ---- the fallback's limits (control/mpc.py _fallback, HorizonQP.first_move_limits) ----
+
+def test_first_move_rows_are_the_models_own_step_and_limits():
+    # HorizonQP.first_move_limits against the model stepped by hand (unscaled; a road
+    # velocity per step): with mu held over the call's steps, row values a + b mu/s
+    # are the link speed v_k (k = 0..steps-1), with a stall torque the line
+    # v_k + (w0/Ts)(T_k - T0) and the torque T_k - T0 (T = T0 + Ct xi + Dt mu), and the
+    # link angle delta_k+1 / scale (k = 0..steps-1), in that order; bounds: speed
+    # +-(w0 (1 - 2e-5) - 2e-5) (the QP's margin before a first solve, eps 1e-5), the
+    # line +-(w0 - m) - (w0/Ts) T0 with m = 2e-5 w0 + 2e-5, the torque
+    # +-(Ts - m Ts/w0) - T0, the angle the range / scale. Tolerance 1e-12 relative.
+    from savgs_rig.control.mpc import MpcController
+
+    drange = (-0.2, 0.3)
+    w = np.linspace(-0.02, 0.03, 10)
+    for kind, m in _models().items():
+        mpc = MpcController(m, 10, (1.0, 0.0, 0.0), drange)
+        steps = mpc.stride
+        xi = XI[:m.n]
+        a, b, lo, hi = mpc.qp.first_move_limits(xi, w, steps)
+        act, sd = m.actuator, m.scale_x[4]
+        w0, ts = act.max_speed, act.stall_torque
+        mg = 2e-5 * w0 + 2e-5
+        for mu in (MU * m.scale_mu, -0.4 * m.scale_mu):
+            x = xi.copy()
+            v, T, d = [], [], []
+            for k in range(steps):
+                v.append(float(m.Cv @ x + m.Dv * mu))
+                T.append(float(m.Ct @ x + m.Dt * mu))
+                x = m.step(x, mu, w[k])
+                d.append(x[4] / sd)
+            v, T = np.array(v), np.array(T)
+            want = [v]
+            if ts is not None:
+                want += [v + w0 / ts * T, T]
+            want.append(np.array(d))
+            want = np.concatenate(want)
+            assert np.allclose(a + b * mu / m.scale_mu, want, rtol=1e-12, atol=1e-15), kind
+        vb = w0 * (1 - 2e-5) - 2e-5
+        want_lo, want_hi = [np.full(steps, -vb)], [np.full(steps, vb)]
+        if ts is not None:
+            want_lo += [np.full(steps, -w0 + mg - w0 / ts * m.T0),
+                        np.full(steps, -ts + mg * ts / w0 - m.T0)]
+            want_hi += [np.full(steps, w0 - mg - w0 / ts * m.T0),
+                        np.full(steps, ts - mg * ts / w0 - m.T0)]
+        want_lo.append(np.full(steps, drange[0] / sd))
+        want_hi.append(np.full(steps, drange[1] / sd))
+        assert np.allclose(lo, np.concatenate(want_lo), rtol=1e-12, atol=0), kind
+        assert np.allclose(hi, np.concatenate(want_hi), rtol=1e-12, atol=0), kind
+        assert a.size == steps * (4 if ts is not None else 2), kind
+
+
+def test_rollout_steps_the_model_with_the_policys_frame_decisions():
+    # HorizonQP.rollout, the servo's 5-step frames over 7 steps: states by the scaled
+    # model's own step with mu_f(k) held, the policy asked once per frame (f = 0, 1)
+    # with the state at the frame's first step; later states, decisions and slacks 0;
+    # steps outside 1..N refused.
+    from savgs_rig.control.horizon_qp import HorizonQP, SoftBound
+
+    m = _models()["servo_torque"]
+    qp = HorizonQP(m, 12, (1.0, 0.0, 0.0), (-0.3, 0.3),
+                   soft=(SoftBound("a", 1, -1e-3, 1e-3, 1.0),))
+    sm, n = qp.model, qp.n
+    w = np.linspace(0.01, -0.02, 12)
+    asked = []
+
+    def policy(f, x):
+        asked.append((f, x.copy()))
+        return 0.3 + f
+
+    z = qp.rollout(XI, w, policy, steps=7)
+    x = XI / m.scale_x
+    states = [x]
+    for k in range(7):
+        x = sm.Phi @ x + sm.G * (0.3 + k // 5) + sm.E * w[k]
+        states.append(x)
+    got = z[:qp.nx].reshape(13, n)
+    assert np.allclose(got[:8], np.array(states), rtol=1e-13, atol=1e-15)
+    assert not np.any(got[8:])
+    assert z[qp.nx:qp.nx + qp.F].tolist() == [0.3, 1.3, 0.0]
+    assert not np.any(z[qp.nx + qp.F:]) and z.size == qp.nz
+    assert [f for f, _ in asked] == [0, 1]
+    assert np.allclose(asked[1][1], states[5], rtol=1e-13, atol=1e-15)
+    assert np.allclose(asked[0][1], states[0], rtol=0, atol=0)
+    full = qp.rollout(XI, w, lambda f, x: 0.0)
+    assert np.any(full[12 * n:13 * n])               # default: all N steps
+    for bad in (0, 13):
+        with pytest.raises(ValueError, match=r"rollout steps must be 1\.\.12, found"):
+            qp.rollout(XI, w, policy, steps=bad)
+
+
+def test_clip_to_rows_and_inside_rows_by_hand():
+    # Rows a + b mu in [lo, hi] written out: the interval of each row (b of either sign),
+    # their intersection in order, a row that cannot be met within the interval so far
+    # leaving it at its end nearest that row, b = 0 rows (met or not) no part of the
+    # clip, non-finite input giving nan and never "inside".
+    from savgs_rig.control.mpc import clip_to_rows, inside_rows
+
+    one = ([0.0, 0.0], [1.0, 2.0], [-1.0, -1.0], [1.0, 1.0])      # mu in [-0.5, 0.5]
+    assert [clip_to_rows(v, *one) for v in (3.0, -3.0, 0.2)] == [0.5, -0.5, 0.2]
+    assert inside_rows(0.5, *one) and inside_rows(-0.5, *one) and inside_rows(0.0, *one)
+    assert not inside_rows(0.5000001, *one) and not inside_rows(-0.5000001, *one)
+    neg = ([1.0], [-2.0], [-1.0], [0.0])                            # mu in [0.5, 1]
+    assert clip_to_rows(0.0, *neg) == 0.5 and clip_to_rows(2.0, *neg) == 1.0
+    assert not inside_rows(0.4, *neg) and inside_rows(0.7, *neg)
+    up = ([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], [-1.0, 2.0, 5.0], [1.0, 3.0, 6.0])
+    assert clip_to_rows(2.5, *up) == 1.0 and clip_to_rows(-5.0, *up) == 1.0
+    down = ([0.0, 0.0], [1.0, 1.0], [-1.0, -3.0], [1.0, -2.0])
+    assert clip_to_rows(-2.5, *down) == -1.0 and clip_to_rows(4.0, *down) == -1.0
+    assert not inside_rows(1.0, *up) and not inside_rows(-1.0, *down)
+    flat_out = ([0.0, 5.0], [1.0, 0.0], [-1.0, 0.0], [1.0, 1.0])
+    assert clip_to_rows(3.0, *flat_out) == 1.0 and clip_to_rows(0.3, *flat_out) == 0.3
+    assert not inside_rows(0.3, *flat_out)
+    flat_in = ([0.0, 0.5], [1.0, 0.0], [-1.0, 0.0], [1.0, 1.0])
+    assert inside_rows(0.3, *flat_in) and not inside_rows(1.5, *flat_in)
+    free = ([0.0], [1.0], [-math.inf], [math.inf])
+    assert clip_to_rows(7.0, *free) == 7.0 and inside_rows(7.0, *free)
+    assert math.isnan(clip_to_rows(math.nan, *one)) and not inside_rows(math.nan, *one)
+    for bad in (([math.nan, 0.0], one[1]), (one[0], [1.0, math.inf])):
+        rows = (*bad, one[2], one[3])
+        assert math.isnan(clip_to_rows(0.1, *rows)) and not inside_rows(0.1, *rows)
+    assert not inside_rows(math.inf, *free)
+
+
+def test_the_fallbacks_limits_see_the_preview():
+    # The torque-driven servo's link speed depends on the body's motion (its load
+    # droop), which the road ahead moves within the 5-step frame: the LQR clipped to
+    # the limits differs with and without a preview, and with it keeps the limits of
+    # the model stepped with that road (_violation), 0.1 % further towards the LQR not.
+    from savgs_rig.control.mpc import MpcController
+
+    bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
+    m = _models()["servo_torque"]
+    drange = (-2e-4, 1e-4)
+    x = np.array([1e-3, 0.0, 5e-2, 0.0, 0.0, 0.0])
+    w = np.full(10, 0.05)             # road rising at 5 cm/s
+    got = {}
+    for key, pv in (("blind", None), ("preview", w)):
+        mpc = MpcController(m, 10, (1.0, 0.0, 0.0), drange, settings=bad)
+        got[key] = mpc.step(x, pv)
+        assert list(mpc.fallbacks) == ["maximum iterations reached: LQR clipped"]
+    raw = mpc.lqr(x)
+    assert got["preview"] != pytest.approx(got["blind"], rel=1e-3)
+    assert _violation(m, x, got["preview"], 5, drange, w) <= 1e-6
+    further = got["preview"] + math.copysign(1e-3 * abs(got["preview"]), raw - got["preview"])
+    assert _violation(m, x, further, 5, drange, w) > 1e-6
+
+
+def test_a_flat_row_first_does_not_end_the_clip():
+    # A row with b = 0 (met or not) before the others: the rows after it still clip
+    # (mu in [-0.5, 0.5] from the second and third rows).
+    from savgs_rig.control.mpc import clip_to_rows
+
+    rows = ([5.0, 0.0, 0.0], [0.0, 1.0, 2.0], [0.0, -1.0, -1.0], [1.0, 1.0, 1.0])
+    assert clip_to_rows(3.0, *rows) == 0.5 and clip_to_rows(-3.0, *rows) == -0.5
+
+
+def test_the_servos_fallback_judges_and_clips_its_decision_in_the_qps_scale():
+    # The first-order servo's decision is a position (scale_mu 0.1 rad, not 1): with
+    # the link's range top at 0.7 of where the LQR's move takes the link in one frame,
+    # (1 - e^-4) mu from delta 0, the LQR's move is past it (by 1/0.7, not by 100x
+    # in either direction), so it is clipped to 0.7 of the LQR's move exactly.
+    from savgs_rig.control.mpc import MpcController
+
+    bad = dict(eps_abs=1e-5, eps_rel=1e-5, max_iter=1, polishing=False, verbose=False)
+    m = _models()["servo"]
+    assert m.scale_mu == 0.1
+    x = np.array([1e-5, 0.0, 1e-4, 0.0, 0.0])
+    f = 1 - math.exp(-4.0)
+    probe = MpcController(m, 10, (1.0, 0.0, 0.0), (-0.3, 0.3), settings=bad)
+    lqr = probe.lqr(x)
+    assert lqr > 0
+    drange = (-0.3, 0.7 * lqr * f)
+    mpc = MpcController(m, 10, (1.0, 0.0, 0.0), drange, settings=bad)
+    assert mpc.lqr(x) == lqr
+    assert mpc.step(x) == pytest.approx(0.7 * lqr, rel=1e-9)
+    assert dict(mpc.fallbacks) == {"maximum iterations reached: LQR clipped": 1}
