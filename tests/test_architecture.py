@@ -16,8 +16,8 @@ PKG = Path(__file__).resolve().parents[1] / "savgs_rig"
 
 #: Layers from the bottom up; a module may import its own layer and those below.
 LAYERS = [
-    ("savgs_rig.errors", "savgs_rig.paths", "savgs_rig.signals", "savgs_rig.threads",
-     "savgs_rig.yaml_input"),
+    ("savgs_rig.elementwise", "savgs_rig.errors", "savgs_rig.paths", "savgs_rig.signals",
+     "savgs_rig.threads", "savgs_rig.yaml_input"),
     ("savgs_rig.vehicle",),
     ("savgs_rig.model",),
     ("savgs_rig.hardware",),

@@ -23,12 +23,30 @@ import numpy as np
 
 from savgs_rig.control.design import MPC_KINDS, DriveSpec
 from savgs_rig.control.savgs_block import SavgsBlock
+from savgs_rig.elementwise import clamp, pick
 from savgs_rig.errors import ControllerFault
 from savgs_rig.hardware.actuator_figures import actuator_figures
 from savgs_rig.hardware.dc_motor import DC_ENCODER_COUNTS
 from savgs_rig.hardware.hobby_servo import HobbyServoMG996R, HobbyServoParameters
 from savgs_rig.hardware.link_load import LinearModelTorque, link_stats
 from savgs_rig.vehicle import kinematics as kin
+
+
+def state_feedback(gain, x):
+    """u* = -K x [m/s] for the plant state x (the first four gains): floats, or arrays
+    of many runs (each ``gain[j]`` and ``x[j]`` one value per run)."""
+    return -(gain[0] * x[0] + gain[1] * x[1] + gain[2] * x[2] + gain[3] * x[3])
+
+
+def filter_aware_command(gain, x, a_star, a, da, start, gamma_star, gamma_floor, pick):
+    """The filter-aware LQR's u* [m/s]: v = -K z over z = [x, alpha* - alpha_0, alpha -
+    alpha_0, dalpha] (block state alpha*, alpha [rad], dalpha [rad/s]; ``start``
+    alpha_0), passed on as v max(Gamma(alpha*), floor) (``gamma_star`` [m/rad]) so that
+    the block, which divides by the same, integrates v. Floats with
+    ``elementwise.pick`` or arrays with ``pick_arrays`` (``savgs_rig.elementwise``)."""
+    u = state_feedback(gain, x)
+    u -= gain[4] * (a_star - start) + gain[5] * (a - start) + gain[6] * da
+    return u * pick(gamma_star > gamma_floor, gamma_star, gamma_floor)
 
 
 class IdealLink:
@@ -220,15 +238,12 @@ class LinkDrive:
         the same Gamma, so it integrates v itself).
         """
         gain = self._gains
-        u = -(gain[0] * x[0] + gain[1] * x[1] + gain[2] * x[2] + gain[3] * x[3])
         if self._filter_aware:
             blk = self.block
             a_star, a, da = blk.state
-            s = self.start
-            u -= gain[4] * (a_star - s) + gain[5] * (a - s) + gain[6] * da
-            g = self._gamma_at(a_star)
-            return u * (g if g > blk.gamma_floor else blk.gamma_floor)
-        return u
+            return filter_aware_command(gain, x, a_star, a, da, self.start,
+                                        self._gamma_at(a_star), blk.gamma_floor, pick)
+        return state_feedback(gain, x)
 
     def step(self, x, step_index: int) -> float:
         """One control step (number ``step_index``); returns u = Gamma(alpha) dalpha [m/s]."""
@@ -241,10 +256,7 @@ class LinkDrive:
         out = self.block.step(u_star)
         torque = self.load_torque(x, self._angle, self._speed, self._u)
         angle, speed = self.actuator.step(out.alpha, out.alpha_dot, torque, self.dt)
-        if angle < self._lo:
-            angle = self._lo
-        elif angle > self._hi:
-            angle = self._hi
+        angle = clamp(angle, self._lo, self._hi)
         self._angle, self._speed = angle, speed
         self._u = u = self._gamma_at(angle) * speed
         self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop,
@@ -271,6 +283,12 @@ class LinkDrive:
         self._rows.append((u_plan, angle_cmd, angle, speed, torque, stop, False, False,
                            angle_cmd, *self._extra()))
         return u
+
+    def load_rows(self, rows: np.ndarray) -> None:
+        """Take the per-step record of this drive stepped in a batch of runs
+        (``control.link_drive_batch.LinkDriveBatch``): ``rows`` (n_steps, 12) in the
+        columns of :meth:`arrays`, replacing what :meth:`step` recorded."""
+        self._rows = rows
 
     def arrays(self) -> dict[str, np.ndarray]:
         a = np.array(self._rows, dtype=float)

@@ -43,6 +43,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from savgs_rig.elementwise import clamp, pick
 from savgs_rig.model.lti import zoh
 from savgs_rig.model.savgs_filter import (  # noqa: F401 (re-exported for callers)
     DEFAULT_ZETA,
@@ -109,6 +110,79 @@ def discrete_chain(omega_c: float, zeta: float, dt: float) -> tuple[np.ndarray, 
     a[1:, 0] = B_f[:, 0]               # the filter's input is alpha*
     a[1:, 1:] = A_f
     return zoh(a, np.array([1.0, 0.0, 0.0]), dt)  # d alpha*/dt = input
+
+
+class BlockConstants(NamedTuple):
+    """What one step of the block needs, fixed for a run (:func:`block_step`).
+
+    Floats for one run (``SavgsBlock.constants``), or arrays of one value per run
+    for many runs stepped at once (``control.link_drive_batch``).
+
+    Attributes
+    ----------
+    p10, p11, p12, g1, p20, p21, p22, g2 : float
+        The alpha and alpha_dot rows of :func:`discrete_chain`'s Phi and Gam.
+    dt : float
+        Control step [s].
+    gamma_floor : float
+        Smallest divisor of u* [m/rad].
+    vmax : float
+        Cap on the link speed command [rad/s].
+    lo_c, hi_c : float
+        Range alpha* is clamped to [rad].
+    lo, hi : float
+        The link's end stops [rad].
+    """
+
+    p10: float
+    p11: float
+    p12: float
+    g1: float
+    p20: float
+    p21: float
+    p22: float
+    g2: float
+    dt: float
+    gamma_floor: float
+    vmax: float
+    lo_c: float
+    hi_c: float
+    lo: float
+    hi: float
+
+
+def block_step(k: BlockConstants, a0, z1, z2, u_star, gamma_a0, pick, clamp):
+    """One step of the block from state (alpha* ``a0``, alpha ``z1`` [rad], alpha_dot
+    ``z2`` [rad/s]) under the command ``u_star`` [m/s]; ``gamma_a0`` is Gamma(a0)
+    [m/rad].
+
+    The block's one implementation: plain arithmetic and comparisons, its branches
+    through ``pick`` and ``clamp`` (``savgs_rig.elementwise``), so that the same code
+    steps one run on floats (:meth:`SavgsBlock.step`) or many on arrays (``k`` then
+    holds arrays), with identical results.
+
+    Returns
+    -------
+    tuple
+        (alpha*, alpha, alpha_dot, speed_cmd, speed_limited, range_clamped,
+        at_stop, gamma_floored), as :class:`BlockOutput` names them.
+    """
+    p10, p11, p12, g1, p20, p21, p22, g2, dt, floor, vmax, lo_c, hi_c, lo, hi = k
+    floored = gamma_a0 < floor
+    rate = u_star / pick(floored, floor, gamma_a0)
+    limited = (rate > vmax) | (rate < -vmax)
+    rate = clamp(rate, -vmax, vmax)
+    a1 = a0 + rate * dt
+    clamped = (a1 > hi_c) | (a1 < lo_c)
+    a1 = clamp(a1, lo_c, hi_c)
+    r = pick(clamped, (a1 - a0) / dt, rate)    # the ramp actually followed this step
+    n1 = p10 * a0 + p11 * z1 + p12 * z2 + g1 * r
+    n2 = p20 * a0 + p21 * z1 + p22 * z2 + g2 * r
+    # The link's end stops: held at the stop, a speed out of the range zeroed.
+    top, bottom = n1 >= hi, n1 <= lo
+    n2 = pick((top & (n2 > 0.0)) | (bottom & (n2 < 0.0)), 0.0, n2)
+    n1 = pick(top, hi, pick(bottom, lo, n1))
+    return a1, n1, n2, r, limited, clamped, top | bottom, floored
 
 
 class SavgsBlock:
@@ -190,12 +264,15 @@ class SavgsBlock:
         self._gamma_at = self.gamma_table.at
 
         phi, gam = discrete_chain(self.omega_c, self.zeta, self.dt)
-        # Rows of alpha and alpha_dot; the alpha* row is [1, 0, 0 | dt].
-        (self._p10, self._p11, self._p12), self._g1 = phi[1].tolist(), float(gam[1])
-        (self._p20, self._p21, self._p22), self._g2 = phi[2].tolist(), float(gam[2])
         cap = (hi - lo) / self.dt
-        self._vmax = cap if self.speed_limit is None else min(self.speed_limit, cap)
-        self._lo_c, self._hi_c = lo + self.range_margin, hi - self.range_margin
+        # Rows of alpha and alpha_dot; the alpha* row is [1, 0, 0 | dt].
+        self.constants = BlockConstants(
+            *phi[1].tolist(), float(gam[1]), *phi[2].tolist(), float(gam[2]),
+            dt=self.dt, gamma_floor=self.gamma_floor,
+            vmax=cap if self.speed_limit is None else min(self.speed_limit, cap),
+            lo_c=lo + self.range_margin, hi_c=hi - self.range_margin, lo=lo, hi=hi)
+        self._vmax = self.constants.vmax
+        self._lo_c, self._hi_c = self.constants.lo_c, self.constants.hi_c
         self.reset()
 
     def reset(self, start: float | None = None) -> None:
@@ -228,39 +305,8 @@ class SavgsBlock:
             raise ValueError(f"SAVGS block: commanded equivalent speed u* must be finite "
                              f"[m/s]; found {u_star}")
         a0 = self._alpha_star
-        g = self._gamma_at(a0)
-        floored = g < self.gamma_floor
-        if floored:
-            g = self.gamma_floor
-        rate = u_star / g
-        vmax = self._vmax
-        limited = False
-        if rate > vmax:
-            rate, limited = vmax, True
-        elif rate < -vmax:
-            rate, limited = -vmax, True
-        a1 = a0 + rate * self.dt
-        r = rate
-        clamped = False
-        if a1 > self._hi_c:
-            a1, clamped = self._hi_c, True
-            r = (a1 - a0) / self.dt    # the ramp actually followed this step
-        elif a1 < self._lo_c:
-            a1, clamped = self._lo_c, True
-            r = (a1 - a0) / self.dt
-        z1, z2 = self._z1, self._z2
-        n1 = self._p10 * a0 + self._p11 * z1 + self._p12 * z2 + self._g1 * r
-        n2 = self._p20 * a0 + self._p21 * z1 + self._p22 * z2 + self._g2 * r
-        lo, hi = self.link_range
-        at_stop = False
-        if n1 >= hi:
-            n1, at_stop = hi, True
-            if n2 > 0.0:
-                n2 = 0.0
-        elif n1 <= lo:
-            n1, at_stop = lo, True
-            if n2 < 0.0:
-                n2 = 0.0
+        a1, n1, n2, r, limited, clamped, at_stop, floored = block_step(
+            self.constants, a0, self._z1, self._z2, u_star, self._gamma_at(a0), pick, clamp)
         self._alpha_star, self._z1, self._z2 = a1, n1, n2
         return BlockOutput(a1, n1, n2, self._gamma_at(n1) * n2, r, limited, clamped,
                            at_stop, floored)

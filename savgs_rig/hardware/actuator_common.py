@@ -30,6 +30,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from savgs_rig.elementwise import pick
+
 KGF_CM = 9.80665e-2   # 1 kgf cm in N m (standard gravity: a unit definition)
 
 
@@ -52,16 +54,17 @@ class ActuatorLimits:
     max_torque: float
 
 
-def end_stop(angle: float, speed: float, angle_range) -> tuple[float, float, bool]:
+def end_stop(angle, speed, angle_range, pick=pick):
     """Inelastic link end stops: hold the angle at a stop and zero an outward speed.
 
     ``speed`` may be the motor's (a positive factor of the link's): only its sign
-    matters here. Returns (angle, speed, at_stop).
+    matters here. Returns (angle, speed, at_stop). Floats, or arrays of many runs with
+    ``pick = elementwise.pick_arrays`` and ``angle_range`` a pair of arrays (the one
+    implementation for both, ``savgs_rig.elementwise``).
     """
-    if angle_range is not None:
-        lo, hi = angle_range
-        if angle >= hi:
-            return hi, min(speed, 0.0), True
-        if angle <= lo:
-            return lo, max(speed, 0.0), True
-    return angle, speed, False
+    if angle_range is None:
+        return angle, speed, False
+    lo, hi = angle_range
+    top, bottom = angle >= hi, angle <= lo
+    speed = pick((top & (speed > 0.0)) | (bottom & (speed < 0.0)), 0.0, speed)
+    return pick(top, hi, pick(bottom, lo, angle)), speed, top | bottom

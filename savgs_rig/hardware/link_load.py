@@ -72,7 +72,13 @@ class MeasuredForceTorque:
 
     def torque(self, x, angle: float, speed: float, u: float) -> float:
         """T_SL [N m] at link rotation ``angle`` [rad] under ``strut_force``."""
-        return -self.strut_force * self._dl_dd_at(angle)
+        return strut_link_torque(self.strut_force, self._dl_dd_at(angle))
+
+
+def strut_link_torque(strut_force, dl_dd):
+    """T_SL = -F dl_Sus/d alpha_SL [N m] (eq. 3.3) from the strut force ``strut_force``
+    [N, compression positive] and ``dl_dd`` [m/rad]: floats, or arrays of many runs."""
+    return -strut_force * dl_dd
 
 
 def static_link_torque(cfg: Configuration, d: float | None = None,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from savgs_rig.elementwise import clamp, pick
 from savgs_rig.hardware.actuator_common import KGF_CM, ActuatorLimits, end_stop
 
 # TowerPro MG996R at 4.8 V (maker's table): operating speed 0.17 s/60 deg, stall
@@ -99,13 +100,7 @@ class ServoMG996R:
 
     def speed_bounds(self, load_torque: float) -> tuple[float, float]:
         """Slowest and fastest link speed available under ``load_torque`` [rad/s]."""
-        w0 = self.no_load_speed
-        tau = load_torque / self.stall_torque
-        hi = w0 * min(1.0, 1.0 - tau)
-        lo = -w0 * min(1.0, 1.0 + tau)
-        if lo > hi:                     # beyond twice stall: back-driven along the line
-            lo = hi = hi if tau > 0.0 else lo
-        return lo, hi
+        return speed_bounds(self.no_load_speed, self.stall_torque, load_torque, pick)
 
     def step(self, angle_cmd: float, speed_cmd: float, load_torque: float,
              dt: float) -> tuple[float, float]:
@@ -123,24 +118,49 @@ class ServoMG996R:
                              f"{angle_cmd}, speed {speed_cmd}, load torque {load_torque}")
         if dt != self._dt:
             self._dt, self._e = dt, math.exp(-self.position_bandwidth * dt)
-        e = self._e
-        err = angle_cmd - speed_cmd * dt - self.angle      # error at the ramp's start
-        mean = (angle_cmd - e * err - self.angle) / dt
-        end = speed_cmd + self.position_bandwidth * e * err  # speed at the step's end
-        lo, hi = self.speed_bounds(load_torque)
-        limited = False
-        if mean > hi:
-            mean = end = hi
-            limited = True
-        elif mean < lo:
-            mean = end = lo
-            limited = True
-        elif end > hi:
-            end = hi
-        elif end < lo:
-            end = lo
-        th = self.angle + mean * dt
-        th, end, at_stop = end_stop(th, end, self.angle_range)
+        th, end, limited, at_stop = servo_step(
+            self.angle, angle_cmd, speed_cmd, load_torque, dt, self._e,
+            self.no_load_speed, self.stall_torque, self.position_bandwidth,
+            self.angle_range, pick, clamp)
         self.angle, self.speed = th, end
         self.speed_limited, self.at_stop = limited, at_stop
         return th, end
+
+
+def speed_bounds(no_load_speed, stall_torque, load_torque, pick):
+    """Slowest and fastest link speed [rad/s] on the torque-speed line (class notes)
+    under ``load_torque`` [N m]: floats, or arrays with ``elementwise.pick_arrays``."""
+    w0 = no_load_speed
+    tau = load_torque / stall_torque
+    up, down = 1.0 - tau, 1.0 + tau
+    hi = w0 * pick(up < 1.0, up, 1.0)            # w0 min(1, 1 - T/tau_s)
+    lo = -w0 * pick(down < 1.0, down, 1.0)
+    # Beyond twice stall: back-driven along the line.
+    cross = lo > hi
+    both = pick(tau > 0.0, hi, lo)
+    return pick(cross, both, lo), pick(cross, both, hi)
+
+
+def servo_step(angle, angle_cmd, speed_cmd, load_torque, dt, e, no_load_speed,
+               stall_torque, position_bandwidth, angle_range, pick, clamp):
+    """One control step of the reduced servo (:class:`ServoMG996R`, its notes) from
+    link rotation ``angle`` [rad]; ``e`` = exp(-position_bandwidth dt).
+
+    The servo's one implementation: floats with ``elementwise.pick``/``clamp`` (one
+    run), or arrays of many runs with ``pick_arrays``/``clamp_arrays`` (identical
+    results, ``savgs_rig.elementwise``).
+
+    Returns
+    -------
+    tuple
+        (angle [rad], speed [rad/s], speed_limited, at_stop) at the step's end.
+    """
+    err = angle_cmd - speed_cmd * dt - angle           # error at the ramp's start
+    mean = (angle_cmd - e * err - angle) / dt
+    end = speed_cmd + position_bandwidth * e * err     # speed at the step's end
+    lo, hi = speed_bounds(no_load_speed, stall_torque, load_torque, pick)
+    over, under = mean > hi, mean < lo
+    end = pick(over, hi, pick(under, lo, clamp(end, lo, hi)))
+    mean = clamp(mean, lo, hi)
+    th, end, at_stop = end_stop(angle + mean * dt, end, angle_range, pick)
+    return th, end, over | under, at_stop

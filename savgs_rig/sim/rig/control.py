@@ -186,6 +186,22 @@ class RigController:
                                   f"refusing to apply it")
         return angle
 
+    @property
+    def dl_dd_table(self):
+        """dl_Sus/d alpha_SL [m/rad] over the link angle, the actuator model's load
+        table (``link_load.MeasuredForceTorque``)."""
+        return self._load.dl_dd_table
+
+    def load_record(self, times, states, rows) -> None:
+        """Take what this controller did as one run of a batch stepped in lockstep
+        (``sim.rig.lockstep_active``): the control times [s], the states x (n_calls, 4)
+        and the drive's rows (``LinkDrive.load_rows``), as :meth:`update` would have
+        recorded them; :meth:`finish` then reports the run."""
+        self.times = list(times)
+        self.states = states
+        self._steps = len(self.times)
+        self.drive.load_rows(rows)
+
     def finish(self, trace) -> None:
         """Put the controller's signals and the link statistics into ``trace``.
 

@@ -13,6 +13,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from savgs_rig.elementwise import clamp
 from savgs_rig.errors import ControllerError
 from savgs_rig.sim.rig import builder as mb
 from savgs_rig.sim.rig.layout import link_angle, link_qpos
@@ -73,8 +74,18 @@ class Measurement:
         :func:`loop.simulate_multibody`; also ``wheel_acc`` [m/s^2], the wheel-centre
         accelerometer's axis zeroed at the equilibrium, NaN on a model without it)."""
         # Plain floats (one tolist per call): this runs at every control step.
+        return self.of_row(sd.tolist())
+
+    def measure_rows(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """:meth:`measure` of many runs at once: ``rows`` (n_runs, nsensordata) gives
+        a dict of arrays (one value per run), by the same arithmetic."""
+        return self.of_row(rows.T, np.cos, np.sin, np.sqrt)
+
+    def of_row(self, row, cos=math.cos, sin=math.sin, sqrt=math.sqrt) -> dict:
+        """The measurements of ``row``, indexable by sensordata address: a list of
+        floats (one run) or an array whose rows are the addresses (many runs, with
+        numpy's ``cos``, ``sin``, ``sqrt``): the one implementation of both."""
         i = self.i
-        row = sd.tolist()
         e = self._eq
         ex_pos, ex_vel = row[i["exciter_pos"]], row[i["exciter_vel"]]
         z_s = row[i["chassis_z"]] - e[0]
@@ -82,9 +93,9 @@ class Measurement:
         if self.exciter == "post":
             z_r, dz_r = ex_pos, ex_vel
         else:
-            ce, se = math.cos(ex_pos), math.sin(ex_pos)
+            ce, se = cos(ex_pos), sin(ex_pos)
             ecc, s2 = self._ecc, self._s2
-            root = math.sqrt(s2 - (ecc * ce) ** 2)
+            root = sqrt(s2 - (ecc * ce) ** 2)
             z_r = ecc * se + root - self._root0          # cam_road_height, scalar
             dz_r = ex_vel * (ecc * ce + ecc * ecc * ce * se / root)  # cam_road_velocity
         length, vel = row[i["strut_length"]], row[i["strut_vel"]]
@@ -112,11 +123,18 @@ def hinge_target(cfg, cmd: float, t: float, lo: float, hi: float, clipped: list)
         raise ControllerError(
             f"the controller returned link angle {cmd} at t = {t:.4f} s; "
             f"expected a finite angle [rad] from the link's minimal state")
-    target = link_qpos(cfg, cmd)
-    if target < lo or target > hi:
+    target, out = hinge_coordinate(cfg, cmd, lo, hi, clamp)
+    if out:
         clipped[0] += 1
-        target = min(max(target, lo), hi)
     return target
+
+
+def hinge_coordinate(cfg, cmd, lo, hi, clamp):
+    """The link hinge's coordinate [rad] for link angle ``cmd`` [rad from the minimal
+    state], put into the hinge's range [lo, hi], and whether it had to be: floats with
+    ``elementwise.clamp``, or arrays of many runs with ``clamp_arrays``."""
+    target = link_qpos(cfg, cmd)
+    return clamp(target, lo, hi), (target < lo) | (target > hi)
 
 
 class LinkCommand:
