@@ -229,16 +229,24 @@ def _simulate_linear(setup: Setup) -> Trace:
                            state_spec=None if setup.passive else setup.state_spec)
 
 
-def _simulate_multibody(setup: Setup) -> Trace:
+def rig_controller(setup: Setup, servo=None):
+    """The rig's controller of an active ``setup`` (``sim.rig.control.RigController``),
+    its link on the physical servo ``servo`` (``rig_link_servo``) or kinematic (None)."""
     from savgs_rig.sim.rig.control import RigController
+
+    scn = setup.scenario
+    return RigController(setup.cfg, setup.drive_spec, setup.design_spec,
+                         control_dt=scn.control_dt, timestep=scn.timestep_s,
+                         k_eq_form=scn.k_eq_form, state_spec=setup.state_spec,
+                         link_servo=servo, road=setup.road)
+
+
+def _simulate_multibody(setup: Setup) -> Trace:
     from savgs_rig.sim.rig.loop import simulate_multibody
 
     scn = setup.scenario
     servo = None if setup.passive else rig_link_servo(setup.drive_spec)
-    controller = None if setup.passive else RigController(
-        setup.cfg, setup.drive_spec, setup.design_spec, control_dt=scn.control_dt,
-        timestep=scn.timestep_s, k_eq_form=scn.k_eq_form, state_spec=setup.state_spec,
-        link_servo=servo, road=setup.road)
+    controller = None if setup.passive else rig_controller(setup, servo)
     trace = simulate_multibody(setup.cfg, setup.road, duration=scn.duration_s,
                                timestep=scn.timestep_s, exciter=scn.road.exciter,
                                controller=controller, friction=rig_friction(scn),
@@ -529,27 +537,85 @@ def lockstep_key(scn: Scenario) -> tuple | None:
             cam_eccentricity(scn.road.exciter, road_for(scn)), rig_friction(scn))
 
 
+#: The active rig runs stepped together (``sim.rig.lockstep_active``): these
+#: controllers on these actuators, on the exact measured state (the thesis's idealised
+#: rig, which its carpets and bandwidth studies sweep); the others run one at a time.
+ACTIVE_LOCKSTEP_CONTROLLERS = ("lqr", "lqr_filter_aware")
+ACTIVE_LOCKSTEP_ACTUATORS = ("ideal", "servo_ideal")
+
+
+def active_lockstep_key(scn: Scenario) -> tuple | None:
+    """What active rig runs must share to be stepped together, or None.
+
+    Active multibody scenarios with equal keys (:data:`ACTIVE_LOCKSTEP_CONTROLLERS` on
+    :data:`ACTIVE_LOCKSTEP_ACTUATORS`, ``controller.state: measured``) run on one
+    compiled rig over the same grids, with one controller type, actuator and control
+    period (``sim.rig.lockstep_active``); their roads, weights, cut-offs, link
+    ranges and speed caps may differ. None for any other scenario.
+    """
+    c = scn.controller
+    if (scn.model != "multibody" or c.type not in ACTIVE_LOCKSTEP_CONTROLLERS
+            or c.actuator not in ACTIVE_LOCKSTEP_ACTUATORS or c.state != "measured"):
+        return None
+    from savgs_rig.sim.rig.exciter import cam_eccentricity
+
+    return (configuration_for(scn), scn.road.exciter, scn.timestep_s, scn.duration_s,
+            cam_eccentricity(scn.road.exciter, road_for(scn)), rig_friction(scn),
+            scn.control_dt, c.type, c.actuator)
+
+
+def group_key(scn: Scenario) -> tuple | None:
+    """``("passive", lockstep_key)`` or ``("active", active_lockstep_key)``: scenarios
+    of one group key can run together (:func:`execute_lockstep`); None: alone."""
+    key = lockstep_key(scn)
+    if key is not None:
+        return ("passive", key)
+    key = active_lockstep_key(scn)
+    return None if key is None else ("active", key)
+
+
 def execute_lockstep(scns: list[Scenario], nthread: int = 1) -> list[tuple | None]:
-    """Passive rig runs of scenarios of one :func:`lockstep_key`, stepped together.
+    """Rig runs of scenarios of one :func:`group_key`, stepped together.
 
     As :func:`execute` on each (the same setup, model call and checks), through
-    ``sim.rig.lockstep.simulate_passive_lockstep``. Returns per scenario its
-    ``(setup, trace, wall time [s], this run's share of the batch)`` or None for a
-    run the batch hands back (a MuJoCo warning, divergence, a failed check): run
-    that one with :func:`execute`, which reports it as it always does.
+    ``sim.rig.lockstep.simulate_passive_lockstep`` (passive) or
+    ``sim.rig.lockstep_active.simulate_active_lockstep`` (active). Returns per
+    scenario its ``(setup, trace, this run's share of the batch's wall time [s])`` or
+    None for a run the batch hands back (a MuJoCo warning, divergence, a controller
+    fault, a failed check, a design that cannot be made): run that one with
+    :func:`execute`, which reports it as it always does.
     """
     from savgs_rig.sim.rig.lockstep import simulate_passive_lockstep
+    from savgs_rig.sim.rig.lockstep_active import simulate_active_lockstep
 
     t0 = time.perf_counter()
-    keys = {lockstep_key(s) for s in scns}
+    keys = {group_key(s) for s in scns}
     if len(keys) != 1 or None in keys:
         raise ValueError("execute_lockstep: the scenarios need one lockstep key")
     setups = [Setup(scenario=s, cfg=configuration_for(s), road=road_for(s)) for s in scns]
     s0 = scns[0]
-    traces = simulate_passive_lockstep(
-        setups[0].cfg, [st.road for st in setups], duration=s0.duration_s,
-        timestep=s0.timestep_s, exciter=s0.road.exciter, friction=rig_friction(s0),
-        nthread=nthread)
+    kw = dict(duration=s0.duration_s, timestep=s0.timestep_s, exciter=s0.road.exciter,
+              friction=rig_friction(s0), nthread=nthread)
+    traces: list = [None] * len(scns)
+    if keys.pop()[0] == "passive":
+        traces = simulate_passive_lockstep(setups[0].cfg, [st.road for st in setups], **kw)
+    else:
+        controllers = []
+        for st in setups:
+            try:
+                controllers.append(rig_controller(st))
+            except Exception:  # alone, the run reports its own error
+                controllers.append(None)
+        live = [i for i, c in enumerate(controllers) if c is not None]
+        got = simulate_active_lockstep(setups[0].cfg, [setups[i].road for i in live],
+                                       [controllers[i] for i in live], **kw)
+        for i, trace in zip(live, got, strict=True):
+            if trace is not None:
+                try:
+                    controllers[i].finish(trace)
+                except Exception:  # alone, the run reports its own error
+                    trace = None
+            traces[i] = trace
     share = (time.perf_counter() - t0) / len(scns)
     out: list[tuple | None] = []
     for setup, trace in zip(setups, traces, strict=True):

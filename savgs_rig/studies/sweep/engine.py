@@ -67,7 +67,7 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
         Write the table's PNG plots with it (:mod:`savgs_rig.studies.plot`), as one
         set; False writes none and removes an earlier sweep's from the folder.
     lockstep : bool
-        On the local executors, step passive rig points that share a compiled rig
+        On the local executors, step rig points that share a compiled rig
         together (``sim.rig.lockstep``: the same rows); False runs each alone (the
         benchmark's reference).
 

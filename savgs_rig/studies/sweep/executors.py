@@ -5,10 +5,11 @@ results of :func:`~savgs_rig.studies.sweep.point_run.run_point` as they complete
 (in any order; the table sorts them). The rows do not depend on the executor: each
 point runs the same function on the same resolved scenario.
 
-* :class:`SerialExecutor` (``--workers 1``): in this process, passive rig points
-  that share a compiled rig stepped together (``sim.rig.lockstep``, bit-identical).
-* :class:`PoolExecutor` (``--workers N``, default the number of cores; passive rig
-  points of one compiled rig sent as lockstep groups, one or more a worker): a
+* :class:`SerialExecutor` (``--workers 1``): in this process, rig points that share a
+  compiled rig stepped together (``sim.rig.lockstep`` for passive points,
+  ``sim.rig.lockstep_active`` for the idealised rig's LQRs; bit-identical).
+* :class:`PoolExecutor` (``--workers N``, default the number of cores; rig points of
+  one compiled rig sent as lockstep groups, one or more a worker): a
   ``concurrent.futures`` process pool forked from a fork server that has imported
   the simulation modules once (:data:`PRELOAD`: about 2 s of imports a worker would
   otherwise pay), never forked from this process (it may hold threads, e.g. the
@@ -46,13 +47,13 @@ def default_workers() -> int:
 
 
 class SerialExecutor:
-    """Points one after another in this process; passive rig points that share a
+    """Points one after another in this process; rig points that share a
     compiled rig stepped together (``point_run.run_points``) unless ``lockstep`` is
     False."""
 
     def __init__(self, lockstep: bool = True):
         self.lockstep = lockstep
-        self.name = "serial" + (", passive rig points in lockstep" if lockstep else "")
+        self.name = "serial" + (", rig points in lockstep" if lockstep else "")
 
     def __enter__(self):
         return self
@@ -109,7 +110,7 @@ def start_pool_early(workers: int | None, scheduler: str | None) -> None:
 
 
 class PoolExecutor:
-    """A local pool of ``workers`` processes; passive rig points that share a compiled
+    """A local pool of ``workers`` processes; rig points that share a compiled
     rig go to the workers as groups stepped together (at least one group a worker)
     unless ``lockstep`` is False."""
 
@@ -117,7 +118,7 @@ class PoolExecutor:
         self.workers = workers
         self.lockstep = lockstep
         self.name = f"process pool ({workers} workers" + (
-            ", passive rig points in lockstep)" if lockstep else ")")
+            ", rig points in lockstep)" if lockstep else ")")
         self._pool = None
 
     def __enter__(self):
@@ -200,7 +201,7 @@ class DaskExecutor:
 
 def make_executor(workers: int | None, scheduler: str | None, lockstep: bool = True):
     """The executor the command line asks for (``lockstep``: the local executors step
-    passive rig points of one compiled rig together; Dask runs every point alone)."""
+    rig points of one compiled rig together; Dask runs every point alone)."""
     n = default_workers() if workers is None else workers
     if n < 1:
         raise UsageError(f"--workers: must be >= 1, found {n}")

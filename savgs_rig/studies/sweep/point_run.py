@@ -64,9 +64,10 @@ LOCKSTEP_MAX = 16
 def run_points(tasks: list[tuple], lockstep: bool = True) -> Iterator[dict]:
     """The results of :func:`run_point` for each task ``(index, scenario, path)``.
 
-    With ``lockstep``, passive rig points that share a compiled rig and grids
-    (``runner.lockstep_key``) are stepped together (:func:`run_lockstep`); every
-    other point runs alone, first.
+    With ``lockstep``, rig points that share a compiled rig and grids (passive:
+    ``runner.lockstep_key``; active, the idealised rig's LQRs:
+    ``runner.active_lockstep_key``) are stepped together (:func:`run_lockstep`);
+    every other point runs alone, first.
     """
     alone, groups = lockstep_groups(tasks) if lockstep else (tasks, [])
     for t in alone:
@@ -78,7 +79,7 @@ def run_points(tasks: list[tuple], lockstep: bool = True) -> Iterator[dict]:
 def lockstep_groups(tasks: list[tuple], parts: int = 1
                     ) -> tuple[list[tuple], list[list[tuple]]]:
     """``(alone, groups)``: the tasks to run alone, and groups of at least 2 and at
-    most :data:`LOCKSTEP_MAX` tasks of one ``runner.lockstep_key``, the tasks of a
+    most :data:`LOCKSTEP_MAX` tasks of one ``runner.group_key``, the tasks of a
     key split into at least ``parts`` groups of near-equal size (one per worker)."""
     from savgs_rig import runner
 
@@ -86,7 +87,7 @@ def lockstep_groups(tasks: list[tuple], parts: int = 1
     alone = []
     for t in tasks:
         try:
-            key = runner.lockstep_key(t[1])
+            key = runner.group_key(t[1])
         except Exception:  # the point alone reports it
             key = None
         if key is None:
