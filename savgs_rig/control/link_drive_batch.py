@@ -130,15 +130,14 @@ class LinkDriveBatch:
             others raise ``ControllerFault`` or ``ValueError`` when run alone).
         """
         pick, clamp = pick_arrays, clamp_arrays
+        gamma_star = self.gamma_table(self.a_star)   # (one table call for both uses)
         if self.filter_aware:
             u_star = filter_aware_command(self.gain, x, self.a_star, self.z1, self.z2,
-                                          self.start, self.gamma_table(self.a_star),
-                                          self.gamma_floor, pick)
+                                          self.start, gamma_star, self.gamma_floor, pick)
         else:
             u_star = state_feedback(self.gain, x)
         a1, n1, n2, _, limited, clamped, at_stop, _ = block_step(
-            self.block, self.a_star, self.z1, self.z2, u_star,
-            self.gamma_table(self.a_star), pick, clamp)
+            self.block, self.a_star, self.z1, self.z2, u_star, gamma_star, pick, clamp)
         self.a_star, self.z1, self.z2 = a1, n1, n2
         torque = strut_link_torque(strut_force, self.dl_dd(self.angle))
         if self.servo is None:

@@ -334,6 +334,7 @@ class UniformSpline:
         self.last = v.size - 2          # the last piece's index
         self._top = float(self.last)    # (a float: float-to-float compares are faster)
         self._coef = self.spline.c      # shape (4, n - 1), highest power first
+        self._rows = tuple(np.ascontiguousarray(self._coef[k]) for k in range(4))
         self._c3, self._c2, self._c1, self._c0 = (self._coef[k].tolist() for k in range(4))
         self._x = self.grid[:-1].tolist()   # each piece's left node
 
@@ -364,13 +365,14 @@ class UniformSpline:
         x = np.asarray(x, dtype=float)
         s = (x - self.lo) * self.inv_h
         i = np.where(s > 0.0, np.minimum(s, self._top), 0.0).astype(np.intp)
-        return x, i, x - self.grid[i]
+        return x, i, x - self.grid.take(i)
 
     def __call__(self, x):
         """Values at ``x`` (array or float; numpy, the same pieces as :meth:`at`)."""
         x, i, t = self._piece(x)
-        c = self._coef
-        return _out(((c[0, i] * t + c[1, i]) * t + c[2, i]) * t + c[3, i])
+        c3, c2, c1, c0 = self._rows
+        # (take on contiguous rows: a lockstep batch calls this at every control step)
+        return _out(((c3.take(i) * t + c2.take(i)) * t + c1.take(i)) * t + c0.take(i))
 
     def derivative(self, x):
         """First derivative at ``x`` (array or float)."""

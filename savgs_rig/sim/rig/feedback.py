@@ -76,38 +76,49 @@ class Measurement:
         # Plain floats (one tolist per call): this runs at every control step.
         return self.of_row(sd.tolist())
 
-    def measure_rows(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+    def measure_rows(self, rows: np.ndarray, full: bool = True) -> dict[str, np.ndarray]:
         """:meth:`measure` of many runs at once: ``rows`` (n_runs, nsensordata) gives
-        a dict of arrays (one value per run), by the same arithmetic."""
-        return self.of_row(rows.T, np.cos, np.sin, np.sqrt)
+        a dict of arrays (one value per run), by the same arithmetic (``full``: see
+        :meth:`of_row`)."""
+        return self.of_row(rows.T, np.cos, np.sin, np.sqrt, full)
 
-    def of_row(self, row, cos=math.cos, sin=math.sin, sqrt=math.sqrt) -> dict:
+    def of_row(self, row, cos=math.cos, sin=math.sin, sqrt=math.sqrt,
+               full: bool = True) -> dict:
         """The measurements of ``row``, indexable by sensordata address: a list of
         floats (one run) or an array whose rows are the addresses (many runs, with
-        numpy's ``cos``, ``sin``, ``sqrt``): the one implementation of both."""
+        numpy's ``cos``, ``sin``, ``sqrt``): the one implementation of both.
+        ``full=False``: only what the exact-state controller reads (z_s, z_u, dz_s,
+        dz_u, z_r, link_angle, strut_force)."""
         i = self.i
         e = self._eq
         ex_pos, ex_vel = row[i["exciter_pos"]], row[i["exciter_vel"]]
         z_s = row[i["chassis_z"]] - e[0]
         z_u = row[i["wheel_pos"] + 2] - e[1]
-        if self.exciter == "post":
-            z_r, dz_r = ex_pos, ex_vel
+        post = self.exciter == "post"
+        if post:
+            z_r = ex_pos
         else:
             ce, se = cos(ex_pos), sin(ex_pos)
             ecc, s2 = self._ecc, self._s2
             root = sqrt(s2 - (ecc * ce) ** 2)
             z_r = ecc * se + root - self._root0          # cam_road_height, scalar
-            dz_r = ex_vel * (ecc * ce + ecc * ecc * ce * se / root)  # cam_road_velocity
         length, vel = row[i["strut_length"]], row[i["strut_vel"]]
+        dz_s, dz_u = row[i["chassis_vz"]], row[i["wheel_vel"] + 2]
+        angle = link_angle(self.cfg, row[i["link_angle"]])
+        force = self.k * (self.l0 - length) - self.c * vel
+        if not full:
+            return {"z_s": z_s, "z_u": z_u, "dz_s": dz_s, "dz_u": dz_u, "z_r": z_r,
+                    "link_angle": angle, "strut_force": force}
+        dz_r = ex_vel if post else ex_vel * (ecc * ce + ecc * ecc * ce * se / root)
+        #                                            (cam_road_velocity, scalar)
         return {
-            "z_s": z_s, "z_u": z_u, "dz_s": row[i["chassis_vz"]],
-            "dz_u": row[i["wheel_vel"] + 2], "z_r": z_r, "dz_r": dz_r,
+            "z_s": z_s, "z_u": z_u, "dz_s": dz_s, "dz_u": dz_u, "z_r": z_r, "dz_r": dz_r,
             "body_acc": row[i["chassis_acc"] + 2] - self.g,
             "tyre_defl": z_u - z_r,
-            "link_angle": link_angle(self.cfg, row[i["link_angle"]]),
+            "link_angle": angle,
             "link_speed": row[i["link_speed"]],
             "strut_length": length,
-            "strut_force": self.k * (self.l0 - length) - self.c * vel,
+            "strut_force": force,
             "wheel_acc": (row[i["wheel_acc"] + 2] - self._wheel_acc0
                           if "wheel_acc" in i else math.nan),
         }

@@ -186,7 +186,7 @@ def simulate_active_lockstep(cfg: Configuration, roads: list, controllers: list,
 
     def control(t: float, k: int) -> None:
         """RigController.update and LinkCommand.apply of every run at time ``t``."""
-        meas = measure(sdata)
+        meas = measure(sdata, False)
         x = measured_state(meas, stroke)
         angle, row, finite = drive.step(x, meas["strut_force"])
         target, out = hinge_coordinate(cfg, angle, lo, hi, clamp_arrays)
