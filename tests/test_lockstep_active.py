@@ -141,7 +141,9 @@ def sine(amplitude, frequency):
     return f'road={{"type": "sine", "amplitude_m": {amplitude}, "frequency_hz": {frequency}}}'
 
 
-def test_active_points_in_lockstep_give_the_rows_of_points_alone_a_failure_included():
+def test_active_points_in_lockstep_give_the_rows_of_points_alone_a_failure_included(
+        monkeypatch):
+    monkeypatch.setattr(point_run, "ACTIVE_LOCKSTEP_MIN", 2)     # a group of three
     # The 20 mm, 20 Hz post opens the wishbone loop at 3 ms (the step cannot resolve
     # it): the batch hands that run back and the point alone records its error.
     scns = [scenario(C1, "duration_s=1.0", sine(*r))
@@ -150,6 +152,7 @@ def test_active_points_in_lockstep_give_the_rows_of_points_alone_a_failure_inclu
     runs = runner.execute_lockstep(scns)
     assert [r is None for r in runs] == [False, True, False]
     tasks = [(i, s, "x") for i, s in enumerate(scns)]
+    assert [len(g) for g in point_run.lockstep_groups(tasks)[1]] == [3]
     grouped = sorted(point_run.run_points(tasks), key=lambda r: r["index"])
     alone_rows = [point_run.run_point(*t) for t in tasks]
     assert [r["status"] for r in alone_rows] == ["ok", "failed", "ok"]
@@ -159,9 +162,22 @@ def test_active_points_in_lockstep_give_the_rows_of_points_alone_a_failure_inclu
         assert a["metrics"] == b["metrics"]
 
 
-def test_the_pool_runs_active_lockstep_groups_with_the_rows_of_points_alone():
+def test_active_groups_are_made_of_at_least_their_minimum():
+    scns = [scenario(C1, f"controller.weights.r3={10.0 ** (k / 4)}") for k in range(40)]
+    tasks = [(i, s, "x") for i, s in enumerate(scns)]
+    low = point_run.ACTIVE_LOCKSTEP_MIN
+    for n, parts, sizes in ((low - 1, 1, []), (low, 2, [low]), (2 * low + 1, 2, [low, low + 1]),
+                            (40, 2, [13, 13, 14])):
+        alone, groups = point_run.lockstep_groups(tasks[:n], parts=parts)
+        assert [len(g) for g in groups] == sizes, n
+        assert len(alone) == n - sum(sizes)
+
+
+def test_the_pool_runs_active_lockstep_groups_with_the_rows_of_points_alone(monkeypatch):
     from savgs_rig.studies.sweep.executors import PoolExecutor
 
+    # (the groups are made here, in this process: two of two runs, for a short test)
+    monkeypatch.setattr(point_run, "ACTIVE_LOCKSTEP_MIN", 2)
     scns = [scenario(C1, "duration_s=1.0", f"controller.cutoff_hz={f}")
             for f in (0.5, 0.7, 1.0, 2.0)]                  # a bandwidth study's points
     tasks = [(i, s, "x") for i, s in enumerate(scns)]

@@ -196,19 +196,23 @@ def engine_benchmark(points: int = 64, duration_s: float = 8.0, runs: int = 8) -
     return res
 
 
-def active_lockstep_benchmark(points: int = 9, duration_s: float = 8.0) -> dict:
+def active_lockstep_benchmark(sizes: tuple[int, ...] = (9, 16),
+                              duration_s: float = 8.0) -> dict:
     """Active rig points stepped together against one at a time, measured in one run.
 
-    A column of the thesis's rig carpet (``scenarios/sweeps/weights-bump-c1-rig.yaml``:
-    ``scenarios/thesis-bump-c1.yaml``, the filter-aware LQR on the reduced servo, the
-    exact state, ``duration_s``; r1 = 1e-6 and ``points`` values of r3 over the
-    carpet's 1e-2..1e6: one compiled rig, one lockstep group), serially, each point
-    alone (``lockstep=False``) and stepped together (``sim.rig.lockstep_active``):
-    ``active_lockstep_alone_point_cpu_s`` and ``active_lockstep_point_cpu_s`` a
-    point's CPU time (design, build shares, loop, summary: the whole point),
-    ``active_lockstep_cpu_ratio`` = lockstep / alone (below 1 is a saving), and the
-    wall times per point; ``active_lockstep_rows_equal``: the two tables' metrics
-    agree point for point (they are bit-identical runs).
+    For each size n of ``sizes``: a column of the thesis's rig carpet
+    (``scenarios/sweeps/weights-bump-c1-rig.yaml``: ``scenarios/thesis-bump-c1.yaml``,
+    the filter-aware LQR on the reduced servo, the exact state, ``duration_s``;
+    r1 = 1e-6 and n values of r3 over the carpet's 1e-2..1e6: one compiled rig, one
+    lockstep group; 16 is ``point_run.LOCKSTEP_MAX``), serially, each point alone
+    (``lockstep=False``) and stepped together (``sim.rig.lockstep_active``; a group
+    smaller than ``point_run.ACTIVE_LOCKSTEP_MIN`` is stepped together here, where a
+    sweep runs its points alone):
+    ``active_lockstep_<n>_alone_point_cpu_s`` and ``_point_cpu_s`` a point's CPU
+    time (design, loop, summary: the whole point), ``_cpu_ratio`` = together /
+    alone (below 1 is a saving), ``_alone_point_s`` and ``_point_s`` the wall times
+    per point, ``_rows_equal``: the two ``results.csv`` are identical (the runs are
+    bit-identical).
     """
     import tempfile
     from pathlib import Path
@@ -216,35 +220,44 @@ def active_lockstep_benchmark(points: int = 9, duration_s: float = 8.0) -> dict:
     from savgs_rig import runner
     from savgs_rig.paths import REPO_ROOT
     from savgs_rig.scenario import load_scenario
+    from savgs_rig.studies.sweep import point_run
     from savgs_rig.studies.sweep.engine import run_sweep_file
 
     base = REPO_ROOT / "scenarios" / "thesis-bump-c1.yaml"
     runner.execute(load_scenario(base, ["duration_s=0.2"])[0])   # imports, tables warm
-    res: dict = {"active_lockstep_points": points}
+    res: dict = {}
     with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        f = tmp / "column.yaml"
-        f.write_text(f"base: {base}\nset: {{duration_s: {duration_s!r}, "
-                     f"controller.weights.r1: 1.0e-6}}\n"
-                     f"axes: {{controller.weights.r3: {{log: [1.0e-2, 1.0e6, {points}]}}}}\n")
-        t0 = time.perf_counter()
-        ma = run_sweep_file(f, out=tmp / "alone", workers=1, lockstep=False,
-                            progress=False, plots=False)
-        alone_s = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        ml = run_sweep_file(f, out=tmp / "lockstep", workers=1, progress=False, plots=False)
-        lock_s = time.perf_counter() - t0
-        same = ((tmp / "alone" / "results.csv").read_text()
-                == (tmp / "lockstep" / "results.csv").read_text())
-    res.update({
-        "active_lockstep_failed": [ma["failed"], ml["failed"]],
-        "active_lockstep_alone_point_cpu_s": ma["points_cpu_s"] / points,
-        "active_lockstep_point_cpu_s": ml["points_cpu_s"] / points,
-        "active_lockstep_cpu_ratio": ml["points_cpu_s"] / ma["points_cpu_s"],
-        "active_lockstep_alone_point_s": alone_s / points,
-        "active_lockstep_point_s": lock_s / points,
-        "active_lockstep_rows_equal": same,
-    })
+        for n in sizes:
+            d = Path(tmp) / str(n)
+            d.mkdir()
+            f = d / "column.yaml"
+            f.write_text(f"base: {base}\nset: {{duration_s: {duration_s!r}, "
+                         f"controller.weights.r1: 1.0e-6}}\n"
+                         f"axes: {{controller.weights.r3: {{log: [1.0e-2, 1.0e6, {n}]}}}}\n")
+            t0 = time.perf_counter()
+            ma = run_sweep_file(f, out=d / "alone", workers=1, lockstep=False,
+                                progress=False, plots=False)
+            alone_s = time.perf_counter() - t0
+            low = point_run.ACTIVE_LOCKSTEP_MIN
+            point_run.ACTIVE_LOCKSTEP_MIN = min(n, low)   # below it, stepped together anyway
+            try:
+                t0 = time.perf_counter()
+                ml = run_sweep_file(f, out=d / "lockstep", workers=1, progress=False,
+                                    plots=False)
+                lock_s = time.perf_counter() - t0
+            finally:
+                point_run.ACTIVE_LOCKSTEP_MIN = low
+            key = f"active_lockstep_{n}"
+            res.update({
+                f"{key}_failed": [ma["failed"], ml["failed"]],
+                f"{key}_alone_point_cpu_s": ma["points_cpu_s"] / n,
+                f"{key}_point_cpu_s": ml["points_cpu_s"] / n,
+                f"{key}_cpu_ratio": ml["points_cpu_s"] / ma["points_cpu_s"],
+                f"{key}_alone_point_s": alone_s / n,
+                f"{key}_point_s": lock_s / n,
+                f"{key}_rows_equal": ((d / "alone" / "results.csv").read_text()
+                                      == (d / "lockstep" / "results.csv").read_text()),
+            })
     return res
 
 

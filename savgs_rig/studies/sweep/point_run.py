@@ -60,6 +60,14 @@ def run_point(index: int, scenario, scenario_path: str) -> dict:
 #: bump at 1 ms are about 40 MB).
 LOCKSTEP_MAX = 16
 
+#: Active runs stepped together at least (``sim.rig.lockstep_active``); a smaller
+#: group's runs go alone. Its control costs numpy about 0.5 us per elementwise
+#: operation whatever the number of runs, so the vectorised control of fewer than
+#: about ten runs is no cheaper than their scalar calls (measured by ``savgs-rig bench
+#: sweep``'s ``active_lockstep_*``: 9 runs together cost 1.03x the CPU of 9 alone, 16
+#: runs 0.86x).
+ACTIVE_LOCKSTEP_MIN = 12
+
 
 def run_points(tasks: list[tuple], lockstep: bool = True) -> Iterator[dict]:
     """The results of :func:`run_point` for each task ``(index, scenario, path)``.
@@ -78,9 +86,10 @@ def run_points(tasks: list[tuple], lockstep: bool = True) -> Iterator[dict]:
 
 def lockstep_groups(tasks: list[tuple], parts: int = 1
                     ) -> tuple[list[tuple], list[list[tuple]]]:
-    """``(alone, groups)``: the tasks to run alone, and groups of at least 2 and at
-    most :data:`LOCKSTEP_MAX` tasks of one ``runner.group_key``, the tasks of a
-    key split into at least ``parts`` groups of near-equal size (one per worker)."""
+    """``(alone, groups)``: the tasks to run alone, and groups of at least 2 (active:
+    :data:`ACTIVE_LOCKSTEP_MIN`) and at most :data:`LOCKSTEP_MAX` tasks of one
+    ``runner.group_key``, the tasks of a key split into at least ``parts`` groups of
+    near-equal size (one per worker; active: as many as have their minimum)."""
     from savgs_rig import runner
 
     keyed: dict[tuple, list[tuple]] = {}
@@ -95,8 +104,13 @@ def lockstep_groups(tasks: list[tuple], parts: int = 1
         else:
             keyed.setdefault(key, []).append(t)
     groups = []
-    for same in keyed.values():
+    for key, same in keyed.items():
         n = max(parts, -(-len(same) // LOCKSTEP_MAX))
+        if key[0] == "active":        # groups of at least ACTIVE_LOCKSTEP_MIN, or alone
+            n = min(n, len(same) // ACTIVE_LOCKSTEP_MIN)
+            if n == 0:
+                alone.extend(same)
+                continue
         for i in range(n):
             part = same[i * len(same) // n:(i + 1) * len(same) // n]
             if len(part) == 1:
