@@ -110,7 +110,8 @@ def test_vectorisable_drives_are_the_lqrs_on_the_ideal_link_or_the_reduced_servo
     assert not vectorisable(controllers("controller.actuator=dc_datasheet")[0].drive)
 
 
-@pytest.mark.parametrize("x, lo, hi", [(-0.0, 0.0, 1.0), (0.0, -0.0, 1.0), (2.0, 0.0, 1.0),
+@pytest.mark.parametrize("x, lo, hi", [(-0.0, 0.0, 1.0), (0.0, -0.0, 1.0), (-0.0, -1.0, 0.0),
+                                       (0.0, -1.0, -0.0), (2.0, 0.0, 1.0),
                                        (-3.0, 0.0, 1.0), (math.nan, 0.0, 1.0),
                                        (1.0, 0.0, 1.0), (0.5, 0.0, 1.0)])
 def test_the_array_selections_give_the_float_selections_value_and_sign(x, lo, hi):
@@ -120,3 +121,71 @@ def test_the_array_selections_give_the_float_selections_value_and_sign(x, lo, hi
         got == want and math.copysign(1, got) == math.copysign(1, want))
     for cond in (True, False):
         assert ew.pick_arrays(np.array([cond]), x, lo)[0] == ew.pick(cond, x, lo) or math.isnan(x)
+
+
+def test_a_batch_of_one_drive_steps_as_the_drive_alone():
+    ctl, ref = controllers()[3], controllers()[3]
+    batch = LinkDriveBatch([ctl.drive], ctl.dl_dd_table)
+    x, force = inputs(200, 1, seed=7)
+    for k in range(200):
+        angle, _, _ = batch.step(tuple(x[:, k]), force[k])
+        ref._load.strut_force = float(force[k, 0])
+        ref.drive.step(tuple(float(v) for v in x[:, k, 0]), k)
+        assert angle[0] == ref.drive.link_angle
+
+
+def test_link_drive_batch_names_what_its_drives_do_not_share():
+    fa, plant = controllers()[0], controllers(*PLANT)[0]
+    ideal = controllers("controller.actuator=ideal")[0]
+    fast = controllers("controller.control_dt_s=0.002")[0]
+    c2 = runner.rig_controller(runner.Setup(
+        scenario=(s := load_scenario(REPO / "scenarios" / "thesis-bump-c2.yaml")[0]),
+        cfg=runner.configuration_for(s), road=runner.road_for(s)))
+    dc = controllers("controller.actuator=dc_thesis")[0]
+    for other, what in ((plant, "one kind"), (ideal, "one actuator"),
+                        (fast, "one control period"), (c2, "one configuration"),
+                        (dc, "every drive must be a plant or filter-aware LQR")):
+        with pytest.raises(ValueError, match=f"^LinkDriveBatch: .*{what}"):
+            LinkDriveBatch([fa.drive, other.drive], fa.dl_dd_table)
+    with pytest.raises(ValueError, match="every drive"):
+        LinkDriveBatch([], fa.dl_dd_table)
+
+
+def test_end_stop_holds_the_link_and_zeroes_only_an_outward_speed():
+    from savgs_rig.hardware.actuator_common import end_stop
+
+    rng = (0.2, 2.8)
+    assert end_stop(3.0, 0.5, rng) == (2.8, 0.0, True)        # out at the top: held
+    assert end_stop(3.0, -0.5, rng) == (2.8, -0.5, True)      # leaving the top: kept
+    assert end_stop(0.1, -0.5, rng) == (0.2, 0.0, True)
+    assert end_stop(0.1, 0.5, rng) == (0.2, 0.5, True)
+    assert end_stop(1.0, 0.5, rng) == (1.0, 0.5, False)
+    assert end_stop(9.0, 0.5, None) == (9.0, 0.5, False)      # no stops
+    a = np.array([3.0, 3.0, 0.1, 0.1, 1.0])
+    w = np.array([0.5, -0.5, -0.5, 0.5, 0.5])
+    th, sp, hit = end_stop(a, w, (np.full(5, 0.2), np.full(5, 2.8)), ew.pick_arrays)
+    assert th.tolist() == [2.8, 2.8, 0.2, 0.2, 1.0]
+    assert sp.tolist() == [0.0, -0.5, 0.0, 0.5, 0.5] and hit.tolist() == [1, 1, 1, 1, 0]
+
+
+def test_the_servo_on_its_line_ends_the_step_at_the_line():
+    # ServoMG996R's notes: when the mean speed the position loop asks for is beyond
+    # the torque-speed line, the step runs on the line: its mean and end speed are
+    # the line's speed (checked over a grid of errors, feed-forward speeds and loads).
+    from savgs_rig.hardware.servo import ServoMG996R
+
+    dt = 4e-3
+    seen = set()
+    for cmd in np.linspace(-0.4, 0.4, 17):
+        for speed_cmd in np.linspace(-40.0, 40.0, 17):
+            for load in (-2.5, -0.5, 0.0, 0.5, 2.5):
+                s = ServoMG996R(angle_range=(0.0, math.pi), start=1.5)
+                lo, hi = s.speed_bounds(load)
+                th, end = s.step(1.5 + cmd, speed_cmd, load, dt)
+                if s.speed_limited:
+                    side = hi if th > 1.5 else lo
+                    assert end == side and th == 1.5 + side * dt, (cmd, speed_cmd, load)
+                    seen.add(side == hi)
+                else:
+                    assert lo <= (th - 1.5) / dt <= hi and lo <= end <= hi
+    assert seen == {True, False}

@@ -77,7 +77,6 @@ class LinkDriveBatch:
                         ("configuration", lambda d: d.cfg)):
             if len({f(d) for d in drives}) != 1:
                 raise ValueError(f"LinkDriveBatch: the drives need one {what}")
-        self.n = len(drives)
         self.dt = d0.dt
         self.filter_aware = d0.kind == "filter_aware"
         self.gamma_table = d0.gamma_table
@@ -94,7 +93,6 @@ class LinkDriveBatch:
         self.a_star, self.z1, self.z2 = (np.array(v) for v in zip(*(b.state for b in blocks),
                                                                    strict=True))
         self.angle = np.array([d.link_angle for d in drives])
-        self.speed = np.array([d.link_speed for d in drives])
         self.servo = None
         if type(d0.actuator) is ServoMG996R:
             acts = [d.actuator for d in drives]
@@ -148,6 +146,6 @@ class LinkDriveBatch:
                                             stall, wp, rng, pick, clamp)
             self.servo_angle = angle
         angle = clamp(angle, self.lo, self.hi)
-        self.angle, self.speed = angle, speed
+        self.angle = angle
         finite = np.isfinite(x[0] + x[1] + x[2] + x[3] + u_star + torque + angle + speed)
         return angle, (u_star, a1, angle, speed, torque, at_stop, limited, clamped, n1), finite
