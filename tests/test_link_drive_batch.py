@@ -144,7 +144,7 @@ def test_link_drive_batch_names_what_its_drives_do_not_share():
     dc = controllers("controller.actuator=dc_thesis")[0]
     for other, what in ((plant, "one kind"), (ideal, "one actuator"),
                         (fast, "one control period"), (c2, "one configuration"),
-                        (dc, "every drive must be a plant or filter-aware LQR")):
+                        (dc, "every drive must be a plant or filter-aware LQR on the ideal link")):
         with pytest.raises(ValueError, match=f"^LinkDriveBatch: .*{what}"):
             LinkDriveBatch([fa.drive, other.drive], fa.dl_dd_table)
     with pytest.raises(ValueError, match="every drive"):
