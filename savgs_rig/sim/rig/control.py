@@ -187,6 +187,11 @@ class RigController:
         return angle
 
     @property
+    def physical_servo(self) -> bool:
+        """The link is on the rig's physical servo (``servo_command``), not kinematic."""
+        return self._physical_servo
+
+    @property
     def dl_dd_table(self):
         """dl_Sus/d alpha_SL [m/rad] over the link angle, the actuator model's load
         table (``link_load.MeasuredForceTorque``)."""

@@ -59,7 +59,7 @@ def batchable(controller) -> bool:
     """Whether :func:`simulate_active_lockstep` steps ``controller`` (a
     ``RigController`` on the exact state, kinematic link, vectorisable drive)."""
     return (isinstance(controller, RigController) and not controller.feed.estimating
-            and not controller._physical_servo and vectorisable(controller.drive))
+            and not controller.physical_servo and vectorisable(controller.drive))
 
 
 class _Commands:
