@@ -67,7 +67,7 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
         Write the table's PNG plots with it (:mod:`savgs_rig.studies.plot`), as one
         set; False writes none and removes an earlier sweep's from the folder.
     lockstep : bool
-        On the local executors, step passive rig points that share a compiled rig
+        On the local executors, step rig points that share a compiled rig
         together (``sim.rig.lockstep``: the same rows); False runs each alone (the
         benchmark's reference).
 
@@ -166,7 +166,8 @@ def run_sweep_file(path: str | Path, *, out: str | Path | None = None,
             from savgs_rig.studies.plot.command import sweep_plot_blobs
 
             extra, note = sweep_plot_blobs(csv_text(columns, rows), manifest)
-            manifest["plots"] = note or "written"
+            manifest["plots"] = (f"written; {note}" if note else "written") if extra \
+                else note
         else:
             manifest["plots"] = "not written: --no-plots"
         written = write_table(folder, columns, rows, manifest, extra=extra,
