@@ -228,3 +228,32 @@ def test_an_exact_sweep_refuses_the_comfort_scale(tmp_path, capsys):
     assert main(["sweep", str(f), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "ex.yaml" in err and "axes.comfort.length_scale" in err
+
+
+def test_a_stated_road_scale_of_one_is_its_own_cache_entry(tmp_path):
+    # The scaled key depends on whether road.length_scale is *stated* (a field set),
+    # which the scenario's model_dump does not show: an ISO road with length_scale: 1
+    # stated and one left at its default 1 dump alike but give different rows (the
+    # first has rms.body_acc_wk_scaled at lambda = 1, the second none). Each must be
+    # computed, not served from the other's cache entry (review3 finding).
+    import csv
+
+    from savgs_rig.studies.sweep.engine import run_sweep_file
+
+    base = tmp_path / "iso.yaml"
+    base.write_text("name: iso\nconfiguration: C1\nmodel: linear\nduration_s: 0.5\n"
+                    "timestep_s: 0.0005\nroad: {type: iso8608, class: C, speed_m_s: 5.0}\n"
+                    "controller: {type: passive}\n")
+    cache = tmp_path / "cache"
+    got = {}
+    for name, extra in (("stated", "set: {road.length_scale: 1.0}\n"), ("default", "")):
+        f = tmp_path / f"{name}.yaml"
+        f.write_text(f"base: {base}\n{extra}axes: {{seed: [1]}}\n")
+        out = tmp_path / name
+        m = run_sweep_file(f, out=out, workers=1, cache=cache, progress=False, plots=False)
+        (row,) = csv.DictReader((out / "results.csv").open())
+        got[name] = (m["computed"], row.get("rms.body_acc_wk_scaled") or None,
+                     row.get("comfort.scaled_weighting.source") or None)
+    assert got["stated"][0] == 1 and float(got["stated"][1]) > 0
+    assert got["stated"][2] == "road.length_scale"
+    assert got["default"] == (1, None, None)

@@ -52,6 +52,9 @@ def point_key(scenario, code: str) -> str:
     doc = {"scenario": scenario.model_dump(mode="json"),
            "vehicle_sha256": vf.sha256 if vf is not None else None,
            "road_sha256": road.profile.sha256 if road.type == "profile" else None,
+           # The scaled a_w's lambda hangs on whether road.length_scale is *stated*,
+           # which model_dump does not show (stated 1 and default 1 dump alike).
+           "comfort_length_scale": scenario.comfort_length_scale,
            "code": code}
     return hashlib.sha256(json.dumps(doc, sort_keys=True, allow_nan=False).encode()).hexdigest()
 
