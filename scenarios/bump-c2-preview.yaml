@@ -38,8 +38,10 @@
 # command_speed_limit_rad_s are refused). The plan is made at nominal Gamma in the
 # equivalent coordinate s(alpha)/Gamma0 and mapped to the link through the stroke table.
 # Fallbacks (infeasible, solver failure, a solve whose CPU time exceeds the 20 ms frame):
-# the LQR of the same cost when its move keeps the hard limits, else the previous plan
-# shifted, else the LQR clipped to the limits (control/mpc.py); the run fails past 5 %.
+# with a road ahead in the preview, the previous plan shifted when its move keeps the
+# hard limits (it saw that road), else the LQR of the same cost when its move does; with
+# the road ahead flat, those two the other way round; else the LQR clipped to the limits
+# (control/mpc.py); the run fails past 5 %.
 #
 # Actuator: controller.actuator mg996r (hardware/hobby_servo.py: 20 ms frames, 0.45 deg
 # deadband, 1 deg backlash, torque-speed line). State: measured (the model's exact
