@@ -483,3 +483,34 @@ def test_study_figure_script_names_shipped_files_and_reports_the_rows(tmp_path):
     assert lines[0].strip().startswith(
         f"best: f_c {float(best['param.controller.cutoff_hz']):.3g} Hz")
     assert f"({float(best['exact.pc_body_acc']):+.2f} %)" in lines[0]
+
+
+@pytest.mark.parametrize("n_axes", [2, 3])
+def test_log_carpet_cells_are_centred_on_their_values_in_log_space(n_axes):
+    # A carpet over log axes (the thesis's weight carpets, Figs. 4.3-4.4) draws one
+    # cell per grid value, centred on it in log space: cell edges at the geometric
+    # means of neighbouring values, the outer edges as far out again. With edges at
+    # the arithmetic midpoints (pcolormesh's shading="nearest") the first cell's edge
+    # of a grid spaced by more than 3x is negative, and on the log axis the first row
+    # and column vanished (review3 finding).
+    axes = {"a": [1e-6, 1e-4, 1e-2], "b": [1.0, 1e2, 1e4]}
+    if n_axes == 3:
+        axes["c"] = [5.0, 6.0]
+    t = _synthetic(axes)
+    # one passive row, at a level inside the values (1.00 .. 1.08 or 1.17): the
+    # dashed contour is drawn, and must not pull the axes in to the cell centres
+    rows = [dict(r, controller="passive") if i == 4 else r for i, r in enumerate(t.rows)]
+    figs, _ = sweep_figures(dataclasses.replace(t, rows=tuple(rows)))
+    panels = [ax for ax in figs["carpet.png"].axes if ax.collections
+              and ax.get_label() != "<colorbar>"]
+    assert any(len(ax.collections) > 1 for ax in panels)   # a contour drawn
+    assert len(panels) == 2    # body acceleration and tyre deflection; c = 5 and 6
+    for ax in panels:
+        mesh = ax.collections[0]
+        xy = mesh.get_coordinates()          # (ny + 1, nx + 1, 2) cell corners
+        ex, ey = np.log10(xy[0, :, 0]), np.log10(xy[:, 0, 1])
+        np.testing.assert_allclose(ex, [-7.0, -5.0, -3.0, -1.0], atol=1e-12)
+        np.testing.assert_allclose(ey, [-1.0, 1.0, 3.0, 5.0], atol=1e-12)
+        # every value's whole cell is on the axes
+        np.testing.assert_allclose(np.log10(ax.get_xlim()), [-7.0, -1.0], atol=1e-9)
+        np.testing.assert_allclose(np.log10(ax.get_ylim()), [-1.0, 5.0], atol=1e-9)

@@ -280,18 +280,39 @@ def _carpet_z(table: SweepTable, ax_x: Axis, ax_y: Axis, q: str
     return gx, gy, z
 
 
+def cell_edges(centres, log: bool) -> np.ndarray:
+    """The edges of carpet cells centred on ``centres`` (n + 1 values): midway between
+    neighbours, the outer ones as far out again, in log10 space on a log axis (the
+    geometric means there: arithmetic midpoints put the first edge of a grid spaced
+    more than 3x apart below zero, off a log axis); a single value's cell spans
+    +-0.5 (linear) or a decade (log)."""
+    c = np.asarray(centres, dtype=float)
+    t = np.log10(c) if log else c
+    if t.size == 1:
+        e = np.array([t[0] - 0.5, t[0] + 0.5])
+    else:
+        mid = 0.5 * (t[1:] + t[:-1])
+        e = np.concatenate([[2 * t[0] - mid[0]], mid, [2 * t[-1] - mid[-1]]])
+    return 10.0 ** e if log else e
+
+
 def _draw_carpet(ax, gx, gy, z, level: float | None, *, norm=None, annotate: int,
-                 fontsize: float = 7):
-    """One carpet panel: z over (gx, gy), the passive ``level`` a dashed black contour
-    where the panel crosses it; cell values printed when there are at most
-    ``annotate`` cells. Returns the mesh."""
+                 fontsize: float = 7, log: tuple[bool, bool] = (False, False)):
+    """One carpet panel: z over (gx, gy), each cell centred on its value
+    (:func:`cell_edges`; ``log``: whether x and y are drawn on log axes), the passive
+    ``level`` a dashed black contour where the panel crosses it; cell values printed
+    when there are at most ``annotate`` cells. Returns the mesh."""
     fin = z[np.isfinite(z)]
-    m = ax.pcolormesh(gx, gy, np.ma.masked_invalid(z), shading="nearest", cmap="viridis",
+    ex, ey = cell_edges(gx, log[0]), cell_edges(gy, log[1])
+    m = ax.pcolormesh(ex, ey, np.ma.masked_invalid(z), shading="flat", cmap="viridis",
                       norm=norm)
     if level is not None and fin.size and fin.min() < level < fin.max() \
             and gx.size > 1 and gy.size > 1:
         ax.contour(gx, gy, np.ma.masked_invalid(z), levels=[level], colors="k",
                    linestyles="--", linewidths=1.5)
+        # the contour sets the limits to the cell centres: back to the cells' edges
+        ax.set_xlim(ex.min(), ex.max())
+        ax.set_ylim(ey.min(), ey.max())
     if z.size <= annotate:
         for j in range(gy.size):
             for i in range(gx.size):
@@ -311,7 +332,8 @@ def carpet_figure(table: SweepTable) -> Figure:
     for ax, q in zip(axs, CARPET_METRICS, strict=True):
         gx, gy, z = _carpet_z(table, ax_x, ax_y, q)
         level, note = table.passive_level(q)
-        m = _draw_carpet(ax, gx, gy, z, level, annotate=_ANNOTATE_CELLS)
+        m = _draw_carpet(ax, gx, gy, z, level, annotate=_ANNOTATE_CELLS,
+                         log=(ax_x.log, ax_y.log))
         cb = fig.colorbar(m, ax=ax)
         cb.set_label(_label(q), fontsize=8)
         if level is not None:
@@ -419,7 +441,8 @@ def small_multiples_figure(table: SweepTable, layout: PanelLayout, q: str) -> Fi
         ax = flat[k]
         level, _ = subs[k].passive_level(q)
         level = whole if level is None else level
-        mesh = _draw_carpet(ax, gx, gy, z, level, norm=norm, annotate=16, fontsize=5)
+        mesh = _draw_carpet(ax, gx, gy, z, level, norm=norm, annotate=16, fontsize=5,
+                            log=(layout.x.log, layout.y.log))
         fixed = ", ".join(f"{n.rsplit('.', 1)[-1]} = {_value_text(a, v)}" for a, (n, v)
                           in zip(layout.panel_axes, layout.panels[k], strict=True))
         ax.set_title(fixed + ("\n" + (f"passive {level:.4g} (dashed)" if level is not None
