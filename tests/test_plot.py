@@ -239,7 +239,15 @@ def test_three_axes_wrap_past_six_columns():
 ])
 def test_too_many_panels_are_refused_not_drawn(axes, why):
     figs, note = sweep_figures(_synthetic(axes))
-    assert figs == {} and note.startswith(why)
+    assert "carpet.png" not in figs and note.startswith(why)
+    # constraints.png keeps its own limit (24 curves over the first axis): drawn for
+    # the 5 axes of 2 values (2^4 = 16 curves), else skipped and named in the note
+    # too (review3: it was dropped with the carpet, unnamed)
+    n_curves = math.prod(len(v) for v in list(axes.values())[1:])
+    if n_curves <= 24:
+        assert set(figs) == {"constraints.png"}
+    else:
+        assert figs == {} and f"constraints.png skipped: {n_curves} curves" in note
 
 
 def test_one_numeric_and_two_categorical_axes_give_a_curve_per_combination():

@@ -605,11 +605,14 @@ def _many_axes_figures(table: SweepTable) -> tuple[dict[str, Figure], str | None
     else:
         layout, note = panel_layout(table)
         if layout is None:
-            return {}, note
-        t = _reordered(table, (layout.x, layout.y, *layout.panel_axes))
-        nominal = t.subset(t.is_nominal()) if t.band else t
-        figs["carpet.png"] = small_multiples_figure(nominal, layout, "body_acc")
-        figs[CARPET_TYRE_PNG] = small_multiples_figure(nominal, layout, "tyre_defl")
+            # the carpet refused; constraints.png keeps its own limit (below)
+            notes.append(note)
+            t = table
+        else:
+            t = _reordered(table, (layout.x, layout.y, *layout.panel_axes))
+            nominal = t.subset(t.is_nominal()) if t.band else t
+            figs["carpet.png"] = small_multiples_figure(nominal, layout, "body_acc")
+            figs[CARPET_TYRE_PNG] = small_multiples_figure(nominal, layout, "tyre_defl")
     n_curves = len(combinations(t, t.plotted[1:]))
     if n_curves > MAX_SERIES:
         notes.append(f"constraints.png skipped: {n_curves} curves (combinations of "
