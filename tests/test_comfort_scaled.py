@@ -10,6 +10,7 @@ Table 3, tests/test_comfort.py).
 """
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -257,3 +258,24 @@ def test_a_stated_road_scale_of_one_is_its_own_cache_entry(tmp_path):
     assert got["stated"][0] == 1 and float(got["stated"][1]) > 0
     assert got["stated"][2] == "road.length_scale"
     assert got["default"] == (1, None, None)
+
+
+def test_a_road_with_a_scale_of_its_own_refuses_the_comfort_scale(tmp_path):
+    # comfort.length_scale is for a road with no length scale of its own (ComfortSpec):
+    # an ISO 8608 road, or a profile over distance, left at its default scale is a
+    # full-scale road (lambda 1), so reading the rig as a 1/15 car on it is refused,
+    # naming the field, as giving both is (review3: it was accepted and the a_w scaled
+    # by a lambda the road did not have). A profile over time has no scale: accepted.
+    with pytest.raises(ScenarioError, match=r"t\.yaml: comfort\.length_scale: .*road\."
+                                            r"length_scale"):
+        _scenario({"type": "iso8608", "class": "C", "speed_m_s": 5.0},
+                  comfort={"length_scale": LAMBDA})
+    hump = str(Path(__file__).resolve().parents[1] / "scenarios" / "roads" / "hump-3m7.csv")
+    with pytest.raises(ScenarioError, match=r"comfort\.length_scale"):
+        _scenario({"type": "profile", "file": hump, "speed_m_s": 2.0},
+                  comfort={"length_scale": LAMBDA})
+    over_time = tmp_path / "t.csv"
+    over_time.write_text("t_s,z_m\n0,0\n20,0.001\n")
+    scn = _scenario({"type": "profile", "file": str(over_time)},
+                    comfort={"length_scale": LAMBDA})
+    assert scn.comfort_length_scale == (LAMBDA, "comfort.length_scale")

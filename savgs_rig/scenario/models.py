@@ -533,9 +533,10 @@ class ComfortSpec(_Strict):
     ``length_scale``: lambda [-], the rig as a model of a full-size car (rig lengths
     over a car's): with it the summary adds ``rms.body_acc_wk_scaled``, Wk weighting
     the rig's frequency f at f sqrt(lambda) (Froude similarity). For a road that has
-    no length scale of its own (bump, highway, sine, a profile over time); a scaled
-    road's stated ``road.length_scale`` is the one source where there is one, and
-    giving both is refused. Unset, and no road scale stated: no scaled key.
+    no length scale of its own (bump, highway, sine, a profile over time), refused on
+    one that has (ISO 8608, a profile over distance: its stated ``road.length_scale``
+    is the one source, and left unstated it is a full-scale road). Unset, and no road
+    scale stated: no scaled key.
     """
 
     length_scale: float | None = Field(None, gt=0, le=1.0)
@@ -601,7 +602,20 @@ class Scenario(_Strict):
                 f"comfort.length_scale: the road states its own length_scale "
                 f"({self.road.length_scale:g}), which the scaled comfort measure uses "
                 f"(one source); remove comfort.length_scale")
+        if self.comfort.length_scale is not None and self._road_has_scale():
+            # left at its default: a full-scale road (lambda 1), not the rig's model
+            raise ValueError(
+                f"comfort.length_scale: this road has a length scale of its own "
+                f"(road.length_scale, default 1: full scale); scale the road with "
+                f"road.length_scale, which the scaled comfort measure then uses, and "
+                f"remove comfort.length_scale")
         return self
+
+    def _road_has_scale(self) -> bool:
+        """The road has a ``length_scale`` field that applies (ISO 8608; a profile over
+        distance), stated or not."""
+        r = self.road
+        return r.type == "iso8608" or (r.type == "profile" and r.profile.over == "distance")
 
     def _road_length_scale(self) -> float | None:
         """``road.length_scale`` where the scenario states one (None if left default)."""
