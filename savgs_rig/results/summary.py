@@ -68,7 +68,8 @@ Added within schema 2 (standard measures, issue 11; keys added, none renamed):
   ``comfort.FrequencyScaling``); only when the scenario states lambda
   (``road.length_scale`` set on a scaled road, or ``comfort.length_scale``), else
   absent (null). ``comfort.scaled_weighting`` (:class:`ScaledWeighting`) states the
-  scaling used.
+  scaling used; compare.json's ``improvement_pct`` adds ``body_acc_wk_scaled`` (None
+  without it) and the printed table the row ``acc_wk_scl``.
 - compare.json's ``improvement_pct``: ``body_acc_wk``, ``dynamic_tyre_load``, ``vdv``,
   ``mtvv`` (None where a summary lacks them); the printed table's rows ``acc_wk``,
   ``vdv``, ``mtvv``, ``tyre_load``.
