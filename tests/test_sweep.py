@@ -374,3 +374,35 @@ def test_geometry_kind_refuses_an_override_of_the_swept_field(tmp_path, capsys):
     assert main(["sweep", "scenarios/highway-c1.yaml", "geometry", "--field", "l_sl",
                  "--values", "0.004,0.006", "--set", "vehicle.geometry.dj_mm=74.0",
                  "--carpet-points", "0", "--no-plots", "--out", str(out)]) == 0
+
+
+def test_weight_carpet_cells_are_centred_on_their_weights_in_log_space(tmp_path):
+    # The weights kind's carpet.png (log axes, Figs. 4.3-4.4): each weight's cell spans
+    # the geometric means with its neighbours (edges in log10 at the midpoints), so
+    # every row and column is on the plot. With pcolormesh's shading="nearest" (edges
+    # at arithmetic midpoints) the first edge of weights 100x apart was negative and
+    # the first row and column fell off the log axes (review3 finding).
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from savgs_rig.studies.sweep import plots as sweep_plots
+
+    scn = scenario(ctype="lqr_filter_aware")
+    res = sweep.sweep_weights(scn, x_values=[1e3, 1e5, 1e7], y_values=[1e4, 1e6, 1e8],
+                              plots=False)
+    try:
+        sweep_plots._plot_carpet(res, tmp_path, plt)
+        fig = plt.gcf()
+        meshes = [c for ax in fig.axes if ax.get_label() != "<colorbar>"
+                  for c in ax.collections if hasattr(c, "get_coordinates")]
+        assert len(meshes) == 4          # PC body acc, PC tyre, link speed, feasibility
+        for mesh in meshes:
+            xy = mesh.get_coordinates()
+            np.testing.assert_allclose(np.log10(xy[0, :, 0]), [2, 4, 6, 8], atol=1e-12)
+            np.testing.assert_allclose(np.log10(xy[:, 0, 1]), [3, 5, 7, 9], atol=1e-12)
+        for ax in fig.axes[:1]:
+            np.testing.assert_allclose(np.log10(ax.get_xlim()), [2, 8], atol=1e-9)
+    finally:
+        plt.close("all")

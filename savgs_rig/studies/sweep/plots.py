@@ -71,8 +71,12 @@ def _plot_weights(result: dict, out: Path, plt) -> None:
 def _plot_carpet(result: dict, out: Path, plt) -> None:
     from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm, TwoSlopeNorm
 
+    from savgs_rig.studies.plot.sweep import cell_edges
+
     g = result["grid"]
     x, y = np.array(g["x_values"]), np.array(g["y_values"])
+    # each weight's cell centred on it on the log axes (edges at geometric means)
+    ex, ey = cell_edges(x, log=True), cell_edges(y, log=True)
     pts = result["points"]
     shape = (x.size, y.size)
 
@@ -97,6 +101,8 @@ def _plot_carpet(result: dict, out: Path, plt) -> None:
                 ax.plot(sx, sy, "X", ms=10, mfc="w", mec="k", label="scenario (scaled)")
         ax.set_xscale("log")
         ax.set_yscale("log")
+        ax.set_xlim(ex.min(), ex.max())     # the cells' edges (a contour pulls them in)
+        ax.set_ylim(ey.min(), ey.max())
         ax.set_xlabel(f"{g['x_axis']}")
         ax.set_ylabel(f"{g['y_axis']}")
 
@@ -107,7 +113,7 @@ def _plot_carpet(result: dict, out: Path, plt) -> None:
                            (axs[0, 1], "pc_tyre_defl", "PC tyre deflection [%]")):
         z = grid(key)
         lim = _robust_limit(z)
-        m = ax.pcolormesh(x, y, z, shading="nearest", cmap="RdBu",
+        m = ax.pcolormesh(ex, ey, z, shading="flat", cmap="RdBu",
                           norm=TwoSlopeNorm(0.0, -lim, lim))
         fig.colorbar(m, ax=ax, label=label)
         ax.set_title(label + " vs passive")
@@ -116,7 +122,7 @@ def _plot_carpet(result: dict, out: Path, plt) -> None:
     z = grid("link_speed_peak")
     fin = z[np.isfinite(z) & (z > 0)]
     if fin.size:
-        m = ax.pcolormesh(x, y, z, shading="nearest", cmap="viridis",
+        m = ax.pcolormesh(ex, ey, z, shading="flat", cmap="viridis",
                           norm=LogNorm(max(fin.min(), 1e-6), fin.max()))
         fig.colorbar(m, ax=ax, label="link speed peak [rad/s]")
         if fin.min() < vmax_speed < fin.max():
@@ -126,7 +132,7 @@ def _plot_carpet(result: dict, out: Path, plt) -> None:
     ax = axs[1, 1]
     cat = _categories(pts).reshape(shape).T
     colours = ["0.25", "tab:red", "tab:purple", "tab:orange", "tab:green"]
-    ax.pcolormesh(x, y, cat, shading="nearest", cmap=ListedColormap(colours),
+    ax.pcolormesh(ex, ey, cat, shading="flat", cmap=ListedColormap(colours),
                   norm=BoundaryNorm(np.arange(-0.5, 5.0), 5))
     from matplotlib.patches import Patch
 
