@@ -605,10 +605,10 @@ class Scenario(_Strict):
         if self.comfort.length_scale is not None and self._road_has_scale():
             # left at its default: a full-scale road (lambda 1), not the rig's model
             raise ValueError(
-                f"comfort.length_scale: this road has a length scale of its own "
-                f"(road.length_scale, default 1: full scale); scale the road with "
-                f"road.length_scale, which the scaled comfort measure then uses, and "
-                f"remove comfort.length_scale")
+                "comfort.length_scale: this road has a length scale of its own "
+                "(road.length_scale, default 1: full scale); scale the road with "
+                "road.length_scale, which the scaled comfort measure then uses, and "
+                "remove comfort.length_scale")
         return self
 
     def _road_has_scale(self) -> bool:
