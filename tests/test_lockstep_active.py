@@ -173,6 +173,21 @@ def test_active_groups_are_made_of_at_least_their_minimum():
         assert len(alone) == n - sum(sizes)
 
 
+def test_active_groups_hold_at_most_lockstep_max_runs():
+    # 17-23 (and 33-35) points of one key cannot be split into groups within both
+    # bounds (ACTIVE_LOCKSTEP_MIN 12, LOCKSTEP_MAX 16: 17 // 12 = 1 group); the
+    # shipped bandwidth study (scenarios/sweeps/bandwidth-bump-lqr-c1-rig.yaml) has
+    # 17 LQR points. Full groups of LOCKSTEP_MAX, the rest alone.
+    scns = [scenario(C1, f"controller.weights.r3={10.0 ** (k / 4)}") for k in range(35)]
+    tasks = [(i, s, "x") for i, s in enumerate(scns)]
+    low, top = point_run.ACTIVE_LOCKSTEP_MIN, point_run.LOCKSTEP_MAX
+    for n, parts, sizes in ((17, 1, [top]), (20, 2, [top]), (23, 1, [top]),
+                            (24, 1, [low, low]), (33, 1, [top, top]), (35, 2, [top, top])):
+        alone, groups = point_run.lockstep_groups(tasks[:n], parts=parts)
+        assert [len(g) for g in groups] == sizes, n
+        assert sorted(t[0] for t in [*alone, *(t for g in groups for t in g)]) == list(range(n))
+
+
 def test_the_pool_runs_active_lockstep_groups_with_the_rows_of_points_alone(monkeypatch):
     from savgs_rig.studies.sweep.executors import PoolExecutor
 

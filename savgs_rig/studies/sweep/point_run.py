@@ -89,7 +89,9 @@ def lockstep_groups(tasks: list[tuple], parts: int = 1
     """``(alone, groups)``: the tasks to run alone, and groups of at least 2 (active:
     :data:`ACTIVE_LOCKSTEP_MIN`) and at most :data:`LOCKSTEP_MAX` tasks of one
     ``runner.group_key``, the tasks of a key split into at least ``parts`` groups of
-    near-equal size (one per worker; active: as many as have their minimum)."""
+    near-equal size (one per worker; active: as many as have their minimum, and where
+    no split keeps both bounds, full groups of :data:`LOCKSTEP_MAX` and the rest
+    alone)."""
     from savgs_rig import runner
 
     keyed: dict[tuple, list[tuple]] = {}
@@ -111,6 +113,9 @@ def lockstep_groups(tasks: list[tuple], parts: int = 1
             if n == 0:
                 alone.extend(same)
                 continue
+            if len(same) > n * LOCKSTEP_MAX:   # (17-23, 33-35 runs): n full groups,
+                alone.extend(same[n * LOCKSTEP_MAX:])   # the rest alone
+                same = same[:n * LOCKSTEP_MAX]
         for i in range(n):
             part = same[i * len(same) // n:(i + 1) * len(same) // n]
             if len(part) == 1:
