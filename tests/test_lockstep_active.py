@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -186,6 +187,25 @@ def test_active_groups_hold_at_most_lockstep_max_runs():
         alone, groups = point_run.lockstep_groups(tasks[:n], parts=parts)
         assert [len(g) for g in groups] == sizes, n
         assert sorted(t[0] for t in [*alone, *(t for g in groups for t in g)]) == list(range(n))
+
+
+def test_points_handed_back_carry_their_share_of_the_batch_in_wall_and_cpu(monkeypatch):
+    # A batch that hands every run back (here after 0.3 s of CPU) cost its points that
+    # time too: the manifest's points_wall_s / points_cpu_s (what `savgs-rig bench
+    # sweep` divides) count it, as they count the share of the runs the batch kept.
+    def spin_then_hand_back(scns, nthread=1):
+        t = time.process_time()
+        while time.process_time() - t < 0.3:
+            pass
+        return [None] * len(scns)
+
+    monkeypatch.setattr(runner, "execute_lockstep", spin_then_hand_back)
+    tasks = [(i, scenario(C1, "duration_s=0.2", "controller.type=passive",
+                          f"road.f_r_hz={f}"), "x") for i, f in enumerate((1.8, 2.0))]
+    rows = list(point_run.run_lockstep(tasks))
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    assert sum(r["cpu_s"] for r in rows) >= 0.3
+    assert sum(r["wall_s"] for r in rows) >= 0.3
 
 
 def test_the_pool_runs_active_lockstep_groups_with_the_rows_of_points_alone(monkeypatch):

@@ -134,23 +134,25 @@ def run_lockstep(group: list[tuple]) -> Iterator[dict]:
     """The results of :func:`run_point` for a group of :func:`lockstep_groups`, stepped
     together (``runner.execute_lockstep``: bit-identical samples, so the same rows);
     a point the batch hands back runs alone. The results come when the batch is
-    done; ``wall_s`` and ``cpu_s`` of its points are their shares of the batch's.
+    done; ``wall_s`` and ``cpu_s`` of its points are their shares of the batch's (of
+    a point handed back: its share plus its run alone).
     """
     from savgs_rig import runner
     from savgs_rig.results.outputs import jsonable
     from savgs_rig.studies.sweep.table import flatten
 
-    c0 = time.process_time()
+    w0, c0 = time.perf_counter(), time.process_time()
     try:
         runs = runner.execute_lockstep([t[1] for t in group])
     except KeyboardInterrupt:
         raise
     except Exception:  # each point alone reports its own error
         runs = [None] * len(group)
+    wall = (time.perf_counter() - w0) / len(group)
     cpu = (time.process_time() - c0) / len(group)
     for task, run in zip(group, runs, strict=True):
-        if run is None:
-            yield run_point(*task)
+        if run is None:             # alone, plus its share of the batch it left
+            yield _plus_share(run_point(*task), wall, cpu)
             continue
         index, _, path = task
         setup, trace, share = run
@@ -166,3 +168,8 @@ def run_lockstep(group: list[tuple]) -> Iterator[dict]:
                "metrics": flatten(jsonable(summary)), "cacheable": True,
                "wall_s": share + time.perf_counter() - t0,
                "cpu_s": cpu + time.process_time() - c1}
+
+
+def _plus_share(result: dict, wall: float, cpu: float) -> dict:
+    """``result`` of :func:`run_point` with a batch's share ``wall``, ``cpu`` [s] added."""
+    return {**result, "wall_s": result["wall_s"] + wall, "cpu_s": result["cpu_s"] + cpu}
