@@ -89,7 +89,9 @@ def lockstep_groups(tasks: list[tuple], parts: int = 1
     """``(alone, groups)``: the tasks to run alone, and groups of at least 2 (active:
     :data:`ACTIVE_LOCKSTEP_MIN`) and at most :data:`LOCKSTEP_MAX` tasks of one
     ``runner.group_key``, the tasks of a key split into at least ``parts`` groups of
-    near-equal size (one per worker; active: as many as have their minimum)."""
+    near-equal size (one per worker; active: as many as have their minimum, and where
+    no split keeps both bounds, full groups of :data:`LOCKSTEP_MAX` and the rest
+    alone)."""
     from savgs_rig import runner
 
     keyed: dict[tuple, list[tuple]] = {}
@@ -111,6 +113,9 @@ def lockstep_groups(tasks: list[tuple], parts: int = 1
             if n == 0:
                 alone.extend(same)
                 continue
+            if len(same) > n * LOCKSTEP_MAX:   # (17-23, 33-35 runs): n full groups,
+                alone.extend(same[n * LOCKSTEP_MAX:])   # the rest alone
+                same = same[:n * LOCKSTEP_MAX]
         for i in range(n):
             part = same[i * len(same) // n:(i + 1) * len(same) // n]
             if len(part) == 1:
@@ -129,23 +134,25 @@ def run_lockstep(group: list[tuple]) -> Iterator[dict]:
     """The results of :func:`run_point` for a group of :func:`lockstep_groups`, stepped
     together (``runner.execute_lockstep``: bit-identical samples, so the same rows);
     a point the batch hands back runs alone. The results come when the batch is
-    done; ``wall_s`` and ``cpu_s`` of its points are their shares of the batch's.
+    done; ``wall_s`` and ``cpu_s`` of its points are their shares of the batch's (of
+    a point handed back: its share plus its run alone).
     """
     from savgs_rig import runner
     from savgs_rig.results.outputs import jsonable
     from savgs_rig.studies.sweep.table import flatten
 
-    c0 = time.process_time()
+    w0, c0 = time.perf_counter(), time.process_time()
     try:
         runs = runner.execute_lockstep([t[1] for t in group])
     except KeyboardInterrupt:
         raise
     except Exception:  # each point alone reports its own error
         runs = [None] * len(group)
+    wall = (time.perf_counter() - w0) / len(group)
     cpu = (time.process_time() - c0) / len(group)
     for task, run in zip(group, runs, strict=True):
-        if run is None:
-            yield run_point(*task)
+        if run is None:             # alone, plus its share of the batch it left
+            yield _plus_share(run_point(*task), wall, cpu)
             continue
         index, _, path = task
         setup, trace, share = run
@@ -161,3 +168,8 @@ def run_lockstep(group: list[tuple]) -> Iterator[dict]:
                "metrics": flatten(jsonable(summary)), "cacheable": True,
                "wall_s": share + time.perf_counter() - t0,
                "cpu_s": cpu + time.process_time() - c1}
+
+
+def _plus_share(result: dict, wall: float, cpu: float) -> dict:
+    """``result`` of :func:`run_point` with a batch's share ``wall``, ``cpu`` [s] added."""
+    return {**result, "wall_s": result["wall_s"] + wall, "cpu_s": result["cpu_s"] + cpu}
