@@ -304,9 +304,11 @@ def _read_bound(path: str) -> dict:
 
 
 def cmd_bound(args) -> int:
+    from savgs_rig.scenario import refuse_comfort_scale
     from savgs_rig.studies import bound
 
     scn, _, _ = load_scenario(args.scenario, args.overrides)
+    refuse_comfort_scale(scn, args.scenario, "bound")
     if args.out:
         out = check_folder(args.out, (bound.BOUND,))
     else:

@@ -69,9 +69,14 @@ from savgs_rig.scenario.reading import (
     parse_yaml,
     read_scenario_text,
 )
-from savgs_rig.scenario.rules import IGNORED_BY_DESIGN, SERVO_FIELDS_USED
+from savgs_rig.scenario.rules import (
+    IGNORED_BY_DESIGN,
+    SERVO_FIELDS_USED,
+    refuse_comfort_scale,
+)
 
 __all__ = [
+    "refuse_comfort_scale",
     "ACTUATORS", "CONFIGURATION_CHOICES", "CONTROLLER_TYPES", "DEFAULT_CONTROL_DT_S",
     "IGNORED_BY_DESIGN", "SERVO_FIELDS_USED", "LINEAR_MAX_TIMESTEP_S", "MAX_FILE_BYTES",
     "MAX_NAME_CHARS",

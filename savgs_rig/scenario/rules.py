@@ -261,3 +261,17 @@ def _check_servo(c: Any) -> None:
             only = f" (it uses only {', '.join(used)})" if used else ""
             raise ValueError(f"controller.servo.{fld}: not used by actuator {c.actuator!r}"
                              f"{only}; remove it (it would be recorded but not applied)")
+
+
+def refuse_comfort_scale(scn: Any, source: str, command: str) -> None:
+    """ScenarioError naming ``source`` and ``comfort.length_scale`` when the scenario sets
+    the scaled comfort measure's length scale for a ``command`` that reports no
+    frequency-weighted acceleration (bound, pareto, the sweep kinds, the tuning search):
+    the field would not be applied, so it is refused rather than passed over."""
+    from savgs_rig.errors import ScenarioError
+
+    if scn.comfort.length_scale is not None:
+        raise ScenarioError(f"{source}: comfort.length_scale: `{command}` reports no "
+                            f"frequency-weighted acceleration, so the scale would not be "
+                            f"applied; remove the field (run, compare and sweep files "
+                            f"use it)")

@@ -86,7 +86,7 @@ def command(args) -> int:
         json_text,
         write_files_atomic,
     )
-    from savgs_rig.scenario import load_scenario
+    from savgs_rig.scenario import load_scenario, refuse_comfort_scale
     from savgs_rig.studies.plot.command import png_bytes
     from savgs_rig.studies.plot.pareto import pareto_figure
     from savgs_rig.studies.sweep.table import csv_text
@@ -95,6 +95,7 @@ def command(args) -> int:
     limits = sim_limits(args.sim_limits)
     scn, _, _ = load_scenario(args.scenario, args.overrides)
     pareto.check_scenario(scn, args.scenario)
+    refuse_comfort_scale(scn, args.scenario, "pareto")
     names = (pareto.PARETO_CSV, pareto.PARETO_PNG, pareto.PARETO)
     out = check_folder(args.out, names) if args.out else \
         check_folder(default_folder(scn.name + "-pareto", "runs"), names, what="output folder")

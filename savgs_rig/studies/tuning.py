@@ -60,7 +60,7 @@ from savgs_rig.errors import TuningError
 from savgs_rig.results import metrics
 from savgs_rig.results.outputs import jsonable, write_json_atomic
 from savgs_rig.results.summary import to_dict
-from savgs_rig.scenario import Scenario, load_scenario, with_overrides
+from savgs_rig.scenario import Scenario, load_scenario, refuse_comfort_scale, with_overrides
 
 #: Coarse grid of the bump search for the filter-aware design (r2 = 1 as in the
 #: thesis's multibody carpet; r1 inside the thesis's 1e-10..1e-3). Values are
@@ -407,6 +407,7 @@ def tune_bump(scenario_path: str | Path, *, overrides: list[str] | None = None,
     req = requirements or Requirements()
     say = progress or (lambda s: None)
     scn, _, _ = load_scenario(scenario_path, list(overrides or []) + ["model=linear"])
+    refuse_comfort_scale(scn, scenario_path, "tuning")
     if scn.road.type != "bump":
         raise TuningError(f"tune_bump needs a bump scenario; {scenario_path} has road "
                           f"{scn.road.type}")
@@ -540,6 +541,7 @@ def tune_highway(scenario_path: str | Path, *, overrides: list[str] | None = Non
     t0 = time.perf_counter()
     say = progress or (lambda s: None)
     scn, _, _ = load_scenario(scenario_path, list(overrides or []) + ["model=linear"])
+    refuse_comfort_scale(scn, scenario_path, "tuning")
     if scn.road.type != "highway":
         raise TuningError(f"tune_highway needs a highway scenario; {scenario_path} has road "
                           f"{scn.road.type}")

@@ -135,9 +135,10 @@ def _kind_command(args) -> int:
 
     from savgs_rig.errors import UsageError
     from savgs_rig.results.outputs import check_folder, default_folder
-    from savgs_rig.scenario import load_scenario
+    from savgs_rig.scenario import load_scenario, refuse_comfort_scale
 
     scn, _, _ = load_scenario(args.scenario, args.overrides)
+    refuse_comfort_scale(scn, args.scenario, f"sweep SCENARIO {args.kind}")
     names = ("sweep.json", "sweep.csv", *PLOT_FILES.get(args.kind, []))
     if args.out:  # as given; checked before anything runs (OutputError: exit 2)
         out = check_folder(args.out, names)
