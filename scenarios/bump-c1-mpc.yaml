@@ -1,32 +1,17 @@
 # Bump, configuration 1, the MPC without preview on the realistic MG996R hobby servo (issue 10).
 #
-# NOW (measured after the hardware issue: the MG996R with gear friction and rotor
-# inertia, the servo's trim; the exact state and ideal sensors; the frictionless rig,
-# stated below): rig body acceleration +1.6 % (linear model +1.4 %), tyre
-# deflection +1.3 % (rig; after the MPC's link-angle read-back fix,
-# notes/hardware-servo.md); every verdict check passes; the offline bound on this
-# hardware is +19.3 % (the QP's servo with its assumed rotor inertia, `savgs-rig
-# bound`; +7.84 % with the first-order servo this MPC predicts with). With the rig's
-# realistic friction (the strut's Table 2.2
-# 0.425 N and 0.05 N on the rails, the defaults) it loses: -13.6 %: the strut sticks and
-# every link move then moves the body, which the MPC's frictionless model does not
-# know. The gate (.ci/gate) holds it a few points under what it measures. The
-# figures below were measured before those changes (kept for the record).
-#
-# Result (passive vs active, rms over 8 s, `savgs-rig compare scenarios/bump-c1-mpc.yaml`):
-#   body acceleration   rig +0.10 %, linear -0.02 % (--set model=linear)
-#   strut deflection    rig +1.58 %;  tyre deflection rig +1.53 %;  susp_defl rig -3.3 %
-#   link 0.77 rad/s peak, torque peak 0.033 N m; no fallback in 400 calls; solve CPU
-#   time per call mean 1.35 ms, p99 1.75 ms (one run; it varies with load) vs the 20 ms frame.
-# This MPC barely beats passive: the servo's 0.45 deg deadband takes what the frames
-# leave. The offline bound on this hardware (savgs-rig bound scenarios/bump-c1.yaml --set
-# controller.actuator=mg996r: small-signal servo, no deadband or backlash, the whole road
-# known) is +7.84 %: this design reaches 1.2 % of it. Measured with each realism switched
-# off (rig): no deadband +1.53 %; no backlash +0.10 % (the load keeps the link on one
-# flank: backlash costs nothing here); neither +1.53 %. With the default input weight
-# (1e-6) it loses to passive: -1.95 % (rig); input_weight 1 (here) trades that for a
-# quieter link. With the sensors and the estimator (controller.state=estimated,
-# sensors=realistic): -1.28 %: the sensor noise costs more than the MPC gains.
+# Measured (8 s, `savgs-rig compare scenarios/bump-c1-mpc.yaml`; this hardware: the
+# MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
+# frictionless rig stated below): rig body acceleration +1.6 % (linear model
+# +1.5 %), tyre deflection +1.3 %; every verdict check passes; no
+# fallback and no overrun in 400 calls. With the exact state the rig gives +1.6 %:
+# the estimator costs nothing here. The offline bound on this hardware is +19.3 %
+# (`savgs-rig bound`):
+# this design reaches 8 % of it. With the rig's realistic friction (the strut's
+# Table 2.2 0.425 N and 0.05 N on the rails, the defaults) it loses (-13.6 %, measured with
+# the exact state): the strut sticks and every link move then moves the body, which the
+# MPC's frictionless model does not know. The gate (.ci/gate) holds it a few points under
+# what it measures.
 #
 # Controller: linear MPC (control/mpc.py, control/mpc_link.py): each call solves a sparse
 # OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the
@@ -45,8 +30,8 @@
 # shifted, else the LQR clipped to the limits (control/mpc.py); the run fails past 5 %.
 #
 # Actuator: controller.actuator mg996r (hardware/hobby_servo.py: 20 ms frames, 0.45 deg
-# deadband, 1 deg backlash, torque-speed line). State: measured (the model's exact
-# state). The DC motors run too (`--set controller.actuator=dc_thesis`: README, "MPC in
+# deadband, 1 deg backlash, torque-speed line). State: estimated (the steady-state Kalman filter on
+# the realistic sensors, control/estimator.py). The DC motors run too (`--set controller.actuator=dc_thesis`: README, "MPC in
 # the run").
 name: bump-c1-mpc
 configuration: C1
@@ -62,7 +47,7 @@ controller:
   link_range_deg: [20, 160]
   actuator: mg996r
   control_dt_s: 0.004
-  state: measured            # the exact state (the estimator's noise costs more than the MPC gains: header)
-sensors: ideal
+  state: estimated          # the Kalman estimator on the realistic sensors (header)
+sensors: realistic
 # The frictionless rig: the MPC's prediction model has no dry friction (header).
 friction: {strut: none, rail_coulomb_N: 0.0}

@@ -1,36 +1,21 @@
 # Bump, configuration 1, the MPC with 0.4 s of road preview on the realistic MG996R (issue 10).
 #
-# NOW (measured after the hardware issue: the MG996R with gear friction and rotor
-# inertia, the servo's trim; the exact state and ideal sensors; the frictionless rig,
-# stated below): rig body acceleration +3.5 % (linear model +4.7 %), tyre
-# deflection +4.9 % (rig; measured after the rig's MPC was made to read the servo's
-# link angle instead of its own last pulse: notes/hardware-servo.md "Fast frames"); every verdict check passes; the offline bound on this
-# hardware is +19.3 % (the QP's servo with its assumed rotor inertia, `savgs-rig
-# bound`; +7.84 % with the first-order servo this MPC predicts with). With the rig's
-# realistic friction (the strut's Table 2.2
-# 0.425 N and 0.05 N on the rails, the defaults) it loses: -21 %: the strut sticks and
-# every link move then moves the body, which the MPC's frictionless model does not
-# know. The gate (.ci/gate) holds it a few points under what it measures. The
-# figures below were measured before those changes (kept for the record).
+# Measured (8 s, `savgs-rig compare scenarios/bump-c1-preview.yaml`; this hardware: the
+# MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
+# frictionless rig stated below): rig body acceleration +3.1 % (linear model
+# +5.3 %), tyre deflection +4.6 %; every verdict check passes; no
+# fallback and no overrun in 400 calls. With the exact state the rig gives +3.5 %:
+# the estimator costs 0.4 points (the sensors' noise). The offline bound on this
+# hardware is +19.3 % (`savgs-rig bound`):
+# this design reaches 16 % of it. With the rig's realistic friction (the strut's
+# Table 2.2 0.425 N and 0.05 N on the rails, the defaults) it loses (-21 %, measured with
+# the exact state): the strut sticks and every link move then moves the body, which the
+# MPC's frictionless model does not know. The gate (.ci/gate) holds it a few points under
+# what it measures.
 #
 # Preview (controller.type mpc_preview, preview_s 0.4): the cam's profile over the next
 # 0.4 s (model/roads.py CamBump.height ahead, what a look-ahead sensor would read; no
 # error: controller.preview_noise_m 0) enters the prediction as the known road velocity.
-#
-# Result (passive vs active, rms over 8 s, `savgs-rig compare scenarios/bump-c1-preview.yaml`):
-#   body acceleration   rig +2.69 %, linear +2.47 % (--set model=linear)
-#   strut deflection    rig +4.34 %;  tyre deflection rig +4.86 %;  susp_defl rig +11.0 %
-#   link 0.90 rad/s peak, torque peak 0.033 N m; no fallback in 400 calls; solve CPU
-#   time per call mean 0.99 ms, p99 2.25 ms (one run; it varies with load) vs the 20 ms frame.
-# The offline bound on this hardware is +7.84 % (savgs-rig bound scenarios/bump-c1.yaml
-# --set controller.actuator=mg996r): this design reaches 34 % of it (compare --bound
-# bound.json prints the share). On the bound's own terms (no deadband or backlash, linear
-# model at 4 ms steps) this MPC reaches the bound: +7.84 % (tests/test_mpc_run.py). With
-# each realism off (rig): no deadband +9.71 %, no backlash +2.69 %, neither +9.71 % (above
-# the bound's 7.84 %: the bound is computed at 4 ms steps, this run at 0.5 ms). The
-# deadband costs the gain. With the sensors and the estimator (state=estimated,
-# sensors=realistic) it fails: -93.8 %, the cost r1 y1^2 with no input weight amplifies
-# the sensor noise (with ideal sensors through the estimator: +2.68 %).
 #
 # Controller: linear MPC (control/mpc.py, control/mpc_link.py): each call solves a sparse
 # OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the
@@ -51,8 +36,8 @@
 # (control/mpc.py); the run fails past 5 %.
 #
 # Actuator: controller.actuator mg996r (hardware/hobby_servo.py: 20 ms frames, 0.45 deg
-# deadband, 1 deg backlash, torque-speed line). State: measured (the model's exact
-# state). The DC motors run too (`--set controller.actuator=dc_thesis`: README, "MPC in
+# deadband, 1 deg backlash, torque-speed line). State: estimated (the steady-state Kalman filter on
+# the realistic sensors, control/estimator.py). The DC motors run too (`--set controller.actuator=dc_thesis`: README, "MPC in
 # the run").
 name: bump-c1-preview
 configuration: C1
@@ -69,7 +54,7 @@ controller:
   link_range_deg: [20, 160]
   actuator: mg996r
   control_dt_s: 0.004
-  state: measured            # the exact state (the estimator's noise costs more than the MPC gains: header)
-sensors: ideal
+  state: estimated          # the Kalman estimator on the realistic sensors (header)
+sensors: realistic
 # The frictionless rig: the MPC's prediction model has no dry friction (header).
 friction: {strut: none, rail_coulomb_N: 0.0}

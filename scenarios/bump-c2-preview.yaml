@@ -1,29 +1,22 @@
 # Bump, configuration 2, the MPC with 0.4 s of road preview on the realistic MG996R (issue 10).
 #
-# NOW (measured after the hardware issue: the MG996R with gear friction and rotor
-# inertia, the servo's trim; the exact state and ideal sensors; the frictionless rig,
-# stated below): rig body acceleration +8.2 % (linear model +8.4 %), tyre
-# deflection +7.9 % (rig; measured after the rig's MPC was made to read the servo's
-# link angle instead of its own last pulse: notes/hardware-servo.md "Fast frames"); every verdict check passes; the offline bound on this
-# hardware is +23.6 % (the QP's servo with its assumed rotor inertia, `savgs-rig
-# bound`; +10.10 % with the first-order servo this MPC predicts with). With the rig's
-# realistic friction (the strut's Table 2.2
-# 0.425 N and 0.05 N on the rails, the defaults) it loses: -21 %: the strut sticks and
-# every link move then moves the body, which the MPC's frictionless model does not
-# know. The gate (.ci/gate) holds it a few points under what it measures. The
-# figures below were measured before those changes (kept for the record).
+# Measured (8 s, `savgs-rig compare scenarios/bump-c2-preview.yaml`; this hardware: the
+# MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
+# frictionless rig stated below): rig body acceleration +4.5 % (linear model
+# +9.3 %), tyre deflection +7.1 %; every verdict check passes; no
+# fallback and no overrun in 400 calls. With the exact state the rig gives +8.2 %:
+# the estimator costs 3.6 points: its body-velocity error on the rig (1.5 mm/s rms) is
+# 1.47 times the linear model's and 2.9 times the filter's predicted 0.51 mm/s (the
+# rig is not the filter's linear model; not diagnosed further). The offline bound on
+# this hardware is +23.6 % (`savgs-rig bound`):
+# this design reaches 19 % of it. With the rig's realistic friction (the strut's
+# Table 2.2 0.425 N and 0.05 N on the rails, the defaults) it loses (-21 %, measured with
+# the exact state): the strut sticks and every link move then moves the body, which the
+# MPC's frictionless model does not know. The gate (.ci/gate) holds it a few points under
+# what it measures.
 #
 # Preview (controller.type mpc_preview, preview_s 0.4): the cam's profile over the next
 # 0.4 s (model/roads.py CamBump.height ahead) enters the prediction as the known road.
-#
-# Result (passive vs active, rms over 8 s, `savgs-rig compare scenarios/bump-c2-preview.yaml`):
-#   body acceleration   rig +3.37 %, linear +3.13 % (--set model=linear)
-#   strut deflection    rig +6.27 %;  tyre deflection rig +6.42 %;  susp_defl rig +16.5 %
-#   link 1.03 rad/s peak, torque peak 0.036 N m; no fallback in 400 calls.
-# The offline bound on this hardware is +10.10 %: this design reaches 33 % of it. With
-# each realism off (rig): no deadband +12.17 %, no backlash +3.37 %, neither +12.17 %.
-# Sensors and estimator (state=estimated, sensors=realistic): -148.6 % (sensor noise
-# amplified, 18 of 400 calls overran the frame and fell back).
 #
 # Controller: linear MPC (control/mpc.py, control/mpc_link.py): each call solves a sparse
 # OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the
@@ -44,8 +37,8 @@
 # (control/mpc.py); the run fails past 5 %.
 #
 # Actuator: controller.actuator mg996r (hardware/hobby_servo.py: 20 ms frames, 0.45 deg
-# deadband, 1 deg backlash, torque-speed line). State: measured (the model's exact
-# state). The DC motors run too (`--set controller.actuator=dc_thesis`: README, "MPC in
+# deadband, 1 deg backlash, torque-speed line). State: estimated (the steady-state Kalman filter on
+# the realistic sensors, control/estimator.py). The DC motors run too (`--set controller.actuator=dc_thesis`: README, "MPC in
 # the run").
 name: bump-c2-preview
 configuration: C2
@@ -62,7 +55,7 @@ controller:
   link_range_deg: [20, 160]
   actuator: mg996r
   control_dt_s: 0.004
-  state: measured            # the exact state (the estimator's noise costs more than the MPC gains: header)
-sensors: ideal
+  state: estimated          # the Kalman estimator on the realistic sensors (header)
+sensors: realistic
 # The frictionless rig: the MPC's prediction model has no dry friction (header).
 friction: {strut: none, rail_coulomb_N: 0.0}
