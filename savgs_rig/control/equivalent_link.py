@@ -20,6 +20,10 @@ from savgs_rig.vehicle import kinematics as kin
 #: 4001 over 140 deg is 0.035 deg spacing; linear interpolation of the smooth stroke
 #: is then within 1e-8 rad).
 INVERSE_POINTS = 4001
+#: Points of the scan for Gamma's extremes over the link range (:meth:`EquivalentLink.gamma_range`;
+#: assumption: 20001 over 140 deg is 1.2e-4 rad spacing, so a smooth maximum between two
+#: points is missed by |Gamma''| h^2 / 8, about 1e-9 of Gamma0 for Gamma'' ~ Gamma0 / rad^2).
+RANGE_POINTS = 20001
 
 
 class EquivalentLink:
@@ -44,6 +48,7 @@ class EquivalentLink:
         if not np.all(np.diff(strokes) > 0):
             raise ValueError("the actuator stroke is not monotonic over the link range")
         self._inv = (strokes / self.gamma0, grid)      # delta_eq -> alpha
+        self._range = (float(link_range[0]), float(link_range[1]))
         #: The link range in the equivalent coordinate [rad].
         self.delta_range = (float(strokes[0] / self.gamma0), float(strokes[-1] / self.gamma0))
 
@@ -62,3 +67,12 @@ class EquivalentLink:
         alpha = np.interp(np.asarray(delta, dtype=float), *self._inv)
         t = self.gamma_table
         return np.asarray(t(alpha), dtype=float), np.asarray(t.derivative(alpha), dtype=float)
+
+    def gamma_range(self) -> tuple[float, float, float, float]:
+        """Gamma's least and largest value over the link range relative to Gamma0, and
+        the link angles where they lie: (r_min, r_max [-], alpha_min, alpha_max [rad])
+        (a scan of :data:`RANGE_POINTS`; the range's ends included)."""
+        grid = np.linspace(*self._range, RANGE_POINTS)
+        g = np.asarray(self.gamma_table(grid), dtype=float) / self.gamma0
+        i, j = int(np.argmin(g)), int(np.argmax(g))
+        return float(g[i]), float(g[j]), float(grid[i]), float(grid[j])

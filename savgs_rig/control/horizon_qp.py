@@ -357,6 +357,54 @@ class HorizonQP:
         if self._solver is not None:
             self._solver.update(Ax=ax, Ax_idx=self._Ax_idx)
 
+    def set_link_relaxed(self, r_min: float, r_max: float) -> None:
+        """The link's limits relaxed to their loosest over Gamma/Gamma0 in [r_min, r_max]
+        (the link's range: ``EquivalentLink.gamma_range``); every step alike.
+
+        Parameters
+        ----------
+        r_min, r_max : float  The least and the largest Gamma(alpha)/Gamma0 over the
+            link's range [-], 0 < r_min <= 1 <= r_max.
+
+        Notes
+        -----
+        With tau = Gamma0 F* (the link torque at nominal Gamma: linear in the QP's
+        variables, the static part m_s g Gamma0 included) the link's limits at an angle
+        with r = Gamma(alpha)/Gamma0 are (:meth:`_link_limits`, evaluated at the angle
+        itself) |v| <= w0 r, |r tau| <= Ts and |v / r + k r tau| <= w0, k = w0 / Ts.
+        Each is relaxed to a limit that every (v, tau) keeping it at some r in
+        [r_min, r_max] keeps:
+
+        * speed: |v| <= w0 r_max;
+        * stall torque: |tau| <= Ts / r_min (the row at r_min: r_min |tau| <= Ts);
+        * the line, times r > 0: v + k r^2 tau <= w0 r. Where tau >= 0,
+          v + k r_min^2 tau <= v + k r^2 tau <= w0 r <= w0 r_max; where tau < 0,
+          v + k r_min^2 tau = (v + k r^2 tau) + k (r^2 - r_min^2) |tau|
+          <= w0 r + k (r^2 - r_min^2) Ts / r (the stall torque at r)
+          <= w0 (2 r_max - r_min^2 / r_max) (k Ts = w0; both terms grow with r). So
+          v + k r_min^2 tau <= W r_min with W = w0 (2 r_max - r_min^2 / r_max) / r_min,
+          which is the line's row at r_min (v / r_min + k r_min tau) with its bound w0
+          widened to W; the lower side alike (v, tau -> -v, -tau). At r_min = r_max = 1
+          every row is the nominal one.
+
+        The speed margins must be zero (the bound's QP; the relaxation is of the limits
+        themselves).
+        """
+        if self.speed_margin != (0.0, 0.0):
+            raise ValueError("the relaxed link limits need zero speed margins")
+        if not (0.0 < r_min <= 1.0 <= r_max and math.isfinite(r_max)):
+            raise ValueError(f"the relaxed link limits need 0 < r_min <= 1 <= r_max, found "
+                             f"{r_min}, {r_max}")
+        N, g0 = self.N, self.raw.gamma0
+        zero = np.zeros(N)
+        self.set_link_gamma(np.full(N, r_min * g0), zero, zero)
+        w0 = self.model.actuator.max_speed
+        self.l_ineq[:N], self.u_ineq[:N] = -w0 * r_max, w0 * r_max
+        if self._torque_rows:
+            widen = w0 * (2.0 * r_max - r_min ** 2 / r_max) / r_min - w0
+            self.l_ineq[N:2 * N] -= widen
+            self.u_ineq[N:2 * N] += widen
+
     def link_limit_slack(self, z) -> np.ndarray:
         """The plan ``z``'s (scaled) slack to the link's limits as last set
         (:meth:`set_link_gamma`), per row: the speed rows [rad/s], the torque-speed line

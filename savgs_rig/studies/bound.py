@@ -13,10 +13,17 @@ Gamma(alpha): the QP plans in the equivalent link coordinate delta = s(alpha)/Ga
 (``control.equivalent_link``, as the MPC does), so the plant's input u = Gamma0 v is
 the link's stroke rate exactly and the range is exact; the link's speed limit
 |dalpha/dt| <= w0, i.e. |v| <= w0 Gamma(alpha)/Gamma0, and its torque F* Gamma(alpha)
-depend on the plan's angles. They are iterated (:meth:`BoundProblem.plan`): plan at
-nominal Gamma, set the limits at the plan's angles (``HorizonQP.set_link_gamma``),
-re-plan warm-started, until the angles stop moving. The plan at nominal Gamma is
-reported as ``verification.nominal_gamma``.
+depend on the plan's angles. Two answers (:meth:`BoundProblem.solve`):
+
+* the upper bound (``improvement_pct``): those limits relaxed to their loosest over
+  the link's range (``HorizonQP.set_link_relaxed``), a relaxation of the real problem,
+  so no plan on this hardware model does better (up to OSQP's tolerance). Its plan is
+  simulated through Gamma(alpha) and its limits checked at its own angles: where it
+  keeps them it is feasible, hence the optimum, and the bound is exact
+  (``certified``);
+* the best feasible plan found (``feasible_plan``): the relaxation's plan where
+  certified, else the limits' fixed point started from it (:meth:`BoundProblem.plan`),
+  a plan that keeps the link's limits at its own angles: an achievable lower end.
 
 Every number reported comes from simulating the optimal input through the linear
 simulator's exact discretisation (``sim.linear.simulate_input``) and the one metric
@@ -50,7 +57,7 @@ from savgs_rig.results import metrics
 from savgs_rig.sim.linear import simulate_input
 from savgs_rig.vehicle import kinematics as kin
 
-BOUND_SCHEMA = "savgs-rig.bound/2"
+BOUND_SCHEMA = "savgs-rig.bound/3"
 BOUND = "bound.json"
 #: SPEC section 9's step [s].
 DEFAULT_STEP_S = 0.004
@@ -61,16 +68,12 @@ LEAVES_OUT = (
     "rotor's inertia and its droop under the link's (linearised) load",
     "the clip of the servo's duty at +-1 (the torque-speed line): the plan is "
     "constrained to stay inside the line instead",
-    "optimality where a Gamma-dependent limit binds: the plan is in the equivalent "
-    "coordinate s(alpha)/Gamma0 (the plant's input exact), with the link's limits at "
-    "Gamma(alpha) along it by a fixed-point iteration (gamma_iteration); the converged plan "
-    "keeps the nonlinear link's limits at each step's start angle (its speed at the step's "
-    "end: verification.link_speed_step_end_peak_rad_s) and is optimal for the limits "
-    "frozen at its own angles; where none binds (gamma_iteration.active_rows 0) that is "
-    "the global optimum, where one binds it is a feasible plan, not the optimum (causal "
-    "designs measured above it: notes/bound-mpc.md); verification.nominal_gamma, with the "
-    "limits at nominal Gamma, is then an upper estimate for the ideal link (to the 0.3 % "
-    "by which Gamma exceeds nominal near +5 deg)",
+    "exactness where a Gamma-dependent limit binds: the upper bound relaxes the link's "
+    "speed to w0 max Gamma/Gamma0 over the range (1.003 on the shipped corner, at 94.6 "
+    "deg), its stall torque and torque-speed line to their loosest at min Gamma/Gamma0 "
+    "(0.31, at the range's 20 deg end); where its plan breaks the real limits "
+    "(certified false) the optimum lies between feasible_plan (a fixed point of the "
+    "limits at its own angles) and it",
     "Gamma's change inside the servo's and the DC motor's own load droop (their models "
     "in the prediction take the link torque at nominal Gamma; the servo's loop acts on "
     "the equivalent coordinate: verification.servo_replay_* is the servo on the link angle)",
@@ -164,68 +167,120 @@ class BoundProblem:
                               timestep=self.step, k_eq_form=self.k_eq_form,
                               link_angle=angle, link_speed=speed)
 
-    def solve(self, r3: float) -> dict:
-        """Solve for ``r3`` with Gamma(alpha) along the plan (:meth:`plan`); the plan, its
-        simulated metrics and the checks."""
+    def solve(self, r3: float, feasible: bool = False) -> dict:
+        """The upper bound for ``r3``: the QP with the link's limits relaxed over the
+        link's range (``HorizonQP.set_link_relaxed``), its plan simulated through
+        Gamma(alpha), and whether the plan keeps the link's real limits at its own angles
+        (``certified``). With ``feasible`` also the best feasible plan found
+        (``feasible_plan``: the relaxation's plan where certified, else the Gamma(alpha)
+        fixed point started from it, :meth:`plan`).
+
+        Notes
+        -----
+        Why an upper bound: the QP's dynamics are the plant's exactly in the equivalent
+        coordinate (u = Gamma0 v) and its range is the link's exactly; a plan the link
+        can follow keeps, at every step, its speed, torque-speed line and stall torque
+        at the step's angle alpha_k, i.e. at some r = Gamma(alpha_k)/Gamma0 in
+        [r_min, r_max], and the relaxed rows hold for every (v, tau) keeping them at any
+        such r (the argument in ``set_link_relaxed``). So every plan of the real problem
+        is a plan of the relaxed one, whose optimal cost is at most the real optimum's:
+        no plan on this model of the hardware does better on the cost. The improvement
+        is read from the plan's simulation; where r3 = 0 the cost is the body
+        acceleration's sum of squares itself, so no plan has a better body acceleration
+        rms; with r3 > 0 it bounds the weighted cost (the r3 rule's). Tolerances: OSQP
+        at eps 1e-7 (absolute and relative) leaves the plan outside the relaxed rows by
+        at most that order (``relaxation.relaxed_limit_excess``), and its cost above
+        the optimum by the duality gap at that tolerance (relative 1e-6 or less
+        measured against SLSQP, tests/test_bound_gamma.py); r_max misses Gamma's maximum
+        between scan points by about 1e-9 (``equivalent_link.RANGE_POINTS``).
+        Certified: the plan keeps the real limits at its own angles to
+        :data:`GAMMA_LIMIT_TOL`, so it is a plan of the real problem; as the relaxed
+        problem's optimum it is then the real problem's optimum, and the bound is exact.
+        """
         t0 = time.perf_counter()
         qp = HorizonQP(self.model, self.N, (1.0, 0.0, r3), self.delta_range,
                        cost_scale=1.0 / (self.N * self.passive_rms.body_acc ** 2))
+        r_min, r_max, a_min, a_max = self.link.gamma_range()
+        qp.set_link_relaxed(r_min, r_max)
         build = time.perf_counter() - t0
-        nominal, sol, scp = self.plan(qp)
+        sol = qp.solve(np.zeros(self.model.n), self.w)
         self.last_qp = qp
-        base = {"r3": r3, "status": sol.status, "ok": False,
-                "iterations": sum(scp["osqp_iterations"]), "solve_s": scp["solve_s"],
-                "build_s": build, "gamma_iteration": scp}
-        if not (sol.ok and nominal.ok and scp["converged"]):
-            if sol.ok and not scp["converged"]:
-                base["status"] = (f"Gamma(alpha) iteration not converged in "
-                                  f"{scp['passes'] - 1} passes")
+        base = {"r3": r3, "status": sol.status, "ok": False, "certified": False,
+                "iterations": sol.iterations, "solve_s": sol.solve_s, "build_s": build}
+        if not sol.ok:
             return base
+        relaxed_excess = float(-qp.link_limit_slack(qp.last_z).min())
         out = {**base, "ok": True, **self._report(sol)}
-        nom = self._report(nominal, keep=False)
-        out["verification"]["nominal_gamma"] = {
-            "improvement_pct": nom["improvement_pct"],
-            "link_speed_peak_rad_s": nom["link"]["speed_peak_rad_s"],
-            "angle_peak_from_nominal_deg": nom["link"]["angle_peak_from_nominal_deg"],
-            "replay_as_link_angle_improvement_pct": self._replay_as_link_angle(nominal),
-            "note": ("the plan with the link's limits at nominal Gamma (the first pass); its "
-                     "link speed at Gamma(alpha); and the same plan read with delta as the "
-                     "link angle and v as its speed, u = Gamma(alpha) v (what planning with "
-                     "Gamma held at nominal gave before this iteration)")}
+        self.last_upper = self.last
+        first, last, it = self.plan(qp, sol, stop_after_first=not feasible)
+        out["certified"] = bool(it["limit_excess"][0] <= GAMMA_LIMIT_TOL)
+        out["relaxation"] = {
+            "gamma_rel_min": r_min, "gamma_rel_max": r_max,
+            "gamma_min_at_deg": math.degrees(a_min), "gamma_max_at_deg": math.degrees(a_max),
+            "relaxed_limit_excess": relaxed_excess,
+            "real_limit_excess_at_own_angles": it["limit_excess"][0],
+            "note": ("the link's limits relaxed to their loosest over Gamma/Gamma0 in "
+                     "[gamma_rel_min, gamma_rel_max] (the link's range): speed w0 r_max, "
+                     "stall torque Ts / r_min, the torque-speed line widened "
+                     "(HorizonQP.set_link_relaxed); the plan's excess over the relaxed "
+                     "rows (OSQP's tolerance) and over the real limits at its own angles "
+                     "[rad/s or N m] (certified when <= limit_tol)"),
+            "limit_tol": GAMMA_LIMIT_TOL}
+        if not feasible:
+            return out
+        if out["certified"]:
+            fp = {k: out[k] for k in ("improvement_pct", "rms", "link")}
+            fp.update(r3=r3, ok=True, status=sol.status, source="the upper bound's plan "
+                      "(certified: it keeps the real limits, so it is the optimum)",
+                      gamma_iteration=it)
+            self.last = self.last_upper
+        elif last.ok and it["converged"]:
+            rep = self._report(last)
+            fp = {k: rep[k] for k in ("improvement_pct", "rms", "link", "verification")}
+            fp.update(r3=r3, ok=True, status=last.status, source="the Gamma(alpha) "
+                      "fixed point started from the upper bound's plan (BoundProblem.plan): "
+                      "keeps the link's limits at its own angles; feasible, not shown optimal",
+                      gamma_iteration=it)
+        else:
+            fp = {"r3": r3, "ok": False, "gamma_iteration": it,
+                  "status": (last.status if not last.ok else
+                             f"Gamma(alpha) iteration not converged in {it['passes'] - 1} "
+                             f"passes")}
+        out["feasible_plan"] = fp
         return out
 
-    def plan(self, qp: HorizonQP):
-        """The plan with the link's limits at Gamma(alpha) along it (sequential convex
-        programming, the limits' fixed point).
+    def plan(self, qp: HorizonQP, sol, stop_after_first: bool = False):
+        """From the plan ``sol`` of the relaxed limits, a plan that keeps the link's limits
+        at Gamma(alpha) along it (sequential convex programming, the limits' fixed point).
 
-        Pass 1 plans with the limits at nominal Gamma. After each pass the limits are
-        set (``HorizonQP.set_link_gamma``: the speed bound |v_k| <= w0 Gamma(alpha_k) /
-        Gamma0, the torque-speed line and the stall torque re-linearised at alpha_k) at
-        the plan's own link angles alpha_k = s^-1(Gamma0 delta_k), and the plan's slack
-        to each limit row is compared with its slack to the limits it was planned with.
-        Converged when the plan keeps the new limits (every slack >= -:data:`GAMMA_LIMIT_TOL`)
-        and on every row it was planned against as active (slack <= :data:`GAMMA_ACTIVE_TOL`)
-        the slack moved by at most :data:`GAMMA_LIMIT_TOL`: the plan then keeps the
-        link's limits and is the optimum of the QP with the limits frozen at its own
-        angles (a fixed point, not in general an optimum of the problem with
-        Gamma(alpha): the frozen limits leave out how a limit grows where the link moves
-        toward nominal); where no row binds it is the optimum without them, so the global
-        optimum. (A first-order version, the speed rows' tangents in delta, diverged
-        without a trust region: the link ran along the tangent, 1 rad between passes.)
-        Otherwise it is re-solved warm-started, up to :data:`GAMMA_MAX_PASSES` passes.
-        (The link angles themselves are no test: where no limit binds the cost hardly
-        fixes them, and OSQP's answers differed by up to 2 deg between passes.)
+        Pass 1 is ``sol`` (``qp`` holds the limits it was planned with). After each pass
+        the limits are set (``HorizonQP.set_link_gamma``: the speed bound |v_k| <= w0
+        Gamma(alpha_k) / Gamma0, the torque-speed line and the stall torque
+        re-linearised at alpha_k) at the plan's own link angles alpha_k =
+        s^-1(Gamma0 delta_k), and the plan's slack to each limit row is compared with its
+        slack to the limits it was planned with. Pass 1 keeping them (every slack >=
+        -:data:`GAMMA_LIMIT_TOL`) ends it: the relaxation's plan is feasible, so optimal.
+        Later passes converge when the plan keeps the new limits and on every row it was
+        planned against as active (slack <= :data:`GAMMA_ACTIVE_TOL`) the slack moved by
+        at most :data:`GAMMA_LIMIT_TOL`: the plan then keeps the link's limits and is the
+        optimum of the QP with the limits frozen at its own angles (a fixed point, not
+        in general an optimum of the problem with Gamma(alpha): the frozen limits leave
+        out how a limit grows where the link moves toward nominal). (A first-order
+        version, the speed rows' tangents in delta, diverged without a trust region:
+        the link ran along the tangent, 1 rad between passes.) Otherwise it is
+        re-solved warm-started, up to :data:`GAMMA_MAX_PASSES` passes. (The link angles
+        themselves are no test: where no limit binds the cost hardly fixes them, and
+        OSQP's answers differed by up to 2 deg between passes.)
 
         Returns
         -------
-        (QPSolution, QPSolution, dict)  The first pass's plan (nominal Gamma), the last
-            pass's, and the iteration's record (passes, converged; per pass: the
-            largest excess over the limits at its own angles, the largest slack change
-            on its active rows [rad/s or N m], the rows active; per pass after the
-            first the largest link-angle change [rad]; OSQP iterations; solve time [s]).
+        (QPSolution, QPSolution, dict)  ``sol``, the last pass's plan, and the
+            iteration's record (passes, converged; per pass: the largest excess over
+            the limits at its own angles, the largest slack change on its active rows
+            [rad/s or N m], the rows active; per pass after the first the largest
+            link-angle change [rad]; OSQP iterations; solve time [s]).
         """
         xi0 = np.zeros(self.model.n)
-        sol = qp.solve(xi0, self.w)
         first = sol
         iters, excess, moved, active, dangle = [sol.iterations], [], [], [], []
         solve_s = sol.solve_s
@@ -244,10 +299,11 @@ class BoundProblem:
             angle = self.link.angle(d)
             if prev_angle is not None:
                 dangle.append(float(np.max(np.abs(angle - prev_angle))))
-            if excess[-1] <= GAMMA_LIMIT_TOL and moved[-1] <= GAMMA_LIMIT_TOL:
+            if excess[-1] <= GAMMA_LIMIT_TOL and (moved[-1] <= GAMMA_LIMIT_TOL
+                                                  or len(iters) == 1):
                 converged = True
                 break
-            if len(iters) >= GAMMA_MAX_PASSES:
+            if stop_after_first or len(iters) >= GAMMA_MAX_PASSES:
                 break
             prev_angle = angle
             sol = qp.solve(xi0, self.w, warm=qp.last_z)
@@ -311,17 +367,6 @@ class BoundProblem:
                 out["verification"].update(self._replay_servo(sol))
             self.last = (sol, trace)
         return out
-
-    def _replay_as_link_angle(self, sol) -> dict:
-        """``sol`` read with delta as the link angle from nominal and v as its speed,
-        through u = Gamma(alpha) v: improvement over passive [%] (the reading of a plan
-        made at nominal Gamma that ignores the stroke map)."""
-        angle = self.cfg.nominal_link + sol.xi[:, 4]
-        g_true = np.asarray(self._gamma(angle[:-1]), dtype=float)
-        nl = metrics.rms_block(self._simulate(g_true * sol.v, angle,
-                                              np.concatenate([sol.v, sol.v[-1:]])))
-        return {k: metrics.improvement_pct(getattr(nl, k), getattr(self.passive_rms, k))
-                for k in KEYS}
 
     def _replay_servo(self, sol) -> dict:
         """The plan's commands through ``hardware.hobby_servo`` with no deadband, no
@@ -429,6 +474,10 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
     problem = BoundProblem(cfg, road, duration=scn.duration_s, step=step,
                            k_eq_form=scn.k_eq_form, actuator=actuator, link_range=rng)
     best, tried = choose_r3(problem)
+    full = problem.solve(best["r3"], feasible=True)
+    if not full["ok"]:
+        raise RunError(f"bound: the re-solve at r3 = {best['r3']:g} failed: {full['status']}")
+    best = full
     return {
         "schema": BOUND_SCHEMA,
         "scenario": {"name": scn.name, "path": scenario_path},
@@ -440,38 +489,54 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
         "actuator": actuator.name,
         "cost": "sum over the steps of y1^2 + r3 x2^2 (body acceleration [m/s^2], tyre "
                 "deflection [m]); r2 = 0",
-        "r3_rule": "smallest r3 of the scan (refined by bisection) with the tyre "
-                   "deflection rms not worse than passive",
+        "r3_rule": "smallest r3 of the scan (refined by bisection) with the upper "
+                   "bound's tyre deflection rms not worse than passive; the feasible plan "
+                   "at the same r3 (its tyre may then be worse than passive: "
+                   "feasible_plan.improvement_pct.tyre_defl)",
         "r3": best["r3"],
         "improvement_pct": best["improvement_pct"],
+        "certified": best["certified"],
+        "feasible_plan": best["feasible_plan"],
+        "relaxation": best["relaxation"],
         "passive_rms": {k: getattr(problem.passive_rms, k) for k in KEYS},
         "bound_rms": best["rms"],
         "link": best["link"],
         "solver": {k: best[k] for k in ("status", "iterations", "solve_s", "build_s")},
-        "gamma_iteration": best["gamma_iteration"],
         "verification": best["verification"],
-        "r3_scan": [{k: r.get(k) for k in ("r3", "status", "ok", "iterations", "solve_s",
-                                           "improvement_pct")} for r in tried],
+        "r3_scan": [{k: r.get(k) for k in ("r3", "status", "ok", "certified", "iterations",
+                                           "solve_s", "improvement_pct")} for r in tried],
         "leaves_out": list(LEAVES_OUT),
         "total_wall_s": time.perf_counter() - t0,
     }
 
 
 def format_bound(r: dict) -> str:
-    """A short table of bound.json."""
-    imp, link = r["improvement_pct"], r["link"]
+    """A short table of bound.json: the upper bound and the feasible plan."""
+    imp, link, fp = r["improvement_pct"], r["link"], r["feasible_plan"]
+    it = fp["gamma_iteration"]
     lines = [f"{r['scenario']['name']}: offline bound, {r['configuration']}, linear model, "
              f"{r['step_s'] * 1e3:g} ms steps over {r['duration_s']:g} s",
              f"  actuator: {r['actuator']}",
              f"  r3 = {r['r3']:g} ({r['solver']['status']}, {r['solver']['iterations']} "
-             f"iterations, {r['solver']['solve_s']:.2f} s; Gamma(alpha) in "
-             f"{r['gamma_iteration']['passes']} passes)"]
+             f"iterations, {r['solver']['solve_s']:.2f} s)",
+             "  certified: " + ("yes, the upper bound's plan keeps the link's limits at its "
+                                "own angles: the bound is the optimum" if r["certified"] else
+                                "no, the upper bound's plan breaks the link's limits at its "
+                                "own angles: the optimum lies between the two columns"),
+             f"  {'':<11} {'upper bound':>12} {'feasible plan':>14}  (% better than passive)"]
+    fimp = fp.get("improvement_pct") or {}
     for k in KEYS:
-        lines.append(f"  {k:<11} {imp[k]:>8.2f} % better than passive")
-    lines.append(f"  link: speed peak {link['speed_peak_rad_s']:.3g} rad/s (limit "
-                 f"{link['speed_limit_rad_s']:.3g}), {link['angle_min_deg']:.1f}.."
+        f = f"{fimp[k]:>14.2f}" if k in fimp else f"{'-':>14}"
+        lines.append(f"  {k:<11} {imp[k]:>12.2f} {f}")
+    lines.append(f"  link (upper bound's plan): speed peak {link['speed_peak_rad_s']:.3g} rad/s "
+                 f"(limit {link['speed_limit_rad_s']:.3g}), {link['angle_min_deg']:.1f}.."
                  f"{link['angle_max_deg']:.1f} deg, torque peak {link['torque_peak_N_m']:.3g} N m")
-    nomg = r["verification"]["nominal_gamma"]["improvement_pct"]["body_acc"]
-    lines.append(f"  planned at nominal Gamma: body_acc {nomg:.2f} %")
+    if fp.get("ok"):
+        fl = fp["link"]
+        lines.append(f"  link (feasible plan, {it['passes']} passes): speed peak "
+                     f"{fl['speed_peak_rad_s']:.3g} rad/s, {fl['angle_min_deg']:.1f}.."
+                     f"{fl['angle_max_deg']:.1f} deg, torque peak {fl['torque_peak_N_m']:.3g} N m")
+    else:
+        lines.append(f"  feasible plan: none ({fp['status']})")
     lines.append("  leaves out: " + "; ".join(r["leaves_out"]))
     return "\n".join(lines)
