@@ -139,18 +139,22 @@ def test_bound_reproduces_spec_section_9(ideal_bound):
 
 
 def test_bound_respects_a_binding_speed_limit(c1):
-    # With a 2 rad/s limit (below the unconstrained 3.0 rad/s peak) the plan never
-    # exceeds it (tolerance: OSQP's eps 1e-7 in rad/s units) and comfort falls. 4 s
-    # hold the bump (3.0-3.5 s); OSQP needs about 25 000 iterations here.
+    # With a 2 rad/s limit (below the unconstrained 3.0 rad/s peak) the feasible plan never
+    # exceeds it (tolerance: OSQP's eps 1e-7 in rad/s units; the equivalent speed v held
+    # to 2 Gamma(alpha_k)/Gamma0 <= 2) and comfort falls; the upper bound (the speed
+    # relaxed to 2 max Gamma/Gamma0) is at least the feasible plan's comfort. 4 s hold
+    # the bump (3.0-3.5 s); OSQP needs about 25 000 iterations here.
     cfg, road = c1
     p = BoundProblem(cfg, road, duration=4.0, step=0.004, k_eq_form="simple",
                      actuator=ideal_link(2.0), link_range=RANGE)
-    r = p.solve(0.0)
+    r = p.solve(0.0, feasible=True)
+    fp = r["feasible_plan"]
     sol, trace = p.last
-    assert r["ok"]
+    assert r["ok"] and fp["ok"] and not r["certified"]
     assert np.max(np.abs(sol.v)) <= 2.0 + 1e-5
     assert np.max(np.abs(trace.link_speed)) == pytest.approx(2.0, abs=1e-3)  # active
-    assert r["improvement_pct"]["body_acc"] < 98.5
+    assert fp["improvement_pct"]["body_acc"] < 98.5
+    assert r["improvement_pct"]["body_acc"] >= fp["improvement_pct"]["body_acc"]
 
 
 def test_osqp_optimum_equals_the_kkt_solution_when_no_bound_is_active(c1):
@@ -197,7 +201,7 @@ def test_servo_bound_and_its_replay(c1):
     p = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
                      actuator=hobby_servo_link(), link_range=RANGE)
     best, tried = choose_r3(p)
-    assert best["r3"] == 0.0 and len(tried) == 1
+    assert best["r3"] == 0.0 and len(tried) == 1 and best["certified"]
     assert best["improvement_pct"]["tyre_defl"] >= 0.0
     assert best["improvement_pct"]["body_acc"] == pytest.approx(19.3, abs=0.5)
     assert best["verification"]["servo_replay_max_angle_diff_rad"] < 1e-5
@@ -227,16 +231,21 @@ def test_cli_bound_writes_bound_json(tmp_path, capsys):
     assert main(["bound", "scenarios/thesis-bump-c1.yaml", "--out", str(out), "--set",
                  "controller.actuator=ideal"]) == 0
     r = json.loads((out / "bound.json").read_text())
-    assert r["schema"] == "savgs-rig.bound/2"
+    assert r["schema"] == "savgs-rig.bound/3"
     assert set(r["improvement_pct"]) == {"body_acc", "strut_defl", "tyre_defl", "susp_defl"}
     assert {"speed_peak_rad_s", "angle_min_deg", "angle_max_deg",
             "torque_peak_N_m"} <= set(r["link"])
     assert r["leaves_out"] and r["r3_scan"][0]["r3"] == 0.0
     assert r["improvement_pct"]["tyre_defl"] >= 0.0
-    # schema 2: the Gamma(alpha) iteration and the plan at nominal Gamma
-    assert r["gamma_iteration"]["converged"] and r["gamma_iteration"]["passes"] >= 1
-    assert set(r["verification"]["nominal_gamma"]["improvement_pct"]) == set(
-        r["improvement_pct"])
+    # schema 3: the upper bound, whether it is certified, and the feasible plan (on the
+    # thesis bump the ideal link's plan keeps its limits: certified, the same numbers)
+    fp = r["feasible_plan"]
+    assert isinstance(r["certified"], bool) and fp["ok"]
+    assert fp["gamma_iteration"]["converged"] and fp["gamma_iteration"]["passes"] >= 1
+    assert set(fp["improvement_pct"]) == set(r["improvement_pct"])
+    assert r["certified"] == (fp["improvement_pct"] == r["improvement_pct"])
+    assert r["relaxation"]["gamma_rel_min"] <= 1.0 <= r["relaxation"]["gamma_rel_max"]
+    assert "feasible plan" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("args, word", [

@@ -1,5 +1,6 @@
 """The offline bound with the link's limits at Gamma(alpha) (issue 10, item 3; studies/bound.py
-``BoundProblem.plan``, control/equivalent_link.py)."""
+``BoundProblem.solve``: the upper bound with the limits relaxed over the link's range,
+``BoundProblem.plan``: the feasible plan; control/equivalent_link.py)."""
 
 import math
 
@@ -8,6 +9,7 @@ import pytest
 from scipy.optimize import minimize
 
 from savgs_rig import runner
+from savgs_rig.control.horizon_qp import HorizonQP
 from savgs_rig.control.qp_model import hobby_servo_link, ideal_link
 from savgs_rig.scenario import load_scenario
 from savgs_rig.studies.bound import GAMMA_LIMIT_TOL, BoundProblem
@@ -41,31 +43,37 @@ def window(c1):
     cfg, road = c1
     p = BoundProblem(cfg, _Shifted(road, WINDOW_START_S), duration=0.8, step=0.004,
                      k_eq_form="simple", actuator=ideal_link(2.0), link_range=RANGE)
-    return p, p.solve(0.0)
+    return p, p.solve(0.0, feasible=True)
 
 
 def test_converged_plan_keeps_the_links_limits_and_its_prediction(window):
-    # The plan's prediction against its simulation through Gamma(alpha) (sim.linear with
-    # u = Gamma(alpha_k) times the link speed Gamma0 v / Gamma(alpha_k)): the QP's own
-    # equality tolerance, bar 1e-3 relative as for the nominal bound (measured 2e-5). The
-    # iteration took more than one pass (the limit binds), converged, and the plan keeps
-    # the link's speed limit at each step's start angle within GAMMA_LIMIT_TOL; at the
+    # The feasible plan's prediction against its simulation through Gamma(alpha)
+    # (sim.linear with u = Gamma(alpha_k) times the link speed Gamma0 v / Gamma(alpha_k)):
+    # the QP's own equality tolerance, bar 1e-3 relative (measured 2e-5). The upper
+    # bound's plan breaks the link's limit at its own angles (not certified), so the
+    # iteration from it took more than one pass, converged, and the plan keeps the
+    # link's speed limit at each step's start angle within GAMMA_LIMIT_TOL; at the
     # step's end the link (the equivalent speed held over the step) may exceed it by
     # what Gamma changes over one step: bar 0.5 % of 2 rad/s (measured 0.19 %).
     p, r = window
-    it = r["gamma_iteration"]
-    assert r["ok"] and it["converged"] and it["passes"] > 1
-    assert it["limit_excess"][-1] <= GAMMA_LIMIT_TOL
-    assert max(r["verification"]["prediction_vs_simulation_max_rel_error"].values()) < 1e-3
+    fp = r["feasible_plan"]
+    it = fp["gamma_iteration"]
+    assert r["ok"] and fp["ok"] and not r["certified"]
+    assert it["converged"] and it["passes"] > 1
+    assert it["limit_excess"][0] == r["relaxation"]["real_limit_excess_at_own_angles"]
+    assert it["limit_excess"][0] > GAMMA_LIMIT_TOL and it["limit_excess"][-1] <= GAMMA_LIMIT_TOL
+    v = fp["verification"]
+    assert max(v["prediction_vs_simulation_max_rel_error"].values()) < 1e-3
     sol, trace = p.last
     start = np.abs(trace.link_speed[:-1])
     assert start.max() <= 2.0 + GAMMA_LIMIT_TOL
-    assert r["verification"]["link_speed_excess_rad_s"] <= GAMMA_LIMIT_TOL
-    assert r["verification"]["link_speed_step_end_peak_rad_s"] < 2.0 * 1.005
-    # at nominal Gamma the same problem plans the link faster than it can turn there
-    nom = r["verification"]["nominal_gamma"]
-    assert nom["link_speed_peak_rad_s"] > 2.0 * 1.01
-    assert nom["improvement_pct"]["body_acc"] > r["improvement_pct"]["body_acc"]
+    assert v["link_speed_excess_rad_s"] <= GAMMA_LIMIT_TOL
+    assert v["link_speed_step_end_peak_rad_s"] < 2.0 * 1.005
+    # the upper bound's plan runs the link faster than it can turn there (the speed
+    # relaxed to 2 max Gamma/Gamma0 = 2.006 rad/s equivalent, 14 deg from nominal where
+    # Gamma is 3 % under nominal) and is better than the feasible plan
+    assert r["link"]["speed_peak_rad_s"] > 2.0 * 1.01
+    assert r["improvement_pct"]["body_acc"] > fp["improvement_pct"]["body_acc"]
 
 
 def test_fixed_point_against_an_independent_nonlinear_solver(window):
@@ -123,19 +131,68 @@ def test_fixed_point_against_an_independent_nonlinear_solver(window):
     assert solve(zero) == pytest.approx(best, rel=1e-6)
     assert best <= fixed
     assert fixed <= best * 1.005
+    # The upper bound (the relaxed QP's optimum) is at most the optimum's cost: the
+    # relaxed set holds the real one. Tolerance: OSQP's eps 1e-7 on a cost of order 1
+    # (measured: the relaxed cost 2.6 % under SLSQP's, the body acceleration 0.65
+    # points better than the fixed point's).
+    upper, _ = p.last_upper
+    assert cost(upper.v) <= best * (1.0 + 1e-6)
+    assert r["improvement_pct"]["body_acc"] >= r["feasible_plan"]["improvement_pct"]["body_acc"]
 
 
-def test_a_link_near_nominal_gives_the_nominal_plan(c1):
+def test_a_link_near_nominal_is_certified(c1):
     # The MG996R on the C1 bump: the link moves 2.6 deg and no Gamma-dependent limit
-    # binds (slack 0.89 rad/s or more), so the first pass, planned at nominal Gamma, is
-    # kept: one pass, the same improvement as the nominal plan's (SPEC-independent:
-    # the plan is the optimum without those limits, hence with them).
+    # binds (slack 0.89 rad/s or more), so the upper bound's plan (the limits relaxed
+    # over the range) keeps the real limits at its own angles: certified, and the
+    # feasible plan is that plan, one pass, the same numbers (the relaxed problem's
+    # optimum is feasible for the real problem, hence its optimum).
     cfg, road = c1
     p = BoundProblem(cfg, road, duration=8.0, step=0.004, k_eq_form="simple",
                      actuator=hobby_servo_link(), link_range=RANGE)
-    r = p.solve(0.0)
-    assert r["ok"] and r["gamma_iteration"]["passes"] == 1
-    assert r["gamma_iteration"]["active_rows"] == [0]
-    nom = r["verification"]["nominal_gamma"]["improvement_pct"]
-    assert r["improvement_pct"] == nom
+    r = p.solve(0.0, feasible=True)
+    fp = r["feasible_plan"]
+    assert r["ok"] and r["certified"] and fp["ok"]
+    assert fp["gamma_iteration"]["passes"] == 1
+    assert r["relaxation"]["real_limit_excess_at_own_angles"] <= GAMMA_LIMIT_TOL
+    assert fp["improvement_pct"] == r["improvement_pct"]
 
+
+def test_the_relaxed_limits_hold_every_angles_limits(c1):
+    # The relaxation (HorizonQP.set_link_relaxed) against the limits at each angle of the
+    # range (set_link_gamma, evaluated at the angle itself): Gamma/Gamma0 on a scan 5x
+    # finer than gamma_range's and at random angles stays inside [r_min, r_max] (to 1e-8
+    # relative: the scan's error, about 1e-9); and random plans' steps that keep the
+    # speed, torque-speed line and stall torque at a random angle of the range keep the
+    # relaxed rows (to 1e-9: rounding), with the MG996R's line and stall torque.
+    cfg, _ = c1
+    rng = np.random.default_rng(3)
+    act = hobby_servo_link()
+    p = BoundProblem(cfg, _Shifted(c1[1], WINDOW_START_S), duration=0.2, step=0.004,
+                     k_eq_form="simple", actuator=act, link_range=RANGE)
+    r_min, r_max, _, _ = p.link.gamma_range()
+    g0 = p.model.gamma0
+    alphas = np.concatenate([np.linspace(*RANGE, 100_001), rng.uniform(*RANGE, 10_000)])
+    r = np.asarray(p.link.gamma_table(alphas)) / g0
+    assert r.min() >= r_min * (1 - 1e-8) and r.max() <= r_max * (1 + 1e-8)
+    assert r_min < 0.5 and 1.0 < r_max < 1.01
+    qp = HorizonQP(p.model, p.N, (1.0, 0.0, 0.0), p.delta_range)
+    assert qp.has_torque_rows
+    N, n = qp.N, qp.n
+    kept, closest = 0, np.inf
+    cols = np.arange(N) * n + 4
+    for c in np.geomspace(0.01, 100.0, 200):     # from far inside to mostly outside
+        alpha = rng.uniform(*RANGE, N)
+        delta = np.array([p.link.equivalent(a) for a in alpha])
+        z = rng.normal(0.0, c, qp.nz)
+        z[cols] = delta / qp.model.scale_x[4]
+        g, slope = p.link.gamma(delta)
+        qp.set_link_gamma(g, slope, delta)
+        real = qp.link_limit_slack(z).reshape(3, N)
+        ok = (real >= 0.0).all(axis=0)
+        qp.set_link_relaxed(r_min, r_max)
+        relaxed = qp.link_limit_slack(z).reshape(3, N)
+        assert (relaxed[:, ok] >= -1e-9).all()
+        kept += int(ok.sum())
+        closest = min(closest, float(real[:, ok].min()) if ok.any() else np.inf)
+    # the check saw feasible steps, some on a real limit (measured: 4154 and 8.7e-4)
+    assert kept > 500 and closest < 0.01
