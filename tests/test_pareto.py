@@ -39,7 +39,8 @@ def test_small_call_writes_the_table_the_figure_and_the_manifest(tmp_path):
         assert col in rows[0]
     designs = {r["design"] for r in rows}
     assert designs == {"lqr", "lqr_filter_aware", "mpc", "mpc_preview_0.1s",
-                       "mpc_preview_0.25s", "mpc_preview_0.5s", "bound"}
+                       "mpc_preview_0.25s", "mpc_preview_0.5s", "bound",
+                       "bound_feasible_plan"}
     # 3 log-spaced exact limits plus the three actuators' limits, per LQR design
     assert sum(r["design"] == "lqr" for r in rows) == 6
     sim = [r for r in rows if r["method"] != "exact"]
@@ -130,7 +131,7 @@ def test_exact_link_speed_matches_a_simulated_realisation(scn, fa):
 def test_the_bound_is_at_least_every_causal_design_on_the_same_road(scn):
     real = pareto.Realisations(scn, 2, 0.4)
     limit = 6.16
-    bound = pareto.bound_row(real, limit)
+    bound, feasible = pareto.bound_rows(real, limit)
     causal = [pareto.mpc_row(real, limit, p)[0] for p in (None, 0.25)]
     # the bound's passive is the MPC's passive: the same realisation, the same 4 ms
     # discretisation (runner's linear model against sim.linear.simulate_input)
@@ -143,13 +144,20 @@ def test_the_bound_is_at_least_every_causal_design_on_the_same_road(scn):
     assert prob.passive_rms.body_acc == pytest.approx(real.passive[real.seeds[0]].body_acc,
                                                       rel=1e-9)
     assert any(c["feasible"] for c in causal)   # not vacuous
-    # seed by seed (the same road); 0.05 points: OSQP's tolerance on the bound's QP
+    # seed by seed (the same road; the bound is computed per seed); 0.05 points: OSQP's
+    # tolerance on the bound's QP. The upper bound is at least every causal design and
+    # the feasible plan; here (2 rad/s peaks against 6.16) its plan keeps the limits:
+    # certified, feasible, and the feasible plan is that plan.
     for c in causal:
         if c["feasible"]:
             for b, a in zip(bound["body_acc_pct_seeds"], c["body_acc_pct_seeds"],
                             strict=True):
                 assert b >= a - 0.05
-    assert bound["feasible"]
+    for b, a in zip(bound["body_acc_pct_seeds"], feasible["body_acc_pct_seeds"],
+                    strict=True):
+        assert b >= a - 0.05
+    assert bound["feasible"] and bound["certified"]
+    assert feasible["body_acc_pct_seeds"] == bound["body_acc_pct_seeds"]
     assert bound["link_speed_rad_s"] <= limit * (1 + pareto.BOUND_SPEED_TOL)
 
 
@@ -193,3 +201,25 @@ def test_pareto_json_records_the_vehicle_overrides_it_applied(tmp_path):
 
     r = json.loads((out / "pareto.json").read_text())
     assert r["vehicle_overrides"] == {"m_s_kg": 2.0, "geometry": {"l_sl_mm": 6.0}}
+
+
+def test_the_upper_bound_is_above_a_causal_design_where_it_is_not_certified(scn):
+    # 1 s realisations at the thesis DC motor's 90.05 rad/s: the link reaches the end of
+    # its range (70 deg from nominal, Gamma 0.31-0.39 of nominal), where the upper
+    # bound's plan (speed relaxed to 90.05 max Gamma/Gamma0) turns it faster than it can
+    # (118 rad/s measured): not certified, so the bound row is not marked feasible.
+    # Seed by seed the upper bound is at least the feasible plan and the 0.25 s preview
+    # MPC (the old fixed point was below the preview MPC here: issue 10, item 3); the
+    # feasible plan keeps the limit (BOUND_SPEED_TOL). Tolerance 0.05 points (OSQP).
+    real = pareto.Realisations(scn, 2, 1.0)
+    limit = 90.05
+    bound, feasible = pareto.bound_rows(real, limit)
+    causal = pareto.mpc_row(real, limit, 0.25)[0]
+    assert not bound["certified"] and not bound["feasible"]
+    assert bound["link_speed_rad_s"] > 1.1 * limit
+    assert feasible["feasible"]
+    assert feasible["link_speed_rad_s"] <= limit * (1 + pareto.BOUND_SPEED_TOL)
+    assert causal["feasible"]
+    for b, f, c in zip(bound["body_acc_pct_seeds"], feasible["body_acc_pct_seeds"],
+                       causal["body_acc_pct_seeds"], strict=True):
+        assert b >= f - 0.05 and b >= c - 0.05

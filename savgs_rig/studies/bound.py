@@ -234,22 +234,39 @@ class BoundProblem:
                       "(certified: it keeps the real limits, so it is the optimum)",
                       gamma_iteration=it)
             self.last = self.last_upper
-        elif last.ok and it["converged"]:
+            out["feasible_plan"] = fp
+            return out
+        source = ("the Gamma(alpha) fixed point started from the upper bound's plan "
+                  "(BoundProblem.plan): keeps the link's limits at its own angles; "
+                  "feasible, not shown optimal")
+        tried = {}
+        if last.ok and not it["converged"]:
+            # from the relaxation's plan the iteration can cycle (measured: a 3-cycle on
+            # a 1 s highway at 90 rad/s, the link at its range's end; from nominal Gamma
+            # too); continue from its last plan with each step's speed limit at the least
+            # Gamma it has been planned at, until the plan keeps the limits
+            tried = {"gamma_iteration_from_upper_bound": it}
+            _, last, it = self.plan(qp, last, tighten=True)
+            source = ("the Gamma(alpha) iteration from the upper bound's plan (it did not "
+                      "converge), continued with each step's speed limit at the least "
+                      "Gamma(alpha_k) planned at (BoundProblem.plan, tighten) until the "
+                      "plan keeps the link's limits at its own angles; feasible, not shown "
+                      "optimal")
+        if last.ok and it["converged"]:
             rep = self._report(last)
             fp = {k: rep[k] for k in ("improvement_pct", "rms", "link", "verification")}
-            fp.update(r3=r3, ok=True, status=last.status, source="the Gamma(alpha) "
-                      "fixed point started from the upper bound's plan (BoundProblem.plan): "
-                      "keeps the link's limits at its own angles; feasible, not shown optimal",
-                      gamma_iteration=it)
+            fp.update(r3=r3, ok=True, status=last.status, source=source,
+                      gamma_iteration=it, **tried)
         else:
-            fp = {"r3": r3, "ok": False, "gamma_iteration": it,
+            fp = {"r3": r3, "ok": False, "gamma_iteration": it, **tried,
                   "status": (last.status if not last.ok else
                              f"Gamma(alpha) iteration not converged in {it['passes'] - 1} "
                              f"passes")}
         out["feasible_plan"] = fp
         return out
 
-    def plan(self, qp: HorizonQP, sol, stop_after_first: bool = False):
+    def plan(self, qp: HorizonQP, sol, stop_after_first: bool = False,
+             tighten: bool = False):
         """From the plan ``sol`` of the relaxed limits, a plan that keeps the link's limits
         at Gamma(alpha) along it (sequential convex programming, the limits' fixed point).
 
@@ -272,6 +289,12 @@ class BoundProblem:
         themselves are no test: where no limit binds the cost hardly fixes them, and
         OSQP's answers differed by up to 2 deg between passes.)
 
+        With ``tighten`` each pass is planned with each step's speed limit at the least
+        Gamma(alpha_k) of the passes so far (from ``sol``'s angles on; the torque rows
+        at the last angles), so the limits only shrink and cannot cycle, and it ends
+        as soon as a plan keeps the link's limits at its own angles (``converged``: a
+        feasible plan, not a fixed point).
+
         Returns
         -------
         (QPSolution, QPSolution, dict)  ``sol``, the last pass's plan, and the
@@ -285,7 +308,7 @@ class BoundProblem:
         iters, excess, moved, active, dangle = [sol.iterations], [], [], [], []
         solve_s = sol.solve_s
         converged = False
-        prev_angle = None
+        prev_angle = floor = None
         while sol.ok:
             used = qp.link_limit_slack(qp.last_z)
             d = sol.xi[:-1, 4]
@@ -300,11 +323,14 @@ class BoundProblem:
             if prev_angle is not None:
                 dangle.append(float(np.max(np.abs(angle - prev_angle))))
             if excess[-1] <= GAMMA_LIMIT_TOL and (moved[-1] <= GAMMA_LIMIT_TOL
-                                                  or len(iters) == 1):
+                                                  or len(iters) == 1 or tighten):
                 converged = True
                 break
             if stop_after_first or len(iters) >= GAMMA_MAX_PASSES:
                 break
+            if tighten:
+                floor = g if floor is None else np.minimum(floor, g)
+                qp.set_link_gamma(floor, slope, d, rows=False)
             prev_angle = angle
             sol = qp.solve(xi0, self.w, warm=qp.last_z)
             iters.append(sol.iterations)
@@ -312,7 +338,8 @@ class BoundProblem:
         return first, sol, {"passes": len(iters), "converged": converged,
                             "limit_tol": GAMMA_LIMIT_TOL, "active_tol": GAMMA_ACTIVE_TOL,
                             "max_passes": GAMMA_MAX_PASSES,
-                            "limit_excess": excess, "active_slack_change": moved,
+                            "tighten": tighten, "limit_excess": excess,
+                            "active_slack_change": moved,
                             "active_rows": active, "angle_change_rad": dangle,
                             "osqp_iterations": iters, "solve_s": solve_s}
 

@@ -29,7 +29,10 @@ worse than passive and the link inside the scenario's range:
   section 5), so a soft tyre bound would turn the MPC into a tyre controller.
 * **The bound** (``studies.bound``: one QP over the whole realisation, the road known,
   ``qp_model.ideal_link(limit)``, r3 by the bound's own rule: the smallest with the
-  tyre not worse than passive) on the same realisations as the MPCs.
+  tyre not worse than passive) on the same realisations as the MPCs, per seed: the
+  upper bound (``bound``: the link's limits relaxed over its range, no design on this
+  model beats it; feasible only where its plan keeps the real limits on every seed) and
+  the best feasible plan found (``bound_feasible_plan``, the achievable lower end).
 
 Intervals: the simulated rows give the mean over the seeds and the min and max
 (not a confidence interval: with 3 seeds a t-interval is 4.3 standard errors wide).
@@ -49,7 +52,7 @@ from savgs_rig.errors import RunError, UsageError
 PARETO = "pareto.json"
 PARETO_CSV = "pareto.csv"
 PARETO_PNG = "pareto.png"
-SCHEMA = "savgs-rig.pareto/1"
+SCHEMA = "savgs-rig.pareto/2"
 
 #: The speed range [rad/s] (issue 10, item 6).
 SPEED_RANGE = (1.0, 1000.0)
@@ -110,7 +113,8 @@ COLUMNS = ("design", "method", "speed_limit_rad_s", "body_acc_pct", "body_acc_pc
            "body_acc_pct_max", "tyre_defl_pct", "tyre_defl_pct_min", "tyre_defl_pct_max",
            "feasible", "link_speed_rad_s", "link_angle_dev_deg", "seeds", "r1", "r2", "r3",
            "cutoff_hz", "link_stroke_weight", "command_weight", "preview_s", "horizon_s",
-           "overruns", "fallbacks", "body_acc_pct_seeds", "tyre_defl_pct_seeds", "note")
+           "overruns", "fallbacks", "certified", "body_acc_pct_seeds", "tyre_defl_pct_seeds",
+           "note")
 
 
 def actuator_limits() -> dict[str, float]:
@@ -413,14 +417,27 @@ def mpc_row(real: Realisations, limit: float, preview: float | None,
     return row, (None if lo is None else (lo, r3))
 
 
-def bound_row(real: Realisations, limit: float) -> dict:
-    """The offline bound at ``limit`` on each realisation (``studies.bound``)."""
+def bound_rows(real: Realisations, limit: float) -> tuple[dict, dict]:
+    """The offline bound at ``limit`` on each realisation (``studies.bound``): the upper
+    bound (design ``bound``: the link's limits relaxed over its range, so no design on
+    this model does better; ``feasible`` only where its plan keeps the real limits on
+    every seed, i.e. certified) and the best feasible plan found (design
+    ``bound_feasible_plan``: the achievable lower end, at the upper bound's r3 per seed,
+    so its tyre may be worse than passive and the row then infeasible)."""
     from savgs_rig import runner
     from savgs_rig.control.qp_model import ideal_link
     from savgs_rig.studies.bound import BoundProblem, choose_r3
 
     rng = tuple(math.radians(v) for v in real.scn.controller.link_range_deg)
-    per_seed, r3s, status = [], [], []
+    upper, lower, r3s, status, certified = [], [], [], [], []
+
+    def seed_row(imp, link):
+        return {"body_acc_pct": imp["body_acc"], "tyre_defl_pct": imp["tyre_defl"],
+                "speed_peak": link["speed_peak_rad_s"],
+                "angle_dev": math.radians(link["angle_peak_from_nominal_deg"]),
+                "in_range": bool(math.radians(link["angle_min_deg"]) >= rng[0] - 1e-6
+                                 and math.radians(link["angle_max_deg"]) <= rng[1] + 1e-6)}
+
     for s in real.seeds:
         scn = real.scenario(s, {"controller.type": "passive"})
         prob = BoundProblem(runner.configuration_for(scn), runner.road_for(scn),
@@ -431,26 +448,44 @@ def bound_row(real: Realisations, limit: float) -> dict:
         except RunError as exc:
             status.append(str(exc))
             continue
-        imp, link = best["improvement_pct"], best["link"]
-        per_seed.append({
-            "body_acc_pct": imp["body_acc"], "tyre_defl_pct": imp["tyre_defl"],
-            "speed_peak": link["speed_peak_rad_s"],
-            "angle_dev": math.radians(link["angle_peak_from_nominal_deg"]),
-            "in_range": bool(math.radians(link["angle_min_deg"]) >= rng[0] - 1e-6
-                             and math.radians(link["angle_max_deg"]) <= rng[1] + 1e-6)})
-        r3s.append(best["r3"])
-        status.append(best["status"])
-    row = {"design": "bound", "method": "offline QP", "speed_limit_rad_s": float(limit),
-           "r1": 1.0, "r2": 0.0, "r3": max(r3s) if r3s else None,
-           "note": (f"one QP over each {real.duration:g} s realisation, the road known "
-                    f"(studies.bound); r3 per seed by the bound's rule: "
-                    + ", ".join(f"{v:g}" for v in r3s) + "; OSQP: "
-                    + ", ".join(sorted(set(status))))}
-    if len(per_seed) < len(real.seeds):
-        row.update({"feasible": False, "seeds": len(per_seed)})
-        return row
-    # The QP's speed bound holds to OSQP's tolerance (a 5e-6 relative excess measured).
-    return _aggregate(row, per_seed, limit, BOUND_SPEED_TOL)
+        full = prob.solve(best["r3"], feasible=True)
+        if not full["ok"]:
+            status.append(full["status"])
+            continue
+        upper.append(seed_row(full["improvement_pct"], full["link"]))
+        fp = full["feasible_plan"]
+        if fp["ok"]:
+            lower.append(seed_row(fp["improvement_pct"], fp["link"]))
+        r3s.append(full["r3"])
+        certified.append(bool(full["certified"]))
+        status.append(full["status"] if fp["ok"] else f"feasible plan: {fp['status']}")
+    common = {"method": "offline QP", "speed_limit_rad_s": float(limit),
+              "r1": 1.0, "r2": 0.0, "r3": max(r3s) if r3s else None}
+    seeds_note = (f"one QP over each {real.duration:g} s realisation, the road known "
+                  f"(studies.bound); r3 per seed by the bound's rule on the upper bound: "
+                  + ", ".join(f"{v:g}" for v in r3s) + "; OSQP: "
+                  + ", ".join(sorted(set(status))))
+    cert = (f"certified on {sum(certified)} of {len(certified)} seeds (the upper bound's "
+            f"plan keeps the link's limits at its own angles)")
+    row_u = {"design": "bound", **common, "certified": bool(certified) and all(certified),
+             "note": ("the upper bound: the link's limits relaxed to their loosest over its "
+                      "range (not a design; feasible only where certified on every seed); "
+                      + cert + "; " + seeds_note)}
+    row_l = {"design": "bound_feasible_plan", **common,
+             "note": ("the best feasible plan found (the upper bound's plan where certified, "
+                      "else the Gamma(alpha) iteration from it, BoundProblem.solve; the upper "
+                      "bound's r3); "
+                      + cert + "; " + seeds_note)}
+    out = []
+    for row, per_seed in ((row_u, upper), (row_l, lower)):
+        if len(per_seed) < len(real.seeds):
+            row.update({"feasible": False, "seeds": len(per_seed)})
+            out.append(row)
+        else:
+            # The QP's speed bound holds to OSQP's tolerance (a 5e-6 relative excess
+            # measured); the upper bound's plan may exceed the real limit by far.
+            out.append(_aggregate(row, per_seed, limit, BOUND_SPEED_TOL))
+    return out[0], out[1]
 
 
 # --------------------------------------------------------------------------- the study
@@ -503,7 +538,7 @@ def run_pareto(scn, *, scenario_path: str, seeds: int = SIM_SEEDS,
             timing[name] = time.perf_counter() - t1
             say(f"{name}: {len(sim_limits)} limits x {seeds} seeds, {timing[name]:.1f} s")
         t1 = time.perf_counter()
-        rows += [bound_row(real, lim) for lim in sim_limits]
+        rows += [row for lim in sim_limits for row in bound_rows(real, lim)]
         timing["bound"] = time.perf_counter() - t1
         say(f"bound: {len(sim_limits)} limits x {seeds} seeds, {timing['bound']:.1f} s")
         timing["simulated"] = time.perf_counter() - t
@@ -553,7 +588,7 @@ def run_pareto(scn, *, scenario_path: str, seeds: int = SIM_SEEDS,
                                  else claim_speed(rows, THESIS_CLAIMS[cfg_name])),
         "thesis_claim_reached_causal": (
             None if cfg_name not in THESIS_CLAIMS
-            else claim_speed([r for r in rows if r["design"] != "bound"],
+            else claim_speed([r for r in rows if r["method"] != "offline QP"],
                              THESIS_CLAIMS[cfg_name])),
         "columns": list(COLUMNS),
         "rows": rows,

@@ -2,7 +2,10 @@
 
 Drawn from pareto.json's content (``studies.pareto.run_pareto``): one line per design
 over the speed limit (log axis), the simulated designs' and the bound's min-max over
-the seeds as error bars around their mean; an exact-statistics design's infeasible
+the seeds as error bars around their mean; the upper bound (``bound``, not a design) as
+a solid black line at every limit, filled markers where certified (its plan keeps the
+link's limits), hollow where not, and the best feasible plan found
+(``bound_feasible_plan``) as a dashed line with its min-max; an exact-statistics design's infeasible
 rows (the best design that breaks a rule, e.g. the plant LQR's link walking out of its
 range) as hollow markers on a dotted line; the real actuators' no-load speeds as
 vertical lines; the thesis's claim (no link speed given) as a star at the lowest limit
@@ -18,7 +21,7 @@ from matplotlib.figure import Figure
 _STYLE = {"lqr": ("tab:gray", "s"), "lqr_filter_aware": ("tab:blue", "o"),
           "mpc": ("tab:orange", "v"), "mpc_preview_0.1s": ("tab:olive", "^"),
           "mpc_preview_0.25s": ("tab:green", "^"), "mpc_preview_0.5s": ("tab:cyan", "^"),
-          "bound": ("black", "D")}
+          "bound": ("black", "D"), "bound_feasible_plan": ("black", "d")}
 _ACTUATOR_LABELS = {"mg996r": "MG996R 4.8 V", "dc_thesis": "DC motor (thesis set)",
                     "dc_datasheet": "DC motor (datasheet set)"}
 
@@ -37,6 +40,9 @@ def pareto_figure(r: dict) -> Figure:
                       for q in rows])
         ok = np.array([bool(q.get("feasible")) for q in rows])
         method = rows[0]["method"]
+        if d in ("bound", "bound_feasible_plan"):
+            _bound_line(ax, d, rows, x, y)
+            continue
         yf = np.where(ok, y, np.nan)
         if method == "exact":
             ax.plot(x, yf, color=color, lw=1.8, label=f"{d} (exact, feasible)")
@@ -68,6 +74,28 @@ def pareto_figure(r: dict) -> Figure:
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.subplots_adjust(left=0.06, right=0.66, top=0.93, bottom=0.09)
     return fig
+
+
+def _bound_line(ax, d: str, rows: list[dict], x, y) -> None:
+    """The upper bound (solid; filled where certified on every seed) or the feasible plan
+    (dashed; filled where feasible), with the seeds' min-max, at every limit computed."""
+    color, marker = _STYLE[d]
+    lo = np.array([q.get("body_acc_pct_min", np.nan) or np.nan for q in rows])
+    hi = np.array([q.get("body_acc_pct_max", np.nan) or np.nan for q in rows])
+    if d == "bound":
+        full = np.array([bool(q.get("certified")) for q in rows])
+        label = ("bound: upper (limits relaxed over the link's range; filled where "
+                 "certified: its plan keeps them), mean and min-max of seeds")
+        ls = "-"
+    else:
+        full = np.array([bool(q.get("feasible")) for q in rows])
+        label = ("bound: best feasible plan found (road known; hollow where the tyre "
+                 "or link breaks a rule), mean and min-max of seeds")
+        ls = "--"
+    ax.errorbar(x, y, yerr=np.vstack([y - lo, hi - y]), color=color, ls=ls, lw=1.4,
+                capsize=3, marker="none", label=label)
+    ax.plot(x[full], y[full], ls="none", marker=marker, ms=5, color=color)
+    ax.plot(x[~full], y[~full], ls="none", marker=marker, ms=5, mfc="white", color=color)
 
 
 def _claims(ax, r: dict) -> None:
