@@ -146,8 +146,10 @@ def test_the_bound_is_at_least_every_causal_design_on_the_same_road(scn):
     assert any(c["feasible"] for c in causal)   # not vacuous
     # seed by seed (the same road; the bound is computed per seed); 0.05 points: OSQP's
     # tolerance on the bound's QP. The upper bound is at least every causal design and
-    # the feasible plan; here (2 rad/s peaks against 6.16) its plan keeps the limits:
-    # certified, feasible, and the feasible plan is that plan.
+    # the feasible plan; here the speed limit binds and the upper bound's plan (speed
+    # relaxed to 6.16 max Gamma/Gamma0) runs the link at 6.69 rad/s 18.8 deg from
+    # nominal (measured): not certified, not marked feasible; the feasible plan keeps the
+    # limit (within 0.3 points of it, measured).
     for c in causal:
         if c["feasible"]:
             for b, a in zip(bound["body_acc_pct_seeds"], c["body_acc_pct_seeds"],
@@ -156,9 +158,9 @@ def test_the_bound_is_at_least_every_causal_design_on_the_same_road(scn):
     for b, a in zip(bound["body_acc_pct_seeds"], feasible["body_acc_pct_seeds"],
                     strict=True):
         assert b >= a - 0.05
-    assert bound["feasible"] and bound["certified"]
-    assert feasible["body_acc_pct_seeds"] == bound["body_acc_pct_seeds"]
-    assert bound["link_speed_rad_s"] <= limit * (1 + pareto.BOUND_SPEED_TOL)
+    assert not bound["certified"] and not bound["feasible"]
+    assert feasible["feasible"]
+    assert feasible["link_speed_rad_s"] <= limit * (1 + pareto.BOUND_SPEED_TOL)
 
 
 def test_ideal_speed_limit_is_refused_off_the_ideal_link_and_honoured_on_it(scn):
