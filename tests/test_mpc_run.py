@@ -277,7 +277,13 @@ def test_compare_reports_the_share_of_the_bound(tmp_path, capsys):
     assert share == pytest.approx(100.0 * r["improvement_pct"]["body_acc"]
                                   / b["improvement_pct"]["body_acc"], rel=1e-12)
     assert 0.0 < share < 100.0
-    assert "share of the bound" in capsys.readouterr().out
+    # the share is of the upper bound, and says whether it is certified (the MG996R on
+    # the C1 bump: its plan keeps the limits, notes/bound-mpc.md)
+    assert r["bound_share"]["certified"] is b["certified"] is True
+    assert r["bound_share"]["feasible_plan_improvement_pct"] == b["feasible_plan"][
+        "improvement_pct"]
+    out_text = capsys.readouterr().out
+    assert "share of the bound" in out_text and "certified: the optimum" in out_text
     code = main(["compare", shipped, "--set", "model=linear", "--set",
                  "controller.actuator=ideal", "--no-record", "--out", str(tmp_path / "d"),
                  "--bound", str(bound_file)])

@@ -125,12 +125,20 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
     b, a = bound["improvement_pct"], result["improvement_pct"]
     share = {k: (None if a.get(k) is None or not b.get(k) else 100.0 * a[k] / b[k])
              for k in KEYS}
+    cert = bool(bound.get("certified"))
+    fp = (bound.get("feasible_plan") or {}).get("improvement_pct")
     return {"path": bound_path, "actuator": bound["actuator"],
             "bound_improvement_pct": {k: b[k] for k in KEYS},
             "share_pct": share,
-            "note": "the bound is the linear model's offline optimum at its own step "
-                    f"({bound.get('step_s')} s), the whole road known; it leaves out: "
-                    + "; ".join(bound.get("leaves_out", []))}
+            "certified": cert,
+            "feasible_plan_improvement_pct": fp,
+            "note": "the share is of the upper bound: the linear model's offline optimum "
+                    f"at its own step ({bound.get('step_s')} s), the whole road known, the "
+                    "link's limits relaxed over its range; "
+                    + ("certified: its plan keeps the limits, so it is the optimum"
+                       if cert else "not certified: its plan breaks the link's limits, the "
+                       "optimum lies between feasible_plan_improvement_pct and it")
+                    + "; it leaves out: " + "; ".join(bound.get("leaves_out", []))}
 
 
 def format_comparison(r: dict) -> str:
@@ -162,7 +170,9 @@ def format_comparison(r: dict) -> str:
     if bs:
         sh, bi = bs["share_pct"]["body_acc"], bs["bound_improvement_pct"]["body_acc"]
         lines.append(f"  share of the bound ({bs['path']}): body_acc {_pct(sh, 0).strip()} % "
-                     f"of the bound's {bi:.2f} % ({bs['actuator']})")
+                     f"of the bound's {bi:.2f} % ({bs['actuator']}; "
+                     + ("certified: the optimum)" if bs.get("certified") else
+                        "an upper bound, not certified)"))
     verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
     lines.append(f"  verdict (min improvement {r['min_improvement_pct']:g} %): {verdict_line}")
     return "\n".join(lines)
