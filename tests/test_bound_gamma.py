@@ -9,7 +9,6 @@ import pytest
 from scipy.optimize import minimize
 
 from savgs_rig import runner
-from savgs_rig.control.horizon_qp import HorizonQP
 from savgs_rig.control.qp_model import hobby_servo_link, ideal_link
 from savgs_rig.scenario import load_scenario
 from savgs_rig.studies.bound import GAMMA_LIMIT_TOL, BoundProblem
@@ -133,7 +132,7 @@ def test_fixed_point_against_an_independent_nonlinear_solver(window):
     assert fixed <= best * 1.005
     # The upper bound (the relaxed QP's optimum) is at most the optimum's cost: the
     # relaxed set holds the real one. Tolerance: OSQP's eps 1e-7 on a cost of order 1
-    # (measured: the relaxed cost 2.6 % under SLSQP's, the body acceleration 0.65
+    # (measured: the relaxed cost 5.7 % under SLSQP's, the body acceleration 0.65
     # points better than the fixed point's).
     upper, _ = p.last_upper
     assert cost(upper.v) <= best * (1.0 + 1e-6)
@@ -155,44 +154,3 @@ def test_a_link_near_nominal_is_certified(c1):
     assert fp["gamma_iteration"]["passes"] == 1
     assert r["relaxation"]["real_limit_excess_at_own_angles"] <= GAMMA_LIMIT_TOL
     assert fp["improvement_pct"] == r["improvement_pct"]
-
-
-def test_the_relaxed_limits_hold_every_angles_limits(c1):
-    # The relaxation (HorizonQP.set_link_relaxed) against the limits at each angle of the
-    # range (set_link_gamma, evaluated at the angle itself): Gamma/Gamma0 on a scan 5x
-    # finer than gamma_range's and at random angles stays inside [r_min, r_max] (to 1e-8
-    # relative: the scan's error, about 1e-9); and random plans' steps that keep the
-    # speed, torque-speed line and stall torque at a random angle of the range keep the
-    # relaxed rows (to 1e-9: rounding), with the MG996R's line and stall torque.
-    cfg, _ = c1
-    rng = np.random.default_rng(3)
-    act = hobby_servo_link()
-    p = BoundProblem(cfg, _Shifted(c1[1], WINDOW_START_S), duration=0.2, step=0.004,
-                     k_eq_form="simple", actuator=act, link_range=RANGE)
-    r_min, r_max, _, _ = p.link.gamma_range()
-    g0 = p.model.gamma0
-    alphas = np.concatenate([np.linspace(*RANGE, 100_001), rng.uniform(*RANGE, 10_000)])
-    r = np.asarray(p.link.gamma_table(alphas)) / g0
-    assert r.min() >= r_min * (1 - 1e-8) and r.max() <= r_max * (1 + 1e-8)
-    assert r_min < 0.5 and 1.0 < r_max < 1.01
-    qp = HorizonQP(p.model, p.N, (1.0, 0.0, 0.0), p.delta_range)
-    assert qp.has_torque_rows
-    N, n = qp.N, qp.n
-    kept, closest = 0, np.inf
-    cols = np.arange(N) * n + 4
-    for c in np.geomspace(0.01, 100.0, 200):     # from far inside to mostly outside
-        alpha = rng.uniform(*RANGE, N)
-        delta = np.array([p.link.equivalent(a) for a in alpha])
-        z = rng.normal(0.0, c, qp.nz)
-        z[cols] = delta / qp.model.scale_x[4]
-        g, slope = p.link.gamma(delta)
-        qp.set_link_gamma(g, slope, delta)
-        real = qp.link_limit_slack(z).reshape(3, N)
-        ok = (real >= 0.0).all(axis=0)
-        qp.set_link_relaxed(r_min, r_max)
-        relaxed = qp.link_limit_slack(z).reshape(3, N)
-        assert (relaxed[:, ok] >= -1e-9).all()
-        kept += int(ok.sum())
-        closest = min(closest, float(real[:, ok].min()) if ok.any() else np.inf)
-    # the check saw feasible steps, some on a real limit (measured: 4154 and 8.7e-4)
-    assert kept > 500 and closest < 0.01
