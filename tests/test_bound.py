@@ -245,6 +245,11 @@ def test_cli_bound_writes_bound_json(tmp_path, capsys):
     assert set(fp["improvement_pct"]) == set(r["improvement_pct"])
     assert r["certified"] == (fp["improvement_pct"] == r["improvement_pct"])
     assert r["relaxation"]["gamma_rel_min"] <= 1.0 <= r["relaxation"]["gamma_rel_max"]
+    # r3 = 0 here: the tyre rule's bound is the plan's body acceleration over the QP's
+    # N steps (the rms's last sample left out: 0.1 points)
+    assert r["r3"] == 0.0
+    assert r["body_acc_tyre_rule_pct"] == pytest.approx(r["improvement_pct"]["body_acc"],
+                                                        abs=0.1)
     assert "feasible plan" in capsys.readouterr().out
 
 
@@ -297,3 +302,36 @@ def test_dc_speed_model_is_the_motors_step(c1, name):
     xi = np.array([1e-3, 1e-4, 1e-2, -1e-2, 0.05])
     v = m.Cv @ xi + m.Dv * 0.7
     assert m.step(xi, 0.7, 0.0)[4] == pytest.approx(xi[4] + 0.004 * v, rel=1e-12)
+
+
+def test_the_tyre_rule_bound_holds_at_every_r3():
+    # Weak duality (BoundProblem.tyre_rule_at): the relaxed optimum at any r3 bounds the
+    # body acceleration of every plan with the tyre not worse than passive. Independent
+    # plans: the relaxed optima at the other r3 of a scan whose tyre is not worse (a
+    # 1 s highway at 90 rad/s, the link at its range's end). Tolerance 0.1 points: the
+    # metrics' rms count the trace's last sample, which the QP's cost does not (0.07
+    # points at r3 = 0, measured), and OSQP's eps 1e-7. Not vacuous: some such plan has
+    # a better body acceleration than another r3's own plan (measured 67.7 % against
+    # 63.0 %), so the plan's improvement alone would not be a bound; the least over the
+    # scan is within 0.5 points of the best such plan (68.1 against 67.7 %, measured).
+    from savgs_rig.studies.bound import tyre_rule_bound
+
+    scn = load_scenario("scenarios/highway-c1.yaml")[0]
+    p = BoundProblem(runner.configuration_for(scn), runner.road_for(scn), duration=1.0,
+                     step=0.004, k_eq_form=scn.k_eq_form, actuator=ideal_link(90.05),
+                     link_range=RANGE)
+    res = [p.solve(r3) for r3 in [0.0, *np.geomspace(1e6, 3e7, 8)]]
+    assert all(r["ok"] for r in res)
+    at0 = res[0]
+    assert at0["body_acc_tyre_rule_pct"] == pytest.approx(
+        at0["improvement_pct"]["body_acc"], abs=0.1)
+    ok = [r for r in res if r["improvement_pct"]["tyre_defl"] >= 0.0]
+    assert len(ok) >= 3
+    for a in res:
+        for b in ok:
+            assert b["improvement_pct"]["body_acc"] <= a["body_acc_tyre_rule_pct"] + 0.1
+    assert any(b["improvement_pct"]["body_acc"] > a["improvement_pct"]["body_acc"] + 1.0
+               for a in ok for b in ok)
+    least = tyre_rule_bound(res)
+    best = max(b["improvement_pct"]["body_acc"] for b in ok)
+    assert best - 0.1 <= least <= best + 0.5

@@ -212,6 +212,7 @@ class BoundProblem:
         relaxed_excess = float(-qp.link_limit_slack(qp.last_z).min())
         out = {**base, "ok": True, **self._report(sol)}
         self.last_upper = self.last
+        out["body_acc_tyre_rule_pct"] = self.tyre_rule_at(self.last[1], r3)
         first, last, it = self.plan(qp, sol, stop_after_first=not feasible)
         out["certified"] = bool(it["limit_excess"][0] <= GAMMA_LIMIT_TOL)
         out["relaxation"] = {
@@ -264,6 +265,33 @@ class BoundProblem:
                              f"passes")}
         out["feasible_plan"] = fp
         return out
+
+    def tyre_rule_at(self, trace, r3: float) -> float:
+        """The body acceleration improvement [%] no plan of the relaxed problem with the
+        tyre deflection not worse than passive exceeds, from the relaxed optimum's
+        ``trace`` at ``r3`` (weak duality).
+
+        Notes
+        -----
+        With J1 = sum y1^2, T = sum x2^2 over the QP's N steps (k = 0..N-1 of the
+        simulated trace, the QP's own cost terms: its prediction agrees to 2e-5), the
+        optimum p* of J1 + r3 T has J1(p) + r3 T(p) >= J1(p*) + r3 T(p*) for every plan
+        p of the relaxed problem, so a plan with T(p) <= T_passive has
+        J1(p) >= J1(p*) - r3 (T_passive - T(p*)). The improvement 100 (1 - sqrt(J1 /
+        J1_passive)) of that least J1 is returned: at r3 = 0 the plan's own (over N
+        steps); it holds at every r3 (the least over a scan: :func:`tyre_rule_bound`),
+        tightest near the r3 whose plan has the tyre at passive. The metrics' rms also
+        count the trace's last sample (N + 1 in all), which this leaves out (measured:
+        0.07 points on a 1 s highway at 90 rad/s, r3 = 0; tests/test_bound.py).
+        """
+        n = self.N
+        p = self.passive
+        j1 = float(np.sum(np.asarray(trace.body_acc[:n]) ** 2))
+        t = float(np.sum(np.asarray(trace.tyre_defl[:n]) ** 2))
+        j1p = float(np.sum(np.asarray(p.body_acc[:n]) ** 2))
+        tp = float(np.sum(np.asarray(p.tyre_defl[:n]) ** 2))
+        least = max(j1 - r3 * (tp - t), 0.0)
+        return 100.0 * (1.0 - math.sqrt(least / j1p))
 
     def plan(self, qp: HorizonQP, sol, stop_after_first: bool = False,
              tighten: bool = False):
@@ -466,6 +494,16 @@ def choose_r3(problem: BoundProblem, scan=R3_SCAN, bisections: int = 4) -> tuple
                    + ", ".join(sorted({r['status'] for r in tried})) + ")")
 
 
+def tyre_rule_bound(results) -> float:
+    """The least of the solves' ``body_acc_tyre_rule_pct`` [%]: each is a bound on the
+    body acceleration of every plan with the tyre not worse than passive (weak duality
+    holds at every r3, :meth:`BoundProblem.tyre_rule_at`), so the least is too."""
+    vals = [r["body_acc_tyre_rule_pct"] for r in results if r.get("ok")]
+    if not vals:
+        raise RunError("bound: no solve succeeded")
+    return min(vals)
+
+
 #: The road types whose realisation depends on the scenario's seed (runner.road_for).
 SEEDED_ROADS = ("highway", "iso8608")
 
@@ -522,6 +560,7 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
                    "feasible_plan.improvement_pct.tyre_defl)",
         "r3": best["r3"],
         "improvement_pct": best["improvement_pct"],
+        "body_acc_tyre_rule_pct": tyre_rule_bound(tried + [best]),
         "certified": best["certified"],
         "feasible_plan": best["feasible_plan"],
         "relaxation": best["relaxation"],
@@ -555,6 +594,10 @@ def format_bound(r: dict) -> str:
     for k in KEYS:
         f = f"{fimp[k]:>14.2f}" if k in fimp else f"{'-':>14}"
         lines.append(f"  {k:<11} {imp[k]:>12.2f} {f}")
+    if r["r3"] > 0:
+        lines.append(f"  body_acc of any plan with the tyre not worse than passive: at most "
+                     f"{r['body_acc_tyre_rule_pct']:.2f} % (weak duality, the least over the "
+                     f"r3 scan)")
     lines.append(f"  link (upper bound's plan): speed peak {link['speed_peak_rad_s']:.3g} rad/s "
                  f"(limit {link['speed_limit_rad_s']:.3g}), {link['angle_min_deg']:.1f}.."
                  f"{link['angle_max_deg']:.1f} deg, torque peak {link['torque_peak_N_m']:.3g} N m")

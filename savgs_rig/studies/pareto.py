@@ -426,7 +426,7 @@ def bound_rows(real: Realisations, limit: float) -> tuple[dict, dict]:
     so its tyre may be worse than passive and the row then infeasible)."""
     from savgs_rig import runner
     from savgs_rig.control.qp_model import ideal_link
-    from savgs_rig.studies.bound import BoundProblem, choose_r3
+    from savgs_rig.studies.bound import BoundProblem, choose_r3, tyre_rule_bound
 
     rng = tuple(math.radians(v) for v in real.scn.controller.link_range_deg)
     upper, lower, r3s, status, certified = [], [], [], [], []
@@ -444,7 +444,7 @@ def bound_rows(real: Realisations, limit: float) -> tuple[dict, dict]:
                             duration=real.duration, step=SIM_STEP_S, k_eq_form=scn.k_eq_form,
                             actuator=ideal_link(limit), link_range=rng)
         try:
-            best, _ = choose_r3(prob)
+            best, tried = choose_r3(prob)
         except RunError as exc:
             status.append(str(exc))
             continue
@@ -452,7 +452,10 @@ def bound_rows(real: Realisations, limit: float) -> tuple[dict, dict]:
         if not full["ok"]:
             status.append(full["status"])
             continue
-        upper.append(seed_row(full["improvement_pct"], full["link"]))
+        # the body acceleration no plan with the tyre not worse than passive beats (weak
+        # duality, the least over the r3 tried: bound.tyre_rule_bound), the tyre the plan's
+        upper.append(seed_row({**full["improvement_pct"],
+                               "body_acc": tyre_rule_bound(tried + [full])}, full["link"]))
         fp = full["feasible_plan"]
         if fp["ok"]:
             lower.append(seed_row(fp["improvement_pct"], fp["link"]))
@@ -469,7 +472,10 @@ def bound_rows(real: Realisations, limit: float) -> tuple[dict, dict]:
             f"plan keeps the link's limits at its own angles)")
     row_u = {"design": "bound", **common, "certified": bool(certified) and all(certified),
              "note": ("the upper bound: the link's limits relaxed to their loosest over its "
-                      "range (not a design; feasible only where certified on every seed); "
+                      "range, the body acceleration that no plan with the tyre not worse "
+                      "than passive beats (weak duality, the least over the seed's r3 scan), the "
+                      "tyre its "
+                      "plan's (not a design; feasible only where certified on every seed); "
                       + cert + "; " + seeds_note)}
     row_l = {"design": "bound_feasible_plan", **common,
              "note": ("the best feasible plan found (the upper bound's plan where certified, "

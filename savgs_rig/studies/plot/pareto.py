@@ -84,13 +84,13 @@ def _bound_line(ax, d: str, rows: list[dict], x, y) -> None:
     hi = np.array([q.get("body_acc_pct_max", np.nan) or np.nan for q in rows])
     if d == "bound":
         full = np.array([bool(q.get("certified")) for q in rows])
-        label = ("bound: upper (limits relaxed over the link's range; filled where "
-                 "certified: its plan keeps them), mean and min-max of seeds")
+        label = ("bound, upper (limits relaxed over the range;\n"
+                 "filled: certified, its plan keeps them), seeds' min-max")
         ls = "-"
     else:
         full = np.array([bool(q.get("feasible")) for q in rows])
-        label = ("bound: best feasible plan found (road known; hollow where the tyre "
-                 "or link breaks a rule), mean and min-max of seeds")
+        label = ("bound, best feasible plan found (road known;\n"
+                 "hollow: tyre or link breaks a rule), seeds' min-max")
         ls = "--"
     ax.errorbar(x, y, yerr=np.vstack([y - lo, hi - y]), color=color, ls=ls, lw=1.4,
                 capsize=3, marker="none", label=label)
