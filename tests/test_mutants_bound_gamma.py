@@ -196,7 +196,7 @@ def test_relaxed_rows_in_closed_form(c1, name):
     with pytest.raises(ValueError, match="r_min <= 1 <= r_max"):
         qp.set_link_relaxed(0.5, 0.9)
     margin = HorizonQP(m, N, (1.0, 0.0, 0.0), (-1.0, 1.0), speed_margin=(0.0, 0.01))
-    with pytest.raises(ValueError, match="zero speed margins"):
+    with pytest.raises(ValueError, match="^the relaxed link limits need zero speed margins$"):
         margin.set_link_relaxed(0.5, 1.1)
 
 
