@@ -72,8 +72,9 @@ LEAVES_OUT = (
     "speed to w0 max Gamma/Gamma0 over the range (1.003 on the shipped corner, at 94.6 "
     "deg), its stall torque and torque-speed line to their loosest at min Gamma/Gamma0 "
     "(0.31, at the range's 20 deg end); where its plan breaks the real limits "
-    "(certified false) the optimum lies between feasible_plan (a fixed point of the "
-    "limits at its own angles) and it",
+    "(certified false) the optimum lies between feasible_plan (a plan that keeps the "
+    "limits at its own angles) and it; with r3 > 0 the upper bound is on the weighted "
+    "cost, body_acc_tyre_rule_pct on the body acceleration under the tyre rule",
     "Gamma's change inside the servo's and the DC motor's own load droop (their models "
     "in the prediction take the link torque at nominal Gamma; the servo's loop acts on "
     "the equivalent coordinate: verification.servo_replay_* is the servo on the link angle)",
@@ -189,9 +190,9 @@ class BoundProblem:
         acceleration's sum of squares itself, so no plan has a better body acceleration
         rms; with r3 > 0 it bounds the weighted cost (the r3 rule's). Tolerances: OSQP
         at eps 1e-7 (absolute and relative) leaves the plan outside the relaxed rows by
-        at most that order (``relaxation.relaxed_limit_excess``), and its cost above
-        the optimum by the duality gap at that tolerance (relative 1e-6 or less
-        measured against SLSQP, tests/test_bound_gamma.py); r_max misses Gamma's maximum
+        at most that order (``relaxation.relaxed_limit_excess``) and its cost off the
+        relaxed optimum by that order (tests/test_bound_gamma.py allows 1e-6 relative
+        against SLSQP's optimum of the exact problem); r_max misses Gamma's maximum
         between scan points by about 1e-9 (``equivalent_link.RANGE_POINTS``).
         Certified: the plan keeps the real limits at its own angles to
         :data:`GAMMA_LIMIT_TOL`, so it is a plan of the real problem; as the relaxed
@@ -588,7 +589,7 @@ def format_bound(r: dict) -> str:
              "  certified: " + ("yes, the upper bound's plan keeps the link's limits at its "
                                 "own angles: the bound is the optimum" if r["certified"] else
                                 "no, the upper bound's plan breaks the link's limits at its "
-                                "own angles: the optimum lies between the two columns"),
+                                "own angles: the optimum's cost lies between the two plans'"),
              f"  {'':<11} {'upper bound':>12} {'feasible plan':>14}  (% better than passive)"]
     fimp = fp.get("improvement_pct") or {}
     for k in KEYS:
