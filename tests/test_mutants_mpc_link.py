@@ -1,0 +1,177 @@
+"""MpcLink.command: the state the MPC is handed and how its decision becomes the
+actuator's command, per actuator model (mutation run on control/mpc_link.py: 94 of 410
+mutants survived, most of them in ``command``; the runs in tests/test_mpc_run.py are too
+slow for mutmut's selection).
+
+The MPC is replaced by a spy that records what it is called with and returns a chosen
+decision, so each branch is checked against the formulas the module states: xi = [x,
+s(alpha)/Gamma0] (plus the gear speed, the equivalent angle's difference over the last
+control step, for the torque servo model); the servo's command is the link angle of
+mu + mu_offset, its u Gamma0 (Cv xi + Dv mu); a speed-commanded link turns at v
+Gamma0 / Gamma(alpha), clipped to the actuator's speed (counted); the DC motor's
+command adds the load droop back, d T / g, and starts from its encoder's angle.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from savgs_rig.control.design import DesignSpec, DriveSpec, MpcSpec, design_for
+from savgs_rig.control.link_drive import LinkDrive
+from savgs_rig.model import plant
+from savgs_rig.vehicle import kinematics as kin
+from savgs_rig.vehicle.configuration import C1
+
+DT = 0.004
+X = (1.3e-3, -2.1e-4, 0.037, -0.052)          # distinct entries: a swap shows
+ANGLE = C1.nominal_link + math.radians(3.0)   # off nominal: Gamma(alpha) != Gamma0
+
+
+class Spy:
+    """Stands in for MpcController: records (xi, w) and returns ``decision``."""
+
+    def __init__(self, decision: float):
+        self.decision = decision
+        self.calls: list[tuple] = []
+
+    def step(self, xi, w):
+        self.calls.append((tuple(xi), w))
+        return self.decision
+
+
+def _link(actuator, decision, **mpc_fields):
+    lm = plant.build_linear_model(C1)
+    spec = DesignSpec(kind="mpc", weights=(1.0, 1e4, 1e4), regularisation=1e-6,
+                      cutoff_hz=0.7)
+    drive = DriveSpec(link_range=(math.radians(20), math.radians(160)), cutoff_hz=0.7,
+                      actuator=actuator, command_speed_limit=None,
+                      nominal_link=C1.nominal_link,
+                      mpc=MpcSpec(horizon_s=0.04, step_s=DT, **mpc_fields))
+    link = LinkDrive(drive, C1, design_for(spec, lm), lm, DT).mpc
+    link.mpc = Spy(decision)
+    return link
+
+
+@pytest.mark.parametrize("actuator", ["ideal", "servo_ideal", "mg996r", "dc_thesis"])
+def test_the_mpc_is_handed_the_state_and_the_equivalent_angle(actuator):
+    link = _link(actuator, 0.0)
+    link.command(X, ANGLE, 0)
+    (xi, w), = link.mpc.calls
+    assert xi == (*X, link.equivalent(ANGLE))
+    assert w is None                      # no preview
+    # the equivalent angle is s(alpha) / Gamma0, s the stroke integral of Gamma
+    s = kin.stroke_table(C1).at(ANGLE)
+    assert link.equivalent(ANGLE) == pytest.approx(s / link.model.gamma0, rel=1e-6)
+
+
+def test_the_mpc_is_called_once_a_frame_and_its_decision_held():
+    link = _link("mg996r", 0.01)
+    for k in range(2 * link.calls_every):
+        link.command(X, ANGLE, k)
+    assert link.calls_every == 5           # 20 ms frames of 4 ms steps
+    assert len(link.mpc.calls) == 2
+
+
+def test_the_torque_servo_model_gets_the_gear_speed_of_the_last_control_step():
+    link = _link("mg996r", 0.0, servo_model="torque")
+    angles = ANGLE + np.radians([0.0, 0.2, 0.5, 0.9, 1.4, 2.0])
+    for k, a in enumerate(angles):
+        link.command(X, float(a), k)
+    first, second = link.mpc.calls
+    assert first[0][5] == 0.0              # no previous step: no speed
+    expected = (link.equivalent(angles[5]) - link.equivalent(angles[4])) / DT
+    assert second[0][:5] == (*X, link.equivalent(angles[5]))
+    assert second[0][5] == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("model", ["first_order", "torque"])
+def test_the_servo_command_is_the_decisions_link_angle_and_its_u_the_loops_speed(model):
+    mu = 0.013
+    link = _link("mg996r", mu, servo_model=model)
+    angle_cmd, speed_cmd, u = link.command(X, ANGLE, 0)
+    m = link.model
+    xi = np.array(link.mpc.calls[0][0])
+    assert angle_cmd == pytest.approx(link.link_angle(mu + m.mu_offset), rel=1e-14)
+    assert speed_cmd == 0.0
+    v = float(m.Cv @ xi) + m.Dv * mu
+    assert u == pytest.approx(m.gamma0 * v, rel=1e-12)
+    assert m.Dv != 0.0 and abs(u) > 0.0
+
+
+def test_a_speed_commanded_link_turns_at_the_plans_speed_through_gamma_alpha():
+    v = 0.02                                     # equivalent speed [rad/s], inside the limit
+    link = _link("servo_ideal", v)
+    angle_cmd, speed_cmd, u = link.command(X, ANGLE, 0)
+    g = kin.gamma_table(C1).at
+    speed = v * link.model.gamma0 / g(ANGLE)
+    assert speed_cmd == pytest.approx(speed, rel=1e-12)
+    assert angle_cmd == pytest.approx(ANGLE + speed * DT, rel=1e-14)
+    assert u == pytest.approx(link.model.gamma0 * v, rel=1e-14)
+    assert link.clipped_steps == 0 and link.clip_max_excess == 0.0
+
+
+def test_a_speed_past_the_actuators_limit_is_clipped_and_counted():
+    link = _link("servo_ideal", 0.0)
+    vmax = link.act.max_speed
+    g = kin.gamma_table(C1).at(ANGLE)
+    excess = (0.5, 2.0)
+    for k, e in enumerate(excess):
+        link.mpc.decision = -(vmax + e) * g / link.model.gamma0   # the link at -(vmax + e)
+        angle_cmd, speed_cmd, _ = link.command(X, ANGLE, k)
+        assert speed_cmd == -vmax
+        assert angle_cmd == pytest.approx(ANGLE - vmax * DT, rel=1e-14)
+    assert link.clipped_steps == 2
+    assert link.clip_max_excess == pytest.approx(max(excess), rel=1e-9)
+
+
+def test_the_dc_motor_command_adds_the_load_droop_back_from_its_encoder_angle():
+    v = 0.05
+    link = _link("dc_thesis", v)
+    act, m = link.act, link.model
+    g = kin.gamma_table(C1).at(ANGLE)
+    torque = 0.031
+    angle_cmd, speed_cmd, u = link.command(X, ANGLE, 0, torque=torque)
+    xi = np.array(link.mpc.calls[0][0])
+    v_plan = float(m.Cv @ xi) + m.Dv * v
+    speed = (v_plan * m.gamma0 / g + act.load_droop * torque) / act.speed_gain
+    assert speed_cmd == pytest.approx(speed, rel=1e-12)
+    assert angle_cmd == pytest.approx(link.actuator.measured_angle() + speed * DT, rel=1e-14)
+    assert u == pytest.approx(m.gamma0 * v_plan, rel=1e-12)
+    # without a measured torque: the QP's linearised torque T0 + Ct xi + Dt mu
+    link2 = _link("dc_thesis", v)
+    _, speed2, _ = link2.command(X, ANGLE, 0)
+    t_lin = m.T0 + float(m.Ct @ xi) + m.Dt * v
+    assert speed2 == pytest.approx((v_plan * m.gamma0 / g + act.load_droop * t_lin)
+                                   / act.speed_gain, rel=1e-12)
+    assert act.load_droop != 0.0 and m.Dt != 0.0 and t_lin != torque
+
+
+class _Road:
+    """A smooth road [m] of time [s]: its preview is checkable by hand."""
+
+    @staticmethod
+    def height(t):
+        return 1e-3 * np.sin(3.0 * np.asarray(t)) + 2e-4 * np.asarray(t)
+
+
+def test_the_preview_is_the_roads_mean_velocity_over_each_step_ahead_of_now():
+    lm = plant.build_linear_model(C1)
+    spec = DesignSpec(kind="mpc_preview", weights=(1.0, 1e4, 1e4), regularisation=1e-6,
+                      cutoff_hz=0.7)
+    drive = DriveSpec(link_range=(math.radians(20), math.radians(160)), cutoff_hz=0.7,
+                      actuator="servo_ideal", command_speed_limit=None,
+                      nominal_link=C1.nominal_link,
+                      mpc=MpcSpec(horizon_s=0.04, step_s=DT, preview_s=0.02))
+    link = LinkDrive(drive, C1, design_for(spec, lm), lm, DT, road=_Road()).mpc
+    link.mpc = Spy(0.0)
+    k = 7
+    link.command(X, ANGLE, k)
+    (_, w), = link.mpc.calls
+    t = k * DT + DT * np.arange(6)                  # now, and 5 steps of 4 ms ahead
+    expected = np.diff(_Road.height(t)) / DT
+    assert link.preview_steps == 5 and w.shape == (10,)
+    np.testing.assert_allclose(w[:5], expected, rtol=1e-12)
+    assert np.all(w[5:] == 0.0)                     # zero past the preview
