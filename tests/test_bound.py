@@ -308,12 +308,13 @@ def test_the_tyre_rule_bound_holds_at_every_r3():
     # Weak duality (BoundProblem.tyre_rule_at): the relaxed optimum at any r3 bounds the
     # body acceleration of every plan with the tyre not worse than passive. Independent
     # plans: the relaxed optima at the other r3 of a scan whose tyre is not worse (a
-    # 1 s highway at 90 rad/s, the link at its range's end). Tolerance 0.1 points: the
-    # metrics' rms count the trace's last sample, which the QP's cost does not (0.07
-    # points at r3 = 0, measured), and OSQP's eps 1e-7. Not vacuous: some such plan has
-    # a better body acceleration than another r3's own plan (measured 67.7 % against
-    # 63.0 %), so the plan's improvement alone would not be a bound; the least over the
-    # scan is within 0.5 points of the best such plan (68.1 against 67.7 %, measured).
+    # 1 s highway at 90 rad/s, the link at its range's end). Tolerance 1e-3 points:
+    # OSQP's eps 1e-7 (the trace's last sample, which the QP's cost leaves out, is
+    # counted on the passive's side since review5; least margin measured 0.49). Not
+    # vacuous: some such plan has a better body acceleration than another r3's own plan
+    # (measured 67.7 % against 63.0 %), so the plan's improvement alone would not be a
+    # bound; the least over the scan is within 0.5 points of the best such plan (68.14
+    # against 67.65 %, measured).
     from savgs_rig.studies.bound import tyre_rule_bound
 
     scn = load_scenario("scenarios/highway-c1.yaml")[0]
@@ -329,9 +330,43 @@ def test_the_tyre_rule_bound_holds_at_every_r3():
     assert len(ok) >= 3
     for a in res:
         for b in ok:
-            assert b["improvement_pct"]["body_acc"] <= a["body_acc_tyre_rule_pct"] + 0.1
+            assert b["improvement_pct"]["body_acc"] <= a["body_acc_tyre_rule_pct"] + 1e-3
     assert any(b["improvement_pct"]["body_acc"] > a["improvement_pct"]["body_acc"] + 1.0
                for a in ok for b in ok)
     least = tyre_rule_bound(res)
     best = max(b["improvement_pct"]["body_acc"] for b in ok)
     assert best - 0.1 <= least <= best + 0.5
+
+
+def test_the_tyre_rule_bound_counts_every_sample_the_metrics_count():
+    # The tyre rule and the body acceleration are rms over every sample of the trace
+    # (N + 1, signals.rms); the QP's cost sums k = 0..N-1. Weak duality bounds J1 over
+    # the QP's N steps, so the reported improvement must divide by the passive's sum
+    # over all N + 1 samples and take the tyre rule's passive sum over all of them
+    # (T(p) <= T(p) + t_N(p)^2 <= T'_passive): else the optimum's own plan beats its own
+    # "bound" when the passive's last sample is large. Hand-made traces (N = 4): the
+    # passive's last body acceleration 3 m/s^2, the optimum's 0 with the same tyre.
+    from types import SimpleNamespace
+
+    from savgs_rig.results import metrics
+    from savgs_rig.signals import rms
+
+    p = object.__new__(BoundProblem)
+    p.N = 4
+    p.passive = SimpleNamespace(body_acc=np.array([1.0, 1.0, 1.0, 1.0, 3.0]),
+                                tyre_defl=np.array([1.0, 1.0, 1.0, 1.0, 2.0]))
+    best = SimpleNamespace(body_acc=np.array([0.5, 0.5, 0.5, 0.5, 0.0]),
+                           tyre_defl=np.array([1.5, 1.0, 1.0, 1.0, 0.0]))
+    # the optimum is a plan with the tyre not worse than passive (5.25 <= 8 over 5
+    # samples), though worse over the QP's 4 steps (5.25 > 4)
+    assert rms(best.tyre_defl) <= rms(p.passive.tyre_defl)
+    own = metrics.improvement_pct(rms(best.body_acc), rms(p.passive.body_acc))
+    for r3 in (0.0, 0.2):
+        assert p.tyre_rule_at(best, r3) >= own - 1e-12
+    # closed form, J1* = 1, J1'_passive = 13, T'_passive = 8, T* = 5.25:
+    # r3 = 0: 100 (1 - sqrt(1 / 13)) = 72.265 % (the plan's own);
+    # r3 = 0.2: L = 1 - 0.2 (8 - 5.25) = 0.45, 100 (1 - sqrt(0.45 / 13)) = 81.395 %
+    assert p.tyre_rule_at(best, 0.0) == pytest.approx(100.0 * (1.0 - math.sqrt(1.0 / 13.0)),
+                                                      rel=1e-12)
+    assert p.tyre_rule_at(best, 0.2) == pytest.approx(
+        100.0 * (1.0 - math.sqrt(0.45 / 13.0)), rel=1e-12)

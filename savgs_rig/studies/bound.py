@@ -277,20 +277,25 @@ class BoundProblem:
         With J1 = sum y1^2, T = sum x2^2 over the QP's N steps (k = 0..N-1 of the
         simulated trace, the QP's own cost terms: its prediction agrees to 2e-5), the
         optimum p* of J1 + r3 T has J1(p) + r3 T(p) >= J1(p*) + r3 T(p*) for every plan
-        p of the relaxed problem, so a plan with T(p) <= T_passive has
-        J1(p) >= J1(p*) - r3 (T_passive - T(p*)). The improvement 100 (1 - sqrt(J1 /
-        J1_passive)) of that least J1 is returned: at r3 = 0 the plan's own (over N
-        steps); it holds at every r3 (the least over a scan: :func:`tyre_rule_bound`),
-        tightest near the r3 whose plan has the tyre at passive. The metrics' rms also
-        count the trace's last sample (N + 1 in all), which this leaves out (measured:
-        0.07 points on a 1 s highway at 90 rad/s, r3 = 0; tests/test_bound.py).
+        p of the relaxed problem, so a plan with T(p) <= T'_passive has
+        J1(p) >= J1(p*) - r3 (T'_passive - T(p*)). The metrics' rms (the tyre rule's
+        and the improvement's) count every sample of the trace, N + 1 with the last: a
+        plan with the tyre not worse has T(p) <= T(p) + t_N(p)^2 <= T'_passive, the
+        passive's sum over all N + 1 samples, and its J1'(p) = J1(p) + a_N(p)^2 >= J1(p);
+        so its improvement is at most 100 (1 - sqrt(L / J1'_passive)), L = max(J1(p*) -
+        r3 (T'_passive - T(p*)), 0), with the passive's sums over all samples and the
+        optimum's over the QP's N steps (review5: the passive's over N steps made the
+        optimum's own plan beat its bound where the passive's last sample is large). It
+        holds at every r3 (the least over a scan: :func:`tyre_rule_bound`), tightest
+        near the r3 whose plan has the tyre at passive; at r3 = 0 it is the optimum's
+        J1 over N steps against the passive's over N + 1.
         """
         n = self.N
         p = self.passive
         j1 = float(np.sum(np.asarray(trace.body_acc[:n]) ** 2))
         t = float(np.sum(np.asarray(trace.tyre_defl[:n]) ** 2))
-        j1p = float(np.sum(np.asarray(p.body_acc[:n]) ** 2))
-        tp = float(np.sum(np.asarray(p.tyre_defl[:n]) ** 2))
+        j1p = float(np.sum(np.asarray(p.body_acc) ** 2))    # all N + 1 samples
+        tp = float(np.sum(np.asarray(p.tyre_defl) ** 2))
         least = max(j1 - r3 * (tp - t), 0.0)
         return 100.0 * (1.0 - math.sqrt(least / j1p))
 
