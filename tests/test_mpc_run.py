@@ -287,8 +287,9 @@ def test_compare_reports_the_share_of_the_bound(tmp_path, capsys):
                  "--out", str(out), "--bound", str(bound_file)]) == 0
     r = json.loads((out / "compare.json").read_text())
     share = r["bound_share"]["share_pct"]["body_acc"]
+    # of the body acceleration's bound under the tyre rule (review5)
     assert share == pytest.approx(100.0 * r["improvement_pct"]["body_acc"]
-                                  / b["improvement_pct"]["body_acc"], rel=1e-12)
+                                  / b["body_acc_tyre_rule_pct"], rel=1e-12)
     assert 0.0 < share < 100.0
     # the share is of the upper bound, and says whether it is certified (the MG996R on
     # the C1 bump: its plan keeps the limits, notes/bound-mpc.md)

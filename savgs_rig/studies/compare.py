@@ -122,7 +122,12 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
     from savgs_rig.studies.bound import KEYS
 
     check_bound(bound, bound_path, result["configuration"], actuator, ideal_speed_limit)
-    b, a = bound["improvement_pct"], result["improvement_pct"]
+    b, a = dict(bound["improvement_pct"]), result["improvement_pct"]
+    # the body acceleration's bound under the tyre rule (weak duality, schema 3): with
+    # r3 > 0 the plan's own body acceleration bounds only the weighted cost (review5)
+    tyre_rule = bound.get("body_acc_tyre_rule_pct")
+    if tyre_rule is not None:
+        b["body_acc"] = tyre_rule
     share = {k: (None if a.get(k) is None or not b.get(k) else 100.0 * a[k] / b[k])
              for k in KEYS}
     cert = bool(bound.get("certified"))
@@ -134,7 +139,10 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
             "feasible_plan_improvement_pct": fp,
             "note": "the share is of the upper bound: the linear model's offline optimum "
                     f"at its own step ({bound.get('step_s')} s), the whole road known, the "
-                    "link's limits relaxed over its range; "
+                    "link's limits relaxed over its range; body_acc's share is of "
+                    "body_acc_tyre_rule_pct where bound.json has it (the bound on the body "
+                    "acceleration with the tyre not worse than passive), the other keys' "
+                    "of the upper bound's plan; "
                     + ("certified: its plan keeps the limits, so it is the optimum"
                        if cert else "not certified: its plan breaks the link's limits, the "
                        "optimum lies between feasible_plan_improvement_pct and it")
