@@ -158,7 +158,9 @@ def test_relaxed_rows_in_closed_form(c1, name):
     # set_link_relaxed's bounds from its notes: speed +-w0 r_max; the torque rows at
     # r_min with Gamma' = 0 (the rows of set_link_gamma at Gamma0 r_min, slope 0,
     # delta 0); the stall torque +-Ts - T0 (T0 = m_s g Gamma0 r_min); the line
-    # +-W - (w0/Ts) T0, W = w0 (2 r_max - r_min^2/r_max) / r_min. At r_min = r_max = 1
+    # +-W - (w0/Ts) T0, W = w0 r_max / r_min (review5: the speed row |v| <= w0 r bounds
+    # v + k r_min^2 tau by w0 r_max where tau < 0; the earlier W = w0 (2 r_max -
+    # r_min^2/r_max) / r_min held too but 1.9x looser on case 1). At r_min = r_max = 1
     # every row and bound is the nominal one (Gamma' = 0). Tolerance 1e-12 relative.
     from savgs_rig.control.horizon_qp import HorizonQP
     from savgs_rig.control.qp_model import prediction_model
@@ -175,7 +177,7 @@ def test_relaxed_rows_in_closed_form(c1, name):
     qp.set_link_relaxed(r_min, r_max)
     w0, ts = act.max_speed, act.stall_torque
     t0 = m.T0 * r_min
-    wide = w0 * (2 * r_max - r_min ** 2 / r_max) / r_min
+    wide = w0 * r_max / r_min
     assert qp.u_ineq[:N] == pytest.approx(np.full(N, w0 * r_max), rel=1e-12)
     assert qp.l_ineq[:N] == pytest.approx(np.full(N, -w0 * r_max), rel=1e-12)
     assert qp.u_ineq[N:2 * N] == pytest.approx(np.full(N, wide - w0 / ts * t0), rel=1e-12)

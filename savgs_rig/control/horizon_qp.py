@@ -379,12 +379,13 @@ class HorizonQP:
         * stall torque: |tau| <= Ts / r_min (the row at r_min: r_min |tau| <= Ts);
         * the line, times r > 0: v + k r^2 tau <= w0 r. Where tau >= 0,
           v + k r_min^2 tau <= v + k r^2 tau <= w0 r <= w0 r_max; where tau < 0,
-          v + k r_min^2 tau = (v + k r^2 tau) + k (r^2 - r_min^2) |tau|
-          <= w0 r + k (r^2 - r_min^2) Ts / r (the stall torque at r)
-          <= w0 (2 r_max - r_min^2 / r_max) (k Ts = w0; both terms grow with r). So
-          v + k r_min^2 tau <= W r_min with W = w0 (2 r_max - r_min^2 / r_max) / r_min,
-          which is the line's row at r_min (v / r_min + k r_min tau) with its bound w0
-          widened to W; the lower side alike (v, tau -> -v, -tau). At r_min = r_max = 1
+          v + k r_min^2 tau < v <= w0 r <= w0 r_max (the speed row at r). So
+          v + k r_min^2 tau <= W r_min with W = w0 r_max / r_min, which is the line's
+          row at r_min (v / r_min + k r_min tau) with its bound w0 widened to W; the
+          lower side alike (v, tau -> -v, -tau). W is the least such bound: (v, tau) =
+          (w0 r_max, 0) keeps every limit at r_max and reaches it. (review5: the
+          earlier W = w0 (2 r_max - r_min^2 / r_max) / r_min, from the stall torque
+          where tau < 0, held but was 1.9x looser on case 1.) At r_min = r_max = 1
           every row is the nominal one.
 
         The speed margins must be zero (the bound's QP; the relaxation is of the limits
@@ -401,7 +402,7 @@ class HorizonQP:
         w0 = self.model.actuator.max_speed
         self.l_ineq[:N], self.u_ineq[:N] = -w0 * r_max, w0 * r_max
         if self._torque_rows:
-            widen = w0 * (2.0 * r_max - r_min ** 2 / r_max) / r_min - w0
+            widen = w0 * r_max / r_min - w0
             self.l_ineq[N:2 * N] -= widen
             self.u_ineq[N:2 * N] += widen
 
