@@ -36,3 +36,40 @@ def test_the_body_acc_share_is_of_the_tyre_rule_bound(monkeypatch):
     # a bound.json before schema 3 (no such field): the plan's own, as before
     s = compare.bound_share(result, _bound(None), "b.json", "ideal")
     assert s["share_pct"]["body_acc"] == pytest.approx(100.0 * 61.0 / 60.0, rel=1e-12)
+
+
+def test_bound_share_record(monkeypatch):
+    # The rest of bound_share's record on the hand-made bound.json: check_bound gets the
+    # bound, its path, the configuration, the actuator and the speed limit; the path,
+    # actuator, certified flag, the feasible plan's improvement and the note's clauses;
+    # a share is None where the design has no value or the bound's is 0 or missing.
+    calls = []
+    monkeypatch.setattr(compare, "check_bound", lambda *a, **k: calls.append((a, k)))
+    result = {"configuration": "C2", "improvement_pct": {
+        "body_acc": 30.0, "strut_defl": None, "tyre_defl": 0.1, "susp_defl": 1.0}}
+    b = _bound(None)
+    b["improvement_pct"]["susp_defl"] = 0.0
+    s = compare.bound_share(result, b, "b.json", "ideal", 2.0)
+    assert calls == [((b, "b.json", "C2", "ideal", 2.0), {})]
+    assert s["path"] == "b.json" and s["actuator"] == "ideal"
+    assert s["certified"] is False
+    assert s["feasible_plan_improvement_pct"] == {"body_acc": 55.0}
+    assert s["share_pct"]["strut_defl"] is None and s["share_pct"]["susp_defl"] is None
+    assert s["share_pct"]["tyre_defl"] == pytest.approx(20.0, rel=1e-12)
+    assert s["bound_improvement_pct"] == b["improvement_pct"]
+    assert "not certified: its plan breaks the link's limits" in s["note"]
+    assert s["note"].endswith("; it leaves out: x")
+    b2 = {**_bound(None), "certified": True, "leaves_out": ["a", "b"]}
+    del b2["feasible_plan"]
+    s = compare.bound_share(result, b2, "c.json", "mg996r")
+    assert calls[-1] == ((b2, "c.json", "C2", "mg996r", None), {})
+    assert s["certified"] is True and s["feasible_plan_improvement_pct"] is None
+    assert "certified: its plan keeps the limits, so it is the optimum" in s["note"]
+    assert "not certified" not in s["note"]
+    assert s["note"].endswith("; it leaves out: a; b")
+    # the bound's step in the note; a bound.json without leaves_out (an empty list)
+    assert "at its own step (0.004 s)" in s["note"]
+    b3 = _bound(None)
+    del b3["leaves_out"]
+    assert compare.bound_share(result, b3, "d.json", "ideal")["note"].endswith(
+        "; it leaves out: ")
