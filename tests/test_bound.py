@@ -308,12 +308,13 @@ def test_the_tyre_rule_bound_holds_at_every_r3():
     # Weak duality (BoundProblem.tyre_rule_at): the relaxed optimum at any r3 bounds the
     # body acceleration of every plan with the tyre not worse than passive. Independent
     # plans: the relaxed optima at the other r3 of a scan whose tyre is not worse (a
-    # 1 s highway at 90 rad/s, the link at its range's end). Tolerance 0.1 points: the
-    # metrics' rms count the trace's last sample, which the QP's cost does not (0.07
-    # points at r3 = 0, measured), and OSQP's eps 1e-7. Not vacuous: some such plan has
-    # a better body acceleration than another r3's own plan (measured 67.7 % against
-    # 63.0 %), so the plan's improvement alone would not be a bound; the least over the
-    # scan is within 0.5 points of the best such plan (68.1 against 67.7 %, measured).
+    # 1 s highway at 90 rad/s, the link at its range's end). Tolerance 1e-3 points:
+    # OSQP's eps 1e-7 (the trace's last sample, which the QP's cost leaves out, is
+    # counted on the passive's side since review5; least margin measured 0.49). Not
+    # vacuous: some such plan has a better body acceleration than another r3's own plan
+    # (measured 67.7 % against 63.0 %), so the plan's improvement alone would not be a
+    # bound; the least over the scan is within 0.5 points of the best such plan (68.14
+    # against 67.65 %, measured).
     from savgs_rig.studies.bound import tyre_rule_bound
 
     scn = load_scenario("scenarios/highway-c1.yaml")[0]
@@ -329,9 +330,10 @@ def test_the_tyre_rule_bound_holds_at_every_r3():
     assert len(ok) >= 3
     for a in res:
         for b in ok:
-            assert b["improvement_pct"]["body_acc"] <= a["body_acc_tyre_rule_pct"] + 0.1
+            assert b["improvement_pct"]["body_acc"] <= a["body_acc_tyre_rule_pct"] + 1e-3
     assert any(b["improvement_pct"]["body_acc"] > a["improvement_pct"]["body_acc"] + 1.0
                for a in ok for b in ok)
     least = tyre_rule_bound(res)
     best = max(b["improvement_pct"]["body_acc"] for b in ok)
     assert best - 0.1 <= least <= best + 0.5
+
