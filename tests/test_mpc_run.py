@@ -2,6 +2,7 @@
 the fallback share, the summary's block."""
 
 import json
+import math
 import textwrap
 
 import numpy as np
@@ -381,3 +382,20 @@ def test_compare_refuses_a_bound_of_another_problem(tmp_path, capsys, other):
     assert code == 2 and "--bound" in err and field in err, err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "c" / "compare.json").exists()
+
+
+@pytest.mark.parametrize("eps", [1e-5, 1e-3])
+def test_a_plan_on_the_range_edge_stays_off_the_stop(eps):
+    # review3: with a narrow range the MPC plans onto its edge, and OSQP's solution passes
+    # it by its primal tolerance (2.9e-6 rad at eps 1e-5, 2.8e-4 rad at 1e-3): the run
+    # clamped it and counted 0.08 s at the link stop. The plan's range is now inset by
+    # two tolerances (mpc_link.RANGE_MARGIN_TOLS): no time at the stop, the link inside.
+    scn, _, _ = load_scenario("scenarios/bump-c1-mpc.yaml", [
+        "model=linear", "controller.actuator=ideal", "controller.ideal_speed_limit_rad_s=1",
+        "controller.link_range_deg=[85,95]", "controller.mpc.on_overrun=count",
+        "controller.state=measured", "sensors=ideal", "controller.mpc.input_weight=1e-6",
+        f"controller.mpc.eps={eps}"])
+    _, trace = _gain(scn)
+    assert trace.diagnostics["link"]["time_at_link_stop_s"] == 0.0
+    cmd = trace.link_angle_cmd[np.isfinite(trace.link_angle_cmd)]
+    assert math.radians(85) < cmd.min() and cmd.max() < math.radians(95)

@@ -72,6 +72,15 @@ from savgs_rig.control.horizon_qp import SoftBound
 from savgs_rig.control.mpc import MPC_SETTINGS, MpcController
 from savgs_rig.control.qp_model import LinkActuatorModel, dc_motor_link, prediction_model
 
+#: The MPC plans the link this many of OSQP's primal tolerances inside each end of its
+#: range (as the speed rows keep mpc.SPEED_MARGIN_TOLS): OSQP meets the angle rows only
+#: to that tolerance (eps_abs + eps_rel |A z|, on the scaled delta), and the run clamps
+#: an angle past an end and counts it as time at the stop. Measured without it (linear C1
+#: bump, ideal link at 1 rad/s, range 85-95 deg, input weight 1e-6): 2.9e-6 / 3.5e-5 /
+#: 2.8e-4 rad past the end at eps 1e-5 / 1e-4 / 1e-3, 0.08 s at the stop at 1e-5
+#: (review3); the inset is 2 eps (s_delta + |delta|_max) [rad], 7.5e-6 rad there at 1e-5.
+RANGE_MARGIN_TOLS = 2.0
+
 
 def actuator_model(actuator, ideal: bool = False,
                    servo_model: str = "first_order") -> LinkActuatorModel:
@@ -153,7 +162,10 @@ class MpcLink:
         except ValueError as exc:
             raise ValueError(f"MPC: {exc}") from None
         self._gamma = self.link.gamma_table.at
-        delta_range = self.link.delta_range
+        # the plan's range, RANGE_MARGIN_TOLS of OSQP's primal tolerance inside each end
+        d_lo, d_hi = self.link.delta_range
+        inset = RANGE_MARGIN_TOLS * spec.eps * (self.model.scale_x[4] + max(-d_lo, d_hi))
+        delta_range = (d_lo + inset, d_hi - inset)
         self.clipped_steps = 0
         self.clip_max_excess = 0.0        # largest |link speed| - v_max the clip removed
         self.gamma_update = bool(gamma_update)
