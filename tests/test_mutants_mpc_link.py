@@ -42,11 +42,11 @@ class Spy:
         return self.decision
 
 
-def _link(actuator, decision, spy=True, **mpc_fields):
+def _link(actuator, decision, spy=True, range_deg=(20, 160), **mpc_fields):
     lm = plant.build_linear_model(C1)
     spec = DesignSpec(kind="mpc", weights=(1.0, 1e4, 1e4), regularisation=1e-6,
                       cutoff_hz=0.7)
-    drive = DriveSpec(link_range=(math.radians(20), math.radians(160)), cutoff_hz=0.7,
+    drive = DriveSpec(link_range=tuple(math.radians(v) for v in range_deg), cutoff_hz=0.7,
                       actuator=actuator, command_speed_limit=None,
                       nominal_link=C1.nominal_link,
                       mpc=MpcSpec(horizon_s=0.04, step_s=DT, **mpc_fields))
@@ -178,15 +178,17 @@ def test_the_preview_is_the_roads_mean_velocity_over_each_step_ahead_of_now():
     assert np.all(w[5:] == 0.0)                     # zero past the preview
 
 
-def test_the_plans_range_is_inset_by_two_primal_tolerances():
+@pytest.mark.parametrize("range_deg", [(20, 160), (20, 100), (80, 160)])
+def test_the_plans_range_is_inset_by_two_primal_tolerances(range_deg):
     # mpc_link.RANGE_MARGIN_TOLS: 2 eps (s_delta + |delta|_max) inside each end of the
-    # equivalent range (the link's range through kinematics' stroke, EquivalentLink)
+    # equivalent range (the link's range through kinematics' stroke, EquivalentLink);
+    # ranges whose far end is below and above nominal
     from savgs_rig.control.mpc_link import RANGE_MARGIN_TOLS
 
-    link = _link("servo_ideal", 0.0, spy=False, eps=1e-4)
+    link = _link("servo_ideal", 0.0, spy=False, range_deg=range_deg, eps=1e-4)
     d_lo, d_hi = link.link.delta_range
     inset = 2.0 * 1e-4 * (link.model.scale_x[4] + max(-d_lo, d_hi))
     assert RANGE_MARGIN_TOLS == 2.0
     assert link.mpc.delta_range == pytest.approx((d_lo + inset, d_hi - inset), rel=1e-15)
-    assert d_lo == pytest.approx(link.equivalent(math.radians(20)), rel=1e-12)
-    assert d_hi == pytest.approx(link.equivalent(math.radians(160)), rel=1e-12)
+    assert d_lo == pytest.approx(link.equivalent(math.radians(range_deg[0])), rel=1e-12)
+    assert d_hi == pytest.approx(link.equivalent(math.radians(range_deg[1])), rel=1e-12)
