@@ -72,28 +72,20 @@ def simulate_passive_lockstep(cfg: Configuration, roads: list, *, duration: floa
     ValueError
         As :func:`loop.simulate_multibody`, or roads needing different cams.
     """
-    from mujoco.batch import Batch, SimulationError
+    from mujoco.batch import Batch
 
     if not roads:
         return []
-    for road in roads:
-        check_exciter(exciter, road)
-    eccs = {cam_eccentricity(exciter, r) for r in roads}
-    if len(eccs) != 1:
-        raise ValueError(f"lockstep runs share one compiled rig: roads need cams of "
-                         f"{len(eccs)} eccentricities")
+    ecc = shared_cam(exciter, roads)
     g = loop._grids(duration, timestep, sample_dt, None, record_poses, pose_dt)
     # (the key exactly as loop._simulate passes it: the same cache entry)
-    rig, eq = loop.rig_at_equilibrium(cfg, exciter, timestep, eccs.pop(), friction, None)
+    rig, eq = loop.rig_at_equilibrium(cfg, exciter, timestep, ecc, friction, None)
     eq_min = minimal_state_equilibrium(cfg)
     scratch = new_data(rig)            # (also disables auto-reset on the model)
     m = rig.model
     n = len(roads)
     dt_chunk = g.per_chunk * timestep
-    drives = [Exciter(rig, scratch, road, g.n_chunks, dt_chunk) for road in roads]
-    tgt = np.array([dr.targets for dr in drives])          # (n, n_chunks + 1)
-    spd = np.array([dr.speeds for dr in drives])           # (n, n_chunks)
-    ex_q, ex_v = drives[0].qadr, drives[0].dof
+    tgt, spd, ex_q, ex_v = exciter_arrays(rig, scratch, roads, g.n_chunks, dt_chunk)
 
     t_start = time.perf_counter()
     batch = Batch(m, nsim=n, nthread=nthread)
@@ -103,34 +95,16 @@ def simulate_passive_lockstep(cfg: Configuration, roads: list, *, duration: floa
     # Only the sensors are copied out of each call; the poses are the kinematics of
     # the recorded positions, computed after the run (_poses).
     sdata = batch.bind("sensordata")
-    warning = batch.warning                                  # (n, nwarning, 2) live
     sens = np.empty((n, g.n_samples + 1, m.nsensordata))
     n_poses = g.n_samples // g.per_pose + 1 if g.per_pose else 0
     pose_q = np.empty((n, n_poses, m.nq))
-    ok = np.ones(n, bool)
-    ids = None                      # None: all; else the runs still going, an array
+    runs = BatchRuns(batch, sens)
     every = max(1, int(round(loop.CHECK_PERIOD / dt_chunk)))
-    rest, n_pose, checked = g.per_chunk - 1, g.per_pose, 0
-
-    def step(nstep: int) -> None:
-        nonlocal ids
-        try:
-            batch.step(ids, nstep)
-        except SimulationError as exc:          # those runs go back; the others ran
-            ok[exc.ids] = False
-            ids = np.flatnonzero(ok)
-
-    def check(recorded: int) -> None:
-        nonlocal ids, checked
-        bad = ~np.all(np.isfinite(sens[:, checked:recorded]), axis=(1, 2))
-        bad |= warning[:, :, 1].any(axis=1)          # mjWarningStat.number
-        checked = recorded
-        if np.any(bad & ok):
-            ok[bad] = False
-            ids = np.flatnonzero(ok)
+    rest, n_pose = g.per_chunk - 1, g.per_pose
+    step, check = runs.step, runs.check
 
     for c in range(g.n_chunks):
-        if ids is not None and ids.size == 0:
+        if runs.ids is not None and runs.ids.size == 0:
             break
         qpos[:, ex_q] = tgt[:, c]
         qvel[:, ex_v] = spd[:, c]
@@ -144,10 +118,7 @@ def simulate_passive_lockstep(cfg: Configuration, roads: list, *, duration: floa
             check(c + 1)
     # The last sample, at t = duration: a forward pass with the exciter there.
     qpos[:, ex_q] = tgt[:, -1]
-    try:
-        batch.forward(ids)
-    except SimulationError as exc:
-        ok[exc.ids] = False
+    runs.forward()
     sens[:, g.n_samples] = sdata
     if n_pose and g.n_samples % n_pose == 0:
         pose_q[:, g.n_samples // n_pose] = qpos
@@ -155,18 +126,100 @@ def simulate_passive_lockstep(cfg: Configuration, roads: list, *, duration: floa
     wall = (time.perf_counter() - t_start) / n            # each run's share
     traces: list[Trace | None] = []
     for k, road in enumerate(roads):
-        if not ok[k] or float(np.max(loop_residual(rig, sens[k]))) > LOOP_BROKEN:
+        if not runs.ok[k] or float(np.max(loop_residual(rig, sens[k]))) > LOOP_BROKEN:
             traces.append(None)
             continue
         rec = SampleRecorder(rig, scratch, g.n_samples, g.per_pose, drive_torque=False)
         rec.sensors = sens[k]
         _poses(m, scratch, pose_q[k], rec)
-        counts = {mujoco.mjtWarning(i).name.removeprefix("mjWARN_").lower():
-                  int(warning[k, i, 1]) for i in range(int(mujoco.mjtWarning.mjNWARNING))}
         traces.append(assemble(rig, eq, eq_min, road, rec, None, RunTiming(
             sample_dt=sample_dt, timestep=timestep, steps=g.n_chunks * g.per_chunk,
-            wall_s=wall, duration=duration, mujoco_warnings=counts)))
+            wall_s=wall, duration=duration, mujoco_warnings=runs.warning_counts(k))))
     return traces
+
+
+def shared_cam(exciter: str, roads: list) -> float:
+    """The one cam eccentricity [m] of ``roads`` (each checked for ``exciter``): the
+    runs of a batch share one compiled rig. ValueError for roads needing other cams."""
+    for road in roads:
+        check_exciter(exciter, road)
+    eccs = {cam_eccentricity(exciter, r) for r in roads}
+    if len(eccs) != 1:
+        raise ValueError(f"lockstep runs share one compiled rig: roads need cams of "
+                         f"{len(eccs)} eccentricities")
+    return eccs.pop()
+
+
+def exciter_arrays(rig, scratch: mujoco.MjData, roads: list, n_chunks: int,
+                   dt_chunk: float):
+    """The exciter's targets (n, n_chunks + 1) and speeds (n, n_chunks) of every road
+    (``exciter.Exciter``) and the exciter joint's qpos address and dof."""
+    drives = [Exciter(rig, scratch, road, n_chunks, dt_chunk) for road in roads]
+    return (np.array([dr.targets for dr in drives]), np.array([dr.speeds for dr in drives]),
+            drives[0].qadr, drives[0].dof)
+
+
+class BatchRuns:
+    """The runs of one ``Batch`` still going, shared by the passive and the active
+    lockstep: a run whose MuJoCo step fails, whose samples turn non-finite or that counts
+    a MuJoCo warning is dropped (``ok`` False) and no longer stepped (``ids``: None for
+    all, else the indices still going).
+
+    Parameters
+    ----------
+    batch : mujoco.batch.Batch
+    sens : ndarray (n, n_samples + 1, nsensordata)  The samples :meth:`check` reads.
+    """
+
+    def __init__(self, batch, sens: np.ndarray):
+        from mujoco.batch import SimulationError
+
+        self._error = SimulationError
+        self.batch, self.sens = batch, sens
+        self.warning = batch.warning                       # (n, nwarning, 2) live
+        self.ok = np.ones(sens.shape[0], bool)
+        self.ids: np.ndarray | None = None
+        self._checked = 0
+
+    def drop(self, bad: np.ndarray) -> None:
+        """Stop the runs flagged in ``bad`` (bool per run)."""
+        if np.any(bad & self.ok):
+            self.ok[bad] = False
+            self.ids = np.flatnonzero(self.ok)
+
+    def _failed(self, exc) -> np.ndarray:
+        bad = np.zeros(self.ok.size, bool)
+        bad[exc.ids] = True
+        return bad
+
+    def step(self, nstep: int) -> None:
+        """``nstep`` physics steps of the runs still going (those that fail go back;
+        the others ran)."""
+        try:
+            self.batch.step(self.ids, nstep)
+        except self._error as exc:
+            self.drop(self._failed(exc))
+
+    def forward(self) -> None:
+        """The forward pass of the last sample."""
+        try:
+            self.batch.forward(self.ids)
+        except self._error as exc:
+            self.ok[self._failed(exc)] = False
+
+    def check(self, recorded: int) -> None:
+        """Drop the runs with a non-finite sample since the last check (up to sample
+        ``recorded``, not included) or a MuJoCo warning counted."""
+        bad = ~np.all(np.isfinite(self.sens[:, self._checked:recorded]), axis=(1, 2))
+        bad |= self.warning[:, :, 1].any(axis=1)          # mjWarningStat.number
+        self._checked = recorded
+        self.drop(bad)
+
+    def warning_counts(self, r: int) -> dict[str, int]:
+        """Run ``r``'s MuJoCo warning counts by name (as ``checks.warning_counts``)."""
+        w = self.warning[r]
+        return {mujoco.mjtWarning(i).name.removeprefix("mjWARN_").lower(): int(w[i, 1])
+                for i in range(int(mujoco.mjtWarning.mjNWARNING))}
 
 
 def _poses(m: mujoco.MjModel, d: mujoco.MjData, qpos_rows: np.ndarray,

@@ -46,10 +46,9 @@ from savgs_rig.sim.rig.assembly import RunTiming, assemble, loop_residual
 from savgs_rig.sim.rig.checks import LOOP_BROKEN
 from savgs_rig.sim.rig.control import RigController, measured_state
 from savgs_rig.sim.rig.equilibrium import minimal_state_equilibrium, new_data
-from savgs_rig.sim.rig.exciter import Exciter, cam_eccentricity, check_exciter
 from savgs_rig.sim.rig.feedback import Measurement, hinge_coordinate
 from savgs_rig.sim.rig.layout import link_angle
-from savgs_rig.sim.rig.lockstep import _poses
+from savgs_rig.sim.rig.lockstep import BatchRuns, _poses, exciter_arrays, shared_cam
 from savgs_rig.sim.rig.sampling import SampleRecorder
 from savgs_rig.sim.trace import Trace
 from savgs_rig.vehicle.configuration import Configuration
@@ -102,7 +101,7 @@ def simulate_active_lockstep(cfg: Configuration, roads: list, controllers: list,
         As :func:`loop.simulate_multibody`; roads needing different cams; controllers
         that are not batchable or do not share a control period.
     """
-    from mujoco.batch import Batch, SimulationError
+    from mujoco.batch import Batch
 
     n = len(roads)
     if len(controllers) != n:
@@ -114,23 +113,15 @@ def simulate_active_lockstep(cfg: Configuration, roads: list, controllers: list,
                          "with a vectorisable drive on the exact state, kinematic link")
     if len({c.dt for c in controllers}) != 1:
         raise ValueError("lockstep runs share one control period")
-    for road in roads:
-        check_exciter(exciter, road)
-    eccs = {cam_eccentricity(exciter, r) for r in roads}
-    if len(eccs) != 1:
-        raise ValueError(f"lockstep runs share one compiled rig: roads need cams of "
-                         f"{len(eccs)} eccentricities")
+    ecc = shared_cam(exciter, roads)
     c0 = controllers[0]
     g = loop._grids(duration, timestep, sample_dt, c0, record_poses, pose_dt)
-    rig, eq = loop.rig_at_equilibrium(cfg, exciter, timestep, eccs.pop(), friction, None)
+    rig, eq = loop.rig_at_equilibrium(cfg, exciter, timestep, ecc, friction, None)
     eq_min = minimal_state_equilibrium(cfg)
     scratch = new_data(rig)            # (also disables auto-reset on the model)
     m = rig.model
     dt_chunk = g.per_chunk * timestep
-    drives = [Exciter(rig, scratch, road, g.n_chunks, dt_chunk) for road in roads]
-    tgt = np.array([dr.targets for dr in drives])          # (n, n_chunks + 1)
-    spd = np.array([dr.speeds for dr in drives])           # (n, n_chunks)
-    ex_q, ex_v = drives[0].qadr, drives[0].dof
+    tgt, spd, ex_q, ex_v = exciter_arrays(rig, scratch, roads, g.n_chunks, dt_chunk)
     measure = Measurement(rig, eq.sensordata, exciter).measure_rows
     stroke = c0.stroke_table                  # one configuration: one table
     drive = LinkDriveBatch([c.drive for c in controllers], c0.dl_dd_table)
@@ -146,7 +137,6 @@ def simulate_active_lockstep(cfg: Configuration, roads: list, controllers: list,
     qpos[:] = eq.qpos
     batch.bind("eq_active")[:, rig.id(mujoco.mjtObj.mjOBJ_EQUALITY, "link_lock")] = 0
     sdata, qacc = batch.bind("sensordata"), batch.bind("qacc")
-    warning = batch.warning                                  # (n, nwarning, 2) live
     sens = np.empty((n, g.n_samples + 1, m.nsensordata))
     torque = np.zeros((n, g.n_samples + 1))
     n_poses = g.n_samples // g.per_pose + 1 if g.per_pose else 0
@@ -158,31 +148,10 @@ def simulate_active_lockstep(cfg: Configuration, roads: list, controllers: list,
     rows = np.empty((n_calls, 9, n))
     states = np.empty((n_calls, 4, n))
     times: list[float] = []
-    ok = np.ones(n, bool)
-    ids = None                      # None: all; else the runs still going, an array
+    runs = BatchRuns(batch, sens)
+    step, check, drop = runs.step, runs.check, runs.drop
     every = max(1, int(round(loop.CHECK_PERIOD / dt_chunk)))
-    rest, n_pose, checked = g.per_chunk - 1, g.per_pose, 0
-
-    def drop(bad: np.ndarray) -> None:
-        nonlocal ids
-        if np.any(bad & ok):
-            ok[bad] = False
-            ids = np.flatnonzero(ok)
-
-    def step(nstep: int) -> None:
-        try:
-            batch.step(ids, nstep)
-        except SimulationError as exc:          # those runs go back; the others ran
-            bad = np.zeros(n, bool)
-            bad[exc.ids] = True
-            drop(bad)
-
-    def check(recorded: int) -> None:
-        nonlocal checked
-        bad = ~np.all(np.isfinite(sens[:, checked:recorded]), axis=(1, 2))
-        bad |= warning[:, :, 1].any(axis=1)          # mjWarningStat.number
-        checked = recorded
-        drop(bad)
+    rest, n_pose = g.per_chunk - 1, g.per_pose
 
     def control(t: float, k: int) -> None:
         """RigController.update and LinkCommand.apply of every run at time ``t``."""
@@ -201,7 +170,7 @@ def simulate_active_lockstep(cfg: Configuration, roads: list, controllers: list,
 
     with np.errstate(all="ignore"):           # a run turning non-finite is dropped
         for c in range(g.n_chunks):
-            if ids is not None and ids.size == 0:
+            if runs.ids is not None and runs.ids.size == 0:
                 break
             qpos[:, ex_q] = tgt[:, c]
             qvel[:, ex_v] = spd[:, c]
@@ -221,10 +190,7 @@ def simulate_active_lockstep(cfg: Configuration, roads: list, controllers: list,
                 check(k + 1)
         # The last sample, at t = duration: a forward pass with the exciter there.
         qpos[:, ex_q] = tgt[:, -1]
-        try:
-            batch.forward(ids)
-        except SimulationError as exc:
-            ok[exc.ids] = False
+        runs.forward()
         sens[:, g.n_samples] = sdata
         torque[:, g.n_samples] = -link_arm * qacc[:, v]
     if n_pose and g.n_samples % n_pose == 0:
@@ -233,7 +199,7 @@ def simulate_active_lockstep(cfg: Configuration, roads: list, controllers: list,
     wall = (time.perf_counter() - t_start) / n            # each run's share
     traces: list[Trace | None] = []
     for r, (road, ctl) in enumerate(zip(roads, controllers, strict=True)):
-        if not ok[r] or float(np.max(loop_residual(rig, sens[r]))) > LOOP_BROKEN:
+        if not runs.ok[r] or float(np.max(loop_residual(rig, sens[r]))) > LOOP_BROKEN:
             traces.append(None)
             continue
         rec = SampleRecorder(rig, scratch, g.n_samples, g.per_pose, drive_torque=True)
@@ -243,11 +209,9 @@ def simulate_active_lockstep(cfg: Configuration, roads: list, controllers: list,
         # time, flank, supply limited), zero for the ideal link and the reduced servo
         ctl.load_record(times, states[:, :, r].copy(), np.hstack(
             [rows[:, :, r], np.zeros((n_calls, 3))]))
-        counts = {mujoco.mjtWarning(i).name.removeprefix("mjWARN_").lower():
-                  int(warning[r, i, 1]) for i in range(int(mujoco.mjtWarning.mjNWARNING))}
         traces.append(assemble(rig, eq, eq_min, road, rec,
                                _Commands(commands[r], int(clipped[r])), RunTiming(
             sample_dt=sample_dt, timestep=timestep, steps=g.n_chunks * g.per_chunk,
-            wall_s=wall, duration=duration, mujoco_warnings=counts)))
+            wall_s=wall, duration=duration, mujoco_warnings=runs.warning_counts(r))))
     return traces
 
