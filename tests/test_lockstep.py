@@ -8,12 +8,11 @@ poses and every row are compared for equality, not within a tolerance.
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
+from rig_compare import assert_same_poses_and_diagnostics
 
 from savgs_rig import runner
 from savgs_rig.scenario import load_scenario
@@ -58,16 +57,7 @@ def test_lockstep_traces_equal_the_one_at_a_time_traces_bit_for_bit(overrides):
         assert sig.keys() == ref_sig.keys()
         for k, x in sig.items():
             np.testing.assert_array_equal(x, ref_sig[k], err_msg=k)
-        assert tr.bodies.keys() == ref.bodies.keys()
-        for k, b in tr.bodies.items():
-            np.testing.assert_array_equal(b.pos, ref.bodies[k].pos, err_msg=k)
-            np.testing.assert_array_equal(b.quat, ref.bodies[k].quat, err_msg=k)
-        for f in dataclasses.fields(tr.rig_diagnostics):
-            if any(w in f.name for w in ("wall", "realtime", "build", "compile", "statics",
-                                         "equilibrium_s", "cam")):
-                continue
-            a, b = getattr(tr.rig_diagnostics, f.name), getattr(ref.rig_diagnostics, f.name)
-            assert a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b)), f.name
+        assert_same_poses_and_diagnostics(tr, ref)
 
 
 def test_points_in_lockstep_give_the_rows_of_points_alone_a_failure_included():

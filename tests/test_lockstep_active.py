@@ -11,13 +11,12 @@ poses, controller records and rows are compared for equality, not within a toler
 
 from __future__ import annotations
 
-import dataclasses
-import math
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from rig_compare import assert_same_poses_and_diagnostics
 
 from savgs_rig import runner
 from savgs_rig.control.link_drive_batch import LinkDriveBatch
@@ -78,16 +77,7 @@ def assert_traces_equal(tr, ref):
     for k, x in tr.series.items():
         np.testing.assert_array_equal(x, ref.series[k], err_msg=k)
     assert tr.diagnostics == ref.diagnostics        # link stats, gain, saturation times
-    assert tr.bodies.keys() == ref.bodies.keys()
-    for k, b in tr.bodies.items():
-        np.testing.assert_array_equal(b.pos, ref.bodies[k].pos, err_msg=k)
-        np.testing.assert_array_equal(b.quat, ref.bodies[k].quat, err_msg=k)
-    for f in dataclasses.fields(tr.rig_diagnostics):
-        if any(w in f.name for w in ("wall", "realtime", "build", "compile", "statics",
-                                     "equilibrium_s", "cam")):
-            continue
-        a, b = getattr(tr.rig_diagnostics, f.name), getattr(ref.rig_diagnostics, f.name)
-        assert a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b)), f.name
+    assert_same_poses_and_diagnostics(tr, ref)
 
 
 @pytest.mark.parametrize("base, overrides", [
