@@ -192,3 +192,25 @@ def test_the_plans_range_is_inset_by_two_primal_tolerances(range_deg):
     assert link.mpc.delta_range == pytest.approx((d_lo + inset, d_hi - inset), rel=1e-15)
     assert d_lo == pytest.approx(link.equivalent(math.radians(range_deg[0])), rel=1e-12)
     assert d_hi == pytest.approx(link.equivalent(math.radians(range_deg[1])), rel=1e-12)
+
+
+@pytest.mark.parametrize("frac", [1e-6, 1.0])
+def test_the_input_weight_is_its_fraction_of_the_output_costs_trace(monkeypatch, frac):
+    # controller.mpc.input_weight is a fraction of trace(Cy' W Cy) on the scaled model:
+    # the output cost alone, without the body-velocity regularisation or the angle
+    # weight (stage_cost's Q before them), W = diag(r1, r2, r3)
+    from savgs_rig.control import mpc_link
+
+    seen = {}
+    real = mpc_link.MpcController
+
+    def spy(*args, **kw):
+        seen.update(kw)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(mpc_link, "MpcController", spy)
+    link = _link("servo_ideal", 0.0, spy=False, input_weight=frac, angle_weight=1e-3)
+    sm = link.model.scaled()
+    W = np.diag([1.0, 1e4, 1e4])                    # _link's weights
+    expected = frac * float(np.trace(sm.Cy.T @ W @ sm.Cy))
+    assert seen["input_weight"] == pytest.approx(expected, rel=1e-12)
