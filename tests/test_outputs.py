@@ -12,6 +12,7 @@ import stat
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
 
@@ -518,3 +519,28 @@ def test_run_outputs_checks_the_writers_digest(tmp_path):
             outs.commit({"recording.rrd": (t, hashlib.sha256(b"other").hexdigest()),
                          "summary.json": {}})
     assert sorted(p.name for p in tmp_path.iterdir()) == [outputs.LOCK_NAME]
+
+
+def test_sigint_is_held_when_another_thread_could_take_it():
+    # A SIGINT sent to the process goes to any thread that does not block it, and
+    # CPython then runs the handler in the main thread at once, whatever the main
+    # thread's mask. With a thread started before the hold (as numpy's, MuJoCo's or an
+    # SDK's are), the mask alone let the interrupt land inside the held section (the
+    # full suite's Ctrl-C tests failed so once earlier tests had left threads behind).
+    # Held, it arrives once, after the section.
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)
+    other.start()
+    seen = []
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with outputs.sigint_blocked():
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.1)       # the other thread has taken the signal by now
+                seen.append("section done")
+            seen.append("after the section")
+    finally:
+        stop.set()
+        other.join()
+    assert seen == ["section done"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler

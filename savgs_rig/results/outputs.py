@@ -47,6 +47,7 @@ import re
 import secrets
 import signal
 import stat
+import threading
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -346,15 +347,33 @@ def _unlink_quiet(path, *, dir_fd: int | None = None, where=None) -> None:
 
 @contextlib.contextmanager
 def sigint_blocked() -> Iterator[None]:
-    """Hold SIGINT (Ctrl-C) back for the duration; delivered when unblocked."""
-    if not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    """Hold SIGINT (Ctrl-C) back for the duration; delivered once when it ends.
+
+    Two layers. The calling thread's signal mask blocks it, so no system call of the
+    section is interrupted. But a SIGINT sent to the process goes to any thread that
+    does not block it (threads that numpy, MuJoCo or an SDK started earlier), and
+    CPython then runs the Python handler in the main thread at once, mask or not: so in
+    the main thread the handler is also swapped for one that only records the signal,
+    and a recorded signal is raised again after the old handler is back. (Seen: the
+    full test suite's Ctrl-C tests lost or split the commit once earlier tests had
+    left threads behind.)"""
+    in_main = threading.current_thread() is threading.main_thread()
+    caught: list[int] = []
+    old_handler = signal.getsignal(signal.SIGINT) if in_main else None
+    swap = old_handler is not None
+    if swap:
+        signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    mask = (signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+            if hasattr(signal, "pthread_sigmask") else None)
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        if mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        if swap:
+            signal.signal(signal.SIGINT, old_handler)
+            if caught:
+                signal.raise_signal(signal.SIGINT)
 
 
 # --------------------------------------------------------------------------- lock
