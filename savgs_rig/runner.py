@@ -12,7 +12,13 @@ import math
 import time
 from dataclasses import dataclass
 
-from savgs_rig.control.design import MPC_KINDS, DesignSpec, DriveSpec, MpcSpec
+from savgs_rig.control.design import (
+    DEFAULT_SERVO_MODEL,
+    MPC_KINDS,
+    DesignSpec,
+    DriveSpec,
+    MpcSpec,
+)
 from savgs_rig.errors import RunError
 from savgs_rig.hardware.hobby_servo import HobbyServoParameters
 from savgs_rig.model import roads
@@ -141,7 +147,7 @@ def mpc_spec(scn: Scenario) -> MpcSpec | None:
                    input_weight=m.input_weight, angle_weight=m.angle_weight,
                    soft_weight=m.soft_weight, max_fallback_share=m.max_fallback_share,
                    on_overrun=m.on_overrun, eps=m.eps,
-                   servo_model=m.servo_model or "first_order",
+                   servo_model=m.servo_model or DEFAULT_SERVO_MODEL,
                    preview_s=c.preview_s if c.type == "mpc_preview" else None,
                    preview_noise_m=c.preview_noise_m, seed=scn.seed)
 
@@ -391,7 +397,7 @@ def applied_controller_settings(scn: Scenario) -> dict:
         del out["ideal_speed_limit_rad_s"]
     if isinstance(out.get("mpc"), dict):   # the servo's QP model as applied (mg996r only)
         if c.actuator == "mg996r":
-            out["mpc"]["servo_model"] = c.mpc.servo_model or "first_order"
+            out["mpc"]["servo_model"] = c.mpc.servo_model or DEFAULT_SERVO_MODEL
         else:
             del out["mpc"]["servo_model"]
     return out

@@ -2,32 +2,40 @@
 #
 # Measured (8 s, `savgs-rig compare scenarios/bump-c2-preview.yaml`; this hardware: the
 # MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
-# frictionless rig stated below): rig body acceleration +4.5 % (linear model
-# +9.3 %), tyre deflection +7.1 %; every verdict check passes; no
-# fallback and no overrun in 400 calls. With the exact state the rig gives +8.2 %:
-# the estimator costs 3.6 points: its body-velocity error on the rig (1.5 mm/s rms) is
-# 1.47 times the linear model's and 2.9 times the filter's predicted 0.51 mm/s (the
-# rig is not the filter's linear model; not diagnosed further). The offline bound on
-# this hardware is +23.6 % (`savgs-rig bound`):
-# this design reaches 19 % of it. With the rig's realistic friction (the strut's
-# Table 2.2 0.425 N and 0.05 N on the rails, the defaults) it loses (-21 %, measured with
-# the exact state): the strut sticks and every link move then moves the body, which the
-# MPC's frictionless model does not know. The gate (.ci/gate) holds it a few points under
-# what it measures.
+# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +17.7 %
+# (linear model +20.1 %), tyre deflection +16.9 %; every verdict check passes;
+# no fallback and no overrun in 400 calls. With the exact state the rig gives
+# +20.4 %: the estimator costs 2.8 points (the sensors' noise; on the rig its
+# body-velocity estimate is worse than on the linear model, not diagnosed). The offline
+# bound on this hardware is +23.6 % (`savgs-rig bound`): this design reaches
+# 75 % of it (`compare --bound`); what is left is the servo's deadband, backlash and
+# gear friction, which the bound leaves out, and the estimator. With the rig's realistic
+# friction (the strut's Table 2.2 0.425 N and 0.05 N on the rails, the defaults):
+# -56.1 % with the estimator, -6.2 % with the exact state (tyre +12.6 %):
+# the strut sticks and every link move then moves the body, which the MPC's frictionless
+# model and the linear estimator do not know. The gate (.ci/gate) holds it a few points
+# under what it measures.
+#
+# Step: 0.125 ms, not the rig's usual 0.5 ms: at 0.5 ms the servo gear's flank contact
+# (its backlash, a MuJoCo limit) opens for a whole step now and then under the link's
+# load and the light output side falls free, a link-speed jitter the strut's damper
+# passes to the body (rig +12.7 % here at 0.5 ms; notes/hardware-servo.md "Fast frames").
 #
 # Preview (controller.type mpc_preview, preview_s 0.4): the cam's profile over the next
 # 0.4 s (model/roads.py CamBump.height ahead) enters the prediction as the known road.
 #
 # Controller: linear MPC (control/mpc.py, control/mpc_link.py): each call solves a sparse
 # OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the
-# link angle and the MG996R's small-signal dynamics (20 ms frame hold, 200 1/s position
-# loop; control/qp_model.py). Cost r1 y1^2 (body acceleration; r2 = r3 = 0: the tyre is
-# better than passive without them) plus the input weight below, SPEC 4's regularisation
+# link angle and the MG996R's small-signal dynamics (20 ms frame hold, its torque-driven
+# 200 1/s position loop with the rotor's inertia and the droop under the link's load:
+# control/qp_model.py servo_torque, the default controller.mpc.servo_model). Cost r1 y1^2 (body acceleration; r2 = r3 = 0: the tyre is
+# better than passive without them) plus the input weight below (1e-4 of trace(Q): +17.7 % against +17.5 %
+# at 1e-6, C2 rig), SPEC 4's regularisation
 # and the discrete Riccati terminal cost. Hard: link speed on the torque-speed line, the
 # stall torque (linear link torque), the link inside 20-160 deg; soft (slack, weight 1e4):
 # |x1| <= y2_max, tyre x2 <= y3_max (contact). Called once per servo frame (400 calls in
-# 8 s); its first decision, a link position, is the servo's next pulse (plus the gear's
-# backlash offset). No SAVGS block: no filter, no command cap (controller.cutoff_hz and
+# 8 s); its first decision, a link position, is the servo's next pulse (plus the
+# static droop; the servo's trim takes up its backlash). No SAVGS block: no filter, no command cap (controller.cutoff_hz and
 # command_speed_limit_rad_s are refused). The plan is made at nominal Gamma in the
 # equivalent coordinate s(alpha)/Gamma0 and mapped to the link through the stroke table.
 # Fallbacks (infeasible, solver failure, a solve whose CPU time exceeds the 20 ms frame):
@@ -44,13 +52,13 @@ name: bump-c2-preview
 configuration: C2
 model: multibody
 duration_s: 8.0
-timestep_s: 0.0005
+timestep_s: 0.000125   # resolves the servo gear's flank contact (header)
 seed: 0
 road: {type: bump}
 controller:
   type: mpc_preview
   preview_s: 0.4
-  mpc: {horizon_s: 0.4}
+  mpc: {horizon_s: 0.4, input_weight: 1.0e-4}
   weights: {r1: 1.0, r2: 0.0, r3: 0.0}
   link_range_deg: [20, 160]
   actuator: mg996r

@@ -93,20 +93,21 @@ def test_mpc_on_the_bump_linear_ideal_link(tmp_path):
 
 
 def test_linear_and_rig_agree_for_the_mpc(tmp_path):
-    # The same MPC on both models (frictionless rig). The hobby servo (mg996r) with
-    # preview: linear +4.7 %, rig +3.5 % measured. They differ by more than the 0.2
-    # points of the two models' passive runs because the rig drives the link through
-    # its physical servo in MuJoCo (sim/rig/link_servo.py) where the linear model has
-    # the Python servo (hardware/hobby_servo.py, a massless play); at the rig's 0.5 ms
-    # step its flank contact adds a link-speed jitter (at 0.125 ms the rig gives +5.8 %:
-    # notes/hardware-servo.md, "Fast frames").
-    # Bar: 5 points, the size of the whole preview gain.
+    # The same MPC on both models (frictionless rig): the hobby servo (mg996r, its
+    # default torque QP model), 0.4 s of preview, input weight 1e-6, exact state. The
+    # rig drives the link through its physical servo in MuJoCo (sim/rig/link_servo.py),
+    # the linear model through the Python servo (hardware/hobby_servo.py). At the rig's
+    # 0.5 ms step the play's flank contact opens for a whole step now and then and adds
+    # a link-speed jitter (notes/hardware-servo.md, "Fast frames"): linear +14.39 %, rig
+    # +11.66 %; at the 0.125 ms step the shipped MPC files run, +14.56 % / +15.62 %
+    # (measured). Bar: the issue's 2 points, at the files' step.
     base = ["controller.actuator=mg996r", "controller.type=mpc_preview",
-            "controller.preview_s=0.4", "controller.mpc.on_overrun=count"]
+            "controller.preview_s=0.4", "controller.mpc.on_overrun=count",
+            "timestep_s=0.000125"]
     lin, _ = _gain(_scn(tmp_path, overrides=base))
     rig, trace = _gain(_scn(tmp_path, overrides=[*base, "model=multibody", "friction.strut=none",
                                                  "friction.rail_coulomb_N=0.0"]))
-    assert abs(lin - rig) <= 5.0
+    assert abs(lin - rig) <= 2.0
     d = trace.diagnostics["mpc"]
     assert d["calls"] == 400 and d["call_period_s"] == pytest.approx(0.02)
 
@@ -116,15 +117,13 @@ def test_linear_and_rig_agree_for_the_mpc(tmp_path):
 def test_linear_and_rig_agree_within_2_points_for_the_shipped_mpc(name):
     # Issue 10: "Linear model and rig agree within 2 points for each design (with the
     # rig's friction off)": the shipped files' designs on the MG996R and the frictionless
-    # rig they state, each model fed the exact state: the check is of the two models,
-    # not of the estimator (the shipped files run the Kalman estimator on the realistic
-    # sensors, whose rig estimate is not the linear model's: C2 preview +4.53 % rig,
-    # +9.33 % linear, the rig's body-velocity error 1.47 times the linear model's; the
-    # headers say so). Measured (rig / linear, exact state): C1 mpc +1.63 / +1.40, C2 mpc
-    # +1.93 / +1.90, C1 preview +3.51 / +4.70 (1.19 points: the closest; +5.80 on the rig
-    # at a 0.125 ms step, notes/hardware-servo.md "Fast frames"), C2 preview +8.18 / +8.41.
-    # Overruns only counted, so the runs do not depend on the machine's load. Bar: the
-    # issue's 2 points.
+    # rig they state, at their 0.125 ms step, each model fed the exact state: the check
+    # is of the two models, not of the estimator (the shipped files run the Kalman
+    # estimator on the realistic sensors, whose rig estimate is not the linear model's:
+    # C2 preview +17.69 % rig, +20.10 % linear; the headers say so). Measured (rig /
+    # linear, exact state): C1 mpc +5.89 / +5.32, C2 mpc +7.02 / +6.75, C1 preview
+    # +15.27 / +14.40, C2 preview +20.44 / +19.16 (1.28 points: the widest). Overruns only
+    # counted, so the runs do not depend on the machine's load. Bar: the issue's 2 points.
     path = f"scenarios/{name}.yaml"
     gains = {}
     for model in ("linear", "multibody"):
@@ -134,6 +133,32 @@ def test_linear_and_rig_agree_within_2_points_for_the_shipped_mpc(name):
         gains[model], trace = _gain(scn)
         assert trace.diagnostics["mpc"]["fallbacks"] == {}
     assert abs(gains["linear"] - gains["multibody"]) <= 2.0
+
+
+@pytest.mark.parametrize("c", ["1", "2"])
+def test_the_mpc_without_preview_is_5_points_above_the_best_lqr_on_its_hardware(c):
+    # Issue 10: "MPC without preview: ... at least 5 points above the best LQR that keeps
+    # the same limits on the same hardware". The hardware: the shipped MPC file's (the
+    # realistic MG996R, sensors and Kalman estimator, the frictionless rig at 0.125 ms).
+    # The best LQR found there holds the link: the plant and the filter-aware LQR
+    # searched with `savgs-rig optimise` (weights and cut-off, from the thesis's and
+    # from unit weights) all lose once they move the link (-0.3 to -5.6 %), and the
+    # holding design of scenarios/bump-cN.yaml gives 0.0 % (notes/bound-mpc.md). Measured
+    # on the rig: MPC +5.54 / +6.48 %, the holding LQR 0.00 / 0.00 %. Overruns counted
+    # (the run does not depend on the machine's load). Bar: the issue's 5 points.
+    mpc_scn, _, _ = load_scenario(f"scenarios/bump-c{c}-mpc.yaml",
+                                  ["controller.mpc.on_overrun=count"])
+    mpc, trace = _gain(mpc_scn)
+    assert trace.diagnostics["mpc"]["fallbacks"] == {}
+    lqr_scn, _, _ = load_scenario(f"scenarios/bump-c{c}.yaml", [
+        "friction.strut=none", "friction.rail_coulomb_N=0.0",
+        f"timestep_s={mpc_scn.timestep_s}"])
+    same = ("model", "timestep_s", "duration_s", "sensors", "road")
+    assert all(getattr(lqr_scn, k) == getattr(mpc_scn, k) for k in same)
+    assert (lqr_scn.controller.actuator, lqr_scn.controller.state) == (
+        mpc_scn.controller.actuator, mpc_scn.controller.state)
+    lqr, _ = _gain(lqr_scn)
+    assert mpc - lqr >= 5.0, (mpc, lqr)
 
 
 def test_the_shipped_mpc_files_run_the_estimator_on_the_realistic_sensors():
@@ -322,10 +347,10 @@ def test_the_mpc_reads_the_same_state_feed_as_the_lqr(tmp_path):
 
 def test_the_servo_model_is_recorded_as_applied(tmp_path):
     # controller.mpc.servo_model: the summary records the model the MPC planned with
-    # (first_order when unset) and the MPC's report names it.
-    for over, want, name in (([], "first_order", "(frames, P loop"),
-                             (["controller.mpc.servo_model=torque"], "torque",
-                              "torque-driven P loop")):
+    # (torque when unset) and the MPC's report names it.
+    for over, want, name in (([], "torque", "torque-driven P loop"),
+                             (["controller.mpc.servo_model=first_order"], "first_order",
+                              "(frames, P loop")):
         scn = _scn(tmp_path, overrides=["controller.actuator=mg996r", "duration_s=0.2",
                                         "controller.mpc.on_overrun=count", *over])
         setup, trace, wall = runner.execute(scn)

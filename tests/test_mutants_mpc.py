@@ -1030,8 +1030,9 @@ def test_actuator_model_of_each_run_actuator():
     a = actuator_model(dc)
     assert a.kind == "dc_speed" and (a.speed_gain, a.load_droop) == dc.static_response()
     hs = make_actuator("mg996r", 1.5, rng_)
-    t = actuator_model(hs, servo_model="torque")
-    f = actuator_model(hs)
+    t = actuator_model(hs)   # the default: the torque-driven loop
+    assert actuator_model(hs, servo_model="torque") == t
+    f = actuator_model(hs, servo_model="first_order")
     for x in (t, f):
         assert (x.max_speed, x.stall_torque, x.loop_gain, x.frame_period) == (
             hs.no_load_speed, hs.stall_torque, hs.loop_gain, hs.frame_period)
@@ -1181,7 +1182,11 @@ def test_mpc_link_passes_its_settings_to_the_controller():
     timed = MpcLink(MpcSpec(horizon_s=0.04, step_s=DT), (1.0, 1e4, 1e4), 1e-6, C1, "simple",
                     DT, link.actuator, (0.4, 2.7), C1.nominal_link, timer=clock)
     assert timed.mpc._timer is clock and timed.mpc.stride == 5 and timed.servo
-    assert not timed._torque and not timed._dc
+    assert timed._torque and not timed._dc     # the default servo model: torque
+    first = MpcLink(MpcSpec(horizon_s=0.04, step_s=DT, servo_model="first_order"),
+                    (1.0, 1e4, 1e4), 1e-6, C1, "simple", DT, link.actuator, (0.4, 2.7),
+                    C1.nominal_link)
+    assert first.servo and not first._torque and not first._dc
 
 
 def test_mpc_drive_dc_motor_moves_the_link_at_the_planned_stroke_speed():

@@ -61,7 +61,9 @@ def test_the_mpc_is_handed_the_state_and_the_equivalent_angle(actuator):
     link = _link(actuator, 0.0)
     link.command(X, ANGLE, 0)
     (xi, w), = link.mpc.calls
-    assert xi == (*X, link.equivalent(ANGLE))
+    assert xi[:5] == (*X, link.equivalent(ANGLE))
+    # the hobby servo's default QP model (torque) carries the gear speed, 0 at the start
+    assert xi[5:] == ((0.0,) if actuator == "mg996r" else ())
     assert w is None                      # no preview
     # the equivalent angle is s(alpha) / Gamma0, s the stroke integral of Gamma
     s = kin.stroke_table(C1).at(ANGLE)

@@ -17,6 +17,14 @@ if TYPE_CHECKING:
     from savgs_rig.model.linear_model import LinearModel
 
 
+#: The hobby servo's QP model when the scenario names none: ``torque``, the servo's
+#: own torque-driven loop with its rotor inertia and load droop (what
+#: ``hardware.hobby_servo`` integrates, and what the bound plans with). It beats the
+#: inertia-free ``first_order`` loop on every shipped MPC file on both models
+#: (notes/bound-mpc.md, "The default servo model").
+DEFAULT_SERVO_MODEL = "torque"
+
+
 @dataclass(frozen=True)
 class MpcSpec:
     """The MPC's settings as the control layer sees them (``runner`` builds them;
@@ -34,7 +42,7 @@ class MpcSpec:
     preview_noise_m : float  Error std of each previewed height [m].
     seed : int  The scenario's seed (the preview error's stream).
     servo_model : {"first_order", "torque"}  The hobby servo's QP model
-        (``control.mpc_link.actuator_model``).
+        (``control.mpc_link.actuator_model``; default ``DEFAULT_SERVO_MODEL``).
     """
 
     horizon_s: float
@@ -48,7 +56,7 @@ class MpcSpec:
     preview_s: float | None = None
     preview_noise_m: float = 0.0
     seed: int = 0
-    servo_model: str = "first_order"
+    servo_model: str = DEFAULT_SERVO_MODEL
 
 
 #: Design kinds that are an MPC (``control.mpc_link``): no gain, no SAVGS block.

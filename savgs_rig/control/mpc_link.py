@@ -41,11 +41,11 @@ own link torque (the servo's load droop, the DC motor's), first order in Gamma's
 Measured on the C1 bump, linear model, ideal link: the plan applied as a link angle
 (no mapping) +84.2 %, mapped +91 %; a plant with Gamma held at nominal +91.4 %.
 
-The hobby servo's model (``MpcSpec.servo_model``): ``first_order`` (``servo``, the
-default) or ``torque``, the torque-driven loop (``servo_torque``: inertia and load
-droop, a sixth state, the gear speed, taken as the link angle's difference over the
-last control step); the latter's command is the plan's
-mu plus the static droop (``PredictionModel.mu_offset``).
+The hobby servo's model (``MpcSpec.servo_model``): ``torque``, the default, the
+torque-driven loop (``servo_torque``: inertia and load droop, a sixth state, the gear
+speed, taken as the link angle's difference over the last control step; the command is
+the plan's mu plus the static droop, ``PredictionModel.mu_offset``), or ``first_order``
+(``servo``: the inertia- and load-free loop, worse on every shipped file).
 
 State: xi = [x, s(alpha) / Gamma0] with x from the run's state feed (measured or
 estimated, the same as the LQR's) and the link angle the actuator reports: the Python
@@ -83,7 +83,7 @@ RANGE_MARGIN_TOLS = 2.0
 
 
 def actuator_model(actuator, ideal: bool = False,
-                   servo_model: str = "first_order") -> LinkActuatorModel:
+                   servo_model: str = "torque") -> LinkActuatorModel:
     """The QP's linear model of a run's link actuator object (see the module notes);
     ``ideal``: the actuator is ``link_drive.IdealLink`` (its limits only checked);
     ``servo_model``: the hobby servo's ``"torque"`` loop (inertia, load droop) or its

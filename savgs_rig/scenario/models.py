@@ -300,9 +300,10 @@ class MpcFields(_Strict):
     applied, as on a real controller: the run then depends on this machine's speed) or
     ``count`` (applied and counted: the run is deterministic); ``eps``: OSQP's
     absolute and relative tolerance [-]; ``servo_model`` (mg996r only): the hobby
-    servo's QP model, ``first_order`` (the default: the inertia- and load-free loop,
-    better on the rig) or ``torque`` (its inertia and load droop, better on the linear
-    model; notes/bound-mpc.md).
+    servo's QP model, ``torque`` (the default, ``control.design.DEFAULT_SERVO_MODEL``:
+    the servo's torque-driven loop with its inertia and load droop) or ``first_order``
+    (the inertia- and load-free loop; worse on every shipped file on both models:
+    notes/bound-mpc.md).
     """
 
     horizon_s: float = Field(0.4, gt=0, le=2.0)
