@@ -35,8 +35,13 @@ DESIGNS: dict[str, tuple[str, list[str]]] = {
     "bump-c2-mpc": ("bump-c2-mpc.yaml", []),
     "bump-c1-preview": ("bump-c1-preview.yaml", []),
     "bump-c2-preview": ("bump-c2-preview.yaml", []),
-    "bump-c1-mpc.dc_thesis": ("bump-c1-mpc.yaml", ["controller.actuator=dc_thesis"]),
-    "bump-c1-mpc.ideal": ("bump-c1-mpc.yaml", ["controller.actuator=ideal"]),
+    # The speed-commanded actuators at the rig's usual 0.5 ms step: the files' 0.125 ms
+    # is for the hobby servo's gear play (its flank contact), which these links lack
+    # (the rig imposes their link motion).
+    "bump-c1-mpc.dc_thesis": ("bump-c1-mpc.yaml", ["controller.actuator=dc_thesis",
+                                                   "timestep_s=0.0005"]),
+    "bump-c1-mpc.ideal": ("bump-c1-mpc.yaml", ["controller.actuator=ideal",
+                                               "timestep_s=0.0005"]),
 }
 
 #: The realistic hardware (the defaults: the strut's and rails' friction, the realistic

@@ -95,7 +95,8 @@ def realisms(scn: Scenario) -> list[Realism]:
     j_min = MIN_REFLECTED_INERTIA if scn.model == "multibody" else 0.0
     servo_on["controller.servo.reflected_inertia_kg_m2"] = j_min
     inertia = ("no inertia" if j_min == 0.0 else f"gear inertia {j_min:g} kg m^2, the "
-               f"least the rig accepts; not resolved at 0.5 ms")
+               "least the rig accepts; its 67 us time constant is not resolved at "
+               "the rig's steps")
     rows = [
         Realism(f"MG996R position loop ({fast:g} Hz frames; no deadband, backlash, "
                 f"friction; {inertia})", servo_on, {"controller.actuator": "servo_ideal"}),
