@@ -5,8 +5,10 @@
 # frictionless rig stated below, at a 0.125 ms step): rig body acceleration +13.6 %
 # (linear model +15.0 %), tyre deflection +13.1 %; every verdict check passes;
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
-# +15.3 %: the estimator costs 1.7 points (the sensors' noise; on the rig its
-# body-velocity estimate is worse than on the linear model, not diagnosed). The offline
+# +15.3 %: the estimator costs 1.7 points (the sensors' noise, through the
+# rig's servo: the noisy commands excite the gear's flank contact, whose step error
+# halves with the step; C2's noise cost is 7.0 / 3.7 points at 0.25 / 0.125 ms on the
+# rig, none on the linear model; notes/bound-mpc.md). The offline
 # bound on this hardware is +19.3 % (`savgs-rig bound`): this design reaches
 # 70 % of it (`compare --bound`); what is left is the servo's deadband, backlash and
 # gear friction, which the bound leaves out, and the estimator. With the rig's realistic

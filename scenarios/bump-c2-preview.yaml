@@ -5,8 +5,10 @@
 # frictionless rig stated below, at a 0.125 ms step): rig body acceleration +17.7 %
 # (linear model +20.1 %), tyre deflection +16.9 %; every verdict check passes;
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
-# +20.4 %: the estimator costs 2.8 points (the sensors' noise; on the rig its
-# body-velocity estimate is worse than on the linear model, not diagnosed). The offline
+# +20.4 %: the estimator costs 2.8 points (the sensors' noise, through the
+# rig's servo: the noisy commands excite the gear's flank contact, whose step error
+# halves with the step; C2's noise cost is 7.0 / 3.7 points at 0.25 / 0.125 ms on the
+# rig, none on the linear model; notes/bound-mpc.md). The offline
 # bound on this hardware is +23.6 % (`savgs-rig bound`): this design reaches
 # 75 % of it (`compare --bound`); what is left is the servo's deadband, backlash and
 # gear friction, which the bound leaves out, and the estimator. With the rig's realistic
