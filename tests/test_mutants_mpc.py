@@ -1038,7 +1038,8 @@ def test_actuator_model_of_each_run_actuator():
             hs.no_load_speed, hs.stall_torque, hs.loop_gain, hs.frame_period)
         assert x.name.startswith(hs.name + ": small-signal (frames, ")
     assert t.kind == "servo_torque" and t.reflected_inertia == hs.reflected_inertia
-    assert "inertia and load droop" in t.name
+    assert t.name == (f"{hs.name}: small-signal (frames, torque-driven P loop with inertia "
+                      "and load droop, torque-speed line)")
     assert f.kind == "servo" and f.reflected_inertia is None
     sv = make_actuator("servo_ideal", 1.5, rng_)
     s = actuator_model(sv)

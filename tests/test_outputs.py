@@ -269,7 +269,19 @@ def test_two_real_runs_into_one_folder_leave_a_matching_pair(tmp_path):
 
 # --------------------------------------------------------------------------- 4. Ctrl-C
 
-def test_ctrl_c_during_the_run_commits_nothing(old_pair, monkeypatch, capsys):
+@pytest.fixture
+def terminal_sigint():
+    """SIGINT handled as in a terminal (KeyboardInterrupt) for the test's duration. A
+    shell starts a background job with SIGINT ignored (``pytest ... &`` in a script),
+    and these tests send real signals: without this they measured the job's disposition
+    (the signal ignored, the run finishing with 0), not the program."""
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, old)
+
+
+def test_ctrl_c_during_the_run_commits_nothing(old_pair, monkeypatch, capsys,
+                                               terminal_sigint):
     out, before = old_pair
 
     def interrupted(*a, **k):
@@ -282,7 +294,8 @@ def test_ctrl_c_during_the_run_commits_nothing(old_pair, monkeypatch, capsys):
     assert _snapshot(out) == before and _temps(out) == []
 
 
-def test_ctrl_c_while_the_recording_is_written_kills_the_helper(old_pair, monkeypatch, capsys):
+def test_ctrl_c_while_the_recording_is_written_kills_the_helper(old_pair, monkeypatch, capsys,
+                                                                terminal_sigint):
     out, before = old_pair
     from savgs_rig.results import recording
 
@@ -304,7 +317,8 @@ def test_ctrl_c_while_the_recording_is_written_kills_the_helper(old_pair, monkey
     assert _snapshot(out) == before and _temps(out) == []
 
 
-def test_ctrl_c_during_the_commit_lands_the_whole_pair(old_pair, monkeypatch, capsys):
+def test_ctrl_c_during_the_commit_lands_the_whole_pair(old_pair, monkeypatch, capsys,
+                                                       terminal_sigint):
     out, before = old_pair
     real = outputs._replace
     calls = []
@@ -328,8 +342,11 @@ def test_ctrl_c_during_the_commit_lands_the_whole_pair(old_pair, monkeypatch, ca
 def test_a_real_ctrl_c_exits_130_in_one_line(tmp_path):
     """SIGINT to the process group, as a terminal sends it, while the run simulates."""
     out = tmp_path / "out"
+    # the child handles SIGINT as a terminal's program does, whatever this job's
+    # disposition (a background job's children inherit SIGINT ignored)
     code = textwrap.dedent(f"""\
-        import sys, time
+        import signal, sys, time
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         from savgs_rig import runner
         from savgs_rig.cli import main
         def slow(*a, **k):
@@ -521,13 +538,12 @@ def test_run_outputs_checks_the_writers_digest(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == [outputs.LOCK_NAME]
 
 
-def test_sigint_is_held_when_another_thread_could_take_it():
+def test_sigint_is_held_when_another_thread_could_take_it(terminal_sigint):
     # A SIGINT sent to the process goes to any thread that does not block it, and
     # CPython then runs the handler in the main thread at once, whatever the main
     # thread's mask. With a thread started before the hold (as numpy's, MuJoCo's or an
-    # SDK's are), the mask alone let the interrupt land inside the held section (the
-    # full suite's Ctrl-C tests failed so once earlier tests had left threads behind).
-    # Held, it arrives once, after the section.
+    # SDK's are), the mask alone let the interrupt land inside the held section (this
+    # test fails so without the handler swap). Held, it arrives once, after it.
     stop = threading.Event()
     other = threading.Thread(target=stop.wait)
     other.start()

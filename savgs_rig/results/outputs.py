@@ -354,9 +354,8 @@ def sigint_blocked() -> Iterator[None]:
     does not block it (threads that numpy, MuJoCo or an SDK started earlier), and
     CPython then runs the Python handler in the main thread at once, mask or not: so in
     the main thread the handler is also swapped for one that only records the signal,
-    and a recorded signal is raised again after the old handler is back. (Seen: the
-    full test suite's Ctrl-C tests lost or split the commit once earlier tests had
-    left threads behind.)"""
+    and a recorded signal is raised again after the old handler is back
+    (tests/test_outputs.py runs it with a second thread)."""
     in_main = threading.current_thread() is threading.main_thread()
     caught: list[int] = []
     old_handler = signal.getsignal(signal.SIGINT) if in_main else None
