@@ -136,16 +136,17 @@ def test_linear_and_rig_agree_within_2_points_for_the_shipped_mpc(name):
 
 
 @pytest.mark.parametrize("c", ["1", "2"])
-def test_the_mpc_without_preview_is_5_points_above_the_best_lqr_on_its_hardware(c):
+def test_the_mpc_without_preview_is_5_points_above_the_holding_lqr_on_its_hardware(c):
     # Issue 10: "MPC without preview: ... at least 5 points above the best LQR that keeps
     # the same limits on the same hardware". The hardware: the shipped MPC file's (the
     # realistic MG996R, sensors and Kalman estimator, the frictionless rig at 0.125 ms).
     # The best LQR found there holds the link: the plant and the filter-aware LQR
     # searched with `savgs-rig optimise` (weights and cut-off, from the thesis's and
     # from unit weights) all lose once they move the link (-0.3 to -5.6 %), and the
-    # holding design of scenarios/bump-cN.yaml gives 0.0 % (notes/bound-mpc.md). Measured
-    # on the rig: MPC +5.54 / +6.48 %, the holding LQR 0.00 / 0.00 %. Overruns counted
-    # (the run does not depend on the machine's load). Bar: the issue's 5 points.
+    # holding design of scenarios/bump-cN.yaml gives 0.0 % (notes/bound-mpc.md; the
+    # search is on the linear model, so "best" rests on it). Measured on the rig: MPC
+    # +5.54 / +6.48 %, the holding LQR 0.00 / 0.00 %. Overruns counted (the run does not
+    # depend on the machine's load). Bar: the issue's 5 points (C1's margin: 0.54).
     mpc_scn, _, _ = load_scenario(f"scenarios/bump-c{c}-mpc.yaml",
                                   ["controller.mpc.on_overrun=count"])
     mpc, trace = _gain(mpc_scn)
@@ -153,10 +154,12 @@ def test_the_mpc_without_preview_is_5_points_above_the_best_lqr_on_its_hardware(
     lqr_scn, _, _ = load_scenario(f"scenarios/bump-c{c}.yaml", [
         "friction.strut=none", "friction.rail_coulomb_N=0.0",
         f"timestep_s={mpc_scn.timestep_s}"])
-    same = ("model", "timestep_s", "duration_s", "sensors", "road")
-    assert all(getattr(lqr_scn, k) == getattr(mpc_scn, k) for k in same)
-    assert (lqr_scn.controller.actuator, lqr_scn.controller.state) == (
-        mpc_scn.controller.actuator, mpc_scn.controller.state)
+    # the same hardware: the two scenarios differ in their name and design fields only
+    design = {"type", "weights", "link_stroke_weight", "command_weight", "mpc"}
+    a, b = mpc_scn.model_dump(mode="json"), lqr_scn.model_dump(mode="json")
+    assert {k for k in a if a[k] != b[k]} == {"name", "controller"}
+    assert {k for k in a["controller"]
+            if a["controller"][k] != b["controller"][k]} <= design
     lqr, _ = _gain(lqr_scn)
     assert mpc - lqr >= 5.0, (mpc, lqr)
 

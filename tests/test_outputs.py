@@ -560,3 +560,14 @@ def test_sigint_is_held_when_another_thread_could_take_it(terminal_sigint):
         other.join()
     assert seen == ["section done"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_sigint_hold_restores_the_handler_and_the_mask_when_the_section_raises(
+        terminal_sigint):
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, set())
+    with pytest.raises(RuntimeError):
+        with outputs.sigint_blocked():
+            assert signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+            raise RuntimeError("in the section")
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.pthread_sigmask(signal.SIG_BLOCK, set()) == before

@@ -67,7 +67,7 @@ import math
 
 import numpy as np
 
-from savgs_rig.control.design import MpcSpec
+from savgs_rig.control.design import DEFAULT_SERVO_MODEL, MpcSpec
 from savgs_rig.control.horizon_qp import SoftBound
 from savgs_rig.control.mpc import MPC_SETTINGS, MpcController
 from savgs_rig.control.qp_model import LinkActuatorModel, dc_motor_link, prediction_model
@@ -83,7 +83,7 @@ RANGE_MARGIN_TOLS = 2.0
 
 
 def actuator_model(actuator, ideal: bool = False,
-                   servo_model: str = "torque") -> LinkActuatorModel:
+                   servo_model: str = DEFAULT_SERVO_MODEL) -> LinkActuatorModel:
     """The QP's linear model of a run's link actuator object (see the module notes);
     ``ideal``: the actuator is ``link_drive.IdealLink`` (its limits only checked);
     ``servo_model``: the hobby servo's ``"torque"`` loop (inertia, load droop) or its

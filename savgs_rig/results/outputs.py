@@ -358,21 +358,27 @@ def sigint_blocked() -> Iterator[None]:
     (tests/test_outputs.py runs it with a second thread)."""
     in_main = threading.current_thread() is threading.main_thread()
     caught: list[int] = []
+    # None: a handler set from C, which Python cannot put back; then the mask alone
     old_handler = signal.getsignal(signal.SIGINT) if in_main else None
     swap = old_handler is not None
-    if swap:
-        signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
-    mask = (signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-            if hasattr(signal, "pthread_sigmask") else None)
+    mask = None
     try:
+        if swap:
+            signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+        if hasattr(signal, "pthread_sigmask"):
+            mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         yield
     finally:
-        if mask is not None:
-            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
-        if swap:
-            signal.signal(signal.SIGINT, old_handler)
-            if caught:
-                signal.raise_signal(signal.SIGINT)
+        # both calls below run pending Python handlers first, and another signal's
+        # handler may raise there: the handler's restore must not be skipped
+        try:
+            if mask is not None:
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        finally:
+            if swap:
+                signal.signal(signal.SIGINT, old_handler)
+        if swap and caught:
+            signal.raise_signal(signal.SIGINT)
 
 
 # --------------------------------------------------------------------------- lock
