@@ -133,7 +133,8 @@ def state_spec(scn: Scenario, road):
         leak = e.road_leak_time_s or None
     return StateSpec(kind="estimated", sensors=sensor_set(scn), seed=scn.seed,
                      estimator=est.EstimatorSpec(road_intensity=intensity, road_hold_dt=hold,
-                                                 bias_walk=walk, road_leak_time=leak))
+                                                 bias_walk=walk, road_leak_time=leak,
+                                                 force_walk=e.strut_force_walk_N_per_sqrt_s))
 
 
 def mpc_spec(scn: Scenario) -> MpcSpec | None:
@@ -412,7 +413,8 @@ def _with_estimator_tuning(settings: dict, setup: Setup) -> dict:
     settings["estimator"] = {"road_intensity_m2_per_s": e.road_intensity,
                              "accel_bias_walk_m_s2_per_sqrt_s": e.bias_walk,
                              "road_leak_time_s": e.road_leak_time or 0.0,
-                             "road_hold_s": e.road_hold_dt}
+                             "road_hold_s": e.road_hold_dt,
+                             "strut_force_walk_N_per_sqrt_s": e.force_walk}
     return settings
 
 

@@ -316,3 +316,43 @@ def test_wheel_bias_state_starts_from_a_standstill_reading():
     err = np.sqrt(np.mean((rep["state_estimate"] - rep["state_true"]) ** 2, axis=0))
     pred = np.asarray(rep["predicted_std"])
     assert np.all(err[:2] < 4 * pred[:2]), (err, pred)
+
+
+@pytest.mark.parametrize("wheel", [False, True])
+def test_the_force_state_estimates_an_unknown_suspension_force(wheel):
+    """A constant unknown force f0 in the suspension (the stuck strut's friction, in the
+    equivalent coordinate: -f0/m_s on the body, +f0/m_u on the wheel) on the exact
+    linear plant (its own ZOH, independent of the filter's), noiseless readings, a
+    random input. With a force state (``force_walk``) the filter's force estimate
+    converges to f0 and its velocity estimates to the true ones; without it the body
+    velocity stays off (the filter explains the force with its spring and road).
+    Tolerances: 1 % of f0 and 1e-5 m/s after 3 s (measured 5e-11 relative and 2e-12
+    m/s); without the force state the error is above 1e-2 m/s (measured 0.083-0.087)."""
+    dt, f0 = 4e-3, 0.05
+    bf = np.array([0.0, 0.0, -1.0 / LM.m_s, 1.0 / LM.m_u])
+    Ad, B = zoh(LM.A, np.column_stack([LM.B_u, bf]), dt)
+    noise = (1e-5, 0.05, 0.05) if wheel else (1e-5, 0.05)
+    spec = dict(road_intensity=1e-6, road_leak_time=0.3)
+
+    def run(force_walk):
+        kal = SteadyStateKalman(LM, dt, EstimatorSpec(**spec, force_walk=force_walk), noise)
+        rng = np.random.default_rng(1)
+        x, u_prev = np.zeros(4), 0.0
+        for _ in range(750):
+            u = 0.002 * rng.standard_normal()
+            acc = LM.A @ x + LM.B_u * u_prev + bf * f0
+            y = (x[0], float(acc[2])) + ((float(acc[3]),) if wheel else ())
+            est = np.array(kal.estimate(*y))
+            kal.applied(u)
+            x_now = x
+            x = Ad @ x + B[:, 0] * u + B[:, 1] * f0
+            u_prev = u
+        return kal, est - x_now
+
+    kal, err = run(10.0)
+    assert kal.nf == 1 and kal.n == kal.nx + kal.nb + 1
+    assert kal.force_estimate == pytest.approx(f0, rel=1e-2)
+    assert np.max(np.abs(err[2:4])) < 1e-5
+    plain, err0 = run(0.0)
+    assert plain.nf == 0 and plain.force_estimate is None
+    assert np.max(np.abs(err0[2:4])) > 1e-2

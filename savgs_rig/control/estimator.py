@@ -89,12 +89,19 @@ class EstimatorSpec:
     road_leak_time : float or None
         Time constant tau [s] of a mean-reverting road height (:func:`road_model`);
         None: the road height is the white road velocity's integral (a random walk).
+    force_walk : float
+        Random-walk intensity of an unknown force in the suspension (in the
+        equivalent model's coordinate: it adds to k_eq x1 + c_eq dx1/dt, pushing the
+        body and the wheel apart) [N/sqrt(s)]; 0: no force state. The strut's dry
+        friction is such a force: with the strut stuck the filter's spring and damper
+        alone cannot explain the accelerations (notes/bound-mpc.md).
     """
 
     road_intensity: float
     road_hold_dt: float | None = None
     bias_walk: float = 0.0
     road_leak_time: float | None = None
+    force_walk: float = 0.0
 
 
 def process_noise(lm, dt: float, intensity: float, hold_dt: float | None) -> np.ndarray:
@@ -224,7 +231,8 @@ class SteadyStateKalman:
         Qx = process_noise(plant, dt, spec.road_intensity, hold)
         nm = 3 if wheel else 2
         nb = (nm - 1) if spec.bias_walk > 0 else 0
-        n = nx + nb
+        nf = 1 if spec.force_walk > 0 else 0
+        n = nx + nb + nf
         Ad, Bd, Qd = np.eye(n), np.zeros(n), np.zeros((n, n))
         Ad[:nx, :nx], Bd[:nx], Qd[:nx, :nx] = Adx, Bdx, Qx
         C, D = np.zeros((nm, n)), np.zeros(nm)
@@ -235,6 +243,16 @@ class SteadyStateKalman:
         for j in range(nb):
             C[1 + j, nx + j] = 1.0
             Qd[nx + j, nx + j] = spec.bias_walk ** 2 * dt
+        if nf:
+            # the force f, held over the step: -f/m_s on the body, +f/m_u on the wheel
+            bf = np.zeros(nx)
+            bf[2], bf[3] = -1.0 / lm.m_s, 1.0 / lm.m_u
+            k = nx + nb
+            Ad[:nx, k] = zoh(A, bf, dt)[1]
+            C[1, k] = bf[2]
+            if wheel:
+                C[2, k] = bf[3]
+            Qd[k, k] = spec.force_walk ** 2 * dt
         floor = R_FLOOR_STD_WHEEL if wheel else R_FLOOR_STD[:2]
         std = [max(v, f) for v, f in zip(noise_std, floor, strict=True)]
         R = np.diag(np.square(std))
@@ -285,7 +303,8 @@ class SteadyStateKalman:
         self.P, self.L, self.G, self.P_f, self.P_out, self.M = P, L, G, Pf, P_out, M
         self.spec = spec
         b0 = [float(bias0)] * nb if np.ndim(bias0) == 0 else [float(v) for v in bias0][:nb]
-        self._z = [0.0] * nx + b0
+        self._z = [0.0] * nx + b0 + [0.0] * nf
+        self.nb, self.nf = nb, nf
         self._u: deque[float] = deque([0.0] * (delay + 1), maxlen=delay + 1)
         self._n = n
 
@@ -300,6 +319,12 @@ class SteadyStateKalman:
         """The filter's current estimate of the body accelerometer's bias [m/s^2]
         (None without a bias state)."""
         return self._z[self.nx] if self._n > self.nx else None
+
+    @property
+    def force_estimate(self) -> float | None:
+        """The filter's current estimate of the suspension's unknown force [N, the
+        equivalent coordinate] (None without the force state)."""
+        return self._z[self.nx + self.nb] if self.nf else None
 
     @property
     def wheel_bias_estimate(self) -> float | None:

@@ -248,6 +248,9 @@ class EstimatorFields(_Strict):
     road_intensity_m2_per_s: float | None = Field(None, gt=0)
     accel_bias_walk_m_s2_per_sqrt_s: float | None = Field(None, ge=0)
     road_leak_time_s: float | None = Field(None, ge=0)
+    # Random walk of an unknown force in the suspension (the strut's dry friction),
+    # equivalent coordinate [N/sqrt(s)]; 0 (the default): no force state.
+    strut_force_walk_N_per_sqrt_s: float = Field(0.0, ge=0)
 
 
 class ServoSpec(_Strict):
