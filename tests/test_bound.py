@@ -337,3 +337,35 @@ def test_the_tyre_rule_bound_holds_at_every_r3():
     best = max(b["improvement_pct"]["body_acc"] for b in ok)
     assert best - 0.1 <= least <= best + 0.5
 
+
+
+def test_the_bounds_plan_measured_at_a_finer_step(c1):
+    # BoundProblem.replay_at: at the bound's own step the replay is the plan's own
+    # measure (the ideal link: the held input through the same ZOH; the servo: the
+    # existing servo replay), to 1e-9 points. Finer, the held link speed lets the body
+    # acceleration drift between the samples the cost sees: the ideal link's +100.00 %
+    # (4 s of the C1 bump) falls to +91.71 / +90.87 / +90.46 % every 1 / 0.5 / 0.25 ms
+    # (measured; the DC motor's bound alike, +90.26 % at 0.125 ms) and converges at first
+    # order in the step (the differences halve: measured ratio 2.05, 1.8-2.2 allowed).
+    # The servo's plan gains at finer steps (+19.29 % at 4 ms, +20.87 % every 1 ms; on
+    # the 8 s shipped file +21.68 % every 0.125 ms): its sampled cost
+    # misses the frames' pulses between samples, so the sampled bound is not an upper
+    # bound on what a run at a finer step measures (README, notes/bound-mpc.md).
+    cfg, road = c1
+    p = BoundProblem(cfg, road, duration=4.0, step=0.004, k_eq_form="simple",
+                     actuator=ideal_link(), link_range=RANGE)
+    r = p.solve(0.0)
+    own = p.replay_at(0.004)
+    assert own["body_acc"] == pytest.approx(r["improvement_pct"]["body_acc"], abs=1e-9)
+    fine = [p.replay_at(h)["body_acc"] for h in (0.001, 0.0005, 0.00025)]
+    assert r["improvement_pct"]["body_acc"] > 99.9 and fine[0] < 95.0
+    assert fine[0] > fine[1] > fine[2] > 85.0
+    assert 1.8 < (fine[0] - fine[1]) / (fine[1] - fine[2]) < 2.2
+    with pytest.raises(ValueError, match="does not divide"):
+        p.replay_at(0.003)
+    s = BoundProblem(cfg, road, duration=4.0, step=0.004, k_eq_form="simple",
+                     actuator=hobby_servo_link(), link_range=RANGE)
+    rs = s.solve(0.0)
+    assert s.replay_at(0.004)["body_acc"] == pytest.approx(
+        rs["verification"]["servo_replay_improvement_pct"]["body_acc"], abs=1e-9)
+    assert s.replay_at(0.001)["body_acc"] > rs["improvement_pct"]["body_acc"]

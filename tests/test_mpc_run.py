@@ -325,6 +325,14 @@ def test_compare_reports_the_share_of_the_bound(tmp_path, capsys):
     assert r["bound_share"]["certified"] is b["certified"] is True
     assert r["bound_share"]["feasible_plan_improvement_pct"] == b["feasible_plan"][
         "improvement_pct"]
+    # the bound's plan measured at the file's step (0.125 ms), and the design's share of it
+    at = b["at_run_timestep"]
+    assert at["timestep_s"] == 0.000125 == r["active"]["timestep_s"]
+    assert r["bound_share"]["plan_at_run_timestep_improvement_pct"] == at["improvement_pct"]
+    assert r["bound_share"]["share_of_plan_at_run_timestep_pct"]["body_acc"] == pytest.approx(
+        100.0 * r["improvement_pct"]["body_acc"] / at["improvement_pct"]["body_acc"],
+        rel=1e-12)
+    assert at["improvement_pct"]["body_acc"] > b["improvement_pct"]["body_acc"]
     out_text = capsys.readouterr().out
     assert "share of the bound" in out_text and "certified: the optimum" in out_text
     code = main(["compare", shipped, "--set", "model=linear", "--set",

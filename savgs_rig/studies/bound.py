@@ -463,6 +463,51 @@ class BoundProblem:
                     k: metrics.improvement_pct(getattr(rms, k), getattr(self.passive_rms, k))
                     for k in KEYS}}
 
+    def replay_at(self, timestep: float, sol=None) -> dict:
+        """The upper bound's plan (or ``sol``) measured as a run at ``timestep`` measures
+        it: improvement over the passive run at that step [%] per key.
+
+        The bound's cost sees the body acceleration at its own steps only; between them
+        the held link speed (ideal link, DC motor) or the servo's motion in a step lets
+        it differ. Here the plan is simulated on the linear model at ``timestep`` (which
+        must divide the bound's step): the held speed repeated over the sub-steps, or
+        the servo's commands through ``hardware.hobby_servo`` (no deadband, backlash or
+        gear friction, as the bound's model) stepped at ``timestep`` under the plan's
+        link torque. A plan's value, not a bound: the continuous-time optimum is at
+        least this (the plan is one the hardware model can follow)."""
+        sub = int(round(self.step / timestep))
+        if sub < 1 or abs(sub * timestep - self.step) > 1e-9 * self.step:
+            raise ValueError(f"timestep {timestep} s does not divide the bound's step "
+                             f"{self.step} s")
+        sol = self.last_upper[0] if sol is None else sol
+        m, link = self.model, self.link
+        g0 = m.gamma0
+        n = self.N * sub
+        if self.actuator.kind in ("servo", "servo_torque"):
+            a = self.actuator
+            servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
+                                     reflected_inertia=a.reflected_inertia or 0.0,
+                                     loop_gain=a.loop_gain, frame_period=a.frame_period,
+                                     angle_range=self.link_range,
+                                     start=self.cfg.nominal_link)
+            torque = np.asarray(self._torque_of(sol, link.angle(sol.xi[:, 4])), dtype=float)
+            eq = np.zeros(n + 1)
+            for j in range(n):
+                k = j // sub
+                angle, _ = servo.step(link.angle(sol.mu[k] + m.mu_offset), 0.0,
+                                      float(torque[k]), timestep)
+                eq[j + 1] = link.equivalent(angle)
+            u = g0 * np.diff(eq) / timestep
+        else:
+            u = np.repeat(g0 * sol.v, sub)      # the plant's input, held over each step
+
+        def sim(v):
+            return simulate_input(self.cfg, self.road, v, duration=self.duration,
+                                  timestep=timestep, k_eq_form=self.k_eq_form)
+
+        act, pas = metrics.rms_block(sim(u)), metrics.rms_block(sim(np.zeros(n)))
+        return {k: metrics.improvement_pct(getattr(act, k), getattr(pas, k)) for k in KEYS}
+
     def _torque_of(self, sol, angle):
         """The link torque F* Gamma(alpha) along the plan [N m] (``link_torque_linear``)."""
         g0 = self.model.gamma0
@@ -575,11 +620,27 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
         "link": best["link"],
         "solver": {k: best[k] for k in ("status", "iterations", "solve_s", "build_s")},
         "verification": best["verification"],
+        "at_run_timestep": _at_run_timestep(problem, scn.timestep_s),
         "r3_scan": [{k: r.get(k) for k in ("r3", "status", "ok", "certified", "iterations",
                                            "solve_s", "improvement_pct")} for r in tried],
         "leaves_out": list(LEAVES_OUT),
         "total_wall_s": time.perf_counter() - t0,
     }
+
+
+def _at_run_timestep(problem: BoundProblem, timestep: float) -> dict | None:
+    """The upper bound's plan measured at the scenario's step (``BoundProblem.replay_at``);
+    None when that step does not divide the bound's."""
+    try:
+        imp = problem.replay_at(timestep, problem.last_upper[0])
+    except ValueError:
+        return None
+    return {"timestep_s": timestep, "improvement_pct": imp,
+            "note": "the upper bound's plan simulated on the linear model at the "
+                    "scenario's step (the held link speed, or the servo without deadband, "
+                    "backlash and friction stepped at it): what the runs measure; the "
+                    "bound's cost sees its own steps only, so this differs from "
+                    "improvement_pct; a plan's value, not a bound"}
 
 
 def format_bound(r: dict) -> str:
@@ -614,5 +675,12 @@ def format_bound(r: dict) -> str:
                      f"{fl['angle_max_deg']:.1f} deg, torque peak {fl['torque_peak_N_m']:.3g} N m")
     else:
         lines.append(f"  feasible plan: none ({fp['status']})")
+    at = r.get("at_run_timestep")
+    if at:
+        lines.append(f"  the upper bound's plan measured every {at['timestep_s'] * 1e3:g} ms "
+                     f"(the scenario's step, as a run measures): body_acc "
+                     f"{at['improvement_pct']['body_acc']:.2f} %, tyre_defl "
+                     f"{at['improvement_pct']['tyre_defl']:.2f} % (the bound's cost sees its "
+                     f"{r['step_s'] * 1e3:g} ms steps only)")
     lines.append("  leaves out: " + "; ".join(r["leaves_out"]))
     return "\n".join(lines)

@@ -132,11 +132,22 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
              for k in KEYS}
     cert = bool(bound.get("certified"))
     fp = (bound.get("feasible_plan") or {}).get("improvement_pct")
+    # the bound's plan measured at the run's step (bound.json's at_run_timestep, when the
+    # bound was made for a scenario of this step): the same measure as the run's
+    at = bound.get("at_run_timestep")
+    run_dt = (result.get("active") or {}).get("timestep_s")
+    at_imp = (at["improvement_pct"] if at and run_dt is not None
+              and abs(at["timestep_s"] - run_dt) <= 1e-12 * run_dt else None)
+    at_share = None if at_imp is None else {
+        k: (None if a.get(k) is None or not at_imp.get(k) else 100.0 * a[k] / at_imp[k])
+        for k in KEYS}
     return {"path": bound_path, "actuator": bound["actuator"],
             "bound_improvement_pct": {k: b[k] for k in KEYS},
             "share_pct": share,
             "certified": cert,
             "feasible_plan_improvement_pct": fp,
+            "plan_at_run_timestep_improvement_pct": at_imp,
+            "share_of_plan_at_run_timestep_pct": at_share,
             "note": "the share is of the upper bound: the linear model's offline optimum "
                     f"at its own step ({bound.get('step_s')} s), the whole road known, the "
                     "link's limits relaxed over its range; body_acc's share is of "
@@ -181,6 +192,12 @@ def format_comparison(r: dict) -> str:
                      f"of the bound's {bi:.2f} % ({bs['actuator']}; "
                      + ("certified: the optimum)" if bs.get("certified") else
                         "an upper bound, not certified)"))
+        at = bs.get("plan_at_run_timestep_improvement_pct")
+        if at:
+            lines.append(f"  the bound's plan measured at this run's step: body_acc "
+                         f"{at['body_acc']:.2f} %; this design "
+                         f"{_pct(bs['share_of_plan_at_run_timestep_pct']['body_acc'], 0).strip()}"
+                         f" % of it (the bound's cost sees its own steps only)")
     verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
     lines.append(f"  verdict (min improvement {r['min_improvement_pct']:g} %): {verdict_line}")
     return "\n".join(lines)
