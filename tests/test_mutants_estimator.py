@@ -165,3 +165,35 @@ def test_leaky_road_model_matrices_as_stated():
 def test_a_leak_time_that_is_not_positive_is_refused(tau):
     with pytest.raises(ValueError, match=f"road_leak_time must be > 0 s, got {tau}"):
         road_model(LM, tau)
+
+
+@pytest.mark.parametrize("wheel,bias", [(False, 0.0), (True, 0.0), (True, 1e-2), (False, 1e-2)])
+def test_the_force_states_rows_are_the_force_on_body_and_wheel(wheel, bias):
+    # The force state f (EstimatorSpec.force_walk): last in the state, after the biases;
+    # held over the step, so its column in Ad is the ZOH of [0, 0, -1/m_s, 1/m_u] (and 0
+    # on the leaky road's z_u); the accelerometers read -f/m_s and f/m_u; its walk
+    # q^2 dt; it starts at 0. Exact (the same arithmetic), and any walk > 0 makes it.
+    from savgs_rig.control.estimator import EstimatorSpec, SteadyStateKalman
+    from savgs_rig.model.lti import zoh
+
+    lm = build_linear_model(CONFIGURATIONS["C1"])
+    dt, q = 4e-3, 3.0
+    noise = (1e-5, 0.05, 0.05) if wheel else (1e-5, 0.05)
+    spec = EstimatorSpec(road_intensity=1e-6, road_leak_time=0.3, bias_walk=bias,
+                         force_walk=q)
+    kal = SteadyStateKalman(lm, dt, spec, noise)
+    nb = (2 if wheel else 1) if bias > 0 else 0
+    assert (kal.nx, kal.nb, kal.nf, kal.n) == (5, nb, 1, 5 + nb + 1)
+    k = kal.nx + kal.nb
+    bf = np.array([0.0, 0.0, -1.0 / lm.m_s, 1.0 / lm.m_u, 0.0])
+    A5 = np.asarray(road_model(lm, 0.3).A)
+    np.testing.assert_array_equal(kal.Ad[:5, k], zoh(A5, bf, dt)[1])
+    assert kal.Ad[k, k] == 1.0 and not np.any(kal.Ad[k, :k])
+    assert kal.C[1, k] == -1.0 / lm.m_s and kal.C[0, k] == 0.0
+    if wheel:
+        assert kal.C[2, k] == 1.0 / lm.m_u
+    assert kal.Qd[k, k] == q ** 2 * dt
+    assert kal.force_estimate == 0.0
+    small = SteadyStateKalman(lm, dt, EstimatorSpec(road_intensity=1e-6, force_walk=0.5),
+                              noise)
+    assert small.nf == 1 and small.Qd[-1, -1] == 0.25 * dt
