@@ -60,7 +60,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="required body-acceleration rms improvement over passive [%%]")
     p.add_argument("--bound", metavar="BOUND_JSON", default=None,
                    help="a bound.json of this road and actuator (savgs-rig bound): report "
-                        "the design's share of it")
+                        "the design's share of it (without it, computed here when cheap: "
+                        "the MG996R on the bump)")
+    p.add_argument("--no-bound", action="store_true",
+                   help="do not compute the bound here")
 
     p = sub.add_parser("bound", help="offline optimum over the run, the whole road known")
     p.add_argument("scenario", help="scenario YAML file")
@@ -251,8 +254,13 @@ def cmd_compare(args) -> int:
             compare.check_bound_problem(bound, args.bound, scn)
         result, traces = compare.run_comparison(scn, scenario_path=args.scenario,
                                                 min_improvement=args.min_improvement)
+        bound_path = args.bound
+        if bound is None and not args.no_bound and compare.bound_is_cheap(scn):
+            bound, bound_path, why = compare.computed_bound(scn, args.scenario)
+            if why:
+                result["bound_not_computed"] = why
         if bound is not None:
-            result["bound_share"] = compare.bound_share(result, bound, args.bound,
+            result["bound_share"] = compare.bound_share(result, bound, bound_path,
                                                         scn.controller.actuator,
                                                         scn.controller.ideal_speed_limit_rad_s)
         files = {} if writer is None else _record(

@@ -435,3 +435,41 @@ def test_a_plan_on_the_range_edge_stays_off_the_stop(eps):
     assert trace.diagnostics["link"]["time_at_link_stop_s"] == 0.0
     cmd = trace.link_angle_cmd[np.isfinite(trace.link_angle_cmd)]
     assert math.radians(85) < cmd.min() and cmd.max() < math.radians(95)
+
+
+def test_compare_computes_the_bound_when_it_is_cheap(tmp_path, capsys):
+    # Issue 10 item 3: "compare reports each active design's share of the bound when it
+    # is cheap to compute". Without --bound, compare computes it for the MG996R on the
+    # bump (studies.compare.AUTO_BOUND: about 1 s there) and reports the same share as
+    # with the bound.json of `savgs-rig bound`; --no-bound skips it; the ideal link's
+    # (6-25 s where its limit binds) is not computed; a bound that cannot be computed (a
+    # run too short for the bump to reach the car) is said in one line and the
+    # comparison stands.
+    from savgs_rig.studies import compare
+
+    shipped = "scenarios/bump-c1-mpc.yaml"
+    sets = ["--set", "model=linear", "--set", "timestep_s=0.0005", "--set",
+            "controller.mpc.on_overrun=count", "--no-record"]
+    assert main(["compare", shipped, *sets, "--out", str(tmp_path / "a")]) == 0
+    auto = json.loads((tmp_path / "a" / "compare.json").read_text())["bound_share"]
+    assert auto["path"] == compare.COMPUTED_BOUND_PATH
+    assert main(["bound", shipped, "--set", "model=linear", "--set", "timestep_s=0.0005",
+                 "--out", str(tmp_path / "b")]) == 0
+    assert main(["compare", shipped, *sets, "--out", str(tmp_path / "c"),
+                 "--bound", str(tmp_path / "b" / "bound.json")]) == 0
+    given = json.loads((tmp_path / "c" / "compare.json").read_text())["bound_share"]
+    assert auto["share_pct"] == given["share_pct"]
+    assert auto["plan_at_run_timestep_improvement_pct"] == given[
+        "plan_at_run_timestep_improvement_pct"]
+    assert main(["compare", shipped, *sets, "--no-bound", "--out", str(tmp_path / "d")]) == 0
+    assert "bound_share" not in json.loads((tmp_path / "d" / "compare.json").read_text())
+    capsys.readouterr()
+    ideal = ["--set", "controller.actuator=ideal", "--set", "duration_s=1.0"]
+    main(["compare", shipped, *sets, *ideal, "--out", str(tmp_path / "e")])
+    assert "bound_share" not in json.loads((tmp_path / "e" / "compare.json").read_text())
+    capsys.readouterr()
+    main(["compare", shipped, *sets, "--set", "duration_s=0.5", "--out", str(tmp_path / "f")])
+    r = json.loads((tmp_path / "f" / "compare.json").read_text())
+    assert "bound_share" not in r and "passive run's body acceleration" in r[
+        "bound_not_computed"]
+    assert "bound: not computed here" in capsys.readouterr().out

@@ -115,6 +115,34 @@ def check_bound_problem(bound: dict, bound_path: str, scn) -> None:
                              f"bound on this scenario)")
 
 
+#: What ``compare`` computes the bound for by itself (no ``--bound``): the actuators and
+#: roads whose bound is cheap. The MG996R's on the 8 s bump: 150 OSQP iterations, about
+#: 1 s with its replay at the run's step (`bench mpc`); the DC motor's takes 8 s and the
+#: ideal link's with a binding speed limit 6-25 s, so they need ``savgs-rig bound``.
+AUTO_BOUND = {"actuators": ("mg996r",), "roads": ("bump",)}
+#: The label of a bound computed by compare (bound_share's ``path``).
+COMPUTED_BOUND_PATH = "computed here by savgs-rig bound at its 4 ms step"
+
+
+def bound_is_cheap(scn) -> bool:
+    """Whether ``compare`` computes the bound itself (:data:`AUTO_BOUND`)."""
+    return (scn.controller.actuator in AUTO_BOUND["actuators"]
+            and scn.road.type in AUTO_BOUND["roads"])
+
+
+def computed_bound(scn, scenario_path: str) -> tuple[dict | None, str, str | None]:
+    """The scenario's bound.json content computed here (``studies.bound.run_bound``),
+    its label, and None; or (None, label, why) when the bound cannot be computed (a
+    RunError or UsageError of the bound: one line, the comparison stands without it)."""
+    from savgs_rig.errors import RunError, UsageError
+    from savgs_rig.studies.bound import run_bound
+
+    try:
+        return run_bound(scn, scenario_path=scenario_path), COMPUTED_BOUND_PATH, None
+    except (RunError, UsageError) as exc:
+        return None, COMPUTED_BOUND_PATH, str(exc)
+
+
 def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
                 ideal_speed_limit: float | None = None) -> dict:
     """The active design's share of the bound [%] on each improvement key
@@ -198,6 +226,8 @@ def format_comparison(r: dict) -> str:
                          f"{at['body_acc']:.2f} %; this design "
                          f"{_pct(bs['share_of_plan_at_run_timestep_pct']['body_acc'], 0).strip()}"
                          f" % of it (the bound's cost sees its own steps only)")
+    if r.get("bound_not_computed"):
+        lines.append(f"  bound: not computed here ({r['bound_not_computed']})")
     verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
     lines.append(f"  verdict (min improvement {r['min_improvement_pct']:g} %): {verdict_line}")
     return "\n".join(lines)
