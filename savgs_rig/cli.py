@@ -58,11 +58,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run_args(p)
     p.add_argument("--min-improvement", type=float, default=0.0, metavar="PCT",
                    help="required body-acceleration rms improvement over passive [%%]")
-    p.add_argument("--bound", metavar="BOUND_JSON", default=None,
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--bound", metavar="BOUND_JSON", default=None,
                    help="a bound.json of this road and actuator (savgs-rig bound): report "
                         "the design's share of it (without it, computed here when cheap: "
                         "the MG996R on the bump)")
-    p.add_argument("--no-bound", action="store_true",
+    g.add_argument("--no-bound", action="store_true",
                    help="do not compute the bound here")
 
     p = sub.add_parser("bound", help="offline optimum over the run, the whole road known")

@@ -464,9 +464,22 @@ def test_compare_computes_the_bound_when_it_is_cheap(tmp_path, capsys):
     assert main(["compare", shipped, *sets, "--no-bound", "--out", str(tmp_path / "d")]) == 0
     assert "bound_share" not in json.loads((tmp_path / "d" / "compare.json").read_text())
     capsys.readouterr()
-    ideal = ["--set", "controller.actuator=ideal", "--set", "duration_s=1.0"]
-    main(["compare", shipped, *sets, *ideal, "--out", str(tmp_path / "e")])
-    assert "bound_share" not in json.loads((tmp_path / "e" / "compare.json").read_text())
+    # not computed for the ideal link, nor for a servo other than the bound's (review7:
+    # the bound plans with the datasheet MG996R; `bound` refuses the field, exit 2)
+    for over in (["controller.actuator=ideal"], ["controller.servo.supply=6V"]):
+        scn, _, _ = load_scenario(shipped, over)
+        assert not compare.bound_is_cheap(scn)
+    six = ["--set", "controller.servo.supply=6V"]
+    assert main(["compare", shipped, *sets, *six, "--out", str(tmp_path / "e")]) == 0
+    r = json.loads((tmp_path / "e" / "compare.json").read_text())
+    assert "bound_share" not in r and "bound_not_computed" not in r
+    capsys.readouterr()
+    assert main(["bound", shipped, *six, "--out", str(tmp_path / "g")]) == 2
+    err = capsys.readouterr().err
+    assert "controller.servo.supply" in err and len(err.strip().splitlines()) == 1
+    assert main(["compare", shipped, *sets, *six, "--out", str(tmp_path / "h"),
+                 "--bound", str(tmp_path / "b" / "bound.json")]) == 2
+    assert "controller.servo.supply" in capsys.readouterr().err
     capsys.readouterr()
     main(["compare", shipped, *sets, "--set", "duration_s=0.5", "--out", str(tmp_path / "f")])
     r = json.loads((tmp_path / "f" / "compare.json").read_text())

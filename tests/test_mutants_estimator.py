@@ -194,6 +194,12 @@ def test_the_force_states_rows_are_the_force_on_body_and_wheel(wheel, bias):
         assert kal.C[2, k] == 1.0 / lm.m_u
     assert kal.Qd[k, k] == q ** 2 * dt
     assert kal.force_estimate == 0.0
+    # the bias accessors read the bias states only, never the force (review7)
+    kal._z[k] = 7.0
+    assert kal.force_estimate == 7.0
+    assert kal.bias_estimate == (kal._z[kal.nx] if nb >= 1 else None)
+    assert kal.wheel_bias_estimate == (kal._z[kal.nx + 1] if nb >= 2 else None)
+    assert 7.0 not in (kal.bias_estimate, kal.wheel_bias_estimate)
     small = SteadyStateKalman(lm, dt, EstimatorSpec(road_intensity=1e-6, force_walk=0.5),
                               noise)
     assert small.nf == 1 and small.Qd[-1, -1] == 0.25 * dt

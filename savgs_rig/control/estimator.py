@@ -311,14 +311,15 @@ class SteadyStateKalman:
     @property
     def predicted_std(self) -> np.ndarray:
         """Predicted error std of x1, x2, dz_s, dz_u [m, m, m/s, m/s], then of the
-        model's further states (the leaky road's z_u [m], the biases [m/s^2])."""
+        model's further states (the leaky road's z_u [m], the biases [m/s^2], the
+        suspension force [N])."""
         return np.sqrt(np.diag(self.P_out))
 
     @property
     def bias_estimate(self) -> float | None:
         """The filter's current estimate of the body accelerometer's bias [m/s^2]
         (None without a bias state)."""
-        return self._z[self.nx] if self._n > self.nx else None
+        return self._z[self.nx] if self.nb >= 1 else None
 
     @property
     def force_estimate(self) -> float | None:
@@ -329,7 +330,7 @@ class SteadyStateKalman:
     @property
     def wheel_bias_estimate(self) -> float | None:
         """The same for the wheel accelerometer [m/s^2] (None without its state)."""
-        return self._z[self.nx + 1] if self._n > self.nx + 1 else None
+        return self._z[self.nx + 1] if self.nb >= 2 else None
 
     def estimate(self, y_x1: float, y_acc: float, y_wheel_acc: float | None = None
                  ) -> tuple[float, float, float, float]:

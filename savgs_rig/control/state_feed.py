@@ -131,7 +131,7 @@ class EstimatedState:
                 "predicted_std": k.predicted_std[:4].tolist(),
                 "measurement_std": list(self._std),
                 "bias_estimate_m_s2": k.bias_estimate,
-                "bias_predicted_std_m_s2": (float(k.predicted_std[k.nx]) if k.n > k.nx
+                "bias_predicted_std_m_s2": (float(k.predicted_std[k.nx]) if k.nb >= 1
                                             else None),
                 "wheel_bias_estimate_m_s2": k.wheel_bias_estimate,
                 "kalman_gain": k.L.tolist()}

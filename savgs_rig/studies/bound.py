@@ -577,10 +577,34 @@ def problem_record(scn) -> dict:
     return json.loads(json.dumps(rec))
 
 
+#: The MG996R's ``controller.servo`` fields that change the bound's QP servo (supply:
+#: the torque-speed line; frames; loop gain; rotor inertia). The bound plans with the
+#: datasheet servo (``actuator_for``); deadband, backlash and gear friction it leaves out
+#: by design (LEAVES_OUT), so those may differ.
+BOUND_SERVO_FIELDS = ("supply", "frame_rate_hz", "loop_gain_per_s", "reflected_inertia_kg_m2")
+
+
+def refuse_servo_fields(scn, where: str) -> None:
+    """UsageError naming the first ``controller.servo`` field the bound would ignore
+    (:data:`BOUND_SERVO_FIELDS` set away from its default on the MG996R)."""
+    from savgs_rig.scenario.models import ServoSpec
+
+    c = scn.controller
+    if c.actuator != "mg996r":
+        return
+    default = ServoSpec()
+    for f in BOUND_SERVO_FIELDS:
+        if getattr(c.servo, f) != getattr(default, f):
+            raise UsageError(f"{where}controller.servo.{f}: the bound's QP servo is the "
+                             f"MG996R at its datasheet values ({getattr(default, f)!r}), "
+                             f"not {getattr(c.servo, f)!r}; remove the field for the bound")
+
+
 def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
     """bound.json for a validated scenario (runner's configuration and road)."""
     from savgs_rig import runner
 
+    refuse_servo_fields(scn, f"{scenario_path}: ")
     c = scn.controller
     actuator = actuator_for(c.actuator, c.ideal_speed_limit_rad_s)
     cfg = runner.configuration_for(scn)
@@ -631,10 +655,10 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
 def _at_run_timestep(problem: BoundProblem, timestep: float) -> dict | None:
     """The upper bound's plan measured at the scenario's step (``BoundProblem.replay_at``);
     None when that step does not divide the bound's."""
-    try:
-        imp = problem.replay_at(timestep, problem.last_upper[0])
-    except ValueError:
+    sub = round(problem.step / timestep)
+    if sub < 1 or abs(sub * timestep - problem.step) > 1e-9 * problem.step:
         return None
+    imp = problem.replay_at(timestep, problem.last_upper[0])
     return {"timestep_s": timestep, "improvement_pct": imp,
             "note": "the upper bound's plan simulated on the linear model at the "
                     "scenario's step (the held link speed, or the servo without deadband, "

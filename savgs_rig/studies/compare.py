@@ -104,8 +104,9 @@ def check_bound_problem(bound: dict, bound_path: str, scn) -> None:
     its vehicle overrides, road, seed, run length, link range, stiffness form): a bound
     of another corner or road is no judge. One line naming the first field that differs."""
     from savgs_rig.errors import UsageError
-    from savgs_rig.studies.bound import problem_record
+    from savgs_rig.studies.bound import problem_record, refuse_servo_fields
 
+    refuse_servo_fields(scn, f"--bound {bound_path}: ")
     mine = problem_record(scn)
     for key, field in BOUND_PROBLEM_FIELDS.items():
         if key not in bound or bound[key] != mine[key]:
@@ -125,9 +126,19 @@ COMPUTED_BOUND_PATH = "computed here by savgs-rig bound at its 4 ms step"
 
 
 def bound_is_cheap(scn) -> bool:
-    """Whether ``compare`` computes the bound itself (:data:`AUTO_BOUND`)."""
-    return (scn.controller.actuator in AUTO_BOUND["actuators"]
-            and scn.road.type in AUTO_BOUND["roads"])
+    """Whether ``compare`` computes the bound itself (:data:`AUTO_BOUND`; not where the
+    scenario's servo is not the one the bound plans with, ``bound.refuse_servo_fields``)."""
+    from savgs_rig.errors import UsageError
+    from savgs_rig.studies.bound import refuse_servo_fields
+
+    if not (scn.controller.actuator in AUTO_BOUND["actuators"]
+            and scn.road.type in AUTO_BOUND["roads"]):
+        return False
+    try:
+        refuse_servo_fields(scn, "")
+    except UsageError:
+        return False
+    return True
 
 
 def computed_bound(scn, scenario_path: str) -> tuple[dict | None, str, str | None]:
@@ -141,6 +152,8 @@ def computed_bound(scn, scenario_path: str) -> tuple[dict | None, str, str | Non
         return run_bound(scn, scenario_path=scenario_path), COMPUTED_BOUND_PATH, None
     except (RunError, UsageError) as exc:
         return None, COMPUTED_BOUND_PATH, str(exc)
+    except Exception as exc:   # the bound is optional: it must not lose the comparison
+        return None, COMPUTED_BOUND_PATH, f"{type(exc).__name__}: {exc}"
 
 
 def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
