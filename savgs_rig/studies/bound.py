@@ -431,30 +431,16 @@ class BoundProblem:
 
     def _replay_servo(self, sol) -> dict:
         """The plan's commands through ``hardware.hobby_servo`` with no deadband, no
-        backlash and no gear friction, the targets mapped to the link through the stroke
-        (s^-1(Gamma0 (mu + mu_offset)), as the MPC sends them) and the load the plan's
-        link torque F* Gamma(alpha) (``link_torque_linear`` on the plan's trace): its
-        largest link-angle difference from the plan [rad] (an independent check of the
-        small-signal model, whose loop acts on the equivalent coordinate), and the
+        backlash and no gear friction (:meth:`_servo_equivalent`, at the bound's step):
+        its largest link-angle difference from the plan [rad] (an independent check of
+        the small-signal model, whose loop acts on the equivalent coordinate), and the
         replayed link's stroke rate (s(alpha_k+1) - s(alpha_k)) / dt simulated
         (improvement over passive [%])."""
-        a, m, link = self.actuator, self.model, self.link
-        nom = self.cfg.nominal_link
-        servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
-                                 reflected_inertia=a.reflected_inertia or 0.0,
-                                 loop_gain=a.loop_gain,
-                                 frame_period=a.frame_period, angle_range=self.link_range,
-                                 start=nom)
+        m, link = self.model, self.link
         plan_angle = link.angle(sol.xi[:, 4])
-        torque = np.asarray(self._torque_of(sol, plan_angle), dtype=float)
-        worst = 0.0
-        eq = np.zeros(self.N + 1)
-        for k in range(self.N):
-            angle, _ = servo.step(link.angle(sol.mu[k] + m.mu_offset), 0.0,
-                                  float(torque[k]), self.step)
-            worst = max(worst, abs(angle - plan_angle[k + 1]))
-            eq[k + 1] = link.equivalent(angle)
+        eq = self._servo_equivalent(sol, self.step)
         angles = link.angle(eq)
+        worst = float(np.max(np.abs(angles[1:] - plan_angle[1:])))
         u = m.gamma0 * np.diff(eq) / self.step
         rms = metrics.rms_block(self._simulate(u, angles, np.concatenate(
             [u / m.gamma0, [0.0]])))
@@ -462,6 +448,28 @@ class BoundProblem:
                 "servo_replay_improvement_pct": {
                     k: metrics.improvement_pct(getattr(rms, k), getattr(self.passive_rms, k))
                     for k in KEYS}}
+
+    def _servo_equivalent(self, sol, timestep: float) -> np.ndarray:
+        """The servo's link in the equivalent coordinate at every ``timestep`` (which
+        divides the bound's step) under the plan ``sol``: ``hardware.hobby_servo`` with no
+        deadband, backlash or gear friction (the bound's terms), the plan's target of
+        each QP step mapped to the link through the stroke (s^-1(Gamma0 (mu +
+        mu_offset)), as the MPC sends them; the servo latches them on its frames), and
+        the load the plan's link torque F* Gamma(alpha) of that step (``_torque_of``)."""
+        a, m, link = self.actuator, self.model, self.link
+        sub = int(round(self.step / timestep))
+        servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
+                                 reflected_inertia=a.reflected_inertia or 0.0,
+                                 loop_gain=a.loop_gain, frame_period=a.frame_period,
+                                 angle_range=self.link_range, start=self.cfg.nominal_link)
+        torque = np.asarray(self._torque_of(sol, link.angle(sol.xi[:, 4])), dtype=float)
+        eq = np.zeros(self.N * sub + 1)
+        for j in range(self.N * sub):
+            k = j // sub
+            angle, _ = servo.step(link.angle(sol.mu[k] + m.mu_offset), 0.0,
+                                  float(torque[k]), timestep)
+            eq[j + 1] = link.equivalent(angle)
+        return eq
 
     def replay_at(self, timestep: float, sol=None) -> dict:
         """The upper bound's plan (or ``sol``) measured as a run at ``timestep`` measures
@@ -480,24 +488,11 @@ class BoundProblem:
             raise ValueError(f"timestep {timestep} s does not divide the bound's step "
                              f"{self.step} s")
         sol = self.last_upper[0] if sol is None else sol
-        m, link = self.model, self.link
+        m = self.model
         g0 = m.gamma0
         n = self.N * sub
         if self.actuator.kind in ("servo", "servo_torque"):
-            a = self.actuator
-            servo = HobbyServoMG996R(deadband=0.0, backlash=0.0, gear_friction=0.0,
-                                     reflected_inertia=a.reflected_inertia or 0.0,
-                                     loop_gain=a.loop_gain, frame_period=a.frame_period,
-                                     angle_range=self.link_range,
-                                     start=self.cfg.nominal_link)
-            torque = np.asarray(self._torque_of(sol, link.angle(sol.xi[:, 4])), dtype=float)
-            eq = np.zeros(n + 1)
-            for j in range(n):
-                k = j // sub
-                angle, _ = servo.step(link.angle(sol.mu[k] + m.mu_offset), 0.0,
-                                      float(torque[k]), timestep)
-                eq[j + 1] = link.equivalent(angle)
-            u = g0 * np.diff(eq) / timestep
+            u = g0 * np.diff(self._servo_equivalent(sol, timestep)) / timestep
         else:
             u = np.repeat(g0 * sol.v, sub)      # the plant's input, held over each step
 
