@@ -466,7 +466,8 @@ def test_compare_computes_the_bound_when_it_is_cheap(tmp_path, capsys):
     capsys.readouterr()
     # not computed for the ideal link, nor for a servo other than the bound's (review7:
     # the bound plans with the datasheet MG996R; `bound` refuses the field, exit 2)
-    for over in (["controller.actuator=ideal"], ["controller.servo.supply=6V"]):
+    for over in (["controller.actuator=ideal"], ["controller.servo.supply=6V"],
+                 ["duration_s=10.5"]):
         scn, _, _ = load_scenario(shipped, over)
         assert not compare.bound_is_cheap(scn)
     six = ["--set", "controller.servo.supply=6V"]

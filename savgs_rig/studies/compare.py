@@ -119,8 +119,9 @@ def check_bound_problem(bound: dict, bound_path: str, scn) -> None:
 #: What ``compare`` computes the bound for by itself (no ``--bound``): the actuators and
 #: roads whose bound is cheap. The MG996R's on the 8 s bump: 150 OSQP iterations, about
 #: 1 s with its replay at the run's step (`bench mpc`); the DC motor's takes 8 s and the
-#: ideal link's with a binding speed limit 6-25 s, so they need ``savgs-rig bound``.
-AUTO_BOUND = {"actuators": ("mg996r",), "roads": ("bump",)}
+#: ideal link's with a binding speed limit 6-25 s, so they need ``savgs-rig bound``; a
+#: run longer than ``max_duration_s`` too (the QP and the servo replay grow with it).
+AUTO_BOUND = {"actuators": ("mg996r",), "roads": ("bump",), "max_duration_s": 10.0}
 #: The label of a bound computed by compare (bound_share's ``path``).
 COMPUTED_BOUND_PATH = "computed here by savgs-rig bound at its 4 ms step"
 
@@ -132,7 +133,8 @@ def bound_is_cheap(scn) -> bool:
     from savgs_rig.studies.bound import refuse_servo_fields
 
     if not (scn.controller.actuator in AUTO_BOUND["actuators"]
-            and scn.road.type in AUTO_BOUND["roads"]):
+            and scn.road.type in AUTO_BOUND["roads"]
+            and scn.duration_s <= AUTO_BOUND["max_duration_s"]):
         return False
     try:
         refuse_servo_fields(scn, "")
