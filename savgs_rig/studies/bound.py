@@ -579,20 +579,29 @@ def problem_record(scn) -> dict:
 BOUND_SERVO_FIELDS = ("supply", "frame_rate_hz", "loop_gain_per_s", "reflected_inertia_kg_m2")
 
 
-def refuse_servo_fields(scn, where: str) -> None:
-    """UsageError naming the first ``controller.servo`` field the bound would ignore
-    (:data:`BOUND_SERVO_FIELDS` set away from its default on the MG996R)."""
+def ignored_servo_field(scn) -> str | None:
+    """Why the bound would not plan with the scenario's servo: the first
+    ``controller.servo`` field of :data:`BOUND_SERVO_FIELDS` set away from its default
+    on the MG996R, as a message; None when there is none."""
     from savgs_rig.scenario.models import ServoSpec
 
     c = scn.controller
     if c.actuator != "mg996r":
-        return
+        return None
     default = ServoSpec()
     for f in BOUND_SERVO_FIELDS:
         if getattr(c.servo, f) != getattr(default, f):
-            raise UsageError(f"{where}controller.servo.{f}: the bound's QP servo is the "
-                             f"MG996R at its datasheet values ({getattr(default, f)!r}), "
-                             f"not {getattr(c.servo, f)!r}; remove the field for the bound")
+            return (f"controller.servo.{f}: the bound's QP servo is the MG996R at its "
+                    f"datasheet values ({getattr(default, f)!r}), not "
+                    f"{getattr(c.servo, f)!r}; remove the field for the bound")
+    return None
+
+
+def refuse_servo_fields(scn, where: str) -> None:
+    """UsageError (``where`` first) when :func:`ignored_servo_field` finds one."""
+    why = ignored_servo_field(scn)
+    if why is not None:
+        raise UsageError(where + why)
 
 
 def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:

@@ -94,9 +94,16 @@ def realisms(scn: Scenario) -> list[Realism]:
     # (hardware.servo_mechanics.MIN_REFLECTED_INERTIA); the linear model takes none.
     j_min = MIN_REFLECTED_INERTIA if scn.model == "multibody" else 0.0
     servo_on["controller.servo.reflected_inertia_kg_m2"] = j_min
-    inertia = ("no inertia" if j_min == 0.0 else f"gear inertia {j_min:g} kg m^2, the "
-               "least the rig accepts; its 67 us time constant is not resolved at "
-               "the rig's steps")
+    if j_min == 0.0:
+        inertia = "no inertia"
+    else:
+        from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
+        from savgs_rig.runner import servo_parameters
+
+        tc = HobbyServoMG996R.from_parameters(dataclasses.replace(
+            servo_parameters(scn), reflected_inertia=j_min)).time_constant
+        inertia = (f"gear inertia {j_min:g} kg m^2, the least the rig accepts; its "
+                   f"{tc * 1e6:.0f} us time constant is not resolved at the rig's steps")
     rows = [
         Realism(f"MG996R position loop ({fast:g} Hz frames; no deadband, backlash, "
                 f"friction; {inertia})", servo_on, {"controller.actuator": "servo_ideal"}),

@@ -128,34 +128,27 @@ COMPUTED_BOUND_PATH = "computed here by savgs-rig bound at its 4 ms step"
 
 def bound_is_cheap(scn) -> bool:
     """Whether ``compare`` computes the bound itself (:data:`AUTO_BOUND`; not where the
-    scenario's servo is not the one the bound plans with, ``bound.refuse_servo_fields``)."""
-    from savgs_rig.errors import UsageError
-    from savgs_rig.studies.bound import refuse_servo_fields
+    scenario's servo is not the one the bound plans with, ``bound.ignored_servo_field``)."""
+    from savgs_rig.studies.bound import ignored_servo_field
 
-    if not (scn.controller.actuator in AUTO_BOUND["actuators"]
+    return (scn.controller.actuator in AUTO_BOUND["actuators"]
             and scn.road.type in AUTO_BOUND["roads"]
-            and scn.duration_s <= AUTO_BOUND["max_duration_s"]):
-        return False
-    try:
-        refuse_servo_fields(scn, "")
-    except UsageError:
-        return False
-    return True
+            and scn.duration_s <= AUTO_BOUND["max_duration_s"]
+            and ignored_servo_field(scn) is None)
 
 
 def computed_bound(scn, scenario_path: str) -> tuple[dict | None, str, str | None]:
     """The scenario's bound.json content computed here (``studies.bound.run_bound``),
-    its label, and None; or (None, label, why) when the bound cannot be computed (a
-    RunError or UsageError of the bound: one line, the comparison stands without it)."""
+    its label, and None; or (None, label, why) when the bound cannot be computed: any
+    error, in one line (the bound is optional: the comparison stands without it)."""
     from savgs_rig.errors import RunError, UsageError
     from savgs_rig.studies.bound import run_bound
 
     try:
         return run_bound(scn, scenario_path=scenario_path), COMPUTED_BOUND_PATH, None
-    except (RunError, UsageError) as exc:
-        return None, COMPUTED_BOUND_PATH, str(exc)
-    except Exception as exc:   # the bound is optional: it must not lose the comparison
-        return None, COMPUTED_BOUND_PATH, f"{type(exc).__name__}: {exc}"
+    except Exception as exc:
+        ours = isinstance(exc, (RunError, UsageError))   # already a one-line message
+        return None, COMPUTED_BOUND_PATH, str(exc) if ours else f"{type(exc).__name__}: {exc}"
 
 
 def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
@@ -171,8 +164,11 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
     tyre_rule = bound.get("body_acc_tyre_rule_pct")
     if tyre_rule is not None:
         b["body_acc"] = tyre_rule
-    share = {k: (None if a.get(k) is None or not b.get(k) else 100.0 * a[k] / b[k])
-             for k in KEYS}
+    def shares(of):   # a's improvement as a share of ``of``'s, per key [%]
+        return {k: (None if a.get(k) is None or not of.get(k) else 100.0 * a[k] / of[k])
+                for k in KEYS}
+
+    share = shares(b)
     cert = bool(bound.get("certified"))
     fp = (bound.get("feasible_plan") or {}).get("improvement_pct")
     # the bound's plan measured at the run's step (bound.json's at_run_timestep, when the
@@ -181,9 +177,7 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
     run_dt = (result.get("active") or {}).get("timestep_s")
     at_imp = (at["improvement_pct"] if at and run_dt is not None
               and abs(at["timestep_s"] - run_dt) <= 1e-12 * run_dt else None)
-    at_share = None if at_imp is None else {
-        k: (None if a.get(k) is None or not at_imp.get(k) else 100.0 * a[k] / at_imp[k])
-        for k in KEYS}
+    at_share = None if at_imp is None else shares(at_imp)
     return {"path": bound_path, "actuator": bound["actuator"],
             "bound_improvement_pct": {k: b[k] for k in KEYS},
             "share_pct": share,
