@@ -72,6 +72,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print bound.json")
     p.add_argument("--step-s", type=float, default=0.004, metavar="S",
                    help="QP step [s] (default 0.004, SPEC section 9)")
+    p.add_argument("--cost", choices=("sampled", "integrated"), default=None,
+                   help="the cost's measure: the outputs at each step's start (sampled, "
+                        "SPEC section 9) or their mean square over it (integrated, what "
+                        "a fine-stepped run measures); default the scenario's "
+                        "controller.mpc.cost")
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="KEY=VALUE", help="override a scenario field (dotted path)")
 
@@ -324,7 +329,8 @@ def cmd_bound(args) -> int:
         out = check_folder(default_folder(scn.name, "runs"), (bound.BOUND,),
                            what="output folder")
     with RunOutputs(out) as outs:
-        result = bound.run_bound(scn, scenario_path=args.scenario, step=args.step_s)
+        result = bound.run_bound(scn, scenario_path=args.scenario, step=args.step_s,
+                                 cost=args.cost)
         written = outs.commit({bound.BOUND: result})
     print(json_text(result) if args.json else bound.format_bound(result))
     if not args.json:

@@ -148,7 +148,7 @@ def mpc_spec(scn: Scenario) -> MpcSpec | None:
                    input_weight=m.input_weight, angle_weight=m.angle_weight,
                    soft_weight=m.soft_weight, max_fallback_share=m.max_fallback_share,
                    on_overrun=m.on_overrun, eps=m.eps,
-                   servo_model=m.servo_model or DEFAULT_SERVO_MODEL,
+                   servo_model=m.servo_model or DEFAULT_SERVO_MODEL, cost=m.cost,
                    preview_s=c.preview_s if c.type == "mpc_preview" else None,
                    preview_noise_m=c.preview_noise_m, seed=scn.seed)
 

@@ -60,7 +60,7 @@ road: {type: bump}
 controller:
   type: mpc_preview
   preview_s: 0.4
-  mpc: {horizon_s: 0.4, input_weight: 1.0e-4}
+  mpc: {horizon_s: 0.4, input_weight: 1.0e-5, cost: integrated}
   weights: {r1: 1.0, r2: 0.0, r3: 0.0}
   link_range_deg: [20, 160]
   actuator: mg996r

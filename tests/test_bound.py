@@ -231,7 +231,7 @@ def test_cli_bound_writes_bound_json(tmp_path, capsys):
     assert main(["bound", "scenarios/thesis-bump-c1.yaml", "--out", str(out), "--set",
                  "controller.actuator=ideal"]) == 0
     r = json.loads((out / "bound.json").read_text())
-    assert r["schema"] == "savgs-rig.bound/3"
+    assert r["schema"] == "savgs-rig.bound/4"
     assert set(r["improvement_pct"]) == {"body_acc", "strut_defl", "tyre_defl", "susp_defl"}
     assert {"speed_peak_rad_s", "angle_min_deg", "angle_max_deg",
             "torque_peak_N_m"} <= set(r["link"])

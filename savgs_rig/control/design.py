@@ -43,6 +43,7 @@ class MpcSpec:
     seed : int  The scenario's seed (the preview error's stream).
     servo_model : {"first_order", "torque"}  The hobby servo's QP model
         (``control.mpc_link.actuator_model``; default ``DEFAULT_SERVO_MODEL``).
+    cost : {"sampled", "integrated"}  The QP's output cost (``control.qp_model``).
     """
 
     horizon_s: float
@@ -57,6 +58,7 @@ class MpcSpec:
     preview_noise_m: float = 0.0
     seed: int = 0
     servo_model: str = DEFAULT_SERVO_MODEL
+    cost: str = "sampled"
 
 
 #: Design kinds that are an MPC (``control.mpc_link``): no gain, no SAVGS block.

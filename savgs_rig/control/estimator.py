@@ -44,7 +44,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from savgs_rig.errors import RunError
-from savgs_rig.model.lti import zoh
+from savgs_rig.model.lti import gram, zoh
 
 #: Smallest measurement std the filter assumes [m, m/s^2, m/s^2]: ideal sensors have no
 #: noise, which leaves the Riccati equation singular; a numerical floor, not a sensor.
@@ -121,14 +121,7 @@ def process_noise(lm, dt: float, intensity: float, hold_dt: float | None) -> np.
             Q += Aj @ G @ Aj.T
             Aj = Ah @ Aj
         return Q
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = -A
-    M[:n, n:] = np.outer(Bw, Bw) * intensity
-    M[n:, n:] = A.T
-    E = sla.expm(M * dt)
-    Ad = E[n:, n:].T
-    Q = Ad @ E[:n, n:]
-    return (Q + Q.T) / 2
+    return gram(A.T, np.outer(Bw, Bw) * intensity, dt)
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,23 @@ BOUND_SETTINGS = dict(eps_abs=1e-7, eps_rel=1e-7, max_iter=200_000, polishing=Tr
                       verbose=False)
 
 
+def cost_factor(M, rel_tol: float = 1e-13) -> np.ndarray:
+    """Rows F with F' F = M for a symmetric positive semi-definite ``M`` (eigenvectors
+    scaled by the root of their eigenvalue; eigenvalues below ``rel_tol`` of the
+    largest, rounding of a semi-definite form, dropped). Raises ValueError for an
+    eigenvalue below -``rel_tol`` of the largest (not a cost)."""
+    M = np.asarray(M, dtype=float)
+    lam, V = np.linalg.eigh((M + M.T) / 2)
+    top = max(float(lam.max()), 0.0)
+    if top == 0.0:
+        return np.zeros((0, M.shape[0]))
+    if lam.min() < -rel_tol * top:
+        raise ValueError(f"cost form not positive semi-definite (eigenvalue "
+                         f"{lam.min():.3g} against {top:.3g})")
+    keep = lam > rel_tol * top
+    return (V[:, keep] * np.sqrt(lam[keep])).T
+
+
 @dataclass(frozen=True)
 class QPSolution:
     """One solve: status, the plan (unscaled), and its cost in time.
@@ -159,9 +176,19 @@ class HorizonQP:
 
         # cost
         W = np.asarray(weights, dtype=float)
-        My = sp.vstack([rows(m.Cy[i], m.Dy[i]) for i in range(3)])
-        Wd = sp.diags(np.repeat(W, N))
-        P = My.T @ Wd @ My
+        self._cost_rows, self._cost_w = None, None
+        if m.Yg is None:
+            My = sp.vstack([rows(m.Cy[i], m.Dy[i]) for i in range(3)])
+            Wd = sp.diags(np.repeat(W, N))
+            P = My.T @ Wd @ My
+        else:
+            # the integrated cost: its form M on [xi, mu, w] as F' F (rows f_j), so the
+            # stage is sum_j (f_j,x xi_k + f_j,mu mu + f_j,w w_k)^2; the road's part is
+            # the linear term q(w) (:meth:`cost_vector`)
+            fac = cost_factor(m.output_form(W))
+            My = sp.vstack([rows(f[:n], f[n]) for f in fac])
+            P = My.T @ My
+            self._cost_rows, self._cost_w = My, fac[:, n + 1].copy()
         if input_weight > 0:
             P = P + sp.block_diag([sp.csr_matrix((nx, nx)), input_weight * sp.eye(F)])
         if state_weight is not None:
@@ -479,6 +506,17 @@ class HorizonQP:
         r = rows - self.n_eq
         return Ar @ z0, Ar @ z1, self.l_ineq[r].copy(), self.u_ineq[r].copy()
 
+    def cost_vector(self, w) -> np.ndarray:
+        """q of the cost for the road velocity ``w`` over the N steps [m/s]: zero with
+        the sampled cost; with the integrated one 2 c My' (f_w w), the road's cross
+        term with the plan (the road's own square is a constant, left out)."""
+        if self._cost_w is None:
+            return self.q
+        o = np.kron(self._cost_w, np.asarray(w, dtype=float))
+        q = np.zeros(self.nz)
+        q[:self.nx + self.F] = (2.0 * self.cost_scale) * (self._cost_rows.T @ o)
+        return q
+
     def vectors(self, xi0, w) -> tuple[np.ndarray, np.ndarray]:
         """Bounds l, u for the initial state ``xi0`` (unscaled) and the road velocity
         ``w`` over the N steps [m/s]."""
@@ -496,6 +534,7 @@ class HorizonQP:
         w = np.zeros(self.N) if w is None else w
         lo, hi = self.vectors(xi0, w)
         self._bounds = (lo, hi)
+        self.q = self.cost_vector(w)
         settings = settings or BOUND_SETTINGS
         self._eps = (settings.get("eps_abs", 1e-3), settings.get("eps_rel", 1e-3))
         s = osqp.OSQP()
@@ -509,7 +548,11 @@ class HorizonQP:
         else:
             lo, hi = self.vectors(xi0, w)
             self._bounds = (lo, hi)
-            self._solver.update(l=lo, u=hi)
+            if self._cost_w is None:
+                self._solver.update(l=lo, u=hi)
+            else:
+                self.q = self.cost_vector(w)
+                self._solver.update(q=self.q, l=lo, u=hi)
         if warm is not None:
             self._solver.warm_start(x=warm)
         t0 = time.perf_counter()

@@ -95,14 +95,21 @@ def stage_cost(model: PredictionModel, weights, input_weight: float,
                regularisation: float, angle_weight: float):
     """Q, R, N of the stage cost on the model's (scaled) variables.
 
-    y' W y with y = Cy xi + Dy mu; plus ``regularisation`` trace(Q) on the body
-    velocity (SPEC section 4), ``angle_weight`` trace(Q) on delta and
+    The outputs' cost sum_i W_i y_i^2 (``PredictionModel.output_form``: y = Cy xi + Dy
+    mu at the step's start, or with the integrated cost its mean over the step, whose
+    road term a feedback gain does not see); plus ``regularisation`` trace(Q) on the
+    body velocity (SPEC section 4), ``angle_weight`` trace(Q) on delta and
     ``input_weight`` on mu.
     """
-    W = np.diag(np.asarray(weights, dtype=float))
-    Q = model.Cy.T @ W @ model.Cy
-    R = float(model.Dy @ W @ model.Dy) + input_weight
-    N = model.Cy.T @ W @ model.Dy
+    if model.Yg is None:
+        W = np.diag(np.asarray(weights, dtype=float))
+        Q = model.Cy.T @ W @ model.Cy
+        R = float(model.Dy @ W @ model.Dy) + input_weight
+        N = model.Cy.T @ W @ model.Dy
+    else:
+        n = model.n
+        M = model.output_form(weights)
+        Q, N, R = M[:n, :n], M[:n, n].copy(), float(M[n, n]) + input_weight
     tr = np.trace(Q)
     Q = Q.copy()
     Q[2, 2] += regularisation * tr

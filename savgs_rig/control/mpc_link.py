@@ -143,7 +143,7 @@ class MpcLink:
                  timer=None, ideal: bool = False, gamma_update: bool = True):
         self.spec = spec
         self.act = actuator_model(actuator, ideal, spec.servo_model)
-        self.model = prediction_model(cfg, spec.step_s, self.act, k_eq_form)
+        self.model = prediction_model(cfg, spec.step_s, self.act, k_eq_form, spec.cost)
         self.per_step = int(round(spec.step_s / control_dt))      # control steps per QP step
         self.N = int(round(spec.horizon_s / spec.step_s))
         self.nominal = float(nominal)
@@ -285,7 +285,7 @@ class MpcLink:
         d.update(model=self.act.name, horizon_steps=self.N, step_s=self.spec.step_s,
                  call_period_s=self.call_period, preview_steps=self.preview_steps,
                  max_fallback_share=self.spec.max_fallback_share,
-                 on_overrun=self.spec.on_overrun,
+                 on_overrun=self.spec.on_overrun, cost=self.spec.cost,
                  gamma=(("planned in the equivalent coordinate s(alpha)/Gamma0, mapped to "
                          "the link through the stroke table; the link's speed, torque-speed "
                          "and torque limits at Gamma(alpha) along the previous plan, "

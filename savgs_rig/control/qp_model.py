@@ -42,6 +42,17 @@ In all, v = Cv xi + Dv mu; outputs y = Cy xi + Dy mu = [d2z_s, x1, x2]; the link
 torque T = F* Gamma (``hardware.link_load.LinearModelTorque``) linearised about the
 static state, T = T0 + Ct xi + Dt mu.
 
+The cost's outputs (``cost``): ``sampled`` weighs y at each step's start, y_k = Cy xi_k +
+Dy mu_k, as SPEC section 9's bound did; ``integrated`` weighs their mean square over the
+step, (1/dt) int_0^dt y(t)' W y(t) dt with the plant between samples (its states under
+the held u = Gamma0 v and the held mean road velocity w), a quadratic form in
+[xi_k, mu_k, w_k] per output (:attr:`PredictionModel.Yg`, :func:`output_gram`; one
+Van Loan exponential, :func:`savgs_rig.model.lti.gram`). The sampled cost can be
+driven to zero at the samples while the output between them is not (the DC motor's
+sampled bound +100 %, +90.3 % replayed at 0.125 ms: notes/bound-mpc.md); the
+integrated one is the rms a fine-stepped run of the same model measures, in the
+limit of a fine step.
+
 Scaling (SPEC section 9: the outputs span 1e-1 m/s^2 to 1e-5 m and an unscaled
 problem stalls OSQP): :attr:`PredictionModel.scale_x` and ``scale_mu`` are typical
 magnitudes; a QP works in xi / scale_x, mu / scale_mu (:meth:`PredictionModel.scaled`).
@@ -62,7 +73,7 @@ from savgs_rig.hardware.hobby_servo import (
 )
 from savgs_rig.hardware.servo import MG996R_4V8
 from savgs_rig.model import plant
-from savgs_rig.model.lti import zoh
+from savgs_rig.model.lti import gram, zoh
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import G_ACC, Configuration
 
@@ -183,6 +194,9 @@ class PredictionModel:
     gamma0 : float  Gamma at nominal [m/rad].
     actuator : LinkActuatorModel
     scale_x : ndarray (n,);  scale_mu : float  Typical magnitudes (see module notes).
+    Yg : ndarray (3, n + 2, n + 2) or None  The ``integrated`` cost: the step's mean of
+        y_i(t)^2 as a quadratic form in [xi, mu, w] per output i (module notes); None:
+        the ``sampled`` cost (y_k = Cy xi_k + Dy mu_k).
     """
 
     dt: float
@@ -203,16 +217,35 @@ class PredictionModel:
     scale_mu: float
     mu_offset: float = 0.0
     Tv: float = math.nan
+    Yg: np.ndarray | None = None
 
     @property
     def n(self) -> int:
         return self.Phi.shape[0]
 
+    @property
+    def cost(self) -> str:
+        """``integrated`` (with :attr:`Yg`) or ``sampled``."""
+        return "sampled" if self.Yg is None else "integrated"
+
+    def output_form(self, weights) -> np.ndarray:
+        """The stage's weighted output cost sum_i W_i y_i^2 as a quadratic form in
+        [xi, mu, w] ((n + 2, n + 2); the sampled cost has no w term)."""
+        W = np.asarray(weights, dtype=float)
+        if self.Yg is not None:
+            return np.einsum("i,ijk->jk", W, self.Yg)
+        c = np.column_stack([self.Cy, self.Dy, np.zeros(3)])
+        return c.T @ (W[:, None] * c)
+
     def scaled(self) -> PredictionModel:
         """The same model in the scaled variables xi/scale_x, mu/scale_mu (T0 in N m,
         outputs and speed in their own units: only the variables are scaled)."""
         S, s = self.scale_x, self.scale_mu
-        return replace(self, Phi=self.Phi * S[None, :] / S[:, None], G=self.G * s / S,
+        Yg = self.Yg
+        if Yg is not None:
+            d = np.concatenate([S, [s, 1.0]])
+            Yg = Yg * d[None, :, None] * d[None, None, :]
+        return replace(self, Phi=self.Phi * S[None, :] / S[:, None], G=self.G * s / S, Yg=Yg,
                        E=self.E / S, Cy=self.Cy * S[None, :], Dy=self.Dy * s,
                        Cv=self.Cv * S, Dv=self.Dv * s, Ct=self.Ct * S, Dt=self.Dt * s,
                        scale_x=np.ones_like(S), scale_mu=1.0)
@@ -230,12 +263,70 @@ def gamma_slope(cfg: Configuration, d: float | None = None, h: float = 1e-4) -> 
     return float((kin.gamma(cfg, a, d + h) - kin.gamma(cfg, a, d - h)) / (2.0 * h))
 
 
-def prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
-                     k_eq_form: str = "simple") -> PredictionModel:
-    """The prediction model of configuration ``cfg`` at step ``dt`` [s].
+COSTS = ("sampled", "integrated")
 
-    Raises ValueError when a servo frame is not a whole number of steps.
+
+def prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
+                     k_eq_form: str = "simple", cost: str = "sampled") -> PredictionModel:
+    """The prediction model of configuration ``cfg`` at step ``dt`` [s], with the
+    ``sampled`` or ``integrated`` output cost (module notes).
+
+    Raises ValueError when a servo frame is not a whole number of steps or the cost is
+    unknown.
     """
+    if cost not in COSTS:
+        raise ValueError(f"QP cost must be one of {COSTS}, found {cost!r}")
+    model = _prediction_model(cfg, dt, actuator, k_eq_form)
+    if cost == "integrated":
+        lm = plant.build_linear_model(cfg, k_eq_form=k_eq_form)
+        model = replace(model, Yg=output_gram(lm, model))
+    return model
+
+
+def step_gram(lm, dt: float) -> np.ndarray:
+    """(3, 6, 6): the mean of y_i(t)^2 over a step ``dt`` [s] of the linear model ``lm``
+    with its inputs held, as a quadratic form in s = [x1, x2, dz_s, dz_u, u, w] at the
+    step's start (u the equivalent actuator's speed, w the road velocity [m/s]).
+
+    Between samples ds/dt = [[A, B_u, B_w], 0, 0] s, so y_i(t) = c_i e^(A_s t) s_0 with
+    c_i = [C_i, D_i, 0] and (1/dt) int_0^dt y_i^2 dt = s_0' (lti.gram(A_s, c_i' c_i,
+    dt) / dt) s_0.
+    """
+    A_s = np.zeros((6, 6))
+    A_s[:4, :4], A_s[:4, 4], A_s[:4, 5] = lm.A, lm.B_u, lm.B_w
+    out = np.empty((3, 6, 6))
+    for i in range(3):
+        c = np.concatenate([lm.C[i], [lm.D[i], 0.0]])
+        out[i] = gram(A_s, np.outer(c, c), dt) / dt
+    return out
+
+
+def integrated_mean_squares(lm, dt: float, x, u, w) -> np.ndarray:
+    """(3,): the mean over the steps of each output's mean square within its step,
+    [(m/s^2)^2, m^2, m^2], for states ``x`` (N, 4) at the steps' starts and the inputs
+    ``u``, ``w`` (N,) held over them (:func:`step_gram`): the rms a fine-stepped
+    simulation of the same held inputs measures, in the limit of a fine step."""
+    S = np.column_stack([np.asarray(x, dtype=float), np.asarray(u, dtype=float),
+                         np.asarray(w, dtype=float)])
+    return np.einsum("kj,ijl,kl->i", S, step_gram(lm, dt), S) / len(S)
+
+
+def output_gram(lm, model: PredictionModel) -> np.ndarray:
+    """Yg (3, n + 2, n + 2): :func:`step_gram` in the model's [xi, mu, w], with
+    u = Gamma0 (Cv xi + Dv mu), the step's mean link speed as the model's Phi holds it
+    (unscaled)."""
+    n = model.n
+    T = np.zeros((6, n + 2))
+    T[:4, :4] = np.eye(4)
+    T[4, :n] = model.gamma0 * np.asarray(model.Cv, dtype=float)
+    T[4, n] = model.gamma0 * model.Dv
+    T[5, n + 1] = 1.0
+    return np.einsum("ja,ijk,kb->iab", T, step_gram(lm, model.dt), T)
+
+
+def _prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
+                      k_eq_form: str) -> PredictionModel:
+    """:func:`prediction_model` with the sampled cost."""
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"QP step must be a finite time > 0 [s], found {dt}")
     lm = plant.build_linear_model(cfg, k_eq_form=k_eq_form)

@@ -7,7 +7,10 @@ out of one exponential of the augmented matrix (Van Loan 1978)::
     exp([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]
 
 With the input linear between samples (first-order hold), a further integrator
-block gives the ramp's response B1 (:func:`foh`). Every discretisation in the
+block gives the ramp's response B1 (:func:`foh`). The integral of a quadratic form
+along the free response, int_0^dt e^(A' s) Q e^(A s) ds, is one exponential of the
+same kind (:func:`gram`; Van Loan 1978, Theorem 1): the estimator's process noise
+(with A') and the QP's cost integrated over its steps. Every discretisation in the
 package (loops, the linear simulator's plant, the SAVGS block's chain, the DC
 motor, the weight carpets) calls :func:`zoh` or :func:`foh`.
 
@@ -109,3 +112,21 @@ def foh(A, b, dt: float, *, expm=sla.expm) -> tuple[np.ndarray, np.ndarray, np.n
     M[..., n, n + 1] = 1.0  # the ramp's slope per step, (w_k+1 - w_k)
     E = expm(M)
     return E[..., :n, :n], E[..., :n, n].copy(), E[..., :n, n + 1].copy()
+
+
+def gram(A, Q, dt: float) -> np.ndarray:
+    """int_0^dt e^(A' s) Q e^(A s) ds [Q's units times s] for one system (Van Loan 1978):
+    exp([[-A', Q], [0, A]] dt) = [[., G1], [0, F2]] gives F2' G1 (symmetrised).
+
+    With A' for A it is int_0^dt e^(A s) Q e^(A' s) ds, a white noise's covariance
+    over the step (``control.estimator.process_noise``).
+    """
+    A, Q = np.asarray(A, dtype=float), np.asarray(Q, dtype=float)
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A.T
+    M[:n, n:] = Q
+    M[n:, n:] = A
+    E = sla.expm(M * dt)
+    out = E[n:, n:].T @ E[:n, n:]
+    return (out + out.T) / 2

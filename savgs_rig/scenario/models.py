@@ -306,7 +306,8 @@ class MpcFields(_Strict):
     servo's QP model, ``torque`` (the default, ``control.design.DEFAULT_SERVO_MODEL``:
     the servo's torque-driven loop with its inertia and load droop) or ``first_order``
     (the inertia- and load-free loop; worse on every shipped file on both models:
-    notes/bound-mpc.md).
+    notes/bound-mpc.md); ``cost``: the outputs' cost at each QP step's start
+    (``sampled``) or their mean square over the step (``integrated``; control/qp_model.py).
     """
 
     horizon_s: float = Field(0.4, gt=0, le=2.0)
@@ -318,6 +319,7 @@ class MpcFields(_Strict):
     on_overrun: Literal["fallback", "count"] = "fallback"
     eps: float = Field(1e-5, gt=0, le=1e-2)
     servo_model: Literal["first_order", "torque"] | None = None
+    cost: Literal["sampled", "integrated"] = "sampled"
 
 
 class ControllerSpec(_Strict):

@@ -30,6 +30,17 @@ simulator's exact discretisation (``sim.linear.simulate_input``) and the one met
 definitions (``results.metrics``), not from the QP's own prediction; the prediction's
 disagreement with that simulation is reported too.
 
+The cost's measure (``cost``, control/qp_model.py): ``sampled`` weighs the outputs at
+the steps' starts, SPEC section 9's bound; ``integrated`` their mean square over each
+step (the plant between samples under the held inputs), the rms a fine-stepped run
+measures. With ``integrated`` the improvements of the outputs the cost holds
+(``body_acc``, ``strut_defl`` = x1, ``tyre_defl``) are read in that measure from the
+simulated trace's states and held inputs (``qp_model.integrated_mean_squares``), the
+passive's alike, so the bound is an upper bound on the runs' own measure (up to their
+step); ``susp_defl`` stays sampled. A sampled bound is not: the DC motor's sampled
+bound is +100 %, its plan measured at 0.125 ms +90.3 %, and a causal preview MPC on
+the rig reached +94.7 % (notes/bound-mpc.md).
+
 What the bound leaves out: :data:`LEAVES_OUT`.
 """
 
@@ -37,6 +48,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -47,6 +59,7 @@ from savgs_rig.control.qp_model import (
     dc_motor_link,
     hobby_servo_link,
     ideal_link,
+    integrated_mean_squares,
     prediction_model,
 )
 from savgs_rig.errors import RunError, UsageError
@@ -57,7 +70,7 @@ from savgs_rig.results import metrics
 from savgs_rig.sim.linear import simulate_input
 from savgs_rig.vehicle import kinematics as kin
 
-BOUND_SCHEMA = "savgs-rig.bound/3"
+BOUND_SCHEMA = "savgs-rig.bound/4"
 BOUND = "bound.json"
 #: SPEC section 9's step [s].
 DEFAULT_STEP_S = 0.004
@@ -93,6 +106,8 @@ GAMMA_MAX_PASSES = 20
 #: r3 scan [1/m^2] (assumption: decades past SPEC 9's 0..1e6, since the tyre term
 #: x2^2 ~ 1e-10 m^2 needs r3 ~ 1e8 to weigh like y1^2 ~ 1e-2).
 R3_SCAN = (0.0, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12)
+#: The outputs y1..y3 the cost holds, as metrics keys (the integrated measure's).
+OUTPUT_KEYS = ("body_acc", "strut_defl", "tyre_defl")
 
 
 def actuator_for(actuator: str, ideal_speed_limit: float | None = None) -> LinkActuatorModel:
@@ -133,7 +148,8 @@ class BoundProblem:
     """
 
     def __init__(self, cfg, road, *, duration: float, step: float, k_eq_form: str,
-                 actuator: LinkActuatorModel, link_range: tuple[float, float]):
+                 actuator: LinkActuatorModel, link_range: tuple[float, float],
+                 cost: str = "sampled"):
         ok = math.isfinite(step) and 0 < step <= 0.005
         n = int(round(duration / step)) if ok else 0
         if not ok or abs(n * step - duration) > 1e-9:
@@ -145,23 +161,41 @@ class BoundProblem:
         t = np.arange(n + 1) * step
         self.w = np.diff(np.asarray(road.height(t), dtype=float)) / step
         try:
-            self.model = prediction_model(cfg, step, actuator, k_eq_form)
+            self.model = prediction_model(cfg, step, actuator, k_eq_form, cost)
         except ValueError as exc:
             raise UsageError(f"--step-s: {exc}") from None
+        self.cost = cost
+        self.lm = plant.build_linear_model(cfg, k_eq_form=k_eq_form)
         try:
             self.link = EquivalentLink(cfg, link_range, self.model.gamma0)
         except ValueError as exc:
             raise UsageError(f"controller.link_range_deg: {exc}") from None
         self.delta_range = self.link.delta_range
         self.passive = self._simulate(np.zeros(n), None, None)
-        self.passive_rms = metrics.rms_block(self.passive)
+        self.passive_rms = self._measure(self.passive, np.zeros(n))
         if not self.passive_rms.body_acc > 0.0:   # the cost is scaled by it
             raise UsageError(f"duration_s: the passive run's body acceleration is "
                              f"{self.passive_rms.body_acc:g} m/s^2 over the {duration:g} s "
                              f"(the road does not move the car within the run): no bound "
                              f"to compute")
         self._gamma = kin.gamma_table(cfg)
-        self.lm = plant.build_linear_model(cfg, k_eq_form=k_eq_form)
+
+    def _measure(self, trace, u):
+        """The rms of ``trace`` in the cost's measure: the metrics' (every sample), with
+        the integrated cost the outputs' mean square over each of the N steps under the
+        held ``u`` (N,) and road velocity (module notes)."""
+        rms = metrics.rms_block(trace)
+        if self.cost == "integrated":
+            ms = self._mean_squares(trace, u)
+            rms = replace(rms, **{k: math.sqrt(v)
+                                  for k, v in zip(OUTPUT_KEYS, ms, strict=True)})
+        return rms
+
+    def _mean_squares(self, trace, u) -> np.ndarray:
+        """The integrated mean squares of y1..y3 over the N steps (integrated cost)."""
+        n = self.N
+        x = np.column_stack([trace.strut_defl, trace.tyre_defl, trace.dz_s, trace.dz_u])
+        return integrated_mean_squares(self.lm, self.step, x[:n], u, self.w)
 
     def _simulate(self, u, angle, speed):
         return simulate_input(self.cfg, self.road, u, duration=self.duration,
@@ -213,7 +247,7 @@ class BoundProblem:
         relaxed_excess = float(-qp.link_limit_slack(qp.last_z).min())
         out = {**base, "ok": True, **self._report(sol)}
         self.last_upper = self.last
-        out["body_acc_tyre_rule_pct"] = self.tyre_rule_at(self.last[1], r3)
+        out["body_acc_tyre_rule_pct"] = self.tyre_rule_at(self.last[1], r3, self._last_u)
         first, last, it = self.plan(qp, sol, stop_after_first=not feasible)
         out["certified"] = bool(it["limit_excess"][0] <= GAMMA_LIMIT_TOL)
         out["relaxation"] = {
@@ -267,7 +301,7 @@ class BoundProblem:
         out["feasible_plan"] = fp
         return out
 
-    def tyre_rule_at(self, trace, r3: float) -> float:
+    def tyre_rule_at(self, trace, r3: float, u=None) -> float:
         """The body acceleration improvement [%] no plan of the relaxed problem with the
         tyre deflection not worse than passive exceeds, from the relaxed optimum's
         ``trace`` at ``r3`` (weak duality).
@@ -278,7 +312,10 @@ class BoundProblem:
         simulated trace, the QP's own cost terms: its prediction agrees to 2e-5), the
         optimum p* of J1 + r3 T has J1(p) + r3 T(p) >= J1(p*) + r3 T(p*) for every plan
         p of the relaxed problem, so a plan with T(p) <= T'_passive has
-        J1(p) >= J1(p*) - r3 (T'_passive - T(p*)). The metrics' rms (the tyre rule's
+        J1(p) >= J1(p*) - r3 (T'_passive - T(p*)). With the integrated cost J1 and T
+        are the integrated sums over the N steps for every plan and the passive alike
+        (the plan's held input ``u``), which the rms of its measure counts exactly, so
+        the bound is 100 (1 - sqrt(L / J1_passive)) with those. The sampled metrics' rms (the tyre rule's
         and the improvement's) count every sample of the trace, N + 1 with the last: a
         plan with the tyre not worse has T(p) <= T(p) + t_N(p)^2 <= T'_passive, the
         passive's sum over all N + 1 samples, and its J1'(p) = J1(p) + a_N(p)^2 >= J1(p);
@@ -292,6 +329,11 @@ class BoundProblem:
         """
         n = self.N
         p = self.passive
+        if self.cost == "integrated":
+            a, _, b = n * self._mean_squares(trace, u)
+            ap, _, bp = n * self._mean_squares(p, np.zeros(n))
+            least = max(float(a - r3 * (bp - b)), 0.0)
+            return 100.0 * (1.0 - math.sqrt(least / float(ap)))
         j1 = float(np.sum(np.asarray(trace.body_acc[:n]) ** 2))
         t = float(np.sum(np.asarray(trace.tyre_defl[:n]) ** 2))
         j1p = float(np.sum(np.asarray(p.body_acc) ** 2))    # all N + 1 samples
@@ -390,7 +432,7 @@ class BoundProblem:
         trace.link_torque = link_torque_linear(self.cfg, np.column_stack([
             trace.strut_defl, trace.tyre_defl, trace.dz_s, trace.dz_u]), trace.u, angle,
             self._gamma, self.lm.k_eq, self.lm.c_eq)
-        rms = metrics.rms_block(trace)
+        rms = self._measure(trace, gam[:-1] * link_speed)
         imp = {k: metrics.improvement_pct(getattr(rms, k), getattr(self.passive_rms, k))
                for k in KEYS}
         states = np.column_stack([trace.strut_defl, trace.tyre_defl, trace.dz_s, trace.dz_u])
@@ -427,6 +469,7 @@ class BoundProblem:
             if self.actuator.kind in ("servo", "servo_torque"):
                 out["verification"].update(self._replay_servo(sol))
             self.last = (sol, trace)
+            self._last_u = gam[:-1] * link_speed
         return out
 
     def _replay_servo(self, sol) -> dict:
@@ -604,8 +647,10 @@ def refuse_servo_fields(scn, where: str) -> None:
         raise UsageError(where + why)
 
 
-def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
-    """bound.json for a validated scenario (runner's configuration and road)."""
+def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S,
+              cost: str | None = None) -> dict:
+    """bound.json for a validated scenario (runner's configuration and road); the
+    cost's measure ``cost`` (None: the scenario's ``controller.mpc.cost``)."""
     from savgs_rig import runner
 
     refuse_servo_fields(scn, f"{scenario_path}: ")
@@ -615,8 +660,10 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
     road = runner.road_for(scn)
     rng = tuple(math.radians(v) for v in c.link_range_deg)
     t0 = time.perf_counter()
+    cost = c.mpc.cost if cost is None else cost
     problem = BoundProblem(cfg, road, duration=scn.duration_s, step=step,
-                           k_eq_form=scn.k_eq_form, actuator=actuator, link_range=rng)
+                           k_eq_form=scn.k_eq_form, actuator=actuator, link_range=rng,
+                           cost=cost)
     best, tried = choose_r3(problem)
     full = problem.solve(best["r3"], feasible=True)
     if not full["ok"]:
@@ -631,8 +678,14 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S) -> dict:
         **problem_record(scn),
         "step_s": step,
         "actuator": actuator.name,
-        "cost": "sum over the steps of y1^2 + r3 x2^2 (body acceleration [m/s^2], tyre "
-                "deflection [m]); r2 = 0",
+        "cost": cost,
+        "cost_terms": ("sum over the steps of y1^2 + r3 x2^2 (body acceleration [m/s^2], "
+                       "tyre deflection [m]); r2 = 0; "
+                       + ("each term at the step's start (sampled)" if cost == "sampled" else
+                          "each term's mean square over the step, the plant between "
+                          "samples under the held inputs (integrated); body_acc, "
+                          "strut_defl and tyre_defl read in that measure, susp_defl "
+                          "sampled")),
         "r3_rule": "smallest r3 of the scan (refined by bisection) with the upper "
                    "bound's tyre deflection rms not worse than passive; the feasible plan "
                    "at the same r3 (its tyre may then be worse than passive: "
@@ -677,7 +730,7 @@ def format_bound(r: dict) -> str:
     it = fp["gamma_iteration"]
     lines = [f"{r['scenario']['name']}: offline bound, {r['configuration']}, linear model, "
              f"{r['step_s'] * 1e3:g} ms steps over {r['duration_s']:g} s",
-             f"  actuator: {r['actuator']}",
+             f"  actuator: {r['actuator']}; cost {r['cost']}",
              f"  r3 = {r['r3']:g} ({r['solver']['status']}, {r['solver']['iterations']} "
              f"iterations, {r['solver']['solve_s']:.2f} s)",
              "  certified: " + ("yes, the upper bound's plan keeps the link's limits at its "

@@ -1,0 +1,123 @@
+"""The offline bound with the integrated cost (control/qp_model.py, studies/bound.py):
+an upper bound in the measure a fine-stepped run reports (issue 10, item 3 and "the
+bound is at least every causal design's gain")."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from savgs_rig import runner
+from savgs_rig.cli import main
+from savgs_rig.control.qp_model import ideal_link, integrated_mean_squares
+from savgs_rig.results import metrics
+from savgs_rig.scenario import ControllerSpec, load_scenario
+from savgs_rig.studies.bound import BoundProblem, actuator_for
+
+RANGE = (math.radians(20.0), math.radians(160.0))   # link case 1 (SPEC section 4)
+
+
+@pytest.fixture(scope="module")
+def c1():
+    scn, _, _ = load_scenario("scenarios/thesis-bump-c1.yaml", ["model=linear"])
+    return runner.configuration_for(scn), runner.road_for(scn)
+
+
+def _problem(c1, cost, actuator=None, duration=4.0):
+    cfg, road = c1
+    return BoundProblem(cfg, road, duration=duration, step=0.004, k_eq_form="simple",
+                        actuator=actuator or ideal_link(), link_range=RANGE, cost=cost)
+
+
+def test_the_integrated_bound_is_the_limit_of_its_plan_measured_finer(c1):
+    # The integrated measure is the held input's rms in the limit of a fine step: the
+    # ideal link's plan replayed every 0.5 / 0.25 / 0.125 ms (BoundProblem.replay_at, the
+    # held speed through the linear simulator's ZOH: an independent path) rises toward
+    # it and stays under it (measured 4 s of the C1 bump: bound 95.146 %, replays
+    # 94.948 / 95.068 / 95.115 %, at 62.5 us 95.135 %). Tolerances: under the bound by
+    # at least -1e-6 points; the finest within 0.05 points of it.
+    p = _problem(c1, "integrated")
+    r = p.solve(0.0)
+    assert r["ok"] and r["certified"]
+    b = r["improvement_pct"]["body_acc"]
+    fine = [p.replay_at(h)["body_acc"] for h in (0.0005, 0.00025, 0.000125)]
+    assert fine[0] < fine[1] < fine[2] <= b + 1e-6
+    assert b - fine[2] < 0.05
+    assert 85.0 < b < 99.0     # not the sampled bound's +100 %: the samples are not cancelled
+
+
+def test_the_integrated_bound_is_above_the_sampled_plans_own_integrated_measure(c1):
+    # The sampled bound's plan is a plan of the same problem, so its integrated measure
+    # (qp_model.integrated_mean_squares on its simulated trace) is at most the integrated
+    # optimum (tolerance 1e-4 points: OSQP eps 1e-7). The sampled bound itself reports
+    # +100.00 % on its samples (SPEC section 9), above either: a sampled figure, not the
+    # runs' measure (measured: the sampled plan 90.08 %, the integrated optimum 95.15 %).
+    s = _problem(c1, "sampled")
+    rs = s.solve(0.0)
+    sol, trace = s.last
+    i = _problem(c1, "integrated")
+    ri = i.solve(0.0)
+    g0 = s.model.gamma0
+    gam = np.asarray(s._gamma(s.link.angle(sol.xi[:, 4])), dtype=float)
+    u = gam[:-1] * (g0 * sol.v / gam[:-1])
+    x = np.column_stack([trace.strut_defl, trace.tyre_defl, trace.dz_s, trace.dz_u])
+    ms = integrated_mean_squares(s.lm, s.step, x[:s.N], u, s.w)
+    imp = metrics.improvement_pct(math.sqrt(ms[0]), i.passive_rms.body_acc)
+    assert rs["improvement_pct"]["body_acc"] > 99.9
+    assert imp <= ri["improvement_pct"]["body_acc"] + 1e-4
+    assert imp < ri["improvement_pct"]["body_acc"] - 0.5      # the integrated plan differs
+
+
+def test_the_integrated_tyre_rule_at_r3_zero_is_the_improvement(c1):
+    # BoundProblem.tyre_rule_at with the integrated sums: at r3 = 0 it is the optimum's
+    # own body acceleration improvement (the same sums; tolerance 1e-9 points); at r3 > 0
+    # it is at least the plan's own improvement (weak duality: the plan is one of the
+    # plans it bounds when its tyre is not worse than passive, checked here).
+    p = _problem(c1, "integrated")
+    r0 = p.solve(0.0)
+    assert r0["body_acc_tyre_rule_pct"] == pytest.approx(
+        r0["improvement_pct"]["body_acc"], abs=1e-9)
+    r = p.solve(1e9)
+    assert r["improvement_pct"]["tyre_defl"] >= r0["improvement_pct"]["tyre_defl"]
+    if r["improvement_pct"]["tyre_defl"] >= 0.0:
+        assert r["improvement_pct"]["body_acc"] <= r["body_acc_tyre_rule_pct"] + 1e-6
+
+
+def test_the_dc_preview_mpc_is_under_its_integrated_bound_and_within_90_percent(c1):
+    # Issue 10: "the bound is at least every causal design's gain on the same road" and
+    # the preview MPC "at least 90 % of the bound's gain": the thesis's DC motor, the
+    # shipped C1 preview file's design (integrated cost) on the linear model with the
+    # exact state, 4 s of the bump at a 0.5 ms step (a run's measure), against the
+    # integrated bound on the same 4 s (dc_thesis). Measured: bound 95.15 %, MPC 94.73 %
+    # (99.6 %). Tolerance: 0.05 points above the bound (the run's 0.5 ms samples against
+    # the integrated measure, and OSQP's eps 1e-5 per call; measured margin 0.41).
+    scn, _, _ = load_scenario("scenarios/bump-c1-preview.yaml", [
+        "model=linear", "controller.actuator=dc_thesis", "controller.state=measured",
+        "sensors=ideal", "timestep_s=0.0005", "duration_s=4.0",
+        "controller.mpc.on_overrun=count"])
+    assert scn.controller.mpc.cost == "integrated"
+    _, act, _ = runner.execute(scn)
+    _, pas, _ = runner.execute(scn.model_copy(update={"controller": ControllerSpec()}))
+    gain = metrics.improvement_pct(metrics.rms_block(act).body_acc,
+                                   metrics.rms_block(pas).body_acc)
+    p = _problem(c1, "integrated", actuator_for("dc_thesis"))
+    b = p.solve(0.0)["improvement_pct"]["body_acc"]
+    assert gain <= b + 0.05
+    assert gain >= 0.9 * b
+
+
+def test_cli_bound_cost_follows_the_scenario_and_its_flag(tmp_path, capsys):
+    # bound.json's "cost": the scenario's controller.mpc.cost unless --cost says (the
+    # shipped preview file says integrated; the plain MPC file leaves it sampled).
+    for scen, flag, want in (("bump-c1-preview", [], "integrated"),
+                             ("bump-c1-mpc", [], "sampled"),
+                             ("bump-c1-mpc", ["--cost", "integrated"], "integrated")):
+        out = tmp_path / f"{scen}-{want}-{len(flag)}"
+        rc = main(["bound", f"scenarios/{scen}.yaml", "--out", str(out),
+                   "--set", "duration_s=4.0", *flag])
+        assert rc == 0
+        r = json.loads((out / "bound.json").read_text())
+        assert r["cost"] == want
+        assert ("integrated" in r["cost_terms"]) == (want == "integrated")
+    capsys.readouterr()
