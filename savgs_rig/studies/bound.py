@@ -315,11 +315,12 @@ class BoundProblem:
         J1(p) >= J1(p*) - r3 (T'_passive - T(p*)). With the integrated cost J1 and T
         are the integrated sums over the N steps for every plan and the passive alike
         (the plan's held input ``u``), which the rms of its measure counts exactly, so
-        the bound is 100 (1 - sqrt(L / J1_passive)) with those. The sampled metrics' rms (the tyre rule's
-        and the improvement's) count every sample of the trace, N + 1 with the last: a
-        plan with the tyre not worse has T(p) <= T(p) + t_N(p)^2 <= T'_passive, the
-        passive's sum over all N + 1 samples, and its J1'(p) = J1(p) + a_N(p)^2 >= J1(p);
-        so its improvement is at most 100 (1 - sqrt(L / J1'_passive)), L = max(J1(p*) -
+        the bound is 100 (1 - sqrt(L / J1_passive)) with those. The sampled metrics'
+        rms (the tyre rule's and the improvement's) count every sample of the trace,
+        N + 1 with the last: a plan with the tyre not worse has T(p) <= T(p) +
+        t_N(p)^2 <= T'_passive, the passive's sum over all N + 1 samples, and its
+        J1'(p) = J1(p) + a_N(p)^2 >= J1(p); so its improvement is at most
+        100 (1 - sqrt(L / J1'_passive)), L = max(J1(p*) -
         r3 (T'_passive - T(p*)), 0), with the passive's sums over all samples and the
         optimum's over the QP's N steps (review5: the passive's over N steps made the
         optimum's own plan beat its bound where the passive's last sample is large). It
