@@ -2,21 +2,21 @@
 #
 # Measured (8 s, `savgs-rig compare scenarios/bump-c1-preview.yaml`; this hardware: the
 # MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
-# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +13.6 %
-# (linear model +15.0 %), tyre deflection +13.1 %; every verdict check passes;
+# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +16.9 %
+# (linear model +19.4 %), tyre deflection +18.4 %; every verdict check passes;
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
-# +15.3 %: the estimator costs 1.7 points (the sensors' noise, through the
-# rig's servo: the noisy commands excite the gear's flank contact, whose step error
-# halves with the step; C2's noise cost is 7.0 / 3.7 points at 0.25 / 0.125 ms on the
-# rig, none on the linear model; notes/bound-mpc.md). The offline
-# bound on this hardware is +19.3 % (`savgs-rig bound`): this design reaches
-# 70 % of it (`compare --bound`); what is left is the servo's deadband, backlash and
-# gear friction, which the bound leaves out, and the estimator. With the rig's realistic
-# friction (the strut's Table 2.2 0.425 N and 0.05 N on the rails, the defaults):
-# -104.0 % with the estimator, +4.7 % with the exact state (tyre +16.2 %):
-# the strut sticks and every link move then moves the body, which the MPC's frictionless
-# model and the linear estimator do not know. The gate (.ci/gate) holds it a few points
-# under what it measures.
+# +20.5 % (linear +19.5 %): the estimator costs 3.6 points (the sensors' noise,
+# through the rig's servo: the noisy commands excite the gear's flank contact, whose
+# step error halves with the step; notes/bound-mpc.md). The offline bound on this
+# hardware, in the same integrated measure (`savgs-rig bound`, cost integrated as
+# below), is +24.8 %, its plan measured every 0.125 ms through the servo +22.5 %:
+# this design reaches 68 % / 75 % of them (`compare`); what is left is the
+# servo's deadband, backlash and gear friction, which the bound leaves out, and the
+# estimator. With the rig's realistic friction (the strut's Table 2.2 0.425 N and
+# 0.05 N on the rails, the defaults): -74.4 % with the estimator, -12.6 % with the
+# exact state (tyre +15.6 %): the strut sticks and every link move then moves the
+# body, which the MPC's frictionless model and the linear estimator do not know. The
+# gate (.ci/gate) holds it a few points under what it measures.
 #
 # Step: 0.125 ms, not the rig's usual 0.5 ms: at 0.5 ms the servo gear's flank contact
 # (its backlash, a MuJoCo limit) opens for a whole step now and then under the link's
@@ -31,9 +31,12 @@
 # OSQP problem over a 0.4 s horizon of 4 ms steps on the energy-equivalent model with the
 # link angle and the MG996R's small-signal dynamics (20 ms frame hold, its torque-driven
 # 200 1/s position loop with the rotor's inertia and the droop under the link's load:
-# control/qp_model.py servo_torque, the default controller.mpc.servo_model). Cost r1 y1^2 (body acceleration; r2 = r3 = 0: the tyre is
-# better than passive without them) plus the input weight below (1e-4 of trace(Q): +13.6 % against +13.1 %
-# at 1e-6, C1 rig), SPEC 4's regularisation
+# control/qp_model.py servo_torque, the default controller.mpc.servo_model). Cost
+# r1 y1^2 (body acceleration; r2 = r3 = 0: the tyre is better than passive without
+# them) integrated over each 4 ms step (controller.mpc.cost integrated: the mean square
+# between samples, the plant under the held inputs; the sampled cost at the steps'
+# starts gave +13.6 % here), plus the input weight below (1e-5 of trace(Q); 1e-4 +16.3 %, 1e-3
+# +16.5 %, rig), SPEC 4's regularisation
 # and the discrete Riccati terminal cost. Hard: link speed on the torque-speed line, the
 # stall torque (linear link torque), the link inside 20-160 deg; soft (slack, weight 1e4):
 # |x1| <= y2_max, tyre x2 <= y3_max (contact). Called once per servo frame (400 calls in

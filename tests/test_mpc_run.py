@@ -120,9 +120,11 @@ def test_linear_and_rig_agree_within_2_points_for_the_shipped_mpc(name):
     # rig they state, at their 0.125 ms step, each model fed the exact state: the check
     # is of the two models, not of the estimator (the shipped files run the Kalman
     # estimator on the realistic sensors, whose rig estimate is not the linear model's:
-    # C2 preview +17.69 % rig, +20.10 % linear; the headers say so). Measured (rig /
+    # C2 preview +21.26 % rig, +24.43 % linear; the headers say so). Measured (rig /
     # linear, exact state): C1 mpc +5.89 / +5.32, C2 mpc +7.02 / +6.75, C1 preview
-    # +15.27 / +14.40, C2 preview +20.44 / +19.16 (1.28 points: the widest). Overruns only
+    # +20.52 / +19.48 (1.04 points: the widest), C2 preview +24.40 / +23.98 (the preview
+    # files plan with the integrated cost; with the sampled one +15.27 / +14.40 and
+    # +20.44 / +19.16). Overruns only
     # counted, so the runs do not depend on the machine's load. Bar: the 2 points.
     path = f"scenarios/{name}.yaml"
     gains = {}
@@ -332,7 +334,12 @@ def test_compare_reports_the_share_of_the_bound(tmp_path, capsys):
     assert r["bound_share"]["share_of_plan_at_run_timestep_pct"]["body_acc"] == pytest.approx(
         100.0 * r["improvement_pct"]["body_acc"] / at["improvement_pct"]["body_acc"],
         rel=1e-12)
-    assert at["improvement_pct"]["body_acc"] > b["improvement_pct"]["body_acc"]
+    # the file's cost is integrated, and so is its bound by default: the plan through the
+    # servo at the finer step measures less than the bound's model of it (measured
+    # +22.51 % against +24.79 %; with the sampled cost it measured more, +21.68 against
+    # +19.29 %: tests/test_bound.py)
+    assert b["cost"] == "integrated"
+    assert at["improvement_pct"]["body_acc"] < b["improvement_pct"]["body_acc"]
     out_text = capsys.readouterr().out
     assert "share of the bound" in out_text and "certified: the optimum" in out_text
     code = main(["compare", shipped, "--set", "model=linear", "--set",

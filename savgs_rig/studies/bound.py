@@ -710,6 +710,14 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S,
     }
 
 
+def replay_differs(cost: str) -> str:
+    """Why the bound's plan measured at a run's step differs from the bound (a clause)."""
+    if cost == "integrated":
+        return ("the bound's model holds each step's mean link speed; the servo's own "
+                "motion within a step differs")
+    return "the bound's cost sees its own steps only"
+
+
 def _at_run_timestep(problem: BoundProblem, timestep: float) -> dict | None:
     """The upper bound's plan measured at the scenario's step (``BoundProblem.replay_at``);
     None when that step does not divide the bound's."""
@@ -720,8 +728,8 @@ def _at_run_timestep(problem: BoundProblem, timestep: float) -> dict | None:
     return {"timestep_s": timestep, "improvement_pct": imp,
             "note": "the upper bound's plan simulated on the linear model at the "
                     "scenario's step (the held link speed, or the servo without deadband, "
-                    "backlash and friction stepped at it): what the runs measure; the "
-                    "bound's cost sees its own steps only, so this differs from "
+                    "backlash and friction stepped at it): what the runs measure; "
+                    + replay_differs(problem.cost) + ", so this differs from "
                     "improvement_pct; a plan's value, not a bound"}
 
 
@@ -762,7 +770,7 @@ def format_bound(r: dict) -> str:
         lines.append(f"  the upper bound's plan measured every {at['timestep_s'] * 1e3:g} ms "
                      f"(the scenario's step, as a run measures): body_acc "
                      f"{at['improvement_pct']['body_acc']:.2f} %, tyre_defl "
-                     f"{at['improvement_pct']['tyre_defl']:.2f} % (the bound's cost sees its "
-                     f"{r['step_s'] * 1e3:g} ms steps only)")
+                     f"{at['improvement_pct']['tyre_defl']:.2f} % ("
+                     + replay_differs(r.get("cost", "sampled")) + ")")
     lines.append("  leaves out: " + "; ".join(r["leaves_out"]))
     return "\n".join(lines)

@@ -179,6 +179,7 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
               and abs(at["timestep_s"] - run_dt) <= 1e-12 * run_dt else None)
     at_share = None if at_imp is None else shares(at_imp)
     return {"path": bound_path, "actuator": bound["actuator"],
+            "cost": bound.get("cost", "sampled"),
             "bound_improvement_pct": {k: b[k] for k in KEYS},
             "share_pct": share,
             "certified": cert,
@@ -226,15 +227,18 @@ def format_comparison(r: dict) -> str:
     if bs:
         sh, bi = bs["share_pct"]["body_acc"], bs["bound_improvement_pct"]["body_acc"]
         lines.append(f"  share of the bound ({bs['path']}): body_acc {_pct(sh, 0).strip()} % "
-                     f"of the bound's {bi:.2f} % ({bs['actuator']}; "
+                     f"of the bound's {bi:.2f} % ({bs['actuator']}; cost "
+                     f"{bs.get('cost', 'sampled')}; "
                      + ("certified: the optimum)" if bs.get("certified") else
                         "an upper bound, not certified)"))
         at = bs.get("plan_at_run_timestep_improvement_pct")
         if at:
+            from savgs_rig.studies.bound import replay_differs
+
             lines.append(f"  the bound's plan measured at this run's step: body_acc "
                          f"{at['body_acc']:.2f} %; this design "
                          f"{_pct(bs['share_of_plan_at_run_timestep_pct']['body_acc'], 0).strip()}"
-                         f" % of it (the bound's cost sees its own steps only)")
+                         f" % of it ({replay_differs(bs.get('cost', 'sampled'))})")
     if r.get("bound_not_computed"):
         lines.append(f"  bound: not computed here ({r['bound_not_computed']})")
     verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
@@ -255,6 +259,7 @@ STANDARD_ROWS = (
 def _standard_rows(r: dict) -> list[str]:
     """Table lines of the standard measures (ISO 2631-1 a_w, VDV, MTVV; dynamic tyre
     load), each with its improvement over passive; a measure a run lacks is left out."""
+
     imp = r["improvement_pct"]
     other = imp.get("vs_other_configuration")
     lines = []
