@@ -24,6 +24,7 @@ def test_the_tyre_rule_bound_counts_every_sample_the_metrics_count():
     # passive's last body acceleration 3 m/s^2, the optimum's 0 with the same tyre.
     p = object.__new__(BoundProblem)
     p.N = 4
+    p.cost = "sampled"
     p.passive = SimpleNamespace(body_acc=np.array([1.0, 1.0, 1.0, 1.0, 3.0]),
                                 tyre_defl=np.array([1.0, 1.0, 1.0, 1.0, 2.0]))
     best = SimpleNamespace(body_acc=np.array([0.5, 0.5, 0.5, 0.5, 0.5]),
