@@ -69,19 +69,25 @@ def test_the_integrated_bound_is_above_the_sampled_plans_own_integrated_measure(
     assert imp < ri["improvement_pct"]["body_acc"] - 0.5      # the integrated plan differs
 
 
-def test_the_integrated_tyre_rule_at_r3_zero_is_the_improvement(c1):
-    # BoundProblem.tyre_rule_at with the integrated sums: at r3 = 0 it is the optimum's
-    # own body acceleration improvement (the same sums; tolerance 1e-9 points); at r3 > 0
-    # it is at least the plan's own improvement (weak duality: the plan is one of the
-    # plans it bounds when its tyre is not worse than passive, checked here).
+def test_the_integrated_tyre_rule_is_its_closed_form(c1):
+    # BoundProblem.tyre_rule_at with the integrated sums (weak duality): with J1, T the
+    # plan's integrated sums of y1^2 and x2^2 over the N steps and J1p, Tp the passive's,
+    # the rule is 100 (1 - sqrt(max(J1 - r3 (Tp - T), 0) / J1p)); here from the rms the
+    # bound reports in the same measure (rms^2 = sum / N). At r3 = 0 it is the plan's own
+    # improvement; at r3 = 1e4 (the r3 term a fraction of J1 here) it lies above it.
+    # Tolerance 1e-9 points (the same sums, rounding).
     p = _problem(c1, "integrated")
-    r0 = p.solve(0.0)
-    assert r0["body_acc_tyre_rule_pct"] == pytest.approx(
-        r0["improvement_pct"]["body_acc"], abs=1e-9)
-    r = p.solve(1e9)
-    assert r["improvement_pct"]["tyre_defl"] >= r0["improvement_pct"]["tyre_defl"]
-    if r["improvement_pct"]["tyre_defl"] >= 0.0:
-        assert r["improvement_pct"]["body_acc"] <= r["body_acc_tyre_rule_pct"] + 1e-6
+    for r3 in (0.0, 1e4):
+        r = p.solve(r3)
+        j1, t = r["rms"]["body_acc"] ** 2, r["rms"]["tyre_defl"] ** 2
+        j1p, tp = p.passive_rms.body_acc ** 2, p.passive_rms.tyre_defl ** 2
+        want = 100.0 * (1.0 - math.sqrt(max(j1 - r3 * (tp - t), 0.0) / j1p))
+        assert r["body_acc_tyre_rule_pct"] == pytest.approx(want, abs=1e-9)
+        if r3 == 0.0:
+            assert want == pytest.approx(r["improvement_pct"]["body_acc"], abs=1e-9)
+        else:
+            assert 0.0 < r3 * (tp - t) < j1
+            assert want > r["improvement_pct"]["body_acc"] + 0.1
 
 
 def test_the_dc_preview_mpc_is_under_its_integrated_bound_and_within_90_percent(c1):
@@ -120,4 +126,10 @@ def test_cli_bound_cost_follows_the_scenario_and_its_flag(tmp_path, capsys):
         r = json.loads((out / "bound.json").read_text())
         assert r["cost"] == want
         assert ("integrated" in r["cost_terms"]) == (want == "integrated")
-    capsys.readouterr()
+        # why the plan measured at the run's step differs, by cost (bound.replay_differs)
+        text = capsys.readouterr().out
+        why = {"integrated": "(the bound's model holds each step's mean link speed; the "
+                             "servo's own motion within a step differs)",
+               "sampled": "(the bound's cost sees its own steps only)"}
+        assert why[want] in text and why[want][1:-1] in r["at_run_timestep"]["note"]
+        assert f"cost {want}" in text
