@@ -131,10 +131,16 @@ def state_spec(scn: Scenario, road):
         walk = e.accel_bias_walk_m_s2_per_sqrt_s
     if e.road_leak_time_s is not None:
         leak = e.road_leak_time_s or None
+    preview_road = None
+    if e.road_from_preview:
+        leak = None
+        preview_road = (road.height, c.preview_noise_m)
     return StateSpec(kind="estimated", sensors=sensor_set(scn), seed=scn.seed,
                      estimator=est.EstimatorSpec(road_intensity=intensity, road_hold_dt=hold,
                                                  bias_walk=walk, road_leak_time=leak,
-                                                 force_walk=e.strut_force_walk_N_per_sqrt_s))
+                                                 force_walk=e.strut_force_walk_N_per_sqrt_s,
+                                                 road_input=e.road_from_preview),
+                     preview_road=preview_road)
 
 
 def mpc_spec(scn: Scenario) -> MpcSpec | None:
@@ -414,7 +420,8 @@ def _with_estimator_tuning(settings: dict, setup: Setup) -> dict:
                              "accel_bias_walk_m_s2_per_sqrt_s": e.bias_walk,
                              "road_leak_time_s": e.road_leak_time or 0.0,
                              "road_hold_s": e.road_hold_dt,
-                             "strut_force_walk_N_per_sqrt_s": e.force_walk}
+                             "strut_force_walk_N_per_sqrt_s": e.force_walk,
+                             "road_from_preview": e.road_input}
     return settings
 
 

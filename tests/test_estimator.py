@@ -356,3 +356,51 @@ def test_the_force_state_estimates_an_unknown_suspension_force(wheel):
     plain, err0 = run(0.0)
     assert plain.nf == 0 and plain.force_estimate is None
     assert np.max(np.abs(err0[2:4])) > 1e-2
+
+
+@pytest.mark.parametrize("wheel", [False, True])
+@pytest.mark.parametrize("delay", [0, 1])
+def test_a_known_road_input_is_the_filters_road(wheel, delay):
+    """``road_input``: the road velocity w_k over each step is known (the preview's
+    reading of the road under the wheel) and enters the filter as an input. On the
+    exact linear plant driven by a bump of road velocity (its own ZOH of [B_u, B_w],
+    independent of the filter's), noiseless readings, the wheel acceleration seeing
+    the w of the step from its sample on (the convention of ``measurement_road_noise``)
+    and ``delay`` samples of delay, the estimate converges to the state; the same
+    filter without the road input (the road white noise of the same small V) is off
+    during the bump. Tolerances: 1e-6 m/s on the velocities from the bump's start on;
+    without the input above 1e-3 m/s (measured 6e-17, and 0.060 m/s without)."""
+    dt, V = 4e-3, 1e-10
+    Ad, B = zoh(LM.A, np.column_stack([LM.B_u, LM.B_w]), dt)
+    noise = (1e-5, 0.05, 0.05) if wheel else (1e-5, 0.05)
+    t = np.arange(500) * dt
+    w = np.where((t > 0.2) & (t < 0.6), 0.05 * np.sin(2 * np.pi * (t - 0.2) / 0.4), 0.0)
+
+    def run(road_input):
+        spec = EstimatorSpec(road_intensity=V, road_input=road_input)
+        kal = SteadyStateKalman(LM, dt, spec, noise, delay=delay)
+        rng = np.random.default_rng(2)
+        x, u_prev, ys, errs = np.zeros(4), 0.0, [], []
+        for k in range(len(t)):
+            u = 0.002 * rng.standard_normal()
+            acc = LM.A @ x + LM.B_u * u_prev + LM.B_w * w[k]
+            ys.append((x[0], float(acc[2])) + ((float(acc[3]),) if wheel else ()))
+            if road_input:
+                kal.road(w[k])
+            y = ys[max(k - delay, 0)] if k >= delay else ys[0]
+            errs.append(np.array(kal.estimate(*y)) - x)
+            kal.applied(u)
+            x = Ad @ x + B[:, 0] * u + B[:, 1] * w[k]
+            u_prev = u
+        return kal, np.array(errs)[t > 0.2]
+
+    kal, err = run(True)
+    assert kal.nw == delay + 2
+    assert np.max(np.abs(err[:, 2:4])) < 1e-6
+    _, err0 = run(False)
+    assert np.max(np.abs(err0[:, 2:4])) > 1e-3
+    with pytest.raises(ValueError, match="no road input"):
+        SteadyStateKalman(LM, dt, EstimatorSpec(road_intensity=V), noise).road(0.0)
+    with pytest.raises(ValueError, match="leaky road"):
+        SteadyStateKalman(LM, dt, EstimatorSpec(road_intensity=V, road_input=True,
+                                                road_leak_time=0.3), noise)

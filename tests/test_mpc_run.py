@@ -60,6 +60,13 @@ def _gain(scn, key="body_acc"):
      "0.001 s frame must be a whole number of MPC steps"),
     (["controller.mpc.horizon_s=0.004"], "controller.mpc.horizon_s"),
     (["controller.mpc.bogus=1"], "bogus"),
+    (["controller.state=estimated", "sensors=realistic",
+      "controller.estimator.road_from_preview=true"],
+     "controller.estimator.road_from_preview: needs the preview's road"),
+    (["controller.type=mpc_preview", "controller.preview_s=0.2", "controller.state=estimated",
+      "sensors=realistic", "controller.estimator.road_from_preview=true",
+      "controller.estimator.road_leak_time_s=0.3"],
+     "controller.estimator.road_leak_time_s: not used with road_from_preview"),
 ])
 def test_mpc_fields_are_checked(tmp_path, overrides, match):
     with pytest.raises(ScenarioError, match=match):
@@ -494,3 +501,31 @@ def test_compare_computes_the_bound_when_it_is_cheap(tmp_path, capsys):
     assert "bound_share" not in r and "passive run's body acceleration" in r[
         "bound_not_computed"]
     assert "bound: not computed here" in capsys.readouterr().out
+
+
+def test_the_preview_road_feeds_the_estimator():
+    # controller.estimator.road_from_preview: the road under the wheel, read by the
+    # preview's look-ahead sensor, is the Kalman filter's road input (state_feed,
+    # estimator.road_input) with a small V (the known road's error). The shipped C1
+    # preview file with the thesis's DC motor on the linear model (4 s, 0.5 ms step,
+    # realistic sensors; overruns counted): measured +61.36 % with the filter's white
+    # road (the file's V), +94.67 % with the preview's road at V = 1e-10, +94.73 % on
+    # the exact state. Bars: the road input within 0.5 points of the exact state and
+    # 20 points above the white road; the summary records the setting as applied.
+    base = ["model=linear", "controller.actuator=dc_thesis", "timestep_s=0.0005",
+            "duration_s=4.0", "controller.mpc.on_overrun=count"]
+    path = "scenarios/bump-c1-preview.yaml"
+    road = ["controller.estimator.road_from_preview=true",
+            "controller.estimator.road_intensity_m2_per_s=1e-10"]
+    gains = {}
+    for key, extra in (("white", []), ("road", road),
+                       ("exact", ["controller.state=measured", "sensors=ideal"])):
+        scn, _, _ = load_scenario(path, [*base, *extra])
+        gains[key], _ = _gain(scn)
+    assert abs(gains["road"] - gains["exact"]) <= 0.5, gains
+    assert gains["road"] >= gains["white"] + 20.0, gains
+    scn, _, _ = load_scenario(path, [*base, *road])
+    setup, trace, wall = runner.execute(scn)
+    s = runner.summarise(setup, trace, scenario_path=path, total_wall_s=wall)
+    assert s["controller_settings"]["estimator"]["road_from_preview"] is True
+    assert s["controller_settings"]["estimator"]["road_leak_time_s"] == 0.0

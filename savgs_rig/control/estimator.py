@@ -95,6 +95,11 @@ class EstimatorSpec:
         body and the wheel apart) [N/sqrt(s)]; 0: no force state. The strut's dry
         friction is such a force: with the strut stuck the filter's spring and damper
         alone cannot explain the accelerations (notes/bound-mpc.md).
+    road_input : bool
+        The road velocity is known (a look-ahead sensor's reading of the road now under
+        the wheel: the preview's): it enters the model as an input, w_k over each step
+        (Ed w in the prediction, B_w[3] w in the wheel acceleration), and the intensity
+        V is then that of the known road's error. Not with a leaky road.
     """
 
     road_intensity: float
@@ -102,6 +107,7 @@ class EstimatorSpec:
     bias_walk: float = 0.0
     road_leak_time: float | None = None
     force_walk: float = 0.0
+    road_input: bool = False
 
 
 def process_noise(lm, dt: float, intensity: float, hold_dt: float | None) -> np.ndarray:
@@ -215,6 +221,8 @@ class SteadyStateKalman:
 
     def __init__(self, lm, dt: float, spec: EstimatorSpec, noise_std,
                  delay: int = 0, bias0=0.0):
+        if spec.road_input and spec.road_leak_time is not None:
+            raise ValueError("a known road input does not go with a leaky road model")
         plant = road_model(lm, spec.road_leak_time)
         A, Bu = plant.A, plant.B_u
         nx = len(Bu)  # 4, or 5 with the leaky road's z_u
@@ -272,14 +280,29 @@ class SteadyStateKalman:
             P_out = P
             for _ in range(delay - 1):
                 P_out = Ad @ P_out @ Ad.T + Qd
-        # The step on v = [z, y, u0 .. ud]: prior = z + Bd u0, innovation
-        # y - C prior - D u0, x_f = prior + L innov, z_next = Ad x_f + G innov.
-        N = n + nm + delay + 1
+        # The step on v = [z, y, u0 .. ud (, w0 .. wd+1)]: prior = z + Bd u0 (+ Ed w0),
+        # innovation y - C prior - D u0 (- Dw w1, the road under the wheel from the
+        # sample on), x_f = prior + L innov, z_next = Ad x_f + G innov; the delay's
+        # predictions add Bd u_j (+ Ed w_j).
+        nw = delay + 2 if spec.road_input else 0
+        N = n + nm + delay + 1 + nw
+        iw = n + nm + delay + 1                     # column of w0
+        Ed, Dw = np.zeros(n), np.zeros(nm)
+        if nw:
+            Ed[:nx] = zoh(A, plant.B_w, dt)[1]
+            if wheel:
+                Dw[2] = plant.B_w[3]
         prior = np.zeros((n, N))
         prior[:, :n], prior[:, n + nm] = np.eye(n), Bd
         innov = -C @ prior
         innov[:, n:n + nm] += np.eye(nm)
         innov[:, n + nm] -= D
+        if nw:
+            prior[:, iw] = Ed
+            innov = -C @ prior
+            innov[:, n:n + nm] += np.eye(nm)
+            innov[:, n + nm] -= D
+            innov[:, iw + 1] -= Dw
         XF = prior + L @ innov
         Z = Ad @ XF + G @ innov
         if delay == 0:
@@ -287,9 +310,13 @@ class SteadyStateKalman:
         else:
             OUT = Z.copy()
             OUT[:, n + nm + 1] += Bd
+            if nw:
+                OUT[:, iw + 1] += Ed
             for j in range(2, delay + 1):
                 OUT = Ad @ OUT
                 OUT[:, n + nm + j] += Bd
+                if nw:
+                    OUT[:, iw + j] += Ed
         M = np.vstack([Z, OUT])
         self.n, self.nx, self.nm, self.delay, self.dt = n, nx, nm, delay, dt
         self.Ad, self.Bd, self.C, self.D, self.Qd, self.R, self.S = Ad, Bd, C, D, Qd, R, S
@@ -299,6 +326,8 @@ class SteadyStateKalman:
         self._z = [0.0] * nx + b0 + [0.0] * nf
         self.nb, self.nf = nb, nf
         self._u: deque[float] = deque([0.0] * (delay + 1), maxlen=delay + 1)
+        self._w: deque[float] = deque([0.0] * nw, maxlen=max(nw, 1))
+        self.nw, self.Ed, self.Dw = nw, Ed, Dw
         self._n = n
 
     @property
@@ -331,7 +360,8 @@ class SteadyStateKalman:
         (x1 [m], body acceleration [m/s^2], wheel acceleration [m/s^2] when the filter
         has it); call :meth:`applied` with the input next."""
         y = (y_x1, y_acc) if self.nm == 2 else (y_x1, y_acc, y_wheel_acc)
-        out = (self.M @ np.array([*self._z, *y, *self._u])).tolist()
+        w = list(self._w) if self.nw else []
+        out = (self.M @ np.array([*self._z, *y, *self._u, *w])).tolist()
         n = self._n
         self._z = out[:n]
         return out[n], out[n + 1], out[n + 2], out[n + 3]
@@ -339,3 +369,11 @@ class SteadyStateKalman:
     def applied(self, u: float) -> None:
         """The input u [m/s] applied from this step on."""
         self._u.append(u)
+
+    def road(self, w: float) -> None:
+        """With ``road_input``: the known road velocity [m/s] over the step starting
+        at the next measurement's sample (call once per step, before :meth:`estimate`;
+        the filter keeps the last ``delay + 2``)."""
+        if not self.nw:
+            raise ValueError("the filter has no road input")
+        self._w.append(float(w))

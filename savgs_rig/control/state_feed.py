@@ -43,12 +43,16 @@ class StateSpec:
         Needed when ``estimated``.
     seed : int
         The scenario's seed (the sensors' noise stream).
+    preview_road : (callable, float) or None
+        With the estimator's ``road_input``: the road height [m] at times [s] as the
+        preview's look-ahead sensor reads it, and that reading's error std [m].
     """
 
     kind: str = "measured"
     sensors: SensorSet = IDEAL
     estimator: EstimatorSpec | None = None
     seed: int = 0
+    preview_road: tuple | None = None
 
 
 class MeasuredState:
@@ -101,6 +105,16 @@ class EstimatedState:
         self._stroke_at = stroke_at
         self.true: list = []
         self.est: list = []
+        self._road = None
+        if spec.estimator is not None and spec.estimator.road_input:
+            if spec.preview_road is None:
+                raise ValueError("the estimator's road input needs the preview's road")
+            height, noise = spec.preview_road
+            # its own stream: the look-ahead sensor's reading of each road sample
+            rng = np.random.default_rng([spec.seed, 0x524F4144])   # "ROAD"
+            self._road = (height, float(noise), rng)
+            self._h_next = self._read_height(0)
+        self._k = 0
 
     def state(self, x_true, body_acc: float, travel: float, link_angle: float,
               wheel_acc: float = 0.0):
@@ -115,10 +129,22 @@ class EstimatedState:
             self.kalman = SteadyStateKalman(self._lm, self._dt, self._spec.estimator,
                                             self._std, delay=self.sensors.delay_samples,
                                             bias0=(acc, *wheel0))
+        if self._road is not None:
+            # the road velocity over the step starting now, from the look-ahead
+            # sensor's readings of the heights at its two ends (read once each)
+            h0, self._h_next = self._h_next, self._read_height(self._k + 1)
+            self.kalman.road((self._h_next - h0) / self._dt)
+        self._k += 1
         x = self.kalman.estimate(tr - self._stroke_at(ang), acc, *r[3:])
         self.true.append(tuple(x_true))
         self.est.append(x)
         return x
+
+    def _read_height(self, k: int) -> float:
+        """The preview's reading of the road height at step k's sample [m]."""
+        height, noise, rng = self._road
+        h = float(np.asarray(height(np.array([k * self._dt])), dtype=float)[0])
+        return h + (rng.normal(0.0, noise) if noise > 0 else 0.0)
 
     def applied(self, u: float) -> None:
         self.kalman.applied(u)

@@ -251,6 +251,11 @@ class EstimatorFields(_Strict):
     # Random walk of an unknown force in the suspension (the strut's dry friction),
     # equivalent coordinate [N/sqrt(s)]; 0 (the default): no force state.
     strut_force_walk_N_per_sqrt_s: float = Field(0.0, ge=0)
+    # mpc_preview only: the road velocity under the wheel is known from the preview's
+    # look-ahead reading (with its controller.preview_noise_m) and enters the filter's
+    # model as an input; road_intensity_m2_per_s is then the known road's error, and no
+    # leaky road (control.estimator.EstimatorSpec.road_input).
+    road_from_preview: bool = False
 
 
 class ServoSpec(_Strict):

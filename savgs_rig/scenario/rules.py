@@ -246,6 +246,14 @@ def _check_state(scn: Any) -> None:
         if "estimator" in c.model_fields_set:
             raise ValueError("controller.estimator: not used with controller.state=measured; "
                              "set controller.state=estimated or remove it")
+    if c.estimator.road_from_preview:
+        if c.type != "mpc_preview":
+            raise ValueError(f"controller.estimator.road_from_preview: needs the preview's "
+                             f"road (controller.type mpc_preview), not {c.type!r}")
+        if c.estimator.road_leak_time_s:
+            raise ValueError("controller.estimator.road_leak_time_s: not used with "
+                             "road_from_preview (the known road is an input, not a leaky "
+                             "state); remove it or set 0")
 
 
 def _check_servo(c: Any) -> None:
