@@ -2,26 +2,34 @@
 #
 # Measured (8 s, `savgs-rig compare scenarios/bump-c1-preview.yaml`; this hardware: the
 # MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
-# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +16.9 %
-# (linear model +19.4 %), tyre deflection +18.4 %; every verdict check passes;
+# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +18.5 %
+# (linear model +20.4 %), tyre deflection +23.3 %; every verdict check passes;
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
-# +20.5 % (linear +19.5 %): the estimator costs 3.6 points (the sensors' noise,
-# through the rig's servo: the noisy commands excite the gear's flank contact, whose
-# step error halves with the step; notes/bound-mpc.md). The offline bound on this
-# hardware, in the same integrated measure (`savgs-rig bound`, cost integrated as
-# below), is +24.8 %, its plan measured every 0.125 ms through the servo +22.5 %:
-# this design reaches 68 % / 75 % of them (`compare`); what is left is the
+# +20.5 % (linear +19.5 %): the estimator costs 2.1 points. The offline bound
+# on this hardware, in the same integrated measure (`savgs-rig bound`, cost integrated
+# as below), is +24.8 %, its plan measured every 0.125 ms through the servo +22.5 %:
+# this design reaches 74 % / 82 % of them (`compare`); what is left is the
 # servo's deadband, backlash and gear friction, which the bound leaves out, and the
 # estimator. With the rig's realistic friction (the strut's Table 2.2 0.425 N and
-# 0.05 N on the rails, the defaults): -74.4 % with the estimator, -12.6 % with the
+# 0.05 N on the rails, the defaults): -41.7 % with the estimator, -12.6 % with the
 # exact state (tyre +15.6 %): the strut sticks and every link move then moves the
-# body, which the MPC's frictionless model and the linear estimator do not know. The
+# body, which the MPC's frictionless model and the linear estimator do not know. With
+# the thesis's DC motor (`--set controller.actuator=dc_thesis`) +76.3 %, and with the
+# filter's road error V = 1e-10 m^2/s (`--set
+# controller.estimator.road_intensity_m2_per_s=1e-10`: the best V for the DC motor is
+# not the servo's; measured, not diagnosed) +94.9 %, against its integrated bound +95.2 %. The
 # gate (.ci/gate) holds it a few points under what it measures.
+#
+# Estimator (controller.estimator): the road under the wheel as the preview's look-ahead
+# sensor read it is the filter's input (road_from_preview; control/estimator.py
+# road_input), V = 1e-8 m^2/s its error (scanned 1e-12..1e-7 on the rig: 1e-12 +16.2 %,
+# 1e-10 +17.0 %, 1e-9 +17.7 %, 1e-7 +17.2 % for C1); with the filter's white road of the
+# bump tuning instead, +16.9 %.
 #
 # Step: 0.125 ms, not the rig's usual 0.5 ms: at 0.5 ms the servo gear's flank contact
 # (its backlash, a MuJoCo limit) opens for a whole step now and then under the link's
 # load and the light output side falls free, a link-speed jitter the strut's damper
-# passes to the body (rig +8.5 % here at 0.5 ms; notes/hardware-servo.md "Fast frames").
+# passes to the body (rig +8.5 % here at 0.5 ms with the earlier sampled cost; notes/hardware-servo.md "Fast frames").
 #
 # Preview (controller.type mpc_preview, preview_s 0.4): the cam's profile over the next
 # 0.4 s (model/roads.py CamBump.height ahead, what a look-ahead sensor would read; no
@@ -70,6 +78,8 @@ controller:
   actuator: mg996r
   control_dt_s: 0.004
   state: estimated          # the Kalman estimator on the realistic sensors (header)
+  # the preview's road as the filter's input, V its error (header)
+  estimator: {road_from_preview: true, road_intensity_m2_per_s: 1.0e-8}
 sensors: realistic
 # The frictionless rig: the MPC's prediction model has no dry friction (header).
 friction: {strut: none, rail_coulomb_N: 0.0}

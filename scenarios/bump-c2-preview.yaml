@@ -2,26 +2,33 @@
 #
 # Measured (8 s, `savgs-rig compare scenarios/bump-c2-preview.yaml`; this hardware: the
 # MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
-# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +21.3 %
-# (linear model +24.4 %), tyre deflection +23.8 %; every verdict check passes;
+# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +22.9 %
+# (linear model +24.9 %), tyre deflection +28.0 %; every verdict check passes;
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
-# +24.4 % (linear +24.0 %): the estimator costs 3.1 points (the sensors' noise,
-# through the rig's servo: the noisy commands excite the gear's flank contact, whose
-# step error halves with the step; notes/bound-mpc.md). The offline bound on this
-# hardware, in the same integrated measure (`savgs-rig bound`, cost integrated as
-# below), is +28.9 %, its plan measured every 0.125 ms through the servo +26.2 %:
-# this design reaches 74 % / 81 % of them (`compare`); what is left is the
+# +24.4 % (linear +24.0 %): the estimator costs 1.5 points. The offline bound
+# on this hardware, in the same integrated measure (`savgs-rig bound`, cost integrated
+# as below), is +28.9 %, its plan measured every 0.125 ms through the servo +26.2 %:
+# this design reaches 79 % / 87 % of them (`compare`); what is left is the
 # servo's deadband, backlash and gear friction, which the bound leaves out, and the
 # estimator. With the rig's realistic friction (the strut's Table 2.2 0.425 N and
-# 0.05 N on the rails, the defaults): -202.5 % with the estimator, -20.1 % with the
+# 0.05 N on the rails, the defaults): -43.5 % with the estimator, -20.1 % with the
 # exact state (tyre +10.9 %): the strut sticks and every link move then moves the
-# body, which the MPC's frictionless model and the linear estimator do not know. The
+# body, which the MPC's frictionless model and the linear estimator do not know. With
+# the thesis's DC motor (`--set controller.actuator=dc_thesis`) +78.8 %, and with the
+# filter's road error V = 1e-10 m^2/s (`--set
+# controller.estimator.road_intensity_m2_per_s=1e-10`: the best V for the DC motor is
+# not the servo's; measured, not diagnosed) +95.7 %, against its integrated bound +96.0 %. The
 # gate (.ci/gate) holds it a few points under what it measures.
+#
+# Estimator (controller.estimator): the road under the wheel as the preview's look-ahead
+# sensor read it is the filter's input (road_from_preview; control/estimator.py
+# road_input), V = 1e-8 m^2/s its error (on the rig 1e-9 gives +20.9 %; C1's scan is in
+# its file); with the filter's white road of the bump tuning instead, +21.3 %.
 #
 # Step: 0.125 ms, not the rig's usual 0.5 ms: at 0.5 ms the servo gear's flank contact
 # (its backlash, a MuJoCo limit) opens for a whole step now and then under the link's
 # load and the light output side falls free, a link-speed jitter the strut's damper
-# passes to the body (rig +12.7 % here at 0.5 ms; notes/hardware-servo.md "Fast frames").
+# passes to the body (rig +12.7 % here at 0.5 ms with the earlier sampled cost; notes/hardware-servo.md "Fast frames").
 #
 # Preview (controller.type mpc_preview, preview_s 0.4): the cam's profile over the next
 # 0.4 s (model/roads.py CamBump.height ahead) enters the prediction as the known road.
@@ -69,6 +76,8 @@ controller:
   actuator: mg996r
   control_dt_s: 0.004
   state: estimated          # the Kalman estimator on the realistic sensors (header)
+  # the preview's road as the filter's input, V its error (header)
+  estimator: {road_from_preview: true, road_intensity_m2_per_s: 1.0e-8}
 sensors: realistic
 # The frictionless rig: the MPC's prediction model has no dry friction (header).
 friction: {strut: none, rail_coulomb_N: 0.0}

@@ -100,6 +100,7 @@ def test_the_dc_preview_mpc_is_under_its_integrated_bound_and_within_90_percent(
     # the integrated measure, and OSQP's eps 1e-5 per call; measured margin 0.41).
     scn, _, _ = load_scenario("scenarios/bump-c1-preview.yaml", [
         "model=linear", "controller.actuator=dc_thesis", "controller.state=measured",
+        "controller.estimator={}",
         "sensors=ideal", "timestep_s=0.0005", "duration_s=4.0",
         "controller.mpc.on_overrun=count"])
     assert scn.controller.mpc.cost == "integrated"

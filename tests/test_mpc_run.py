@@ -137,7 +137,8 @@ def test_linear_and_rig_agree_within_2_points_for_the_shipped_mpc(name):
     gains = {}
     for model in ("linear", "multibody"):
         scn, _, _ = load_scenario(path, [f"model={model}", "controller.mpc.on_overrun=count",
-                                         "controller.state=measured", "sensors=ideal"])
+                                         "controller.state=measured", "sensors=ideal",
+                                         "controller.estimator={}"])
         assert scn.friction.applied(scn.model, scn.controller.actuator) == ("none", 0.0)
         gains[model], trace = _gain(scn)
         assert trace.diagnostics["mpc"]["fallbacks"] == {}
@@ -382,8 +383,9 @@ def test_the_servo_model_is_recorded_as_applied(tmp_path):
         s = runner.summarise(setup, trace, scenario_path="p", total_wall_s=wall)
         assert s["controller_settings"]["mpc"]["servo_model"] == want
         assert name in trace.diagnostics["mpc"]["model"]
-    ideal = _scn(tmp_path)
-    setup, trace, wall = runner.execute(ideal.model_copy(update={"duration_s": 0.2}))
+    # overruns counted: the run must not depend on the machine's load
+    ideal = _scn(tmp_path, overrides=["duration_s=0.2", "controller.mpc.on_overrun=count"])
+    setup, trace, wall = runner.execute(ideal)
     s = runner.summarise(setup, trace, scenario_path="p", total_wall_s=wall)
     assert "servo_model" not in s["controller_settings"]["mpc"]
 
@@ -518,8 +520,11 @@ def test_the_preview_road_feeds_the_estimator():
     road = ["controller.estimator.road_from_preview=true",
             "controller.estimator.road_intensity_m2_per_s=1e-10"]
     gains = {}
-    for key, extra in (("white", []), ("road", road),
-                       ("exact", ["controller.state=measured", "sensors=ideal"])):
+    white = ["controller.estimator.road_from_preview=false",
+             "controller.estimator.road_intensity_m2_per_s=1e-6"]     # the bump tuning's
+    for key, extra in (("white", white), ("road", road),
+                       ("exact", ["controller.state=measured", "sensors=ideal",
+                                   "controller.estimator={}"])):
         scn, _, _ = load_scenario(path, [*base, *extra])
         gains[key], _ = _gain(scn)
     assert abs(gains["road"] - gains["exact"]) <= 0.5, gains
@@ -529,3 +534,17 @@ def test_the_preview_road_feeds_the_estimator():
     s = runner.summarise(setup, trace, scenario_path=path, total_wall_s=wall)
     assert s["controller_settings"]["estimator"]["road_from_preview"] is True
     assert s["controller_settings"]["estimator"]["road_leak_time_s"] == 0.0
+
+
+def test_a_set_estimator_field_is_refused_with_the_exact_state():
+    # controller.estimator's set fields are read only by the estimator: with
+    # controller.state=measured they would be recorded as if applied, so they are
+    # refused (exit 2 at the CLI), naming the field; an empty block sets nothing
+    # (how a derived scenario takes the exact state).
+    path = "scenarios/bump-c1-preview.yaml"
+    with pytest.raises(ScenarioError, match=r"controller\.estimator\.road_from_preview: not "
+                                            r"used with controller\.state=measured"):
+        load_scenario(path, ["controller.state=measured", "sensors=ideal"])
+    scn, _, _ = load_scenario(path, ["controller.state=measured", "sensors=ideal",
+                                     "controller.estimator={}"])
+    assert scn.controller.state == "measured" and not scn.controller.estimator.model_fields_set

@@ -243,9 +243,14 @@ def _check_state(scn: Any) -> None:
             raise ValueError("sensors: not read with controller.state=measured (the "
                              "controller gets the model's exact state); set "
                              "controller.state=estimated or remove sensors")
-        if "estimator" in c.model_fields_set:
-            raise ValueError("controller.estimator: not used with controller.state=measured; "
-                             "set controller.state=estimated or remove it")
+        if c.estimator.model_fields_set:
+            # a set field would be recorded as if applied; an empty block (`--set
+            # controller.estimator={}`, how a derived scenario takes the exact state)
+            # sets nothing
+            fld = sorted(c.estimator.model_fields_set)[0]
+            raise ValueError(f"controller.estimator.{fld}: not used with "
+                             f"controller.state=measured; set controller.state=estimated "
+                             f"or remove it (--set 'controller.estimator={{}}')")
     if c.estimator.road_from_preview:
         if c.type != "mpc_preview":
             raise ValueError(f"controller.estimator.road_from_preview: needs the preview's "

@@ -35,6 +35,7 @@ IDEAL: dict[str, object] = {
     "controller.actuator": "servo_ideal",
     "sensors": "ideal",
     "controller.state": "measured",
+    "controller.estimator": {},          # the exact state: no estimator tuning
     "friction.strut": "none",
     "friction.rail_coulomb_N": 0.0,
 }
@@ -86,7 +87,8 @@ def realisms(scn: Scenario) -> list[Realism]:
     strut, rail = scn.friction.applied(scn.model, scn.controller.actuator)
     sensors = scn.sensors if isinstance(scn.sensors, str) else scn.sensors.model_dump()
     servo_on = {"controller.actuator": "mg996r", "sensors": "ideal",
-                "controller.state": "measured"}
+                "controller.state": "measured", "controller.estimator": {}}
+    estimator = scn.controller.estimator.model_dump(exclude_unset=True)
     servo_on.update(SERVO_LOOP_ONLY)
     fast = fast_frame_rate(scn)
     servo_on["controller.servo.frame_rate_hz"] = fast
@@ -128,8 +130,10 @@ def realisms(scn: Scenario) -> list[Realism]:
                     {"friction.rail_coulomb_N": 0.0}),
         ]
     rows += [
-        Realism("estimator on exact readings", {"controller.state": "estimated"},
-                {"controller.state": "measured", "sensors": "ideal"},
+        Realism("estimator on exact readings",
+                {"controller.state": "estimated", "controller.estimator": estimator},
+                {"controller.state": "measured", "sensors": "ideal",
+                 "controller.estimator": {}},
                 off_label="- estimator and sensors (the exact state)"),
         Realism("sensor noise, quantisation, bias (no delay)",
                 {"sensors": {"delay_samples": 0}}, {"sensors": "ideal"}),

@@ -260,7 +260,7 @@ def _sim_scenario(scn, seed: int, duration: float, overrides: dict):
 
     base = {"duration_s": duration, "timestep_s": SIM_STEP_S,
             "controller.control_dt_s": SIM_STEP_S, "seed": seed,
-            "controller.state": "measured", "sensors": "ideal",
+            "controller.state": "measured", "sensors": "ideal", "controller.estimator": {},
             "controller.actuator": "ideal"}
     return with_overrides(scn, {**base, **overrides})
 
