@@ -370,3 +370,54 @@ def test_sampled_horizon_qp_cost_is_my_w_my_from_cy_dy(kind):
     assert not np.any(qp.q)
     integ = HorizonQP(_model(kind), N, Wt, (-0.3, 0.3), input_weight=r_mu, cost_scale=c)
     assert not np.allclose(_full(integ.P), ref, rtol=1e-3, atol=1e-3 * np.max(np.abs(ref)))
+
+
+# ---- mutation-test additions --------------------------------------------------------
+
+@pytest.mark.parametrize("kind", ["ideal", "servo_torque"])
+def test_the_sampled_output_form_is_the_stage_costs_blocks(kind):
+    # PredictionModel.output_form on a sampled model: c' W c with c = [Cy, Dy, 0], whose
+    # [xi, mu] blocks are stage_cost's Q, N, R (no regularisation or input weight) and
+    # whose road row and column are zero (the sampled cost has no road term).
+    # Tolerance 1e-14 relative (the same products).
+    m = _model(kind, cost="sampled").scaled()
+    W = (2.0, 3.0, 5.0)
+    M = m.output_form(W)
+    Q, R, N = stage_cost(m, W, 0.0, 0.0, 0.0)
+    n = m.n
+    assert M[:n, :n] == pytest.approx(Q, rel=1e-14, abs=1e-300)
+    assert M[:n, n] == pytest.approx(N, rel=1e-14, abs=1e-300)
+    assert M[n, n] == pytest.approx(R, rel=1e-14)
+    assert not M[n + 1].any() and not M[:, n + 1].any()
+
+
+def test_the_integrated_form_follows_the_k_eq_form():
+    # prediction_model(..., k_eq_form="full") builds its Gram on the full k_eq (eq. 3.29)
+    # plant: it equals step_gram of that plant mapped to [xi, mu, w] and differs from the
+    # simple one's (rel 1e-12; the two k_eq differ by percents).
+    act = _actuator("servo_torque")
+    full = prediction_model(C1, DT, act, k_eq_form="full", cost="integrated")
+    simple = prediction_model(C1, DT, act, cost="integrated")
+    lm_full = plant.build_linear_model(C1, k_eq_form="full")
+    rng = np.random.default_rng(5)
+    z = _random_z(full, rng)
+    xi, mu, w = z[:full.n], z[full.n], z[full.n + 1]
+    s = np.concatenate([xi[:4], [full.gamma0 * (full.Cv @ xi + full.Dv * mu), w]])
+    want = np.einsum("j,ijk,k->i", s, step_gram(lm_full, DT), s)
+    assert np.einsum("j,ijk,k->i", z, full.Yg, z) == pytest.approx(want, rel=1e-12)
+    assert not np.allclose(full.Yg, simple.Yg, rtol=1e-6, atol=0.0)
+
+
+@pytest.mark.parametrize("scale", [1e-15, 1e6])
+def test_cost_factor_is_scale_free(scale):
+    # cost_factor's tolerances are relative to the form's largest eigenvalue: a form of
+    # any scale is reconstructed (a tiny one not dropped), and a rounding-sized negative
+    # eigenvalue (-1e-15 of the largest) of a large one is not refused (atol 1e-12 of
+    # the form's norm).
+    rng = np.random.default_rng(9)
+    V = np.linalg.qr(rng.normal(size=(6, 6)))[0]
+    lam = np.array([3.0, 1.0, 0.5, 0.2, 0.0, -1e-15]) * scale
+    M = (V * lam) @ V.T
+    F = cost_factor(M)
+    assert F.shape[0] == 4
+    assert F.T @ F == pytest.approx(M, abs=1e-12 * np.linalg.norm(M))
