@@ -134,3 +134,23 @@ def test_cli_bound_cost_follows_the_scenario_and_its_flag(tmp_path, capsys):
                "sampled": "(the bound's cost sees its own steps only)"}
         assert why[want] in text and why[want][1:-1] in r["at_run_timestep"]["note"]
         assert f"cost {want}" in text
+
+
+def test_the_integrated_servo_replay_is_in_the_bounds_measure(c1):
+    # verification.servo_replay_improvement_pct: the plan's commands through
+    # hardware.hobby_servo at the bound's step, measured as the bound measures (review8:
+    # it was the sampled rms against the integrated passive, 16.69 % against the bound's
+    # 24.79 %). The replay's held stroke rate is the model's held mean speed, so in the
+    # integrated measure it is the bound to the servo model's rounding (0.05 points, as
+    # tests/test_bound.py allows the sampled one).
+    from savgs_rig.studies.bound import HELD_SPEED_KINDS, actuator_for, replay_differs
+
+    p = _problem(c1, "integrated", actuator_for("mg996r"))
+    r = p.solve(0.0)
+    rep = r["verification"]["servo_replay_improvement_pct"]
+    assert rep["body_acc"] == pytest.approx(r["improvement_pct"]["body_acc"], abs=0.05)
+    # why a replay at the run's step differs, by cost and kind
+    assert "servo" in replay_differs("integrated", "servo_torque")
+    for kind in HELD_SPEED_KINDS:
+        assert "same held speed" in replay_differs("integrated", kind)
+    assert replay_differs("sampled", "ideal") == replay_differs("sampled", "servo_torque")

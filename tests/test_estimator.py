@@ -359,7 +359,7 @@ def test_the_force_state_estimates_an_unknown_suspension_force(wheel):
 
 
 @pytest.mark.parametrize("wheel", [False, True])
-@pytest.mark.parametrize("delay", [0, 1])
+@pytest.mark.parametrize("delay", [0, 1, 2, 3])
 def test_a_known_road_input_is_the_filters_road(wheel, delay):
     """``road_input``: the road velocity w_k over each step is known (the preview's
     reading of the road under the wheel) and enters the filter as an input. On the

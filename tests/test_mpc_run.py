@@ -67,6 +67,10 @@ def _gain(scn, key="body_acc"):
       "sensors=realistic", "controller.estimator.road_from_preview=true",
       "controller.estimator.road_leak_time_s=0.3"],
      "controller.estimator.road_leak_time_s: not used with road_from_preview"),
+    (["controller.type=mpc_preview", "controller.preview_s=0.2", "controller.state=estimated",
+      "sensors=realistic", "controller.estimator.road_from_preview=true", "road.type=highway",
+      "road.eps_f_m=4.9e-6", "road.speed_m_s=0.2777", "road.exciter=post"],
+     "road_from_preview: the highway's road velocity changes every"),
 ])
 def test_mpc_fields_are_checked(tmp_path, overrides, match):
     with pytest.raises(ScenarioError, match=match):

@@ -214,9 +214,10 @@ class SteadyStateKalman:
     P_out : ndarray
         Predicted error covariance of the estimate returned (the delay's prediction
         included).
-    M : ndarray, shape (2n, n + m + d + 1)
-        The step's linear map of [z, y, u_k-d-1 .. u_k-1] to [z_next, x_out], z the
-        prior before the input (Ad x_f + S Re^-1 innovation).
+    M : ndarray, shape (2n, n + m + d + 1 + nw)
+        The step's linear map of [z, y, u_k-d-1 .. u_k-1 (, w_k-d-1 .. w_k)] to
+        [z_next, x_out], z the prior before the input (Ad x_f + S Re^-1 innovation);
+        nw = d + 2 road columns with ``road_input``, else 0.
     """
 
     def __init__(self, lm, dt: float, spec: EstimatorSpec, noise_std,
@@ -371,9 +372,10 @@ class SteadyStateKalman:
         self._u.append(u)
 
     def road(self, w: float) -> None:
-        """With ``road_input``: the known road velocity [m/s] over the step starting
-        at the next measurement's sample (call once per step, before :meth:`estimate`;
-        the filter keeps the last ``delay + 2``)."""
+        """With ``road_input``: the known road velocity [m/s] over the control step
+        starting at this call's time t_k (``delay`` steps after the sample of the
+        measurement :meth:`estimate` is given next; call once per step, before it; the
+        filter keeps the last ``delay + 2``, w_k-d-1 .. w_k)."""
         if not self.nw:
             raise ValueError("the filter has no road input")
         self._w.append(float(w))

@@ -50,8 +50,11 @@ the held u = Gamma0 v and the held mean road velocity w), a quadratic form in
 Van Loan exponential, :func:`savgs_rig.model.lti.gram`). The sampled cost can be
 driven to zero at the samples while the output between them is not (the DC motor's
 sampled bound +100 %, +90.3 % replayed at 0.125 ms: notes/bound-mpc.md); the
-integrated one is the rms a fine-stepped run of the same model measures, in the
-limit of a fine step.
+integrated one is the rms a fine-stepped run of the same held inputs measures, in the
+limit of a fine step: exact for the ideal link and the DC motor (their replay holds
+the speed as the model does), while the servo's own speed varies within a step, which
+the model's held mean leaves out (C1 bump: integrated bound +24.79 %, its plan through
+the servo every 0.125 ms +22.51 %).
 
 Scaling (SPEC section 9: the outputs span 1e-1 m/s^2 to 1e-5 m and an unscaled
 problem stalls OSQP): :attr:`PredictionModel.scale_x` and ``scale_mu`` are typical

@@ -259,6 +259,17 @@ def _check_state(scn: Any) -> None:
             raise ValueError("controller.estimator.road_leak_time_s: not used with "
                              "road_from_preview (the known road is an input, not a leaky "
                              "state); remove it or set 0")
+        hold = scn.road.sample_dt_s or scn.timestep_s if scn.road.type == "highway" else None
+        if hold is not None and hold < scn.control_dt * (1 - 1e-9):
+            # its velocity steps every sample, inside a control period, where the
+            # filter's input is the period's mean (measured at 0.5 ms samples: the
+            # wheel-speed estimate 2.7 times worse than the white-road filter's at
+            # V 1e-10; review8)
+            raise ValueError(f"controller.estimator.road_from_preview: the highway's road "
+                             f"velocity changes every {hold:g} s, within the "
+                             f"{scn.control_dt:g} s control period, where the filter's "
+                             f"road input holds the period's mean; set road.sample_dt_s "
+                             f"to a multiple of the period or remove it")
 
 
 def _check_servo(c: Any) -> None:

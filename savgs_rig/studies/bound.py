@@ -486,8 +486,9 @@ class BoundProblem:
         angles = link.angle(eq)
         worst = float(np.max(np.abs(angles[1:] - plan_angle[1:])))
         u = m.gamma0 * np.diff(eq) / self.step
-        rms = metrics.rms_block(self._simulate(u, angles, np.concatenate(
-            [u / m.gamma0, [0.0]])))
+        # in the bound's own measure (integrated or sampled), as the passive's
+        rms = self._measure(self._simulate(u, angles, np.concatenate(
+            [u / m.gamma0, [0.0]])), u)
         return {"servo_replay_max_angle_diff_rad": worst,
                 "servo_replay_improvement_pct": {
                     k: metrics.improvement_pct(getattr(rms, k), getattr(self.passive_rms, k))
@@ -679,6 +680,7 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S,
         **problem_record(scn),
         "step_s": step,
         "actuator": actuator.name,
+        "actuator_kind": actuator.kind,
         "cost": cost,
         "cost_terms": ("sum over the steps of y1^2 + r3 x2^2 (body acceleration [m/s^2], "
                        "tyre deflection [m]); r2 = 0; "
@@ -710,12 +712,22 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S,
     }
 
 
-def replay_differs(cost: str) -> str:
-    """Why the bound's plan measured at a run's step differs from the bound (a clause)."""
-    if cost == "integrated":
-        return ("the bound's model holds each step's mean link speed; the servo's own "
-                "motion within a step differs")
-    return "the bound's cost sees its own steps only"
+#: Actuator kinds whose link speed is held over each QP step in the bound's model and
+#: in its replay alike (the ideal link, the DC motor's speed follower).
+HELD_SPEED_KINDS = ("ideal", "dc_speed")
+
+
+def replay_differs(cost: str, kind: str | None = None) -> str:
+    """Why the bound's plan measured at a run's step differs from the bound (a clause),
+    by the cost and the actuator's model kind (None: not known, as in a bound.json of
+    schema 3)."""
+    if cost != "integrated":
+        return "the bound's cost sees its own steps only"
+    if kind in HELD_SPEED_KINDS:
+        return ("the same held speed sampled at the run's step; the integrated measure "
+                "is its limit")
+    return ("the bound's model holds each step's mean link speed; the servo's own "
+            "motion within a step differs")
 
 
 def _at_run_timestep(problem: BoundProblem, timestep: float) -> dict | None:
@@ -729,7 +741,8 @@ def _at_run_timestep(problem: BoundProblem, timestep: float) -> dict | None:
             "note": "the upper bound's plan simulated on the linear model at the "
                     "scenario's step (the held link speed, or the servo without deadband, "
                     "backlash and friction stepped at it): what the runs measure; "
-                    + replay_differs(problem.cost) + ", so this differs from "
+                    + replay_differs(problem.cost, problem.actuator.kind)
+                    + ", so this differs from "
                     "improvement_pct; a plan's value, not a bound"}
 
 
@@ -771,6 +784,7 @@ def format_bound(r: dict) -> str:
                      f"(the scenario's step, as a run measures): body_acc "
                      f"{at['improvement_pct']['body_acc']:.2f} %, tyre_defl "
                      f"{at['improvement_pct']['tyre_defl']:.2f} % ("
-                     + replay_differs(r.get("cost", "sampled")) + ")")
+                     + replay_differs(r.get("cost", "sampled"), r.get("actuator_kind"))
+                     + ")")
     lines.append("  leaves out: " + "; ".join(r["leaves_out"]))
     return "\n".join(lines)

@@ -180,6 +180,7 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
     at_share = None if at_imp is None else shares(at_imp)
     return {"path": bound_path, "actuator": bound["actuator"],
             "cost": bound.get("cost", "sampled"),
+            "actuator_kind": bound.get("actuator_kind"),
             "bound_improvement_pct": {k: b[k] for k in KEYS},
             "share_pct": share,
             "certified": cert,
@@ -235,10 +236,11 @@ def format_comparison(r: dict) -> str:
         if at:
             from savgs_rig.studies.bound import replay_differs
 
+            why = replay_differs(bs.get("cost", "sampled"), bs.get("actuator_kind"))
             lines.append(f"  the bound's plan measured at this run's step: body_acc "
                          f"{at['body_acc']:.2f} %; this design "
                          f"{_pct(bs['share_of_plan_at_run_timestep_pct']['body_acc'], 0).strip()}"
-                         f" % of it ({replay_differs(bs.get('cost', 'sampled'))})")
+                         f" % of it ({why})")
     if r.get("bound_not_computed"):
         lines.append(f"  bound: not computed here ({r['bound_not_computed']})")
     verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
