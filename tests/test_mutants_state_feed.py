@@ -125,3 +125,32 @@ def test_wheel_acceleration_defaults_to_rest():
         assert a.state((0.0,) * 4, acc, tr, 1.0) == b.state((0.0,) * 4, acc, tr, 1.0, 0.0)
         a.applied(0.0)
         b.applied(0.0)
+
+
+@pytest.mark.parametrize("noise", [0.0, 2e-4])
+def test_the_preview_road_reaches_the_filter_step_by_step(monkeypatch, noise):
+    # StateSpec.preview_road with the estimator's road_input: at its k-th call (t_k =
+    # k dt, the first at t = 0) the feed gives the filter w_k = (h_k+1 - h_k) / dt, the
+    # heights read once each as the look-ahead sensor reads them, h(t) plus its noise
+    # from its own stream (seed, "ROAD"), before the estimate. A hand-made road h(t) =
+    # 1e-3 t^2 + 2e-4 t (nonzero, not linear); tolerance 1e-15 (the same arithmetic).
+    spec_e = EstimatorSpec(road_intensity=1e-9, road_input=True)
+    height = lambda t: 1e-3 * np.asarray(t) ** 2 + 2e-4 * np.asarray(t)   # noqa: E731
+    spec = StateSpec(kind="estimated", sensors=hs.IDEAL, estimator=spec_e, seed=7,
+                     preview_road=(height, noise))
+    feed = EstimatedState(spec, LM, DT, _stroke, GAMMA)
+    seen = []
+    monkeypatch.setattr(SteadyStateKalman, "road",
+                        lambda self, w: (seen.append(w), self._w.append(float(w))))
+    for _ in range(5):
+        feed.state((0.0,) * 4, 0.0, 0.0, 1.0, 0.0)
+    rng = np.random.default_rng([7, 0x524F4144])
+    h = [float(height(k * DT)) + (rng.normal(0.0, noise) if noise > 0 else 0.0)
+         for k in range(6)]
+    want = [(h[k + 1] - h[k]) / DT for k in range(5)]
+    assert seen == pytest.approx(want, rel=1e-12, abs=1e-15)
+    assert feed.kalman.nw == 2 and list(feed.kalman._w) == pytest.approx(want[-2:])
+    # the road input without the preview's road is refused
+    with pytest.raises(ValueError, match="needs the preview's road"):
+        EstimatedState(StateSpec(kind="estimated", sensors=hs.IDEAL, estimator=spec_e),
+                       LM, DT, _stroke, GAMMA)
