@@ -552,3 +552,33 @@ def test_a_set_estimator_field_is_refused_with_the_exact_state():
     scn, _, _ = load_scenario(path, ["controller.state=measured", "sensors=ideal",
                                      "controller.estimator={}"])
     assert scn.controller.state == "measured" and not scn.controller.estimator.model_fields_set
+
+
+@pytest.mark.parametrize("c", ["1", "2"])
+def test_the_dc_files_meet_the_issues_numbers_on_the_linear_model(c):
+    # Issue 10: "the same designs with the thesis's DC motor meet the same numbers":
+    # the MPC without preview at least +55 % and 5 points above the best LQR on the same
+    # hardware; the preview MPC at least +80 % and 90 % of the bound. Here the shipped
+    # DC files on the linear model (8 s, their own 0.125 ms step, realistic sensors and
+    # estimator; overruns counted, so the runs do not depend on the machine's load)
+    # against the integrated bound (4 ms). Measured: C1 MPC +61.47 %, best LQR found
+    # +16.81 %, preview +94.71 % against +95.15 %; C2 +66.67 / +23.28 / +95.59 % against
+    # +95.97 % (rig: README, the headers, the gate). Bars: the issue's.
+    from savgs_rig.studies.bound import run_bound
+
+    over = ["model=linear", "controller.mpc.on_overrun=count"]
+    gains = {}
+    for kind in ("mpc-dc", "preview-dc", "lqr-dc"):
+        path = f"scenarios/bump-c{c}-{kind}.yaml"
+        extra = over if kind != "lqr-dc" else ["model=linear"]
+        scn, _, _ = load_scenario(path, extra)
+        assert (scn.controller.actuator, scn.controller.state, scn.sensors) == (
+            "dc_thesis", "estimated", "realistic")
+        gains[kind], _ = _gain(scn)
+    bound = run_bound(load_scenario(f"scenarios/bump-c{c}-preview-dc.yaml")[0],
+                      scenario_path="p")
+    assert bound["cost"] == "integrated"
+    b = bound["improvement_pct"]["body_acc"]
+    assert gains["mpc-dc"] >= 55.0 and gains["mpc-dc"] - gains["lqr-dc"] >= 5.0, gains
+    assert gains["preview-dc"] >= 80.0 and gains["preview-dc"] >= 0.9 * b, (gains, b)
+    assert gains["preview-dc"] <= b + 0.05

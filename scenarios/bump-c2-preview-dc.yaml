@@ -1,0 +1,38 @@
+# Bump, configuration 2, the MPC with 0.4 s of road preview on the thesis's DC motor
+# (issue 10: "the same designs with the thesis's DC motor").
+#
+# Measured (8 s, `savgs-rig compare scenarios/bump-c2-preview-dc.yaml`; dc_thesis in
+# MuJoCo, the realistic sensors and the steady-state Kalman estimator with the preview's
+# road as its input, on the frictionless rig at 0.125 ms): rig body acceleration
+# +95.7 % (linear model +95.6 %), tyre deflection +73.0 %; every verdict check
+# passes; no fallback and no overrun in 2000 calls. The offline bound on this hardware
+# in the same integrated measure (`savgs-rig bound scenarios/bump-c2-preview-dc.yaml`, 4 ms,
+# about 3 s) is +95.97 %: this design reaches 99.7 % of it. With the exact state the rig
+# gives +95.3 %.
+#
+# The same design as scenarios/bump-c2-preview.yaml (integrated cost, input weight 1e-5,
+# the preview's road in the estimator) with the filter's V = 1e-10 m^2/s chosen for this
+# actuator (the servo file's 1e-8: +78.8 %; the filter's white road of the bump tuning:
+# +56.2 %; notes/bound-mpc.md).
+#
+name: bump-c2-preview-dc
+configuration: C2
+model: multibody
+duration_s: 8.0
+timestep_s: 0.000125   # the servo files' step, so that the two compare on one rig
+seed: 0
+road: {type: bump}
+controller:
+  type: mpc_preview
+  preview_s: 0.4
+  mpc: {horizon_s: 0.4, input_weight: 1.0e-5, cost: integrated}
+  weights: {r1: 1.0, r2: 0.0, r3: 0.0}
+  link_range_deg: [20, 160]
+  actuator: dc_thesis
+  control_dt_s: 0.004
+  state: estimated          # the Kalman estimator on the realistic sensors (header)
+  # the preview's road as the filter's input, V its error (header)
+  estimator: {road_from_preview: true, road_intensity_m2_per_s: 1.0e-10}
+sensors: realistic
+# The frictionless rig: the MPC's prediction model has no dry friction (header).
+friction: {strut: none, rail_coulomb_N: 0.0}
