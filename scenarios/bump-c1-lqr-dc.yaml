@@ -7,11 +7,19 @@
 # acceleration +19.2 % (linear model +16.8 %), tyre deflection +30.6 %; every
 # verdict check passes. scenarios/bump-c1-mpc-dc.yaml gives +59.4 % on the same hardware.
 #
-# How it was found: the filter-aware LQR (SAVGS block with its low pass) searched
-# from bump-c1.yaml's design with unit weights r1 = r3 = 1 and five starting cut-offs
-# and weight sets (0.7-100 Hz; `savgs-rig optimise --model linear --cutoff --decades 6
-# --max-evals 80`, each a local Nelder-Mead search): the best, +17.7 % on the linear
-# model in the search's own runs (0.5 ms step). "Best found", not the best: the search is local.
+# How it was found: the filter-aware LQR (SAVGS block with its low pass) searched on the
+# linear model, frictionless, with the DC motor, the realistic sensors and estimator:
+#   savgs-rig optimise scenarios/bump-c1.yaml --model linear --cutoff --decades 6 \
+#     --max-evals 80 --set controller.actuator=dc_thesis --set friction.strut=none \
+#     --set friction.rail_coulomb_N=0 --set 'controller.weights={r1: 1.0, r2: 1.0, r3: 1.0}' \
+#     --set controller.link_stroke_weight=1e-6 --set controller.command_weight=1e-3 \
+#     --set controller.cutoff_hz=50
+# (this file's weights: +17.70 % in the search's runs at 0.5 ms). Other starts (r1 = r3 = 1
+# with link_stroke / command weight / cut-off 1.78e-9 / 1.78e-5 / 5 Hz, 1e-6 / 1e-3 /
+# 20 Hz, 1e-6 / 1e-2 / 100 Hz, 1e-5 / 1e-3 / 40 Hz, 1e-9 / 1e-5 / 2 Hz; and bump-c1.yaml's
+# own design) ended at +11.65, +16.74, +16.55, +17.63, +10.59 and -23.0 %; the plant LQR
+# (controller.type lqr) from bump-c1.yaml's weights at -1.90 %. "Best found", not the
+# best: each search is local (Nelder-Mead).
 #
 name: bump-c1-lqr-dc
 configuration: C1

@@ -7,10 +7,14 @@
 # acceleration +26.9 % (linear model +23.3 %), tyre deflection +35.0 %; every
 # verdict check passes. scenarios/bump-c2-mpc-dc.yaml gives +65.9 % on the same hardware.
 #
-# How it was found: the filter-aware LQR (SAVGS block with its low pass) searched
-# from bump-c1-lqr-dc.yaml's weights on C2 (`savgs-rig optimise scenarios/bump-c2.yaml
-# --model linear --cutoff --decades 6 --max-evals 80`): +26.4 % on the linear model in
-# the search's own runs (0.5 ms step). "Best found", not the best: the search is local.
+# How it was found: the same search on C2, started from C1's result:
+#   savgs-rig optimise scenarios/bump-c2.yaml --model linear --cutoff --decades 6 \
+#     --max-evals 80 --set controller.actuator=dc_thesis --set friction.strut=none \
+#     --set friction.rail_coulomb_N=0 --set 'controller.weights={r1: 1.596, r2: 1.0, r3: 2.592}' \
+#     --set controller.link_stroke_weight=9.688e-07 --set controller.command_weight=0.003414 \
+#     --set controller.cutoff_hz=24.41
+# (this file's weights: +26.36 % in the search's runs at 0.5 ms). "Best found", not the
+# best: one local search (Nelder-Mead).
 #
 name: bump-c2-lqr-dc
 configuration: C2

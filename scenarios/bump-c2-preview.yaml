@@ -40,9 +40,10 @@
 # control/qp_model.py servo_torque, the default controller.mpc.servo_model). Cost
 # r1 y1^2 (body acceleration; r2 = r3 = 0: the tyre is better than passive without
 # them) integrated over each 4 ms step (controller.mpc.cost integrated: the mean square
-# between samples, the plant under the held inputs; the sampled cost at the steps'
-# starts gave +17.7 % here), plus the input weight below (1e-5 of trace(Q); 1e-4 +20.8 %, 1e-3
-# +20.4 %, rig), SPEC 4's regularisation
+# between samples, the plant under the held inputs; with the white-road filter the
+# sampled cost at the steps' starts gave +17.7 % here), plus the input weight below
+# (1e-5 of trace(Q); with the white-road filter 1e-4 +20.8 %, 1e-3 +20.4 %;
+# rig), SPEC 4's regularisation
 # and the discrete Riccati terminal cost. Hard: link speed on the torque-speed line, the
 # stall torque (linear link torque), the link inside 20-160 deg; soft (slack, weight 1e4):
 # |x1| <= y2_max, tyre x2 <= y3_max (contact). Called once per servo frame (400 calls in

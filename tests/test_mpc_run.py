@@ -575,6 +575,15 @@ def test_the_dc_files_meet_the_issues_numbers_on_the_linear_model(c):
         assert (scn.controller.actuator, scn.controller.state, scn.sensors) == (
             "dc_thesis", "estimated", "realistic")
         gains[kind], _ = _gain(scn)
+        if kind != "lqr-dc":
+            # the estimator's settings of these files, as the runner applies them
+            # (review9: the plain files' V lost would still pass the issue's bars,
+            # +59.75 / +65.24 %)
+            est = runner.state_spec(scn, runner.road_for(scn)).estimator
+            assert (est.road_intensity, est.road_input) == (
+                (1e-7, False) if kind == "mpc-dc" else (1e-10, True))
+    # a point under what these deterministic runs measure (overruns counted)
+    assert gains["mpc-dc"] >= {"1": 60.5, "2": 66.0}[c], gains
     bound = run_bound(load_scenario(f"scenarios/bump-c{c}-preview-dc.yaml")[0],
                       scenario_path="p")
     assert bound["cost"] == "integrated"
