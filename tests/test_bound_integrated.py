@@ -129,8 +129,9 @@ def test_cli_bound_cost_follows_the_scenario_and_its_flag(tmp_path, capsys):
         assert ("integrated" in r["cost_terms"]) == (want == "integrated")
         # why the plan measured at the run's step differs, by cost (bound.replay_differs)
         text = capsys.readouterr().out
-        why = {"integrated": "(the bound's model holds each step's mean link speed; the "
-                             "servo's own motion within a step differs)",
+        why = {"integrated": "(the servo stepped on the link angle at the run's step; the "
+                             "model holds its duty per sub-step and Gamma at nominal in its "
+                             "droop)",
                "sampled": "(the bound's cost sees its own steps only)"}
         assert why[want] in text and why[want][1:-1] in r["at_run_timestep"]["note"]
         assert f"cost {want}" in text
@@ -154,3 +155,70 @@ def test_the_integrated_servo_replay_is_in_the_bounds_measure(c1):
     for kind in HELD_SPEED_KINDS:
         assert "same held speed" in replay_differs("integrated", kind)
     assert replay_differs("sampled", "ideal") == replay_differs("sampled", "servo_torque")
+
+
+def test_the_exact_servo_step_is_the_joint_system_integrated():
+    # qp_model servo_exact: one QP step of the joint linear plant and servo gear, the
+    # duty's error mu - delta_j held over each of the servo's sub-steps, the link torque
+    # continuous, against scipy's solve_ivp of the same ODE sub-step by sub-step (an
+    # independent integrator, rtol 1e-11), and its integrated cost against Simpson on
+    # solve_ivp's dense output. Tolerances 1e-7 relative (the integrator's).
+    from scipy.integrate import simpson, solve_ivp
+
+    from savgs_rig.control.qp_model import _prediction_model, gamma_slope, servo_exact_link
+    from savgs_rig.hardware.hobby_servo import substeps
+    from savgs_rig.model import plant
+    from savgs_rig.vehicle.configuration import C1, G_ACC
+
+    dt, act = 0.004, servo_exact_link()
+    m = _prediction_model(C1, dt, act, "simple")
+    lm = plant.build_linear_model(C1)
+    g0, K = lm.gamma, act.loop_gain
+    slope = act.stall_torque / act.max_speed
+    tc = act.reflected_inertia / slope
+    c_u = g0 * lm.c_eq * g0
+    t_x = np.array([-g0 * lm.k_eq, 0.0, -g0 * lm.c_eq, g0 * lm.c_eq,
+                    C1.m_s * G_ACC * gamma_slope(C1)])
+    rng = np.random.default_rng(4)
+    z0 = rng.normal(size=6) * np.array([1e-3, 1e-4, 1e-2, 1e-2, 0.05, 0.5])
+    mu, w = 0.03, 0.02
+    n_sub, h = substeps(dt, K)
+    z, ys, ts = z0.copy(), [], []
+    for _ in range(n_sub):
+        e = mu - z[4]
+
+        def f(t, s, e=e):
+            x, wg = s[:4], s[5]
+            dT = t_x @ s[:5] + c_u * wg
+            return np.concatenate([lm.A @ x + lm.B_u * g0 * wg + lm.B_w * w, [wg],
+                                   [(K * e - wg - dT / slope) / tc]])
+        sol = solve_ivp(f, (0.0, h), z, rtol=1e-11, atol=1e-14, dense_output=True)
+        tt = np.linspace(0.0, h, 201)
+        S = sol.sol(tt)
+        ys.append(lm.C @ S[:4] + np.outer(lm.D * g0, S[5]))
+        ts.append(tt)
+        z = sol.y[:, -1]
+    want = m.Phi @ z0 + m.G * mu + m.E * w
+    assert z == pytest.approx(want, rel=1e-7, abs=1e-12)
+    ms = sum(simpson(y ** 2, x=t, axis=1) for y, t in zip(ys, ts, strict=True)) / dt
+    zz = np.concatenate([z0, [mu, w]])
+    assert np.einsum("j,ijk,k->i", zz, m.Yg, zz) == pytest.approx(ms, rel=1e-7)
+
+
+def test_the_exact_servo_bound_is_its_plan_replayed(c1):
+    # bound with the integrated cost on the MG996R: the servo's model exact within each
+    # step (run_bound's choice), read in the model's own measure. Its plan through
+    # hardware.hobby_servo on the link angle every 0.125 ms (replay_at) is within 0.15
+    # points of it (measured 4 s of the C1 bump: +22.78 % against +22.71 %), and it is
+    # below the held-mean
+    # model's integrated bound (+24.79 %), whose model holds the step's mean speed.
+    from savgs_rig.studies.bound import actuator_for
+
+    ex = _problem(c1, "integrated", actuator_for("mg996r", exact_servo=True))
+    r = ex.solve(0.0)
+    assert r["ok"] and r["certified"]
+    b = r["improvement_pct"]["body_acc"]
+    rep = ex.replay_at(0.000125, ex.last_upper[0])["body_acc"]
+    held = _problem(c1, "integrated", actuator_for("mg996r")).solve(0.0)
+    assert abs(b - rep) < 0.15, (b, rep)
+    assert b < held["improvement_pct"]["body_acc"] - 1.0

@@ -346,10 +346,10 @@ def test_compare_reports_the_share_of_the_bound(tmp_path, capsys):
     assert r["bound_share"]["share_of_plan_at_run_timestep_pct"]["body_acc"] == pytest.approx(
         100.0 * r["improvement_pct"]["body_acc"] / at["improvement_pct"]["body_acc"],
         rel=1e-12)
-    # the file's cost is integrated, and so is its bound by default: the plan through the
-    # servo at the finer step measures less than the bound's model of it (measured
-    # +22.51 % against +24.79 %; with the sampled cost it measured more, +21.68 against
-    # +19.29 %: tests/test_bound.py)
+    # the file's cost is integrated, and so is its bound by default (the servo's model
+    # exact within each step): the plan through the servo at the finer step measures a
+    # little less than the bound (measured +22.71 % against +22.78 %; with the sampled
+    # cost it measured more, +21.68 against +19.29 %: tests/test_bound.py)
     assert b["cost"] == "integrated"
     assert at["improvement_pct"]["body_acc"] < b["improvement_pct"]["body_acc"]
     out_text = capsys.readouterr().out

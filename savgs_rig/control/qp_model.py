@@ -95,10 +95,11 @@ class LinkActuatorModel:
 
     Attributes
     ----------
-    kind : {"ideal", "servo", "servo_torque", "dc_speed"}
+    kind : {"ideal", "servo", "servo_torque", "servo_exact", "dc_speed"}
         Speed-commanded link, or the hobby servo's position loop with framed commands
-        (first-order, or torque-driven with inertia and load droop), or the DC motor's
-        speed loop (static gain and load droop).
+        (first-order, or torque-driven with inertia and load droop: its step's mean
+        speed held, or ``servo_exact`` its exact sampled-data map within the step), or
+        the DC motor's speed loop (static gain and load droop).
     max_speed : float
         No-load speed [rad/s] (SPEC section 10: MG996R 4.8 V 6.16 rad/s).
     stall_torque : float or None
@@ -125,6 +126,15 @@ class LinkActuatorModel:
     speed_gain: float | None = None
     load_droop: float | None = None
     name: str = ""
+
+
+def servo_exact_link(**kwargs) -> LinkActuatorModel:
+    """:func:`hobby_servo_link`'s torque-driven servo as ``servo_exact`` (module notes)."""
+    m = hobby_servo_link(**kwargs)
+    if m.kind != "servo_torque":
+        raise ValueError("servo_exact needs the torque-driven servo (a reflected inertia)")
+    return replace(m, kind="servo_exact",
+                   name=m.name + "; exact within each step (the joint sampled-data map)")
 
 
 def ideal_link(max_speed: float = MG996R_4V8["no_load_speed"]) -> LinkActuatorModel:
@@ -280,6 +290,8 @@ def prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
     if cost not in COSTS:
         raise ValueError(f"QP cost must be one of {COSTS}, found {cost!r}")
     model = _prediction_model(cfg, dt, actuator, k_eq_form)
+    if actuator.kind == "servo_exact":      # its own Gram over the sub-steps, or none
+        return model if cost == "integrated" else replace(model, Yg=None)
     if cost == "integrated":
         lm = plant.build_linear_model(cfg, k_eq_form=k_eq_form)
         model = replace(model, Yg=output_gram(lm, model))
@@ -344,13 +356,15 @@ def _prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel
     # part without the link speed's term c_u v:
     t_x = np.array([-g0 * lm.k_eq, 0.0, -g0 * lm.c_eq, g0 * lm.c_eq, f0 * gamma_slope(cfg)])
     hold = 1
-    if actuator.kind in ("servo", "servo_torque"):
+    if actuator.kind in ("servo", "servo_torque", "servo_exact"):
         hold = int(round(actuator.frame_period / dt))
         if hold < 1 or abs(hold * dt - actuator.frame_period) > 1e-9 * actuator.frame_period:
             raise ValueError(f"servo frame {actuator.frame_period} s is not a whole number "
                              f"of QP steps of {dt} s")
     if actuator.kind == "servo_torque":
         return _servo_torque_model(dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold)
+    if actuator.kind == "servo_exact":
+        return _servo_exact_model(dt, actuator, lm, t_x, c_u, T0, hold)
     if actuator.kind == "dc_speed":
         return _dc_speed_model(dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0)
     if actuator.kind == "ideal":
@@ -362,8 +376,8 @@ def _prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel
         ad, bd, cv, dv = e, 1.0 - e, -a, a
         scale_mu = 0.1                                  # [rad]
     else:
-        raise ValueError(f"actuator kind must be 'ideal', 'servo', 'servo_torque' or "
-                         f"'dc_speed', found "
+        raise ValueError(f"actuator kind must be 'ideal', 'servo', 'servo_torque', "
+                         f"'servo_exact' or 'dc_speed', found "
                          f"{actuator.kind!r}")
     n = 5
     Phi = np.zeros((n, n))
@@ -443,6 +457,65 @@ def _servo_torque_model(dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold):
                            Ct=Ct, Dt=Dt, T0=T0, hold=hold, gamma0=g0, actuator=actuator,
                            scale_x=np.concatenate([STATE_SCALE, [GEAR_SPEED_SCALE]]),
                            scale_mu=0.1, mu_offset=float(offset), Tv=float(c_u))
+
+
+def _servo_exact_model(dt, actuator, lm, t_x, c_u, T0, hold):
+    """``prediction_model`` for ``servo_exact``; xi = [x, delta, w] (module notes).
+
+    The joint linear system of the plant and the servo's gear, z = [x, delta, w]:
+    dx/dt = A x + B_u Gamma0 w + B_w w_road, ddelta/dt = w, and
+    tc dw/dt = K e_j - w - dT(t) / s (s = T_s / w0, tc = J / s) with the duty's error
+    e_j = mu - delta_j held over each of the servo model's sub-steps
+    (``hobby_servo.substeps``) and the link torque dT(t) = t_x [x, delta] + c_u w at
+    every instant (``servo_torque`` holds it, and the link speed, at the step's mean).
+    Each sub-step is the exact ZOH of [e, w_road]; the step is their composition; the
+    integrated cost's form (:attr:`PredictionModel.Yg`) is the sum over the sub-steps of
+    their Van Loan grams mapped back to [xi, mu, w]. The step's mean link speed
+    (delta_k+1 - delta_k) / dt and the torque rows have a road term the QP's rows do not
+    carry (left out: the road moves the link only through the servo's droop).
+    """
+    K, w0, ts, J = (actuator.loop_gain, actuator.max_speed, actuator.stall_torque,
+                    actuator.reflected_inertia)
+    n_sub, h = substeps(dt, K)
+    slope = ts / w0
+    tc = J / slope
+    g0 = lm.gamma
+    Ac, Bc = np.zeros((6, 6)), np.zeros((6, 2))
+    Ac[:4, :4], Ac[:4, 5], Ac[4, 5] = lm.A, lm.B_u * g0, 1.0
+    Ac[5, :5] = -np.asarray(t_x, dtype=float) / (slope * tc)
+    Ac[5, 5] = (-1.0 - c_u / slope) / tc
+    Bc[5, 0], Bc[:4, 1] = K / tc, lm.B_w
+    Ad, Bd = zoh(Ac, Bc, h)
+    e_delta = np.eye(6)[4]
+    A_sub = Ad - np.outer(Bd[:, 0], e_delta)          # e_j = mu - delta_j
+    A8 = np.zeros((8, 8))
+    A8[:6, :6], A8[:6, 6:] = Ac, Bc
+    grams = []
+    for i in range(3):
+        c = np.zeros(8)
+        c[:4], c[5] = lm.C[i], lm.D[i] * g0           # y = C x + D u, u = Gamma0 w
+        grams.append(gram(A8, np.outer(c, c), h))
+    P, g, q = np.eye(6), np.zeros(6), np.zeros(6)     # z_j = P z_0 + g mu + q w_road
+    Yg = np.zeros((3, 8, 8))
+    for _ in range(n_sub):
+        T = np.zeros((8, 8))                          # [z_j, e_j, w] from [z_0, mu, w]
+        T[:6, :6], T[:6, 6], T[:6, 7] = P, g, q
+        T[6, :6], T[6, 6], T[6, 7] = -P[4], 1.0 - g[4], -q[4]
+        T[7, 7] = 1.0
+        Yg += np.einsum("ja,ijk,kb->iab", T, np.array(grams), T)
+        P, g, q = A_sub @ P, A_sub @ g + Bd[:, 0], A_sub @ q + Bd[:, 1]
+    Cv = (P[4] - e_delta) / dt
+    Dv = float(g[4] / dt)
+    Pt = np.concatenate([t_x, [0.0]])
+    Cy = np.zeros((3, 6))
+    Cy[:, :4], Cy[:, 5] = lm.C, lm.D * g0
+    offset = T0 / (ts * K / w0)                         # static droop [rad]
+    return PredictionModel(dt=float(dt), Phi=P, G=g, E=q, Cy=Cy, Dy=np.zeros(3), Cv=Cv,
+                           Dv=Dv, Ct=Pt + c_u * Cv, Dt=float(c_u * Dv), T0=T0, hold=hold,
+                           gamma0=g0, actuator=actuator,
+                           scale_x=np.concatenate([STATE_SCALE, [GEAR_SPEED_SCALE]]),
+                           scale_mu=0.1, mu_offset=float(offset), Tv=float(c_u),
+                           Yg=Yg / dt)
 
 
 def _dc_speed_model(dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0):

@@ -61,6 +61,7 @@ from savgs_rig.control.qp_model import (
     ideal_link,
     integrated_mean_squares,
     prediction_model,
+    servo_exact_link,
 )
 from savgs_rig.errors import RunError, UsageError
 from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
@@ -110,7 +111,8 @@ R3_SCAN = (0.0, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12)
 OUTPUT_KEYS = ("body_acc", "strut_defl", "tyre_defl")
 
 
-def actuator_for(actuator: str, ideal_speed_limit: float | None = None) -> LinkActuatorModel:
+def actuator_for(actuator: str, ideal_speed_limit: float | None = None,
+                 exact_servo: bool = False) -> LinkActuatorModel:
     """The QP's link actuator for a scenario's ``controller.actuator``.
 
     ``ideal`` and ``servo_ideal`` (the reduced servo, speed-commanded): a speed-bounded link at
@@ -119,13 +121,15 @@ def actuator_for(actuator: str, ideal_speed_limit: float | None = None) -> LinkA
     servo's small-signal model; ``dc_thesis`` / ``dc_datasheet``: the DC motor's speed
     loop as its steady state with its load droop, limited by its no-load speed and stall
     torque at 12 V (``qp_model.dc_motor_link``; the run's motor at gear ratio 1).
+    ``exact_servo``: the MG996R's model exact within each step (``qp_model.servo_exact_link``;
+    what the integrated cost's bound uses).
     """
     if actuator == "ideal" and ideal_speed_limit is not None:
         return ideal_link(ideal_speed_limit)
     if actuator in ("ideal", "servo_ideal"):
         return ideal_link()
     if actuator == "mg996r":
-        return hobby_servo_link()
+        return servo_exact_link() if exact_servo else hobby_servo_link()
     if actuator in ("dc_thesis", "dc_datasheet"):
         from savgs_rig.hardware.dc_motor import DC_MOTORS, DcMotorServo
 
@@ -180,20 +184,28 @@ class BoundProblem:
                              f"to compute")
         self._gamma = kin.gamma_table(cfg)
 
-    def _measure(self, trace, u):
+    def _measure(self, trace, u, sol=None):
         """The rms of ``trace`` in the cost's measure: the metrics' (every sample), with
         the integrated cost the outputs' mean square over each of the N steps under the
-        held ``u`` (N,) and road velocity (module notes)."""
+        held ``u`` (N,) and road velocity (module notes), or for ``servo_exact`` along the
+        plan ``sol`` in the model's own measure (:meth:`_mean_squares`)."""
         rms = metrics.rms_block(trace)
         if self.cost == "integrated":
-            ms = self._mean_squares(trace, u)
+            ms = self._mean_squares(trace, u, sol)
             rms = replace(rms, **{k: math.sqrt(v)
                                   for k, v in zip(OUTPUT_KEYS, ms, strict=True)})
         return rms
 
-    def _mean_squares(self, trace, u) -> np.ndarray:
-        """The integrated mean squares of y1..y3 over the N steps (integrated cost)."""
+    def _mean_squares(self, trace, u, sol=None) -> np.ndarray:
+        """The integrated mean squares of y1..y3 over the N steps (integrated cost): of
+        the trace under the held ``u``, or, for ``servo_exact`` with a plan ``sol``, of the
+        plan in the model's own measure (the servo's speed varies within each step, which
+        the linear simulator's held input does not follow; its prediction is the model's
+        exact step)."""
         n = self.N
+        if sol is not None and self.actuator.kind == "servo_exact":
+            Z = np.column_stack([sol.xi[:n], sol.mu[:n], self.w])
+            return np.einsum("kj,ijl,kl->i", Z, self.model.Yg, Z) / n
         x = np.column_stack([trace.strut_defl, trace.tyre_defl, trace.dz_s, trace.dz_u])
         return integrated_mean_squares(self.lm, self.step, x[:n], u, self.w)
 
@@ -247,7 +259,8 @@ class BoundProblem:
         relaxed_excess = float(-qp.link_limit_slack(qp.last_z).min())
         out = {**base, "ok": True, **self._report(sol)}
         self.last_upper = self.last
-        out["body_acc_tyre_rule_pct"] = self.tyre_rule_at(self.last[1], r3, self._last_u)
+        out["body_acc_tyre_rule_pct"] = self.tyre_rule_at(self.last[1], r3, self._last_u,
+                                                          self._last_sol)
         first, last, it = self.plan(qp, sol, stop_after_first=not feasible)
         out["certified"] = bool(it["limit_excess"][0] <= GAMMA_LIMIT_TOL)
         out["relaxation"] = {
@@ -301,7 +314,7 @@ class BoundProblem:
         out["feasible_plan"] = fp
         return out
 
-    def tyre_rule_at(self, trace, r3: float, u=None) -> float:
+    def tyre_rule_at(self, trace, r3: float, u=None, sol=None) -> float:
         """The body acceleration improvement [%] no plan of the relaxed problem with the
         tyre deflection not worse than passive exceeds, from the relaxed optimum's
         ``trace`` at ``r3`` (weak duality).
@@ -331,7 +344,7 @@ class BoundProblem:
         n = self.N
         p = self.passive
         if self.cost == "integrated":
-            a, _, b = n * self._mean_squares(trace, u)
+            a, _, b = n * self._mean_squares(trace, u, sol)
             ap, _, bp = n * self._mean_squares(p, np.zeros(n))
             least = max(float(a - r3 * (bp - b)), 0.0)
             return 100.0 * (1.0 - math.sqrt(least / float(ap)))
@@ -433,7 +446,7 @@ class BoundProblem:
         trace.link_torque = link_torque_linear(self.cfg, np.column_stack([
             trace.strut_defl, trace.tyre_defl, trace.dz_s, trace.dz_u]), trace.u, angle,
             self._gamma, self.lm.k_eq, self.lm.c_eq)
-        rms = self._measure(trace, gam[:-1] * link_speed)
+        rms = self._measure(trace, gam[:-1] * link_speed, sol)
         imp = {k: metrics.improvement_pct(getattr(rms, k), getattr(self.passive_rms, k))
                for k in KEYS}
         states = np.column_stack([trace.strut_defl, trace.tyre_defl, trace.dz_s, trace.dz_u])
@@ -467,10 +480,11 @@ class BoundProblem:
             },
         }
         if keep:
-            if self.actuator.kind in ("servo", "servo_torque"):
+            if self.actuator.kind in ("servo", "servo_torque", "servo_exact"):
                 out["verification"].update(self._replay_servo(sol))
             self.last = (sol, trace)
             self._last_u = gam[:-1] * link_speed
+            self._last_sol = sol
         return out
 
     def _replay_servo(self, sol) -> dict:
@@ -536,7 +550,7 @@ class BoundProblem:
         m = self.model
         g0 = m.gamma0
         n = self.N * sub
-        if self.actuator.kind in ("servo", "servo_torque"):
+        if self.actuator.kind in ("servo", "servo_torque", "servo_exact"):
             u = g0 * np.diff(self._servo_equivalent(sol, timestep)) / timestep
         else:
             u = np.repeat(g0 * sol.v, sub)      # the plant's input, held over each step
@@ -657,12 +671,16 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S,
 
     refuse_servo_fields(scn, f"{scenario_path}: ")
     c = scn.controller
-    actuator = actuator_for(c.actuator, c.ideal_speed_limit_rad_s)
+    cost = c.mpc.cost if cost is None else cost
+    # the integrated measure follows the servo's speed within each step: its exact model
+    # (qp_model.servo_exact_link; the held mean speed's bound is +24.79 % on the C1 bump
+    # against +22.78 %, its plan replayed at 0.125 ms +22.51 / +22.71 %)
+    actuator = actuator_for(c.actuator, c.ideal_speed_limit_rad_s,
+                            exact_servo=cost == "integrated")
     cfg = runner.configuration_for(scn)
     road = runner.road_for(scn)
     rng = tuple(math.radians(v) for v in c.link_range_deg)
     t0 = time.perf_counter()
-    cost = c.mpc.cost if cost is None else cost
     problem = BoundProblem(cfg, road, duration=scn.duration_s, step=step,
                            k_eq_form=scn.k_eq_form, actuator=actuator, link_range=rng,
                            cost=cost)
@@ -726,6 +744,9 @@ def replay_differs(cost: str, kind: str | None = None) -> str:
     if kind in HELD_SPEED_KINDS:
         return ("the same held speed sampled at the run's step; the integrated measure "
                 "is its limit")
+    if kind == "servo_exact":
+        return ("the servo stepped on the link angle at the run's step; the model holds "
+                "its duty per sub-step and Gamma at nominal in its droop")
     return ("the bound's model holds each step's mean link speed; the servo's own "
             "motion within a step differs")
 

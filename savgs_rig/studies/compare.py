@@ -83,10 +83,12 @@ def check_bound(bound: dict, bound_path: str, configuration: str, actuator: str,
         raise UsageError(f"--bound {bound_path}: a bound of configuration "
                          f"{bound.get('configuration')!r}, not {configuration!r}")
     try:
-        expected = actuator_for(actuator, ideal_speed_limit).name
+        names = {actuator_for(actuator, ideal_speed_limit, exact_servo=x).name
+                 for x in (False, True)}
+        expected = " or ".join(sorted(names))
     except UsageError:
-        expected = None
-    if bound.get("actuator") != expected:
+        names, expected = set(), None
+    if bound.get("actuator") not in names:
         raise UsageError(f"--bound {bound_path}: the bound's actuator is "
                          f"{bound.get('actuator')!r}, not the scenario's {actuator!r} "
                          f"({expected!r})")
