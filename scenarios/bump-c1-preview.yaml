@@ -7,10 +7,10 @@
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
 # +20.5 % (linear +19.5 %): the estimator costs 2.1 points. The offline bound
 # on this hardware, in the same integrated measure (`savgs-rig bound`, cost integrated
-# as below), is +24.8 %, its plan measured every 0.125 ms through the servo +22.5 %:
-# this design reaches 74 % / 82 % of them (`compare`); what is left is the
-# servo's deadband, backlash and gear friction, which the bound leaves out, and the
-# estimator. With the rig's realistic friction (the strut's Table 2.2 0.425 N and
+# as below; the servo's model exact within each step), is +22.8 %, its plan measured
+# every 0.125 ms through the servo +22.7 %: this design reaches 81 % / 81 % of
+# them (`compare`), 90 % with the exact state; what is left is the servo's deadband,
+# backlash and gear friction, which the bound leaves out, and the estimator. With the rig's realistic friction (the strut's Table 2.2 0.425 N and
 # 0.05 N on the rails, the defaults): -41.7 % with the estimator, -12.6 % with the
 # exact state (tyre +15.6 %): the strut sticks and every link move then moves the
 # body, which the MPC's frictionless model and the linear estimator do not know. With

@@ -7,10 +7,10 @@
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
 # +24.4 % (linear +24.0 %): the estimator costs 1.5 points. The offline bound
 # on this hardware, in the same integrated measure (`savgs-rig bound`, cost integrated
-# as below), is +28.9 %, its plan measured every 0.125 ms through the servo +26.2 %:
-# this design reaches 79 % / 87 % of them (`compare`); what is left is the
-# servo's deadband, backlash and gear friction, which the bound leaves out, and the
-# estimator. With the rig's realistic friction (the strut's Table 2.2 0.425 N and
+# as below; the servo's model exact within each step), is +26.5 %, its plan measured
+# every 0.125 ms through the servo +26.5 %: this design reaches 86 % / 87 % of
+# them (`compare`), 92 % with the exact state; what is left is the servo's deadband,
+# backlash and gear friction, which the bound leaves out, and the estimator. With the rig's realistic friction (the strut's Table 2.2 0.425 N and
 # 0.05 N on the rails, the defaults): -43.5 % with the estimator, -20.1 % with the
 # exact state (tyre +10.9 %): the strut sticks and every link move then moves the
 # body, which the MPC's frictionless model and the linear estimator do not know. With
