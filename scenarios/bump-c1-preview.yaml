@@ -10,8 +10,9 @@
 # as below; the servo's model exact within each step), is +22.8 %, its plan measured
 # every 0.125 ms through the servo +22.7 %: this design reaches 81 % / 81 % of
 # them (`compare`), 90 % with the exact state; what is left is the servo's deadband,
-# backlash and gear friction, which the bound leaves out, and the estimator. With the rig's realistic friction (the strut's Table 2.2 0.425 N and
-# 0.05 N on the rails, the defaults): -41.7 % with the estimator, -12.6 % with the
+# backlash and gear friction, which the bound leaves out, and the estimator. With the
+# rig's realistic friction (the strut's Table 2.2 0.425 N and 0.05 N on the rails, the
+# defaults): -41.7 % with the estimator, -12.6 % with the
 # exact state (tyre +15.6 %): the strut sticks and every link move then moves the
 # body, which the MPC's frictionless model and the linear estimator do not know. With
 # the thesis's DC motor (`--set controller.actuator=dc_thesis`) +76.3 %, and with the

@@ -10,8 +10,9 @@
 # as below; the servo's model exact within each step), is +26.5 %, its plan measured
 # every 0.125 ms through the servo +26.5 %: this design reaches 86 % / 87 % of
 # them (`compare`), 92 % with the exact state; what is left is the servo's deadband,
-# backlash and gear friction, which the bound leaves out, and the estimator. With the rig's realistic friction (the strut's Table 2.2 0.425 N and
-# 0.05 N on the rails, the defaults): -43.5 % with the estimator, -20.1 % with the
+# backlash and gear friction, which the bound leaves out, and the estimator. With the
+# rig's realistic friction (the strut's Table 2.2 0.425 N and 0.05 N on the rails, the
+# defaults): -43.5 % with the estimator, -20.1 % with the
 # exact state (tyre +10.9 %): the strut sticks and every link move then moves the
 # body, which the MPC's frictionless model and the linear estimator do not know. With
 # the thesis's DC motor (`--set controller.actuator=dc_thesis`) +78.8 %, and with the
