@@ -73,3 +73,30 @@ def test_bound_share_record(monkeypatch):
     del b3["leaves_out"]
     assert compare.bound_share(result, b3, "d.json", "ideal")["note"].endswith(
         "; it leaves out: ")
+
+
+def test_a_bound_is_checked_against_the_scenarios_hardware():
+    # compare.check_bound: a bound.json of the scenario's configuration and of the QP
+    # model of its actuator is accepted (for the MG996R either servo model: the held
+    # step mean, servo_torque, or exact within the step, servo_exact, which the
+    # integrated bound uses); another configuration or actuator is refused, naming it.
+    from savgs_rig.errors import UsageError
+    from savgs_rig.studies.bound import actuator_for
+
+    held, exact = (actuator_for("mg996r", exact_servo=x).name for x in (False, True))
+    assert held != exact
+    for name in (held, exact):
+        compare.check_bound({"configuration": "C1", "actuator": name}, "b.json", "C1",
+                            "mg996r")
+    with pytest.raises(UsageError, match="a bound of configuration 'C2', not 'C1'"):
+        compare.check_bound({"configuration": "C2", "actuator": held}, "b.json", "C1",
+                            "mg996r")
+    with pytest.raises(UsageError, match=r"--bound b\.json: the bound's actuator is"):
+        compare.check_bound({"configuration": "C1", "actuator": held}, "b.json", "C1",
+                            "dc_thesis")
+    ideal = actuator_for("ideal", 2.0).name
+    compare.check_bound({"configuration": "C1", "actuator": ideal}, "b.json", "C1", "ideal",
+                        2.0)
+    with pytest.raises(UsageError, match="not the scenario's 'ideal'"):
+        compare.check_bound({"configuration": "C1", "actuator": ideal}, "b.json", "C1",
+                            "ideal", 3.0)
