@@ -222,3 +222,50 @@ def test_the_exact_servo_bound_is_its_plan_replayed(c1):
     held = _problem(c1, "integrated", actuator_for("mg996r")).solve(0.0)
     assert abs(b - rep) < 0.15, (b, rep)
     assert b < held["improvement_pct"]["body_acc"] - 1.0
+
+
+def test_the_exact_servo_models_rows_are_its_step():
+    # servo_exact's other rows, by their definitions on its own step: the mean link
+    # speed (delta_k+1 - delta_k) / dt = Cv xi + Dv mu (road left out: w = 0 here), the
+    # torque Ct xi + Dt mu = t_x xi + c_u v, the sampled outputs C x + D Gamma0 w at the
+    # step's start (no direct input: the gear's inertia), and the static droop, scales
+    # and frame hold of the held-mean servo model (the same servo). Tolerance 1e-12.
+    from savgs_rig.control.qp_model import (
+        _prediction_model,
+        hobby_servo_link,
+        servo_exact_link,
+    )
+    from savgs_rig.model import plant
+    from savgs_rig.studies.bound import actuator_for, replay_differs
+    from savgs_rig.vehicle.configuration import C1
+
+    dt = 0.004
+    m = _prediction_model(C1, dt, servo_exact_link(), "simple")
+    held = _prediction_model(C1, dt, hobby_servo_link(), "simple")
+    lm = plant.build_linear_model(C1)
+    rng = np.random.default_rng(8)
+    xi = rng.normal(size=6) * m.scale_x
+    mu = 0.02
+    nxt = m.Phi @ xi + m.G * mu
+    v = m.Cv @ xi + m.Dv * mu
+    assert v == pytest.approx((nxt[4] - xi[4]) / dt, rel=1e-12)
+    t_x = held.Ct - held.Tv * held.Cv            # the held model's torque without v
+    assert m.Ct @ xi + m.Dt * mu == pytest.approx(t_x @ xi + m.Tv * v, rel=1e-12)
+    assert m.Cy @ xi + m.Dy * mu == pytest.approx(lm.C @ xi[:4] + lm.D * lm.gamma * xi[5],
+                                                  rel=1e-12)
+    assert m.Dy.shape == (3,) and not m.Dy.any()
+    assert (m.mu_offset, m.scale_mu, m.hold, m.dt, m.T0, m.Tv) == pytest.approx(
+        (held.mu_offset, held.scale_mu, held.hold, held.dt, held.T0, held.Tv), rel=1e-15)
+    assert np.array_equal(m.scale_x, held.scale_x)
+    with pytest.raises(ValueError, match="torque-driven servo"):
+        servo_exact_link(reflected_inertia=None)
+    # the bound's other actuators, and its replay clauses word for word
+    assert actuator_for("servo_ideal").kind == "ideal"
+    assert actuator_for("ideal", 2.0).max_speed == 2.0
+    assert actuator_for("ideal").max_speed == actuator_for("servo_ideal").max_speed
+    assert actuator_for("dc_datasheet").kind == "dc_speed"
+    assert replay_differs("integrated", "ideal") == (
+        "the same held speed sampled at the run's step; the integrated measure is its limit")
+    assert replay_differs("integrated", "servo_torque") == (
+        "the bound's model holds each step's mean link speed; the servo's own motion "
+        "within a step differs")
