@@ -91,9 +91,16 @@ def test_a_bound_is_checked_against_the_scenarios_hardware():
     with pytest.raises(UsageError, match="a bound of configuration 'C2', not 'C1'"):
         compare.check_bound({"configuration": "C2", "actuator": held}, "b.json", "C1",
                             "mg996r")
-    with pytest.raises(UsageError, match=r"--bound b\.json: the bound's actuator is"):
+    # (the message is cut to one line: its start names both actuators)
+    with pytest.raises(UsageError) as e:
         compare.check_bound({"configuration": "C1", "actuator": held}, "b.json", "C1",
                             "dc_thesis")
+    assert str(e.value).startswith(f"--bound b.json: the bound's actuator is {held!r}, "
+                                   f"not the scenario's 'dc_thesis' (")
+    # an actuator the bound has no model of: no bound can be its judge
+    with pytest.raises(UsageError, match="not the scenario's 'other' \\(None\\)"):
+        compare.check_bound({"configuration": "C1", "actuator": "x"}, "b.json", "C1",
+                            "other")
     ideal = actuator_for("ideal", 2.0).name
     compare.check_bound({"configuration": "C1", "actuator": ideal}, "b.json", "C1", "ideal",
                         2.0)
