@@ -487,9 +487,11 @@ def test_compare_computes_the_bound_when_it_is_cheap(tmp_path, capsys):
     # not computed for the ideal link, nor for a servo other than the bound's (review7:
     # the bound plans with the datasheet MG996R; `bound` refuses the field, exit 2)
     for over in (["controller.actuator=ideal"], ["controller.servo.supply=6V"],
-                 ["duration_s=10.5"]):
+                 ["duration_s=10.5"], ["controller.actuator=dc_thesis"]):
         scn, _, _ = load_scenario(shipped, over)
         assert not compare.bound_is_cheap(scn)
+    # the DC motor's with the integrated cost only (about 1 s against 8 s sampled)
+    assert compare.bound_is_cheap(load_scenario("scenarios/bump-c1-preview-dc.yaml")[0])
     six = ["--set", "controller.servo.supply=6V"]
     assert main(["compare", shipped, *sets, *six, "--out", str(tmp_path / "e")]) == 0
     r = json.loads((tmp_path / "e" / "compare.json").read_text())

@@ -123,7 +123,10 @@ def check_bound_problem(bound: dict, bound_path: str, scn) -> None:
 #: 1 s with its replay at the run's step (`bench mpc`); the DC motor's takes 8 s and the
 #: ideal link's with a binding speed limit 6-25 s, so they need ``savgs-rig bound``; a
 #: run longer than ``max_duration_s`` too (the QP and the servo replay grow with it).
-AUTO_BOUND = {"actuators": ("mg996r",), "roads": ("bump",), "max_duration_s": 10.0}
+AUTO_BOUND = {"actuators": ("mg996r",), "roads": ("bump",), "max_duration_s": 10.0,
+              # with the integrated cost only: their sampled bound takes 8 s, the
+              # integrated one about 1 s (3 s with its 0.125 ms replay; the 8 s bump)
+              "integrated_actuators": ("dc_thesis", "dc_datasheet")}
 #: The label of a bound computed by compare (bound_share's ``path``).
 COMPUTED_BOUND_PATH = "computed here by savgs-rig bound at its 4 ms step"
 
@@ -133,7 +136,10 @@ def bound_is_cheap(scn) -> bool:
     scenario's servo is not the one the bound plans with, ``bound.ignored_servo_field``)."""
     from savgs_rig.studies.bound import ignored_servo_field
 
-    return (scn.controller.actuator in AUTO_BOUND["actuators"]
+    c = scn.controller
+    return ((c.actuator in AUTO_BOUND["actuators"]
+             or (c.actuator in AUTO_BOUND["integrated_actuators"]
+                 and c.mpc.cost == "integrated"))
             and scn.road.type in AUTO_BOUND["roads"]
             and scn.duration_s <= AUTO_BOUND["max_duration_s"]
             and ignored_servo_field(scn) is None)
