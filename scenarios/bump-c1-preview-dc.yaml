@@ -7,8 +7,8 @@
 # +94.9 % (linear model +94.7 %), tyre deflection +72.9 %; every verdict check
 # passes; no fallback and no overrun in 2000 calls. The offline bound on this hardware
 # in the same integrated measure (`savgs-rig bound scenarios/bump-c1-preview-dc.yaml`, 4 ms,
-# about 3 s; `compare` computes it too) is +95.15 %: this design reaches 99.7 % of it. With the exact state the rig
-# gives +94.8 %.
+# about 3 s; `compare` computes it too) is +95.15 %: this design reaches
+# 99.7 % of it. With the exact state the rig gives +94.8 %.
 #
 # The same design as scenarios/bump-c1-preview.yaml (integrated cost, input weight 1e-5,
 # the preview's road in the estimator) with the filter's V = 1e-10 m^2/s chosen for this
