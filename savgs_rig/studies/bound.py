@@ -92,6 +92,9 @@ LEAVES_OUT = (
     "Gamma's change inside the servo's and the DC motor's own load droop (their models "
     "in the prediction take the link torque at nominal Gamma; the servo's loop acts on "
     "the equivalent coordinate: verification.servo_replay_* is the servo on the link angle)",
+    "with the integrated cost, the MG996R's model exact within each step (servo_exact): "
+    "the road's part of the link's mean speed and torque in its limit rows (the road "
+    "moves the link only through the servo's droop)",
     "measurement noise and delay; the state is known exactly",
     "causality: the whole road is known in advance",
 )
