@@ -222,6 +222,13 @@ def test_the_exact_servo_bound_is_its_plan_replayed(c1):
     held = _problem(c1, "integrated", actuator_for("mg996r")).solve(0.0)
     assert abs(b - rep) < 0.15, (b, rep)
     assert b < held["improvement_pct"]["body_acc"] - 1.0
+    # review10: the tyre rule in the same measure (at r3 = 0 the improvement itself,
+    # 1e-9), and the servo replay at the model's 0.25 ms duty hold, labelled (measured
+    # +22.39 %, sampled every 0.25 ms)
+    assert r["body_acc_tyre_rule_pct"] == pytest.approx(b, abs=1e-9)
+    v = r["verification"]
+    assert v["servo_replay_measure"] == "every 0.25 ms (the servo's sub-step)"
+    assert abs(v["servo_replay_improvement_pct"]["body_acc"] - b) < 0.5
 
 
 def test_the_exact_servo_models_rows_are_its_step():

@@ -147,6 +147,9 @@ class MpcLink:
         self.per_step = int(round(spec.step_s / control_dt))      # control steps per QP step
         self.N = int(round(spec.horizon_s / spec.step_s))
         self.nominal = float(nominal)
+        if self.act.kind not in ("ideal", "servo", "servo_torque", "dc_speed"):
+            raise ValueError(f"the MPC has no link drive for the QP model kind "
+                             f"{self.act.kind!r} (servo_exact is the bound's)")
         self.servo = self.act.kind in ("servo", "servo_torque")
         self._torque = self.act.kind == "servo_torque"
         self._dc = self.act.kind == "dc_speed"

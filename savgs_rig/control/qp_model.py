@@ -27,6 +27,12 @@ The decision variable mu and the link's own dynamics, per step dt:
   solved in closed form. mu is the command *less the static droop*
   T0 / (T_s K / w0) (:attr:`PredictionModel.mu_offset`): a run sends mu + mu_offset.
 
+* ``servo_exact`` (the bound's, with the integrated cost): the same servo as
+  ``servo_torque`` with its step exact: the joint linear system of the plant and the
+  gear, the duty's error held per sub-step, the link torque continuous, composed over
+  the sub-steps, and its integrated cost summed over them
+  (:func:`_servo_exact_model`); its speed and torque rows leave out the road's part.
+
 * ``dc_speed`` (the DC motor of :mod:`savgs_rig.hardware.dc_motor` with its speed loop,
   speed-commanded): the loop's poles are microseconds (thesis set T(s) = 7.937e8 /
   (s^2 + 3.979e4 s + 7.937e8)), so over a step of milliseconds the link speed is the
@@ -192,7 +198,8 @@ class PredictionModel:
     Attributes
     ----------
     dt : float  Step [s].
-    Phi : ndarray (n, n);  G, E : ndarray (n,)  n = 5, or 6 for ``servo_torque``
+    Phi : ndarray (n, n);  G, E : ndarray (n,)  n = 5, or 6 for ``servo_torque`` and
+        ``servo_exact``
         (the gear speed [rad/s] last).
     Cy : ndarray (3, n);  Dy : ndarray (3,)  Outputs [m/s^2, m, m].
     Cv : ndarray (n,);  Dv : float  Link speed (mean over the step) [rad/s].

@@ -64,7 +64,7 @@ from savgs_rig.control.qp_model import (
     servo_exact_link,
 )
 from savgs_rig.errors import RunError, UsageError
-from savgs_rig.hardware.hobby_servo import HobbyServoMG996R
+from savgs_rig.hardware.hobby_servo import HobbyServoMG996R, substeps
 from savgs_rig.hardware.link_load import link_torque_linear
 from savgs_rig.model import plant
 from savgs_rig.results import metrics
@@ -92,11 +92,21 @@ LEAVES_OUT = (
     "Gamma's change inside the servo's and the DC motor's own load droop (their models "
     "in the prediction take the link torque at nominal Gamma; the servo's loop acts on "
     "the equivalent coordinate: verification.servo_replay_* is the servo on the link angle)",
-    "with the integrated cost, the MG996R's model exact within each step (servo_exact): "
-    "the road's part of the link's mean speed and torque in its limit rows (the road "
-    "moves the link only through the servo's droop)",
     "measurement noise and delay; the state is known exactly",
     "causality: the whole road is known in advance",
+)
+#: What the MG996R's model exact within each step (``servo_exact``, the integrated cost's)
+#: leaves out besides (review10).
+SERVO_EXACT_LEAVES_OUT = (
+    "servo_exact: the road's part of the link's mean speed and torque in its limit rows "
+    "(the road moves the link only through the servo's droop)",
+    "servo_exact: the duty held per servo sub-step of the 4 ms step (0.25 ms; the rig's "
+    "servo updates it every physics step: at a 0.125 ms hold the C1 bump's bound is about "
+    "0.1 points higher, +22.89 against +22.78 %)",
+    "servo_exact: the report's susp_defl, link torque peak and prediction_vs_simulation "
+    "come from the linear simulator with the step's mean link speed held, not the "
+    "model's own trajectory (body_acc, strut_defl, tyre_defl and the tyre rule are the "
+    "model's own measure)",
 )
 #: Gamma(alpha) iteration (:meth:`BoundProblem.plan`): converged when the plan keeps
 #: the link's limits at its own angles to this, and its slack on the rows active in its
@@ -325,7 +335,9 @@ class BoundProblem:
         Notes
         -----
         With J1 = sum y1^2, T = sum x2^2 over the QP's N steps (k = 0..N-1 of the
-        simulated trace, the QP's own cost terms: its prediction agrees to 2e-5), the
+        simulated trace, the QP's own cost terms: its prediction agrees to 2e-5; for
+        ``servo_exact`` the model's own states along the plan, which the held-mean
+        trace misses by up to 2e-2), the
         optimum p* of J1 + r3 T has J1(p) + r3 T(p) >= J1(p*) + r3 T(p*) for every plan
         p of the relaxed problem, so a plan with T(p) <= T'_passive has
         J1(p) >= J1(p*) - r3 (T'_passive - T(p*)). With the integrated cost J1 and T
@@ -503,6 +515,13 @@ class BoundProblem:
         angles = link.angle(eq)
         worst = float(np.max(np.abs(angles[1:] - plan_angle[1:])))
         u = m.gamma0 * np.diff(eq) / self.step
+        if m.actuator.kind == "servo_exact":
+            # the replay's speed varies within a step as the model's does: measured at the
+            # servo model's own sub-step, not with the step's mean held (review10)
+            h = substeps(self.step, m.actuator.loop_gain)[1]
+            return {"servo_replay_max_angle_diff_rad": worst,
+                    "servo_replay_improvement_pct": self.replay_at(h, sol),
+                    "servo_replay_measure": f"every {h * 1e3:g} ms (the servo's sub-step)"}
         # in the bound's own measure (integrated or sampled), as the passive's
         rms = self._measure(self._simulate(u, angles, np.concatenate(
             [u / m.gamma0, [0.0]])), u)
@@ -728,7 +747,8 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S,
         "at_run_timestep": _at_run_timestep(problem, scn.timestep_s),
         "r3_scan": [{k: r.get(k) for k in ("r3", "status", "ok", "certified", "iterations",
                                            "solve_s", "improvement_pct")} for r in tried],
-        "leaves_out": list(LEAVES_OUT),
+        "leaves_out": list(LEAVES_OUT) + (list(SERVO_EXACT_LEAVES_OUT)
+                                          if actuator.kind == "servo_exact" else []),
         "total_wall_s": time.perf_counter() - t0,
     }
 
