@@ -289,20 +289,17 @@ class SteadyStateKalman:
         N = n + nm + delay + 1 + nw
         iw = n + nm + delay + 1                     # column of w0
         Ed, Dw = np.zeros(n), np.zeros(nm)
+        prior = np.zeros((n, N))
+        prior[:, :n], prior[:, n + nm] = np.eye(n), Bd
         if nw:
             Ed[:nx] = zoh(A, plant.B_w, dt)[1]
             if wheel:
                 Dw[2] = plant.B_w[3]
-        prior = np.zeros((n, N))
-        prior[:, :n], prior[:, n + nm] = np.eye(n), Bd
+            prior[:, iw] = Ed
         innov = -C @ prior
         innov[:, n:n + nm] += np.eye(nm)
         innov[:, n + nm] -= D
         if nw:
-            prior[:, iw] = Ed
-            innov = -C @ prior
-            innov[:, n:n + nm] += np.eye(nm)
-            innov[:, n + nm] -= D
             innov[:, iw + 1] -= Dw
         XF = prior + L @ innov
         Z = Ad @ XF + G @ innov
@@ -327,7 +324,7 @@ class SteadyStateKalman:
         self._z = [0.0] * nx + b0 + [0.0] * nf
         self.nb, self.nf = nb, nf
         self._u: deque[float] = deque([0.0] * (delay + 1), maxlen=delay + 1)
-        self._w: deque[float] = deque([0.0] * nw, maxlen=max(nw, 1))
+        self._w: deque[float] = deque([0.0] * nw, maxlen=nw)
         self.nw, self.Ed, self.Dw = nw, Ed, Dw
         self._n = n
 
@@ -361,8 +358,7 @@ class SteadyStateKalman:
         (x1 [m], body acceleration [m/s^2], wheel acceleration [m/s^2] when the filter
         has it); call :meth:`applied` with the input next."""
         y = (y_x1, y_acc) if self.nm == 2 else (y_x1, y_acc, y_wheel_acc)
-        w = list(self._w) if self.nw else []
-        out = (self.M @ np.array([*self._z, *y, *self._u, *w])).tolist()
+        out = (self.M @ np.array([*self._z, *y, *self._u, *self._w])).tolist()
         n = self._n
         self._z = out[:n]
         return out[n], out[n + 1], out[n + 2], out[n + 3]

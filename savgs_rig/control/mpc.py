@@ -101,15 +101,9 @@ def stage_cost(model: PredictionModel, weights, input_weight: float,
     body velocity (SPEC section 4), ``angle_weight`` trace(Q) on delta and
     ``input_weight`` on mu.
     """
-    if model.Yg is None:
-        W = np.diag(np.asarray(weights, dtype=float))
-        Q = model.Cy.T @ W @ model.Cy
-        R = float(model.Dy @ W @ model.Dy) + input_weight
-        N = model.Cy.T @ W @ model.Dy
-    else:
-        n = model.n
-        M = model.output_form(weights)
-        Q, N, R = M[:n, :n], M[:n, n].copy(), float(M[n, n]) + input_weight
+    n = model.n
+    M = model.output_form(weights)
+    Q, N, R = M[:n, :n], M[:n, n].copy(), float(M[n, n]) + input_weight
     tr = np.trace(Q)
     Q = Q.copy()
     Q[2, 2] += regularisation * tr

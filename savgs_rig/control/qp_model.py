@@ -348,7 +348,8 @@ def output_gram(lm, model: PredictionModel) -> np.ndarray:
 
 def _prediction_model(cfg: Configuration, dt: float, actuator: LinkActuatorModel,
                       k_eq_form: str) -> PredictionModel:
-    """:func:`prediction_model` with the sampled cost."""
+    """:func:`prediction_model` without the held-input Gram (``servo_exact`` carries
+    its own, :func:`_servo_exact_model`; the others none)."""
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"QP step must be a finite time > 0 [s], found {dt}")
     lm = plant.build_linear_model(cfg, k_eq_form=k_eq_form)
@@ -458,12 +459,17 @@ def _servo_torque_model(dt, actuator, Ad, bu, bw, lm, t_x, c_u, T0, hold):
     E = np.concatenate([bw, [0.0, 0.0]])
     Cy = np.column_stack([lm.C, np.zeros((3, 2))]) + np.outer(lm.D * g0, Cv)
     Dy = lm.D * g0 * Dv
-    ts, w0 = actuator.stall_torque, actuator.max_speed
-    offset = T0 / (ts * actuator.loop_gain / w0)         # static droop [rad]
+    offset = _static_droop(actuator, T0)
     return PredictionModel(dt=float(dt), Phi=Phi, G=G, E=E, Cy=Cy, Dy=Dy, Cv=Cv, Dv=Dv,
                            Ct=Ct, Dt=Dt, T0=T0, hold=hold, gamma0=g0, actuator=actuator,
                            scale_x=np.concatenate([STATE_SCALE, [GEAR_SPEED_SCALE]]),
                            scale_mu=0.1, mu_offset=float(offset), Tv=float(c_u))
+
+
+def _static_droop(actuator: LinkActuatorModel, T0: float) -> float:
+    """The torque-driven servo's static droop under the static link torque ``T0``
+    [N m]: T0 / (T_s K / w0) [rad] (its duty's gain; ``PredictionModel.mu_offset``)."""
+    return T0 / (actuator.stall_torque * actuator.loop_gain / actuator.max_speed)
 
 
 def _servo_exact_model(dt, actuator, lm, t_x, c_u, T0, hold):
@@ -516,7 +522,7 @@ def _servo_exact_model(dt, actuator, lm, t_x, c_u, T0, hold):
     Pt = np.concatenate([t_x, [0.0]])
     Cy = np.zeros((3, 6))
     Cy[:, :4], Cy[:, 5] = lm.C, lm.D * g0
-    offset = T0 / (ts * K / w0)                         # static droop [rad]
+    offset = _static_droop(actuator, T0)
     return PredictionModel(dt=float(dt), Phi=P, G=g, E=q, Cy=Cy, Dy=np.zeros(3), Cv=Cv,
                            Dv=Dv, Ct=Pt + c_u * Cv, Dt=float(c_u * Dv), T0=T0, hold=hold,
                            gamma0=g0, actuator=actuator,
