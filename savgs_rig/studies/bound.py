@@ -273,7 +273,7 @@ class BoundProblem:
         out = {**base, "ok": True, **self._report(sol)}
         self.last_upper = self.last
         out["body_acc_tyre_rule_pct"] = self.tyre_rule_at(self.last[1], r3, self._last_u,
-                                                          self._last_sol)
+                                                          self.last[0])
         first, last, it = self.plan(qp, sol, stop_after_first=not feasible)
         out["certified"] = bool(it["limit_excess"][0] <= GAMMA_LIMIT_TOL)
         out["relaxation"] = {
@@ -360,7 +360,9 @@ class BoundProblem:
         p = self.passive
         if self.cost == "integrated":
             a, _, b = n * self._mean_squares(trace, u, sol)
-            ap, _, bp = n * self._mean_squares(p, np.zeros(n))
+            # the passive's sums: its rms in the same measure (__init__)
+            ap = n * self.passive_rms.body_acc ** 2
+            bp = n * self.passive_rms.tyre_defl ** 2
             least = max(float(a - r3 * (bp - b)), 0.0)
             return 100.0 * (1.0 - math.sqrt(least / float(ap)))
         j1 = float(np.sum(np.asarray(trace.body_acc[:n]) ** 2))
@@ -499,7 +501,6 @@ class BoundProblem:
                 out["verification"].update(self._replay_servo(sol))
             self.last = (sol, trace)
             self._last_u = gam[:-1] * link_speed
-            self._last_sol = sol
         return out
 
     def _replay_servo(self, sol) -> dict:
