@@ -216,3 +216,26 @@ def test_the_input_weight_is_its_fraction_of_the_output_costs_trace(monkeypatch,
     W = np.diag([1.0, 1e4, 1e4])                    # _link's weights
     expected = frac * float(np.trace(sm.Cy.T @ W @ sm.Cy))
     assert seen["input_weight"] == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("cost", ["sampled", "integrated"])
+def test_the_mpc_plans_with_the_cost_its_spec_asks(cost):
+    # MpcSpec.cost reaches the prediction model (control/qp_model.py: the integrated
+    # cost carries its form Yg, the sampled none) and the MPC's own stage cost, and the
+    # diagnostics name it (mutation: the cost dropped from prediction_model's call).
+    link = _link("ideal", 0.0, spy=False, cost=cost)
+    assert link.model.cost == cost
+    assert (link.mpc.scaled_model.Yg is not None) == (cost == "integrated")
+    assert link.diagnostics()["cost"] == cost
+
+
+def test_the_mpc_refuses_a_model_kind_it_has_no_drive_for(monkeypatch):
+    # servo_exact is the bound's model (its rows leave out the road's part): an MPC
+    # built on it would have no drive for its gear state, so it is refused, naming it.
+    from savgs_rig.control import mpc_link
+    from savgs_rig.control.qp_model import servo_exact_link
+
+    monkeypatch.setattr(mpc_link, "actuator_model", lambda *a, **k: servo_exact_link())
+    with pytest.raises(ValueError, match="no link drive for the QP model kind "
+                                         "'servo_exact'"):
+        _link("mg996r", 0.0, spy=False)
