@@ -139,7 +139,9 @@ def state_spec(scn: Scenario, road):
                      estimator=est.EstimatorSpec(road_intensity=intensity, road_hold_dt=hold,
                                                  bias_walk=walk, road_leak_time=leak,
                                                  force_walk=e.strut_force_walk_N_per_sqrt_s,
-                                                 road_input=e.road_from_preview),
+                                                 road_input=e.road_from_preview,
+                                                 stroke_gain=(est.STROKE_GAIN if e.stroke_gain
+                                                              is None else e.stroke_gain)),
                      preview_road=preview_road)
 
 
@@ -421,7 +423,8 @@ def _with_estimator_tuning(settings: dict, setup: Setup) -> dict:
                              "road_leak_time_s": e.road_leak_time or 0.0,
                              "road_hold_s": e.road_hold_dt,
                              "strut_force_walk_N_per_sqrt_s": e.force_walk,
-                             "road_from_preview": e.road_input}
+                             "road_from_preview": e.road_input,
+                             "stroke_gain": e.stroke_gain}
     return settings
 
 

@@ -4,8 +4,8 @@
 #
 # Measured (8 s, `savgs-rig compare scenarios/bump-c1-lqr-dc.yaml`; dc_thesis, realistic
 # sensors, the Kalman estimator, frictionless rig at the MPC files' 0.125 ms): rig body
-# acceleration +19.2 % (linear model +16.8 %), tyre deflection +30.6 %; every
-# verdict check passes. scenarios/bump-c1-mpc-dc.yaml gives +59.4 % on the same hardware.
+# acceleration +18.9 % (linear model +17.3 %), tyre deflection +28.8 %; every
+# verdict check passes. scenarios/bump-c1-mpc-dc.yaml gives +59.3 % on the same hardware.
 #
 # How it was found: the filter-aware LQR (SAVGS block with its low pass) searched on the
 # linear model, frictionless, with the DC motor, the realistic sensors and estimator:

@@ -4,12 +4,12 @@
 # Measured (8 s, `savgs-rig compare scenarios/bump-c1-mpc-dc.yaml`; the DC motor's
 # speed loop in MuJoCo (dc_thesis, Table 3.2's set, 12 V), the realistic sensors and the
 # steady-state Kalman estimator, on the frictionless rig, at the servo files' 0.125 ms
-# step): rig body acceleration +59.4 % (linear model +61.5 %), tyre deflection
+# step): rig body acceleration +59.3 % (linear model +60.8 %), tyre deflection
 # +39.1 %; every verdict check passes; 3 of 2000 calls overran their 4 ms period
 # on the shared machine and fell back to the LQR (the share allowed is 5 %). With the
 # exact state the rig gives +89.2 %.
-# The best LQR found on the same hardware, scenarios/bump-c1-lqr-dc.yaml, gives +19.2 %
-# on the rig (linear +16.8 %): this MPC is 40 points above it.
+# The best LQR found on the same hardware, scenarios/bump-c1-lqr-dc.yaml, gives +18.9 %
+# on the rig (linear +17.3 %): this MPC is 40 points above it.
 #
 # The same design as scenarios/bump-c1-mpc.yaml (r1 y1^2, sampled cost, 0.4 s
 # horizon, the same limits by construction: the DC motor's torque-speed line and stall

@@ -2,16 +2,19 @@
 #
 # Measured (8 s, `savgs-rig compare scenarios/bump-c1-mpc.yaml`; this hardware: the
 # MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
-# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +5.5 %
-# (linear model +5.2 %), tyre deflection +6.2 %; every verdict check passes;
+# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +5.0 %
+# (linear model +5.1 %), tyre deflection +7.4 %; every verdict check passes;
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
-# +5.9 %: the estimator costs 0.3 points. The best LQR found on this hardware
+# +5.9 %: the estimator costs 0.9 points (the filter's input over each step, the
+# commanded u corrected by the link encoder, controller.estimator.stroke_gain 0.3:
+# with the commanded u alone +5.2 %, the encoder's 12-bit differences alone +3.4 %;
+# before that correction the rig's filter was told u = 0 and gave +5.5 %). The best LQR found on this hardware
 # holds the link (0.0 %: the plant and filter-aware LQRs searched with `savgs-rig
 # optimise`, cut-off included, all lose when they move the link), so this design is
-# 5.5 points above it. The offline bound on this hardware is +19.3 %
-# (`savgs-rig bound`): this design reaches 29 % of it. With the rig's realistic
+# 5.0 points above it. The offline bound on this hardware is +19.3 %
+# (`savgs-rig bound`, sampled as this file's cost): this design reaches 26 % of it. With the rig's realistic
 # friction (the strut's Table 2.2 0.425 N and 0.05 N on the rails, the defaults) it
-# loses: -24.6 % with the estimator, -1.7 % with the exact state (tyre
+# loses: -1.6 % with the estimator (tyre -5.4 %), -1.7 % with the exact state (tyre
 # +14.5 %): the strut sticks and every link move then moves the body,
 # which the MPC's frictionless model and the linear estimator do not know. The gate
 # (.ci/gate) holds it a few points under what it measures.

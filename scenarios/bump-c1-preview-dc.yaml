@@ -4,11 +4,12 @@
 # Measured (8 s, `savgs-rig compare scenarios/bump-c1-preview-dc.yaml`; dc_thesis in
 # MuJoCo, the realistic sensors and the steady-state Kalman estimator with the preview's
 # road as its input, on the frictionless rig at 0.125 ms): rig body acceleration
-# +94.9 % (linear model +94.7 %), tyre deflection +72.9 %; every verdict check
+# +94.0 % (linear model +93.9 %), tyre deflection +72.4 %; every verdict check
 # passes; no fallback and no overrun in 2000 calls. The offline bound on this hardware
 # in the same integrated measure (`savgs-rig bound scenarios/bump-c1-preview-dc.yaml`, 4 ms,
 # about 3 s; `compare` computes it too) is +95.15 %: this design reaches
-# 99.7 % of it. With the exact state the rig gives +94.8 %.
+# 98.8 % of it (99.7 % with the filter told u = 0 on the rig before the input's
+# correction, controller.estimator.stroke_gain). With the exact state the rig gives +94.8 %.
 #
 # The same design as scenarios/bump-c1-preview.yaml (integrated cost, input weight 1e-5,
 # the preview's road in the estimator) with the filter's V = 1e-10 m^2/s chosen for this

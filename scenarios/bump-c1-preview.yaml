@@ -2,30 +2,35 @@
 #
 # Measured (8 s, `savgs-rig compare scenarios/bump-c1-preview.yaml`; this hardware: the
 # MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
-# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +18.5 %
-# (linear model +20.4 %), tyre deflection +23.3 %; every verdict check passes;
+# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +20.5 %
+# (linear model +20.6 %), tyre deflection +26.3 %; every verdict check passes;
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
-# +20.5 % (linear +19.5 %): the estimator costs 2.1 points. The offline bound
-# on this hardware, in the same integrated measure (`savgs-rig bound`, cost integrated
-# as below; the servo's model exact within each step), is +22.8 %, its plan measured
-# every 0.125 ms through the servo +22.7 %: this design reaches 81 % / 81 % of
-# them (`compare`), 90 % with the exact state; what is left is the servo's deadband,
-# backlash and gear friction, which the bound leaves out, and the estimator. With the
+# +20.5 % (linear +19.5 %): the estimator costs nothing measurable (-0.02 points). The
+# offline bound on this hardware, in the same integrated measure (`savgs-rig bound`,
+# cost integrated as below; the servo's model exact within each step), is +22.8 %, its
+# plan measured every 0.125 ms through the servo +22.7 %: this design reaches 90.2 % /
+# 90.4 % of them (`compare`); what is left is the servo's deadband, backlash and gear
+# friction, which the bound leaves out. With the
 # rig's realistic friction (the strut's Table 2.2 0.425 N and 0.05 N on the rails, the
-# defaults): -41.7 % with the estimator, -12.6 % with the
+# defaults): -38.8 % with the estimator, -12.6 % with the
 # exact state (tyre +15.6 %): the strut sticks and every link move then moves the
 # body, which the MPC's frictionless model and the linear estimator do not know. With
-# the thesis's DC motor (`--set controller.actuator=dc_thesis`) +76.3 %, and with the
+# the thesis's DC motor (`--set controller.actuator=dc_thesis`) +75.9 %, and with the
 # filter's road error V = 1e-10 m^2/s (`--set
 # controller.estimator.road_intensity_m2_per_s=1e-10`: the best V for the DC motor is
-# not the servo's; measured, not diagnosed) +94.9 %, against its integrated bound +95.2 %. The
+# not the servo's; measured, not diagnosed) +94.0 %, against its integrated bound +95.2 %. The
 # gate (.ci/gate) holds it a few points under what it measures.
 #
 # Estimator (controller.estimator): the road under the wheel as the preview's look-ahead
 # sensor read it is the filter's input (road_from_preview; control/estimator.py
-# road_input), V = 1e-8 m^2/s its error (scanned 1e-12..1e-7 on the rig: 1e-12 +16.2 %,
-# 1e-10 +17.0 %, 1e-9 +17.7 %, 1e-7 +17.2 % for C1); with the filter's white road of the
-# bump tuning instead, +16.9 %.
+# road_input), V = 1e-8 m^2/s its error (scanned on the rig, with the filter's input
+# then the commanded u: 1e-12 +16.2 %, 1e-10 +17.0 %, 1e-9 +17.7 %, 1e-7 +17.2 % for C1;
+# with the input as now, stroke_gain 1: 1e-9 +20.4 %, 3e-9 +20.5 %, 1e-8 +20.3 %,
+# 3e-8 +19.8 %, 1e-7 +19.1 %); with the filter's white road of the bump tuning
+# instead, +16.9 % (before the input's correction). The filter's input over each step
+# is the commanded u corrected by 0.3 of the link encoder's difference
+# (controller.estimator.stroke_gain, default; notes/hardware-sensors.md): with the
+# commanded u alone +19.9 %, the encoder's differences alone +20.3 %.
 #
 # Step: 0.125 ms, not the rig's usual 0.5 ms: at 0.5 ms the servo gear's flank contact
 # (its backlash, a MuJoCo limit) opens for a whole step now and then under the link's

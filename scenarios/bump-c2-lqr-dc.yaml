@@ -4,8 +4,8 @@
 #
 # Measured (8 s, `savgs-rig compare scenarios/bump-c2-lqr-dc.yaml`; dc_thesis, realistic
 # sensors, the Kalman estimator, frictionless rig at the MPC files' 0.125 ms): rig body
-# acceleration +26.9 % (linear model +23.3 %), tyre deflection +35.0 %; every
-# verdict check passes. scenarios/bump-c2-mpc-dc.yaml gives +65.9 % on the same hardware.
+# acceleration +26.8 % (linear model +24.4 %), tyre deflection +33.7 %; every
+# verdict check passes. scenarios/bump-c2-mpc-dc.yaml gives +65.6 % on the same hardware.
 #
 # How it was found: the same search on C2, started from C1's result:
 #   savgs-rig optimise scenarios/bump-c2.yaml --model linear --cutoff --decades 6 \

@@ -4,11 +4,11 @@
 # Measured (8 s, `savgs-rig compare scenarios/bump-c2-mpc-dc.yaml`; the DC motor's
 # speed loop in MuJoCo (dc_thesis, Table 3.2's set, 12 V), the realistic sensors and the
 # steady-state Kalman estimator, on the frictionless rig, at the servo files' 0.125 ms
-# step): rig body acceleration +65.9 % (linear model +66.7 %), tyre deflection
-# +47.6 %; every verdict check passes; 18 of 2000 calls overran their 4 ms period
+# step): rig body acceleration +65.6 % (linear model +66.6 %), tyre deflection
+# +47.3 %; every verdict check passes; 18 of 2000 calls overran their 4 ms period
 # on the shared machine and fell back to the LQR (the share allowed is 5 %).
-# The best LQR found on the same hardware, scenarios/bump-c2-lqr-dc.yaml, gives +26.9 %
-# on the rig (linear +23.3 %): this MPC is 39 points above it.
+# The best LQR found on the same hardware, scenarios/bump-c2-lqr-dc.yaml, gives +26.8 %
+# on the rig (linear +24.4 %): this MPC is 39 points above it.
 #
 # The same design as scenarios/bump-c2-mpc.yaml (r1 y1^2, sampled cost, 0.4 s
 # horizon, the same limits by construction: the DC motor's torque-speed line and stall

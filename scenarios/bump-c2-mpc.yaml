@@ -2,16 +2,18 @@
 #
 # Measured (8 s, `savgs-rig compare scenarios/bump-c2-mpc.yaml`; this hardware: the
 # MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
-# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +6.5 %
-# (linear model +6.6 %), tyre deflection +7.2 %; every verdict check passes;
+# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +6.4 %
+# (linear model +6.7 %), tyre deflection +9.4 %; every verdict check passes;
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
-# +7.0 %: the estimator costs 0.5 points. The best LQR found on this hardware
+# +7.0 %: the estimator costs 0.6 points (the filter's input over each step, the
+# commanded u corrected by the link encoder, controller.estimator.stroke_gain 0.3:
+# with the commanded u alone +6.2 %, the encoder's 12-bit differences alone +6.4 %). The best LQR found on this hardware
 # holds the link (0.0 %: the plant and filter-aware LQRs searched with `savgs-rig
 # optimise`, cut-off included, all lose when they move the link), so this design is
-# 6.5 points above it. The offline bound on this hardware is +23.6 %
-# (`savgs-rig bound`): this design reaches 27 % of it. With the rig's realistic
+# 6.4 points above it. The offline bound on this hardware is +23.6 %
+# (`savgs-rig bound`, sampled as this file's cost): this design reaches 27 % of it. With the rig's realistic
 # friction (the strut's Table 2.2 0.425 N and 0.05 N on the rails, the defaults) it
-# loses: -10.2 % with the estimator, -1.5 % with the exact state (tyre
+# loses: -37.8 % with the estimator, -1.5 % with the exact state (tyre
 # +15.3 %): the strut sticks and every link move then moves the body,
 # which the MPC's frictionless model and the linear estimator do not know. The gate
 # (.ci/gate) holds it a few points under what it measures.

@@ -4,11 +4,12 @@
 # Measured (8 s, `savgs-rig compare scenarios/bump-c2-preview-dc.yaml`; dc_thesis in
 # MuJoCo, the realistic sensors and the steady-state Kalman estimator with the preview's
 # road as its input, on the frictionless rig at 0.125 ms): rig body acceleration
-# +95.7 % (linear model +95.6 %), tyre deflection +73.0 %; every verdict check
+# +94.7 % (linear model +94.8 %), tyre deflection +72.8 %; every verdict check
 # passes; no fallback and no overrun in 2000 calls. The offline bound on this hardware
 # in the same integrated measure (`savgs-rig bound scenarios/bump-c2-preview-dc.yaml`, 4 ms,
 # about 3 s; `compare` computes it too) is +95.97 %: this design reaches
-# 99.7 % of it. With the exact state the rig gives +95.1 %.
+# 98.7 % of it (99.7 % with the filter told u = 0 on the rig before the input's
+# correction, controller.estimator.stroke_gain). With the exact state the rig gives +95.1 %.
 #
 # The same design as scenarios/bump-c2-preview.yaml (integrated cost, input weight 1e-5,
 # the preview's road in the estimator) with the filter's V = 1e-10 m^2/s chosen for this

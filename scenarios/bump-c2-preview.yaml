@@ -2,29 +2,34 @@
 #
 # Measured (8 s, `savgs-rig compare scenarios/bump-c2-preview.yaml`; this hardware: the
 # MG996R as driven, the realistic sensors and the steady-state Kalman estimator, on the
-# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +22.9 %
-# (linear model +24.9 %), tyre deflection +28.0 %; every verdict check passes;
+# frictionless rig stated below, at a 0.125 ms step): rig body acceleration +24.0 %
+# (linear model +24.9 %), tyre deflection +29.8 %; every verdict check passes;
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
-# +24.4 % (linear +24.0 %): the estimator costs 1.5 points. The offline bound
+# +24.4 % (linear +24.0 %): the estimator costs 0.4 points. The offline bound
 # on this hardware, in the same integrated measure (`savgs-rig bound`, cost integrated
 # as below; the servo's model exact within each step), is +26.5 %, its plan measured
-# every 0.125 ms through the servo +26.5 %: this design reaches 86 % / 87 % of
+# every 0.125 ms through the servo +26.5 %: this design reaches 90.4 % / 90.6 % of
 # them (`compare`), 92 % with the exact state; what is left is the servo's deadband,
 # backlash and gear friction, which the bound leaves out, and the estimator. With the
 # rig's realistic friction (the strut's Table 2.2 0.425 N and 0.05 N on the rails, the
-# defaults): -43.5 % with the estimator, -20.1 % with the
+# defaults): -49.1 % with the estimator, -20.1 % with the
 # exact state (tyre +10.9 %): the strut sticks and every link move then moves the
 # body, which the MPC's frictionless model and the linear estimator do not know. With
 # the thesis's DC motor (`--set controller.actuator=dc_thesis`) +78.8 %, and with the
 # filter's road error V = 1e-10 m^2/s (`--set
 # controller.estimator.road_intensity_m2_per_s=1e-10`: the best V for the DC motor is
-# not the servo's; measured, not diagnosed) +95.7 %, against its integrated bound +96.0 %. The
+# not the servo's; measured, not diagnosed) +94.7 %, against its integrated bound +96.0 %. The
 # gate (.ci/gate) holds it a few points under what it measures.
 #
 # Estimator (controller.estimator): the road under the wheel as the preview's look-ahead
 # sensor read it is the filter's input (road_from_preview; control/estimator.py
-# road_input), V = 1e-8 m^2/s its error (on the rig 1e-9 gives +20.9 %; C1's scan is in
-# its file); with the filter's white road of the bump tuning instead, +21.3 %.
+# road_input), V = 1e-8 m^2/s its error (on the rig, with the filter's input as now,
+# 1e-9 +24.6 %, 3e-9 +24.2 % at stroke_gain 1, 1e-8 +24.6 % there; C1's scan is in its
+# file); with the filter's white road of the bump tuning instead, +21.3 % (before the
+# input's correction). The filter's input over each step is the commanded u corrected
+# by 0.3 of the link encoder's difference (controller.estimator.stroke_gain, default;
+# notes/hardware-sensors.md): with the commanded u alone +24.1 %, the encoder's
+# differences alone +24.6 %.
 #
 # Step: 0.125 ms, not the rig's usual 0.5 ms: at 0.5 ms the servo gear's flank contact
 # (its backlash, a MuJoCo limit) opens for a whole step now and then under the link's

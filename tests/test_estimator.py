@@ -34,12 +34,17 @@ GAUSS = hs.SensorSet(name="custom",
 
 
 def _run(sensors, duration, *, delay=0, seed=3, kind="estimated"):
+    # stroke_gain 0: the filter's input is the commanded u, which the ideal link
+    # follows exactly, so its process model is exact (the encoder's stroke table
+    # integrates Gamma where the linear model holds Gamma at the step's end: 1e-5
+    # relative apart; the gain is tested in tests/test_mutants_state_feed.py)
     road = roads.WhiteNoiseHighway(dt=DT, duration=duration, seed=seed)
     s = hs.SensorSet(name=sensors.name, accelerometer=sensors.accelerometer,
                      travel=sensors.travel, link_angle=sensors.link_angle,
                      delay_samples=delay, wheel_accelerometer=sensors.wheel_accelerometer)
     spec = StateSpec(kind=kind, sensors=s, seed=seed,
-                     estimator=EstimatorSpec(road_intensity=road.intensity, road_hold_dt=DT))
+                     estimator=EstimatorSpec(road_intensity=road.intensity, road_hold_dt=DT,
+                                             stroke_gain=0.0))
     return simulate_linear(CFG, road, duration=duration, timestep=DT, k_eq_form="simple",
                            design_spec=DESIGN, drive_spec=DRIVE, control_dt=DT,
                            state_spec=spec)

@@ -48,17 +48,55 @@ def test_measurement_stds_are_the_sensors_noise_and_quantisation():
     assert f2.report()["measurement_std"] == pytest.approx(want[:2], rel=1e-14)
 
 
+@pytest.mark.parametrize("gain", [0.0, 0.3, 1.0])
+def test_the_filters_input_is_the_commanded_u_corrected_by_the_encoder(gain):
+    # The feed's filter gets, for each step a reading ends, u = u_cmd + gain (s_read -
+    # s_pred) / dt with s_pred = s_prev + dt u_cmd, s the stroke it tracks (started at
+    # the first reading's): gain 1 is the encoder's stroke difference, gain 0 the
+    # commanded u. Closed form by hand, one sample of delay.
+    est = EstimatorSpec(road_intensity=4.6e-5, road_hold_dt=DT, stroke_gain=gain)
+    sens = hs.SensorSet(name="custom", accelerometer=hs.IDEAL.accelerometer,
+                        travel=hs.IDEAL.travel, link_angle=hs.IDEAL.link_angle,
+                        delay_samples=1)
+    feed = EstimatedState(StateSpec(kind="estimated", sensors=sens, estimator=est), LM, DT,
+                          _stroke, GAMMA)
+    angles = [1.0, 1.01, 1.03, 1.02, 1.05]
+    cmds = [0.2, -0.1, 0.4, 0.05, 0.0]
+    inputs = []
+    s_hat = None
+    for k, (ang, u) in enumerate(zip(angles, cmds, strict=True)):
+        feed.state((0.0,) * 4, 0.0, 0.0, ang)
+        if k >= 2:   # readings are one step late: the step from k-2 to k-1 is read now
+            inputs.append(feed.kalman._u[0])
+        feed.applied(u)
+    for k in range(2, len(angles)):
+        read = _stroke(angles[k - 1])
+        if s_hat is None:
+            s_hat = _stroke(angles[0])
+        pred = s_hat + DT * cmds[k - 2]
+        new = pred + gain * (read - pred)
+        assert inputs[k - 2] == pytest.approx((new - s_hat) / DT, rel=1e-12)
+        s_hat = new
+    if gain == 1.0:
+        assert inputs[0] == pytest.approx((_stroke(1.01) - _stroke(1.0)) / DT, rel=1e-12)
+    if gain == 0.0:
+        assert inputs == pytest.approx(cmds[:3], rel=1e-12)
+
+
 def test_estimates_are_the_filter_fed_with_travel_minus_stroke():
     # Ideal sensors read the true values; the feed's filter starts with the first body
-    # acceleration as the bias, its floor stds, and x1 = travel - stroke(angle).
-    feed = make_state_feed(StateSpec(kind="estimated", sensors=hs.IDEAL, estimator=EST),
+    # acceleration as the bias, its floor stds, and x1 = travel - stroke(angle). With
+    # stroke_gain 0 its input is the commanded u (the test above checks the gain).
+    spec = EstimatorSpec(road_intensity=4.6e-5, road_hold_dt=DT, bias_walk=1e-3,
+                         stroke_gain=0.0)
+    feed = make_state_feed(StateSpec(kind="estimated", sensors=hs.IDEAL, estimator=spec),
                            LM, DT, _stroke, GAMMA)
     assert isinstance(feed, EstimatedState) and feed.estimating
     rng = np.random.default_rng(2)
     meas = [(0.3 * rng.standard_normal(), 1e-3 * rng.standard_normal(),
              1.0 + 0.1 * rng.standard_normal(), 0.01 * rng.standard_normal())
             for _ in range(6)]
-    ref = SteadyStateKalman(LM, DT, EST, R_FLOOR_STD[:2], bias0=meas[0][0])
+    ref = SteadyStateKalman(LM, DT, spec, R_FLOOR_STD[:2], bias0=meas[0][0])
     truth, want = [], []
     for k, (acc, tr, ang, u) in enumerate(meas):
         x_true = (k, 2 * k, 3 * k, 4 * k)

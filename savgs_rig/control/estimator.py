@@ -62,6 +62,11 @@ R_FLOOR_STD_WHEEL = (1e-8, 1e-6, 1e-6)
 #: m^2/s, tau none/0.1/0.3/1 s, bias walk 1e-3..1e-1 m/s^2/sqrt(s);
 #: notes/hardware-sensors.md): road intensity V [m^2/s], road leak time tau [s], bias
 #: random walk [m/s^2/sqrt(s)].
+#: The share of the encoder's stroke in the filter's input (``EstimatorSpec.stroke_gain``;
+#: assumption, scanned on the rig's four MG996R MPC files, notes/hardware-sensors.md:
+#: the commanded u alone is 37 % off the link's motion in rms on the C1 preview, the
+#: 12-bit encoder's differences alone put its 0.088 deg steps into the damper's force).
+STROKE_GAIN = 0.3
 BUMP_TUNING = {"road_intensity": 1e-6, "road_leak_time": 0.3, "bias_walk": 1e-2}
 #: The bias walk on the highway (assumption; the road's own V and no leak there, so
 #: that the process model is the road's).
@@ -100,6 +105,12 @@ class EstimatorSpec:
         the wheel: the preview's): it enters the model as an input, w_k over each step
         (Ed w in the prediction, B_w[3] w in the wheel acceleration), and the intensity
         V is then that of the known road's error. Not with a leaky road.
+    stroke_gain : float
+        The filter's input u = Gamma dalpha/dt over each measured step
+        (``control.state_feed.EstimatedState``): the stroke it takes as the link's moves
+        by the commanded u and this share of the difference to the encoder's reading
+        of the stroke (a complementary filter); 1: the encoder's stroke differences,
+        0: the commanded u. Default :data:`STROKE_GAIN`.
     """
 
     road_intensity: float
@@ -108,6 +119,7 @@ class EstimatorSpec:
     road_leak_time: float | None = None
     force_walk: float = 0.0
     road_input: bool = False
+    stroke_gain: float = STROKE_GAIN
 
 
 def process_noise(lm, dt: float, intensity: float, hold_dt: float | None) -> np.ndarray:
@@ -366,6 +378,18 @@ class SteadyStateKalman:
     def applied(self, u: float) -> None:
         """The input u [m/s] applied from this step on."""
         self._u.append(u)
+
+    @property
+    def input_before(self) -> float:
+        """The input [m/s] the filter has for the step that ends at the sample of the
+        measurement :meth:`estimate` is given next (u_k-d-1)."""
+        return self._u[0]
+
+    def measured_input(self, u: float) -> None:
+        """The input u [m/s] over the step that ends at the sample of the measurement
+        :meth:`estimate` is given next (u_k-d-1), as measured: it replaces the one
+        :meth:`applied` gave for that step (call before :meth:`estimate`)."""
+        self._u[0] = float(u)
 
     def road(self, w: float) -> None:
         """With ``road_input``: the known road velocity [m/s] over the control step

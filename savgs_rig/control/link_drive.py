@@ -176,6 +176,11 @@ class LinkDrive:
         self._angle = self.start
         self._speed = 0.0
         self._u = 0.0  # u = Gamma(alpha) dalpha of the last step [m/s]
+        # The u the controller commanded for the last step [m/s], what it knows of the
+        # step before the sensors read it (the state feed's input): the block's output
+        # Gamma(alpha) dalpha/dt, or the MPC's planned stroke rate. The actuator's
+        # achieved u is the physics' (the rig's servo is the rig's own).
+        self.commanded_u = 0.0
         self._lo, self._hi = lo, hi
         self._filter_aware = self.kind == "filter_aware"
         self._rows: list[tuple] = []
@@ -259,6 +264,7 @@ class LinkDrive:
         angle = clamp(angle, self._lo, self._hi)
         self._angle, self._speed = angle, speed
         self._u = u = self._gamma_at(angle) * speed
+        self.commanded_u = self._gamma_at(out.alpha) * out.alpha_dot
         self._rows.append((u_star, out.alpha_star, angle, speed, torque, out.at_stop,
                            out.speed_limited, out.range_clamped, out.alpha, *self._extra()))
         return u
@@ -276,6 +282,7 @@ class LinkDrive:
         angle = min(max(angle, self._lo), self._hi)
         self._angle, self._speed = angle, speed
         self._u = u = self._gamma_at(angle) * speed
+        self.commanded_u = u_plan
         act = self.actuator
         stop = bool(getattr(act, "at_stop", False)) or clamped
         # no SAVGS block: never at its command cap; the actuator's own clip is counted

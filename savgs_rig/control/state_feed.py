@@ -1,12 +1,16 @@
 """Where the controller's state comes from: the exact state, or the sensors and a Kalman filter.
 
 Both loops (``sim.linear``, ``sim.rig.control``) call the same object once per
-control step, before ``LinkDrive.step``, and tell it the input the drive applied
-after it:
+control step, before ``LinkDrive.step``, and tell it the input the drive commanded
+after it (what the controller knows of the step: the block's output, the MPC's plan;
+not the actuator's achieved u, which on the rig is the physics'):
 
     x = feed.state(x_true, body_acc, travel, link_angle[, wheel_acc])
-    u = drive.step(x, k)
-    feed.applied(u)
+    drive.step(x, k)
+    feed.applied(drive.commanded_u)
+
+The estimator corrects each step's commanded u once the link encoder has read the
+step's end (``EstimatorSpec.stroke_gain``).
 
 ``measured`` (:class:`MeasuredState`): the controller gets ``x_true`` itself (the
 model's exact state, road height and wheel speed included: what no sensor gives;
@@ -24,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from savgs_rig.control.estimator import EstimatorSpec, SteadyStateKalman
+from savgs_rig.control.estimator import STROKE_GAIN, EstimatorSpec, SteadyStateKalman
 from savgs_rig.hardware.sensors import IDEAL, SensorBank, SensorSet, accelerometer_noise_std
 
 STATE_NAMES = ("strut_defl_x1", "tyre_defl_x2", "body_vel", "wheel_vel")
@@ -115,6 +119,11 @@ class EstimatedState:
             self._road = (height, float(noise), rng)
             self._h_next = self._read_height(0)
         self._k = 0
+        # the link stroke the filter's input follows, at the last reading [m] (a
+        # complementary filter of the commanded u and the encoder's stroke)
+        self._stroke: float | None = None
+        self._gain = (spec.estimator.stroke_gain if spec.estimator is not None
+                      else STROKE_GAIN)
 
     def state(self, x_true, body_acc: float, travel: float, link_angle: float,
               wheel_acc: float = 0.0):
@@ -135,7 +144,18 @@ class EstimatedState:
             h0, self._h_next = self._h_next, self._read_height(self._k + 1)
             self.kalman.road((self._h_next - h0) / self._dt)
         self._k += 1
-        x = self.kalman.estimate(tr - self._stroke_at(ang), acc, *r[3:])
+        stroke = self._stroke_at(ang)
+        if self._stroke is None:
+            self._stroke = stroke
+        else:
+            # the filter's input over the step this reading ends: the commanded u
+            # moves the stroke it tracks, plus a share of the encoder's difference
+            # (EstimatorSpec.stroke_gain; the run's link is not what it was told)
+            pred = self._stroke + self._dt * self.kalman.input_before
+            new = pred + self._gain * (stroke - pred)
+            self.kalman.measured_input((new - self._stroke) / self._dt)
+            self._stroke = new
+        x = self.kalman.estimate(tr - stroke, acc, *r[3:])
         self.true.append(tuple(x_true))
         self.est.append(x)
         return x

@@ -256,6 +256,9 @@ class EstimatorFields(_Strict):
     # model as an input; road_intensity_m2_per_s is then the known road's error, and no
     # leaky road (control.estimator.EstimatorSpec.road_input).
     road_from_preview: bool = False
+    # The share of the link encoder's stroke in the filter's input over each step (1:
+    # the encoder's differences, 0: the commanded u; control.estimator.STROKE_GAIN).
+    stroke_gain: float | None = Field(None, ge=0, le=1)
 
 
 class ServoSpec(_Strict):

@@ -103,7 +103,7 @@ def _estimated_control(drive, feed, lm: plant.LinearModel, stroke_at, road_w):
                 + bw3 * w)
         angle = drive.link_angle
         u = drive.step(feed.state(x, acc, x[0] + stroke_at(angle), angle, wacc), step)
-        feed.applied(u)
+        feed.applied(drive.commanded_u)
         last[0] = u
         return u
 

@@ -176,7 +176,8 @@ class RigController:
             x_est_def = (travel - self._static_at(meas["link_angle"]), x[1], x[2], x[3])
             x = self.feed.state(x_est_def, meas["body_acc"], travel, meas["link_angle"],
                                 meas["wheel_acc"])
-        self.feed.applied(drive.step(x, self._steps))
+        drive.step(x, self._steps)
+        self.feed.applied(drive.commanded_u)
         self._steps += 1
         self.times.append(t)
         self.states.append(x)
