@@ -107,3 +107,36 @@ def test_a_bound_is_checked_against_the_scenarios_hardware():
     with pytest.raises(UsageError, match="not the scenario's 'ideal'"):
         compare.check_bound({"configuration": "C1", "actuator": ideal}, "b.json", "C1",
                             "ideal", 3.0)
+
+
+def test_a_design_above_the_bound_is_flagged(monkeypatch):
+    # Above 100 % of the bound the run holds something the bound's model leaves out
+    # (notes/hardware-sensors.md: the frictionless gear's back-driven link drifting 64
+    # deg, 117.7 % of the bound): bound_share says so (above_bound), at 100 % it does
+    # not, and compare's text prints the note and the link's start and end angles.
+    import math
+
+    monkeypatch.setattr(compare, "check_bound", lambda *a, **k: None)
+
+    def result(body):
+        return {"configuration": "C1", "improvement_pct": {
+            "body_acc": body, "strut_defl": 1.0, "tyre_defl": 0.1, "susp_defl": 1.0}}
+
+    assert compare.bound_share(result(60.0), _bound(None), "b.json", "ideal")[
+        "above_bound"] is False
+    assert compare.bound_share(result(60.0001), _bound(None), "b.json", "ideal")[
+        "above_bound"] is True
+    rms = {"body_acc": 1.0, "susp_defl": 1.0, "strut_defl": 1.0, "tyre_defl": 1.0}
+    r = {**result(70.0), "scenario": {"name": "s"}, "model": "linear",
+         "passive": {"rms": rms}, "active": {"rms": rms, "link": {
+             "angle_start_rad": math.radians(90.0), "angle_min_rad": math.radians(26.3),
+             "angle_max_rad": math.radians(90.0), "angle_end_rad": math.radians(26.3)}},
+         "checks": [], "passed": True, "reasons": [], "min_improvement_pct": 0.0,
+         "bound_share": compare.bound_share(result(70.0), _bound(None), "b.json", "ideal")}
+    r["improvement_pct"].update(body_acc=70.0)
+    text = compare.format_comparison(r)
+    assert ("link angle: 90.0 deg at the start, 26.3..90.0 deg, 26.3 deg at the end"
+            in text)
+    assert "note: this design is above the bound" in text
+    r["bound_share"] = compare.bound_share(result(50.0), _bound(None), "b.json", "ideal")
+    assert "above the bound" not in compare.format_comparison(r)

@@ -29,7 +29,8 @@ from savgs_rig.hardware.link_load import (
 from savgs_rig.vehicle import kinematics as kin
 from savgs_rig.vehicle.configuration import C1, C2, G_ACC
 
-KEYS = {"angle_min_rad", "angle_max_rad", "speed_peak_rad_per_s", "speed_rms_rad_per_s",
+KEYS = {"angle_min_rad", "angle_max_rad", "angle_start_rad", "angle_end_rad",
+        "speed_peak_rad_per_s", "speed_rms_rad_per_s",
         "torque_peak_N_m", "torque_rms_N_m", "torque_mean_N_m", "power_peak_W",
         "power_rms_W", "power_mean_W", "within_limits", "limits_broken", "limits"}
 
@@ -122,6 +123,7 @@ def test_link_stats_of_an_empty_run():
     s = link_stats([], [], [], ActuatorLimits("x", 1.0, 1.0), link_range=(0.0, 1.0))
     assert set(s) == KEYS
     assert math.isnan(s["angle_min_rad"]) and math.isnan(s["angle_max_rad"])
+    assert math.isnan(s["angle_start_rad"]) and math.isnan(s["angle_end_rad"])
     for key in ("speed_peak_rad_per_s", "speed_rms_rad_per_s", "torque_peak_N_m",
                 "torque_rms_N_m", "torque_mean_N_m", "power_peak_W", "power_rms_W",
                 "power_mean_W"):
@@ -140,6 +142,7 @@ def test_link_stats_keys_checked_limits_and_given_power():
     assert s["power_peak_W"] == 3.0 and s["power_mean_W"] == 0.0
     assert s["power_rms_W"] == pytest.approx(math.sqrt(14 / 3), rel=1e-15)
     assert s["angle_min_rad"] == 1.0 and s["angle_max_rad"] == 1.4
+    assert (s["angle_start_rad"], s["angle_end_rad"]) == (float(angle[0]), float(angle[-1]))
     assert s["limits"] == {"actuator": "mg996r-4.8V", "max_speed_rad_per_s": 6.16,
                            "max_torque_N_m": 0.922, "range_rad": [0.5, 2.5]}
     assert s["within_limits"] is True

@@ -225,7 +225,9 @@ def link_stats(angle, speed, torque, limits, link_range: tuple[float, float] | N
     Returns
     -------
     dict
-        angle_min_rad, angle_max_rad, speed_peak_rad_per_s, speed_rms_rad_per_s,
+        angle_min_rad, angle_max_rad, angle_start_rad, angle_end_rad (the first and last
+        samples: a link that ends away from where it started has moved the car's ride
+        height), speed_peak_rad_per_s, speed_rms_rad_per_s,
         torque_peak_N_m, torque_rms_N_m, torque_mean_N_m, power_peak_W,
         power_rms_W, power_mean_W, within_limits (bool), limits_broken (list of
         "speed", "torque", "range", "non-finite"), limits (what was checked).
@@ -240,6 +242,8 @@ def link_stats(angle, speed, torque, limits, link_range: tuple[float, float] | N
     out = {
         "angle_min_rad": float(np.min(angle)) if angle.size else math.nan,
         "angle_max_rad": float(np.max(angle)) if angle.size else math.nan,
+        "angle_start_rad": float(angle[0]) if angle.size else math.nan,
+        "angle_end_rad": float(angle[-1]) if angle.size else math.nan,
         "speed_peak_rad_per_s": _peak(speed),
         "speed_rms_rad_per_s": _rms(speed),
         "torque_peak_N_m": _peak(torque),

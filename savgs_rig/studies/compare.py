@@ -13,6 +13,7 @@ model at its own step, the comparison on the scenario's model).
 
 from __future__ import annotations
 
+import math
 import time
 
 from savgs_rig import runner
@@ -186,7 +187,11 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
     at_imp = (at["improvement_pct"] if at and run_dt is not None
               and abs(at["timestep_s"] - run_dt) <= 1e-12 * run_dt else None)
     at_share = None if at_imp is None else shares(at_imp)
+    # above 100 % the run does better than the bound's model allows: what the bound
+    # leaves out (its leaves_out) produced that part of the gain
+    above = share["body_acc"] is not None and share["body_acc"] > 100.0
     return {"path": bound_path, "actuator": bound["actuator"],
+            "above_bound": above,
             "cost": bound.get("cost", "sampled"),
             "actuator_kind": bound.get("actuator_kind"),
             "bound_improvement_pct": {k: b[k] for k in KEYS},
@@ -228,6 +233,12 @@ def format_comparison(r: dict) -> str:
         lines.append(f"  {c['name']:<14}{_cell(c['passive'])}{_cell(c['active'])}"
                      f"{_cell(c['limit'])}  {c['unit']:<6} {'ok' if c['passed'] else 'FAIL'}"
                      f"  ({c['rule']})")
+    link = r["active"].get("link")
+    if link and "angle_start_rad" in link:
+        d = math.degrees
+        lines.append(f"  link angle: {d(link['angle_start_rad']):.1f} deg at the start, "
+                     f"{d(link['angle_min_rad']):.1f}..{d(link['angle_max_rad']):.1f} deg, "
+                     f"{d(link['angle_end_rad']):.1f} deg at the end")
     cap = r.get("command_speed_cap_s")
     if cap:
         lines.append(f"  note: the design spent {cap:.3g} s at the SAVGS block's cap on the "
@@ -249,6 +260,11 @@ def format_comparison(r: dict) -> str:
                          f"{at['body_acc']:.2f} %; this design "
                          f"{_pct(bs['share_of_plan_at_run_timestep_pct']['body_acc'], 0).strip()}"
                          f" % of it ({why})")
+        if bs.get("above_bound"):
+            lines.append("  note: this design is above the bound: the run holds something "
+                         "the bound's model leaves out (bound.json's leaves_out; e.g. a link "
+                         "that drifts, see the link angle above), so the gain is not one "
+                         "the bound can judge")
     if r.get("bound_not_computed"):
         lines.append(f"  bound: not computed here ({r['bound_not_computed']})")
     verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
