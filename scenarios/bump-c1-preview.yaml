@@ -7,10 +7,11 @@
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
 # +20.5 % (linear +19.5 %): the estimator costs nothing measurable (-0.02 points). The
 # offline bound on this hardware, in the same integrated measure (`savgs-rig bound`,
-# cost integrated as below; the servo's model exact within each step), is +22.8 %, its
-# plan measured every 0.125 ms through the servo +22.7 %: this design reaches 90.2 % /
-# 90.4 % of them (`compare`); what is left is the servo's deadband, backlash and gear
-# friction, which the bound leaves out. With the
+# cost integrated as below; the servo's model exact within each step, its duty held
+# over the rig's 0.125 ms step), is +22.9 %, its plan measured every 0.125 ms through
+# the servo +22.7 %: this design reaches 89.7 % / 90.4 % of them (`compare`), 0.3
+# points of share under the issue's 90 %; what is left is the servo's deadband,
+# backlash and gear friction, which the bound leaves out. With the
 # rig's realistic friction (the strut's Table 2.2 0.425 N and 0.05 N on the rails, the
 # defaults): -38.8 % with the estimator, -12.6 % with the
 # exact state (tyre +15.6 %): the strut sticks and every link move then moves the

@@ -7,9 +7,10 @@
 # no fallback and no overrun in 400 calls. With the exact state the rig gives
 # +24.4 % (linear +24.0 %): the estimator costs 0.4 points. The offline bound
 # on this hardware, in the same integrated measure (`savgs-rig bound`, cost integrated
-# as below; the servo's model exact within each step), is +26.5 %, its plan measured
-# every 0.125 ms through the servo +26.5 %: this design reaches 90.4 % / 90.6 % of
-# them (`compare`), 92 % with the exact state; what is left is the servo's deadband,
+# as below; the servo's model exact within each step, its duty held over the rig's
+# 0.125 ms step), is +26.6 %, its plan measured every 0.125 ms through the servo
+# +26.5 %: this design reaches 90.0 % / 90.6 % of them (`compare`), 91.6 % with the
+# exact state; what is left is the servo's deadband,
 # backlash and gear friction, which the bound leaves out, and the estimator. With the
 # rig's realistic friction (the strut's Table 2.2 0.425 N and 0.05 N on the rails, the
 # defaults): -49.1 % with the estimator, -20.1 % with the

@@ -157,9 +157,11 @@ def test_the_integrated_servo_replay_is_in_the_bounds_measure(c1):
     assert replay_differs("sampled", "ideal") == replay_differs("sampled", "servo_torque")
 
 
-def test_the_exact_servo_step_is_the_joint_system_integrated():
+@pytest.mark.parametrize("hold", [None, 0.000125])
+def test_the_exact_servo_step_is_the_joint_system_integrated(hold):
     # qp_model servo_exact: one QP step of the joint linear plant and servo gear, the
-    # duty's error mu - delta_j held over each of the servo's sub-steps, the link torque
+    # duty's error mu - delta_j held over each of the servo's sub-steps (or over the
+    # duty_hold given: the rig's 0.125 ms physics step), the link torque
     # continuous, against scipy's solve_ivp of the same ODE sub-step by sub-step (an
     # independent integrator, rtol 1e-11), and its integrated cost against Simpson on
     # solve_ivp's dense output. Tolerances 1e-7 relative (the integrator's).
@@ -170,7 +172,7 @@ def test_the_exact_servo_step_is_the_joint_system_integrated():
     from savgs_rig.model import plant
     from savgs_rig.vehicle.configuration import C1, G_ACC
 
-    dt, act = 0.004, servo_exact_link()
+    dt, act = 0.004, servo_exact_link(hold)
     m = _prediction_model(C1, dt, act, "simple")
     lm = plant.build_linear_model(C1)
     g0, K = lm.gamma, act.loop_gain
@@ -182,7 +184,7 @@ def test_the_exact_servo_step_is_the_joint_system_integrated():
     rng = np.random.default_rng(4)
     z0 = rng.normal(size=6) * np.array([1e-3, 1e-4, 1e-2, 1e-2, 0.05, 0.5])
     mu, w = 0.03, 0.02
-    n_sub, h = substeps(dt, K)
+    n_sub, h = substeps(dt, K) if hold is None else (32, hold)
     z, ys, ts = z0.copy(), [], []
     for _ in range(n_sub):
         e = mu - z[4]
@@ -276,3 +278,30 @@ def test_the_exact_servo_models_rows_are_its_step():
     assert replay_differs("integrated", "servo_torque") == (
         "the bound's model holds each step's mean link speed; the servo's own motion "
         "within a step differs")
+
+
+def test_the_exact_servo_holds_the_duty_over_the_rigs_step():
+    # bound.duty_hold_for: the rig's servo updates its duty every physics step, so on
+    # the multibody model the bound's exact servo holds it over timestep_s (when that
+    # divides the QP step and is no longer than the servo model's 0.25 ms sub-step);
+    # the linear model's Python servo holds it over its own sub-steps (None). A hold
+    # that does not divide the step, or is not a positive time, is refused.
+    from types import SimpleNamespace
+
+    from savgs_rig.control.qp_model import _prediction_model, servo_exact_link
+    from savgs_rig.studies.bound import duty_hold_for
+    from savgs_rig.vehicle.configuration import C1
+
+    def scn(model, dt):
+        return SimpleNamespace(model=model, timestep_s=dt)
+
+    assert duty_hold_for(scn("multibody", 0.000125), 0.004) == 0.000125
+    assert duty_hold_for(scn("multibody", 0.00025), 0.004) == 0.00025
+    assert duty_hold_for(scn("multibody", 0.0005), 0.004) is None      # longer than 0.25 ms
+    assert duty_hold_for(scn("multibody", 0.00015), 0.004) is None     # does not divide
+    assert duty_hold_for(scn("linear", 0.000125), 0.004) is None
+    with pytest.raises(ValueError, match=r"does not divide the step 0.004 s"):
+        _prediction_model(C1, 0.004, servo_exact_link(0.0003), "simple")
+    for bad in (0.0, -1e-4, float("nan")):
+        with pytest.raises(ValueError, match=r"must be a positive time"):
+            servo_exact_link(bad)

@@ -120,6 +120,10 @@ class LinkActuatorModel:
     speed_gain, load_droop : float or None
         The DC speed loop's static gain [-] and droop under the link torque
         [rad/s per N m] (``dc_speed`` only).
+    duty_hold : float or None
+        How long the servo's duty is held [s] (``servo_exact`` only): the rig's servo
+        updates it every physics step; None: the servo model's own sub-steps
+        (``hobby_servo.substeps``, as the Python servo of the linear model holds it).
     name : str
     """
 
@@ -131,15 +135,20 @@ class LinkActuatorModel:
     reflected_inertia: float | None = None
     speed_gain: float | None = None
     load_droop: float | None = None
+    duty_hold: float | None = None
     name: str = ""
 
 
-def servo_exact_link(**kwargs) -> LinkActuatorModel:
-    """:func:`hobby_servo_link`'s torque-driven servo as ``servo_exact`` (module notes)."""
+def servo_exact_link(duty_hold: float | None = None, **kwargs) -> LinkActuatorModel:
+    """:func:`hobby_servo_link`'s torque-driven servo as ``servo_exact`` (module notes),
+    its duty held ``duty_hold`` [s] (None: the servo model's own sub-steps)."""
     m = hobby_servo_link(**kwargs)
     if m.kind != "servo_torque":
         raise ValueError("servo_exact needs the torque-driven servo (a reflected inertia)")
-    return replace(m, kind="servo_exact",
+    if duty_hold is not None and not (math.isfinite(duty_hold) and duty_hold > 0):
+        raise ValueError(f"servo_exact: the duty's hold must be a positive time, found "
+                         f"{duty_hold}")
+    return replace(m, kind="servo_exact", duty_hold=duty_hold,
                    name=m.name + "; exact within each step (the joint sampled-data map)")
 
 
@@ -479,7 +488,7 @@ def _servo_exact_model(dt, actuator, lm, t_x, c_u, T0, hold):
     dx/dt = A x + B_u Gamma0 w + B_w w_road, ddelta/dt = w, and
     tc dw/dt = K e_j - w - dT(t) / s (s = T_s / w0, tc = J / s) with the duty's error
     e_j = mu - delta_j held over each of the servo model's sub-steps
-    (``hobby_servo.substeps``) and the link torque dT(t) = t_x [x, delta] + c_u w at
+    (``hobby_servo.substeps``, or ``LinkActuatorModel.duty_hold``) and the link torque dT(t) = t_x [x, delta] + c_u w at
     every instant (``servo_torque`` holds it, and the link speed, at the step's mean).
     Each sub-step is the exact ZOH of [e, w_road]; the step is their composition; the
     integrated cost's form (:attr:`PredictionModel.Yg`) is the sum over the sub-steps of
@@ -490,6 +499,12 @@ def _servo_exact_model(dt, actuator, lm, t_x, c_u, T0, hold):
     K, w0, ts, J = (actuator.loop_gain, actuator.max_speed, actuator.stall_torque,
                     actuator.reflected_inertia)
     n_sub, h = substeps(dt, K)
+    if actuator.duty_hold is not None:
+        n_sub = int(round(dt / actuator.duty_hold))
+        if n_sub < 1 or abs(n_sub * actuator.duty_hold - dt) > 1e-9 * dt:
+            raise ValueError(f"servo_exact: the duty's hold {actuator.duty_hold} s does not "
+                             f"divide the step {dt} s")
+        h = dt / n_sub
     slope = ts / w0
     tc = J / slope
     g0 = lm.gamma

@@ -100,9 +100,9 @@ LEAVES_OUT = (
 SERVO_EXACT_LEAVES_OUT = (
     "servo_exact: the road's part of the link's mean speed and torque in its limit rows "
     "(the road moves the link only through the servo's droop)",
-    "servo_exact: the duty held per servo sub-step of the 4 ms step (0.25 ms; the rig's "
-    "servo updates it every physics step: at a 0.125 ms hold the C1 bump's bound is about "
-    "0.1 points higher, +22.89 against +22.78 %)",
+    "servo_exact: the duty held over duty_hold_s (the rig's physics step, as its servo "
+    "updates it; null: the servo model's 0.25 ms sub-steps, as the linear model's Python "
+    "servo holds it; C1 bump: +22.89 % at 0.125 ms, +22.78 % at 0.25 ms)",
     "servo_exact: the report's susp_defl, link torque peak and prediction_vs_simulation "
     "come from the linear simulator with the step's mean link speed held, not the "
     "model's own trajectory (body_acc, strut_defl, tyre_defl and the tyre rule are the "
@@ -125,7 +125,8 @@ OUTPUT_KEYS = ("body_acc", "strut_defl", "tyre_defl")
 
 
 def actuator_for(actuator: str, ideal_speed_limit: float | None = None,
-                 exact_servo: bool = False) -> LinkActuatorModel:
+                 exact_servo: bool = False, duty_hold: float | None = None
+                 ) -> LinkActuatorModel:
     """The QP's link actuator for a scenario's ``controller.actuator``.
 
     ``ideal`` and ``servo_ideal`` (the reduced servo, speed-commanded): a speed-bounded link at
@@ -135,20 +136,39 @@ def actuator_for(actuator: str, ideal_speed_limit: float | None = None,
     loop as its steady state with its load droop, limited by its no-load speed and stall
     torque at 12 V (``qp_model.dc_motor_link``; the run's motor at gear ratio 1).
     ``exact_servo``: the MG996R's model exact within each step (``qp_model.servo_exact_link``;
-    what the integrated cost's bound uses).
+    what the integrated cost's bound uses), its duty held ``duty_hold`` [s] (None: the
+    servo model's own sub-steps; :func:`duty_hold_for`).
     """
     if actuator == "ideal" and ideal_speed_limit is not None:
         return ideal_link(ideal_speed_limit)
     if actuator in ("ideal", "servo_ideal"):
         return ideal_link()
     if actuator == "mg996r":
-        return servo_exact_link() if exact_servo else hobby_servo_link()
+        return servo_exact_link(duty_hold) if exact_servo else hobby_servo_link()
     if actuator in ("dc_thesis", "dc_datasheet"):
         from savgs_rig.hardware.dc_motor import DC_MOTORS, DcMotorServo
 
         return dc_motor_link(DcMotorServo(DC_MOTORS[actuator.removeprefix("dc_")]))
     raise UsageError(f"controller.actuator: the bound has a linear model of ideal, servo_ideal, "
                      f"mg996r, dc_thesis and dc_datasheet only, found {actuator!r}")
+
+
+def duty_hold_for(scn, step: float) -> float | None:
+    """How long the exact servo model holds the duty for scenario ``scn`` [s]: the rig's
+    servo updates it every physics step, so on the multibody model the scenario's
+    ``timestep_s`` when it divides the QP ``step`` and is no longer than the servo
+    model's own sub-step; otherwise (the linear model's Python servo, stepped per
+    control period with its own sub-steps) None, the servo model's sub-steps."""
+    if scn.model != "multibody":
+        return None
+    from savgs_rig.hardware.hobby_servo import MG996R_LOOP_GAIN
+
+    dt = scn.timestep_s
+    n = round(step / dt)
+    _, h = substeps(step, MG996R_LOOP_GAIN)
+    if n < 1 or abs(n * dt - step) > 1e-9 * step or dt > h * (1 + 1e-9):
+        return None
+    return dt
 
 
 class BoundProblem:
@@ -518,11 +538,14 @@ class BoundProblem:
         u = m.gamma0 * np.diff(eq) / self.step
         if m.actuator.kind == "servo_exact":
             # the replay's speed varies within a step as the model's does: measured at the
-            # servo model's own sub-step, not with the step's mean held (review10)
-            h = substeps(self.step, m.actuator.loop_gain)[1]
+            # model's duty hold (the servo model's own sub-step, or duty_hold), not with the
+            # step's mean held (review10)
+            hold = m.actuator.duty_hold
+            h = substeps(self.step, m.actuator.loop_gain)[1] if hold is None else hold
+            what = "the servo's sub-step" if hold is None else "the model's duty hold"
             return {"servo_replay_max_angle_diff_rad": worst,
                     "servo_replay_improvement_pct": self.replay_at(h, sol),
-                    "servo_replay_measure": f"every {h * 1e3:g} ms (the servo's sub-step)"}
+                    "servo_replay_measure": f"every {h * 1e3:g} ms ({what})"}
         # in the bound's own measure (integrated or sampled), as the passive's
         rms = self._measure(self._simulate(u, angles, np.concatenate(
             [u / m.gamma0, [0.0]])), u)
@@ -698,8 +721,9 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S,
     # the integrated measure follows the servo's speed within each step: its exact model
     # (qp_model.servo_exact_link; the held mean speed's bound is +24.79 % on the C1 bump
     # against +22.78 %, its plan replayed at 0.125 ms +22.51 / +22.71 %)
-    actuator = actuator_for(c.actuator, c.ideal_speed_limit_rad_s,
-                            exact_servo=cost == "integrated")
+    exact = cost == "integrated"
+    actuator = actuator_for(c.actuator, c.ideal_speed_limit_rad_s, exact_servo=exact,
+                            duty_hold=duty_hold_for(scn, step) if exact else None)
     cfg = runner.configuration_for(scn)
     road = runner.road_for(scn)
     rng = tuple(math.radians(v) for v in c.link_range_deg)
@@ -722,6 +746,7 @@ def run_bound(scn, *, scenario_path: str, step: float = DEFAULT_STEP_S,
         "step_s": step,
         "actuator": actuator.name,
         "actuator_kind": actuator.kind,
+        "duty_hold_s": actuator.duty_hold if actuator.kind == "servo_exact" else None,
         "cost": cost,
         "cost_terms": ("sum over the steps of y1^2 + r3 x2^2 (body acceleration [m/s^2], "
                        "tyre deflection [m]); r2 = 0; "
