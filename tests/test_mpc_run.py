@@ -4,7 +4,6 @@ the fallback share, the summary's block."""
 import json
 import math
 import textwrap
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -595,36 +594,3 @@ def test_the_dc_files_meet_the_issues_numbers_on_the_linear_model(c):
     assert gains["preview-dc"] >= 80.0 and gains["preview-dc"] >= 0.9 * b, (gains, b)
     assert gains["preview-dc"] <= b + 0.05
 
-
-def test_the_drive_passes_the_mpc_s_plan_to_the_state_feed_on_a_pulse_only_servo(tmp_path):
-    # On the rig the physical servo's actuator object only passes the pulse on
-    # (sim/rig/servo_command.ServoPulse: the speed it returns is the command's, 0 for
-    # the MPC's positions), so the drive's achieved u is 0 there; the state feed gets
-    # LinkDrive.commanded_u, the plan's stroke rate (MpcLink.command's third value).
-    # Before this the rig's filter was told u = 0 on every step (notes/hardware-sensors.md).
-    from savgs_rig.control.design import design_for
-    from savgs_rig.control.link_drive import LinkDrive
-    from savgs_rig.model import plant
-    from savgs_rig.sim.rig.servo_command import ServoPulse
-
-    scn = _scn(tmp_path, overrides=["controller.type=mpc_preview", "controller.preview_s=0.2",
-                                    "controller.actuator=mg996r"])
-    setup = runner.Setup(scenario=scn, cfg=runner.configuration_for(scn),
-                         road=runner.road_for(scn))
-    lm = plant.build_linear_model(setup.cfg)
-    d = LinkDrive(setup.drive_spec, setup.cfg, design_for(setup.design_spec, lm), lm, 0.004,
-                  road=setup.road)
-    d.use_actuator(ServoPulse(d.actuator, SimpleNamespace(name="the rig's servo")))
-    seen = []
-    command = d.mpc.command
-
-    def spy(*args, **kwargs):
-        out = command(*args, **kwargs)
-        seen.append(out)
-        return out
-
-    d.mpc.command = spy
-    k0 = int(round(3.0 / 0.004))        # on the bump, a frame boundary
-    u = d.step((1e-4, 0.0, 0.01, -0.02), k0)
-    assert u == 0.0                     # the pulse's speed: what the rig's servo returns
-    assert d.commanded_u == seen[-1][2] and abs(d.commanded_u) > 1e-6

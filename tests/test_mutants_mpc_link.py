@@ -239,3 +239,42 @@ def test_the_mpc_refuses_a_model_kind_it_has_no_drive_for(monkeypatch):
     with pytest.raises(ValueError, match="no link drive for the QP model kind "
                                          "'servo_exact'"):
         _link("mg996r", 0.0, spy=False)
+
+
+@pytest.mark.parametrize("actuator", ["mg996r", "dc_thesis", "servo_ideal"])
+def test_the_drive_reports_the_plans_u_as_its_commanded_u(actuator):
+    # LinkDrive._mpc_step: commanded_u, what the state feed is told, is the plan's u
+    # (MpcLink.command's third value), not the actuator's achieved one. On the rig the
+    # physical servo's actuator object only passes the pulse on (sim/rig/servo_command
+    # ServoPulse: the speed it returns is the command's, 0 for the MPC's positions), so
+    # the achieved u there is 0: before commanded_u the rig's filter was told u = 0 on
+    # every step (notes/hardware-sensors.md).
+    from types import SimpleNamespace
+
+    from savgs_rig.sim.rig.servo_command import ServoPulse
+
+    lm = plant.build_linear_model(C1)
+    spec = DesignSpec(kind="mpc", weights=(1.0, 1e4, 1e4), regularisation=1e-6,
+                      cutoff_hz=0.7)
+    drive = DriveSpec(link_range=(math.radians(20), math.radians(160)), cutoff_hz=0.7,
+                      actuator=actuator, command_speed_limit=None,
+                      nominal_link=C1.nominal_link, mpc=MpcSpec(horizon_s=0.04, step_s=DT))
+    d = LinkDrive(drive, C1, design_for(spec, lm), lm, DT)
+    d.mpc.mpc = Spy(0.01)
+    seen = []
+    command = d.mpc.command
+
+    def record(*args, **kwargs):
+        seen.append(command(*args, **kwargs))
+        return seen[-1]
+
+    d.mpc.command = record
+    achieved = d.step(X, 0)
+    assert d.commanded_u == seen[-1][2] and abs(d.commanded_u) > 1e-9
+    # the achieved u is the actuator's: Gamma at the link's angle times its speed
+    assert achieved == pytest.approx(kin.gamma_table(C1).at(d.link_angle) * d.link_speed,
+                                     rel=1e-12)
+    if actuator == "mg996r":
+        d.use_actuator(ServoPulse(d.actuator, SimpleNamespace(name="the rig's servo")))
+        assert d.step(X, 5) == 0.0            # the pulse's speed: what the rig returns
+        assert d.commanded_u == seen[-1][2] and abs(d.commanded_u) > 1e-9
