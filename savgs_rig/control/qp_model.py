@@ -489,7 +489,8 @@ def _servo_exact_model(dt, actuator, lm, t_x, c_u, T0, hold):
     tc dw/dt = K e_j - w - dT(t) / s (s = T_s / w0, tc = J / s) with the duty's error
     e_j = mu - delta_j held over each of the servo model's sub-steps
     (``hobby_servo.substeps``, or ``LinkActuatorModel.duty_hold``) and the link torque
-    dT(t) = t_x [x, delta] + c_u w at every instant (``servo_torque`` holds it, and the link speed, at the step's mean).
+    dT(t) = t_x [x, delta] + c_u w at every instant (``servo_torque`` holds it, and the
+    link speed, at the step's mean).
     Each sub-step is the exact ZOH of [e, w_road]; the step is their composition; the
     integrated cost's form (:attr:`PredictionModel.Yg`) is the sum over the sub-steps of
     their Van Loan grams mapped back to [xi, mu, w]. The step's mean link speed
