@@ -137,6 +137,14 @@ def test_a_design_above_the_bound_is_flagged(monkeypatch):
     text = compare.format_comparison(r)
     assert ("link angle: 90.0 deg at the start, 26.3..90.0 deg, 26.3 deg at the end"
             in text)
+    assert "  friction: none\n" in text            # the summary's friction block: None
+    fr = {"strut": "table_2_2", "strut_coulomb_N": 0.4251, "rail_coulomb_N": 0.05}
+    r["active"]["friction"] = {**fr, "sticks": True}
+    assert ("friction: strut table_2_2 (0.425 N Coulomb), rails 0.05 N; sticks"
+            in compare.format_comparison(r))
+    r["active"]["friction"] = {**fr, "sticks": False}
+    assert "rails 0.05 N; soft, does not stick" in compare.format_comparison(r)
+    r["active"]["friction"] = None
     assert "note: this design is above the bound" in text
     r["bound_share"] = compare.bound_share(result(50.0), _bound(None), "b.json", "ideal")
     assert "above the bound" not in compare.format_comparison(r)

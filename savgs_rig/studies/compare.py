@@ -233,6 +233,13 @@ def format_comparison(r: dict) -> str:
         lines.append(f"  {c['name']:<14}{_cell(c['passive'])}{_cell(c['active'])}"
                      f"{_cell(c['limit'])}  {c['unit']:<6} {'ok' if c['passed'] else 'FAIL'}"
                      f"  ({c['rule']})")
+    fr = r["active"].get("friction")
+    lines.append("  friction: none" if not fr else
+                 f"  friction: strut {fr['strut']} ({fr['strut_coulomb_N']:.3g} N Coulomb), "
+                 f"rails {fr['rail_coulomb_N']:.3g} N; "
+                 + ("sticks (the physical servo's rig)" if fr.get("sticks") else
+                    "soft, does not stick (MuJoCo's default softness: the kinematic "
+                    "link drive, notes/hardware-friction.md)"))
     link = r["active"].get("link")
     if link and "angle_start_rad" in link:
         d = math.degrees
