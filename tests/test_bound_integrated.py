@@ -300,6 +300,24 @@ def test_the_exact_servo_holds_the_duty_over_the_rigs_step():
     assert duty_hold_for(scn("multibody", 0.0005), 0.004) is None      # longer than 0.25 ms
     assert duty_hold_for(scn("multibody", 0.00015), 0.004) is None     # does not divide
     assert duty_hold_for(scn("linear", 0.000125), 0.004) is None
+    # a step off a divisor by 1e-6 relative (32 of them 4 ns off the 4 ms) does not divide
+    assert duty_hold_for(scn("multibody", 0.000125 * (1 + 1e-6)), 0.004) is None
+    # the bound's actuator takes the hold given
+    from savgs_rig.studies.bound import actuator_for
+    assert actuator_for("mg996r", exact_servo=True, duty_hold=0.000125).duty_hold == 0.000125
+    assert actuator_for("mg996r", exact_servo=True).duty_hold is None
+    # a hold of the whole step (one sub-step) is a hold; 1e-6 off a divisor is refused
+    one = _prediction_model(C1, 0.004, servo_exact_link(0.004), "simple")
+    assert one.Phi.shape == (6, 6) and np.all(np.isfinite(one.Phi))
+    with pytest.raises(ValueError, match=r"does not divide the step 0.004 s"):
+        _prediction_model(C1, 0.004, servo_exact_link(0.000125 * (1 + 1e-6)), "simple")
+    # its name says it is exact; the first-order servo (reflected_inertia None) has no
+    # torque-driven loop to make exact
+    assert servo_exact_link().name.endswith(
+        "; exact within each step (the joint sampled-data map)")
+    with pytest.raises(ValueError, match=r"^servo_exact needs the torque-driven servo "
+                                         r"\(a reflected inertia\)$"):
+        servo_exact_link(reflected_inertia=None)
     with pytest.raises(ValueError, match=r"does not divide the step 0.004 s"):
         _prediction_model(C1, 0.004, servo_exact_link(0.0003), "simple")
     for bad in (0.0, -1e-4, float("nan")):

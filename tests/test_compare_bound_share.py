@@ -148,3 +148,51 @@ def test_a_design_above_the_bound_is_flagged(monkeypatch):
     assert "note: this design is above the bound" in text
     r["bound_share"] = compare.bound_share(result(50.0), _bound(None), "b.json", "ideal")
     assert "above the bound" not in compare.format_comparison(r)
+
+
+def test_bound_share_reads_the_plan_at_the_runs_step_cost_and_kind(monkeypatch):
+    # bound_share's at_run_timestep clause: the bound's plan measured at the run's step
+    # is used when that step is the run's to 1e-12 relative (a step 1e-9 off is another
+    # step: None), and its share is the design's of it; the cost (default "sampled" for
+    # a bound.json without one) and the actuator's model kind are passed on; the note
+    # is the whole stated text (mutation survivors: the fast tests did not read these).
+    monkeypatch.setattr(compare, "check_bound", lambda *a, **k: None)
+    dt = 1.25e-4
+    at = {"timestep_s": dt, "improvement_pct": {"body_acc": 50.0, "strut_defl": 20.0,
+                                                 "tyre_defl": 1.0, "susp_defl": -2.0}}
+    b = {**_bound(None), "cost": "integrated", "actuator_kind": "servo_exact",
+         "at_run_timestep": at, "certified": True}
+    result = {"configuration": "C1", "active": {"timestep_s": dt}, "improvement_pct": {
+        "body_acc": 45.0, "strut_defl": 10.0, "tyre_defl": 0.5, "susp_defl": 1.0}}
+    s = compare.bound_share(result, b, "b.json", "mg996r")
+    assert s["cost"] == "integrated" and s["actuator_kind"] == "servo_exact"
+    assert s["plan_at_run_timestep_improvement_pct"] == at["improvement_pct"]
+    assert s["share_of_plan_at_run_timestep_pct"] == pytest.approx(
+        {"body_acc": 90.0, "strut_defl": 50.0, "tyre_defl": 50.0, "susp_defl": -50.0},
+        rel=1e-12)
+    assert s["note"] == (
+        "the share is of the upper bound: the linear model's offline optimum at its own "
+        "step (0.004 s), the whole road known, the link's limits relaxed over its range; "
+        "body_acc's share is of body_acc_tyre_rule_pct where bound.json has it (the bound "
+        "on the body acceleration with the tyre not worse than passive), the other keys' "
+        "of the upper bound's plan; certified: its plan keeps the limits, so it is the "
+        "optimum; it leaves out: x")
+    for other in (dt * (1 + 1e-9), dt * (1 - 1e-9)):
+        r2 = {**result, "active": {"timestep_s": other}}
+        s2 = compare.bound_share(r2, b, "b.json", "mg996r")
+        assert s2["plan_at_run_timestep_improvement_pct"] is None
+        assert s2["share_of_plan_at_run_timestep_pct"] is None
+    # no run step (an old compare.json), no at_run_timestep: None
+    assert compare.bound_share({**result, "active": {}}, b, "b.json", "mg996r")[
+        "plan_at_run_timestep_improvement_pct"] is None
+    b2 = {k: v for k, v in b.items() if k not in ("cost", "at_run_timestep",
+                                                  "actuator_kind")}
+    s3 = compare.bound_share(result, b2, "b.json", "mg996r")
+    assert s3["cost"] == "sampled" and s3["actuator_kind"] is None
+    assert s3["plan_at_run_timestep_improvement_pct"] is None
+    assert s3["note"].endswith("certified: its plan keeps the limits, so it is the optimum; "
+                               "it leaves out: x")
+    b3 = {**b2, "certified": False}
+    assert ("not certified: its plan breaks the link's limits, the optimum lies between "
+            "feasible_plan_improvement_pct and it; it leaves out: x") in compare.bound_share(
+                result, b3, "b.json", "mg996r")["note"]

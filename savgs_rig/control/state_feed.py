@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from savgs_rig.control.estimator import STROKE_GAIN, EstimatorSpec, SteadyStateKalman
+from savgs_rig.control.estimator import EstimatorSpec, SteadyStateKalman
 from savgs_rig.hardware.sensors import IDEAL, SensorBank, SensorSet, accelerometer_noise_std
 
 STATE_NAMES = ("strut_defl_x1", "tyre_defl_x2", "body_vel", "wheel_vel")
@@ -122,8 +122,7 @@ class EstimatedState:
         # the link stroke the filter's input follows, at the last reading [m] (a
         # complementary filter of the commanded u and the encoder's stroke)
         self._stroke: float | None = None
-        self._gain = (spec.estimator.stroke_gain if spec.estimator is not None
-                      else STROKE_GAIN)
+        self._gain = spec.estimator.stroke_gain
 
     def state(self, x_true, body_acc: float, travel: float, link_angle: float,
               wheel_acc: float = 0.0):
