@@ -130,11 +130,16 @@ def test_cli_bound_cost_follows_the_scenario_and_its_flag(tmp_path, capsys):
         # why the plan measured at the run's step differs, by cost (bound.replay_differs)
         text = capsys.readouterr().out
         why = {"integrated": "(the servo stepped on the link angle at the run's step; the "
-                             "model holds its duty per sub-step and Gamma at nominal in its "
-                             "droop)",
+                             "model holds Gamma at nominal in its droop, and its duty over "
+                             "duty_hold_s (the run's step on the rig, else the servo's "
+                             "sub-step))",
                "sampled": "(the bound's cost sees its own steps only)"}
         assert why[want] in text and why[want][1:-1] in r["at_run_timestep"]["note"]
         assert f"cost {want}" in text
+        # the exact servo (integrated cost) holds its duty over the rig's 0.125 ms step
+        assert r["duty_hold_s"] == (0.000125 if want == "integrated" else None)
+        assert r["actuator_kind"] == ("servo_exact" if want == "integrated" else
+                                      "servo_torque")
 
 
 def test_the_integrated_servo_replay_is_in_the_bounds_measure(c1):

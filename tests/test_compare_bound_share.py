@@ -126,6 +126,12 @@ def test_a_design_above_the_bound_is_flagged(monkeypatch):
         "above_bound"] is False
     assert compare.bound_share(result(60.0001), _bound(None), "b.json", "ideal")[
         "above_bound"] is True
+    # above a bound of 0 % (no share to take) it is flagged too
+    zero = _bound(None)
+    zero["improvement_pct"]["body_acc"] = 0.0
+    s0 = compare.bound_share(result(1.0), zero, "b.json", "ideal")
+    assert s0["share_pct"]["body_acc"] is None and s0["above_bound"] is True
+    assert compare.bound_share(result(-1.0), zero, "b.json", "ideal")["above_bound"] is False
     rms = {"body_acc": 1.0, "susp_defl": 1.0, "strut_defl": 1.0, "tyre_defl": 1.0}
     r = {**result(70.0), "scenario": {"name": "s"}, "model": "linear",
          "passive": {"rms": rms}, "active": {"rms": rms, "link": {
@@ -196,3 +202,35 @@ def test_bound_share_reads_the_plan_at_the_runs_step_cost_and_kind(monkeypatch):
     assert ("not certified: its plan breaks the link's limits, the optimum lies between "
             "feasible_plan_improvement_pct and it; it leaves out: x") in compare.bound_share(
                 result, b3, "b.json", "mg996r")["note"]
+
+
+def test_a_bound_of_another_duty_hold_is_refused():
+    # check_bound_problem: the exact servo's duty hold follows the scenario's model and
+    # step (bound.duty_hold_for), so a rig bound (0.125 ms hold) does not judge a linear
+    # run of the same file (the servo model's sub-steps: null) and the other way round
+    # (review11: accepted before, 89.87 % of the rig's 22.89 % against the linear's own
+    # 22.78 %). One line naming both holds.
+    from savgs_rig.errors import UsageError
+    from savgs_rig.scenario import load_scenario
+    from savgs_rig.studies.bound import problem_record
+
+    rig, _, _ = load_scenario("scenarios/bump-c1-preview.yaml")
+    lin, _, _ = load_scenario("scenarios/bump-c1-preview.yaml", ["model=linear"])
+
+    def bound(scn, hold):
+        return {**problem_record(scn), "actuator_kind": "servo_exact", "step_s": 0.004,
+                "duty_hold_s": hold}
+
+    compare.check_bound_problem(bound(rig, 0.000125), "b.json", rig)
+    compare.check_bound_problem(bound(lin, None), "b.json", lin)
+    with pytest.raises(UsageError, match=r"^--bound b.json: the bound's exact servo holds "
+                                         r"its duty over 0.000125 s, not this scenario's "
+                                         r"None \(model linear, timestep_s 0.000125; run "
+                                         r"savgs-rig bound on this scenario\)$"):
+        compare.check_bound_problem(bound(lin, 0.000125), "b.json", lin)
+    with pytest.raises(UsageError, match=r"over None s, not this scenario's 0.000125 "
+                                         r"\(model multibody"):
+        compare.check_bound_problem(bound(rig, None), "b.json", rig)
+    # the held-mean model has no duty hold to check
+    compare.check_bound_problem({**bound(lin, 0.000125), "actuator_kind": "servo_torque"},
+                                "b.json", lin)

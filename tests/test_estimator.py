@@ -35,9 +35,12 @@ GAUSS = hs.SensorSet(name="custom",
 
 def _run(sensors, duration, *, delay=0, seed=3, kind="estimated"):
     # stroke_gain 0: the filter's input is the commanded u, which the ideal link
-    # follows exactly, so its process model is exact (the encoder's stroke table
-    # integrates Gamma where the linear model holds Gamma at the step's end: 1e-5
-    # relative apart; the gain is tested in tests/test_mutants_state_feed.py)
+    # follows exactly, so its process model is exact. With a gain the encoder's stroke
+    # difference enters, the link's mean rate over the step, while the linear plant is
+    # driven by the block's rate at the step's end, held: 1.8 % rms apart (review11), a
+    # half-step lag of the linear model's block path, which shows as +23 % on x1's error
+    # variance against the Riccati prediction here. The gain is tested in
+    # tests/test_mutants_state_feed.py.
     road = roads.WhiteNoiseHighway(dt=DT, duration=duration, seed=seed)
     s = hs.SensorSet(name=sensors.name, accelerometer=sensors.accelerometer,
                      travel=sensors.travel, link_angle=sensors.link_angle,

@@ -77,3 +77,40 @@ def test_realistic_sensors_error_bounded_against_signal_and_prediction(runs):
     assert np.min(tr.link_angle) > lo + 0.1 and np.max(tr.link_angle) < hi - 0.1
     gain = 1 - _rms(tr.body_acc) / _rms(runs["passive"][1].body_acc)
     assert gain > 0.15, gain
+
+
+@pytest.mark.parametrize("model", ["linear", "multibody"])
+def test_both_loops_tell_the_filter_the_commanded_u(model, monkeypatch):
+    # sim/linear.py and sim/rig/control.py pass the state feed LinkDrive.commanded_u (the
+    # MPC's plan), not the drive's return value, the actuator's achieved u: on the rig
+    # the physical servo's pass-through returns the pulse's speed, 0 on every step, and
+    # the filter was told u = 0 (notes/hardware-sensors.md); on the linear model the
+    # Python servo's mean over the step ahead, which the controller cannot know.
+    from savgs_rig.control import state_feed
+    from savgs_rig.control.link_drive import LinkDrive
+
+    told, commanded, achieved = [], [], []
+    applied, step = state_feed.EstimatedState.applied, LinkDrive.step
+
+    def spy_applied(self, u):
+        told.append(u)
+        return applied(self, u)
+
+    def spy_step(self, x, k):
+        achieved.append(step(self, x, k))
+        commanded.append(self.commanded_u)
+        return achieved[-1]
+
+    monkeypatch.setattr(state_feed.EstimatedState, "applied", spy_applied)
+    monkeypatch.setattr(LinkDrive, "step", spy_step)
+    path = Path(__file__).resolve().parents[1] / "scenarios" / "bump-c1-preview.yaml"
+    scn, _, _ = load_scenario(path, [f"model={model}", "duration_s=3.2"])
+    runner.execute(scn)
+    n = min(len(told), len(commanded))
+    assert n >= 700
+    assert told[:n] == commanded[:n]
+    assert max(abs(u) for u in told[:n]) > 1e-4          # the plan moves on the bump
+    if model == "multibody":
+        assert all(u == 0.0 for u in achieved)           # what the filter was told before
+    else:
+        assert told[:n] != achieved[:n]

@@ -123,9 +123,11 @@ def test_a_speed_past_the_actuators_limit_is_clipped_and_counted():
     excess = (0.5, 2.0)
     for k, e in enumerate(excess):
         link.mpc.decision = -(vmax + e) * g / link.model.gamma0   # the link at -(vmax + e)
-        angle_cmd, speed_cmd, _ = link.command(X, ANGLE, k)
+        angle_cmd, speed_cmd, u = link.command(X, ANGLE, k)
         assert speed_cmd == -vmax
         assert angle_cmd == pytest.approx(ANGLE - vmax * DT, rel=1e-14)
+        # the commanded u is the clipped command's stroke rate, Gamma(alpha) (-vmax)
+        assert u == pytest.approx(-vmax * g, rel=1e-9)
     assert link.clipped_steps == 2
     assert link.clip_max_excess == pytest.approx(max(excess), rel=1e-9)
 

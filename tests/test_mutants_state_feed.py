@@ -48,39 +48,47 @@ def test_measurement_stds_are_the_sensors_noise_and_quantisation():
     assert f2.report()["measurement_std"] == pytest.approx(want[:2], rel=1e-14)
 
 
+@pytest.mark.parametrize("delay", [0, 1, 2])
 @pytest.mark.parametrize("gain", [0.0, 0.3, 1.0])
-def test_the_filters_input_is_the_commanded_u_corrected_by_the_encoder(gain):
-    # The feed's filter gets, for each step a reading ends, u = u_cmd + gain (s_read -
-    # s_pred) / dt with s_pred = s_prev + dt u_cmd, s the stroke it tracks (started at
-    # the first reading's): gain 1 is the encoder's stroke difference, gain 0 the
-    # commanded u. Closed form by hand, one sample of delay.
+def test_the_filters_input_is_the_commanded_u_corrected_by_the_encoder(gain, delay):
+    # The feed's filter gets, for the step its reading ends (u_k-d-1, d the sensors'
+    # delay), u = u_cmd + gain (s_read - s_pred) / dt with s_pred = s_prev + dt u_cmd, s
+    # the stroke it tracks (started at the first reading's): gain 1 is the encoder's
+    # stroke difference, gain 0 the commanded u. Closed form by hand, and the feed's
+    # estimates against a SteadyStateKalman given that input before each estimate.
     est = EstimatorSpec(road_intensity=4.6e-5, road_hold_dt=DT, stroke_gain=gain)
     sens = hs.SensorSet(name="custom", accelerometer=hs.IDEAL.accelerometer,
                         travel=hs.IDEAL.travel, link_angle=hs.IDEAL.link_angle,
-                        delay_samples=1)
+                        delay_samples=delay)
     feed = EstimatedState(StateSpec(kind="estimated", sensors=sens, estimator=est), LM, DT,
                           _stroke, GAMMA)
-    angles = [1.0, 1.01, 1.03, 1.02, 1.05]
-    cmds = [0.2, -0.1, 0.4, 0.05, 0.0]
-    inputs = []
-    s_hat = None
-    for k, (ang, u) in enumerate(zip(angles, cmds, strict=True)):
-        feed.state((0.0,) * 4, 0.0, 0.0, ang)
-        if k >= 2:   # readings are one step late: the step from k-2 to k-1 is read now
-            inputs.append(feed.kalman._u[0])
-        feed.applied(u)
-    for k in range(2, len(angles)):
-        read = _stroke(angles[k - 1])
-        if s_hat is None:
-            s_hat = _stroke(angles[0])
-        pred = s_hat + DT * cmds[k - 2]
-        new = pred + gain * (read - pred)
-        assert inputs[k - 2] == pytest.approx((new - s_hat) / DT, rel=1e-12)
-        s_hat = new
-    if gain == 1.0:
-        assert inputs[0] == pytest.approx((_stroke(1.01) - _stroke(1.0)) / DT, rel=1e-12)
-    if gain == 0.0:
-        assert inputs == pytest.approx(cmds[:3], rel=1e-12)
+    angles = [1.0, 1.01, 1.03, 1.02, 1.05, 1.04, 1.08]
+    cmds = [0.2, -0.1, 0.4, 0.05, 0.0, 0.3, -0.2]
+    accs = [0.1, 0.3, -0.2, 0.05, 0.4, -0.1, 0.2]
+    trs = [1e-3, 2e-3, -1e-3, 5e-4, 3e-3, 1e-3, -2e-3]
+    ref = SteadyStateKalman(LM, DT, est, R_FLOOR_STD[:2], delay=delay, bias0=accs[0])
+    s_hat = _stroke(angles[0])
+    for k, ang in enumerate(angles):
+        got = feed.state((0.0,) * 4, accs[k], trs[k], ang)
+        j = max(k - delay, 0)                    # the sample this call's reading is of
+        if k >= 1:
+            u_cmd = cmds[k - delay - 1] if k - delay - 1 >= 0 else 0.0
+            pred = s_hat + DT * u_cmd
+            new = pred + gain * (_stroke(angles[j]) - pred)
+            want_u = (new - s_hat) / DT
+            assert feed.kalman.input_before == pytest.approx(want_u, rel=1e-12, abs=1e-15)
+            ref.measured_input(want_u)
+            s_hat = new
+        want = ref.estimate(trs[j] - _stroke(angles[j]), accs[j])
+        assert got == pytest.approx(want, rel=1e-10, abs=1e-15)
+        feed.applied(cmds[k])
+        ref.applied(cmds[k])
+    if gain == 0.0:   # the commanded u kept: the filter's input is the one it was told
+        assert feed.kalman.input_before == (cmds[len(angles) - delay - 1] if delay else
+                                            cmds[-1])
+    with pytest.raises(ValueError, match=r"stroke_gain must be in \[0, 1\], found 1.5"):
+        EstimatedState(StateSpec(kind="estimated", sensors=sens, estimator=EstimatorSpec(
+            road_intensity=1e-6, stroke_gain=1.5)), LM, DT, _stroke, GAMMA)
 
 
 def test_estimates_are_the_filter_fed_with_travel_minus_stroke():
@@ -192,3 +200,27 @@ def test_the_preview_road_reaches_the_filter_step_by_step(monkeypatch, noise):
     with pytest.raises(ValueError, match="needs the preview's road"):
         EstimatedState(StateSpec(kind="estimated", sensors=hs.IDEAL, estimator=spec_e),
                        LM, DT, _stroke, GAMMA)
+
+
+def test_the_scenarios_stroke_gain_reaches_the_filter():
+    # controller.estimator.stroke_gain: runner.state_spec passes it to the estimator's
+    # spec (unset: control.estimator.STROKE_GAIN), and the summary's applied settings
+    # record it; the field is refused outside [0, 1] (exit 2 at the CLI).
+    from savgs_rig import runner
+    from savgs_rig.control.estimator import STROKE_GAIN
+    from savgs_rig.scenario import ScenarioError, load_scenario
+
+    path = "scenarios/bump-c1-preview.yaml"
+    for sets, want in (([], STROKE_GAIN), (["controller.estimator.stroke_gain=0.7"], 0.7),
+                       (["controller.estimator.stroke_gain=0"], 0.0)):
+        scn, _, _ = load_scenario(path, sets)
+        spec = runner.state_spec(scn, runner.road_for(scn))
+        assert spec.estimator.stroke_gain == want
+        setup = runner.Setup(scenario=scn, cfg=runner.configuration_for(scn),
+                             road=runner.road_for(scn))
+        applied = runner.applied_controller_settings(scn)
+        assert runner._with_estimator_tuning(applied, setup)["estimator"][
+            "stroke_gain"] == want
+    for bad in ("1.5", "-0.1"):
+        with pytest.raises(ScenarioError, match=r"controller\.estimator\.stroke_gain"):
+            load_scenario(path, [f"controller.estimator.stroke_gain={bad}"])

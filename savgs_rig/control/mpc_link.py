@@ -259,15 +259,17 @@ class MpcLink:
             v = self._held
             link = v * m.gamma0 / self._gamma(angle)
         vmax = self.act.max_speed
+        u = m.gamma0 * v
         if abs(link) > vmax:
             self.clipped_steps += 1
             self.clip_max_excess = max(self.clip_max_excess, abs(link) - vmax)
+            u *= vmax / abs(link)      # the commanded u is the clipped command's
             link = math.copysign(vmax, link)
         if self._dc:
             # the motor's position loop adds (1 - e)(angle_cmd - encoder angle) / dt to
             # the speed command: measured from the encoder's angle it adds nothing
-            return self.actuator.measured_angle() + link * self._dt, link, m.gamma0 * v
-        return angle + link * self._dt, link, m.gamma0 * v
+            return self.actuator.measured_angle() + link * self._dt, link, u
+        return angle + link * self._dt, link, u
 
     def link_gamma(self, delta) -> tuple[np.ndarray, np.ndarray]:
         """Gamma [m/rad] and dGamma/dalpha [m/rad^2] at the link angles of the

@@ -122,7 +122,10 @@ class EstimatedState:
         # the link stroke the filter's input follows, at the last reading [m] (a
         # complementary filter of the commanded u and the encoder's stroke)
         self._stroke: float | None = None
-        self._gain = spec.estimator.stroke_gain
+        self._gain = float(spec.estimator.stroke_gain)
+        if not 0.0 <= self._gain <= 1.0:
+            raise ValueError(f"the estimator's stroke_gain must be in [0, 1], found "
+                             f"{spec.estimator.stroke_gain:g}")
 
     def state(self, x_true, body_acc: float, travel: float, link_angle: float,
               wheel_acc: float = 0.0):

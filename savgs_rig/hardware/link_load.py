@@ -227,7 +227,8 @@ def link_stats(angle, speed, torque, limits, link_range: tuple[float, float] | N
     dict
         angle_min_rad, angle_max_rad, angle_start_rad, angle_end_rad (the first and last
         samples: a link that ends away from where it started has moved the car's ride
-        height), speed_peak_rad_per_s, speed_rms_rad_per_s,
+        height; on the linear model the first is the drive's after its first control
+        step), speed_peak_rad_per_s, speed_rms_rad_per_s,
         torque_peak_N_m, torque_rms_N_m, torque_mean_N_m, power_peak_W,
         power_rms_W, power_mean_W, within_limits (bool), limits_broken (list of
         "speed", "torque", "range", "non-finite"), limits (what was checked).

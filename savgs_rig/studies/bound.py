@@ -102,7 +102,8 @@ SERVO_EXACT_LEAVES_OUT = (
     "(the road moves the link only through the servo's droop)",
     "servo_exact: the duty held over duty_hold_s (the rig's physics step, as its servo "
     "updates it; null: the servo model's 0.25 ms sub-steps, as the linear model's Python "
-    "servo holds it; C1 bump: +22.89 % at 0.125 ms, +22.78 % at 0.25 ms)",
+    "servo holds it, and on a rig whose step is longer than them or does not divide the "
+    "QP step; C1 bump: +22.89 % at 0.125 ms, +22.78 % at 0.25 ms)",
     "servo_exact: the report's susp_defl, link torque peak and prediction_vs_simulation "
     "come from the linear simulator with the step's mean link speed held, not the "
     "model's own trajectory (body_acc, strut_defl, tyre_defl and the tyre rule are the "
@@ -795,7 +796,8 @@ def replay_differs(cost: str, kind: str | None = None) -> str:
                 "is its limit")
     if kind == "servo_exact":
         return ("the servo stepped on the link angle at the run's step; the model holds "
-                "its duty per sub-step and Gamma at nominal in its droop")
+                "Gamma at nominal in its droop, and its duty over duty_hold_s (the run's "
+                "step on the rig, else the servo's sub-step)")
     return ("the bound's model holds each step's mean link speed; the servo's own "
             "motion within a step differs")
 

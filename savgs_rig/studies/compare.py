@@ -117,11 +117,23 @@ def check_bound_problem(bound: dict, bound_path: str, scn) -> None:
             raise UsageError(f"--bound {bound_path}: the bound's {field} is {theirs[:100]}, "
                              f"not the scenario's {repr(mine[key])[:100]} (run savgs-rig "
                              f"bound on this scenario)")
+    if bound.get("actuator_kind") == "servo_exact":
+        # the exact servo's duty hold follows the scenario's model and step
+        from savgs_rig.studies.bound import duty_hold_for
+
+        want = duty_hold_for(scn, bound.get("step_s", 0.004))
+        if bound.get("duty_hold_s") != want:
+            raise UsageError(f"--bound {bound_path}: the bound's exact servo holds its duty "
+                             f"over {bound.get('duty_hold_s')!r} s, not this scenario's "
+                             f"{want!r} (model {scn.model}, timestep_s {scn.timestep_s:g}; "
+                             f"run savgs-rig bound on this scenario)")
 
 
 #: What ``compare`` computes the bound for by itself (no ``--bound``): the actuators and
 #: roads whose bound is cheap. The MG996R's on the 8 s bump: 150 OSQP iterations, about
-#: 1 s with its replay at the run's step (`bench mpc`); the DC motor's takes 8 s and the
+#: 2-5 s with its replays at the run's step (`bench mpc`; the exact servo's at 0.125 ms
+#: and its duty hold's, measured 2.0 s alone and 4.7 s on a loaded machine); the DC
+#: motor's takes 8 s and the
 #: ideal link's with a binding speed limit 6-25 s, so they need ``savgs-rig bound``; a
 #: run longer than ``max_duration_s`` too (the QP and the servo replay grow with it).
 AUTO_BOUND = {"actuators": ("mg996r",), "roads": ("bump",), "max_duration_s": 10.0,
@@ -189,7 +201,8 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
     at_share = None if at_imp is None else shares(at_imp)
     # above 100 % the run does better than the bound's model allows: what the bound
     # leaves out (its leaves_out) produced that part of the gain
-    above = share["body_acc"] is not None and share["body_acc"] > 100.0
+    above = (a.get("body_acc") is not None and b.get("body_acc") is not None
+             and a["body_acc"] > b["body_acc"])
     return {"path": bound_path, "actuator": bound["actuator"],
             "above_bound": above,
             "cost": bound.get("cost", "sampled"),
