@@ -234,3 +234,56 @@ def test_a_bound_of_another_duty_hold_is_refused():
     # the held-mean model has no duty hold to check
     compare.check_bound_problem({**bound(lin, 0.000125), "actuator_kind": "servo_torque"},
                                 "b.json", lin)
+
+
+def test_compare_prints_the_share_lines_whole(monkeypatch):
+    # format_comparison's bound lines, whole (mutation survivors: the fast tests did not
+    # read them): the share with the bound's cost and certificate, the bound's plan at
+    # the run's step and the design's share of it with why the two differ
+    # (bound.replay_differs by cost and model kind), the note above the bound, the
+    # friction's softness, and "bound: not computed here (...)".
+    import math
+
+    from savgs_rig.studies.bound import replay_differs
+
+    monkeypatch.setattr(compare, "check_bound", lambda *a, **k: None)
+    dt = 1.25e-4
+    at = {"timestep_s": dt, "improvement_pct": {"body_acc": 50.0, "strut_defl": 20.0,
+                                                 "tyre_defl": 1.0, "susp_defl": -2.0}}
+    b = {**_bound(None), "cost": "integrated", "actuator_kind": "servo_exact",
+         "at_run_timestep": at, "certified": True}
+    imp = {"body_acc": 45.0, "strut_defl": 10.0, "tyre_defl": 0.5, "susp_defl": 1.0}
+    rms = {"body_acc": 1.0, "susp_defl": 1.0, "strut_defl": 1.0, "tyre_defl": 1.0}
+    r = {"configuration": "C1", "improvement_pct": imp, "scenario": {"name": "s"},
+         "model": "multibody", "passive": {"rms": rms},
+         "active": {"rms": rms, "timestep_s": dt, "friction": {
+             "strut": "table_2_2", "strut_coulomb_N": 0.4251, "rail_coulomb_N": 0.05,
+             "sticks": False}},
+         "checks": [], "passed": True, "reasons": [], "min_improvement_pct": 0.0}
+    r["bound_share"] = compare.bound_share(r, b, "b.json", "mg996r")
+    lines = compare.format_comparison(r).splitlines()
+    assert ("  share of the bound (b.json): body_acc 75.00 % of the bound's 60.00 % (ideal; "
+            "cost integrated; certified: the optimum)") in lines
+    why = replay_differs("integrated", "servo_exact")
+    assert (f"  the bound's plan measured at this run's step: body_acc 50.00 %; this design "
+            f"90.00 % of it ({why})") in lines
+    assert ("  friction: strut table_2_2 (0.425 N Coulomb), rails 0.05 N; soft, does not "
+            "stick (MuJoCo's default softness: the kinematic link drive, "
+            "notes/hardware-friction.md)") in lines
+    assert not any("above the bound" in line for line in lines)
+    assert not any(line.startswith("  bound: not computed") for line in lines)
+    # not certified, no cost recorded (sampled), no plan at the run's step, above the
+    # bound, and a bound not computed
+    b2 = {**_bound(None), "certified": False}
+    r["improvement_pct"] = {**imp, "body_acc": 66.0}
+    r["bound_share"] = compare.bound_share(r, b2, "b.json", "mg996r")
+    r["bound_not_computed"] = "a reason"
+    lines = compare.format_comparison(r).splitlines()
+    assert ("  share of the bound (b.json): body_acc 110.00 % of the bound's 60.00 % (ideal; "
+            "cost sampled; an upper bound, not certified)") in lines
+    assert not any("the bound's plan measured" in line for line in lines)
+    assert ("  note: this design is above the bound: the run holds something the bound's "
+            "model leaves out (bound.json's leaves_out; e.g. a link that drifts, see the link "
+            "angle above), so the gain is not one the bound can judge") in lines
+    assert "  bound: not computed here (a reason)" in lines
+    assert math.isfinite(r["bound_share"]["share_pct"]["body_acc"])
