@@ -287,3 +287,33 @@ def test_compare_prints_the_share_lines_whole(monkeypatch):
             "angle above), so the gain is not one the bound can judge") in lines
     assert "  bound: not computed here (a reason)" in lines
     assert math.isfinite(r["bound_share"]["share_pct"]["body_acc"])
+
+
+def test_a_bound_of_another_problem_is_refused_in_one_line():
+    # check_bound_problem's refusals, whole: the first problem field that differs, its
+    # value in the bound ("(not recorded)" when absent) and the scenario's; a servo
+    # field the bound does not plan with is refused with the --bound prefix; the duty
+    # hold is judged at the bound's own step (a 4.1 ms bound: no hold divides it).
+    from savgs_rig.errors import UsageError
+    from savgs_rig.scenario import load_scenario
+    from savgs_rig.studies.bound import problem_record
+
+    rig, _, _ = load_scenario("scenarios/bump-c1-preview.yaml")
+    rec = problem_record(rig)
+    with pytest.raises(UsageError, match=r"^--bound b.json: the bound's duration_s is 4.0, "
+                                         r"not the scenario's 8.0 \(run savgs-rig bound on "
+                                         r"this scenario\)$"):
+        compare.check_bound_problem({**rec, "duration_s": 4.0}, "b.json", rig)
+    no_seed = {k: v for k, v in rec.items() if k != "seed"}
+    with pytest.raises(UsageError, match=r"^--bound b.json: the bound's seed is '\(not "
+                                         r"recorded\)', not the scenario's None "):
+        compare.check_bound_problem(no_seed, "b.json", rig)
+    servo, _, _ = load_scenario("scenarios/bump-c1-preview.yaml",
+                                ["controller.servo.frame_rate_hz=250"])
+    with pytest.raises(UsageError, match=r"^--bound b.json: "):
+        compare.check_bound_problem(rec, "b.json", servo)
+    odd = {**rec, "actuator_kind": "servo_exact", "step_s": 0.0041, "duty_hold_s": None}
+    compare.check_bound_problem(odd, "b.json", rig)
+    with pytest.raises(UsageError, match=r"holds its duty over 0.000125 s, not this "
+                                         r"scenario's None"):
+        compare.check_bound_problem({**odd, "duty_hold_s": 0.000125}, "b.json", rig)

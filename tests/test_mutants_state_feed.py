@@ -224,3 +224,10 @@ def test_the_scenarios_stroke_gain_reaches_the_filter():
     for bad in ("1.5", "-0.1"):
         with pytest.raises(ScenarioError, match=r"controller\.estimator\.stroke_gain"):
             load_scenario(path, [f"controller.estimator.stroke_gain={bad}"])
+
+
+def test_the_road_input_needs_the_previews_road():
+    spec = EstimatorSpec(road_intensity=1e-8, road_input=True)
+    with pytest.raises(ValueError, match=r"^the estimator's road input needs the preview's "
+                                         r"road$"):
+        EstimatedState(StateSpec(kind="estimated", estimator=spec), LM, DT, _stroke, GAMMA)
