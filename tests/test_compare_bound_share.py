@@ -225,11 +225,12 @@ def test_a_bound_of_another_duty_hold_is_refused():
     compare.check_bound_problem(bound(lin, None), "b.json", lin)
     with pytest.raises(UsageError, match=r"^--bound b.json: the bound's exact servo holds "
                                          r"its duty over 0.000125 s, not this scenario's "
-                                         r"None \(model linear, timestep_s 0.000125; run "
-                                         r"savgs-rig bound on this scenario\)$"):
+                                         r"the servo model's sub-steps \(model linear, "
+                                         r"timestep_s 0.000125; run savgs-rig bound on this "
+                                         r"scenario\)$"):
         compare.check_bound_problem(bound(lin, 0.000125), "b.json", lin)
-    with pytest.raises(UsageError, match=r"over None s, not this scenario's 0.000125 "
-                                         r"\(model multibody"):
+    with pytest.raises(UsageError, match=r"over the servo model's sub-steps, not this "
+                                         r"scenario's 0.000125 s \(model multibody"):
         compare.check_bound_problem(bound(rig, None), "b.json", rig)
     # the held-mean model has no duty hold to check
     compare.check_bound_problem({**bound(lin, 0.000125), "actuator_kind": "servo_torque"},
@@ -315,5 +316,5 @@ def test_a_bound_of_another_problem_is_refused_in_one_line():
     odd = {**rec, "actuator_kind": "servo_exact", "step_s": 0.0041, "duty_hold_s": None}
     compare.check_bound_problem(odd, "b.json", rig)
     with pytest.raises(UsageError, match=r"holds its duty over 0.000125 s, not this "
-                                         r"scenario's None"):
+                                         r"scenario's the servo model's sub-steps"):
         compare.check_bound_problem({**odd, "duty_hold_s": 0.000125}, "b.json", rig)

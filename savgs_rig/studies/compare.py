@@ -122,11 +122,15 @@ def check_bound_problem(bound: dict, bound_path: str, scn) -> None:
         from savgs_rig.studies.bound import duty_hold_for
 
         want = duty_hold_for(scn, bound.get("step_s", 0.004))
-        if bound.get("duty_hold_s") != want:
+        have = bound.get("duty_hold_s")
+        if have != want:
+            def hold(v):   # None: the servo model's own sub-steps (or not recorded)
+                return "the servo model's sub-steps" if v is None else f"{v:g} s"
+
             raise UsageError(f"--bound {bound_path}: the bound's exact servo holds its duty "
-                             f"over {bound.get('duty_hold_s')!r} s, not this scenario's "
-                             f"{want!r} (model {scn.model}, timestep_s {scn.timestep_s:g}; "
-                             f"run savgs-rig bound on this scenario)")
+                             f"over {hold(have)}, not this scenario's {hold(want)} (model "
+                             f"{scn.model}, timestep_s {scn.timestep_s:g}; run savgs-rig "
+                             f"bound on this scenario)")
 
 
 #: What ``compare`` computes the bound for by itself (no ``--bound``): the actuators and
