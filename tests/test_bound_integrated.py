@@ -131,8 +131,8 @@ def test_cli_bound_cost_follows_the_scenario_and_its_flag(tmp_path, capsys):
         text = capsys.readouterr().out
         why = {"integrated": "(the servo stepped on the link angle at the run's step; the "
                              "model holds Gamma at nominal in its droop, and its duty over "
-                             "duty_hold_s (the run's step on the rig, else the servo's "
-                             "sub-step))",
+                             "duty_hold_s (the rig's step, or the servo's sub-step where "
+                             "null))",
                "sampled": "(the bound's cost sees its own steps only)"}
         assert why[want] in text and why[want][1:-1] in r["at_run_timestep"]["note"]
         assert f"cost {want}" in text

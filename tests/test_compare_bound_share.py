@@ -318,3 +318,7 @@ def test_a_bound_of_another_problem_is_refused_in_one_line():
     with pytest.raises(UsageError, match=r"holds its duty over 0.000125 s, not this "
                                          r"scenario's the servo model's sub-steps"):
         compare.check_bound_problem({**odd, "duty_hold_s": 0.000125}, "b.json", rig)
+    # a hand-edited step: one line, no traceback
+    for bad in (None, "4 ms", 0.0):
+        with pytest.raises(UsageError, match=r"^--bound b.json: the bound's step_s is "):
+            compare.check_bound_problem({**odd, "step_s": bad}, "b.json", rig)

@@ -280,3 +280,20 @@ def test_the_drive_reports_the_plans_u_as_its_commanded_u(actuator):
         d.use_actuator(ServoPulse(d.actuator, SimpleNamespace(name="the rig's servo")))
         assert d.step(X, 5) == 0.0            # the pulse's speed: what the rig returns
         assert d.commanded_u == seen[-1][2] and abs(d.commanded_u) > 1e-9
+
+
+@pytest.mark.parametrize("torque", [0.0, 0.3, -1.0])
+def test_a_clipped_dc_command_reports_the_clipped_commands_u(torque):
+    # MpcLink.command on the DC motor: the command adds the droop back, (v Gamma0 /
+    # Gamma + d T) / g; past the no-load speed it is clipped, and the commanded u is
+    # then the clipped command's stroke rate, Gamma(alpha) (g cmd - d T) (review12: it
+    # scaled the plan's u, wrong by Gamma d T (1 - vmax / |cmd|): +23 % at 1 N m).
+    link = _link("dc_thesis", 0.0)
+    act, m = link.act, link.model
+    g = kin.gamma_table(C1).at(ANGLE)
+    link.mpc.decision = 3.0 * act.max_speed * g / m.gamma0   # far past the limit
+    angle_cmd, speed_cmd, u = link.command(X, ANGLE, 0, torque=torque)
+    assert speed_cmd == pytest.approx(act.max_speed, rel=1e-12)
+    assert link.clipped_steps == 1
+    assert u == pytest.approx(g * (act.speed_gain * act.max_speed - act.load_droop * torque),
+                              rel=1e-9)

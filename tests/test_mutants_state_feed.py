@@ -231,3 +231,9 @@ def test_the_road_input_needs_the_previews_road():
     with pytest.raises(ValueError, match=r"^the estimator's road input needs the preview's "
                                          r"road$"):
         EstimatedState(StateSpec(kind="estimated", estimator=spec), LM, DT, _stroke, GAMMA)
+
+
+def test_an_estimated_state_needs_the_estimators_tuning():
+    with pytest.raises(ValueError, match=r"^an estimated state needs the estimator's tuning "
+                                         r"\(StateSpec.estimator\)$"):
+        EstimatedState(StateSpec(kind="estimated"), LM, DT, _stroke, GAMMA)

@@ -263,8 +263,12 @@ class MpcLink:
         if abs(link) > vmax:
             self.clipped_steps += 1
             self.clip_max_excess = max(self.clip_max_excess, abs(link) - vmax)
-            u *= vmax / abs(link)      # the commanded u is the clipped command's
             link = math.copysign(vmax, link)
+            # the commanded u is the clipped command's stroke rate: the DC loop gives
+            # g cmd - d T under the link torque T, the speed-commanded link cmd
+            speed = (self.act.speed_gain * link - self.act.load_droop * torque
+                     if self._dc else link)
+            u = self._gamma(angle) * speed
         if self._dc:
             # the motor's position loop adds (1 - e)(angle_cmd - encoder angle) / dt to
             # the speed command: measured from the encoder's angle it adds nothing

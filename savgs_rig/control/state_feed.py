@@ -110,7 +110,10 @@ class EstimatedState:
         self.true: list = []
         self.est: list = []
         self._road = None
-        if spec.estimator is not None and spec.estimator.road_input:
+        if spec.estimator is None:
+            raise ValueError("an estimated state needs the estimator's tuning "
+                             "(StateSpec.estimator)")
+        if spec.estimator.road_input:
             if spec.preview_road is None:
                 raise ValueError("the estimator's road input needs the preview's road")
             height, noise = spec.preview_road

@@ -796,8 +796,8 @@ def replay_differs(cost: str, kind: str | None = None) -> str:
                 "is its limit")
     if kind == "servo_exact":
         return ("the servo stepped on the link angle at the run's step; the model holds "
-                "Gamma at nominal in its droop, and its duty over duty_hold_s (the run's "
-                "step on the rig, else the servo's sub-step)")
+                "Gamma at nominal in its droop, and its duty over duty_hold_s (the rig's "
+                "step, or the servo's sub-step where null)")
     return ("the bound's model holds each step's mean link speed; the servo's own "
             "motion within a step differs")
 

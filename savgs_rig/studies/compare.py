@@ -121,7 +121,11 @@ def check_bound_problem(bound: dict, bound_path: str, scn) -> None:
         # the exact servo's duty hold follows the scenario's model and step
         from savgs_rig.studies.bound import duty_hold_for
 
-        want = duty_hold_for(scn, bound.get("step_s", 0.004))
+        step = bound.get("step_s", 0.004)
+        if not isinstance(step, (int, float)) or not step > 0:
+            raise UsageError(f"--bound {bound_path}: the bound's step_s is {step!r}, not a "
+                             f"positive time (run savgs-rig bound on this scenario)")
+        want = duty_hold_for(scn, float(step))
         have = bound.get("duty_hold_s")
         if have != want:
             def hold(v):   # None: the servo model's own sub-steps (or not recorded)
