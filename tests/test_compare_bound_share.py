@@ -285,7 +285,8 @@ def test_compare_prints_the_share_lines_whole(monkeypatch):
     assert not any("the bound's plan measured" in line for line in lines)
     assert ("  note: this design is above the bound: the run holds something the bound's "
             "model leaves out (bound.json's leaves_out; e.g. a link that drifts, see the link "
-            "angle above), so the gain is not one the bound can judge") in lines
+            "angle above), or its tyre is worse than the bound's tyre rule allows, so the "
+            "gain is not one the bound can judge") in lines
     assert "  bound: not computed here (a reason)" in lines
     assert math.isfinite(r["bound_share"]["share_pct"]["body_acc"])
 

@@ -291,8 +291,9 @@ def format_comparison(r: dict) -> str:
         if bs.get("above_bound"):
             lines.append("  note: this design is above the bound: the run holds something "
                          "the bound's model leaves out (bound.json's leaves_out; e.g. a link "
-                         "that drifts, see the link angle above), so the gain is not one "
-                         "the bound can judge")
+                         "that drifts, see the link angle above), or its tyre is worse than "
+                         "the bound's tyre rule allows, so the gain is not one the bound "
+                         "can judge")
     if r.get("bound_not_computed"):
         lines.append(f"  bound: not computed here ({r['bound_not_computed']})")
     verdict_line = "PASSED" if r["passed"] else "FAILED: " + "; ".join(r["reasons"])
