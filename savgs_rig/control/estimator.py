@@ -66,6 +66,9 @@ R_FLOOR_STD_WHEEL = (1e-8, 1e-6, 1e-6)
 #: assumption, scanned on the rig's four MG996R MPC files, notes/hardware-sensors.md:
 #: the commanded u alone is 37 % off the link's motion in rms on the C1 preview, the
 #: 12-bit encoder's differences alone put its 0.088 deg steps into the damper's force).
+#: The steady-state Kalman gain of the stroke as a random walk driven by that error
+#: (0.42 mm/s rms per 4 ms step) and read through the encoder (Gamma^2 q^2 / 12) is 0.42
+#: (C1) / 0.39 (C2), inside the scan's plateau.
 STROKE_GAIN = 0.3
 BUMP_TUNING = {"road_intensity": 1e-6, "road_leak_time": 0.3, "bias_walk": 1e-2}
 #: The bias walk on the highway (assumption; the road's own V and no leak there, so
