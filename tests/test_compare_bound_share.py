@@ -17,6 +17,14 @@ def _bound(tyre_rule):
     return b
 
 
+def _bound_at_run_step(dt):
+    """A certified integrated exact-servo bound.json with its plan measured at ``dt``."""
+    at = {"timestep_s": dt, "improvement_pct": {"body_acc": 50.0, "strut_defl": 20.0,
+                                                 "tyre_defl": 1.0, "susp_defl": -2.0}}
+    return at, {**_bound(None), "cost": "integrated", "actuator_kind": "servo_exact",
+                "at_run_timestep": at, "certified": True}
+
+
 def test_the_body_acc_share_is_of_the_tyre_rule_bound(monkeypatch):
     # With r3 > 0 the relaxed plan's own body acceleration (improvement_pct) bounds
     # only the weighted cost: a design with the tyre not worse than passive can beat
@@ -164,10 +172,7 @@ def test_bound_share_reads_the_plan_at_the_runs_step_cost_and_kind(monkeypatch):
     # is the whole stated text (mutation survivors: the fast tests did not read these).
     monkeypatch.setattr(compare, "check_bound", lambda *a, **k: None)
     dt = 1.25e-4
-    at = {"timestep_s": dt, "improvement_pct": {"body_acc": 50.0, "strut_defl": 20.0,
-                                                 "tyre_defl": 1.0, "susp_defl": -2.0}}
-    b = {**_bound(None), "cost": "integrated", "actuator_kind": "servo_exact",
-         "at_run_timestep": at, "certified": True}
+    at, b = _bound_at_run_step(dt)
     result = {"configuration": "C1", "active": {"timestep_s": dt}, "improvement_pct": {
         "body_acc": 45.0, "strut_defl": 10.0, "tyre_defl": 0.5, "susp_defl": 1.0}}
     s = compare.bound_share(result, b, "b.json", "mg996r")
@@ -249,10 +254,7 @@ def test_compare_prints_the_share_lines_whole(monkeypatch):
 
     monkeypatch.setattr(compare, "check_bound", lambda *a, **k: None)
     dt = 1.25e-4
-    at = {"timestep_s": dt, "improvement_pct": {"body_acc": 50.0, "strut_defl": 20.0,
-                                                 "tyre_defl": 1.0, "susp_defl": -2.0}}
-    b = {**_bound(None), "cost": "integrated", "actuator_kind": "servo_exact",
-         "at_run_timestep": at, "certified": True}
+    at, b = _bound_at_run_step(dt)
     imp = {"body_acc": 45.0, "strut_defl": 10.0, "tyre_defl": 0.5, "susp_defl": 1.0}
     rms = {"body_acc": 1.0, "susp_defl": 1.0, "strut_defl": 1.0, "tyre_defl": 1.0}
     r = {"configuration": "C1", "improvement_pct": imp, "scenario": {"name": "s"},
