@@ -259,7 +259,8 @@ def _check_state(scn: Any) -> None:
             raise ValueError("controller.estimator.road_leak_time_s: not used with "
                              "road_from_preview (the known road is an input, not a leaky "
                              "state); remove it or set 0")
-        hold = scn.road.sample_dt_s or scn.timestep_s if scn.road.type == "highway" else None
+        hold = ((scn.road.sample_dt_s or scn.timestep_s) if scn.road.type == "highway"
+                else None)
         if hold is not None and hold < scn.control_dt * (1 - 1e-9):
             # its velocity steps every sample, inside a control period, where the
             # filter's input is the period's mean (measured at 0.5 ms samples: the

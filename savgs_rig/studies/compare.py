@@ -207,8 +207,9 @@ def bound_share(result: dict, bound: dict, bound_path: str, actuator: str,
     at_imp = (at["improvement_pct"] if at and run_dt is not None
               and abs(at["timestep_s"] - run_dt) <= 1e-12 * run_dt else None)
     at_share = None if at_imp is None else shares(at_imp)
-    # above 100 % the run does better than the bound's model allows: what the bound
-    # leaves out (its leaves_out) produced that part of the gain
+    # a design above the bound does better than the bound's model allows: what the bound
+    # leaves out (its leaves_out) produced that part of the gain (compared as
+    # improvements, so that a bound of 0 %, which has no share, is judged too)
     above = (a.get("body_acc") is not None and b.get("body_acc") is not None
              and a["body_acc"] > b["body_acc"])
     return {"path": bound_path, "actuator": bound["actuator"],
