@@ -481,6 +481,19 @@ def _static_droop(actuator: LinkActuatorModel, T0: float) -> float:
     return T0 / (actuator.stall_torque * actuator.loop_gain / actuator.max_speed)
 
 
+def exact_sub_steps(actuator: LinkActuatorModel, dt: float) -> tuple[int, float]:
+    """(count, length [s]) of the sub-steps over which ``servo_exact`` holds the duty in
+    a step ``dt``: ``actuator.duty_hold``, or the servo model's own
+    (``hobby_servo.substeps``). Raises ValueError when the hold does not divide ``dt``."""
+    if actuator.duty_hold is None:
+        return substeps(dt, actuator.loop_gain)
+    n_sub = int(round(dt / actuator.duty_hold))
+    if n_sub < 1 or abs(n_sub * actuator.duty_hold - dt) > 1e-9 * dt:
+        raise ValueError(f"servo_exact: the duty's hold {actuator.duty_hold} s does not "
+                         f"divide the step {dt} s")
+    return n_sub, dt / n_sub
+
+
 def _servo_exact_model(dt, actuator, lm, t_x, c_u, T0, hold):
     """``prediction_model`` for ``servo_exact``; xi = [x, delta, w] (module notes).
 
@@ -499,13 +512,7 @@ def _servo_exact_model(dt, actuator, lm, t_x, c_u, T0, hold):
     """
     K, w0, ts, J = (actuator.loop_gain, actuator.max_speed, actuator.stall_torque,
                     actuator.reflected_inertia)
-    n_sub, h = substeps(dt, K)
-    if actuator.duty_hold is not None:
-        n_sub = int(round(dt / actuator.duty_hold))
-        if n_sub < 1 or abs(n_sub * actuator.duty_hold - dt) > 1e-9 * dt:
-            raise ValueError(f"servo_exact: the duty's hold {actuator.duty_hold} s does not "
-                             f"divide the step {dt} s")
-        h = dt / n_sub
+    n_sub, h = exact_sub_steps(actuator, dt)
     slope = ts / w0
     tc = J / slope
     g0 = lm.gamma

@@ -57,6 +57,7 @@ from savgs_rig.control.horizon_qp import HorizonQP
 from savgs_rig.control.qp_model import (
     LinkActuatorModel,
     dc_motor_link,
+    exact_sub_steps,
     hobby_servo_link,
     ideal_link,
     integrated_mean_squares,
@@ -541,9 +542,9 @@ class BoundProblem:
             # the replay's speed varies within a step as the model's does: measured at the
             # model's duty hold (the servo model's own sub-step, or duty_hold), not with the
             # step's mean held (review10)
-            hold = m.actuator.duty_hold
-            h = substeps(self.step, m.actuator.loop_gain)[1] if hold is None else hold
-            what = "the servo's sub-step" if hold is None else "the model's duty hold"
+            h = exact_sub_steps(m.actuator, self.step)[1]
+            what = ("the servo's sub-step" if m.actuator.duty_hold is None
+                    else "the model's duty hold")
             return {"servo_replay_max_angle_diff_rad": worst,
                     "servo_replay_improvement_pct": self.replay_at(h, sol),
                     "servo_replay_measure": f"every {h * 1e3:g} ms ({what})"}
