@@ -316,6 +316,12 @@ def test_the_exact_servo_holds_the_duty_over_the_rigs_step():
     assert one.Phi.shape == (6, 6) and np.all(np.isfinite(one.Phi))
     with pytest.raises(ValueError, match=r"does not divide the step 0.004 s"):
         _prediction_model(C1, 0.004, servo_exact_link(0.000125 * (1 + 1e-6)), "simple")
+    # with the sampled cost the exact servo's model carries no Gram (its cost is the
+    # samples'), with the integrated one its own
+    from savgs_rig.control.qp_model import prediction_model
+    assert prediction_model(C1, 0.004, servo_exact_link(), "simple", "sampled").Yg is None
+    assert prediction_model(C1, 0.004, servo_exact_link(), "simple",
+                            "integrated").Yg.shape == (3, 8, 8)
     # its name says it is exact; the first-order servo (reflected_inertia None) has no
     # torque-driven loop to make exact
     assert servo_exact_link().name.endswith(

@@ -237,3 +237,75 @@ def test_an_estimated_state_needs_the_estimators_tuning():
     with pytest.raises(ValueError, match=r"^an estimated state needs the estimator's tuning "
                                          r"\(StateSpec.estimator\)$"):
         EstimatedState(StateSpec(kind="estimated"), LM, DT, _stroke, GAMMA)
+
+
+def test_state_spec_is_the_scenarios_state_source_whole():
+    # runner.state_spec, whole (mutation survivors once runner.py was mutated): measured
+    # keeps the scenario's sensors and seed; estimated on a bump takes BUMP_TUNING for
+    # each field left unset and the field where set (a leak time of 0: none); on a
+    # highway the road's own V, no leak, HIGHWAY_BIAS_WALK and the road's hold time when
+    # it divides the control period (not when it does not, nor when it is longer); the
+    # preview's road with its error when the filter takes it (no leak then). The
+    # summary's applied settings name each in the scenario's units.
+    from savgs_rig import runner
+    from savgs_rig.control import estimator as est
+    from savgs_rig.scenario import load_scenario
+
+    def spec(path, sets):
+        scn, _, _ = load_scenario(path, sets)
+        return scn, runner.state_spec(scn, runner.road_for(scn))
+
+    bump = "scenarios/bump-c1.yaml"
+    scn, s = spec("scenarios/thesis-bump-c1.yaml", ["seed=5"])
+    assert scn.controller.state == "measured" and scn.sensors == "ideal"
+    assert s == StateSpec(kind="measured", sensors=hs.IDEAL, seed=5)
+    scn, s = spec(bump, ["seed=5", "sensors=realistic"])
+    t = est.BUMP_TUNING
+    assert s == StateSpec(kind="estimated", sensors=hs.REALISTIC, seed=5, estimator=(
+        EstimatorSpec(road_intensity=t["road_intensity"], road_hold_dt=None,
+                      bias_walk=t["bias_walk"], road_leak_time=t["road_leak_time"],
+                      force_walk=0.0, road_input=False, stroke_gain=est.STROKE_GAIN)),
+        preview_road=None)
+    scn, s = spec(bump, ["controller.estimator.accel_bias_walk_m_s2_per_sqrt_s=0.05",
+                         "controller.estimator.road_leak_time_s=0.5",
+                         "controller.estimator.road_intensity_m2_per_s=2e-6",
+                         "controller.estimator.strut_force_walk_N_per_sqrt_s=3.0"])
+    e = s.estimator
+    assert (e.bias_walk, e.road_leak_time, e.road_intensity, e.force_walk) == (
+        0.05, 0.5, 2e-6, 3.0)
+    _, s = spec(bump, ["controller.estimator.road_leak_time_s=0"])
+    assert s.estimator.road_leak_time is None
+    setup = runner.Setup(scenario=scn, cfg=runner.configuration_for(scn),
+                         road=runner.road_for(scn))
+    applied = runner._with_estimator_tuning(runner.applied_controller_settings(scn), setup)
+    assert applied["estimator"] == {
+        "road_intensity_m2_per_s": 2e-6, "accel_bias_walk_m_s2_per_sqrt_s": 0.05,
+        "road_leak_time_s": 0.5, "road_hold_s": None,
+        "strut_force_walk_N_per_sqrt_s": 3.0, "road_from_preview": False,
+        "stroke_gain": est.STROKE_GAIN}
+    hw = ["controller.state=estimated", "controller.actuator=mg996r", "timestep_s=0.0005"]
+    for sets, hold in ((["controller.control_dt_s=0.004", "road.sample_dt_s=0.001"], 0.001),
+                       (["controller.control_dt_s=0.004", "road.sample_dt_s=0.0015"], None),
+                       (["controller.control_dt_s=0.002", "road.sample_dt_s=0.004"], None)):
+        scn, s = spec("scenarios/highway-c1.yaml", hw + sets)
+        road = runner.road_for(scn)
+        assert s.estimator.road_intensity == road.intensity
+        assert s.estimator.road_leak_time is None
+        assert s.estimator.bias_walk == est.HIGHWAY_BIAS_WALK
+        assert s.estimator.road_hold_dt == hold, sets
+    scn, s = spec("scenarios/bump-c1-preview.yaml", ["controller.preview_noise_m=2e-5"])
+    assert s.estimator.road_input is True and s.estimator.road_leak_time is None
+    height, noise = s.preview_road
+    assert noise == 2e-5 and height(np.array([3.1])) == runner.road_for(scn).height(
+        np.array([3.1]))
+    setup = runner.Setup(scenario=scn, cfg=runner.configuration_for(scn),
+                         road=runner.road_for(scn))
+    applied = runner._with_estimator_tuning(runner.applied_controller_settings(scn), setup)
+    assert applied["estimator"]["road_from_preview"] is True
+    assert applied["estimator"]["road_leak_time_s"] == 0.0
+
+
+def test_a_filter_without_a_road_input_refuses_a_road():
+    kal = SteadyStateKalman(LM, DT, EST, R_FLOOR_STD[:2])
+    with pytest.raises(ValueError, match=r"^the filter has no road input$"):
+        kal.road(0.01)
