@@ -286,6 +286,7 @@ def test_state_spec_is_the_scenarios_state_source_whole():
     hw = ["controller.state=estimated", "controller.actuator=mg996r", "timestep_s=0.0005"]
     for sets, hold in ((["controller.control_dt_s=0.004", "road.sample_dt_s=0.001"], 0.001),
                        (["controller.control_dt_s=0.004", "road.sample_dt_s=0.0015"], None),
+                       (["controller.control_dt_s=0.004", "road.sample_dt_s=0.004"], 0.004),
                        (["controller.control_dt_s=0.002", "road.sample_dt_s=0.004"], None)):
         scn, s = spec("scenarios/highway-c1.yaml", hw + sets)
         road = runner.road_for(scn)
@@ -309,3 +310,10 @@ def test_a_filter_without_a_road_input_refuses_a_road():
     kal = SteadyStateKalman(LM, DT, EST, R_FLOOR_STD[:2])
     with pytest.raises(ValueError, match=r"^the filter has no road input$"):
         kal.road(0.01)
+
+
+def test_a_known_road_does_not_go_with_a_leaky_road():
+    spec = EstimatorSpec(road_intensity=1e-8, road_leak_time=0.3, road_input=True)
+    with pytest.raises(ValueError, match=r"^a known road input does not go with a leaky "
+                                         r"road model$"):
+        SteadyStateKalman(LM, DT, spec, R_FLOOR_STD[:2])
